@@ -1,0 +1,43 @@
+# Every target sets itself up: system packages (apt-get), .venv, pip install. Safe to re-run.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+export PYOPENGL_PLATFORM ?= osmesa
+
+.PHONY: setup system-deps test demo bench bench-iga clean
+
+setup: $(STAMP)
+
+# OSMesa is the default GL backend; EGL (libegl1 + Mesa's EGL driver) is the second one.
+system-deps:
+	@if ldconfig -p | grep -q 'libOSMesa.so' && ldconfig -p | grep -q 'libEGL_mesa.so'; then :; else \
+	  echo "gazeiga: installing system packages libosmesa6 libegl1 libegl-mesa0 libgl1-mesa-dri (apt-get)"; \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq \
+	    libosmesa6 libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null; fi
+
+$(STAMP): pyproject.toml
+	@$(MAKE) --no-print-directory system-deps
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@echo "gazeiga: installing the project into $(VENV)"
+	@$(PY) -m pip install -q --disable-pip-version-check -e '.[test,farm]'
+	@touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+demo: $(STAMP)
+	$(PY) -m gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-genome.json \
+	    -o renders/demo-preview.mp4 --curves renders/demo-preview.csv
+	@echo "wrote renders/demo-preview.mp4 and renders/demo-preview.csv"
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_render.py
+
+bench-iga: $(STAMP)
+	$(PY) benchmarks/bench_iga.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

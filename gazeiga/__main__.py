@@ -1,0 +1,3 @@
+from gazeiga.cli import main
+
+main()

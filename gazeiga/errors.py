@@ -1,0 +1,36 @@
+"""Domain errors. Each message is one line a user can act on: the file (and line or key) and the fix.
+
+The CLI turns every `GazeigaError` into `Error: <message>` and exit status 1; anything else is a bug.
+"""
+
+
+class GazeigaError(Exception):
+    """Base of every user-facing error."""
+
+
+class SceneError(GazeigaError):
+    """A scene TOML file is missing, malformed or out of range."""
+
+
+class GenomeError(GazeigaError):
+    """A genome (JSON file or value) is malformed or out of range."""
+
+
+class BallotError(GazeigaError):
+    """A ballot/vote CSV file is malformed or does not match the run."""
+
+
+class RunError(GazeigaError):
+    """A run directory is missing, locked, corrupted, or not in the state a command needs."""
+
+
+class RenderError(GazeigaError):
+    """Rendering could not start (no GL backend) or a clip failed to render."""
+
+
+class VideoError(GazeigaError):
+    """An MP4 could not be written or read back as expected."""
+
+
+class FarmError(GazeigaError):
+    """A render job failed on every retry, or the cluster could not be reached."""
