@@ -21,6 +21,8 @@ from typing import Callable, Hashable, Iterable, Mapping, Sequence
 import numpy as np
 
 N_REAL = 16  # real genes per individual; the layout belongs to gazeiga.genome
+SELECTION_PRESSURE = 1.8  # default linear-ranking pressure (see IGAConfig)
+MUTATION_RATE = 1.0 / 16.0  # default per-gene mutation probability (see IGAConfig)
 _DIRECTION_EPS = 1e-12  # |p2 - p1| below this (normalised units) counts as p1 == p2 in UNDX
 
 Repair = Callable[[np.ndarray], np.ndarray]
@@ -73,8 +75,8 @@ class IGAConfig:
     e_wide: int = 3
     e_narrow: int = 1
     elites: int = 2
-    selection_pressure: float = 1.8
-    mutation_rate: float = 1.0 / 16.0
+    selection_pressure: float = SELECTION_PRESSURE
+    mutation_rate: float = MUTATION_RATE
     undx_alpha: float = 0.5
     undx_beta: float = 0.35
 
@@ -195,8 +197,9 @@ def next_round(results: Iterable[Result], rng: np.random.Generator) -> list[Matc
     prev = _complete_round(results)
     if len(prev) == 1:
         raise ValueError("the final has been played: there is no next round")
-    if len(prev) % 2:
-        raise ValueError(f"round {prev[0].match.round} has {len(prev)} matches; expected a power of two")
+    if not _is_power_of_two(len(prev)):
+        raise ValueError(
+            f"round {prev[0].match.round} has {len(prev)} matches; a round has a power of two of them")
     pairs = [(prev[2 * k].winner, prev[2 * k + 1].winner) for k in range(len(prev) // 2)]
     return _paired(pairs, prev[0].match.round + 1, rng)
 
@@ -274,7 +277,7 @@ def _fitness_array(fitness: np.ndarray) -> np.ndarray:
     return f
 
 
-def rank_probabilities(fitness: np.ndarray, pressure: float = 1.8) -> np.ndarray:
+def rank_probabilities(fitness: np.ndarray, pressure: float = SELECTION_PRESSURE) -> np.ndarray:
     """Linear-ranking selection probabilities `(n,)` for `fitness (n,)`.
 
     With ranks r = 0 (worst) .. n-1 (best), `p = (2 - s + 2 (s - 1) r / (n - 1)) / n`; tied
@@ -294,14 +297,14 @@ def rank_probabilities(fitness: np.ndarray, pressure: float = 1.8) -> np.ndarray
 
 
 def select_parents(fitness: np.ndarray, k: int, rng: np.random.Generator,
-                   pressure: float = 1.8) -> np.ndarray:
+                   pressure: float = SELECTION_PRESSURE) -> np.ndarray:
     """`(k,) int` row indices drawn with replacement by linear ranking selection."""
     p = rank_probabilities(fitness, pressure)
     return rng.choice(p.size, size=int(k), p=p)
 
 
 def select_triplets(fitness: np.ndarray, k: int, rng: np.random.Generator,
-                    pressure: float = 1.8) -> np.ndarray:
+                    pressure: float = SELECTION_PRESSURE) -> np.ndarray:
     """`(k, 3) int` parents (p1, p2, p3) per child by linear ranking; the three are distinct rows
     whenever enough individuals have non-zero probability (sequential draw without replacement)."""
     p = rank_probabilities(fitness, pressure)
