@@ -114,12 +114,15 @@ def ballot_text(open_round: OpenRound, rater: str = "") -> str:
     """The ballot CSV (UTF-8 text, LF, no BOM): header, then one row per open match in match order,
     with the rater prefilled if given and empty vote and comment."""
     buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(HEADER)
+    minimal = csv.writer(buf, lineterminator="\n")
+    quote_all = csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL)
+    minimal.writerow(HEADER)
     for number in sorted(open_round.matches):
         ref = open_round.matches[number]
-        writer.writerow([open_round.run, open_round.generation, open_round.round, number,
-                         ref.a, ref.b, ref.video, rater.strip(), "", ""])
+        row = [open_round.run, open_round.generation, open_round.round, number,
+               ref.a, ref.b, ref.video, rater.strip(), "", ""]
+        # With an LF terminator csv leaves a lone CR unquoted, and readers take it as a line end.
+        (quote_all if any("\r" in str(c) for c in row) else minimal).writerow(row)
     return buf.getvalue()
 
 

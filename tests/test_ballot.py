@@ -1,0 +1,411 @@
+"""Ballot CSV: round trips through real files, every kind of bad row, aggregation, merging."""
+
+from __future__ import annotations
+
+import csv
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gazeiga.ballot import (HEADER, VOTE_SCORE, VOTES, MatchOutcome, MatchRef, OpenRound, Vote,
+                            aggregate, ballot_text, merge_votes, parse_votes, write_ballot)
+from gazeiga.errors import BallotError
+
+RUN = "crossing-01"
+
+
+def open_round(generation: int = 1, round_: int = 2) -> OpenRound:
+    pairs = {1: (3, 6), 2: (7, 0)}
+    matches = {m: MatchRef(generation, round_, m, a, b, f"pairs/g{generation:03d}-r{round_}-m{m}.mp4")
+               for m, (a, b) in pairs.items()}
+    return OpenRound(RUN, generation, round_, matches)
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def write_rows(path: Path, rows: list[dict[str, str]], *, header=HEADER, bom=False, crlf=False,
+               trailing: str = "") -> Path:
+    """Write rows (dicts over `header`) as a spreadsheet or editor might, plus raw `trailing` text."""
+    with open(path, "w", newline="", encoding="utf-8-sig" if bom else "utf-8") as f:
+        end = "\r\n" if crlf else "\n"
+        csv.writer(f, lineterminator=end).writerow(header)
+        for row in rows:
+            cells = [row.get(h, "") for h in header]
+            quoting = csv.QUOTE_ALL if any("\r" in c for c in cells) else csv.QUOTE_MINIMAL
+            csv.writer(f, lineterminator=end, quoting=quoting).writerow(cells)
+        f.write(trailing)
+    return path
+
+
+def good_row(m: int = 1, vote: str = "A-2", rater: str = "ann", **over) -> dict[str, str]:
+    """A valid row for match m of the open round; keyword overrides replace cells."""
+    ref = open_round().matches[m]
+    row = {"run": RUN, "generation": "1", "round": "2", "match": str(m), "a": str(ref.a),
+           "b": str(ref.b), "video": ref.video, "rater": rater, "vote": vote, "comment": ""}
+    row.update(over)
+    return row
+
+
+def filled_ballot(tmp_path: Path, votes: dict[int, str], rater: str = "ann", **write) -> Path:
+    """write_ballot, then fill the vote column the way a rater would."""
+    path = tmp_path / "votes.csv"
+    write_ballot(path, open_round(), rater=rater)
+    rows = read_rows(path)
+    for row in rows:
+        row["vote"] = votes.get(int(row["match"]), "")
+    return write_rows(path, rows, **write)
+
+
+def vote(match=1, rater="ann", v="A-2", comment="", line=0, source="", round_=2) -> Vote:
+    a, b = open_round().matches[match].a, open_round().matches[match].b
+    return Vote(RUN, 1, round_, match, a, b, rater, v, comment, line, source)
+
+
+# ---------------------------------------------------------------------------------------------
+# Ballot out and round trips
+
+
+def test_ballot_text_lists_open_matches_with_empty_votes():
+    lines = ballot_text(open_round(), rater="ann").split("\n")[:-1]
+    assert lines[0] == ",".join(HEADER)
+    assert lines[1:] == [f"{RUN},1,2,1,3,6,pairs/g001-r2-m1.mp4,ann,,",
+                         f"{RUN},1,2,2,7,0,pairs/g001-r2-m2.mp4,ann,,"]
+    assert ballot_text(open_round()).splitlines()[1] == f"{RUN},1,2,1,3,6,pairs/g001-r2-m1.mp4,,,"
+
+
+def test_write_ballot_writes_atomically(tmp_path):
+    path = tmp_path / "ballots" / "g001-r2.csv"
+    write_ballot(path, open_round(), rater="bo")
+    assert path.read_text(encoding="utf-8") == ballot_text(open_round(), rater="bo")
+    assert [p.name for p in path.parent.iterdir()] == ["g001-r2.csv"]
+
+
+def test_round_trip(tmp_path):
+    path = filled_ballot(tmp_path, {1: "A-1", 2: "B-2"})
+    got = parse_votes(path, open_round())
+    assert got == [vote(1, v="A-1"), vote(2, v="B-2")]
+    assert [(v.line, v.source) for v in got] == [(2, str(path)), (3, str(path))]
+
+
+def test_unvoted_rows_are_skipped(tmp_path):
+    assert parse_votes(filled_ballot(tmp_path, {2: "B-1"}), open_round()) == [vote(2, v="B-1")]
+    assert parse_votes(filled_ballot(tmp_path, {}), open_round()) == []
+
+
+@pytest.mark.parametrize("bom", [False, True])
+@pytest.mark.parametrize("crlf", [False, True])
+def test_bom_and_crlf_accepted(tmp_path, bom, crlf):
+    path = filled_ballot(tmp_path, {1: "A-1", 2: "B-2"}, bom=bom, crlf=crlf)
+    assert path.read_bytes().startswith(b"\xef\xbb\xbf") == bom
+    assert (b"\r\n" in path.read_bytes()) == crlf
+    assert parse_votes(path, open_round()) == [vote(1, v="A-1"), vote(2, v="B-2")]
+
+
+@pytest.mark.parametrize("written, canonical",
+                         [("a-1", "A-1"), (" A-2 ", "A-2"), ("\tb-2", "B-2"), ("b-1  ", "B-1")])
+def test_vote_case_and_spaces_ignored(tmp_path, written, canonical):
+    path = filled_ballot(tmp_path, {1: written})
+    assert [v.vote for v in parse_votes(path, open_round())] == [canonical]
+
+
+def test_cell_whitespace_trailing_empty_rows_and_columns_tolerated(tmp_path):
+    row = {k: f"  {v} " for k, v in good_row(comment="nice").items()}
+    path = write_rows(tmp_path / "v.csv", [row], trailing=",,,,,,,,,\n\n,,,,,,,,,,,\r\n   ,\n")
+    assert parse_votes(path, open_round()) == [vote(comment="nice")]
+    # a spreadsheet that saved two extra empty columns everywhere
+    text = "".join(line + ",,\n" for line in path.read_text().splitlines())
+    (tmp_path / "w.csv").write_text(text)
+    assert parse_votes(tmp_path / "w.csv", open_round()) == [vote(comment="nice")]
+
+
+def test_comment_with_commas_quotes_and_newline_keeps_line_numbers(tmp_path):
+    rows = [good_row(1, comment='eyes lag, "too slow"\nsecond line'), good_row(2, vote="b-1")]
+    got = parse_votes(write_rows(tmp_path / "v.csv", rows), open_round())
+    assert got[0].comment == 'eyes lag, "too slow"\nsecond line'
+    assert [v.line for v in got] == [2, 4]  # the comment spans physical lines 2-3
+
+
+def test_default_rater_fills_empty_rater_cells_only(tmp_path):
+    path = write_rows(tmp_path / "v.csv", [good_row(1, rater=""), good_row(2, rater="cy")])
+    got = parse_votes(path, open_round(), default_rater="dee")
+    assert [v.rater for v in got] == ["dee", "cy"]
+
+
+def test_identical_duplicates_collapse(tmp_path):
+    path = write_rows(tmp_path / "v.csv", [good_row(1), good_row(2), good_row(1, vote=" a-2")])
+    assert parse_votes(path, open_round()) == [vote(1), vote(2)]
+
+
+# ---------------------------------------------------------------------------------------------
+# Bad rows: one line `file:line: reason; fix`, nothing returned
+
+BAD_ROWS = {
+    "bad vote": ([good_row(vote="A3")], 2,
+                 "vote 'A3' is not one of A-1, A-2, B-2, B-1 (leave it empty to skip the match)"),
+    "wrong run": ([good_row(run="other-run")], 2,
+                  "ballot is for run 'other-run', this run is 'crossing-01'; "),
+    "empty run": ([good_row(run="")], 2, "the run cell is empty"),
+    "closed round": ([good_row(round="1")], 2,
+                     "generation 1 round 1 is closed; the open round is generation 1 round 2: "
+                     "get a fresh ballot with `gazeiga ballot RUN`"),
+    "closed generation": ([good_row(generation="0", round="3")], 2,
+                          "generation 0 round 3 is closed; the open round is generation 1 round 2"),
+    "not yet open": ([good_row(generation="2", round="1")], 2,
+                     "generation 2 round 1 is not open yet; the open round is generation 1 round 2"),
+    "unknown match": ([good_row(), good_row(match="9")], 3,
+                      "generation 1 round 2 has no open match 9 (open: 1, 2); "),
+    "swapped a/b": ([good_row(a="6", b="3")], 2,
+                    "match 1 has a=3 (left) and b=6 (right), this row has them swapped; "),
+    "wrong a/b": ([good_row(a="3", b="7")], 2, "match 1 is a=3 b=6, this row says a=3 b=7; "),
+    "missing rater": ([good_row(rater=" ")], 2, "no rater; write your name in the rater column"),
+    "non-integer match": ([good_row(match="one")], 2, "match 'one' is not a whole number; "),
+    "non-integer a": ([good_row(a="3.0")], 2, "a '3.0' is not a whole number; "),
+    "empty generation": ([good_row(generation="")], 2, "generation '' is not a whole number; "),
+    "conflicting duplicate": ([good_row(1), good_row(2), good_row(1, vote="B-1")], 4,
+                              "rater 'ann' voted A-2 on match 1 at line 2 and B-1 here; "
+                              "keep one of the two rows"),
+}
+
+
+@pytest.mark.parametrize("rows, line, message", BAD_ROWS.values(), ids=BAD_ROWS.keys())
+def test_bad_row_message(tmp_path, rows, line, message):
+    path = write_rows(tmp_path / "votes.csv", rows)
+    with pytest.raises(BallotError) as e:
+        parse_votes(path, open_round())
+    text = str(e.value)
+    assert text.startswith(f"{path}:{line}: {message}")
+    assert "\n" not in text and "more bad row" not in text
+
+
+def test_row_with_missing_cells(tmp_path):
+    path = write_rows(tmp_path / "votes.csv", [good_row()])
+    with open(path, "a") as f:
+        f.write(f"{RUN},1,2,2,7,0,ann,B-2\n")
+    with pytest.raises(BallotError, match=r":3: row has 8 cells, the header has 10; "):
+        parse_votes(path, open_round())
+
+
+BAD_HEADERS = {
+    "missing": ([h for h in HEADER if h != "rater"], "header has missing column 'rater'; "),
+    "unexpected": (["voter" if h == "rater" else h for h in HEADER],
+                   "header has unexpected column 'voter' and missing column 'rater'; "),
+    "extra": ([*HEADER[:9], "score", "comment"], "header has unexpected column 'score'; "),
+    "repeated": ([*HEADER, "vote"], "header has repeated column 'vote'; "),
+    "order": ([*HEADER[1:], HEADER[0]], "header has columns in a different order; "),
+    "semicolons": ([";".join(HEADER)], "cells are separated by ';', not commas; "),
+}
+
+
+@pytest.mark.parametrize("header, message", BAD_HEADERS.values(), ids=BAD_HEADERS.keys())
+def test_bad_header_message(tmp_path, header, message):
+    path = write_rows(tmp_path / "votes.csv", [], header=header)
+    with pytest.raises(BallotError) as e:
+        parse_votes(path, open_round())
+    assert str(e.value).startswith(f"{path}:1: {message}")
+    assert str(e.value).endswith("the header must be exactly " + ",".join(HEADER)
+                                 + " (get a fresh ballot with `gazeiga ballot RUN`)")
+
+
+def test_empty_file(tmp_path):
+    (tmp_path / "votes.csv").write_bytes(b"\xef\xbb\xbf")
+    with pytest.raises(BallotError, match=r"votes\.csv:1: the file is empty; the header must be"):
+        parse_votes(tmp_path / "votes.csv", open_round())
+
+
+def test_one_bad_row_among_good_rejects_the_whole_file(tmp_path):
+    path = write_rows(tmp_path / "votes.csv",
+                      [good_row(1), good_row(2, vote="B-3"), good_row(2, rater="bo")])
+    before = path.read_bytes()
+    recorded = [vote(1, rater="cy")]
+    snapshot = list(recorded)
+    with pytest.raises(BallotError) as e:
+        recorded.extend(parse_votes(path, open_round()))
+    assert str(e.value).startswith(f"{path}:3: vote 'B-3' is not one of")
+    assert str(e.value).endswith("(leave it empty to skip the match)")
+    assert recorded == snapshot and path.read_bytes() == before
+
+
+def test_several_bad_rows_report_the_first_and_count_the_rest(tmp_path):
+    rows = [good_row(1, rater=""), good_row(2), good_row(2, match="x"), good_row(1, run="z")]
+    path = write_rows(tmp_path / "votes.csv", rows)
+    with pytest.raises(BallotError) as e:
+        parse_votes(path, open_round())
+    assert str(e.value).startswith(f"{path}:2: no rater; ")
+    assert str(e.value).endswith(" (and 2 more bad rows)")
+    path = write_rows(tmp_path / "votes.csv", rows[:3])
+    with pytest.raises(BallotError, match=r"\(and 1 more bad row\)$"):
+        parse_votes(path, open_round())
+
+
+def test_unreadable_and_non_utf8_files(tmp_path):
+    with pytest.raises(BallotError, match=r"nope\.csv: cannot read the file"):
+        parse_votes(tmp_path / "nope.csv", open_round())
+    path = write_rows(tmp_path / "votes.csv", [good_row(), good_row(2, comment="x")])
+    path.write_bytes(path.read_bytes().replace(b",x\n", b",caf\xe9\n"))
+    with pytest.raises(BallotError, match=r"votes\.csv:3: the file is not UTF-8 text; "):
+        parse_votes(path, open_round())
+
+
+def test_broken_quotes(tmp_path):
+    path = write_rows(tmp_path / "votes.csv", [good_row()])
+    with open(path, "a") as f:
+        f.write(f'{RUN},1,2,2,7,0,v.mp4,ann,B-2,"unterminated\n')
+    with pytest.raises(BallotError, match=r"votes\.csv:3: not valid CSV"):
+        parse_votes(path, open_round())
+
+
+printable = st.text(st.characters(blacklist_categories=("Cs", "Cc"), blacklist_characters="\ufeff")
+                    | st.sampled_from([",", '"', "\n", "\r", " "]), max_size=20)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rater=printable.filter(str.strip), comment=printable, v=st.sampled_from(VOTES))
+def test_round_trip_any_rater_and_comment(rater, comment, v):
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "votes.csv"
+        write_ballot(path, open_round(), rater=rater)
+        rows = read_rows(path)
+        rows[1].update(vote=v.lower(), comment=comment)
+        write_rows(path, rows)
+        got = parse_votes(path, open_round())
+    assert [(g.match, g.rater, g.vote, g.comment) for g in got] == [
+        (2, rater.strip(), v, comment.strip())]
+
+
+# ---------------------------------------------------------------------------------------------
+# Aggregation
+
+
+def outcome(votes: list[str], seed: int = 0) -> MatchOutcome:
+    ballots = [vote(1, rater=f"r{i}", v=v) for i, v in enumerate(votes)]
+    return aggregate(ballots, np.random.default_rng(seed))
+
+
+def test_aggregate_unanimous():
+    assert outcome(["A-1"] * 3) == MatchOutcome(3, 6, True, 2.0, 3, False)
+    assert outcome(["B-2"] * 2) == MatchOutcome(6, 3, False, -1.0, 2, False)
+
+
+def test_aggregate_mixed():
+    assert outcome(["A-1", "A-2", "B-1"]) == MatchOutcome(3, 6, False, 1 / 3, 3, False)
+    assert outcome(["B-1", "B-1", "A-2"]) == MatchOutcome(6, 3, False, -1.0, 3, False)
+
+
+@pytest.mark.parametrize("votes, clearly", [
+    (["A-1", "A-2"], True), (["B-1", "B-2"], True), (["A-1", "A-1", "A-2", "A-2"], True),
+    (["A-1", "A-2", "A-2"], False), (["B-1", "B-2", "B-2"], False), (["A-1"], True), (["A-2"], False)])
+def test_clearly_threshold_is_inclusive_at_1_5(votes, clearly):
+    assert outcome(votes).clearly is clearly
+
+
+def test_tie_is_broken_by_one_draw_of_the_given_rng():
+    first = outcome(["A-2", "B-2"], seed=7)
+    assert first.tie_broken and not first.clearly and first.mean == 0.0 and first.n_votes == 2
+    assert {first.winner, first.loser} == {3, 6}
+    assert all(outcome(["A-1", "B-1"], seed=7) == first for _ in range(3))
+    rng, ref = np.random.default_rng(11), np.random.default_rng(11)
+    aggregate([vote(1, "x", "A-2"), vote(1, "y", "B-2")], rng)
+    ref.integers(0, 2)
+    assert rng.random() == ref.random()  # exactly one draw consumed
+    rng, ref = np.random.default_rng(11), np.random.default_rng(11)
+    aggregate([vote(1, "x", "A-2")], rng)
+    assert rng.random() == ref.random()  # no draw without a tie
+
+
+def test_tie_break_favours_neither_side():
+    wins_a = sum(outcome(["A-1", "B-1"], seed=s).winner == 3 for s in range(400))
+    assert 150 < wins_a < 250
+
+
+def test_aggregate_rejects_mixed_matches_and_double_votes():
+    with pytest.raises(BallotError, match="aggregate one match at a time"):
+        aggregate([vote(1, "x"), vote(2, "y")], np.random.default_rng(0))
+    swapped = Vote(RUN, 1, 2, 1, 6, 3, "y", "A-1")
+    with pytest.raises(BallotError, match="aggregate one match at a time"):
+        aggregate([vote(1, "x"), swapped], np.random.default_rng(0))
+    with pytest.raises(BallotError, match="has two votes on match 1"):
+        aggregate([vote(1, "x"), vote(1, "x", "B-1")], np.random.default_rng(0))
+    with pytest.raises(BallotError, match="no votes"):
+        aggregate([], np.random.default_rng(0))
+
+
+@settings(max_examples=200, deadline=None)
+@given(votes=st.lists(st.sampled_from(VOTES), min_size=1, max_size=12),
+       seed=st.integers(0, 2**32 - 1))
+def test_winner_is_a_iff_mean_positive_or_tie_broken_for_a(votes, seed):
+    got = outcome(votes, seed)
+    mean = sum(VOTE_SCORE[v] for v in votes) / len(votes)
+    tie_for_a = np.random.default_rng(seed).integers(0, 2) == 0
+    assert (got.winner == 3) == (mean > 0 or (mean == 0 and tie_for_a))
+    assert {got.winner, got.loser} == {3, 6}
+    assert got.mean == pytest.approx(mean) and got.n_votes == len(votes)
+    assert got.tie_broken == (mean == 0)
+    assert got.clearly == (abs(mean) >= 1.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# Merging
+
+
+def test_merge_is_idempotent(tmp_path):
+    path = filled_ballot(tmp_path, {1: "A-1", 2: "B-2"})
+    first = parse_votes(path, open_round())
+    merged, added, unchanged = merge_votes([], first)
+    assert (merged, added, unchanged) == (first, 2, 0)
+    again = merge_votes(merged, parse_votes(path, open_round()))
+    assert again == (merged, 0, 2)
+
+
+def test_merge_adds_new_votes_at_the_end():
+    existing = [vote(1, "ann"), vote(2, "ann")]
+    new = [vote(1, "bo", "B-1"), vote(1, "ann"), vote(2, "bo", "A-1")]
+    merged, added, unchanged = merge_votes(existing, new)
+    assert (added, unchanged) == (2, 1)
+    assert merged == existing + [new[0], new[2]]
+    assert merged[len(merged) - added:] == [new[0], new[2]]
+
+
+def test_merge_conflict_names_line_rater_match_and_replace():
+    existing = [vote(1, "ann", "A-2")]
+    new = [vote(2, "ann", "B-2"), vote(1, "ann", "B-1", line=5, source="later.csv")]
+    snapshot = (list(existing), list(new))
+    with pytest.raises(BallotError) as e:
+        merge_votes(existing, new)
+    text = str(e.value)
+    assert text.startswith("later.csv:5: rater 'ann' already voted A-2 on generation 1 round 2 "
+                           "match 1, this row says B-1; ")
+    assert "--replace" in text and "\n" not in text
+    assert (existing, new) == snapshot
+
+
+def test_merge_replace_supersedes():
+    existing = [vote(1, "ann", "A-2"), vote(2, "ann", "B-2")]
+    new = [vote(1, "ann", "B-1", comment="changed my mind")]
+    merged, added, unchanged = merge_votes(existing, new, replace=True)
+    assert (merged, added, unchanged) == ([existing[1], new[0]], 1, 0)
+    assert existing == [vote(1, "ann", "A-2"), vote(2, "ann", "B-2")]
+
+
+def test_merge_same_vote_with_other_comment_is_unchanged():
+    existing = [vote(1, "ann", "A-2", comment="first")]
+    assert merge_votes(existing, [vote(1, "ann", "a-2".upper(), comment="second")]) == (existing, 0, 1)
+
+
+def test_merge_keys_include_round():
+    existing = [vote(1, "ann", "A-2", round_=1)]
+    merged, added, _ = merge_votes(existing, [vote(1, "ann", "B-1", round_=2)])
+    assert added == 1 and len(merged) == 2
+
+
+def test_ballot_text_quotes_a_lone_carriage_return(tmp_path):
+    text = ballot_text(open_round(), rater="a\rb")
+    assert '"a\rb"' in text and text.count("\n") == 3
+    path = filled_ballot(tmp_path, {1: "A-1"}, rater="a\rb")
+    assert [v.rater for v in parse_votes(path, open_round())] == ["a\rb"]
