@@ -1,0 +1,343 @@
+"""gazeiga.video: real MP4 files in tmp_path, real encode and decode, small sizes."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+from PIL import Image
+
+from gazeiga.errors import VideoError
+from gazeiga.video import (
+    BAR_PX, VideoInfo, compose_pair, contact_sheet, header_height, iter_frames, pair_header, probe,
+    read_frames, sample_frames, verify_clip, write_clip,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+FPS = 10
+
+
+def synth(n: int, w: int, h: int, phase: int = 0) -> np.ndarray:
+    """(n, h, w, 3) uint8: smooth gradients, a slowly changing blue, a moving red square."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    out = np.empty((n, h, w, 3), np.uint8)
+    for i in range(n):
+        out[i] = np.stack([xx * 200 // w + 20, yy * 200 // h + 20,
+                           np.full_like(xx, (60 + 10 * i + phase) % 200)], -1)
+        s = max(4, h // 6)
+        x = (3 * i + phase) % (w - s)
+        out[i, h // 3:h // 3 + s, x:x + s] = (230, 60, 40)
+    return out
+
+
+def mad(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a.astype(np.int16) - b.astype(np.int16)).mean())
+
+
+def files_in(folder: Path) -> list[Path]:
+    return sorted(folder.iterdir())  # includes dot files (the .partial- temp names)
+
+
+@pytest.fixture()
+def clip(tmp_path) -> tuple[Path, np.ndarray]:
+    frames = synth(12, 96, 72)
+    return write_clip(tmp_path / "clip.mp4", frames, FPS), frames
+
+
+# ---------------------------------------------------------------------------------- write and read
+
+@pytest.mark.parametrize("w,h", [(96, 72), (480, 360), (66, 34)])
+def test_round_trip_keeps_size_count_and_pixels(tmp_path, caplog, w, h):
+    frames = synth(8, w, h)
+    caplog.set_level(logging.DEBUG)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # imageio-ffmpeg's reader never closes ffmpeg's pipes when ffmpeg exits first (end of
+        # stream), so every full decode ends in a ResourceWarning from its generator; not ours.
+        warnings.filterwarnings("ignore", category=ResourceWarning)
+        out = write_clip(tmp_path / "c.mp4", iter(frames), FPS, size=(w, h), expected_frames=8)
+        got = read_frames(out)
+    assert out == tmp_path / "c.mp4" and files_in(tmp_path) == [out]
+    assert got.shape == (8, h, w, 3) and got.dtype == np.uint8
+    assert mad(got, frames) < 4
+    assert np.median(np.abs(got.astype(int) - frames)) <= 2
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
+
+
+def test_resize_warning_is_logged_not_warned_by_imageio(tmp_path, caplog):
+    """Canary for the test above: imageio reports a resize through `logging`, not `warnings`."""
+    caplog.set_level(logging.WARNING)
+    with imageio.get_writer(tmp_path / "r.mp4", format="FFMPEG", fps=FPS, ffmpeg_log_level="error") as w:
+        w.append_data(synth(1, 96, 72)[0])
+    assert "resizing from (96, 72) to (96, 80)" in caplog.text
+
+
+def test_probe_counts_frames_and_iter_frames_streams(clip):
+    path, frames = clip
+    assert probe(path) == VideoInfo(n_frames=12, width=96, height=72, fps=10.0)
+    assert probe(path).duration_s == pytest.approx(1.2)
+    streamed = list(iter_frames(path))
+    assert len(streamed) == 12 and all(f.shape == (72, 96, 3) for f in streamed)
+    assert np.array_equal(np.stack(streamed), read_frames(path))
+
+
+def test_verify_clip_checks_count_and_size(clip):
+    path, _ = clip
+    assert verify_clip(path, 12, 96, 72).n_frames == 12
+    for n, w, h in [(11, 96, 72), (13, 96, 72), (12, 94, 72), (12, 96, 70)]:
+        with pytest.raises(VideoError, match="clip.mp4: decodes to 12 frames of 96x72"):
+            verify_clip(path, n, w, h)
+
+
+def test_missing_and_garbage_files_are_video_errors(tmp_path):
+    with pytest.raises(VideoError, match="no such video file"):
+        verify_clip(tmp_path / "nope.mp4", 1, 96, 72)
+    junk = tmp_path / "junk.mp4"
+    junk.write_bytes(b"not a video at all" * 100)
+    with pytest.raises(VideoError, match="junk.mp4: cannot be decoded"):
+        probe(junk)
+
+
+def test_truncated_file_fails_verification(clip):
+    path, _ = clip
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(VideoError, match="clip.mp4"):
+        verify_clip(path, 12, 96, 72)
+
+
+# ------------------------------------------------------------------------------ rejected writes
+
+def test_odd_size_rejected_before_encoding(tmp_path):
+    with pytest.raises(VideoError, match=r"95x72 has an odd side.*e\.g\. 96x72"):
+        write_clip(tmp_path / "odd.mp4", synth(3, 95, 72), FPS)
+    with pytest.raises(VideoError, match="odd side"):
+        write_clip(tmp_path / "odd.mp4", iter(()), FPS, size=(96, 71))
+    assert files_in(tmp_path) == []
+
+
+def test_expected_frames_mismatch_leaves_nothing(tmp_path):
+    for n in (4, 6):
+        with pytest.raises(VideoError, match=f"got {n} frames, expected 5"):
+            write_clip(tmp_path / "c.mp4", synth(n, 64, 48), FPS, expected_frames=5)
+    assert files_in(tmp_path) == []
+
+
+@pytest.mark.parametrize("bad, match", [
+    (np.zeros((48, 62, 3), np.uint8), "frame 2 is 62x48, the clip is 64x48"),
+    (np.zeros((48, 64, 3), np.float32), "frame 2 is float32"),
+    (np.zeros((48, 64), np.uint8), r"frame 2 is uint8 \(48, 64\)"),
+])
+def test_inconsistent_frames_leave_nothing(tmp_path, bad, match):
+    frames = [*synth(2, 64, 48), bad, *synth(2, 64, 48)]
+    with pytest.raises(VideoError, match=match):
+        write_clip(tmp_path / "c.mp4", frames, FPS)
+    assert files_in(tmp_path) == []
+
+
+def test_size_argument_is_checked(tmp_path):
+    with pytest.raises(VideoError, match="frame 0 is 64x48, the clip is 96x72"):
+        write_clip(tmp_path / "c.mp4", synth(2, 64, 48), FPS, size=(96, 72))
+    assert files_in(tmp_path) == []
+
+
+def test_generator_raising_midway_leaves_nothing(tmp_path):
+    def frames():
+        yield from synth(20, 64, 48)
+        raise RuntimeError("renderer crashed")
+
+    with pytest.raises(RuntimeError, match="renderer crashed"):
+        write_clip(tmp_path / "c.mp4", frames(), FPS)
+    assert files_in(tmp_path) == []
+
+
+def test_no_frames_and_bad_settings_are_errors(tmp_path):
+    with pytest.raises(VideoError, match="no frames"):
+        write_clip(tmp_path / "c.mp4", [], FPS)
+    with pytest.raises(VideoError, match="unknown x264 preset 'quick'"):
+        write_clip(tmp_path / "c.mp4", synth(2, 64, 48), FPS, preset="quick")
+    with pytest.raises(VideoError, match="crf must be in 0..51"):
+        write_clip(tmp_path / "c.mp4", synth(2, 64, 48), FPS, crf=60)
+    with pytest.raises(VideoError, match="fps must be > 0"):
+        write_clip(tmp_path / "c.mp4", synth(2, 64, 48), 0)
+    assert files_in(tmp_path) == []
+
+
+# ---------------------------------------------------------------------------------- killed encoder
+
+CHILD = """
+import sys
+import numpy as np
+from gazeiga.video import write_clip
+
+pool = np.random.default_rng(0).integers(0, 256, (16, 72, 96, 3), dtype=np.uint8)
+
+def frames(n):
+    for i in range(n):
+        if i == 40:
+            print("writing", flush=True)
+        yield pool[i % 16]
+
+write_clip(sys.argv[1], frames(int(sys.argv[2])), 10, expected_frames=int(sys.argv[2]))
+"""
+LONG = 200_000
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _running(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in "ZX"
+    except OSError:
+        return False
+
+
+def _wait_for(predicate, timeout_s: float) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return predicate()
+
+
+@pytest.mark.parametrize("scope", ["encoder too", "python only"])
+def test_killed_encoder_leaves_no_final_file(tmp_path, scope):
+    """SIGKILL mid-write. imageio-ffmpeg starts ffmpeg in its own process group (setpgrp), so
+    killing Python (or its group) orphans ffmpeg, which then finishes the temp file as a playable
+    but short MP4: only its .partial- name and verify_clip's frame count reject it."""
+    final = tmp_path / "long.mp4"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(final), str(LONG)], env=env,
+                            stdout=subprocess.PIPE, text=True)
+    encoders: list[int] = []
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        assert _wait_for(lambda: any(p.stat().st_size > 0 for p in files_in(tmp_path)), 20)
+        encoders = _children(proc.pid)
+        assert encoders, "ffmpeg subprocess not found"
+        os.kill(proc.pid, signal.SIGKILL)
+        if scope == "encoder too":
+            for pid in encoders:
+                os.kill(pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        assert _wait_for(lambda: not any(_running(p) for p in encoders), 30)
+    finally:
+        for pid in [proc.pid, *encoders]:
+            if _running(pid):
+                os.kill(pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        proc.stdout.close()
+    assert not final.exists()
+    leftovers = files_in(tmp_path)
+    assert len(leftovers) == 1 and ".partial-" in leftovers[0].name
+    with pytest.raises(VideoError):
+        verify_clip(leftovers[0], LONG, 96, 72)
+
+
+# ------------------------------------------------------------------------------------------ pairs
+
+@pytest.fixture()
+def two_clips(tmp_path) -> tuple[Path, Path]:
+    a = write_clip(tmp_path / "a.mp4", synth(10, 96, 72), FPS)
+    b = write_clip(tmp_path / "b.mp4", 255 - synth(10, 96, 72, phase=37), FPS)
+    return a, b
+
+
+def test_compose_pair_layout_and_content(tmp_path, two_clips):
+    a, b = two_clips
+    out = compose_pair(a, b, tmp_path / "pairs" / "g001-r1-m2.mp4", match_id="g001-r1-m2", fps=FPS)
+    hh = header_height(72)
+    assert hh % 2 == 0 and hh > BAR_PX
+    assert probe(out) == VideoInfo(n_frames=10, width=192, height=72 + hh, fps=10.0)
+    pair, fa, fb = read_frames(out), read_frames(a), read_frames(b)
+    assert mad(pair[:, hh:, :96], fa) < 3
+    assert mad(pair[:, hh:, 96:], fb) < 3
+    header = pair[:, : hh - BAR_PX].astype(int)
+    assert header.std() > 10  # labels drawn
+    assert mad(header[:, :, 28:68], header[:, :, 124:164]) > 2  # "A" (x=48) differs from "B" (x=144)
+    assert files_in(tmp_path / "pairs") == [out]
+
+
+def test_compose_pair_timeline_bar_grows(tmp_path, two_clips):
+    a, b = two_clips
+    pair = read_frames(compose_pair(a, b, tmp_path / "p.mp4", match_id="m", fps=FPS))
+    bar = pair[:, header_height(72) - BAR_PX + 1: header_height(72) - 1].astype(int)
+    orange = (bar[..., 0] > 180) & (bar[..., 2] < 100)  # (N, rows, 2W)
+    filled = orange.all(axis=1).mean(axis=1)  # fraction of the width per frame
+    assert filled[0] < 0.25 and filled[-1] > 0.95
+    assert np.all(np.diff(filled) > -0.02)
+
+
+def test_pair_header_draws_labels_and_empty_bar():
+    head = pair_header(192, 40, "g001-r1-m2")
+    assert head.shape == (40, 192, 3) and head.dtype == np.uint8
+    assert not np.array_equal(head[:36, :64], head[:36, -64:])
+    assert (head[-BAR_PX:] == head[-1, 0]).all()
+    assert all(header_height(h) % 2 == 0 for h in range(2, 1200, 2))
+
+
+def test_compose_pair_rejects_mismatched_clips(tmp_path, two_clips):
+    a, _ = two_clips
+    shorter = write_clip(tmp_path / "short.mp4", synth(9, 96, 72), FPS)
+    smaller = write_clip(tmp_path / "small.mp4", synth(10, 64, 48), FPS)
+    for other, match in [(shorter, "short.mp4: 9 frames"), (smaller, "small.mp4: 10 frames of 64x48")]:
+        with pytest.raises(VideoError, match=match):
+            compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS)
+    with pytest.raises(VideoError, match="no such video file"):
+        compose_pair(a, tmp_path / "missing.mp4", tmp_path / "p.mp4", match_id="m", fps=FPS)
+    assert not (tmp_path / "p.mp4").exists()
+    assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]
+
+
+# ----------------------------------------------------------------------------------- sheets
+
+def test_contact_sheet_grid_size_and_tiles(tmp_path):
+    frames = synth(5, 64, 48)
+    out = contact_sheet(frames, tmp_path / "sheet.png", columns=3)
+    img = np.asarray(Image.open(out))
+    assert img.shape == (2 * 48 + 2, 3 * 64 + 2 * 2, 3)
+    assert np.array_equal(img[:48, :64], frames[0])
+    assert np.array_equal(img[50:, 66:130], frames[4])
+    assert files_in(tmp_path) == [out]
+
+
+def test_contact_sheet_labels(tmp_path):
+    frames = synth(2, 64, 48)
+    plain = np.asarray(Image.open(contact_sheet(frames, tmp_path / "a.png")))
+    labelled = np.asarray(Image.open(contact_sheet(frames, tmp_path / "b.png", labels=["t=0", "t=1"])))
+    assert plain.shape == labelled.shape == (48, 130, 3)
+    assert not np.array_equal(plain[:16, :40], labelled[:16, :40])
+    with pytest.raises(VideoError, match="1 labels for 2 frames"):
+        contact_sheet(frames, tmp_path / "c.png", labels=["x"])
+    with pytest.raises(VideoError, match="no frames"):
+        contact_sheet([], tmp_path / "c.png")
+    assert not (tmp_path / "c.png").exists()
+
+
+def test_sample_frames_picks_evenly_spaced_frames(clip):
+    path, _ = clip
+    idx, frames = sample_frames(path, 4)
+    assert idx.tolist() == [0, 4, 7, 11]
+    assert np.array_equal(frames, read_frames(path)[idx])
+    idx_all, all_frames = sample_frames(path, 50)
+    assert idx_all.tolist() == list(range(12)) and all_frames.shape == (12, 72, 96, 3)
