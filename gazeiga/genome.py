@@ -96,7 +96,9 @@ class GenomeSpace:
     def decode(self, target: int, u: np.ndarray) -> Genome:
         """Unit vector (16,) of a repaired individual -> physical Genome."""
         lo, span = self._scales(target)
-        v = [float(x) for x in lo + np.asarray(u, float) * span]
+        v = np.clip(lo + np.asarray(u, float) * span, lo, lo + span)  # no 1-ulp escapes past a bound
+        v[MAX] = np.maximum(v[MAX], MIN_MAX_DEG)
+        v = [float(x) for x in v]
         return Genome(self.target_names[target], tuple(v[OFFSET]), *v[TIMES],
                       tuple(v[BLEND]), tuple(v[THRESHOLD]), tuple(v[MAX]))
 

@@ -103,6 +103,16 @@ def _gait(path: Path, times: np.ndarray, stride_m: float):
     return phase, amplitude
 
 
+def _thigh_swing(phase: np.ndarray, leg_m: float, stride_m: float) -> np.ndarray:
+    """Thigh angle (rad, + = forward) over the cycle. In stance (first half) the foot moves back
+    linearly at exactly the body's speed, so a planted foot does not slide; in swing it returns with a
+    cosine ease. The foot's forward reach is a quarter stride."""
+    p = np.mod(phase, 2.0 * np.pi)
+    reach = stride_m / 4.0
+    x = np.where(p < np.pi, reach * (1.0 - 2.0 * p / np.pi), -reach * np.cos(p - np.pi))
+    return np.arcsin(np.clip(x / leg_m, -1.0, 1.0))
+
+
 def procedural_walk(skeleton: Skeleton, path: Path, times, *, height_m: float = REFERENCE_HEIGHT_M,
                     idle_seed: float = 0.0) -> Motion:
     """A simple walk that follows `path`: leg swing with knee flex, opposite arm swing, pelvis bob and
@@ -114,38 +124,43 @@ def procedural_walk(skeleton: Skeleton, path: Path, times, *, height_m: float = 
     times = np.asarray(times, dtype=float)
     scale = height_m / REFERENCE_HEIGHT_M
     phase, amp = _gait(path, times, stride_m=1.45 * scale)
-    s, c = np.sin(phase), np.cos(phase)
     angles = {name: np.zeros((len(times), 3)) for name in skeleton.names}  # rx, ry, rz in rad
 
     def set_x(name, value):
         angles[name][:, 0] = value
 
-    # Legs: forward swing of the thigh is a negative rotation about +x (the foot goes to +z).
-    set_x("hip_l", -0.42 * amp * s)
-    set_x("hip_r", 0.42 * amp * s)
-    set_x("knee_l", amp * (0.12 + 0.55 * np.clip(c, 0.0, None)))
-    set_x("knee_r", amp * (0.12 + 0.55 * np.clip(-c, 0.0, None)))
-    set_x("ankle_l", -0.15 * amp * s)
-    set_x("ankle_r", 0.15 * amp * s)
-    # Arms swing opposite to the legs; elbows stay a little bent.
-    set_x("shoulder_l", 0.30 * amp * s)
-    set_x("shoulder_r", -0.30 * amp * s)
-    set_x("elbow_l", -0.20 - 0.15 * amp * np.clip(s, 0.0, None))
-    set_x("elbow_r", -0.20 - 0.15 * amp * np.clip(-s, 0.0, None))
+    # Legs. A forward swing is a negative rotation about +x (the foot goes to +z). Each leg's cycle:
+    # stance on [0, pi), swing on [pi, 2 pi); the right leg runs half a cycle behind the left.
+    leg = -skeleton.offsets[skeleton.indices("knee_l", "ankle_l", "toe_l"), 1].sum()
+    stride = 1.45 * scale
+    for side, leg_phase in (("l", phase), ("r", phase + np.pi)):
+        p = np.mod(leg_phase, 2.0 * np.pi)
+        swing = np.clip(-np.sin(p), 0.0, None)          # 0 in stance, peaks mid-swing
+        thigh = amp * _thigh_swing(p, leg, stride)
+        set_x(f"hip_{side}", -thigh - 0.35 * amp * swing)  # lift the knee while the shin folds back
+        set_x(f"knee_{side}", amp * (0.06 + 0.9 * swing))
+        # Keep the foot level with the ground (undo thigh + knee), toes up a little in swing.
+        set_x(f"ankle_{side}", -angles[f"hip_{side}"][:, 0] - angles[f"knee_{side}"][:, 0] - 0.25 * amp * swing)
+        # The arm on this side swings with the OTHER leg; the elbow bends more when it is forward.
+        other = amp * _thigh_swing(np.mod(leg_phase + np.pi, 2.0 * np.pi), leg, stride)
+        set_x(f"shoulder_{side}", -0.8 * other)
+        set_x(f"elbow_{side}", -0.2 - 0.4 * np.clip(other, 0.0, None))
     angles["shoulder_l"][:, 2] = 0.06
     angles["shoulder_r"][:, 2] = -0.06
-    # Pelvis twist and chest counter-twist; a slight forward lean while walking; breathing at rest.
+    # Pelvis twists toward the leading leg, the chest counter-twists; slight lean; breathing at rest.
+    lead = angles["hip_r"][:, 0] - angles["hip_l"][:, 0]
     breath = np.sin(2.0 * np.pi * (times / 4.2) + idle_seed)
-    angles["pelvis"][:, 1] = 0.07 * amp * s
-    angles["chest"][:, 1] = -0.09 * amp * s
+    angles["pelvis"][:, 1] = 0.12 * lead
+    angles["chest"][:, 1] = -0.18 * lead
     set_x("spine", 0.05 * amp + 0.006 * breath)
     set_x("chest", 0.004 * breath)
 
     local = np.stack([geometry.rot_z(angles[n][:, 2]) @ geometry.rot_y(angles[n][:, 1])
                       @ geometry.rot_x(angles[n][:, 0]) for n in skeleton.names], axis=1)
-    bob = (0.022 * amp * np.cos(2.0 * phase) - 0.012 * amp) * scale
+    # The pelvis rides on the stance leg: lowest when the legs are spread, highest over the foot.
+    stance = np.where(np.mod(phase, 2.0 * np.pi) < np.pi, angles["hip_l"][:, 0], angles["hip_r"][:, 0])
     root = path.transforms(times)
-    root[:, 1, 3] += bob
+    root[:, 1, 3] += leg * (np.cos(stance) - 1.0)
     return Motion(skeleton, times, root, local)
 
 

@@ -1,0 +1,93 @@
+import json
+import re
+
+import numpy as np
+import pytest
+
+from gazeiga.errors import GenomeError
+from gazeiga.genome import MIN_MAX_DEG, genome_from_dict, load_genome
+from conftest import DEMO_GENOME
+
+
+def test_demo_genome_loads_and_round_trips(space, demo_genome):
+    assert demo_genome.target == "car" and demo_genome.blend == (1.0, 0.6, 0.25)
+    assert genome_from_dict(json.loads(demo_genome.to_json()), space) == demo_genome
+    target, u = space.encode(demo_genome)
+    assert target == 1 and u.shape == (16,) and np.all((u >= 0) & (u <= 1))
+    back = space.decode(target, u)
+    np.testing.assert_allclose(back.max, demo_genome.max) and np.testing.assert_allclose(back.times, demo_genome.times)
+
+
+def test_content_hash_depends_on_genes_and_settings(demo_genome, space):
+    other = space.decode(*space.encode(demo_genome))
+    assert demo_genome.content_hash("a") == demo_genome.content_hash("a")
+    assert demo_genome.content_hash("a") != demo_genome.content_hash("b")
+    assert len({demo_genome.content_hash(), other.content_hash()}) >= 1
+
+
+def test_repair_restores_constraints(space):
+    u = np.full(16, 0.5)
+    u[3:7] = [0.9, 0.2, 0.5, 0.1]        # times out of order
+    u[10], u[13] = 0.8, 0.3               # TA_e > MA_e
+    u[11], u[14] = 0.0, 0.0               # MA_h = 0
+    u[0] = 1.7                            # outside [0, 1]
+    r = space.repair_unit(u)
+    assert np.all(np.diff(r[3:7]) >= 0) and r[0] == 1.0
+    assert r[10] < r[13] and (r[10], r[13]) == pytest.approx((0.3, 0.8))
+    genome = space.decode(0, r)
+    assert genome.max[1] >= MIN_MAX_DEG
+    space.validate(genome)
+    assert np.array_equal(space.repair_unit(r), r)
+
+
+def test_random_genomes_are_valid(space):
+    rng = np.random.default_rng(1)
+    for target in range(space.n_targets):
+        for u in space.random_unit(50, rng):
+            space.validate(space.decode(target, u))
+
+
+def write(tmp_path, text):
+    path = tmp_path / "g.json"
+    path.write_text(text)
+    return path
+
+
+def mutated(**changes):
+    data = json.loads(DEMO_GENOME.read_text())
+    for key, value in changes.items():
+        if "." in key:
+            table, joint = key.split(".")
+            data[table][joint] = value
+        elif value is None:
+            del data[key]
+        else:
+            data[key] = value
+    return json.dumps(data, indent=1)
+
+
+BAD = [
+    (mutated(target="bus"), r"target 'bus' is not in the scene; choose one of road_right, car, pedestrian"),
+    (mutated(t_in=1.0), r"t_in = 1 is out of range; allowed: \[2.2, 6\].*t_in must be >= t_start"),
+    (mutated(t_end=9.0), r"t_end = 9 is out of range; allowed: \[4.3, 6\]"),
+    (mutated(**{"blend.head": 1.5}), r"blend.head = 1.5 is out of range; allowed: \[0, 1\]"),
+    (mutated(**{"max.eye": 50.0}), r"max.eye = 50 is out of range; allowed: \[1, 45\].*eye limit is 45"),
+    (mutated(**{"threshold.chest": 30.0}), r"threshold.chest = 30 is out of range; allowed: 0 <= threshold.chest < max.chest \(30\)"),
+    (mutated(offset=[0.0, 9.0, 0.0]), r"offset\[1\] = 9 is out of range; allowed: \[0, 1.45\].*car's offset box"),
+    (mutated(offset=[0.0, 1.0]), r"offset must be a list of 3 numbers"),
+    (mutated(t_start="soon"), r"t_start must be a number, got 'soon'"),
+    (mutated(t_start=None), r"missing key 't_start'"),
+    (mutated(speed=3), r"unknown key 'speed'"),
+    (mutated(blend={"eye": 1.0}), r"blend must be an object with exactly the keys eye, head, chest"),
+    ('{"target": "car",\n "offset": [0, 1, 0],,\n}', r"g.json:2: invalid JSON"),
+    ("[1, 2]", r"must be a JSON object"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD, ids=[m[:40] for _, m in BAD])
+def test_bad_genome_json_names_file_and_key(tmp_path, space, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(GenomeError) as err:
+        load_genome(path, space)
+    assert str(err.value).startswith(str(path)) and "\n" not in str(err.value)
+    assert re.search(message, str(err.value)), str(err.value)

@@ -1,0 +1,78 @@
+import re
+
+import numpy as np
+import pytest
+
+from gazeiga.errors import SceneError
+from gazeiga.scene import load_scene
+from conftest import CROSSING
+
+
+def test_crossing_scene_has_the_papers_targets(scene):
+    assert scene.target_names == ("road_right", "car", "pedestrian")
+    assert scene.n_frames(30) == 180 and scene.frame_times(30)[-1] == pytest.approx(179 / 30)
+    car = scene.targets[1]
+    x = car.pose([0.0, 3.0, 6.0])[:, 0, 3]
+    assert x[0] < -30 < 0 < x[2]  # it drives past
+
+
+def test_the_character_walks_pauses_and_crosses(scene):
+    path = scene.character.path
+    speed = path.speed(np.array([1.5, 3.5, 5.5]))
+    assert speed[0] > 1.0 and speed[1] == pytest.approx(0.0) and speed[2] > 1.0
+
+
+def test_car_gaze_point_follows_the_car(scene):
+    car = scene.targets[scene.target_index("car")]
+    p = car.gaze_point(np.array([2.0, 3.0]), (0.0, 1.0, 2.0))
+    assert p[1, 0] - p[0, 0] == pytest.approx(10.0)  # 10 m/s along +x
+    assert p[0, 1] == pytest.approx(1.0)
+    assert p[0, 0] - car.pose([2.0])[0, 0, 3] == pytest.approx(2.0)  # +z of a car heading +x is world +x
+
+
+def edit(tmp_path, old, new, count=1):
+    text = CROSSING.read_text()
+    assert old in text, old
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new, count))
+    return path
+
+
+BAD = [
+    ("duration_s = 6.0", "duration_s = -1", r"duration_s: -1 is out of range"),
+    ("duration_s = 6.0", "duration_s = \"six\"", r"duration_s: must be a number"),
+    ('name = "crossing"', 'name = "crossing"\ncolour = 3', r"unknown key 'colour'; allowed here"),
+    ("yfov_deg = 38.0", "yfov_deg = 38.0\nfov = 3", r"camera: unknown key 'fov'"),
+    ('body = "car"', 'body = "truck"', r"target\[1\]\.body: 'truck' is not allowed; choose one of car, person"),
+    ("t = 2.8", "t = 0.0", r"character\.path\[1\]\.t: 0.0 must be later than the previous keyframe"),
+    ('name = "pedestrian"', 'name = "car"', r"'car' is used twice"),
+    ('name = "pedestrian"', 'name = "Pedestrian X"', r"must be lower-case letters"),
+    ("offset_min = [-0.9, 0.0, -2.1]", "offset_min = [5.0, 0.0, -2.1]", r"target\[1\]: offset_min .* must be <= offset_max"),
+    ("size = [1.8, 1.45, 4.2]", "size = [1.8, 1.45]", r"target\[1\]\.size: must be a list of 3 numbers"),
+    ("eye = 45.0, head", "eye = 145.0, head", r"character\.limits_deg\.eye: 145.0 is out of range"),
+    ("[camera]", "[kamera]", r"unknown key 'kamera'"),
+    ("duration_s = 6.0", "duration_s = 6.0\nduration_s = 7.0", r"invalid TOML"),
+]
+
+
+@pytest.mark.parametrize("old, new, message", BAD, ids=[m for _, _, m in BAD])
+def test_bad_scene_names_file_and_key(tmp_path, old, new, message):
+    path = edit(tmp_path, old, new)
+    with pytest.raises(SceneError) as err:
+        load_scene(path)
+    text = str(err.value)
+    assert text.startswith(str(path) + ": ") and "\n" not in text
+    assert re.search(message, text), text
+
+
+def test_missing_key_and_missing_file(tmp_path):
+    path = edit(tmp_path, "duration_s = 6.0\n", "")
+    with pytest.raises(SceneError, match=r"bad.toml: missing key 'duration_s'"):
+        load_scene(path)
+    with pytest.raises(SceneError, match=r"cannot read the scene file"):
+        load_scene(tmp_path / "nope.toml")
+
+
+def test_digest_changes_with_the_file(tmp_path, scene):
+    path = edit(tmp_path, "yfov_deg = 38.0", "yfov_deg = 39.0")
+    assert load_scene(path).digest != scene.digest
