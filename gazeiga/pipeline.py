@@ -1,0 +1,337 @@
+"""The review pipeline over a run directory: new, render, ballot, ingest, vote, advance, status.
+
+Every mutation takes the run lock, re-reads the journal, decides, appends events, then derives files
+(population.json, ballots, clips, pairs) that can always be re-derived from the journal. `advance`
+is a resumable state machine: killed anywhere, running it again finishes the same step the same way,
+because every random draw comes from `rng_for(seed, generation, purpose, ...)`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gazeiga import ballot, iga
+from gazeiga.errors import BallotError, RunError
+from gazeiga.fsio import atomic_write_text, partial_path
+from gazeiga.genome import Genome, GenomeSpace
+from gazeiga.scene import Scene, load_scene
+from gazeiga.seeding import rng_for
+from gazeiga.store import RunState, append_event, load_state, locked
+
+SCENE_COPY = "scene.toml"
+VOTE_KEYS = {"1": "A-1", "2": "A-2", "3": "B-2", "4": "B-1"}
+IGA_KEYS = ("population", "generations", "e_champion", "e_wide", "e_narrow", "elites",
+            "selection_pressure", "mutation_rate", "undx_alpha", "undx_beta")
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    seed: int = 0
+    population: int = 8
+    generations: int = 10
+    quorum: int = 1
+    width: int = 480
+    height: int = 360
+    fps: int = 30
+    inset: bool = True
+    e_champion: int = 10
+    e_wide: int = 3
+    e_narrow: int = 1
+    elites: int = 2
+
+
+def _toml_value(v) -> str:
+    return json.dumps(v) if isinstance(v, str) else str(v).lower() if isinstance(v, bool) else repr(v)
+
+
+class Run:
+    """A run directory. Cheap to construct; every method re-reads what it needs."""
+
+    def __init__(self, run_dir: str | Path):
+        self.dir = Path(run_dir)
+        self.state = load_state(self.dir)
+        self.config = self.state.config
+        self.scene: Scene = load_scene(self.dir / SCENE_COPY)
+        if self.scene.digest != self.config["scene_digest"]:
+            raise RunError(f"{self.dir / SCENE_COPY}: the run's scene copy was changed after the run was "
+                           f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
+        self.space = GenomeSpace.from_scene(self.scene)
+        self.iga = iga.IGAConfig(**{k: self.config[k] for k in IGA_KEYS}).validate()
+
+    # ------------------------------------------------------------------ creating
+    @classmethod
+    def create(cls, run_dir: str | Path, scene_path: str | Path, options: RunOptions,
+               seed_genomes: tuple = ()) -> "Run":
+        """Make the run directory with generation 0 and round 1 open (no rendering)."""
+        run_dir = Path(run_dir)
+        if run_dir.exists() and any(run_dir.iterdir()):
+            raise RunError(f"{run_dir}: already exists and is not empty; choose a new run directory")
+        scene = load_scene(scene_path)
+        space = GenomeSpace.from_scene(scene)
+        config = {"run": run_dir.name, "scene_source": str(scene_path), "scene_digest": scene.digest,
+                  **options.__dict__, **{k: getattr(iga.IGAConfig(), k) for k in ("selection_pressure",
+                  "mutation_rate", "undx_alpha", "undx_beta")}}
+        try:
+            iga.IGAConfig(**{k: config[k] for k in IGA_KEYS}).validate()
+        except ValueError as e:
+            raise RunError(f"invalid run settings: {e}") from None
+        if options.quorum < 1:
+            raise RunError("--quorum must be at least 1")
+        if len(seed_genomes) > options.population:
+            raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.population}")
+        # Build in a hidden sibling folder and rename: a killed `new` leaves no half-made run.
+        tmp = partial_path(run_dir)
+        tmp.mkdir(parents=True)
+        shutil.copyfile(scene_path, tmp / SCENE_COPY)
+        atomic_write_text(tmp / "run.toml", "".join(f"{k} = {_toml_value(v)}\n" for k, v in config.items()))
+        (tmp / "journal.jsonl").touch()
+        append_event(tmp, "created", {"config": config}, 1)
+        targets, U = _generation_zero(space, options, seed_genomes)
+        individuals = [{"id": i, "target": int(t), "u": [float(x) for x in u]} for i, (t, u) in enumerate(zip(targets, U))]
+        append_event(tmp, "generation", {"generation": 0, "individuals": individuals}, 2)
+        first = iga.first_round(list(range(options.population)), rng_for(options.seed, 0, "placement", 1))
+        append_event(tmp, "round_opened", _round_event(0, 1, first), 3)
+        if run_dir.exists():
+            run_dir.rmdir()
+        tmp.rename(run_dir)
+        run = cls(run_dir)
+        run.write_derived()
+        return run
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def settings(self):
+        from gazeiga.render import RenderSettings  # no GL import: RenderSettings is plain data
+
+        c = self.config
+        return RenderSettings(width=c["width"], height=c["height"], fps=c["fps"], inset=c["inset"])
+
+    def genome(self, ident: int) -> Genome:
+        ind = self.state.individual(ident)
+        return self.space.decode(ind.target, np.array(ind.u))
+
+    def clip_path(self, ident: int) -> Path:
+        from gazeiga import farm
+
+        return self.dir / "clips" / farm.clip_name(self.scene, self.genome(ident), self.settings)
+
+    @staticmethod
+    def match_name(generation: int, rnd: int, match: int) -> str:
+        return f"g{generation:03d}-r{rnd}-m{match}"
+
+    def pair_path(self, generation: int, rnd: int, match: int) -> Path:
+        return self.dir / "pairs" / f"{self.match_name(generation, rnd, match)}.mp4"
+
+    def open_round(self) -> ballot.OpenRound:
+        rnd = self.state.open_round
+        if rnd is None:
+            raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
+        return ballot.OpenRound(self.config["run"], rnd.generation, rnd.number, {
+            m: ballot.MatchRef(rnd.generation, rnd.number, m, a, b,
+                               str(self.pair_path(rnd.generation, rnd.number, m).relative_to(self.dir)))
+            for m, (a, b) in rnd.matches.items()})
+
+    def _no_open_round_reason(self) -> str:
+        if self.state.finished:
+            return "the run is finished; see its export/ folder (or `gazeiga export`)"
+        return "no round is open; run `gazeiga advance` to open the next one"
+
+    def fitness(self, generation: int) -> dict:
+        """id -> fitness of a fully rated generation (paper eq. 2-3), else {}."""
+        gen = self.state.generations[generation]
+        if not gen.complete:
+            return {}
+        return iga.tournament_fitness(_results(gen), self.iga)
+
+    def best(self) -> tuple | None:
+        """(generation, id) of the champion of the latest fully rated generation."""
+        for gen in reversed(self.state.generations):
+            if gen.complete:
+                return gen.number, gen.rounds[-1].outcomes[1].winner
+        return None
+
+    # ------------------------------------------------------------------ derived files
+    def write_derived(self) -> list:
+        """population.json of the current generation and the blank ballot of the open round."""
+        gen = self.state.current
+        fitness = self.fitness(gen.number)
+        people = [{"id": i, "source": ind.source, "parents": ind.parents, "fitness": fitness.get(i),
+                   "genome": self.genome(i).to_dict()} for i, ind in gen.individuals.items()]
+        folder = self.dir / f"gen-{gen.number:03d}"
+        atomic_write_text(folder / "population.json", json.dumps(people, indent=1) + "\n")
+        written = [folder / "population.json"]
+        if self.state.open_round is not None:
+            open_round = self.open_round()
+            path = self.dir / "ballots" / f"g{open_round.generation:03d}-r{open_round.round}.csv"
+            ballot.write_ballot(path, open_round)
+            written.append(path)
+        return written
+
+    # ------------------------------------------------------------------ votes
+    def ingest(self, paths: list, *, replace: bool = False, default_rater: str | None = None) -> dict:
+        """Validate every file whole, then record their new votes. Nothing is recorded if any is bad."""
+        with locked(self.dir) as notices:
+            self.__init__(self.dir)
+            open_round = self.open_round()
+            existing = list(self.state.open_round.votes)
+            batches, unchanged = [], 0
+            for path in paths:
+                data = Path(path).read_bytes() if Path(path).is_file() else None
+                new = ballot.parse_votes(path, open_round, default_rater=default_rater)
+                digest = hashlib.sha256(data).hexdigest() if data is not None else ""
+                existing, added, same = ballot.merge_votes(existing, new, replace=replace)
+                unchanged += same
+                if added:
+                    batches.append((Path(path).name, digest, existing[len(existing) - added:]))
+            for name, digest, votes in batches:
+                self._append("votes", {"generation": open_round.generation, "round": open_round.round,
+                                       "file": name, "sha256": digest, "votes": [_vote_json(v) for v in votes]})
+        return {"added": sum(len(b[2]) for b in batches), "unchanged": unchanged, "notices": notices}
+
+    def record_vote(self, rater: str, match: int, answer: str, comment: str = "") -> None:
+        """One interactive vote (`gazeiga vote`); a changed answer replaces the rater's earlier one."""
+        if answer not in ballot.VOTES:
+            raise BallotError(f"vote {answer!r} is not one of {', '.join(ballot.VOTES)}")
+        with locked(self.dir):
+            self.__init__(self.dir)
+            rnd = self.state.open_round
+            if rnd is None or match not in rnd.matches:
+                raise RunError(f"{self.dir}: match {match} is not open")
+            self._append("votes", {"generation": rnd.generation, "round": rnd.number, "file": "", "sha256": "",
+                                   "votes": [{"match": match, "rater": rater, "vote": answer, "comment": comment}]})
+
+    def votes_by_match(self) -> dict:
+        rnd = self.state.open_round
+        out = {m: [] for m in (rnd.matches if rnd else {})}
+        for v in (rnd.votes if rnd else []):
+            out[v.match].append(v)
+        return out
+
+    def missing_quorum(self) -> list:
+        q = self.config["quorum"]
+        return [m for m, votes in self.votes_by_match().items() if len({v.rater for v in votes}) < q]
+
+    # ------------------------------------------------------------------ the state machine
+    def advance(self) -> list:
+        """Take every step that is due: close the open round if it has its quorum, open the next round,
+        breed the next generation, or finish the run. Returns what happened, one line per step."""
+        steps = []
+        with locked(self.dir) as notices:
+            steps += notices
+            while True:
+                self.__init__(self.dir)
+                step = self._next_step()
+                if step is None:
+                    break
+                steps.append(step)
+        if not steps:
+            missing = self.missing_quorum() if self.state.open_round else []
+            if missing:
+                rnd = self.state.open_round
+                steps.append(f"waiting for votes: generation {rnd.generation} round {rnd.number} matches "
+                             f"{', '.join(map(str, missing))} have fewer than {self.config['quorum']} "
+                             f"vote(s); hand out `gazeiga ballot {self.dir}`")
+        self.write_derived()
+        return steps
+
+    def _next_step(self) -> str | None:
+        state, seed = self.state, self.config["seed"]
+        if state.finished:
+            return None
+        rnd = state.open_round
+        gen = state.current
+        if rnd is not None:
+            if self.missing_quorum():
+                return None
+            outcomes = [_outcome_json(m, ballot.aggregate(votes, rng_for(seed, gen.number, "tiebreak", rnd.number, m)))
+                        for m, votes in sorted(self.votes_by_match().items())]
+            self._append("round_closed", {"generation": gen.number, "round": rnd.number, "outcomes": outcomes})
+            return f"closed generation {gen.number} round {rnd.number}"
+        last = gen.rounds[-1]
+        if len(last.matches) > 1:
+            matches = iga.next_round(_results_of(last), rng_for(seed, gen.number, "placement", last.number + 1))
+            self._append("round_opened", _round_event(gen.number, last.number + 1, matches))
+            return f"opened generation {gen.number} round {last.number + 1}"
+        if gen.number + 1 < self.iga.generations:
+            self._breed(gen)
+            return f"bred generation {gen.number + 1} and opened its round 1"
+        winner = gen.rounds[-1].outcomes[1].winner
+        self._append("finished", {"generation": gen.number, "best": winner})
+        return f"finished: the champion of generation {gen.number} is individual {winner}"
+
+    def _breed(self, gen) -> None:
+        seed, g = self.config["seed"], gen.number + 1
+        ids = list(gen.individuals)
+        fitness = self.fitness(gen.number)
+        parents = [gen.individuals[i] for i in ids]
+        offspring = iga.breed(np.array([p.target for p in parents]), np.array([p.u for p in parents]),
+                              iga.fitness_vector(fitness, ids), self.iga, rng_for(seed, g, "breed"),
+                              self.space.repair_unit, n_targets=self.space.n_targets)
+        next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
+        individuals = []
+        for k in range(len(offspring.targets)):
+            if offspring.source[k] >= 0:  # an elite keeps its id, so its clip is reused
+                ident, source, parents_k = ids[offspring.source[k]], ids[offspring.source[k]], None
+            else:
+                ident, source, parents_k = next_id, None, [ids[p] for p in offspring.parents[k]]
+                next_id += 1
+            individuals.append({"id": ident, "target": int(offspring.targets[k]), "source": source,
+                                "parents": parents_k, "u": [float(x) for x in offspring.U[k]]})
+        # Bracket order is shuffled so the elites do not always meet each other in round 1.
+        order = rng_for(seed, g, "placement", 0).permutation(len(individuals))
+        individuals = [individuals[k] for k in order]
+        self._append("generation", {"generation": g, "individuals": individuals})
+        first = iga.first_round([i["id"] for i in individuals], rng_for(seed, g, "placement", 1))
+        self._append("round_opened", _round_event(g, 1, first))
+
+    def _append(self, kind: str, data: dict) -> None:
+        append_event(self.dir, kind, data, self.state.n_events + 1)
+        self.state.n_events += 1
+
+
+def _generation_zero(space: GenomeSpace, options: RunOptions, seed_genomes: tuple):
+    rng = rng_for(options.seed, 0, "init")
+    targets = iga.initial_targets(space.n_targets, options.population, rng)
+    U = space.random_unit(options.population, rng)
+    for k, genome in enumerate(seed_genomes):  # hand-made genomes take the first places
+        targets[k], U[k] = space.encode(genome)
+    return targets, U
+
+
+def _round_event(generation: int, rnd: int, matches: list) -> dict:
+    """Match numbers are 1-based in files and ballots (iga.Match.index is 0-based)."""
+    return {"generation": generation, "round": rnd,
+            "matches": [{"match": m.index + 1, "a": m.left, "b": m.right} for m in matches]}
+
+
+def _vote_json(v: ballot.Vote) -> dict:
+    return {"match": v.match, "rater": v.rater, "vote": v.vote, "comment": v.comment}
+
+
+def _outcome_json(match: int, o: ballot.MatchOutcome) -> dict:
+    return {"match": match, "winner": o.winner, "loser": o.loser, "clearly": o.clearly, "mean": o.mean,
+            "n_votes": o.n_votes, "tie_broken": o.tie_broken}
+
+
+def _results_of(rnd) -> list:
+    return [iga.Result(iga.Match(rnd.number, m - 1, *rnd.matches[m]), o.winner, o.loser, bool(o.clearly))
+            for m, o in sorted(rnd.outcomes.items())]
+
+
+def _results(gen) -> list:
+    return [r for rnd in gen.rounds for r in _results_of(rnd)]
+
+
+def summary_of(state: RunState) -> str:
+    rnd = state.open_round
+    if state.finished:
+        return f"finished after generation {state.finished['generation']}"
+    if rnd is None:
+        return f"generation {state.current.number}: round closed, run `gazeiga advance`"
+    return f"generation {rnd.generation} round {rnd.number}: {len(rnd.matches)} match(es) open"
