@@ -173,6 +173,69 @@ class Run:
             written.append(path)
         return written
 
+    # ------------------------------------------------------------------ rendering
+    def clip_jobs(self, idents) -> list:
+        from gazeiga import farm
+
+        return [farm.make_job(self.dir / SCENE_COPY, self.scene, self.genome(i), self.settings, self.clip_path(i))
+                for i in idents]
+
+    def render_clips(self, idents, *, workers=None, dask=None, progress=None) -> list:
+        from gazeiga import farm
+
+        return farm.render_jobs(self.clip_jobs(idents), workers=workers, dask=dask, progress=progress)
+
+    def render(self, *, workers=None, dask=None, progress=None) -> dict:
+        """Render what the open round lacks: clips of the current generation, then its pairs. Idempotent."""
+        from gazeiga import video
+
+        rnd = self.state.open_round
+        if rnd is None:
+            return {"clips": 0, "pairs": 0}
+        idents = list(self.state.current.individuals)
+        missing = [i for i in idents if not self.clip_path(i).exists()]
+        self.render_clips(missing, workers=workers, dask=dask, progress=progress)
+        pairs = 0
+        for m, (a, b) in sorted(rnd.matches.items()):
+            out = self.pair_path(rnd.generation, rnd.number, m)
+            if not out.exists():
+                video.compose_pair(self.clip_path(a), self.clip_path(b), out, fps=self.config["fps"],
+                                   match_id=self.match_name(rnd.generation, rnd.number, m))
+                pairs += 1
+        return {"clips": len(missing), "pairs": pairs}
+
+    def pending_commands(self) -> list:
+        """Shell lines that render the open round's missing clips (for OpenCue, Deadline, SLURM...)."""
+        from gazeiga import farm
+
+        idents = [i for i in self.state.current.individuals if not self.clip_path(i).exists()]
+        return farm.pending_commands(self.clip_jobs(idents)) if self.state.open_round else []
+
+    # ------------------------------------------------------------------ status
+    def status(self) -> dict:
+        """Everything `gazeiga status --json` prints."""
+        state, gen = self.state, self.state.current
+        rnd = state.open_round
+        fitness = self.fitness(gen.number)
+        votes = self.votes_by_match()
+        best = self.best()
+        return {
+            "run": self.config["run"], "dir": str(self.dir), "finished": bool(state.finished),
+            "generation": gen.number, "generations": self.iga.generations,
+            "round": rnd.number if rnd else None, "quorum": self.config["quorum"],
+            "matches": [{"match": m, "a": a, "b": b,
+                         "video": str(self.pair_path(rnd.generation, rnd.number, m).relative_to(self.dir)),
+                         "video_ready": self.pair_path(rnd.generation, rnd.number, m).exists(),
+                         "votes": len(votes[m]), "raters": sorted({v.rater for v in votes[m]})}
+                        for m, (a, b) in sorted(rnd.matches.items())] if rnd else [],
+            "individuals": [{"id": i, "target": self.genome(i).target, "genome": self.genome(i).to_dict(),
+                             "fitness": fitness.get(i), "source": ind.source}
+                            for i, ind in gen.individuals.items()],
+            "best_so_far": None if best is None else {"generation": best[0], "id": best[1],
+                                                      "genome": self.genome(best[1]).to_dict()},
+            "summary": summary_of(state),
+        }
+
     # ------------------------------------------------------------------ votes
     def ingest(self, paths: list, *, replace: bool = False, default_rater: str | None = None) -> dict:
         """Validate every file whole, then record their new votes. Nothing is recorded if any is bad."""
