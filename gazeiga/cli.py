@@ -144,7 +144,10 @@ def run_argument(fn):
 def _open_run(run_dir):
     from gazeiga.pipeline import Run
 
-    return Run(run_dir)
+    run = Run(run_dir)
+    for warning in run.warnings:
+        click.echo(f"warning: {warning}", err=True)
+    return run
 
 
 def _render(run, workers, dask, silent) -> None:
@@ -375,7 +378,7 @@ def advance(run_dir, no_render, workers, dask, silent):
     if run.state.finished:
         from gazeiga.export import export_run
 
-        export_run(run, run.dir / "export")
+        export_run(run, run.dir / "export", render_missing=not no_render)
         click.echo(f"exported to {run.dir / 'export'}")
     elif not no_render and run.state.open_round is not None:
         _render(run, workers, dask, silent)

@@ -55,7 +55,8 @@ class Run:
 
     def __init__(self, run_dir: str | Path):
         self.dir = Path(run_dir)
-        self.state = load_state(self.dir)
+        self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
+        self.state = load_state(self.dir, self.warnings)
         self.config = self.state.config
         self.scene: Scene = load_scene(self.dir / SCENE_COPY)
         if self.scene.digest != self.config["scene_digest"]:
@@ -177,8 +178,7 @@ class Run:
     def clip_jobs(self, idents) -> list:
         from gazeiga import farm
 
-        return [farm.make_job(self.dir / SCENE_COPY, self.scene, self.genome(i), self.settings, self.clip_path(i))
-                for i in idents]
+        return [farm.ClipJob.create(self.scene, self.genome(i), self.settings, self.dir / "clips") for i in idents]
 
     def render_clips(self, idents, *, workers=None, dask=None, progress=None) -> list:
         from gazeiga import farm
@@ -192,9 +192,8 @@ class Run:
         rnd = self.state.open_round
         if rnd is None:
             return {"clips": 0, "pairs": 0}
-        idents = list(self.state.current.individuals)
-        missing = [i for i in idents if not self.clip_path(i).exists()]
-        self.render_clips(missing, workers=workers, dask=dask, progress=progress)
+        outcomes = self.render_clips(list(self.state.current.individuals), workers=workers, dask=dask,
+                                     progress=progress)
         pairs = 0
         for m, (a, b) in sorted(rnd.matches.items()):
             out = self.pair_path(rnd.generation, rnd.number, m)
@@ -202,14 +201,15 @@ class Run:
                 video.compose_pair(self.clip_path(a), self.clip_path(b), out, fps=self.config["fps"],
                                    match_id=self.match_name(rnd.generation, rnd.number, m))
                 pairs += 1
-        return {"clips": len(missing), "pairs": pairs}
+        return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
 
     def pending_commands(self) -> list:
         """Shell lines that render the open round's missing clips (for OpenCue, Deadline, SLURM...)."""
         from gazeiga import farm
 
-        idents = [i for i in self.state.current.individuals if not self.clip_path(i).exists()]
-        return farm.pending_commands(self.clip_jobs(idents)) if self.state.open_round else []
+        if self.state.open_round is None:
+            return []
+        return farm.pending_commands(self.clip_jobs(list(self.state.current.individuals)))
 
     # ------------------------------------------------------------------ status
     def status(self) -> dict:
@@ -316,6 +316,10 @@ class Run:
                         for m, votes in sorted(self.votes_by_match().items())]
             self._append("round_closed", {"generation": gen.number, "round": rnd.number, "outcomes": outcomes})
             return f"closed generation {gen.number} round {rnd.number}"
+        if not gen.rounds:  # a bred generation (or a crash right after breeding): open its round 1
+            first = iga.first_round(list(gen.individuals), rng_for(seed, gen.number, "placement", 1))
+            self._append("round_opened", _round_event(gen.number, 1, first))
+            return f"opened generation {gen.number} round 1"
         last = gen.rounds[-1]
         if len(last.matches) > 1:
             matches = iga.next_round(_results_of(last), rng_for(seed, gen.number, "placement", last.number + 1))
@@ -323,7 +327,7 @@ class Run:
             return f"opened generation {gen.number} round {last.number + 1}"
         if gen.number + 1 < self.iga.generations:
             self._breed(gen)
-            return f"bred generation {gen.number + 1} and opened its round 1"
+            return f"bred generation {gen.number + 1}"
         winner = gen.rounds[-1].outcomes[1].winner
         self._append("finished", {"generation": gen.number, "best": winner})
         return f"finished: the champion of generation {gen.number} is individual {winner}"
@@ -350,8 +354,6 @@ class Run:
         order = rng_for(seed, g, "placement", 0).permutation(len(individuals))
         individuals = [individuals[k] for k in order]
         self._append("generation", {"generation": g, "individuals": individuals})
-        first = iga.first_round([i["id"] for i in individuals], rng_for(seed, g, "placement", 1))
-        self._append("round_opened", _round_event(g, 1, first))
 
     def _append(self, kind: str, data: dict) -> None:
         append_event(self.dir, kind, data, self.state.n_events + 1)

@@ -50,8 +50,9 @@ def decode_line(text: str, where: str) -> dict:
     return event
 
 
-def read_journal(run_dir: Path) -> list:
-    """Every event, in order. RunError names the bad line; a torn last line is reported too."""
+def read_journal(run_dir: Path, warnings: list | None = None) -> list:
+    """Every event, in order. RunError names a bad line. A torn LAST line (an interrupted append) is an
+    error too, unless `warnings` is given: then it is left out and a warning is added to the list."""
     path = Path(run_dir) / JOURNAL
     try:
         raw = path.read_bytes()
@@ -59,8 +60,11 @@ def read_journal(run_dir: Path) -> list:
         raise RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); create one with `gazeiga new`") from None
     lines = raw.split(b"\n")
     if lines[-1]:
-        raise RunError(f"{path}:{len(lines)}: the last journal line is incomplete (an interrupted write); "
-                       f"run any command that changes the run (e.g. `gazeiga advance`) to set it aside")
+        message = f"{path}:{len(lines)}: the last journal line is incomplete (an interrupted write)"
+        if warnings is None:
+            raise RunError(f"{message}; run any command that changes the run (e.g. `gazeiga advance`) "
+                           f"to set it aside")
+        warnings.append(f"{message}: ignored; the next change to the run sets it aside")
     events = []
     for number, line in enumerate(lines[:-1], start=1):
         event = decode_line(line.decode("utf-8", "replace"), f"{path}:{number}")
@@ -235,5 +239,5 @@ def _apply(state: RunState, ev: dict) -> None:
         raise ValueError(f"unknown event kind {kind!r}")
 
 
-def load_state(run_dir: Path) -> RunState:
-    return replay(read_journal(Path(run_dir)), str(Path(run_dir) / JOURNAL))
+def load_state(run_dir: Path, warnings: list | None = None) -> RunState:
+    return replay(read_journal(Path(run_dir), warnings), str(Path(run_dir) / JOURNAL))
