@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
@@ -133,7 +134,7 @@ class GenomeSpace:
     def validate(self, genome: Genome, where: str = "genome") -> None:
         """Raise GenomeError naming the key and the allowed range (no clamping)."""
         if genome.target not in self.target_names:
-            raise GenomeError(f"{where}: target {genome.target!r} is not in the scene; "
+            raise _fail(where, "target", f"target {genome.target!r} is not in the scene; "
                               f"choose one of {', '.join(self.target_names)}")
         j = self.target_names.index(genome.target)
         for axis, v, lo, hi in zip("xyz", genome.offset, self.offset_min[j], self.offset_max[j]):
@@ -149,25 +150,44 @@ class GenomeSpace:
             _check(where, f"blend.{g}", genome.blend[i], 0.0, 1.0, "")
             _check(where, f"max.{g}", genome.max[i], MIN_MAX_DEG, cap, f"(degrees; the scene's {g} limit is {cap:g})")
             if not 0.0 <= genome.threshold[i] < genome.max[i]:
-                raise GenomeError(f"{where}: threshold.{g} = {genome.threshold[i]:g} is out of range; "
+                raise _fail(where, f"threshold.{g}", f"threshold.{g} = {genome.threshold[i]:g} is out of range; "
                                   f"allowed: 0 <= threshold.{g} < max.{g} ({genome.max[i]:g})")
+
+
+def _fail(where: str, key: str, message: str) -> GenomeError:
+    """A GenomeError that remembers its key, so `load_genome` can add the key's line."""
+    error = GenomeError(f"{where}: {message}")
+    error.key = key
+    return error
+
+
+def _json_key_line(text: str, key: str) -> int | None:
+    """Line of `key` ("blend.head", "offset[1]") in a JSON text: each dotted part is searched as a
+    quoted key after the previous one."""
+    position = 0
+    for part in re.sub(r"\[\d+\]$", "", key).split("."):
+        match = re.compile(rf'"{re.escape(part)}"\s*:').search(text, position)
+        if match is None:
+            return None
+        position = match.start()
+    return text.count("\n", 0, position) + 1
 
 
 def _check(where: str, key: str, value: float, lo: float, hi: float, why: str) -> None:
     if not lo <= value <= hi:
-        raise GenomeError(f"{where}: {key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip())
+        raise _fail(where, key, f"{key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip())
 
 
 def _number(where: str, key: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise GenomeError(f"{where}: {key} must be a number, got {value!r}")
+        raise _fail(where, key, f"{key} must be a number, got {value!r}")
     return float(value)
 
 
 def _joints(where: str, data: dict, key: str) -> tuple:
     table = data.get(key)
     if not isinstance(table, dict) or set(table) != set(JOINT_GROUPS):
-        raise GenomeError(f"{where}: {key} must be an object with exactly the keys eye, head, chest, "
+        raise _fail(where, key, f"{key} must be an object with exactly the keys eye, head, chest, "
                           f"like {{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {table!r}")
     return tuple(_number(where, f"{key}.{g}", table[g]) for g in JOINT_GROUPS)
 
@@ -179,15 +199,15 @@ def genome_from_dict(data, space: GenomeSpace, where: str = "genome") -> Genome:
         raise GenomeError(f"{where}: must be a JSON object with keys {', '.join(allowed)}")
     for key in data:
         if key not in allowed:
-            raise GenomeError(f"{where}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+            raise _fail(where, key, f"unknown key {key!r}; allowed: {', '.join(allowed)}")
     for key in allowed:
         if key not in data:
             raise GenomeError(f"{where}: missing key {key!r}")
     offset = data["offset"]
     if not isinstance(offset, list) or len(offset) != 3:
-        raise GenomeError(f"{where}: offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {offset!r}")
+        raise _fail(where, "offset", f"offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {offset!r}")
     if not isinstance(data["target"], str):
-        raise GenomeError(f"{where}: target must be a target name string, got {data['target']!r}")
+        raise _fail(where, "target", f"target must be a target name string, got {data['target']!r}")
     genome = Genome(data["target"], tuple(_number(where, f"offset[{i}]", v) for i, v in enumerate(offset)),
                     *(_number(where, k, data[k]) for k in TIME_KEYS),
                     _joints(where, data, "blend"), _joints(where, data, "threshold"), _joints(where, data, "max"))
@@ -206,4 +226,10 @@ def load_genome(path: str | FilePath, space: GenomeSpace) -> Genome:
         data = json.loads(text)
     except json.JSONDecodeError as e:
         raise GenomeError(f"{path}:{e.lineno}: invalid JSON: {e.msg} (column {e.colno})") from None
-    return genome_from_dict(data, space, where=str(path))
+    try:
+        return genome_from_dict(data, space, where=str(path))
+    except GenomeError as e:
+        line = _json_key_line(text, getattr(e, "key", ""))
+        if line is None:
+            raise
+        raise GenomeError(f"{path}:{line}:{str(e)[len(str(path)) + 1:]}") from None

@@ -107,18 +107,65 @@ class Scene:
         return np.arange(self.n_frames(fps)) / float(fps)
 
 
+_ARRAY_TABLE = re.compile(r"^\[\[\s*([A-Za-z0-9_.]+)\s*\]\]")
+_TABLE = re.compile(r"^\[\s*([A-Za-z0-9_.]+)\s*\]")
+_KEY = re.compile(r"^([A-Za-z0-9_-]+)\s*=")
+
+
+def key_lines(text: str) -> dict:
+    """Map key paths as errors spell them (`target[1].path[0].t`) to the line defining them. A small
+    scanner for the TOML this schema uses (tables, arrays of tables, keys); inline tables map to
+    their key's line."""
+    lines, counts, table = {}, {}, ""
+
+    def resolve(dotted: str) -> str:
+        path = ""
+        for part in dotted.split("."):
+            path = f"{path}.{part}" if path else part
+            if path in counts:
+                path = f"{path}[{counts[path]}]"
+        return path
+
+    for number, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if m := _ARRAY_TABLE.match(s):
+            parent, _, leaf = m.group(1).rpartition(".")
+            base = f"{resolve(parent)}.{leaf}" if parent else leaf
+            counts[base] = counts.get(base, -1) + 1
+            table = f"{base}[{counts[base]}]"
+        elif m := _TABLE.match(s):
+            table = resolve(m.group(1))
+        elif m := _KEY.match(s):
+            lines.setdefault(f"{table}.{m.group(1)}" if table else m.group(1), number)
+            continue
+        else:
+            continue
+        lines.setdefault(table, number)
+    return lines
+
+
+def _line_of(lines: dict, where: str) -> int | None:
+    """The line of `where`, or of its nearest enclosing key that has one."""
+    while where:
+        if where in lines:
+            return lines[where]
+        where = where.rpartition(".")[0] if "." in where else ""
+    return None
+
+
 class _Reader:
     """Typed access to one TOML table, with errors that name the file and the key path."""
 
-    def __init__(self, file: str, table: Any, where: str = ""):
-        self.file, self.where = file, where
+    def __init__(self, file: str, table: Any, where: str = "", lines: dict | None = None):
+        self.file, self.where, self.lines = file, where, lines or {}
         if not isinstance(table, dict):
             self.fail("must be a table")
         self.table = table
 
     def fail(self, message: str):
         key = f"{self.where}: " if self.where else ""
-        raise SceneError(f"{self.file}: {key}{message}")
+        line = _line_of(self.lines, self.where)
+        raise SceneError(f"{self.file}:{line}: {key}{message}" if line else f"{self.file}: {key}{message}")
 
     def key(self, name: str) -> str:
         return f"{self.where}.{name}" if self.where else name
@@ -126,10 +173,10 @@ class _Reader:
     def only(self, *allowed: str) -> None:
         for k in self.table:
             if k not in allowed:
-                self.fail(f"unknown key {k!r}; allowed here: {', '.join(allowed)}")
+                self.child(k, {}).fail(f"unknown key {k!r}; allowed here: {', '.join(allowed)}")
 
     def child(self, name: str, value: Any) -> "_Reader":
-        return _Reader(self.file, value, self.key(name))
+        return _Reader(self.file, value, self.key(name), self.lines)
 
     def raw(self, name: str, default: Any = ...) -> Any:
         if name in self.table:
@@ -171,7 +218,7 @@ class _Reader:
         v = self.raw(name, ... if required else [])
         if not isinstance(v, list) or (required and not v):
             self.child(name, {}).fail(f"must be one or more [[{self.key(name)}]] tables")
-        return [_Reader(self.file, item, f"{self.key(name)}[{i}]") for i, item in enumerate(v)]
+        return [_Reader(self.file, item, f"{self.key(name)}[{i}]", self.lines) for i, item in enumerate(v)]
 
 
 def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Path:
@@ -210,7 +257,7 @@ def _read_target(r: _Reader, duration: float) -> Target:
         r.child("name", {}).fail(f"{name!r} must be lower-case letters, digits and _ (it is used in file names)")
     lo, hi = r.vector("offset_min"), r.vector("offset_max")
     if np.any(lo > hi):
-        r.fail(f"offset_min {lo.tolist()} must be <= offset_max {hi.tolist()} on every axis")
+        r.child("offset_min", {}).fail(f"{lo.tolist()} must be <= offset_max {hi.tolist()} on every axis")
     return Target(name=name, body=r.text("body", choices=BODIES), size=r.vector("size", lo=0.01, hi=50.0),
                   color=r.vector("color", default=[0.8, 0.8, 0.8], lo=0.0, hi=1.0), offset_min=lo,
                   offset_max=hi, path=_read_path(r, "path", duration, r.number("smoothing_s", 0.0, 0.0, 2.0)))
@@ -223,9 +270,10 @@ def _read_prop(r: _Reader) -> Prop:
                 heading_deg=r.number("heading_deg", default=0.0), color=r.vector("color", lo=0.0, hi=1.0))
 
 
-def parse_scene(data: dict, file: str, digest: str = "") -> Scene:
-    """Validate a decoded TOML document and build the Scene."""
-    r = _Reader(file, data)
+def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None) -> Scene:
+    """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
+    name the line of the offending key."""
+    r = _Reader(file, data, "", lines)
     r.only("name", "duration_s", "camera", "character", "target", "prop")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
     cam = r.child("camera", r.raw("camera"))
@@ -237,7 +285,7 @@ def parse_scene(data: dict, file: str, digest: str = "") -> Scene:
     names = [t.name for t in targets]
     for i, n in enumerate(names):
         if n in names[:i]:
-            r.fail(f"target[{i}].name: {n!r} is used twice; target names must be unique")
+            r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     return Scene(name=r.text("name"), duration_s=duration, camera=camera,
                  character=_read_character(r.child("character", r.raw("character")), duration),
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
@@ -257,4 +305,4 @@ def load_scene(path: str | FilePath) -> Scene:
         raise SceneError(f"{path}: not UTF-8 text; save the scene as UTF-8") from None
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"{path}: invalid TOML: {e}") from None
-    return parse_scene(data, str(path), hashlib.sha256(raw).hexdigest())
+    return parse_scene(data, str(path), hashlib.sha256(raw).hexdigest(), key_lines(raw.decode("utf-8-sig")))

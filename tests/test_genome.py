@@ -91,3 +91,12 @@ def test_bad_genome_json_names_file_and_key(tmp_path, space, text, message):
         load_genome(path, space)
     assert str(err.value).startswith(str(path)) and "\n" not in str(err.value)
     assert re.search(message, str(err.value)), str(err.value)
+
+
+def test_errors_name_the_line_of_the_key(tmp_path, space):
+    text = mutated(**{"max.head": 500.0})
+    line = next(n for n, row in enumerate(text.splitlines(), 1) if '"max"' in row or row.strip() == '"max": {')
+    head_line = next(n for n, row in enumerate(text.splitlines(), 1) if n >= line and '"head"' in row)
+    path = write(tmp_path, text)
+    with pytest.raises(GenomeError, match=rf"g.json:{head_line}: max.head = 500 is out of range"):
+        load_genome(path, space)

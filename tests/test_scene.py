@@ -42,12 +42,12 @@ BAD = [
     ("duration_s = 6.0", "duration_s = -1", r"duration_s: -1 is out of range"),
     ("duration_s = 6.0", "duration_s = \"six\"", r"duration_s: must be a number"),
     ('name = "crossing"', 'name = "crossing"\ncolour = 3', r"unknown key 'colour'; allowed here"),
-    ("yfov_deg = 38.0", "yfov_deg = 38.0\nfov = 3", r"camera: unknown key 'fov'"),
+    ("yfov_deg = 38.0", "yfov_deg = 38.0\nfov = 3", r"camera.fov: unknown key 'fov'"),
     ('body = "car"', 'body = "truck"', r"target\[1\]\.body: 'truck' is not allowed; choose one of car, person"),
     ("t = 2.8", "t = 0.0", r"character\.path\[1\]\.t: 0.0 must be later than the previous keyframe"),
     ('name = "pedestrian"', 'name = "car"', r"'car' is used twice"),
     ('name = "pedestrian"', 'name = "Pedestrian X"', r"must be lower-case letters"),
-    ("offset_min = [-0.9, 0.0, -2.1]", "offset_min = [5.0, 0.0, -2.1]", r"target\[1\]: offset_min .* must be <= offset_max"),
+    ("offset_min = [-0.9, 0.0, -2.1]", "offset_min = [5.0, 0.0, -2.1]", r"target\[1\]\.offset_min: \[5.0, 0.0, -2.1\] must be <= offset_max"),
     ("size = [1.8, 1.45, 4.2]", "size = [1.8, 1.45]", r"target\[1\]\.size: must be a list of 3 numbers"),
     ("eye = 45.0, head", "eye = 145.0, head", r"character\.limits_deg\.eye: 145.0 is out of range"),
     ("[camera]", "[kamera]", r"unknown key 'kamera'"),
@@ -61,8 +61,12 @@ def test_bad_scene_names_file_and_key(tmp_path, old, new, message):
     with pytest.raises(SceneError) as err:
         load_scene(path)
     text = str(err.value)
-    assert text.startswith(str(path) + ": ") and "\n" not in text
+    assert text.startswith(str(path) + ":") and "\n" not in text
     assert re.search(message, text), text
+    if "[kamera]" not in new and "invalid TOML" not in message:  # the key's own line is named
+        original = CROSSING.read_text()
+        line = original[: original.index(old)].count("\n") + 1 + new.count("\n")
+        assert text.startswith(f"{path}:{line}: "), text
 
 
 def test_missing_key_and_missing_file(tmp_path):
