@@ -28,13 +28,18 @@ $(STAMP): pyproject.toml
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# The main job: a real run in renders/demo with round 1 rendered (kept if it exists already).
 demo: $(STAMP)
-	$(PY) -m gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-genome.json \
-	    -o renders/demo-preview.mp4 --curves renders/demo-preview.csv
-	@echo "wrote renders/demo-preview.mp4 and renders/demo-preview.csv"
+	@if [ -d renders/demo ]; then \
+	  echo "renders/demo exists: showing its status (remove it to start over)"; \
+	  $(VENV)/bin/gazeiga status renders/demo; \
+	else \
+	  $(VENV)/bin/gazeiga new renders/demo --scene scenes/crossing.toml --seed 7; \
+	fi
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_render.py
+	$(PY) benchmarks/bench_farm.py
 
 bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py
