@@ -201,7 +201,25 @@ class Run:
                 video.compose_pair(self.clip_path(a), self.clip_path(b), out, fps=self.config["fps"],
                                    match_id=self.match_name(rnd.generation, rnd.number, m))
                 pairs += 1
+        self.write_contact_sheet()
         return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
+
+    def write_contact_sheet(self) -> Path:
+        """gen-NNN/contact.png: each individual at the middle of its keeping phase, labelled, for an
+        operator who would rather look than read population.json."""
+        from gazeiga import video
+
+        gen = self.state.current
+        out = self.dir / f"gen-{gen.number:03d}" / "contact.png"
+        frames, labels = [], []
+        for ident in gen.individuals:
+            genome = self.genome(ident)
+            wanted = int(0.5 * (genome.t_in + genome.t_out) * self.config["fps"])
+            frame = next(f for k, f in enumerate(video.iter_frames(self.clip_path(ident)))
+                         if k >= min(wanted, self.scene.n_frames(self.config["fps"]) - 1))
+            frames.append(frame.copy())
+            labels.append(f"#{ident} {genome.target} t={wanted / self.config['fps']:.1f}s")
+        return video.contact_sheet(frames, out, labels=labels)
 
     def pending_commands(self) -> list:
         """Shell lines that render the open round's missing clips (for OpenCue, Deadline, SLURM...)."""

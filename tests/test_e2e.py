@@ -31,6 +31,10 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
     out = invoke("new", run_dir, "--scene", CROSSING, "--seed", 3, "--generations", 2, "--quorum", 2,
                  "--workers", 2, "--silent", *TINY).output
     assert "rendered 8 clip(s) and 4 pair(s)" in out
+    import imageio.v3 as iio
+
+    sheet = iio.imread(run_dir / "gen-000" / "contact.png")  # 8 labelled tiles, 4 x 2
+    assert sheet.shape[:2] == (2 * 72 + 2, 4 * 96 + 3 * 2)
     rounds = 0
     while not Run(run_dir).state.finished:
         run = Run(run_dir)
