@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gazeiga import ballot, iga
+from gazeiga import ballot, evolution, iga
 from gazeiga.errors import BallotError, RunError
 from gazeiga.fsio import atomic_write_text, partial_path
 from gazeiga.genome import Genome, GenomeSpace
@@ -93,10 +93,9 @@ class Run:
         atomic_write_text(tmp / "run.toml", "".join(f"{k} = {_toml_value(v)}\n" for k, v in config.items()))
         (tmp / "journal.jsonl").touch()
         append_event(tmp, "created", {"config": config}, 1)
-        targets, U = _generation_zero(space, options, seed_genomes)
-        individuals = [{"id": i, "target": int(t), "u": [float(x) for x in u]} for i, (t, u) in enumerate(zip(targets, U))]
-        append_event(tmp, "generation", {"generation": 0, "individuals": individuals}, 2)
-        first = iga.first_round(list(range(options.population)), rng_for(options.seed, 0, "placement", 1))
+        members = evolution.generation_zero(space, options.population, options.seed, seed_genomes)
+        append_event(tmp, "generation", {"generation": 0, "individuals": [m.to_json() for m in members]}, 2)
+        first = evolution.first_matches(options.seed, 0, members)
         append_event(tmp, "round_opened", _round_event(0, 1, first), 3)
         if run_dir.exists():
             run_dir.rmdir()
@@ -335,12 +334,12 @@ class Run:
             self._append("round_closed", {"generation": gen.number, "round": rnd.number, "outcomes": outcomes})
             return f"closed generation {gen.number} round {rnd.number}"
         if not gen.rounds:  # a bred generation (or a crash right after breeding): open its round 1
-            first = iga.first_round(list(gen.individuals), rng_for(seed, gen.number, "placement", 1))
+            first = evolution.first_matches(seed, gen.number, list(gen.individuals.values()))
             self._append("round_opened", _round_event(gen.number, 1, first))
             return f"opened generation {gen.number} round 1"
         last = gen.rounds[-1]
         if len(last.matches) > 1:
-            matches = iga.next_round(_results_of(last), rng_for(seed, gen.number, "placement", last.number + 1))
+            matches = evolution.next_matches(seed, gen.number, _results_of(last))
             self._append("round_opened", _round_event(gen.number, last.number + 1, matches))
             return f"opened generation {gen.number} round {last.number + 1}"
         if gen.number + 1 < self.iga.generations:
@@ -351,40 +350,14 @@ class Run:
         return f"finished: the champion of generation {gen.number} is individual {winner}"
 
     def _breed(self, gen) -> None:
-        seed, g = self.config["seed"], gen.number + 1
-        ids = list(gen.individuals)
-        fitness = self.fitness(gen.number)
-        parents = [gen.individuals[i] for i in ids]
-        offspring = iga.breed(np.array([p.target for p in parents]), np.array([p.u for p in parents]),
-                              iga.fitness_vector(fitness, ids), self.iga, rng_for(seed, g, "breed"),
-                              self.space.repair_unit, n_targets=self.space.n_targets)
         next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
-        individuals = []
-        for k in range(len(offspring.targets)):
-            if offspring.source[k] >= 0:  # an elite keeps its id, so its clip is reused
-                ident, source, parents_k = ids[offspring.source[k]], ids[offspring.source[k]], None
-            else:
-                ident, source, parents_k = next_id, None, [ids[p] for p in offspring.parents[k]]
-                next_id += 1
-            individuals.append({"id": ident, "target": int(offspring.targets[k]), "source": source,
-                                "parents": parents_k, "u": [float(x) for x in offspring.U[k]]})
-        # Bracket order is shuffled so the elites do not always meet each other in round 1.
-        order = rng_for(seed, g, "placement", 0).permutation(len(individuals))
-        individuals = [individuals[k] for k in order]
-        self._append("generation", {"generation": g, "individuals": individuals})
+        members = evolution.next_generation(self.space, self.iga, self.config["seed"], gen.number + 1,
+                                            list(gen.individuals.values()), self.fitness(gen.number), next_id)
+        self._append("generation", {"generation": gen.number + 1, "individuals": [m.to_json() for m in members]})
 
     def _append(self, kind: str, data: dict) -> None:
         append_event(self.dir, kind, data, self.state.n_events + 1)
         self.state.n_events += 1
-
-
-def _generation_zero(space: GenomeSpace, options: RunOptions, seed_genomes: tuple):
-    rng = rng_for(options.seed, 0, "init")
-    targets = iga.initial_targets(space.n_targets, options.population, rng)
-    U = space.random_unit(options.population, rng)
-    for k, genome in enumerate(seed_genomes):  # hand-made genomes take the first places
-        targets[k], U[k] = space.encode(genome)
-    return targets, U
 
 
 def _round_event(generation: int, rnd: int, matches: list) -> dict:

@@ -1,17 +1,10 @@
 """Whole IGA runs played by a simulated rater, in memory: no files, no renders.
 
-`simulate` drives `gazeiga.iga` the way the run pipeline does, with the same derived streams:
-
-- generation 0: `rng = rng_for(seed, 0, "init")`, then `initial_targets(n_targets, P, rng)` and
-  `GenomeSpace.random_unit(P, rng)` from that one stream, in that order;
-- individual ids are the population rows 0..P-1 of their generation; the bracket is
-  `first_round(range(P), placement)` then `next_round(...)` until the final, all with one stream
-  `placement = rng_for(seed, g, "placement")`;
-- every vote of generation g comes from one stream `rng_for(seed, g, "rater")`, consumed in match order
-  (round 1 match 0, 1, ..., round 2, ..., final); a single rater's vote becomes a `Result` exactly as
-  `ballot.aggregate` would turn it (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly);
-- fitness by `tournament_fitness`; generation g+1 by `breed(..., rng_for(seed, g, "breed"),
-  space.repair_unit, n_targets=...)` (its rows: elites first, then children).
+`simulate` makes every decision through `gazeiga.evolution`, exactly as the run pipeline does (the
+same derived random streams, ids and bracket order), so a simulated run and a real run fed the same
+votes breed the same generations (tested). The rater's votes of generation g come from one stream
+`rng_for(seed, g, "rater")`, in match order; a single rater's vote becomes a `Result` exactly as
+`ballot.aggregate` decides it (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly).
 
 `generations` tournaments of P - 1 comparisons each are played (10 x 7 = 70 with the defaults); the
 last generation is rated but not bred from.
@@ -24,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from gazeiga import iga
+from gazeiga import evolution, iga
 from gazeiga.ballot import CLEARLY_MEAN, VOTE_SCORE
 from gazeiga.genome import Genome, GenomeSpace
 from gazeiga.iga import IGAConfig, Match, Result
@@ -34,15 +27,16 @@ from gazeiga.seeding import rng_for
 
 @dataclass(frozen=True, eq=False)
 class GenerationRecord:
-    """One rated generation of P individuals (rows = ids).
+    """One rated generation of P individuals, rows in bracket order.
 
-    `targets (P,) int`, `U (P, 16)`, `genomes` (decoded), `source (P,) int` (parent row of an elite, -1
-    for a bred child or generation 0), `results` (the 7 match results in play order), `votes` (the raw
-    answers, same order), `fitness (P,)` from the tournament, `loss_deg (P,)` the rater's TRUE loss (a
-    person would not know it), `champion` the row that won the final.
+    `ids (P,) int`, `targets (P,) int`, `U (P, 16)`, `genomes` (decoded), `source (P,) int` (for an
+    elite the id it copies, else -1), `results` (the P - 1 match results in play order, by id),
+    `votes` (the raw answers, same order), `fitness (P,)` from the tournament, `loss_deg (P,)` the
+    rater's TRUE loss (a person would not know it), `champion` the ROW that won the final.
     """
 
     generation: int
+    ids: np.ndarray
     targets: np.ndarray
     U: np.ndarray
     genomes: tuple
@@ -107,11 +101,11 @@ def vote_result(match: Match, vote: str) -> Result:
     return Result(match, winner, loser, clearly=abs(score) >= CLEARLY_MEAN)
 
 
-def play_tournament(genomes, rater, placement: np.random.Generator,
-                    votes_rng: np.random.Generator) -> tuple:
-    """(results, votes) of a full knockout over `genomes` (ids = indices) voted on by `rater`."""
+def play_tournament(seed: int, generation: int, members, genomes: dict, rater) -> tuple:
+    """(results, votes) of a full knockout over `members` (genomes by id) voted on by `rater`."""
+    votes_rng = rng_for(seed, generation, "rater")
     results, votes = [], []
-    matches = iga.first_round(range(len(genomes)), placement)
+    matches = evolution.first_matches(seed, generation, members)
     while True:
         round_results = []
         for m in matches:
@@ -121,7 +115,7 @@ def play_tournament(genomes, rater, placement: np.random.Generator,
         results.extend(round_results)
         if len(round_results) == 1:
             return tuple(results), tuple(votes)
-        matches = iga.next_round(round_results, placement)
+        matches = evolution.next_matches(seed, generation, round_results)
 
 
 def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int | None = None,
@@ -135,21 +129,20 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
     space = GenomeSpace.from_scene(scene)
-    init = rng_for(seed, 0, "init")
-    targets = iga.initial_targets(space.n_targets, cfg.population, init)
-    U = space.random_unit(cfg.population, init)
-    source = np.full(cfg.population, -1, dtype=np.int64)
+    members = evolution.generation_zero(space, cfg.population, seed)
     records = []
     for g in range(n_gen):
-        genomes = tuple(space.decode(int(t), u) for t, u in zip(targets, U))
-        results, votes = play_tournament(genomes, rater, rng_for(seed, g, "placement"), rng_for(seed, g, "rater"))
-        fitness = iga.fitness_vector(iga.tournament_fitness(results, cfg), range(cfg.population))
+        genomes = {m.id: space.decode(m.target, np.array(m.u)) for m in members}
+        results, votes = play_tournament(seed, g, members, genomes, rater)
+        fitness = iga.tournament_fitness(results, cfg)
+        ids = [m.id for m in members]
         records.append(GenerationRecord(
-            generation=g, targets=targets, U=U, genomes=genomes, source=source, results=results,
-            votes=votes, fitness=fitness, loss_deg=np.array([rater.loss(x) for x in genomes]),
-            champion=int(results[-1].winner)))
+            generation=g, ids=np.array(ids), targets=np.array([m.target for m in members]),
+            U=np.array([m.u for m in members]), genomes=tuple(genomes[i] for i in ids),
+            source=np.array([-1 if m.source is None else m.source for m in members]), results=results,
+            votes=votes, fitness=iga.fitness_vector(fitness, ids),
+            loss_deg=np.array([rater.loss(genomes[i]) for i in ids]), champion=ids.index(results[-1].winner)))
         if g + 1 < n_gen:
-            off = breed(targets, U, fitness, cfg, rng_for(seed, g, "breed"), space.repair_unit,
-                            n_targets=space.n_targets)
-            targets, U, source = off.targets, off.U, off.source
+            members = evolution.next_generation(space, cfg, seed, g + 1, members, fitness,
+                                                1 + max(max(r.ids) for r in records), breed=breed)
     return SimulationResult(int(seed), tuple(records))

@@ -206,27 +206,31 @@ def test_simulate_is_deterministic_per_seed(scene, ideal):
     assert not np.array_equal(a.records[0].U, other.records[0].U)
 
 
-def test_simulate_drives_the_engine_like_the_pipeline(scene, ideal, space):
+def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, ideal, space):
+    """A real run directory fed the simulated rater's votes as ballots breeds the same generations."""
+    from gazeiga.pipeline import Run, RunOptions
+    from conftest import CROSSING
+
     rater = SimulatedRater(scene, ideal, fps=FPS)
-    cfg = IGAConfig()
-    sim = simulate(scene, rater, cfg, 9, generations=3)
-    assert len(sim.records) == 3 and sim.comparisons == 21
-    init = rng_for(9, 0, "init")
-    g0 = sim.records[0]
-    assert np.array_equal(g0.targets, iga.initial_targets(space.n_targets, 8, init))
-    assert np.array_equal(g0.U, space.random_unit(8, init))
+    cfg = IGAConfig(generations=3)
+    sim = simulate(scene, rater, cfg, 9)
+    run = Run.create(tmp_path / "run", CROSSING, RunOptions(seed=9, generations=3))
     for rec in sim.records:
-        assert [r.match.round for r in rec.results] == [1, 1, 1, 1, 2, 2, 3]
-        assert rec.champion == rec.results[-1].winner
-        assert rec.fitness[rec.champion] == cfg.e_champion
-        assert np.array_equal(rec.fitness, iga.fitness_vector(iga.tournament_fitness(rec.results, cfg), range(8)))
-        assert all(g == space.decode(int(t), u) for g, t, u in zip(rec.genomes, rec.targets, rec.U))
-    for prev, rec in zip(sim.records, sim.records[1:]):
-        expected = iga.breed(prev.targets, prev.U, prev.fitness, cfg, rng_for(9, prev.generation, "breed"),
-                             space.repair_unit, n_targets=space.n_targets)
-        assert np.array_equal(rec.U, expected.U) and np.array_equal(rec.targets, expected.targets)
-        assert rec.source[0] == prev.champion  # the champion survives as the first elite
-        assert rec.loss_deg[0] == prev.loss_deg[prev.champion]
+        votes = iter(rec.votes)
+        while True:
+            run = Run(run.dir)
+            if run.state.finished or run.state.current.number != rec.generation:
+                break
+            for m, (a, b) in sorted(run.state.open_round.matches.items()):
+                run.record_vote("sim", m, next(votes))
+            run.advance()
+        gen = Run(run.dir).state.generations[rec.generation]
+        assert list(gen.individuals) == rec.ids.tolist()
+        assert np.array_equal([i.u for i in gen.individuals.values()], rec.U)
+        assert Run(run.dir).fitness(rec.generation) == dict(zip(rec.ids.tolist(), rec.fitness.tolist()))
+    assert Run(run.dir).state.finished and sim.comparisons == 21
+    elites = sim.records[1].source[sim.records[1].source >= 0]
+    assert sim.records[0].ids[sim.records[0].champion] in elites  # the champion survives as an elite
 
 
 def test_zero_noise_runs_improve_on_generation_zero_in_most_seeds(scene, space):
