@@ -398,6 +398,43 @@ def export(run_dir, out):
         click.echo(f"wrote {path}")
 
 
+@cli.command()
+@click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
+@click.option("--ideal", "ideal_path", required=True, type=click.Path(dir_okay=False),
+              help="The hidden ideal genome JSON the simulated rater prefers.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True)
+@click.option("--error-rate", type=click.FloatRange(0.0, 0.49), default=0.2, show_default=True,
+              help="Chance of preferring the worse clip when the clips differ by 5 degrees RMS.")
+@click.option("-o", "--out", type=click.Path(dir_okay=False), help="Write the final champion's genome JSON.")
+@user_errors
+def simulate(scene_path, ideal_path, seed, generations, error_rate, out):
+    """Play a whole IGA run with a simulated rater (no rendering): how close does it get?
+
+    \b
+    Example:
+      gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --seed 1
+    """
+    from gazeiga.fsio import atomic_write_text
+    from gazeiga.genome import GenomeSpace, load_genome
+    from gazeiga.iga import IGAConfig
+    from gazeiga.rater import SimulatedRater
+    from gazeiga.scene import load_scene
+    from gazeiga.simulate import simulate as play
+
+    scene = load_scene(scene_path)
+    ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene))
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate)
+    result = play(scene, rater, IGAConfig(generations=generations), seed)
+    click.echo("generation  champion loss (deg)  best shown so far (deg)  champion target")
+    for rec, best in zip(result.records, result.best_true_loss_deg):
+        champion = rec.genomes[rec.champion]
+        click.echo(f"{rec.generation:10d}  {rec.loss_deg[rec.champion]:19.2f}  {best:23.2f}  {champion.target}")
+    if out:
+        atomic_write_text(out, result.champion.to_json() + "\n")
+        click.echo(f"wrote {out}")
+
+
 def main():
     cli(prog_name="gazeiga")
 
