@@ -1,0 +1,189 @@
+"""Render throughput and memory of gazeiga.render, side by side with pyrender as installed and EGL.
+
+    .venv/bin/python benchmarks/bench_render.py [--repeats 5] [--frames 180] [--rss-frames 2000]
+
+scenes/crossing.toml at 480x360 with the face inset, the demo genome's gaze. Each pipeline runs in its
+own worker process (the GL backend is fixed per process, and the stock path leaks programs), warmed
+up once; then the repeats are interleaved (ours, pbr, stock, egl, ours, ...) so that load from other
+processes hits all of them alike. Reported: median wall-clock frames per second, and process CPU time
+per frame (llvmpipe's threads included), which is steadier on a shared machine.
+
+Pipelines (gazeiga.render.PIPELINES):
+  ours   stable shader cache + uniform memo + Lambert shader + colour-only read-back (the default)
+  pbr    the same with pyrender's PBR shader (shows what the shader costs)
+  stock  pyrender 0.2.2 as installed: recompiles every program per primitive per frame under OSMesa
+  egl    ours, through EGL (surfaceless llvmpipe here; the GPU path on farm nodes)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes" / "crossing.toml"
+GENOME = ROOT / "scenes" / "demo-genome.json"
+GOAL_FPS, GOAL_RATIO, GOAL_RSS_MB = 60.0, 6.0, 50.0
+WORKERS = {  # name: (pipeline, gl, share of --frames per repeat: stock is ~100x slower)
+    "ours": ("ours", "osmesa", 1.0),
+    "pbr": ("pbr", "osmesa", 1 / 3),
+    "stock": ("stock", "osmesa", 1 / 12),
+    "egl": ("ours", "egl", 1.0),
+}
+
+
+def rss_mb(field: str = "VmRSS") -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+# ------------------------------------------------------------------------------------------ worker
+
+def worker(pipeline: str, gl: str) -> None:
+    """Answer one JSON line per request on stdin: `frames N`, `rss N`, `quit`."""
+    from gazeiga import gaze, render
+    from gazeiga.genome import GenomeSpace, load_genome
+    from gazeiga.scene import load_scene
+
+    t0 = time.perf_counter()
+    scene = load_scene(SCENE)
+    settings = render.RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl)
+    motion = gaze.animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps).motion
+    clip = render.ClipRenderer(scene, settings, pipeline=pipeline)
+
+    def frames():
+        while True:
+            yield from clip.render_frames(motion)
+
+    stream = frames()
+    next(stream)
+    info = render.gl_info(settings) if pipeline == "ours" else {}
+    reply({"ready": True, "setup_s": time.perf_counter() - t0, "gl": info})
+    for line in sys.stdin:
+        cmd, *arg = line.split()
+        if cmd == "frames":
+            n = int(arg[0])
+            wall, cpu = time.perf_counter(), time.process_time()
+            for _ in range(n):
+                next(stream)
+            reply({"n": n, "wall": time.perf_counter() - wall, "cpu": time.process_time() - cpu})
+        elif cmd == "rss":
+            n, before, samples = int(arg[0]), rss_mb(), []
+            for i in range(1, n + 1):
+                next(stream)
+                if i % 500 == 0:
+                    samples.append(round(rss_mb(), 1))
+            reply({"before": before, "after": rss_mb(), "peak": rss_mb("VmHWM"), "samples": samples})
+        else:
+            return
+
+
+def reply(obj: dict) -> None:
+    print(json.dumps(obj), flush=True)
+
+
+# ------------------------------------------------------------------------------------------ parent
+
+class Worker:
+    def __init__(self, name: str):
+        pipeline, gl, self.share = WORKERS[name]
+        self.name, self.gl = name, gl
+        env = {**os.environ, "PYOPENGL_PLATFORM": gl}
+        self.proc = subprocess.Popen([sys.executable, __file__, "--worker", pipeline, gl], cwd=ROOT,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+        self.ready = self.receive()
+        self.fps, self.cpu_ms = [], []
+
+    def ask(self, request: str) -> dict:
+        self.proc.stdin.write(request + "\n")
+        self.proc.stdin.flush()
+        return self.receive()
+
+    def receive(self) -> dict:
+        line = self.proc.stdout.readline()
+        if not line:
+            raise SystemExit(f"bench_render: the {self.name} worker died (exit {self.proc.wait()}); "
+                             "see its error above")
+        return json.loads(line)
+
+    def run(self, frames: int) -> None:
+        r = self.ask(f"frames {max(3, round(frames * self.share))}")
+        self.fps.append(r["n"] / r["wall"])
+        self.cpu_ms.append(1000 * r["cpu"] / r["n"])
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.write("quit\n")
+            self.proc.stdin.flush()
+            self.proc.wait(timeout=60)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--frames", type=int, default=180, help="frames per repeat for ours (one clip)")
+    ap.add_argument("--rss-frames", type=int, default=2000)
+    args = ap.parse_args()
+
+    workers = {}
+    try:
+        for name in WORKERS:
+            workers[name] = Worker(name)
+        for _ in range(args.repeats):
+            for w in workers.values():
+                w.run(args.frames)
+        memory = workers["ours"].ask(f"rss {args.rss_frames}")
+    finally:
+        for w in workers.values():
+            w.close()
+    report(workers, memory, args)
+    return 0
+
+
+def report(workers: dict, memory: dict, args) -> None:
+    from importlib.metadata import version
+    med = {n: statistics.median(w.fps) for n, w in workers.items()}
+    cpu = {n: statistics.median(w.cpu_ms) for n, w in workers.items()}
+    gl = workers["ours"].ready["gl"]
+    print(f"gazeiga render benchmark: {SCENE.relative_to(ROOT)}, 480x360 + face inset, demo genome; "
+          f"pyrender2 {version('pyrender2')}, PyOpenGL {version('PyOpenGL')}")
+    print(f"GL: {gl.get('renderer')} / {gl.get('version')}; {os.cpu_count()} CPUs; "
+          f"median of {args.repeats} interleaved repeats\n")
+    labels = {"ours": "ours: shim + uniform memo + Lambert, colour-only read",
+              "pbr": "ours with pyrender's PBR shader",
+              "stock": "pyrender as installed (stock shader cache)",
+              "egl": "ours through EGL"}
+    print(f"{'pipeline':<56}{'backend':<8}{'frames':>7}{'fps':>9}{'min..max':>15}{'CPU ms/f':>10}")
+    for n, w in workers.items():
+        per = max(3, round(args.frames * w.share))
+        spread = f"{min(w.fps):.1f}..{max(w.fps):.1f}"
+        print(f"{labels[n]:<56}{w.gl:<8}{per:>7}{med[n]:>9.1f}{spread:>15}{cpu[n]:>10.1f}")
+    print()
+    print(f"ours / stock: {med['ours'] / med['stock']:.1f}x fps ({cpu['stock'] / cpu['ours']:.1f}x less CPU per frame)")
+    print(f"ours / pbr:   {med['ours'] / med['pbr']:.1f}x fps (the Lambert shader)")
+    print(f"ours / egl:   {med['ours'] / med['egl']:.2f}x fps")
+    growth = memory["after"] - memory["before"]
+    print(f"memory (ours, osmesa): RSS {memory['before']:.0f} MB -> {memory['after']:.0f} MB over "
+          f"{args.rss_frames} frames (growth {growth:+.1f} MB; every 500: {memory['samples']}), "
+          f"peak RSS (VmHWM) {memory['peak']:.0f} MB")
+    print()
+    goals = [(f"ours >= {GOAL_FPS:.0f} fps with the inset", med["ours"] >= GOAL_FPS),
+             (f"ours >= {GOAL_RATIO:.0f}x stock", med["ours"] / med["stock"] >= GOAL_RATIO),
+             (f"RSS growth < {GOAL_RSS_MB:.0f} MB over {args.rss_frames} frames", growth < GOAL_RSS_MB)]
+    for text, ok in goals:
+        print(f"  [{'ok' if ok else 'MISSED'}] {text}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--worker":
+        worker(sys.argv[2], sys.argv[3])
+    else:
+        sys.exit(main())
