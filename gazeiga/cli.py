@@ -195,13 +195,14 @@ def new(run_dir, scene_path, seed, population, generations, quorum, size, fps, n
       gazeiga new renders/demo --scene scenes/crossing.toml --seed 7
     """
     from gazeiga.genome import GenomeSpace, load_genome
+    from gazeiga.iga import IGAConfig
     from gazeiga.pipeline import Run, RunOptions
     from gazeiga.scene import load_scene
 
     space = GenomeSpace.from_scene(load_scene(scene_path))
     genomes = tuple(load_genome(g, space) for g in seed_genomes)
-    options = RunOptions(seed=seed, population=population, generations=generations, quorum=quorum,
-                         width=size[0], height=size[1], fps=fps, inset=not no_inset)
+    options = RunOptions(seed=seed, quorum=quorum, width=size[0], height=size[1], fps=fps, inset=not no_inset,
+                         engine=IGAConfig(population=population, generations=generations))
     run = Run.create(run_dir, scene_path, options, genomes)
     click.echo(f"created {run.dir}: {population} individuals, seed {seed}")
     if not no_render:

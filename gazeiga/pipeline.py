@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -26,24 +26,23 @@ from gazeiga.store import RunState, append_event, load_state, locked
 
 SCENE_COPY = "scene.toml"
 VOTE_KEYS = {"1": "A-1", "2": "A-2", "3": "B-2", "4": "B-1"}
-IGA_KEYS = ("population", "generations", "e_champion", "e_wide", "e_narrow", "elites",
-            "selection_pressure", "mutation_rate", "undx_alpha", "undx_beta")
 
 
 @dataclass(frozen=True)
 class RunOptions:
+    """How `gazeiga new` sets up a run; `engine` holds population, generations and the GA constants."""
+
     seed: int = 0
-    population: int = 8
-    generations: int = 10
     quorum: int = 1
     width: int = 480
     height: int = 360
     fps: int = 30
     inset: bool = True
-    e_champion: int = 10
-    e_wide: int = 3
-    e_narrow: int = 1
-    elites: int = 2
+    engine: iga.IGAConfig = iga.IGAConfig()
+
+
+def _engine_config(config: dict) -> iga.IGAConfig:
+    return iga.IGAConfig(**{f.name: config[f.name] for f in fields(iga.IGAConfig)})
 
 
 def _toml_value(v) -> str:
@@ -63,7 +62,7 @@ class Run:
             raise RunError(f"{self.dir / SCENE_COPY}: the run's scene copy was changed after the run was "
                            f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
         self.space = GenomeSpace.from_scene(self.scene)
-        self.iga = iga.IGAConfig(**{k: self.config[k] for k in IGA_KEYS}).validate()
+        self.iga = _engine_config(self.config).validate()
 
     # ------------------------------------------------------------------ creating
     @classmethod
@@ -76,16 +75,16 @@ class Run:
         scene = load_scene(scene_path)
         space = GenomeSpace.from_scene(scene)
         config = {"run": run_dir.name, "scene_source": str(scene_path), "scene_digest": scene.digest,
-                  **options.__dict__, **{k: getattr(iga.IGAConfig(), k) for k in ("selection_pressure",
-                  "mutation_rate", "undx_alpha", "undx_beta")}}
+                  **{k: v for k, v in asdict(options).items() if k != "engine"}, **asdict(options.engine)}
         try:
-            iga.IGAConfig(**{k: config[k] for k in IGA_KEYS}).validate()
+            options.engine.validate()
         except ValueError as e:
             raise RunError(f"invalid run settings: {e}") from None
         if options.quorum < 1:
             raise RunError("--quorum must be at least 1")
-        if len(seed_genomes) > options.population:
-            raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.population}")
+        population = options.engine.population
+        if len(seed_genomes) > population:
+            raise RunError(f"{len(seed_genomes)} seed genomes but the population is {population}")
         # Build in a hidden sibling folder and rename: a killed `new` leaves no half-made run.
         tmp = partial_path(run_dir)
         tmp.mkdir(parents=True)
@@ -93,7 +92,7 @@ class Run:
         atomic_write_text(tmp / "run.toml", "".join(f"{k} = {_toml_value(v)}\n" for k, v in config.items()))
         (tmp / "journal.jsonl").touch()
         append_event(tmp, "created", {"config": config}, 1)
-        members = evolution.generation_zero(space, options.population, options.seed, seed_genomes)
+        members = evolution.generation_zero(space, population, options.seed, seed_genomes)
         append_event(tmp, "generation", {"generation": 0, "individuals": [m.to_json() for m in members]}, 2)
         first = evolution.first_matches(options.seed, 0, members)
         append_event(tmp, "round_opened", _round_event(0, 1, first), 3)

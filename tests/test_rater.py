@@ -214,7 +214,7 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
     rater = SimulatedRater(scene, ideal, fps=FPS)
     cfg = IGAConfig(generations=3)
     sim = simulate(scene, rater, cfg, 9)
-    run = Run.create(tmp_path / "run", CROSSING, RunOptions(seed=9, generations=3))
+    run = Run.create(tmp_path / "run", CROSSING, RunOptions(seed=9, engine=IGAConfig(generations=3)))
     for rec in sim.records:
         votes = iter(rec.votes)
         while True:

@@ -5,6 +5,7 @@ import time
 import pytest
 
 from gazeiga.errors import RunError
+from gazeiga.iga import IGAConfig
 from gazeiga.pipeline import Run, RunOptions
 from gazeiga.store import JOURNAL, encode_event, load_state, locked, read_journal
 from conftest import CROSSING
@@ -12,7 +13,7 @@ from conftest import CROSSING
 
 @pytest.fixture
 def run(tmp_path):
-    return Run.create(tmp_path / "run", CROSSING, RunOptions(seed=5, generations=2))
+    return Run.create(tmp_path / "run", CROSSING, RunOptions(seed=5, engine=IGAConfig(generations=2)))
 
 
 def test_created_run_replays_to_generation_zero_with_round_one_open(run):
