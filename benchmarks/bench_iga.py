@@ -14,6 +14,17 @@ seeds. Each case plays, with the same `SimulatedRater` (same ideal, same noise):
   holder once (sides drawn at random), the winner holds; the final holder is the result. Same number of
   comparisons and the same noisy rater; it sees 71 clips, the IGA 62 (8 + 9 x 6 bred, elites reused).
 - generation 0: the champion of the IGA's own first tournament (best of the initial 8 after 7 votes).
+- "IGA variant, p1 target + top-half UNDX" (NOT the paper, an experiment row): the same run with
+  `breed_p1_tophalf`: UNDX's p1, p2 drawn uniformly from the top half by fitness (p3 from the others)
+  and each child takes p1's target. Without noise it finds clearly better clips than the paper's
+  engine on the same cases; under realistic noise the final pick, not the search, limits both.
+
+Ideals (`--ideal`): `uniform` (default) draws them from the same distribution random search and
+generation 0 sample (`rater.random_ideal`), which favours random search; `plausible` draws
+hand-plausible gazes instead (eyes and head follow the target, small dead zones, little chest,
+t_start..t_end spanning >= 1 s with 0.15-0.6 s ramps; `plausible_ideal`).
+
+Beat-rates carry a standard error clustered by ideal (the seeds of one ideal are not independent).
 
 Reported: the curve distance (degrees RMS, `rater.curve_distance`) of each method's result to the
 ideal, quartiles over cases, how often its target is right, and how often the IGA's result has a
@@ -44,7 +55,9 @@ sys.path.insert(0, str(ROOT))
 from gazeiga import iga  # noqa: E402
 from gazeiga.genome import GenomeSpace  # noqa: E402
 from gazeiga.iga import IGAConfig  # noqa: E402
-from gazeiga.rater import SimulatedRater, random_ideal  # noqa: E402
+from gazeiga.gaze import animate  # noqa: E402
+from gazeiga.motion import character_motion  # noqa: E402
+from gazeiga.rater import IdealDraw, SimulatedRater, random_ideal  # noqa: E402
 from gazeiga.scene import load_scene  # noqa: E402
 from gazeiga.simulate import simulate  # noqa: E402
 
@@ -92,7 +105,76 @@ def breed_inherit(targets, U, fitness, cfg, rng, repair, *, n_targets):
     return dataclasses.replace(off, targets=np.where(keep, off.targets, inherited))
 
 
+def breed_p1_tophalf(targets, U, fitness, cfg, rng, repair, *, n_targets):
+    """Experimental engine variant (NOT the paper): elites as in `iga.breed`; each child's UNDX parents
+    p1, p2 are drawn uniformly (distinct) from the top half of the population by fitness and p3
+    uniformly from the other rows; the child takes p1's target (unless target mutation fires); gene and
+    target mutation and repair as in `iga.breed`."""
+    t = np.asarray(targets, dtype=np.int64)
+    U = np.asarray(U, dtype=float)
+    f = np.asarray(fitness, dtype=float)
+    n, k = f.size, cfg.population - cfg.elites
+    elites = iga.elite_indices(f, cfg.elites)
+    top = np.argsort(-f, kind="stable")[: n // 2]
+    parents = np.empty((k, 3), dtype=np.int64)
+    for c in range(k):
+        p12 = rng.choice(top, 2, replace=False)
+        parents[c] = [p12[0], p12[1], rng.choice(np.setdiff1d(np.arange(n), p12))]
+    rng.random(k)  # keeps this variant's stream as it was when measured (an unused target draw)
+    children = iga.undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng,
+                        cfg.undx_alpha, cfg.undx_beta)
+    gene_mut = iga.mutation_mask(children.shape, cfg.mutation_rate, rng)
+    children = np.where(gene_mut, rng.random(children.shape), children)
+    target_mut = iga.mutation_mask((k,), cfg.mutation_rate, rng)
+    child_targets = np.where(target_mut, rng.integers(0, n_targets, size=k), t[parents[:, 0]])
+    e = elites.size
+    return iga.Offspring(
+        targets=np.concatenate([t[elites], child_targets]).astype(np.int64),
+        U=np.concatenate([U[elites], np.asarray(repair(children.copy()), dtype=float)]),
+        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
+        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
+        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
+        gene_mutated=np.concatenate([np.zeros((e, U.shape[1]), dtype=bool), gene_mut]))
+
+
 BREEDS = {"paper": iga.breed, "inherit": breed_inherit}
+
+
+def plausible_ideal(scene, target: int, rng: np.random.Generator, *, fps: float = 10,
+                    min_peak_deg: float = 5.0, max_tries: int = 1000) -> IdealDraw:
+    """A hand-plausible hidden ideal looking at `target`: eye gain 0.7-1, head 0.3-0.8, chest 0-0.3;
+    dead zones eye 0-3, head 0-10, chest 5-20 deg; limits eye 25-45, head 30-75, chest 5-25 deg;
+    t_start..t_end spans >= 1 s with 0.15-0.6 s ramps; offset uniform in the target's box; head or
+    eyes turn >= `min_peak_deg` (as `rater.random_ideal`)."""
+    space = GenomeSpace.from_scene(scene)
+    base = character_motion(scene, fps)
+    D = scene.duration_s
+    for tries in range(max_tries):
+        span = rng.uniform(1.0, D)
+        t0 = rng.uniform(0.0, D - span)
+        t3 = t0 + span
+        r_in, r_out = rng.uniform(0.15, 0.6, 2)
+        t1, t2 = t0 + r_in, t3 - r_out
+        if t2 < t1:
+            continue
+        blend = np.array([rng.uniform(0.7, 1.0), rng.uniform(0.3, 0.8), rng.uniform(0.0, 0.3)])
+        thr = np.array([rng.uniform(0, 3), rng.uniform(0, 10), rng.uniform(5, 20)])
+        mx = np.array([rng.uniform(25, 45), rng.uniform(30, 75), rng.uniform(5, 25)])
+        thr = np.minimum(thr, mx - 1.0)
+        u = np.concatenate([rng.random(3), np.array([t0, t1, t2, t3]) / D, blend,
+                            thr / space.caps_deg, mx / space.caps_deg])
+        genome = space.decode(target, space.repair_unit(u))
+        space.validate(genome)
+        if np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max() >= min_peak_deg:
+            return IdealDraw(genome, tries)
+    raise ValueError(f"no plausible ideal for target {target} in {max_tries} draws")
+
+
+def draw_ideal(scene, kind: str, ideal_index: int) -> IdealDraw:
+    target = ideal_index % len(scene.targets)
+    if kind == "uniform":
+        return random_ideal(scene, target, _stream(ideal_index))
+    return plausible_ideal(scene, target, _stream(ideal_index, 77))
 
 
 def _outcome(rater, genome) -> tuple:
@@ -102,29 +184,43 @@ def _outcome(rater, genome) -> tuple:
 
 
 def run_case(task: tuple) -> dict:
-    ideal_index, seed_index, error_rate, cfg, target_draw = task
+    ideal_index, seed_index, error_rate, cfg, target_draw, ideal_kind = task
     scene = _scene
-    draw = random_ideal(scene, ideal_index % len(scene.targets), _stream(ideal_index))
+    draw = draw_ideal(scene, ideal_kind, ideal_index)
     rater = SimulatedRater(scene, draw.genome, error_rate=error_rate)
     run_seed = 1000 * ideal_index + seed_index
     sim = simulate(scene, rater, cfg, run_seed, breed=BREEDS[target_draw])
     assert sim.comparisons == COMPARISONS, sim.comparisons
+    variant = simulate(scene, rater, cfg, run_seed, breed=breed_p1_tophalf)
     rs = king_of_the_hill(scene, rater, COMPARISONS, _stream(ideal_index, seed_index, 1))
     gen0 = sim.records[0].genomes[sim.records[0].champion]
     oracle = sim.best_true[2]
     last = sim.records[-1]
     right_share = [np.mean([x.target == draw.genome.target for x in r.genomes]) for r in sim.records]
-    final_gaps = [abs(last.loss_deg[m.winner] - last.loss_deg[m.loser]) for m in last.results]
+    row = {int(i): k for k, i in enumerate(last.ids)}  # results name ids, loss_deg is by row
+    final_gaps = [abs(last.loss_deg[row[m.winner]] - last.loss_deg[row[m.loser]]) for m in last.results]
     return {"iga": _outcome(rater, sim.champion), "random": _outcome(rater, rs), "gen0": _outcome(rater, gen0),
-            "oracle": _outcome(rater, oracle), "rejected": draw.rejected if seed_index == 0 else 0,
+            "oracle": _outcome(rater, oracle), "variant": _outcome(rater, variant.champion),
+            "ideal": ideal_index, "rejected": draw.rejected if seed_index == 0 else 0,
             "animations": rater.animations, "right_share": right_share[1:],
             "final_gap": float(np.median(final_gaps)),
             "final_error": float(np.mean([rater.error_probability(x) for x in final_gaps]))}
 
 
+def _clustered_se(x, clusters) -> float:
+    """Standard error of the mean of `x` over cases clustered by ideal (cluster-robust, CR1)."""
+    x, clusters = np.asarray(x, dtype=float), np.asarray(clusters)
+    groups = np.unique(clusters)
+    if len(groups) < 2:
+        return float("nan")
+    sums = np.array([np.sum(x[clusters == c] - x.mean()) for c in groups])
+    return float(np.sqrt(np.sum(sums ** 2) * len(groups) / (len(groups) - 1)) / x.size)
+
+
 def _table(rows: list[dict], error_rate: float) -> float:
     names = (("iga", "IGA, 10 gens (final champion)"), ("random", "random search, king of the hill"),
-             ("gen0", "generation 0 only (champion)"), ("oracle", "IGA oracle (best true ever shown)"))
+             ("gen0", "generation 0 only (champion)"), ("oracle", "IGA oracle (best true ever shown)"),
+             ("variant", "IGA variant, p1 target + top-half UNDX"))
     print(f"\nerror_rate = {error_rate:g}"
           f"{'  (realistic)' if error_rate == REALISTIC else ''}   cases = {len(rows)}")
     print(f"  {'method':<36}{'distance deg: q1':>17}{'median':>8}{'q3':>7}{'right target':>14}{'median loss':>13}")
@@ -140,9 +236,16 @@ def _table(rows: list[dict], error_rate: float) -> float:
     oracle_loss = np.array([r["oracle"][0] for r in rows])
     beats = float(np.mean(iga_loss < rs_loss))
     ties = np.mean(iga_loss == rs_loss)
-    print(f"  IGA beats random search in {100 * beats:.0f}% of cases (ties {100 * ties:.0f}%), "
+    ideals = [r["ideal"] for r in rows]
+    print(f"  IGA beats random search in {100 * beats:.0f}% of cases (s.e. "
+          f"{100 * _clustered_se(iga_loss < rs_loss, ideals):.0f}, ties {100 * ties:.0f}%), "
           f"its own generation 0 in {100 * np.mean(iga_loss < g0_loss):.0f}%; "
           f"IGA oracle beats random search in {100 * np.mean(oracle_loss < rs_loss):.0f}%")
+    var_loss = np.array([r["variant"][0] for r in rows])
+    print(f"  IGA variant (p1 target + top-half UNDX) beats random search in "
+          f"{100 * np.mean(var_loss < rs_loss):.0f}% (s.e. {100 * _clustered_se(var_loss < rs_loss, ideals):.0f}); "
+          f"paired difference to the IGA {100 * np.mean((var_loss < rs_loss) - 1.0 * (iga_loss < rs_loss)):+.0f} points "
+          f"(s.e. {100 * _clustered_se((var_loss < rs_loss) - 1.0 * (iga_loss < rs_loss), ideals):.0f})")
     share = np.mean([np.mean(r["right_share"]) for r in rows])
     gap = np.median([r["final_gap"] for r in rows])
     err = np.mean([r["final_error"] for r in rows])
@@ -156,7 +259,11 @@ def main(argv=None) -> int:
     p.add_argument("--ideals", type=int, default=60, help="hidden ideals (default 60, targets in turn)")
     p.add_argument("--seeds", type=int, default=2, help="run seeds per ideal (default 2)")
     p.add_argument("--noise", type=float, nargs="+", default=list(NOISE_LEVELS), help="error rates")
-    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--workers", "--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="worker processes (default: min(2, cores))")
+    p.add_argument("--ideal", choices=("uniform", "plausible"), default="uniform",
+                   help="hidden ideals: uniform valid genomes (default, random search's own distribution) "
+                        "or hand-plausible gazes")
     p.add_argument("--target-draw", choices=sorted(BREEDS), default="paper",
                    help="child target: the paper's draw (default) or inherited from parent p1 (experiment)")
     for field in dataclasses.fields(IGAConfig):  # --elites 1, --selection-pressure 2.0, ...
@@ -168,9 +275,9 @@ def main(argv=None) -> int:
     cfg = dataclasses.replace(IGAConfig(), **overrides).validate()
     print(f"bench-iga: {args.ideals} ideals x {args.seeds} seeds, {COMPARISONS} comparisons per method, "
           f"scene {SCENE.name}, rater fps 10")
-    print(f"IGAConfig: {cfg}; target draw: {args.target_draw}")
+    print(f"IGAConfig: {cfg}; target draw: {args.target_draw}; ideals: {args.ideal}")
     t0 = time.perf_counter()
-    tasks = [(i, s, e, cfg, args.target_draw)
+    tasks = [(i, s, e, cfg, args.target_draw, args.ideal)
              for e in args.noise for i in range(args.ideals) for s in range(args.seeds)]
     with multiprocessing.Pool(args.workers, initializer=_init) as pool:
         rows = pool.map(run_case, tasks, chunksize=8)
