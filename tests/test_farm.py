@@ -1,0 +1,246 @@
+"""farm: jobs, idempotent run_job, local process pool, Dask, crashed workers, shell command lines.
+
+GL tests render real clips at 64x48, 5 fps (30 frames) in real worker processes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gazeiga import farm
+from gazeiga.errors import FarmError
+from gazeiga.farm import ClipJob
+from gazeiga.render import RenderSettings
+
+TINY = RenderSettings(width=64, height=48, fps=5)
+
+
+def make_jobs(scene, space, folder, n=3, settings=TINY):
+    """n distinct jobs for random valid genomes (fixed seed), one per target in turn."""
+    units = space.random_unit(n, np.random.default_rng(7))
+    genomes = [space.decode(i % space.n_targets, u) for i, u in enumerate(units)]
+    return [ClipJob.create(scene, g, settings, folder) for g in genomes]
+
+
+def clip_bytes(jobs):
+    return {Path(j.out_path).name: Path(j.out_path).read_bytes() for j in jobs}
+
+
+@dataclasses.dataclass(frozen=True)
+class KillOnceJob(ClipJob):
+    """Test-only: the first run (no marker file yet) SIGKILLs its own worker process mid-job."""
+
+    marker: str = ""
+
+    def run(self) -> str:
+        if os.path.exists(self.marker):
+            return super().run()
+        Path(self.marker).touch()
+        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGKILL)).start()
+        super().run()
+        os.kill(os.getpid(), signal.SIGKILL)  # rendered before the timer fired: still never reports
+        raise AssertionError("unreachable")
+
+
+@dataclasses.dataclass(frozen=True)
+class AlwaysKillJob(ClipJob):
+    """Test-only: SIGKILLs its worker process every time it runs."""
+
+    def run(self) -> str:
+        os.kill(os.getpid(), signal.SIGKILL)
+        raise AssertionError("unreachable")
+
+
+def kill_once(job, marker):
+    fields = {f.name: getattr(job, f.name) for f in dataclasses.fields(ClipJob)}
+    return KillOnceJob(**fields, marker=str(marker))
+
+
+@pytest.fixture(scope="module")
+def serial(scene, space, tmp_path_factory):
+    """The reference: three jobs rendered in this process, one after the other."""
+    jobs = make_jobs(scene, space, tmp_path_factory.mktemp("serial"))
+    for job in jobs:
+        farm.run_job(job)
+    return clip_bytes(jobs)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as c:
+        yield c
+
+
+# ------------------------------------------------------------------------------------ no GL needed
+
+def test_clip_name_is_the_content_hash(scene, space, tmp_path):
+    job = make_jobs(scene, space, tmp_path, n=1)[0]
+    genome = space.decode(0, space.random_unit(1, np.random.default_rng(7))[0])
+    assert job.name == f"{genome.content_hash(scene.digest, TINY.key())}.mp4"
+    assert Path(job.out_path).parent == tmp_path
+    assert job.n_frames == 30 and job.scene_digest == scene.digest and Path(job.scene_path).is_absolute()
+
+
+def test_job_is_small_and_picklable(scene, space, tmp_path):
+    job = make_jobs(scene, space, tmp_path, n=1)[0]
+    data = pickle.dumps(job)
+    assert pickle.loads(data) == job and len(data) < 2000
+
+
+def test_job_command_quotes_and_rejects_what_the_cli_cannot_say(scene, space, tmp_path):
+    folder = tmp_path / "my clips"
+    job = dataclasses.replace(make_jobs(scene, space, folder, n=1)[0],
+                              settings=RenderSettings(width=96, height=64, fps=12, inset=False, gl="egl"))
+    line = farm.job_command(job)
+    assert line.startswith("gazeiga render-clip --scene ")
+    assert f"'{folder}/{Path(job.out_path).stem}.genome.json'" in line and f"-o '{job.out_path}'" in line
+    assert line.endswith("--size 96x64 --fps 12 --no-inset --gl egl")
+    with pytest.raises(FarmError, match="cannot be given to render-clip"):
+        farm.job_command(dataclasses.replace(job, settings=RenderSettings(fps=29.97)))
+
+
+def test_write_job_genome_round_trips(scene, space, tmp_path):
+    from gazeiga.genome import load_genome
+
+    job = make_jobs(scene, space, tmp_path, n=1)[0]
+    path = farm.write_job_genome(job)
+    assert path == tmp_path / f"{Path(job.out_path).stem}.genome.json"
+    assert farm.canonical_json(load_genome(path, space)) == job.genome_json
+
+
+def test_conflicting_jobs_and_mixed_backends_are_errors(scene, space, tmp_path):
+    a, b = make_jobs(scene, space, tmp_path, n=2)
+    with pytest.raises(FarmError, match="two different jobs write this clip"):
+        farm.render_jobs([a, dataclasses.replace(b, out_path=a.out_path)])
+    with pytest.raises(FarmError, match="several GL backends"):
+        farm.worker_env([a, dataclasses.replace(b, settings=RenderSettings(gl="egl"))], 2)
+
+
+def test_worker_env_splits_llvmpipe_threads(scene, space, tmp_path, monkeypatch):
+    monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    monkeypatch.setattr(farm, "cpu_count", lambda: 8)
+    jobs = make_jobs(scene, space, tmp_path, n=1)
+    assert farm.worker_env(jobs, 3) == {"PYOPENGL_PLATFORM": "osmesa", "LP_NUM_THREADS": "2"}
+    assert farm.worker_env(jobs, 16)["LP_NUM_THREADS"] == "1"
+    monkeypatch.setenv("LP_NUM_THREADS", "5")
+    assert farm.worker_env(jobs, 3)["LP_NUM_THREADS"] == "5"
+
+
+def test_run_job_rejects_a_changed_scene(scene, space, tmp_path):
+    job = dataclasses.replace(make_jobs(scene, space, tmp_path, n=1)[0], scene_digest="0" * 64)
+    with pytest.raises(FarmError, match="scene file changed since the run was created"):
+        farm.run_job(job)
+    assert not Path(job.out_path).exists()
+
+
+# ----------------------------------------------------------------------------------------- rendering
+
+@pytest.mark.gl
+def test_run_job_is_idempotent_and_rerenders_a_corrupt_file(scene, space, tmp_path):
+    job = make_jobs(scene, space, tmp_path, n=1)[0]
+    out = Path(farm.run_job(job))
+    assert out == Path(job.out_path) and farm.verify_job(job).n_frames == 30
+    first, mtime = out.read_bytes(), out.stat().st_mtime_ns
+    assert farm.run_job(job) == job.out_path and out.stat().st_mtime_ns == mtime
+    out.write_bytes(first[: len(first) // 2])  # what a copy cut short leaves under the final name
+    assert not farm.is_finished(job)
+    farm.run_job(job)
+    assert out.read_bytes() == first
+
+
+@pytest.mark.gl
+def test_local_pool_dedupes_and_matches_serial_bytes(scene, space, tmp_path, serial):
+    jobs = make_jobs(scene, space, tmp_path)
+    seen = []
+    outcomes = farm.render_jobs([*jobs, jobs[1]], workers=2, progress=lambda d, t: seen.append((d, t)))
+    assert len(outcomes) == 4 and outcomes[3] is outcomes[1]
+    assert all(o.rendered and o.attempts == 1 and o.path == o.job.out_path for o in outcomes)
+    assert len({o.worker for o in outcomes}) == 2  # both workers rendered
+    assert seen[0] == (0, 3) and seen[-1] == (3, 3)
+    assert clip_bytes(jobs) == serial
+
+
+@pytest.mark.gl
+def test_dask_cluster_matches_serial_bytes(scene, space, tmp_path, serial, cluster):
+    jobs = make_jobs(scene, space, tmp_path)
+    outcomes = farm.render_jobs([*jobs, jobs[0]], dask=cluster.scheduler_address)
+    assert len(outcomes) == 4 and all(o.rendered for o in outcomes)
+    assert clip_bytes(jobs) == serial
+
+
+@pytest.mark.gl
+def test_pool_recovers_from_a_killed_worker(scene, space, tmp_path, serial):
+    jobs = make_jobs(scene, space, tmp_path)
+    marker = tmp_path / "killed"
+    jobs[0] = kill_once(jobs[0], marker)
+    outcomes = farm.render_jobs(jobs, workers=2)
+    assert marker.exists() and outcomes[0].attempts == 2
+    assert clip_bytes(jobs) == serial
+
+
+@pytest.mark.gl
+def test_pool_charges_a_crash_to_the_job_that_caused_it(scene, space, tmp_path, serial):
+    jobs = make_jobs(scene, space, tmp_path)
+    killer = AlwaysKillJob(**{f.name: getattr(jobs[1], f.name) for f in dataclasses.fields(ClipJob)})
+    with pytest.raises(FarmError) as err:
+        farm.render_jobs([jobs[0], killer, jobs[2]], workers=2, retries=1)
+    lines = str(err.value).splitlines()
+    died = "its worker process died (killed, out of memory or crashed)"
+    assert len(lines) == 2 and lines[1] == f"  {killer.out_path}: {died}"
+    assert farm.is_finished(jobs[0]) and farm.is_finished(jobs[2]) and not Path(killer.out_path).exists()
+
+
+@pytest.mark.gl
+def test_dask_reschedules_a_killed_worker(scene, space, tmp_path, serial, cluster):
+    jobs = make_jobs(scene, space, tmp_path)
+    marker = tmp_path / "killed"
+    jobs[2] = kill_once(jobs[2], marker)
+    farm.render_jobs(jobs, dask=cluster.scheduler_address)
+    assert marker.exists()
+    assert clip_bytes(jobs) == serial
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("executor", ["pool", "dask"])
+def test_a_job_that_always_fails_ends_in_farm_error(scene, space, tmp_path, executor, request):
+    good, bad = make_jobs(scene, space, tmp_path, n=2)
+    bad = dataclasses.replace(bad, scene_digest="0" * 64)
+    if executor == "pool":
+        where = {"workers": 2}
+    else:
+        where = {"dask": request.getfixturevalue("cluster").scheduler_address}
+    with pytest.raises(FarmError) as err:
+        farm.render_jobs([good, bad], retries=1, **where)
+    lines = str(err.value).splitlines()
+    assert lines[0] == "1 of 2 render jobs failed (each tried up to 2 times):"
+    assert len(lines) == 2 and lines[1].startswith(f"  {bad.out_path}: FarmError: ")
+    assert "scene file changed since the run was created" in lines[1] and "[on " in lines[1]
+    assert farm.is_finished(good) and not Path(bad.out_path).exists()
+
+
+@pytest.mark.gl
+def test_pending_commands_run_by_a_shell_loop(scene, space, tmp_path, serial):
+    jobs = make_jobs(scene, space, tmp_path)[:2]
+    farm.run_job(jobs[0])
+    lines = farm.pending_commands([*jobs, jobs[1]])
+    assert len(lines) == 1 and jobs[1].out_path in lines[0]
+    loop = 'while IFS= read -r line; do eval "$line" || exit 1; done'
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    subprocess.run(["bash", "-c", loop], input="\n".join(lines) + "\n", text=True, env=env, check=True,
+                   capture_output=True)
+    outcomes = farm.render_jobs(jobs, workers=2)
+    assert [o.rendered for o in outcomes] == [False, False]
+    assert farm.pending_commands(jobs) == []
+    assert clip_bytes(jobs) == {k: v for k, v in serial.items() if k in clip_bytes(jobs)}
