@@ -54,15 +54,19 @@ class Run:
 
     def __init__(self, run_dir: str | Path):
         self.dir = Path(run_dir)
-        self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
-        self.state = load_state(self.dir, self.warnings)
-        self.config = self.state.config
+        self._reload()
         self.scene: Scene = load_scene(self.dir / SCENE_COPY)
         if self.scene.digest != self.config["scene_digest"]:
             raise RunError(f"{self.dir / SCENE_COPY}: the run's scene copy was changed after the run was "
                            f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
         self.space = GenomeSpace.from_scene(self.scene)
         self.iga = _engine_config(self.config).validate()
+
+    def _reload(self) -> None:
+        """Read the journal again (a mutation does this once it holds the lock)."""
+        self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
+        self.state = load_state(self.dir, self.warnings)
+        self.config = self.state.config
 
     # ------------------------------------------------------------------ creating
     @classmethod
@@ -256,7 +260,7 @@ class Run:
     def ingest(self, paths: list, *, replace: bool = False, default_rater: str | None = None) -> dict:
         """Validate every file whole, then record their new votes. Nothing is recorded if any is bad."""
         with locked(self.dir) as notices:
-            self.__init__(self.dir)
+            self._reload()
             open_round = self.open_round()
             existing = list(self.state.open_round.votes)
             batches, unchanged = [], 0
@@ -278,7 +282,7 @@ class Run:
         if answer not in ballot.VOTES:
             raise BallotError(f"vote {answer!r} is not one of {', '.join(ballot.VOTES)}")
         with locked(self.dir):
-            self.__init__(self.dir)
+            self._reload()
             rnd = self.state.open_round
             if rnd is None or match not in rnd.matches:
                 raise RunError(f"{self.dir}: match {match} is not open")
@@ -304,7 +308,7 @@ class Run:
         with locked(self.dir) as notices:
             steps += notices
             while True:
-                self.__init__(self.dir)
+                self._reload()
                 step = self._next_step()
                 if step is None:
                     break
