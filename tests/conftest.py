@@ -2,9 +2,14 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from gazeiga.genome import GenomeSpace, load_genome
 from gazeiga.scene import load_scene
+
+# Property tests draw their examples from a fixed seed: a failure replays, CI never flakes on luck.
+settings.register_profile("gazeiga", derandomize=True, print_blob=True)
+settings.load_profile("gazeiga")
 
 ROOT = Path(__file__).resolve().parent.parent
 CROSSING = ROOT / "scenes" / "crossing.toml"
