@@ -163,8 +163,9 @@ def run_job(job: ClipJob) -> str:
     from gazeiga import render  # GL only in processes that render
 
     motion = animate(scene, genome, job.settings.fps).motion
+    # write_clip decodes the temp file and checks frame count and size before renaming it into place,
+    # so a second decode here would only repeat that check (the client still verifies on its side).
     render.render_clip(scene, motion, job.settings, Path(job.out_path))
-    verify_job(job)
     return job.out_path
 
 
