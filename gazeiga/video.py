@@ -123,7 +123,10 @@ def _open_writer(tmp: Path, fps: float, preset: str, crf: int):
     return imageio.get_writer(
         tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
         quality=None, macro_block_size=MACRO_BLOCK, ffmpeg_log_level="error",
-        output_params=["-preset", preset, "-crf", str(crf), "-movflags", "+faststart"])
+        # One x264 thread: the bytes of a clip then do not depend on the core count of the node that
+        # encoded it, and with one render worker per core nothing is oversubscribed (measured on 2
+        # cores: 1 worker 16.4 s vs 17.7 s with x264's automatic threads; 2 workers ~10 s either way).
+        output_params=["-preset", preset, "-crf", str(crf), "-movflags", "+faststart", "-threads", "1"])
 
 
 def _check_frame(path: Path, frame: np.ndarray, shape: tuple | None, index: int) -> np.ndarray:
