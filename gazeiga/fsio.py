@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -64,3 +65,18 @@ def append_line_durably(path: Path | str, line: str) -> None:
         f.write(line.encode("utf-8") + b"\n")
         f.flush()
         os.fsync(f.fileno())
+
+
+def sweep_partials(folder: Path | str, older_than_s: float = 3600.0) -> list:
+    """Remove temp files that a killed writer left in `folder` (never read as finished files anyway).
+    Only files older than `older_than_s` go: a writer on another farm node may still own a fresh one."""
+    folder, cutoff = Path(folder), time.time() - older_than_s
+    removed = []
+    for path in folder.glob(f".*{PARTIAL_MARK}*") if folder.is_dir() else ():
+        try:
+            if path.stat().st_mtime < cutoff:
+                path.unlink()
+                removed.append(path)
+        except FileNotFoundError:  # its writer renamed or removed it meanwhile
+            pass
+    return removed

@@ -18,7 +18,7 @@ import numpy as np
 
 from gazeiga import ballot, evolution, iga
 from gazeiga.errors import BallotError, RunError
-from gazeiga.fsio import atomic_write_text, partial_path
+from gazeiga.fsio import atomic_write_text, partial_path, sweep_partials
 from gazeiga.genome import Genome, GenomeSpace
 from gazeiga.scene import Scene, load_scene
 from gazeiga.seeding import rng_for
@@ -194,6 +194,8 @@ class Run:
         rnd = self.state.open_round
         if rnd is None:
             return {"clips": 0, "pairs": 0}
+        for folder in ("clips", "pairs"):
+            sweep_partials(self.dir / folder)
         outcomes = self.render_clips(list(self.state.current.individuals), workers=workers, dask=dask,
                                      progress=progress)
         pairs = 0
