@@ -36,6 +36,7 @@ demo: $(STAMP)
 	else \
 	  $(VENV)/bin/gazeiga new renders/demo --scene scenes/crossing.toml --seed 7; \
 	fi
+	@echo "(the commands above are in $(VENV)/bin: run '. $(VENV)/bin/activate' first, or prefix them)"
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_render.py
