@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import re
 
@@ -15,14 +16,15 @@ def test_demo_genome_loads_and_round_trips(space, demo_genome):
     target, u = space.encode(demo_genome)
     assert target == 1 and u.shape == (16,) and np.all((u >= 0) & (u <= 1))
     back = space.decode(target, u)
-    np.testing.assert_allclose(back.max, demo_genome.max) and np.testing.assert_allclose(back.times, demo_genome.times)
+    for field in ("offset", "times", "blend", "threshold", "max"):
+        np.testing.assert_allclose(getattr(back, field), getattr(demo_genome, field), atol=1e-12)
 
 
-def test_content_hash_depends_on_genes_and_settings(demo_genome, space):
-    other = space.decode(*space.encode(demo_genome))
-    assert demo_genome.content_hash("a") == demo_genome.content_hash("a")
+def test_content_hash_depends_on_genes_and_settings(demo_genome):
+    nudged = dataclasses.replace(demo_genome, t_end=demo_genome.t_end - 1e-9)
+    assert demo_genome.content_hash("a") == dataclasses.replace(demo_genome).content_hash("a")
     assert demo_genome.content_hash("a") != demo_genome.content_hash("b")
-    assert len({demo_genome.content_hash(), other.content_hash()}) >= 1
+    assert demo_genome.content_hash("a") != nudged.content_hash("a")
 
 
 def test_repair_restores_constraints(space):
