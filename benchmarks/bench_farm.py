@@ -7,7 +7,7 @@ Each repeat renders into a fresh temp dir with a fresh pool / cluster (cluster s
 so every run pays process start-up, imports and GL context creation, like one `gazeiga render`.
 Then composing the pairs of round 2 (2 pairs) and the final (1 pair) from the cached clips with
 `video.compose_pair` (goal: each round's pairs ready within 3 s of the vote that closes the round
-before it).
+before it), and the whole `gazeiga advance` command that does it after the closing vote.
 
     .venv/bin/python benchmarks/bench_farm.py [--repeats 3] [--lp-sweep]
 """
@@ -122,6 +122,31 @@ def time_pairs(clips: list[Path], out: Path, threads: int) -> tuple[float, float
     return round2, final
 
 
+def time_advance(repeats: int) -> list:
+    """Wall time of the real command a closing vote is followed by, `gazeiga advance RUN`, from a run
+    whose round 1 has every vote to the moment round 2's pairs exist (process start-up included)."""
+    import shutil
+    import subprocess
+
+    from gazeiga.pipeline import Run, RunOptions
+
+    with tempfile.TemporaryDirectory(prefix="bench-advance-") as tmp:
+        base = Path(tmp) / "run"
+        Run.create(base, ROOT / "scenes" / "crossing.toml", RunOptions(seed=SEED)).render(workers=2)
+        for m in Run(base).state.open_round.matches:
+            Run(base).record_vote("bench", m, "A-1")
+        times = []
+        for k in range(repeats):
+            run_dir = Path(tmp) / f"copy-{k}"
+            shutil.copytree(base, run_dir)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "gazeiga", "advance", str(run_dir), "--silent"], check=True,
+                           capture_output=True)
+            times.append(time.perf_counter() - t0)
+            assert len(list((run_dir / "pairs").glob("g000-r2-*.mp4"))) == 2
+        return times
+
+
 def row(name: str, times: list, overheads: list, ref: float | None) -> str:
     med = statistics.median(times)
     ratio = f"{ref / med:5.2f}x" if ref else "  1.00x"
@@ -180,6 +205,9 @@ def main() -> None:
             fin = statistics.median(t[1] for t in times)
             print(f"{f'{threads} at a time':<34} {r2:16.2f} s {fin:13.2f} s   goal <= 3 s: "
                   f"{'yes' if max(r2, fin) <= 3 else 'NO'}")
+    advance = statistics.median(time_advance(args.repeats))
+    print(f"{'`gazeiga advance` to round 2 pairs':<34} {advance:16.2f} s {'':>15}   goal <= 3 s: "
+          f"{'yes' if advance <= 3 else 'NO'}  (the whole command: close, open, compose)")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ def history_rows(run) -> list:
     rows = []
     for gen in run.state.generations:
         fitness = run.fitness(gen.number)
-        champion = gen.rounds[-1].outcomes[1].winner if gen.complete else None
+        champion = gen.champion
         for ident, ind in gen.individuals.items():
             g = run.genome(ident)
             genes = (*g.offset, *g.times, *g.blend, *g.threshold, *g.max)

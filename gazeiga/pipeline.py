@@ -156,7 +156,7 @@ class Run:
         """(generation, id) of the champion of the latest fully rated generation."""
         for gen in reversed(self.state.generations):
             if gen.complete:
-                return gen.number, gen.rounds[-1].outcomes[1].winner
+                return gen.number, gen.champion
         return None
 
     # ------------------------------------------------------------------ derived files
@@ -196,8 +196,10 @@ class Run:
             return {"clips": 0, "pairs": 0}
         for folder in ("clips", "pairs"):
             sweep_partials(self.dir / folder)
-        outcomes = self.render_clips(list(self.state.current.individuals), workers=workers, dask=dask,
-                                     progress=progress)
+        # Final names appear only after a verified atomic rename, so an existing clip is a finished one:
+        # later rounds (whose clips all exist) go straight to composing pairs, without decoding 8 clips.
+        missing = [i for i in self.state.current.individuals if not self.clip_path(i).exists()]
+        outcomes = self.render_clips(missing, workers=workers, dask=dask, progress=progress) if missing else []
         pairs = 0
         for m, (a, b) in sorted(rnd.matches.items()):
             out = self.pair_path(rnd.generation, rnd.number, m)
@@ -205,25 +207,28 @@ class Run:
                 video.compose_pair(self.clip_path(a), self.clip_path(b), out, fps=self.config["fps"],
                                    match_id=self.match_name(rnd.generation, rnd.number, m))
                 pairs += 1
-        self.write_contact_sheet()
+        if not self.contact_sheet_path().exists():
+            self.write_contact_sheet()
         return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
+
+    def contact_sheet_path(self) -> Path:
+        return self.dir / f"gen-{self.state.current.number:03d}" / "contact.png"
 
     def write_contact_sheet(self) -> Path:
         """gen-NNN/contact.png: each individual at the middle of its keeping phase, labelled, for an
         operator who would rather look than read population.json."""
         from gazeiga import video
 
-        gen = self.state.current
-        out = self.dir / f"gen-{gen.number:03d}" / "contact.png"
+        fps = self.config["fps"]
+        last_frame = self.scene.n_frames(fps) - 1
         frames, labels = [], []
-        for ident in gen.individuals:
+        for ident in self.state.current.individuals:
             genome = self.genome(ident)
-            wanted = int(0.5 * (genome.t_in + genome.t_out) * self.config["fps"])
-            frame = next(f for k, f in enumerate(video.iter_frames(self.clip_path(ident)))
-                         if k >= min(wanted, self.scene.n_frames(self.config["fps"]) - 1))
+            wanted = min(int(0.5 * (genome.t_in + genome.t_out) * fps), last_frame)
+            frame = next(f for k, f in enumerate(video.iter_frames(self.clip_path(ident))) if k == wanted)
             frames.append(frame.copy())
-            labels.append(f"#{ident} {genome.target} t={wanted / self.config['fps']:.1f}s")
-        return video.contact_sheet(frames, out, labels=labels)
+            labels.append(f"#{ident} {genome.target} t={wanted / fps:.1f}s")
+        return video.contact_sheet(frames, self.contact_sheet_path(), labels=labels)
 
     def pending_commands(self) -> list:
         """Shell lines that render the open round's missing clips (for OpenCue, Deadline, SLURM...)."""
@@ -245,14 +250,13 @@ class Run:
             "run": self.config["run"], "dir": str(self.dir), "finished": bool(state.finished),
             "generation": gen.number, "generations": self.iga.generations,
             "round": rnd.number if rnd else None, "quorum": self.config["quorum"],
-            "matches": [{"match": m, "a": a, "b": b,
-                         "video": str(self.pair_path(rnd.generation, rnd.number, m).relative_to(self.dir)),
-                         "video_ready": self.pair_path(rnd.generation, rnd.number, m).exists(),
-                         "votes": len(votes[m]), "raters": sorted({v.rater for v in votes[m]})}
-                        for m, (a, b) in sorted(rnd.matches.items())] if rnd else [],
-            "individuals": [{"id": i, "target": self.genome(i).target, "genome": self.genome(i).to_dict(),
-                             "fitness": fitness.get(i), "source": ind.source}
-                            for i, ind in gen.individuals.items()],
+            "matches": [{"match": ref.match, "a": ref.a, "b": ref.b, "video": ref.video,
+                         "video_ready": (self.dir / ref.video).exists(), "votes": len(votes[ref.match]),
+                         "raters": sorted({v.rater for v in votes[ref.match]})}
+                        for _, ref in sorted(self.open_round().matches.items())] if rnd else [],
+            "individuals": [{"id": i, "target": genome["target"], "genome": genome, "fitness": fitness.get(i),
+                             "source": ind.source}
+                            for i, ind in gen.individuals.items() for genome in [self.genome(i).to_dict()]],
             "best_so_far": None if best is None else {"generation": best[0], "id": best[1],
                                                       "genome": self.genome(best[1]).to_dict()},
             "summary": summary_of(state),
@@ -350,7 +354,7 @@ class Run:
         if gen.number + 1 < self.iga.generations:
             self._breed(gen)
             return f"bred generation {gen.number + 1}"
-        winner = gen.rounds[-1].outcomes[1].winner
+        winner = gen.champion
         self._append("finished", {"generation": gen.number, "best": winner})
         return f"finished: the champion of generation {gen.number} is individual {winner}"
 

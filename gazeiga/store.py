@@ -155,6 +155,11 @@ class Generation:
         last = self.rounds[-1] if self.rounds else None
         return bool(last and last.outcomes is not None and len(last.matches) == 1)
 
+    @property
+    def champion(self) -> int | None:
+        """Id of the winner of the final, once the generation is complete."""
+        return self.rounds[-1].outcomes[1].winner if self.complete else None
+
 
 @dataclass
 class RunState:
