@@ -305,7 +305,7 @@ def ingest(run_dir, files, replace, rater):
     for notice in done["notices"]:
         click.echo(f"note: {notice}", err=True)
     click.echo(f"recorded {done['added']} vote(s); {done['unchanged']} already recorded")
-    missing = _open_run(run_dir).missing_quorum()
+    missing = run.missing_quorum()
     click.echo(f"matches still short of the quorum: {', '.join(map(str, missing))}" if missing
                else f"every match has its quorum: gazeiga advance {run_dir}")
 
@@ -354,7 +354,7 @@ def vote(run_dir, rater, play):
         if key != "s":
             run.record_vote(rater, m, VOTE_KEYS[key])
             click.echo(f"  recorded {VOTE_KEYS[key]}")
-    missing = _open_run(run_dir).missing_quorum()
+    missing = run.missing_quorum()
     click.echo(f"\nstill short of the quorum: matches {', '.join(map(str, missing))}" if missing
                else f"\nevery match has its quorum: gazeiga advance {run_dir}")
 
@@ -375,7 +375,6 @@ def advance(run_dir, no_render, workers, dask, silent):
     run = _open_run(run_dir)
     for step in run.advance():
         click.echo(step)
-    run = _open_run(run_dir)
     if run.state.finished:
         from gazeiga.export import export_run
 

@@ -22,7 +22,7 @@ from gazeiga.fsio import atomic_write_text, partial_path, sweep_partials
 from gazeiga.genome import Genome, GenomeSpace
 from gazeiga.scene import Scene, load_scene
 from gazeiga.seeding import rng_for
-from gazeiga.store import RunState, append_event, load_state, locked
+from gazeiga.store import RunState, append_event, apply_event, load_state, locked
 
 SCENE_COPY = "scene.toml"
 VOTE_KEYS = {"1": "A-1", "2": "A-2", "3": "B-2", "4": "B-1"}
@@ -313,11 +313,8 @@ class Run:
         steps = []
         with locked(self.dir) as notices:
             steps += notices
-            while True:
-                self._reload()
-                step = self._next_step()
-                if step is None:
-                    break
+            self._reload()
+            while (step := self._next_step()) is not None:
                 steps.append(step)
         if not steps:
             missing = self.missing_quorum() if self.state.open_round else []
@@ -365,8 +362,8 @@ class Run:
         self._append("generation", {"generation": gen.number + 1, "individuals": [m.to_json() for m in members]})
 
     def _append(self, kind: str, data: dict) -> None:
-        append_event(self.dir, kind, data, self.state.n_events + 1)
-        self.state.n_events += 1
+        """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
+        apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
 
 
 def _round_event(generation: int, rnd: int, matches: list) -> dict:

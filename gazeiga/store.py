@@ -195,15 +195,20 @@ def replay(events: list, where: str = JOURNAL) -> RunState:
     """Fold the events into a RunState, checking they follow the run's state machine."""
     if not events or events[0]["event"] != "created":
         raise RunError(f"{where}:1: the journal must start with a 'created' event")
-    state = RunState(config=events[0]["config"])
+    state = RunState(config=events[0]["config"], n_events=1)
     for ev in events[1:]:
         try:
-            _apply(state, ev)
+            apply_event(state, ev)
         except (KeyError, IndexError, TypeError, ValueError, AssertionError) as e:
             raise RunError(f"{where}:{ev.get('seq')}: event {ev.get('event')!r} does not fit the run's "
                            f"history ({type(e).__name__}: {e}); restore the run from a backup") from None
-    state.n_events = len(events)
     return state
+
+
+def apply_event(state: RunState, ev: dict) -> None:
+    """Fold one event into `state` (replay, and a mutation keeping its state current after appending)."""
+    _apply(state, ev)
+    state.n_events += 1
 
 
 def _apply(state: RunState, ev: dict) -> None:
