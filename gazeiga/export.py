@@ -25,10 +25,9 @@ def history_rows(run) -> list:
         champion = gen.champion
         for ident, ind in gen.individuals.items():
             g = run.genome(ident)
-            genes = (*g.offset, *g.times, *g.blend, *g.threshold, *g.max)
             rows.append([gen.number, ident, "" if ind.source is None else ind.source,
                          " ".join(map(str, ind.parents or [])), g.target, fitness.get(ident, ""),
-                         int(ident == champion), *(f"{v:.6g}" for v in genes)])
+                         int(ident == champion), *(f"{v:.6g}" for v in g.reals)])
     return rows
 
 
@@ -73,7 +72,7 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> list:
     if best is None:
         raise RunError(f"{run.dir}: no generation has been fully rated yet; vote and `gazeiga advance` first")
     out_dir = Path(out_dir)
-    generation, ident = best
+    _, ident = best
     genome = run.genome(ident)
     result = animate(run.scene, genome, run.config["fps"])
     written = [write_history(run, out_dir / "history.csv"), write_fitness_plot(run, out_dir / "fitness.png")]

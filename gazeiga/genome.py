@@ -52,6 +52,11 @@ class Genome:
     def times(self) -> tuple:
         return (self.t_start, self.t_in, self.t_out, self.t_end)
 
+    @property
+    def reals(self) -> tuple:
+        """The 16 real genes in GENE_NAMES order (physical units)."""
+        return (*self.offset, *self.times, *self.blend, *self.threshold, *self.max)
+
     def to_dict(self) -> dict:
         joints = lambda v: {g: float(x) for g, x in zip(JOINT_GROUPS, v)}  # noqa: E731
         return {"target": self.target, "offset": [float(x) for x in self.offset],
@@ -107,7 +112,7 @@ class GenomeSpace:
         """Physical Genome -> (target index, unit vector (16,)); degenerate ranges encode as 0.5."""
         target = self.target_names.index(genome.target)
         lo, span = self._scales(target)
-        v = np.concatenate([genome.offset, genome.times, genome.blend, genome.threshold, genome.max])
+        v = np.array(genome.reals)
         with np.errstate(divide="ignore", invalid="ignore"):
             u = np.where(span > 0, (v - lo) / np.where(span > 0, span, 1.0), 0.5)
         return target, u
