@@ -200,11 +200,12 @@ class Run:
         # later rounds (whose clips all exist) go straight to composing pairs, without decoding 8 clips.
         missing = [i for i in self.state.current.individuals if not self.clip_path(i).exists()]
         outcomes = self.render_clips(missing, workers=workers, dask=dask, progress=progress) if missing else []
-        pairs = 0
+        pairs, fps = 0, self.config["fps"]
+        clips = video.VideoInfo(self.scene.n_frames(fps), self.config["width"], self.config["height"], fps)
         for m, (a, b) in sorted(rnd.matches.items()):
             out = self.pair_path(rnd.generation, rnd.number, m)
             if not out.exists():
-                video.compose_pair(self.clip_path(a), self.clip_path(b), out, fps=self.config["fps"],
+                video.compose_pair(self.clip_path(a), self.clip_path(b), out, fps=fps, clips=clips,
                                    match_id=self.match_name(rnd.generation, rnd.number, m))
                 pairs += 1
         if not self.contact_sheet_path().exists():

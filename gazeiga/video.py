@@ -12,6 +12,7 @@ may still be a playable MP4 with fewer frames: never trust one, `verify_clip` re
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -243,23 +244,27 @@ def header_height(clip_height: int) -> int:
 
 
 def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *, match_id: str,
-                 fps: float, label_a: str = "A", label_b: str = "B") -> Path:
+                 fps: float, label_a: str = "A", label_b: str = "B", clips: VideoInfo | None = None) -> Path:
     """Write A | B side by side under a header (labels, match id, timeline bar), atomically.
 
     Both clips must decode to the same frame count and size (W, H); the output is
     (2W, H + header_height(H)) with each clip copied pixel-exact from its decoded frames.
-    Streams frame by frame: at most one frame of each clip is in memory.
+    Streams frame by frame: at most one frame of each clip is in memory. `clips`, when the caller
+    knows what both clips are (a run knows its render settings), saves decoding each one an extra
+    time up front; the count and size are then checked while streaming instead.
     """
-    info_a, info_b = probe(clip_a), probe(clip_b)
-    if (info_a.n_frames, info_a.width, info_a.height) != (info_b.n_frames, info_b.width, info_b.height):
-        raise VideoError(f"{out_path}: clips differ ({clip_a}: {info_a.n_frames} frames of "
-                         f"{info_a.width}x{info_a.height}, {clip_b}: {info_b.n_frames} frames of "
-                         f"{info_b.width}x{info_b.height}); render both with the same settings")
-    w, h = info_a.width, info_a.height
+    if clips is None:
+        info_a, info_b = probe(clip_a), probe(clip_b)
+        if (info_a.n_frames, info_a.width, info_a.height) != (info_b.n_frames, info_b.width, info_b.height):
+            raise VideoError(f"{out_path}: clips differ ({clip_a}: {info_a.n_frames} frames of "
+                             f"{info_a.width}x{info_a.height}, {clip_b}: {info_b.n_frames} frames of "
+                             f"{info_b.width}x{info_b.height}); render both with the same settings")
+        clips = info_a
+    w, h = clips.width, clips.height
     header = pair_header(2 * w, header_height(h), match_id, label_a, label_b)
-    frames = _pair_frames(clip_a, clip_b, header, info_a.n_frames)
+    frames = _pair_frames(clip_a, clip_b, header, clips.n_frames, out_path)
     return write_clip(out_path, frames, fps, size=(2 * w, h + header.shape[0]),
-                      expected_frames=info_a.n_frames)
+                      expected_frames=clips.n_frames)
 
 
 def pair_header(width: int, height: int, match_id: str, label_a: str = "A",
@@ -278,11 +283,14 @@ def pair_header(width: int, height: int, match_id: str, label_a: str = "A",
     return out
 
 
-def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray,
-                 n: int) -> Iterator[np.ndarray]:
+def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, n: int,
+                 out_path: Path | str) -> Iterator[np.ndarray]:
     hh, width = header.shape[:2]
     with contextlib.closing(iter_frames(clip_a)) as fa, contextlib.closing(iter_frames(clip_b)) as fb:
-        for i, (a, b) in enumerate(zip(fa, fb)):
+        for i, (a, b) in enumerate(itertools.zip_longest(fa, fb)):
+            if a is None or b is None or a.shape != b.shape or 2 * a.shape[1] != width:
+                raise VideoError(f"{out_path}: {clip_a} and {clip_b} differ at frame {i} (length or size); "
+                                 "render both with the same settings")
             h, w = a.shape[:2]
             out = np.empty((hh + h, width, 3), np.uint8)
             out[:hh] = header

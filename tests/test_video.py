@@ -341,3 +341,18 @@ def test_sample_frames_picks_evenly_spaced_frames(clip):
     assert np.array_equal(frames, read_frames(path)[idx])
     idx_all, all_frames = sample_frames(path, 50)
     assert idx_all.tolist() == list(range(12)) and all_frames.shape == (12, 72, 96, 3)
+
+
+def test_compose_pair_with_known_clips_decodes_each_once_and_still_checks(tmp_path, two_clips):
+    a, b = two_clips
+    known = VideoInfo(n_frames=10, width=96, height=72, fps=10.0)
+    fast = compose_pair(a, b, tmp_path / "fast.mp4", match_id="m", fps=FPS, clips=known)
+    slow = compose_pair(a, b, tmp_path / "slow.mp4", match_id="m", fps=FPS)
+    assert np.array_equal(read_frames(fast), read_frames(slow))
+    shorter = write_clip(tmp_path / "short.mp4", synth(9, 96, 72), FPS)
+    smaller = write_clip(tmp_path / "small.mp4", synth(10, 64, 48), FPS)
+    for other in (shorter, smaller):
+        with pytest.raises(VideoError, match="differ at frame"):
+            compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS, clips=known)
+    assert not (tmp_path / "p.mp4").exists()
+    assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]
