@@ -89,7 +89,7 @@ class ClipJob:
                clips_dir: str | Path) -> "ClipJob":
         """The job that renders `genome` in `scene` to `clips_dir/clip_name(scene, genome, settings)`."""
         return cls(scene_path=os.path.abspath(scene.source), scene_digest=scene.digest,
-                   genome_json=canonical_json(genome), settings=settings,
+                   genome_json=genome.canonical_json(), settings=settings,
                    out_path=str(Path(clips_dir) / clip_name(scene, genome, settings)),
                    n_frames=scene.n_frames(settings.fps))
 
@@ -115,11 +115,6 @@ class JobOutcome:
     attempts: int = 0
     seconds: float = 0.0
     worker: str = ""
-
-
-def canonical_json(genome: Genome) -> str:
-    """The genome's JSON with sorted keys and no spaces (what its content hash is computed from)."""
-    return json.dumps(genome.to_dict(), sort_keys=True, separators=(",", ":"))
 
 
 def clip_name(scene: Scene, genome: Genome, settings: RenderSettings) -> str:

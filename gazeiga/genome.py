@@ -66,10 +66,13 @@ class Genome:
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=1)
 
+    def canonical_json(self) -> str:
+        """JSON with sorted keys and no spaces: the form that is hashed and handed to render jobs."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+
     def content_hash(self, *extra: str) -> str:
         """sha256 of the canonical JSON plus `extra` strings (scene digest, render settings)."""
-        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256("\n".join((canonical, *extra)).encode()).hexdigest()
+        return hashlib.sha256("\n".join((self.canonical_json(), *extra)).encode()).hexdigest()
 
 
 @dataclass(frozen=True)

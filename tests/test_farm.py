@@ -117,7 +117,7 @@ def test_write_job_genome_round_trips(scene, space, tmp_path):
     job = make_jobs(scene, space, tmp_path, n=1)[0]
     path = farm.write_job_genome(job)
     assert path == tmp_path / f"{Path(job.out_path).stem}.genome.json"
-    assert farm.canonical_json(load_genome(path, space)) == job.genome_json
+    assert load_genome(path, space).canonical_json() == job.genome_json
 
 
 def test_conflicting_jobs_and_mixed_backends_are_errors(scene, space, tmp_path):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -196,7 +195,6 @@ def test_snapshot_writes_a_png_of_one_frame(scene, base, tmp_path):
 
 
 @pytest.mark.gl
-@pytest.mark.skipif(importlib.util.find_spec("gazeiga.video") is None, reason="gazeiga.video has not landed yet")
 def test_render_clip_writes_an_mp4_with_every_frame(scene, base, tmp_path):
     from gazeiga import video
     out = render.render_clip(scene, base, SMALL, tmp_path / "clip.mp4")
