@@ -29,10 +29,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gazeiga import farm, video  # noqa: E402
-from gazeiga.genome import GenomeSpace  # noqa: E402
-from gazeiga.render import RenderSettings  # noqa: E402
-from gazeiga.scene import load_scene  # noqa: E402
+from gazeiga import farm  # noqa: E402
+from gazeiga.farm import pool as farm_pool  # noqa: E402
+from gazeiga.formats.scene_toml import load_scene  # noqa: E402
+from gazeiga.ga.space import GenomeSpace  # noqa: E402
+from gazeiga.render import compose  # noqa: E402
+from gazeiga.render.settings import RenderSettings  # noqa: E402
+from gazeiga.review.layout import clip_name  # noqa: E402
 
 POPULATION = 8
 SEED = 2024
@@ -44,7 +47,8 @@ def generation0_jobs(folder: Path) -> list:
     space = GenomeSpace.from_scene(scene)
     units = space.random_unit(POPULATION, np.random.default_rng(SEED))
     genomes = [space.decode(i % space.n_targets, u) for i, u in enumerate(units)]
-    return [farm.ClipJob.create(scene, g, RenderSettings(), folder) for g in genomes]
+    return [farm.ClipJob.create(scene, g, RenderSettings(), folder / clip_name(scene, g, RenderSettings()))
+            for g in genomes]
 
 
 def overhead_s(wall: float, outcomes: list) -> float:
@@ -99,7 +103,7 @@ def run_dask(trim: bool = True, warm_too: bool = False) -> tuple:
 def spawn_cost_s(workers: int = 2) -> float:
     """Seconds to start a spawn pool of `workers` and get a trivial answer from each (no GL yet)."""
     start = time.perf_counter()
-    pool = farm._new_pool(workers, {"LP_NUM_THREADS": "1", "PYOPENGL_PLATFORM": "osmesa"})
+    pool = farm_pool._new_pool(workers, {"LP_NUM_THREADS": "1", "PYOPENGL_PLATFORM": "osmesa"})
     try:
         cf.wait([pool.submit(time.sleep, 0.2) for _ in range(workers)])
     finally:
@@ -112,7 +116,7 @@ def time_pairs(clips: list[Path], out: Path, threads: int) -> tuple[float, float
     def round_time(pairs, tag):
         start = time.perf_counter()
         with cf.ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(lambda ab: video.compose_pair(ab[1][0], ab[1][1], out / f"{tag}-t{threads}-m{ab[0]}.mp4",
+            list(pool.map(lambda ab: compose.compose_pair(ab[1][0], ab[1][1], out / f"{tag}-t{threads}-m{ab[0]}.mp4",
                                                         match_id=f"g000-{tag}-m{ab[0]}", fps=30),
                           enumerate(pairs)))
         return time.perf_counter() - start
@@ -128,11 +132,13 @@ def time_advance(repeats: int) -> list:
     import shutil
     import subprocess
 
-    from gazeiga.pipeline import Run, RunOptions
+    from gazeiga.review.create import RunOptions, create_run
+    from gazeiga.review.rendering import render_round
+    from gazeiga.review.run import Run
 
     with tempfile.TemporaryDirectory(prefix="bench-advance-") as tmp:
         base = Path(tmp) / "run"
-        Run.create(base, ROOT / "scenes" / "crossing.toml", RunOptions(seed=SEED)).render(workers=2)
+        render_round(create_run(base, ROOT / "scenes" / "crossing.toml", RunOptions(seed=SEED)), workers=2)
         for m in Run(base).state.open_round.matches:
             Run(base).record_vote("bench", m, "A-1")
         times = []
@@ -161,7 +167,7 @@ def main() -> None:
                     help="also 1 worker with LP_NUM_THREADS=1 and 2 workers with LP_NUM_THREADS=2")
     args = ap.parse_args()
     print(f"gazeiga farm benchmark: {POPULATION} clips of crossing.toml at {RenderSettings().key()}, "
-          f"{farm.cpu_count()} cores, median of {args.repeats}; load average before: "
+          f"{farm_pool.cpu_count()} cores, median of {args.repeats}; load average before: "
           f"{os.getloadavg()[0]:.2f} (anything else running skews the ratios)", flush=True)
 
     results: dict[str, list] = {}

@@ -52,14 +52,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gazeiga import iga  # noqa: E402
-from gazeiga.genome import GenomeSpace  # noqa: E402
-from gazeiga.iga import IGAConfig  # noqa: E402
-from gazeiga.gaze import animate  # noqa: E402
-from gazeiga.motion import character_motion  # noqa: E402
-from gazeiga.rater import IdealDraw, SimulatedRater, random_ideal  # noqa: E402
-from gazeiga.scene import load_scene  # noqa: E402
-from gazeiga.simulate import simulate  # noqa: E402
+from gazeiga.anim.gaze import animate  # noqa: E402
+from gazeiga.anim.motion import character_motion  # noqa: E402
+from gazeiga.formats.scene_toml import load_scene  # noqa: E402
+from gazeiga.ga import operators as iga  # noqa: E402
+from gazeiga.ga.config import IGAConfig  # noqa: E402
+from gazeiga.ga.rater import IdealDraw, SimulatedRater, random_ideal  # noqa: E402
+from gazeiga.ga.simulate import simulate  # noqa: E402
+from gazeiga.ga.space import GenomeSpace  # noqa: E402
 
 SCENE = ROOT / "scenes" / "crossing.toml"
 BENCH_SEED = 20240501

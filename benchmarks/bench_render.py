@@ -8,7 +8,7 @@ up once; then the repeats are interleaved (ours, pbr, stock, egl, ours, ...) so 
 processes hits all of them alike. Reported: median wall-clock frames per second, and process CPU time
 per frame (llvmpipe's threads included), which is steadier on a shared machine.
 
-Pipelines (gazeiga.render.PIPELINES):
+Pipelines (gazeiga.render.backend.PIPELINES):
   ours   stable shader cache + uniform memo + Lambert shader + colour-only read-back (the default)
   pbr    the same with pyrender's PBR shader (shows what the shader costs)
   stock  pyrender 0.2.2 as installed: recompiles every program per primitive per frame under OSMesa
@@ -49,15 +49,19 @@ def rss_mb(field: str = "VmRSS") -> float:
 
 def worker(pipeline: str, gl: str) -> None:
     """Answer one JSON line per request on stdin: `frames N`, `rss N`, `quit`."""
-    from gazeiga import gaze, render
-    from gazeiga.genome import GenomeSpace, load_genome
-    from gazeiga.scene import load_scene
+    from gazeiga.anim.gaze import animate
+    from gazeiga.formats.genome_json import load_genome
+    from gazeiga.formats.scene_toml import load_scene
+    from gazeiga.ga.space import GenomeSpace
+    from gazeiga.render import backend
+    from gazeiga.render.clip import ClipRenderer
+    from gazeiga.render.settings import RenderSettings
 
     t0 = time.perf_counter()
     scene = load_scene(SCENE)
-    settings = render.RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl)
-    motion = gaze.animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps).motion
-    clip = render.ClipRenderer(scene, settings, pipeline=pipeline)
+    settings = RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl)
+    motion = animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps).motion
+    clip = ClipRenderer(scene, settings, pipeline=pipeline)
 
     def frames():
         while True:
@@ -65,7 +69,7 @@ def worker(pipeline: str, gl: str) -> None:
 
     stream = frames()
     next(stream)
-    info = render.gl_info(settings) if pipeline == "ours" else {}
+    info = backend.gl_info(settings) if pipeline == "ours" else {}
     reply({"ready": True, "setup_s": time.perf_counter() - t0, "gl": info})
     for line in sys.stdin:
         cmd, *arg = line.split()

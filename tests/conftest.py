@@ -4,8 +4,9 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-from gazeiga.genome import GenomeSpace, load_genome
-from gazeiga.scene import load_scene
+from gazeiga.formats.genome_json import load_genome
+from gazeiga.formats.scene_toml import load_scene
+from gazeiga.ga.space import GenomeSpace
 
 # Property tests draw their examples from a fixed seed: a failure replays, CI never flakes on luck.
 settings.register_profile("gazeiga", derandomize=True, print_blob=True)

@@ -11,8 +11,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gazeiga.ballot import (HEADER, VOTE_SCORE, VOTES, MatchOutcome, MatchRef, OpenRound, Vote,
-                            aggregate, ballot_text, merge_votes, parse_votes, write_ballot)
+from gazeiga.formats.ballot_csv import HEADER, OpenRound, ballot_text, parse_votes, write_ballot
+from gazeiga.ga.tournament import Match
+from gazeiga.ga.votes import VOTE_SCORE, VOTES, MatchOutcome, Vote, aggregate, merge_votes
 from gazeiga.errors import BallotError
 
 RUN = "crossing-01"
@@ -20,9 +21,9 @@ RUN = "crossing-01"
 
 def open_round(generation: int = 1, round_: int = 2) -> OpenRound:
     pairs = {1: (3, 6), 2: (7, 0)}
-    matches = {m: MatchRef(generation, round_, m, a, b, f"pairs/g{generation:03d}-r{round_}-m{m}.mp4")
-               for m, (a, b) in pairs.items()}
-    return OpenRound(RUN, generation, round_, matches)
+    matches = {m: Match(round_, m, a, b) for m, (a, b) in pairs.items()}
+    videos = {m: f"pairs/g{generation:03d}-r{round_}-m{m}.mp4" for m in pairs}
+    return OpenRound(RUN, generation, round_, matches, videos)
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
@@ -48,7 +49,7 @@ def good_row(m: int = 1, vote: str = "A-2", rater: str = "ann", **over) -> dict[
     """A valid row for match m of the open round; keyword overrides replace cells."""
     ref = open_round().matches[m]
     row = {"run": RUN, "generation": "1", "round": "2", "match": str(m), "a": str(ref.a),
-           "b": str(ref.b), "video": ref.video, "rater": rater, "vote": vote, "comment": ""}
+           "b": str(ref.b), "video": open_round().videos[m], "rater": rater, "vote": vote, "comment": ""}
     row.update(over)
     return row
 

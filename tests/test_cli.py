@@ -4,7 +4,7 @@ import pytest
 from click.testing import CliRunner
 
 from gazeiga.cli import cli
-from gazeiga.curves import COLUMNS
+from gazeiga.formats.curves_csv import COLUMNS
 from conftest import CROSSING, DEMO_GENOME
 
 
@@ -45,5 +45,5 @@ def test_simulate_reports_every_generation_and_writes_the_champion(tmp_path):
     result = run("simulate", "--scene", CROSSING, "--ideal", DEMO_GENOME, "--generations", 2, "-o", out)
     assert result.exit_code == 0, result.output
     lines = result.output.splitlines()
-    assert lines[0].startswith("generation") and lines[1].split()[0] == "0" and lines[2].split()[0] == "1"
+    assert lines[0].startswith("generation") and lines[1].split()[0] == "1" and lines[2].split()[0] == "2"
     assert run("preview", "--scene", CROSSING, "--genome", out, "--curves", tmp_path / "c.csv").exit_code == 0

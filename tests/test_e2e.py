@@ -11,9 +11,9 @@ import time
 import numpy as np
 import pytest
 
-from gazeiga import video
-from gazeiga.pipeline import Run
-from gazeiga.store import read_journal
+from gazeiga.render import video
+from gazeiga.review.journal import read_journal
+from gazeiga.review.run import Run
 from test_pipeline import fill_ballot, invoke, prefers_higher_id, prefers_lower_id
 from conftest import CROSSING
 
@@ -30,7 +30,7 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
     run_dir = tmp_path / "run"
     out = invoke("new", run_dir, "--scene", CROSSING, "--seed", 3, "--generations", 2, "--quorum", 2,
                  "--workers", 2, "--silent", *TINY).output
-    assert "rendered 8 clip(s) and 4 pair(s)" in out
+    assert "rendered 8 clips and 4 pairs" in out
     import imageio.v3 as iio
 
     sheet = iio.imread(run_dir / "gen-000" / "contact.png")  # 8 labelled tiles, 4 x 2
@@ -111,6 +111,6 @@ def test_jobs_lines_run_by_a_shell_loop_complete_a_round(tmp_path):
                    input="\n".join(lines) + "\n", text=True, env=env, check=True)
     assert invoke("jobs", run_dir).output == ""
     out = invoke("render", run_dir, "--silent").output
-    assert "rendered 0 clip(s) and 4 pair(s)" in out
+    assert "rendered 0 clips and 4 pairs" in out
     frames = video.read_frames(run_dir / "pairs" / "g000-r1-m1.mp4")
     assert frames.shape[0] == 60 and np.ptp(frames) > 0

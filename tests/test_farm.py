@@ -5,6 +5,7 @@ GL tests render real clips at 64x48, 5 fps (30 frames) in real worker processes.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import pickle
@@ -12,15 +13,21 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from gazeiga import farm
+from gazeiga.farm import pool
+from gazeiga.farm.commands import write_job_genome
 from gazeiga.errors import FarmError
 from gazeiga.farm import ClipJob
-from gazeiga.render import RenderSettings
+from gazeiga.farm.jobs import is_finished, verify_job
+from gazeiga.fsio import PARTIAL_MARK
+from gazeiga.render.settings import RenderSettings
+from gazeiga.review.layout import clip_name
 
 TINY = RenderSettings(width=64, height=48, fps=5)
 
@@ -29,41 +36,40 @@ def make_jobs(scene, space, folder, n=3, settings=TINY):
     """n distinct jobs for random valid genomes (fixed seed), one per target in turn."""
     units = space.random_unit(n, np.random.default_rng(7))
     genomes = [space.decode(i % space.n_targets, u) for i, u in enumerate(units)]
-    return [ClipJob.create(scene, g, settings, folder) for g in genomes]
+    return [ClipJob.create(scene, g, settings, Path(folder) / clip_name(scene, g, settings)) for g in genomes]
 
 
 def clip_bytes(jobs):
     return {Path(j.out_path).name: Path(j.out_path).read_bytes() for j in jobs}
 
 
-@dataclasses.dataclass(frozen=True)
-class KillOnceJob(ClipJob):
-    """Test-only: the first run (no marker file yet) SIGKILLs its own worker process mid-job."""
+class KillWhileWriting(threading.Thread):
+    """Kills (SIGKILL) the worker process that is writing `job`'s clip, `times` times: it watches the
+    clip's folder for the writer's temp file, whose name carries the writer's pid. A real kill from
+    outside, mid-render, the way an OOM killer or an operator would."""
 
-    marker: str = ""
+    def __init__(self, job, times: int = 1):
+        super().__init__(daemon=True)
+        self.folder, self.stem, self.times = Path(job.out_path).parent, Path(job.out_path).stem, times
+        self.killed, self.stop = [], threading.Event()
 
-    def run(self) -> str:
-        if os.path.exists(self.marker):
-            return super().run()
-        Path(self.marker).touch()
-        threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGKILL)).start()
-        super().run()
-        os.kill(os.getpid(), signal.SIGKILL)  # rendered before the timer fired: still never reports
-        raise AssertionError("unreachable")
+    def run(self) -> None:
+        while not self.stop.is_set() and len(self.killed) < self.times:
+            for tmp in self.folder.glob(f".{self.stem}{PARTIAL_MARK}*"):
+                pid = int(tmp.name[len(self.stem) + 1 + len(PARTIAL_MARK):].split("-")[0])
+                if pid not in self.killed:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(pid, signal.SIGKILL)
+                        self.killed.append(pid)
+            time.sleep(0.01)
 
+    def __enter__(self):
+        self.start()
+        return self
 
-@dataclasses.dataclass(frozen=True)
-class AlwaysKillJob(ClipJob):
-    """Test-only: SIGKILLs its worker process every time it runs."""
-
-    def run(self) -> str:
-        os.kill(os.getpid(), signal.SIGKILL)
-        raise AssertionError("unreachable")
-
-
-def kill_once(job, marker):
-    fields = {f.name: getattr(job, f.name) for f in dataclasses.fields(ClipJob)}
-    return KillOnceJob(**fields, marker=str(marker))
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.join()
 
 
 @pytest.fixture(scope="module")
@@ -105,17 +111,18 @@ def test_job_command_quotes_and_rejects_what_the_cli_cannot_say(scene, space, tm
                               settings=RenderSettings(width=96, height=64, fps=12, inset=False, gl="egl"))
     line = farm.job_command(job)
     assert line.startswith("gazeiga render-clip --scene ")
+    assert farm.job_command(job, exe=("/opt/venv/bin/gazeiga",)).startswith("/opt/venv/bin/gazeiga render-clip ")
     assert f"'{folder}/{Path(job.out_path).stem}.genome.json'" in line and f"-o '{job.out_path}'" in line
     assert line.endswith("--size 96x64 --fps 12 --no-inset --gl egl")
-    with pytest.raises(FarmError, match="cannot be given to render-clip"):
+    with pytest.raises(FarmError, match="cannot be given on the command line"):
         farm.job_command(dataclasses.replace(job, settings=RenderSettings(fps=29.97)))
 
 
 def test_write_job_genome_round_trips(scene, space, tmp_path):
-    from gazeiga.genome import load_genome
+    from gazeiga.formats.genome_json import load_genome
 
     job = make_jobs(scene, space, tmp_path, n=1)[0]
-    path = farm.write_job_genome(job)
+    path = write_job_genome(job)
     assert path == tmp_path / f"{Path(job.out_path).stem}.genome.json"
     assert load_genome(path, space).canonical_json() == job.genome_json
 
@@ -125,17 +132,17 @@ def test_conflicting_jobs_and_mixed_backends_are_errors(scene, space, tmp_path):
     with pytest.raises(FarmError, match="two different jobs write this clip"):
         farm.render_jobs([a, dataclasses.replace(b, out_path=a.out_path)])
     with pytest.raises(FarmError, match="several GL backends"):
-        farm.worker_env([a, dataclasses.replace(b, settings=RenderSettings(gl="egl"))], 2)
+        pool.worker_env([a, dataclasses.replace(b, settings=RenderSettings(gl="egl"))], 2)
 
 
 def test_worker_env_splits_llvmpipe_threads(scene, space, tmp_path, monkeypatch):
     monkeypatch.delenv("LP_NUM_THREADS", raising=False)
-    monkeypatch.setattr(farm, "cpu_count", lambda: 8)
+    monkeypatch.setattr(pool, "cpu_count", lambda: 8)
     jobs = make_jobs(scene, space, tmp_path, n=1)
-    assert farm.worker_env(jobs, 3) == {"PYOPENGL_PLATFORM": "osmesa", "LP_NUM_THREADS": "2"}
-    assert farm.worker_env(jobs, 16)["LP_NUM_THREADS"] == "1"
+    assert pool.worker_env(jobs, 3) == {"PYOPENGL_PLATFORM": "osmesa", "LP_NUM_THREADS": "2"}
+    assert pool.worker_env(jobs, 16)["LP_NUM_THREADS"] == "1"
     monkeypatch.setenv("LP_NUM_THREADS", "5")
-    assert farm.worker_env(jobs, 3)["LP_NUM_THREADS"] == "5"
+    assert pool.worker_env(jobs, 3)["LP_NUM_THREADS"] == "5"
 
 
 def test_run_job_rejects_a_changed_scene(scene, space, tmp_path):
@@ -151,11 +158,11 @@ def test_run_job_rejects_a_changed_scene(scene, space, tmp_path):
 def test_run_job_is_idempotent_and_rerenders_a_corrupt_file(scene, space, tmp_path):
     job = make_jobs(scene, space, tmp_path, n=1)[0]
     out = Path(farm.run_job(job))
-    assert out == Path(job.out_path) and farm.verify_job(job).n_frames == 30
+    assert out == Path(job.out_path) and verify_job(job).n_frames == 30
     first, mtime = out.read_bytes(), out.stat().st_mtime_ns
     assert farm.run_job(job) == job.out_path and out.stat().st_mtime_ns == mtime
     out.write_bytes(first[: len(first) // 2])  # what a copy cut short leaves under the final name
-    assert not farm.is_finished(job)
+    assert not is_finished(job)
     farm.run_job(job)
     assert out.read_bytes() == first
 
@@ -183,32 +190,29 @@ def test_dask_cluster_matches_serial_bytes(scene, space, tmp_path, serial, clust
 @pytest.mark.gl
 def test_pool_recovers_from_a_killed_worker(scene, space, tmp_path, serial):
     jobs = make_jobs(scene, space, tmp_path)
-    marker = tmp_path / "killed"
-    jobs[0] = kill_once(jobs[0], marker)
-    outcomes = farm.render_jobs(jobs, workers=2)
-    assert marker.exists() and outcomes[0].attempts == 2
+    with KillWhileWriting(jobs[0]) as killer:
+        outcomes = farm.render_jobs(jobs, workers=2)
+    assert len(killer.killed) == 1 and outcomes[0].attempts == 2
     assert clip_bytes(jobs) == serial
 
 
 @pytest.mark.gl
 def test_pool_charges_a_crash_to_the_job_that_caused_it(scene, space, tmp_path, serial):
     jobs = make_jobs(scene, space, tmp_path)
-    killer = AlwaysKillJob(**{f.name: getattr(jobs[1], f.name) for f in dataclasses.fields(ClipJob)})
-    with pytest.raises(FarmError) as err:
-        farm.render_jobs([jobs[0], killer, jobs[2]], workers=2, retries=1)
+    with KillWhileWriting(jobs[1], times=100) as killer, pytest.raises(FarmError) as err:
+        farm.render_jobs(jobs, workers=2, retries=1)
     lines = str(err.value).splitlines()
     died = "its worker process died (killed, out of memory or crashed)"
-    assert len(lines) == 2 and lines[1] == f"  {killer.out_path}: {died}"
-    assert farm.is_finished(jobs[0]) and farm.is_finished(jobs[2]) and not Path(killer.out_path).exists()
+    assert len(killer.killed) == 2 and len(lines) == 2 and lines[1] == f"  {jobs[1].out_path}: {died}"
+    assert is_finished(jobs[0]) and is_finished(jobs[2]) and not Path(jobs[1].out_path).exists()
 
 
 @pytest.mark.gl
 def test_dask_reschedules_a_killed_worker(scene, space, tmp_path, serial, cluster):
     jobs = make_jobs(scene, space, tmp_path)
-    marker = tmp_path / "killed"
-    jobs[2] = kill_once(jobs[2], marker)
-    farm.render_jobs(jobs, dask=cluster.scheduler_address)
-    assert marker.exists()
+    with KillWhileWriting(jobs[2]) as killer:
+        farm.render_jobs(jobs, dask=cluster.scheduler_address)
+    assert len(killer.killed) == 1
     assert clip_bytes(jobs) == serial
 
 
@@ -227,7 +231,7 @@ def test_a_job_that_always_fails_ends_in_farm_error(scene, space, tmp_path, exec
     assert lines[0] == "1 of 2 render jobs failed (each tried up to 2 times):"
     assert len(lines) == 2 and lines[1].startswith(f"  {bad.out_path}: FarmError: ")
     assert "scene file changed since the run was created" in lines[1] and "[on " in lines[1]
-    assert farm.is_finished(good) and not Path(bad.out_path).exists()
+    assert is_finished(good) and not Path(bad.out_path).exists()
 
 
 @pytest.mark.gl

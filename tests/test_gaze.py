@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gazeiga.gaze import CURVE_JOINTS, animate, joint_response, min_jerk, timeline_weight
-from gazeiga.genome import genome_from_dict
-from gazeiga.motion import character_motion
+from gazeiga.anim.gaze import CURVE_JOINTS, animate, joint_response, min_jerk, timeline_weight
+from gazeiga.anim.motion import character_motion
+from gazeiga.formats.genome_json import genome_from_dict
 from conftest import with_genes
 
 FPS = 30

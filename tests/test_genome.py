@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from gazeiga.errors import GenomeError
-from gazeiga.genome import MIN_MAX_DEG, genome_from_dict, load_genome
+from gazeiga.anim.genome import MIN_MAX_DEG
+from gazeiga.formats.genome_json import genome_from_dict, load_genome
 from conftest import DEMO_GENOME
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gazeiga.motion import character_motion, forward_kinematics, humanoid, procedural_walk
+from gazeiga.anim.motion import character_motion, forward_kinematics, humanoid, procedural_walk
 
 
 def test_rest_skeleton_proportions():

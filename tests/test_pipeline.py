@@ -10,8 +10,8 @@ import pytest
 from click.testing import CliRunner
 
 from gazeiga.cli import cli
-from gazeiga.pipeline import Run
-from gazeiga.store import JOURNAL
+from gazeiga.review.journal import JOURNAL
+from gazeiga.review.run import Run
 from conftest import CROSSING
 
 
@@ -95,10 +95,10 @@ def test_raters_disagreeing_are_aggregated_and_clearly_needs_a_clear_mean(tmp_pa
            fill_ballot(run_dir, "bob", prefers_lower_id, tmp_path / "b.csv"))
     invoke("advance", run_dir, "--no-render")
     rnd = Run(run_dir).state.current.rounds[0]
-    for m, (a, b) in rnd.matches.items():
+    for m, match in rnd.matches.items():
         o = rnd.outcomes[m]
         assert not o.clearly  # +2/-2 or +1/-1 ... never a clear mean when they disagree
-        if a > b:  # ann says A-1 (+2), bob says B-1 (-2): a tie, broken by a journalled seeded draw
+        if match.a > match.b:  # ann says A-1 (+2), bob says B-1 (-2): a tie, broken by a journalled seeded draw
             assert o.tie_broken and o.mean == 0
 
 
@@ -134,8 +134,8 @@ def test_interactive_vote(tmp_path):
     votes = Run(run_dir).state.open_round.votes
     assert [(v.match, v.vote, v.rater) for v in votes] == [(1, "A-1", "cat"), (2, "B-2", "cat")]
     out = invoke("vote", run_dir, "--rater", "cat", input="4\n2\n").output  # only what is left
-    assert "2 match(es) to rate" in out and "every match has its quorum" in out
-    assert "opened generation 0 round 2" in invoke("advance", run_dir, "--no-render").output
+    assert "2 matches to rate" in out and "every match has its quorum" in out
+    assert "opened generation 1 round 2" in invoke("advance", run_dir, "--no-render").output
 
 
 def _ingest(run_dir, path):

@@ -1,4 +1,4 @@
-"""gazeiga.rater and gazeiga.simulate: exact checks of the pure parts, fixed-seed statistical checks of the
+"""gazeiga.ga.rater and gazeiga.ga.simulate: exact checks of the pure parts, fixed-seed statistical checks of the
 noisy rater, and whole simulated runs."""
 
 from __future__ import annotations
@@ -9,14 +9,15 @@ import math
 import numpy as np
 import pytest
 
-from gazeiga import iga
+from gazeiga.ga import operators
 from gazeiga.errors import GenomeError
-from gazeiga.genome import GenomeSpace
-from gazeiga.iga import IGAConfig, Match
-from gazeiga.rater import (CLEAR_GAP_DEG, REFERENCE_GAP_DEG, SimulatedRater, answer, curve_distance,
+from gazeiga.ga.space import GenomeSpace
+from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.tournament import Match
+from gazeiga.ga.rater import (CLEAR_GAP_DEG, REFERENCE_GAP_DEG, SimulatedRater, answer, curve_distance,
                            error_probability, logistic_scale, random_ideal)
+from gazeiga.ga.simulate import simulate, vote_result
 from gazeiga.seeding import rng_for
-from gazeiga.simulate import simulate, vote_result
 from conftest import with_genes
 
 FPS = 10
@@ -185,7 +186,7 @@ def test_random_ideal_is_valid_and_visible(scene, space):
 # ------------------------------------------------------------------------------------- simulate
 
 def test_vote_result_follows_the_ballot_rule():
-    m = Match(1, 0, 4, 7)
+    m = Match(1, 1, 4, 7)
     assert (vote_result(m, "A-1").winner, vote_result(m, "A-1").clearly) == (4, True)
     assert (vote_result(m, "A-2").winner, vote_result(m, "A-2").clearly) == (4, False)
     assert (vote_result(m, "B-2").winner, vote_result(m, "B-2").clearly) == (7, False)
@@ -208,20 +209,21 @@ def test_simulate_is_deterministic_per_seed(scene, ideal):
 
 def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, ideal, space):
     """A real run directory fed the simulated rater's votes as ballots breeds the same generations."""
-    from gazeiga.pipeline import Run, RunOptions
+    from gazeiga.review.create import RunOptions, create_run
+    from gazeiga.review.run import Run
     from conftest import CROSSING
 
     rater = SimulatedRater(scene, ideal, fps=FPS)
     cfg = IGAConfig(generations=3)
     sim = simulate(scene, rater, cfg, 9)
-    run = Run.create(tmp_path / "run", CROSSING, RunOptions(seed=9, engine=IGAConfig(generations=3)))
+    run = create_run(tmp_path / "run", CROSSING, RunOptions(seed=9, ga=IGAConfig(generations=3)))
     for rec in sim.records:
         votes = iter(rec.votes)
         while True:
             run = Run(run.dir)
             if run.state.finished or run.state.current.number != rec.generation:
                 break
-            for m, (a, b) in sorted(run.state.open_round.matches.items()):
+            for m in sorted(run.state.open_round.matches):
                 run.record_vote("sim", m, next(votes))
             run.advance()
         gen = Run(run.dir).state.generations[rec.generation]
@@ -255,7 +257,7 @@ def test_simulate_takes_an_engine_variant_for_breeding(scene, ideal):
 
     def recording_breed(*args, **kwargs):
         calls.append(args[4])  # the rng
-        return iga.breed(*args, **kwargs)
+        return operators.breed(*args, **kwargs)
 
     plain = simulate(scene, rater, IGAConfig(), 4, generations=3)
     wrapped = simulate(scene, rater, IGAConfig(), 4, generations=3, breed=recording_breed)

@@ -10,14 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gazeiga import geometry, render
+from gazeiga.anim.gaze import animate
+from gazeiga.anim.motion import character_motion
 from gazeiga.errors import RenderError
-from gazeiga.motion import character_motion
-from gazeiga.scene import load_scene
+from gazeiga.formats.genome_json import load_genome
+from gazeiga.formats.scene_toml import load_scene
+from gazeiga.ga.space import GenomeSpace
+from gazeiga.render import backend, clip as render
+from gazeiga.render.settings import RenderSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "crossing.toml"
-SMALL = render.RenderSettings(width=128, height=96, fps=10)
+SMALL = RenderSettings(width=128, height=96, fps=10)
 
 
 @pytest.fixture(scope="module")
@@ -31,18 +35,10 @@ def base(scene):
 
 
 def _gaze_motion(scene, fps, base):
-    """The same motion with only head and eyes turned: the demo genome without its chest (the real
-    gaze controller when it is there, else a hand-made 30 degree yaw of head and eyes)."""
-    try:
-        from gazeiga import gaze, genome
-        g = genome.load_genome(ROOT / "scenes" / "demo-genome.json", genome.GenomeSpace.from_scene(scene))
-        g = dataclasses.replace(g, blend=(g.blend[0], g.blend[1], 0.0))
-        return gaze.animate(scene, g, fps, base=base).motion
-    except ImportError:
-        local = base.local.copy()
-        for j in base.skeleton.indices("head", "eye_l", "eye_r"):
-            local[:, j] = local[:, j] @ geometry.rot_y(np.radians(-30.0))
-        return base.with_local(local)
+    """The same motion with only head and eyes turned: the demo genome without its chest."""
+    g = load_genome(ROOT / "scenes" / "demo-genome.json", GenomeSpace.from_scene(scene))
+    g = dataclasses.replace(g, blend=(g.blend[0], g.blend[1], 0.0))
+    return animate(scene, g, fps, base=base).motion
 
 
 def _frames(scene, motion, settings=SMALL, **kwargs) -> np.ndarray:
@@ -62,27 +58,27 @@ def test_import_does_not_load_opengl():
                                           ({"inset": 1}, "inset")])
 def test_settings_are_validated(kwargs, word):
     with pytest.raises(RenderError, match=word):
-        render.RenderSettings(**kwargs)
+        RenderSettings(**kwargs)
 
 
 def test_settings_key_names_every_pixel_affecting_setting():
-    keys = {render.RenderSettings(**kw).key() for kw in
+    keys = {RenderSettings(**kw).key() for kw in
             ({}, {"width": 640}, {"height": 480}, {"fps": 25}, {"inset": False}, {"gl": "egl"})}
     assert len(keys) == 6
-    assert render.RenderSettings().key() == render.RenderSettings().key()
+    assert RenderSettings().key() == RenderSettings().key()
 
 
 def test_inset_rect_is_a_third_of_the_width_in_the_top_right_corner():
-    assert render.RenderSettings().inset_rect() == (320, 0, 160, 120)
+    assert RenderSettings().inset_rect() == (320, 0, 160, 120)
     left, top, w, h = SMALL.inset_rect()
     assert left + w == SMALL.width and top == 0 and w % 2 == 0 and h % 2 == 0
 
 
 def test_missing_gl_library_is_a_render_error_with_the_fix():
     code = ("import sys; sys.modules['OpenGL'] = None\n"
-            "from gazeiga import render\n"
+            "from gazeiga.render import backend\n"
             "from gazeiga.errors import RenderError\n"
-            "try:\n    render._backend('osmesa')\nexcept RenderError as e:\n    print(e)\n")
+            "try:\n    backend.load('osmesa')\nexcept RenderError as e:\n    print(e)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert "apt-get install libosmesa6" in out.stdout and "--gl egl" in out.stdout
 
@@ -141,7 +137,7 @@ def _count_calls(monkeypatch, cls, name):
 @pytest.mark.gl
 @pytest.mark.parametrize("pipeline", ["ours", "stock"])
 def test_shader_programs_are_compiled_once_not_every_frame(scene, base, monkeypatch, pipeline):
-    render._backend(SMALL.gl)
+    backend.load(SMALL.gl)
     from pyrender.shader_program import ShaderProgram
     settings = dataclasses.replace(SMALL, inset=False)
     frames = render.ClipRenderer(scene, settings, pipeline=pipeline).render_frames(base)
@@ -160,7 +156,7 @@ def test_shader_programs_are_compiled_once_not_every_frame(scene, base, monkeypa
 
 @pytest.mark.gl
 def test_scene_graph_is_built_once_and_meshes_uploaded_once(scene, base, monkeypatch):
-    render._backend(SMALL.gl)
+    backend.load(SMALL.gl)
     from pyrender.primitive import Primitive
     first = render.ClipRenderer(scene, SMALL)
     next(first.render_frames(base))
@@ -175,7 +171,7 @@ def test_scene_graph_is_built_once_and_meshes_uploaded_once(scene, base, monkeyp
 
 @pytest.mark.gl
 def test_a_second_backend_in_the_same_process_is_refused(scene):
-    render._backend(SMALL.gl)
+    backend.load(SMALL.gl)
     with pytest.raises(RenderError, match="separate process"):
         render.ClipRenderer(scene, dataclasses.replace(SMALL, gl="egl"))
 
@@ -196,7 +192,7 @@ def test_snapshot_writes_a_png_of_one_frame(scene, base, tmp_path):
 
 @pytest.mark.gl
 def test_render_clip_writes_an_mp4_with_every_frame(scene, base, tmp_path):
-    from gazeiga import video
+    from gazeiga.render import video
     out = render.render_clip(scene, base, SMALL, tmp_path / "clip.mp4")
     decoded = video.read_frames(out)
     assert decoded.shape == (scene.n_frames(SMALL.fps), SMALL.height, SMALL.width, 3)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gazeiga.errors import SceneError
-from gazeiga.scene import load_scene
+from gazeiga.formats.scene_toml import load_scene
 from conftest import CROSSING
 
 

@@ -5,15 +5,16 @@ import time
 import pytest
 
 from gazeiga.errors import RunError
-from gazeiga.iga import IGAConfig
-from gazeiga.pipeline import Run, RunOptions
-from gazeiga.store import JOURNAL, encode_event, load_state, locked, read_journal
+from gazeiga.ga.config import IGAConfig
+from gazeiga.review.create import RunOptions, create_run
+from gazeiga.review.journal import JOURNAL, encode_event, load_state, locked, read_journal
+from gazeiga.review.run import Run
 from conftest import CROSSING
 
 
 @pytest.fixture
 def run(tmp_path):
-    return Run.create(tmp_path / "run", CROSSING, RunOptions(seed=5, engine=IGAConfig(generations=2)))
+    return create_run(tmp_path / "run", CROSSING, RunOptions(seed=5, ga=IGAConfig(generations=2)))
 
 
 def test_created_run_replays_to_generation_zero_with_round_one_open(run):
@@ -26,9 +27,9 @@ def test_created_run_replays_to_generation_zero_with_round_one_open(run):
 
 
 def test_the_same_seed_gives_the_same_journal(tmp_path):
-    a = Run.create(tmp_path / "a", CROSSING, RunOptions(seed=9))
-    b = Run.create(tmp_path / "b", CROSSING, RunOptions(seed=9))
-    c = Run.create(tmp_path / "c", CROSSING, RunOptions(seed=10))
+    a = create_run(tmp_path / "a", CROSSING, RunOptions(seed=9))
+    b = create_run(tmp_path / "b", CROSSING, RunOptions(seed=9))
+    c = create_run(tmp_path / "c", CROSSING, RunOptions(seed=10))
     def events(run):
         out = read_journal(run.dir)
         out[0]["config"].pop("run")
@@ -39,7 +40,7 @@ def test_the_same_seed_gives_the_same_journal(tmp_path):
 
 def test_an_existing_run_directory_is_refused(run):
     with pytest.raises(RunError, match="already exists and is not empty"):
-        Run.create(run.dir, CROSSING, RunOptions())
+        create_run(run.dir, CROSSING, RunOptions())
 
 
 def test_a_corrupted_line_is_reported_with_its_line_number(run):

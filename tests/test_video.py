@@ -17,9 +17,9 @@ import pytest
 from PIL import Image
 
 from gazeiga.errors import VideoError
-from gazeiga.video import (
-    BAR_PX, VideoInfo, compose_pair, contact_sheet, header_height, iter_frames, pair_header, probe,
-    read_frames, sample_frames, verify_clip, write_clip,
+from gazeiga.render.compose import BAR_PX, compose_pair, contact_sheet, header_height, pair_header
+from gazeiga.render.video import (
+    VideoInfo, iter_frames, probe, read_frames, sample_frames, verify_clip, write_clip,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,7 +177,7 @@ def test_no_frames_and_bad_settings_are_errors(tmp_path):
 CHILD = """
 import sys
 import numpy as np
-from gazeiga.video import write_clip
+from gazeiga.render.video import write_clip
 
 pool = np.random.default_rng(0).integers(0, 256, (16, 72, 96, 3), dtype=np.uint8)
 

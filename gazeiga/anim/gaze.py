@@ -1,0 +1,98 @@
+"""The gaze controller (paper section 4, after Unity's Head Look Controller).
+
+Chain order chest -> head -> eyes. Each joint measures the horizontal and vertical angle between its
+forward (+z, after its parents' gaze rotation) and the vector to the gaze point, so a later joint only
+turns by what is still left over. Per joint (eq. 1): a' = sign(a) max(0, |a| - TA),
+theta = clamp(BM a', -MA, +MA), applied as w(t) * theta on top of the base animation. Pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.genome import JOINT_GROUPS, Genome
+from gazeiga.anim.motion import Motion, character_motion
+from gazeiga.anim.scene import Scene
+
+# Stages in chain order: (joint group of the genome, joints it turns). Joints of one stage measure
+# after the same parent pose: both eyes aim at the same point from their own positions (vergence).
+STAGES = (("chest", ("chest",)), ("head", ("head",)), ("eye", ("eye_l", "eye_r")))
+CURVE_JOINTS = tuple(joint for _, joints in STAGES for joint in joints)
+
+
+def min_jerk(s: np.ndarray) -> np.ndarray:
+    """Minimum-jerk ease 10s^3 - 15s^4 + 6s^5 on [0, 1]: zero velocity and acceleration at both ends,
+    the velocity profile of human head and arm movements (Flash & Hogan 1985)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def timeline_weight(t, t_start: float, t_in: float, t_out: float, t_end: float) -> np.ndarray:
+    """(T,) weight: 0 before t_start, eased 0->1 on [t_start, t_in] (switching), 1 on [t_in, t_out]
+    (keeping), eased 1->0 on [t_out, t_end] (removing), 0 after. A zero-length ramp is a step."""
+    t = np.atleast_1d(np.asarray(t, float))
+    w = np.zeros_like(t)
+    rising = (t > t_start) & (t < t_in)
+    falling = (t > t_out) & (t < t_end)
+    w[rising] = min_jerk((t[rising] - t_start) / (t_in - t_start))
+    w[(t >= t_in) & (t <= t_out)] = 1.0
+    w[falling] = min_jerk((t_end - t[falling]) / (t_end - t_out))
+    w[(t <= t_start) | (t >= t_end)] = 0.0  # outside the behaviour the pose is the base pose, exactly
+    return w
+
+
+def joint_response(angle: np.ndarray, threshold: float, blend: float, limit: float) -> np.ndarray:
+    """Eq. (1): dead zone, gain, limit. All angles in the same unit (radians here)."""
+    beyond = np.sign(angle) * np.maximum(0.0, np.abs(angle) - threshold)
+    return np.clip(blend * beyond, -limit, limit)
+
+
+@dataclass(frozen=True)
+class GazeResult:
+    """Everything a viewer could see of the gaze, per frame (T frames)."""
+
+    times: np.ndarray          # (T,) s
+    weight: np.ndarray         # (T,) timeline weight w(t)
+    angles_deg: np.ndarray     # (T, 4, 2) applied (yaw, pitch) of chest, head, eye_l, eye_r
+    gaze_point: np.ndarray     # (T, 3) world, m
+    eye_position: np.ndarray   # (T, 2, 3) world position of eye_l, eye_r after the gaze
+    eye_forward: np.ndarray    # (T, 2, 3) unit forward of eye_l, eye_r after the gaze
+    motion: Motion             # base motion with the gaze layered on
+    base: Motion               # the base motion alone
+
+
+def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome: Genome) -> GazeResult:
+    """Layer the gaze of `genome` on `base` (T frames), aiming at gaze_point (T, 3) with weight (T,)."""
+    skeleton = base.skeleton
+    local = base.local.copy()
+    angles = np.zeros((len(base.times), len(CURVE_JOINTS), 2))
+    for group, joints in STAGES:
+        world = base.with_local(local).world()
+        g = JOINT_GROUPS.index(group)
+        threshold, limit = np.radians([genome.threshold[g], genome.max[g]])
+        for joint in joints:
+            j = skeleton.index(joint)
+            rotation, position = world[:, j, :3, :3], world[:, j, :3, 3]
+            to_target = np.einsum("tji,tj->ti", rotation, gaze_point - position)  # into the joint's frame
+            yaw, pitch = geometry.yaw_pitch_of(to_target)
+            applied = weight[:, None] * np.stack(
+                [joint_response(a, threshold, genome.blend[g], limit) for a in (yaw, pitch)], axis=1)
+            moving = np.any(applied != 0.0, axis=1)  # dead zone or w = 0: the joint keeps its base pose
+            local[moving, j] = local[moving, j] @ geometry.yaw_pitch_rotation(applied[moving, 0], applied[moving, 1])
+            angles[:, CURVE_JOINTS.index(joint)] = np.degrees(applied)
+    motion = base.with_local(local)
+    world = motion.world()
+    eyes = world[:, skeleton.indices("eye_l", "eye_r")]
+    return GazeResult(base.times, weight, angles, gaze_point, eyes[..., :3, 3], eyes[..., :3, 2], motion, base)
+
+
+def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
+    """The scene character's motion at `fps` with `genome`'s gaze layered on."""
+    base = character_motion(scene, fps) if base is None else base
+    target = scene.targets[scene.target_index(genome.target)]
+    gaze_point = target.gaze_point(base.times, genome.offset)
+    weight = timeline_weight(base.times, *genome.times)
+    return apply_gaze(base, gaze_point, weight, genome)

@@ -1,0 +1,100 @@
+"""The scene as plain data: camera, the character and his path, gaze targets, static props.
+
+Built from a scene TOML file by `gazeiga.formats.scene_toml`; everything downstream (motion, gaze,
+rendering) reads only these values. Units: metres, seconds, degrees; frames: see `gazeiga.anim.geometry`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.trajectory import Trajectory
+from gazeiga.errors import SceneError
+
+BODIES = ("car", "person", "marker", "box")
+SHAPES = ("box",)
+# Physiological-ish caps for MA (degrees); a scene may lower or raise them within HARD_CAPS.
+DEFAULT_LIMITS_DEG = {"eye": 45.0, "head": 75.0, "chest": 40.0}
+HARD_CAPS_DEG = {"eye": 60.0, "head": 100.0, "chest": 70.0}
+
+
+@dataclass(frozen=True)
+class Camera:
+    position: np.ndarray   # (3,) m
+    look_at: np.ndarray    # (3,) m
+    yfov_deg: float
+
+    def pose(self) -> np.ndarray:
+        """(4, 4) camera-to-world, OpenGL convention."""
+        return geometry.look_at(self.position, self.look_at)
+
+
+@dataclass(frozen=True)
+class Character:
+    path: Trajectory
+    height_m: float
+    limits_deg: dict          # MA cap per joint group: eye, head, chest
+    colors: dict              # name -> (3,) RGB in [0, 1]
+
+
+@dataclass(frozen=True)
+class Target:
+    name: str
+    body: str                 # car | person | marker | box
+    size: np.ndarray          # (3,) m: x (width), y (height), z (length) in its own frame
+    color: np.ndarray         # (3,) RGB in [0, 1]
+    offset_min: np.ndarray    # (3,) m, object frame
+    offset_max: np.ndarray    # (3,) m, object frame
+    path: Trajectory
+
+    def pose(self, t) -> np.ndarray:
+        """(T, 4, 4) object-to-world at times t (T,)."""
+        return self.path.transforms(t)
+
+    def gaze_point(self, t, offset) -> np.ndarray:
+        """(T, 3) world position of `offset` (3,) given in this target's object frame."""
+        poses = self.pose(t)
+        return geometry.apply(poses, np.broadcast_to(np.asarray(offset, float), (len(poses), 3)))
+
+
+@dataclass(frozen=True)
+class Prop:
+    name: str
+    shape: str
+    size: np.ndarray
+    position: np.ndarray
+    heading_deg: float
+    color: np.ndarray
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    duration_s: float
+    camera: Camera
+    character: Character
+    targets: tuple
+    props: tuple
+    source: str               # the file it was read from
+    digest: str               # sha256 of the file bytes: part of every clip's content hash
+
+    @property
+    def target_names(self) -> tuple:
+        return tuple(t.name for t in self.targets)
+
+    def target_index(self, name: str) -> int:
+        try:
+            return self.target_names.index(name)
+        except ValueError:
+            raise SceneError(f"unknown target {name!r}; this scene has {', '.join(self.target_names)}") from None
+
+    def n_frames(self, fps: float) -> int:
+        """Frame count of a clip: duration x fps."""
+        return int(round(self.duration_s * fps))
+
+    def frame_times(self, fps: float) -> np.ndarray:
+        """(T,) times of the frames, k / fps."""
+        return np.arange(self.n_frames(fps)) / float(fps)

@@ -1,0 +1,63 @@
+"""One clip outside any run: `preview` (a hand-set genome, the paper's HAND) and `render-clip` (one
+render-farm job)."""
+
+from __future__ import annotations
+
+import click
+
+from gazeiga.cli.common import cli, render_options, user_errors
+
+
+def scene_genome_options(fn):
+    fn = click.option("--genome", "genome_path", required=True, type=click.Path(dir_okay=False),
+                      help="Genome JSON (see the README, 'Genome JSON').")(fn)
+    fn = click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False),
+                      help="Scene TOML, e.g. scenes/crossing.toml.")(fn)
+    return fn
+
+
+def _clip(scene_path, genome_path, out, curves, settings):
+    from gazeiga.formats.genome_json import load_genome
+    from gazeiga.formats.scene_toml import load_scene
+    from gazeiga.ga.space import GenomeSpace
+    from gazeiga.render.clip import preview
+
+    if out is None and curves is None:
+        raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, or both")
+    scene = load_scene(scene_path)
+    genome = load_genome(genome_path, GenomeSpace.from_scene(scene))
+    for path in preview(scene, genome, settings, out=out, curves=curves):
+        click.echo(f"wrote {path}")
+
+
+@cli.command()
+@scene_genome_options
+@click.option("-o", "--out", type=click.Path(dir_okay=False), help="MP4 to write.")
+@click.option("--curves", type=click.Path(dir_okay=False), help="Per-frame gaze curves CSV (no GL needed).")
+@render_options
+@user_errors
+def preview(scene_path, genome_path, out, curves, settings):
+    """Render one hand-set genome (the paper's HAND condition).
+
+    \b
+    Example:
+      gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-genome.json \\
+          -o renders/demo.mp4 --curves renders/demo.csv
+    """
+    _clip(scene_path, genome_path, out, curves, settings)
+
+
+@cli.command("render-clip")
+@scene_genome_options
+@click.option("-o", "--out", required=True, type=click.Path(dir_okay=False), help="MP4 to write (atomically).")
+@click.option("--curves", type=click.Path(dir_okay=False), help="Also write the per-frame gaze curves CSV.")
+@render_options
+@user_errors
+def render_clip(scene_path, genome_path, out, curves, settings):
+    """Render one clip: a single render-farm job (the file appears only when complete).
+
+    \b
+    Example:
+      gazeiga render-clip --scene scenes/crossing.toml --genome g.json -o clips/abc.mp4
+    """
+    _clip(scene_path, genome_path, out, curves, settings)

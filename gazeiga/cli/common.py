@@ -1,0 +1,113 @@
+"""What every command shares: the group, one-line errors, shared options, progress bars."""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import click
+
+from gazeiga.errors import GazeigaError, RenderError
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="gazeiga")
+def cli():
+    """gazeiga: tune character gaze behaviour by comparing clips side by side (an interactive GA).
+
+    \b
+    Quick start:
+      gazeiga new renders/trial --scene scenes/crossing.toml --seed 7
+      gazeiga status renders/trial
+    """
+
+
+def user_errors(fn):
+    """Turn every GazeigaError into click's one-line 'Error: ...' with exit status 1."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except GazeigaError as e:
+            raise click.ClickException(str(e)) from None
+
+    return wrapper
+
+
+def parse_size(ctx, param, value: str):
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not WIDTHxHEIGHT, e.g. 480x360") from None
+    return w, h
+
+
+def render_options(fn):
+    """--size, --fps, --no-inset, --gl, handed to the command as one `settings: RenderSettings`."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, size, fps, no_inset, gl, **kwargs):
+        from gazeiga.render.settings import RenderSettings
+
+        try:
+            settings = RenderSettings(width=size[0], height=size[1], fps=fps, inset=not no_inset, gl=gl)
+        except RenderError as e:
+            raise click.BadParameter(str(e), param_hint="--size/--fps") from None
+        return fn(*args, settings=settings, **kwargs)
+
+    wrapper = click.option("--gl", type=click.Choice(["osmesa", "egl"]), default="osmesa", show_default=True,
+                           help="OpenGL backend for headless rendering (egl: GPUs, Mesa >= 25.1).")(wrapper)
+    wrapper = click.option("--no-inset", is_flag=True, help="Leave out the face close-up inset.")(wrapper)
+    wrapper = click.option("--fps", type=click.IntRange(1, 120), default=30, show_default=True,
+                           help="Frames per second of the clips.")(wrapper)
+    wrapper = click.option("--size", default="480x360", show_default=True, callback=parse_size,
+                           help="Clip size WIDTHxHEIGHT in pixels (even numbers, 32..4096).")(wrapper)
+    return wrapper
+
+
+def farm_options(fn):
+    fn = click.option("--silent", is_flag=True, help="No progress bar.")(fn)
+    fn = click.option("--dask", envvar="GAZEIGA_DASK", metavar="tcp://HOST:8786",
+                      help="Send render jobs to a Dask scheduler (env GAZEIGA_DASK).")(fn)
+    fn = click.option("--workers", type=click.IntRange(1, 256), help="Local render processes [default: CPU count].")(fn)
+    return fn
+
+
+def run_argument(fn):
+    return click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))(fn)
+
+
+def open_run(run_dir):
+    """The run, with any warning of its journal (e.g. a torn last line) printed to stderr."""
+    from gazeiga.review.run import Run
+
+    run = Run(run_dir)
+    for warning in run.warnings:
+        click.echo(f"warning: {warning}", err=True)
+    return run
+
+
+class Progress:
+    """A click progress bar created on the first report (the total is known only then)."""
+
+    def __init__(self, label: str, silent: bool):
+        self.label, self.silent, self.bar, self.done = label, silent, None, 0
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.silent or total == 0:
+            return
+        if self.bar is None:
+            self.bar = click.progressbar(length=total, label=self.label, file=sys.stderr)
+            self.bar.__enter__()
+        self.bar.update(done - self.done)
+        self.done = done
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+
+
+def plural(n: int, word: str) -> str:
+    """`1 vote`, `2 votes`, `1 match`, `2 matches`."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}{'es' if word.endswith(('s', 'sh', 'ch', 'x')) else 's'}"

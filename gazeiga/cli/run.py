@@ -1,0 +1,208 @@
+"""The operator's commands over a run directory: new, render, jobs, status, advance, export."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import click
+
+from gazeiga.cli.common import Progress, cli, farm_options, open_run, plural, render_options, run_argument, user_errors
+
+
+def render_round(run, workers, dask, silent, quiet=False) -> None:
+    """Render what the open round lacks; say what was rendered (`quiet`: say nothing if nothing was)."""
+    from gazeiga.review.rendering import render_round as render
+
+    progress = Progress("rendering clips", silent)
+    try:
+        done = render(run, workers=workers, dask=dask, progress=progress)
+    finally:
+        progress.close()
+    if done["clips"] or done["pairs"]:
+        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')}")
+    elif not quiet:
+        click.echo("nothing to render: every clip and pair of the open round exists")
+
+
+def next_steps(run) -> None:
+    rnd = run.state.open_round
+    if rnd is None:
+        click.echo(f"done: see {run.layout.export}" if run.state.finished else f"next: gazeiga advance {run.dir}")
+        return
+    click.echo(f"open: generation {rnd.generation + 1} round {rnd.number}, {plural(len(rnd.matches), 'match')}; "
+               f"next:\n"
+               f"  gazeiga vote {run.dir} --rater NAME        # rate in this terminal, or\n"
+               f"  gazeiga ballot {run.dir} -o votes.csv      # hand a CSV to raters, then\n"
+               f"  gazeiga ingest {run.dir} votes.csv\n"
+               f"  gazeiga advance {run.dir}")
+
+
+@cli.command()
+@run_argument
+@click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
+              help="Seed of every random draw of the run (a whole number >= 0).")
+@click.option("--population", type=int, default=8, show_default=True, help="Individuals per generation (power of two).")
+@click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
+              help="Generations to rate before the run finishes (the paper's 10).")
+@click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
+              help="Raters whose votes close a match.")
+@render_options
+@click.option("--seed-genome", "seed_genomes", multiple=True, type=click.Path(dir_okay=False),
+              help="A hand-made genome JSON for generation 0 (repeatable).")
+@click.option("--no-render", is_flag=True, help="Only create the run; render later with `gazeiga render`.")
+@farm_options
+@user_errors
+def new(run_dir, scene_path, seed, population, generations, quorum, settings, seed_genomes, no_render,
+        workers, dask, silent):
+    """Create a run: generation 0 (equal shares of each target) with round 1 open.
+
+    The run keeps every render setting given here (--size, --fps, --no-inset, --gl); `render` and
+    `advance` render with them.
+
+    \b
+    Example:
+      gazeiga new renders/demo --scene scenes/crossing.toml --seed 7
+    """
+    from gazeiga.formats.genome_json import load_genome
+    from gazeiga.formats.scene_toml import load_scene
+    from gazeiga.ga.config import IGAConfig
+    from gazeiga.ga.space import GenomeSpace
+    from gazeiga.review.create import RunOptions, create_run
+
+    space = GenomeSpace.from_scene(load_scene(scene_path))
+    genomes = tuple(load_genome(g, space) for g in seed_genomes)
+    options = RunOptions(seed=seed, quorum=quorum, render=settings,
+                         ga=IGAConfig(population=population, generations=generations))
+    run = create_run(run_dir, scene_path, options, genomes)
+    click.echo(f"created {run.dir}: {population} individuals, seed {seed}, clips {settings.width}x{settings.height} "
+               f"at {settings.fps:g} fps ({settings.gl})")
+    if not no_render:
+        render_round(run, workers, dask, silent)
+    next_steps(run)
+
+
+@cli.command()
+@run_argument
+@farm_options
+@user_errors
+def render(run_dir, workers, dask, silent):
+    """Render the open round's missing clips and pairs with the run's render settings (idempotent:
+    safe to re-run, safe to kill).
+
+    \b
+    Example:
+      gazeiga render renders/demo --workers 2
+    """
+    render_round(open_run(run_dir), workers, dask, silent)
+
+
+def invoked_as() -> tuple:
+    """The command line that runs this gazeiga, as the user started it (absolute), for job lines."""
+    if os.path.basename(sys.argv[0]) == "__main__.py":
+        return (sys.executable, "-m", "gazeiga")
+    if sys.argv[0] and os.path.sep in sys.argv[0] and os.path.exists(sys.argv[0]):
+        return (os.path.abspath(sys.argv[0]),)
+    return ("gazeiga",)
+
+
+@cli.command()
+@run_argument
+@click.option("--exe", help="The gazeiga command to put in each line [default: the one you ran].")
+@user_errors
+def jobs(run_dir, exe):
+    """Print one `gazeiga render-clip ...` line per missing clip, for any farm manager. Paths are
+    absolute; the program is the gazeiga you ran (or --exe).
+
+    \b
+    Example (then `gazeiga render RUN` composes the pairs):
+      gazeiga jobs renders/demo | parallel -j 8
+    """
+    import shlex
+
+    from gazeiga.review.rendering import pending_commands
+
+    for line in pending_commands(open_run(run_dir), exe=tuple(shlex.split(exe)) if exe else invoked_as()):
+        click.echo(line)
+
+
+@cli.command()
+@run_argument
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+@user_errors
+def status(run_dir, as_json):
+    """Generation, round, matches, votes vs quorum, and the best individual so far.
+
+    \b
+    Example:
+      gazeiga status renders/demo
+      gazeiga status renders/demo --json | jq .matches
+    """
+    from gazeiga.review.status import status as run_status
+
+    info = run_status(open_run(run_dir))
+    if as_json:
+        click.echo(json.dumps(info, indent=1))
+        return
+    click.echo(f"{info['run']}: {info['summary']}")
+    for m in info["matches"]:
+        ready = "ready" if m["video_ready"] else "not rendered"
+        click.echo(f"  match {m['match']}: A={m['a']} B={m['b']}  {m['votes']}/{info['quorum']} votes  "
+                   f"{m['video']} ({ready})")
+    for ind in info["individuals"]:
+        fit = "" if ind["fitness"] is None else f"  fitness {ind['fitness']}"
+        click.echo(f"  individual {ind['id']}: looks at {ind['target']}{fit}")
+    if info["best_so_far"]:
+        b = info["best_so_far"]
+        click.echo(f"  best so far: individual {b['id']} (champion of generation {b['generation'] + 1})")
+
+
+@cli.command()
+@run_argument
+@click.option("--no-render", is_flag=True, help="Do not render the next round's clips and pairs now.")
+@farm_options
+@user_errors
+def advance(run_dir, no_render, workers, dask, silent):
+    """Close the round once every match has its quorum; open the next round, breed the next
+    generation, or (after the last) finish and export. Safe to re-run after a crash.
+
+    \b
+    Example:
+      gazeiga advance renders/demo
+    """
+    from gazeiga.review.export import export_run
+
+    run = open_run(run_dir)
+    finished_before = bool(run.state.finished)
+    steps = run.advance()
+    for step in steps:
+        click.echo(step)
+    if finished_before:
+        click.echo(f"the run is finished: nothing to do (its export is in {run.layout.export})")
+        return
+    if run.state.finished:
+        for path in export_run(run, run.layout.export, render_missing=not no_render):
+            click.echo(f"wrote {path}")
+    elif not no_render and run.state.open_round is not None:
+        render_round(run, workers, dask, silent, quiet=True)
+    next_steps(run)
+
+
+@cli.command()
+@run_argument
+@click.option("-o", "--out", type=click.Path(file_okay=False), help="Folder [default: RUN/export].")
+@user_errors
+def export(run_dir, out):
+    """Write the best genome (JSON), its MP4, BVH and curves, history.csv and fitness.png.
+
+    \b
+    Example:
+      gazeiga export renders/demo -o renders/demo-result
+    """
+    from gazeiga.review.export import export_run
+
+    run = open_run(run_dir)
+    for path in export_run(run, out or run.layout.export):
+        click.echo(f"wrote {path}")

@@ -1,0 +1,47 @@
+"""`gazeiga simulate`: a whole IGA run played by the simulated rater, for benchmarks and demos."""
+
+from __future__ import annotations
+
+import click
+
+from gazeiga.cli.common import cli, user_errors
+
+
+@cli.command()
+@click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
+@click.option("--ideal", "ideal_path", required=True, type=click.Path(dir_okay=False),
+              help="The hidden ideal genome JSON the simulated rater prefers.")
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
+              help="Seed of every random draw (the engine's and the rater's).")
+@click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
+              help="Generations to play.")
+@click.option("--error-rate", type=click.FloatRange(0.0, 0.49), default=0.2, show_default=True,
+              help="Chance of preferring the worse clip when the clips differ by 5 degrees RMS.")
+@click.option("-o", "--out", type=click.Path(dir_okay=False), help="Write the final champion's genome JSON.")
+@user_errors
+def simulate(scene_path, ideal_path, seed, generations, error_rate, out):
+    """Play a whole IGA run with a simulated rater (no rendering): how close does it get?
+
+    \b
+    Example:
+      gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --seed 1
+    """
+    from gazeiga.formats.genome_json import load_genome
+    from gazeiga.formats.scene_toml import load_scene
+    from gazeiga.fsio import atomic_write_text
+    from gazeiga.ga.config import IGAConfig
+    from gazeiga.ga.rater import SimulatedRater
+    from gazeiga.ga.simulate import simulate as play
+    from gazeiga.ga.space import GenomeSpace
+
+    scene = load_scene(scene_path)
+    ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene))
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate)
+    result = play(scene, rater, IGAConfig(generations=generations), seed)
+    click.echo("generation  champion loss (deg)  best shown so far (deg)  champion target")
+    for rec, best in zip(result.records, result.best_true_loss_deg):
+        champion = rec.genomes[rec.champion]
+        click.echo(f"{rec.generation + 1:10d}  {rec.loss_deg[rec.champion]:19.2f}  {best:23.2f}  {champion.target}")
+    if out:
+        atomic_write_text(out, result.champion.to_json() + "\n")
+        click.echo(f"wrote {out}")

@@ -1,0 +1,110 @@
+"""The raters' commands: ballot (a CSV to fill), ingest (filled CSVs back), vote (in this terminal)."""
+
+from __future__ import annotations
+
+import click
+
+from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
+
+# The terminal's keys for the paper's four answers (the browser page uses the same).
+VOTE_KEYS = {"1": "A-1", "2": "A-2", "3": "B-2", "4": "B-1"}
+
+
+@cli.command("ballot")
+@run_argument
+@click.option("-o", "--out", type=click.Path(dir_okay=False), help="CSV to write [default: standard output].")
+@click.option("--rater", default="", help="Prefill the rater column.")
+@user_errors
+def ballot_command(run_dir, out, rater):
+    """Write the open round as a ballot CSV with an empty vote column.
+
+    \b
+    Raters fill `vote` with A-1 (A clearly better), A-2, B-2 or B-1 (B clearly better).
+    Example:
+      gazeiga ballot renders/demo -o ann.csv --rater ann
+    """
+    from gazeiga.formats import ballot_csv
+
+    open_round = open_run(run_dir).open_round()
+    if out:
+        ballot_csv.write_ballot(out, open_round, rater)
+        click.echo(f"wrote {out}: {plural(len(open_round.matches), 'match')}")
+    else:
+        click.echo(ballot_csv.ballot_text(open_round, rater), nl=False)
+
+
+def _quorum_line(run) -> str:
+    missing = run.missing_quorum()
+    if missing:
+        return f"still short of the quorum: {plural(len(missing), 'match')} ({', '.join(map(str, missing))})"
+    return f"every match has its quorum: gazeiga advance {run.dir}"
+
+
+@cli.command()
+@run_argument
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--replace", is_flag=True, help="Let a rater's new answer replace an earlier different one.")
+@click.option("--rater", default=None, help="Rater for rows whose rater column is empty.")
+@user_errors
+def ingest(run_dir, files, replace, rater):
+    """Validate whole ballot CSVs, then record their votes (a bad file records nothing).
+
+    \b
+    Example:
+      gazeiga ingest renders/demo ann.csv bob.csv
+    """
+    run = open_run(run_dir)
+    done = run.ingest(list(files), replace=replace, default_rater=rater)
+    for notice in done["notices"]:
+        click.echo(f"note: {notice}", err=True)
+    click.echo(f"recorded {plural(done['added'], 'vote')}; {done['unchanged']} already recorded")
+    click.echo(_quorum_line(run))
+
+
+def _play(path) -> None:
+    import os
+    import shlex
+    import shutil
+    import subprocess
+
+    player = os.environ.get("GAZEIGA_PLAYER") or shutil.which("xdg-open")
+    if not player:
+        click.echo("  (no player: set GAZEIGA_PLAYER, e.g. 'mpv --loop', or open the file yourself)")
+        return
+    subprocess.Popen([*shlex.split(player), str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@cli.command()
+@run_argument
+@click.option("--rater", required=True, help="Your name (one vote per rater per match).")
+@click.option("--play", is_flag=True, help="Open each pair with $GAZEIGA_PLAYER or xdg-open.")
+@user_errors
+def vote(run_dir, rater, play):
+    """Rate the open round in this terminal: keys 1-4, s to skip, q to quit.
+
+    \b
+    1 = A-1 (A clearly better)   2 = A-2 (A better)
+    3 = B-2 (B better)           4 = B-1 (B clearly better)
+    Example:
+      gazeiga vote renders/demo --rater ann --play
+    """
+    run = open_run(run_dir)
+    open_round = run.open_round()
+    mine = {v.match for vs in run.votes_by_match().values() for v in vs if v.rater == rater}
+    todo = [m for m in sorted(open_round.matches) if m not in mine]
+    click.echo(f"generation {open_round.generation + 1} round {open_round.round}: "
+               f"{plural(len(todo), 'match')} to rate")
+    for n, m in enumerate(todo, start=1):
+        match = open_round.matches[m]
+        video = run.dir / open_round.videos[m]
+        click.echo(f"\nmatch {m} ({n}/{len(todo)}): A = individual {match.a}, B = individual {match.b}\n  {video}")
+        if play:
+            _play(video)
+        key = click.prompt("  1 A clearly / 2 A / 3 B / 4 B clearly / s skip / q quit",
+                           type=click.Choice([*VOTE_KEYS, "s", "q"]), show_choices=False)
+        if key == "q":
+            break
+        if key != "s":
+            run.record_vote(rater, m, VOTE_KEYS[key])
+            click.echo(f"  recorded {VOTE_KEYS[key]}")
+    click.echo("\n" + _quorum_line(run))

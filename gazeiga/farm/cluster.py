@@ -1,0 +1,71 @@
+"""Render jobs on a Dask cluster: one task per clip, keyed by the clip's name, so identical jobs from
+several clients share one task on the scheduler. The scheduler retries failures and reschedules the
+task of a worker that died. Workers are started by the operator on machines that see the run
+directory at the same path (README: "Rendering and the render farm")."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from gazeiga.errors import FarmError
+from gazeiga.farm.jobs import ClipJob, execute, one_line
+from gazeiga.farm.ledger import Ledger
+
+DASK_CONNECT_TIMEOUT_S = 30
+DASK_WORKER_WAIT_S = 120           # how long to wait for a first worker before giving up
+
+
+def dask_key(job: ClipJob) -> str:
+    """The task key of a job: the same clip gets the same key, so the scheduler runs it once."""
+    return f"gazeiga-clip-{Path(job.out_path).stem}"
+
+
+def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
+    """One task per job on a Dask scheduler; the scheduler retries and reschedules (see module doc)."""
+    try:
+        import distributed
+    except ImportError:
+        raise FarmError("--dask needs dask.distributed: pip install 'gazeiga[farm]'") from None
+    own = not isinstance(address, distributed.Client)
+    client = _connect(distributed, address) if own else address
+    try:
+        try:
+            client.wait_for_workers(1, timeout=DASK_WORKER_WAIT_S)
+        except (TimeoutError, OSError):
+            raise FarmError(f"no Dask workers joined {client.scheduler.address} within {DASK_WORKER_WAIT_S} s; "
+                            f"start some: dask worker {client.scheduler.address} --nthreads 1") from None
+        futures = {}
+        for job in todo:
+            ledger.submitted(job)
+            futures[client.submit(execute, job, key=dask_key(job), pure=False, retries=ledger.retries)] = job
+        for future in distributed.as_completed(futures, loop=client.loop):
+            job = futures[future]
+            if future.status == "finished":
+                why = ledger.succeeded(job, future.result())
+                if why is not None:
+                    ledger.failed(job, why)
+            else:
+                ledger.failed(job, _dask_error(future))
+    finally:
+        if own:
+            client.close()
+
+
+def _connect(distributed, address: str):
+    try:
+        return distributed.Client(address, timeout=DASK_CONNECT_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError) as e:
+        raise FarmError(f"cannot reach the Dask scheduler at {address} ({one_line(e)}); start it with "
+                        "`dask scheduler` or check the address") from None
+
+
+def _dask_error(future) -> str:
+    """One line for a task that did not finish: the worker's error, or why the scheduler gave up."""
+    if future.status != "error":
+        return f"the Dask scheduler dropped the task ({future.status})"
+    error = future.exception()
+    if type(error).__name__ == "KilledWorker":
+        tries = getattr(error, "allowed_failures", 0) + 1
+        last = getattr(getattr(error, "last_worker", None), "address", "?")
+        return f"every Dask worker that ran it died ({tries} tries, the last on {last}); see the worker logs"
+    return one_line(error)

@@ -1,0 +1,236 @@
+"""Ballot CSV: a blank ballot of the open round out, filled-in votes back in, checked whole.
+
+A ballot lists the open matches of one tournament round, one row per match, with an empty `vote`
+column. Raters fill it in (an editor, a spreadsheet, the review page) whenever they like;
+`parse_votes` checks the whole file against the round that is open now and returns its votes, or
+raises one `BallotError` and returns nothing.
+
+Format: header `run,generation,round,match,a,b,video,rater,vote,comment`; `a` and `b` are the
+individual ids shown left and right in `video`; `vote` is one of `A-1 A-2 B-2 B-1` (case and
+surrounding spaces ignored, empty = not voted); UTF-8 with or without BOM, LF or CRLF.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from gazeiga.errors import BallotError
+from gazeiga.fsio import atomic_write_text
+from gazeiga.ga.tournament import Match
+from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote
+
+HEADER = ("run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment")
+FRESH_BALLOT = "get a fresh ballot with `gazeiga ballot RUN`"
+_INT_COLUMNS = ("generation", "round", "match", "a", "b")
+_WHOLE_NUMBER = re.compile(r"[0-9]+")
+
+
+@dataclass(frozen=True)
+class OpenRound:
+    """The round of the tournament that is open for votes: its matches by number, and the pair video
+    of each (a path relative to the run directory)."""
+
+    run: str
+    generation: int
+    round: int
+    matches: dict[int, Match]
+    videos: dict[int, str]
+
+    def __post_init__(self) -> None:
+        for number, match in self.matches.items():
+            if (match.round, match.number) != (self.round, number) or number not in self.videos:
+                raise ValueError(f"OpenRound g{self.generation} r{self.round}: match key {number} holds {match}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Ballot out
+
+
+def ballot_text(open_round: OpenRound, rater: str = "") -> str:
+    """The ballot CSV (UTF-8 text, LF, no BOM): header, then one row per open match in match order,
+    with the rater prefilled if given and empty vote and comment."""
+    buf = io.StringIO()
+    minimal = csv.writer(buf, lineterminator="\n")
+    quote_all = csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL)
+    minimal.writerow(HEADER)
+    for number in sorted(open_round.matches):
+        match = open_round.matches[number]
+        row = [open_round.run, open_round.generation, open_round.round, number,
+               match.a, match.b, open_round.videos[number], rater.strip(), "", ""]
+        # With an LF terminator csv leaves a lone CR unquoted, and readers take it as a line end.
+        (quote_all if any("\r" in str(c) for c in row) else minimal).writerow(row)
+    return buf.getvalue()
+
+
+def write_ballot(path: Path | str, open_round: OpenRound, rater: str = "") -> None:
+    """Write `ballot_text(open_round, rater)` to `path` atomically."""
+    atomic_write_text(path, ballot_text(open_round, rater))
+
+
+# ---------------------------------------------------------------------------------------------
+# Votes in
+
+
+class _BadRow(Exception):
+    """The first problem of one row, as `reason; fix` (internal)."""
+
+
+def parse_votes(path: Path | str, open_round: OpenRound, *,
+                default_rater: str | None = None) -> list[Vote]:
+    """Read a filled ballot and check every row against `open_round`; return its votes in file order.
+
+    Rows with an empty vote, and rows whose cells are all empty, are skipped. A row with no rater
+    takes `default_rater`. The same rater voting the same on a match twice counts once. If any row
+    is bad, raises one BallotError `file:line: reason; fix (and N more bad rows)` and returns nothing.
+    """
+    source = str(path)
+    text = _read_text(path)
+    reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    bad: list[str] = []
+    votes: list[Vote] = []
+    seen: dict[tuple[str, int], Vote] = {}
+    header_done = False
+    while True:
+        line = reader.line_num + 1  # first physical line of the next row
+        try:
+            cells = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as e:
+            bad.append(f"{source}:{reader.line_num}: not valid CSV ({e}); "
+                       "check the quotes around this cell")
+            break
+        if not header_done:
+            header_done = True
+            problem = _header_problem(cells)
+            if problem:
+                raise BallotError(f"{source}:{line}: {problem}")
+            continue
+        if not any(c.strip() for c in cells):
+            continue  # empty rows: spreadsheets append them
+        try:
+            vote = _row_vote(cells, line, source, open_round, default_rater)
+        except _BadRow as e:
+            bad.append(f"{source}:{line}: {e}")
+            continue
+        if vote is None:
+            continue
+        first = seen.get((vote.rater, vote.match))
+        if first is None:
+            seen[(vote.rater, vote.match)] = vote
+            votes.append(vote)
+        elif first.vote != vote.vote:
+            bad.append(f"{source}:{line}: rater {vote.rater!r} voted {first.vote} on match "
+                       f"{vote.match} at line {first.line} and {vote.vote} here; "
+                       "keep one of the two rows")
+    if not header_done:
+        raise BallotError(f"{source}:1: the file is empty; the header must be exactly "
+                          f"{','.join(HEADER)} ({FRESH_BALLOT})")
+    if bad:
+        more = len(bad) - 1
+        suffix = f" (and {more} more bad row{'s' if more > 1 else ''})" if more else ""
+        raise BallotError(bad[0] + suffix)
+    return votes
+
+
+def _read_text(path: Path | str) -> str:
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise BallotError(f"{path}: cannot read the file ({e.strerror}); check the path") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise BallotError(f"{path}:{line}: the file is not UTF-8 text; "
+                          "save it as CSV with UTF-8 encoding") from None
+
+
+def _header_problem(cells: Sequence[str]) -> str | None:
+    """None if the header is the contract's (spaces and trailing empty cells aside), else why not."""
+    names = [c.strip() for c in cells]
+    while names and not names[-1]:
+        names.pop()
+    if names == list(HEADER):
+        return None
+    exact = f"the header must be exactly {','.join(HEADER)} ({FRESH_BALLOT})"
+    if len(names) == 1 and (";" in names[0] or "\t" in names[0]):
+        sep = "';'" if ";" in names[0] else "tabs"
+        return f"cells are separated by {sep}, not commas; save as CSV with commas: {exact}"
+    if not names:
+        return f"the header line is empty; {exact}"
+
+    def listed(what: str, cols: list[str]) -> str:
+        shown = ", ".join(repr(c) if c else "(empty)" for c in cols)
+        return f"{what} column{'s' if len(cols) > 1 else ''} {shown}"
+
+    unexpected = [n for n in names if n not in HEADER]
+    missing = [h for h in HEADER if h not in names]
+    twice = [h for h in HEADER if names.count(h) > 1]
+    parts = []
+    if unexpected:
+        parts.append(listed("unexpected", unexpected))
+    if missing:
+        parts.append(listed("missing", missing))
+    if twice:
+        parts.append(listed("repeated", twice))
+    if not parts:
+        parts.append("columns in a different order")
+    return f"header has {' and '.join(parts)}; {exact}"
+
+
+def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
+              default_rater: str | None) -> Vote | None:
+    """The vote of one data row, None if not voted; raises _BadRow with the row's first problem."""
+    cells = [c.strip() for c in cells]
+    while len(cells) > len(HEADER) and not cells[-1]:
+        cells.pop()
+    if len(cells) != len(HEADER):
+        raise _BadRow(f"row has {len(cells)} cells, the header has {len(HEADER)}; check for a "
+                      "missing or extra comma (a comment with commas must be in double quotes)")
+    row = dict(zip(HEADER, cells))
+    if not row["vote"]:
+        return None
+    vote = row["vote"].upper()
+    if vote not in VOTE_SCORE:
+        raise _BadRow(f"vote {row['vote']!r} is not one of {', '.join(VOTES)} "
+                      "(leave it empty to skip the match)")
+    run = row["run"]
+    if run != open_round.run:
+        if not run:
+            raise _BadRow(f"the run cell is empty, this run is {open_round.run!r}; "
+                          f"copy the rows from a fresh ballot ({FRESH_BALLOT})")
+        raise _BadRow(f"ballot is for run {run!r}, this run is {open_round.run!r}; "
+                      f"ingest it into run {run!r}")
+    n = {}
+    for col in _INT_COLUMNS:
+        if not _WHOLE_NUMBER.fullmatch(row[col]):
+            raise _BadRow(f"{col} {row[col]!r} is not a whole number; "
+                          f"copy the {col} column from a fresh ballot ({FRESH_BALLOT})")
+        n[col] = int(row[col])
+    here = (n["generation"], n["round"])
+    if here != (open_round.generation, open_round.round):
+        state = "closed" if here < (open_round.generation, open_round.round) else "not open yet"
+        raise _BadRow(f"generation {here[0]} round {here[1]} is {state}; the open round is "
+                      f"generation {open_round.generation} round {open_round.round}: {FRESH_BALLOT}")
+    ref = open_round.matches.get(n["match"])
+    if ref is None:
+        open_list = ", ".join(str(m) for m in sorted(open_round.matches)) or "none"
+        raise _BadRow(f"generation {here[0]} round {here[1]} has no open match {n['match']} "
+                      f"(open: {open_list}); copy the match column from a fresh ballot")
+    if (n["a"], n["b"]) != (ref.a, ref.b):
+        if (n["a"], n["b"]) == (ref.b, ref.a):
+            raise _BadRow(f"match {ref.number} has a={ref.a} (left) and b={ref.b} (right), this row "
+                          "has them swapped; put them back: a and b say which side is which")
+        raise _BadRow(f"match {ref.number} is a={ref.a} b={ref.b}, this row says a={n['a']} "
+                      f"b={n['b']}; copy a and b from a fresh ballot")
+    rater = row["rater"] or (default_rater or "").strip()
+    if not rater:
+        raise _BadRow("no rater; write your name in the rater column")
+    return Vote(run=run, generation=here[0], round=here[1], match=ref.number, a=ref.a, b=ref.b,
+                rater=rater, vote=vote, comment=row["comment"], line=line, source=source)

@@ -1,0 +1,83 @@
+"""BVH export/import of a Motion, so a result can be taken into Blender, Maya or MotionBuilder.
+
+Units are centimetres (the common BVH convention); rotation channels are Zrotation Xrotation Yrotation
+(R = Rz Rx Ry) for every joint; the root (pelvis) also has Xposition Yposition Zposition.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.motion import Motion, Skeleton
+from gazeiga.errors import GazeigaError
+
+CM_PER_M = 100.0
+
+
+def euler_zxy(R: np.ndarray) -> np.ndarray:
+    """(..., 3) angles (z, x, y) in degrees with R = Rz(z) Rx(x) Ry(y) for rotations (..., 3, 3)."""
+    x = np.arcsin(np.clip(R[..., 2, 1], -1.0, 1.0))
+    y = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
+    z = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
+    return np.degrees(np.stack([z, x, y], axis=-1))
+
+
+def from_euler_zxy(angles_deg: np.ndarray) -> np.ndarray:
+    a = np.radians(angles_deg)
+    return geometry.rot_z(a[..., 0]) @ geometry.rot_x(a[..., 1]) @ geometry.rot_y(a[..., 2])
+
+
+def _children(skeleton: Skeleton) -> dict:
+    kids = {j: [] for j in range(skeleton.n_joints)}
+    for j, p in enumerate(skeleton.parents):
+        if p >= 0:
+            kids[p].append(j)
+    return kids
+
+
+def _hierarchy(skeleton: Skeleton, j: int, kids: dict, depth: int, root_offset) -> list:
+    pad = "  " * depth
+    offset = (root_offset if j == 0 else skeleton.offsets[j]) * CM_PER_M
+    head = "ROOT" if j == 0 else "JOINT"
+    channels = ("6 Xposition Yposition Zposition " if j == 0 else "3 ") + "Zrotation Xrotation Yrotation"
+    lines = [f"{pad}{head} {skeleton.names[j]}", f"{pad}{{", f"{pad}  OFFSET {offset[0]:.4f} {offset[1]:.4f} {offset[2]:.4f}",
+             f"{pad}  CHANNELS {channels}"]
+    for k in kids[j]:
+        lines += _hierarchy(skeleton, k, kids, depth + 1, root_offset)
+    if not kids[j]:
+        lines += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0.0000 0.0000 0.0000", f"{pad}  }}"]
+    return lines + [f"{pad}}}"]
+
+
+def motion_to_bvh(motion: Motion, fps: float) -> str:
+    """BVH text of `motion`: the root channels carry the path (root transform @ pelvis offset)."""
+    sk = motion.skeleton
+    if sk.parents[0] != -1 or any(p < 0 for p in sk.parents[1:]):
+        raise GazeigaError("BVH export needs a single root joint first in the skeleton")
+    pelvis = motion.root @ geometry.rigid(motion.local[:, 0], np.broadcast_to(sk.offsets[0], (len(motion.times), 3)))
+    columns = [pelvis[:, :3, 3] * CM_PER_M, euler_zxy(pelvis[:, :3, :3])]
+    columns += [euler_zxy(motion.local[:, j]) for j in range(1, sk.n_joints)]
+    frames = np.concatenate(columns, axis=1)
+    body = "\n".join(" ".join(f"{v:.5f}" for v in row) for row in frames)
+    hierarchy = _hierarchy(sk, 0, _children(sk), 0, np.zeros(3))
+    return "\n".join(["HIERARCHY", *hierarchy, "MOTION", f"Frames: {len(frames)}",
+                      f"Frame Time: {1.0 / fps:.6f}", body]) + "\n"
+
+
+def bvh_to_motion(text: str, skeleton: Skeleton) -> tuple:
+    """Read a BVH written by `motion_to_bvh` back onto `skeleton`: (Motion, fps). For round trips."""
+    head, _, motion_part = text.partition("MOTION")
+    names = [line.split()[1] for line in head.splitlines() if line.strip().split()[:1] in (["ROOT"], ["JOINT"])]
+    if tuple(names) != skeleton.names:
+        raise GazeigaError("the BVH hierarchy does not match the skeleton")
+    lines = motion_part.strip().splitlines()
+    fps = round(1.0 / float(lines[1].split(":")[1]), 3)
+    data = np.array([[float(v) for v in line.split()] for line in lines[2:]])
+    n = len(data)
+    pelvis_rot = from_euler_zxy(data[:, 3:6])
+    local = np.concatenate([pelvis_rot[:, None], from_euler_zxy(data[:, 6:].reshape(n, -1, 3))], axis=1)
+    # Put the whole pelvis transform in the root so that root @ T(offset) @ R(local[0]) is unchanged.
+    root = geometry.rigid(np.broadcast_to(np.eye(3), (n, 3, 3)), data[:, :3] / CM_PER_M - skeleton.offsets[0])
+    local[:, 0] = pelvis_rot
+    return Motion(skeleton, np.arange(n) / fps, root, local), fps

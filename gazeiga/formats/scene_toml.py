@@ -1,0 +1,222 @@
+"""Scene TOML: schema, validation, and the `Scene` it describes (`gazeiga.anim.scene`).
+
+Every mistake raises `SceneError("<file>:<line>: <key>: <what is wrong>; <what is allowed>")`. Unknown
+keys are errors too, so a typo never silently falls back to a default. The schema is in README.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gazeiga.anim.genome import JOINT_GROUPS
+from gazeiga.anim.scene import BODIES, DEFAULT_LIMITS_DEG, HARD_CAPS_DEG, SHAPES, Camera, Character, Prop, Scene, Target
+from gazeiga.anim.trajectory import Trajectory
+from gazeiga.errors import SceneError
+
+NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+
+_ARRAY_TABLE = re.compile(r"^\[\[\s*([A-Za-z0-9_.]+)\s*\]\]")
+_TABLE = re.compile(r"^\[\s*([A-Za-z0-9_.]+)\s*\]")
+_KEY = re.compile(r"^([A-Za-z0-9_-]+)\s*=")
+
+
+def key_lines(text: str) -> dict:
+    """Map key paths as errors spell them (`target[1].path[0].t`) to the line defining them. A small
+    scanner for the TOML this schema uses (tables, arrays of tables, keys); inline tables map to
+    their key's line."""
+    lines, counts, table = {}, {}, ""
+
+    def resolve(dotted: str) -> str:
+        path = ""
+        for part in dotted.split("."):
+            path = f"{path}.{part}" if path else part
+            if path in counts:
+                path = f"{path}[{counts[path]}]"
+        return path
+
+    for number, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if m := _ARRAY_TABLE.match(s):
+            parent, _, leaf = m.group(1).rpartition(".")
+            base = f"{resolve(parent)}.{leaf}" if parent else leaf
+            counts[base] = counts.get(base, -1) + 1
+            table = f"{base}[{counts[base]}]"
+        elif m := _TABLE.match(s):
+            table = resolve(m.group(1))
+        elif m := _KEY.match(s):
+            lines.setdefault(f"{table}.{m.group(1)}" if table else m.group(1), number)
+            continue
+        else:
+            continue
+        lines.setdefault(table, number)
+    return lines
+
+
+def _line_of(lines: dict, where: str) -> int | None:
+    """The line of `where`, or of its nearest enclosing key that has one."""
+    while where:
+        if where in lines:
+            return lines[where]
+        where = where.rpartition(".")[0] if "." in where else ""
+    return None
+
+
+class _Reader:
+    """Typed access to one TOML table, with errors that name the file and the key path."""
+
+    def __init__(self, file: str, table: Any, where: str = "", lines: dict | None = None):
+        self.file, self.where, self.lines = file, where, lines or {}
+        if not isinstance(table, dict):
+            self.fail("must be a table")
+        self.table = table
+
+    def fail(self, message: str):
+        key = f"{self.where}: " if self.where else ""
+        line = _line_of(self.lines, self.where)
+        raise SceneError(f"{self.file}:{line}: {key}{message}" if line else f"{self.file}: {key}{message}")
+
+    def key(self, name: str) -> str:
+        return f"{self.where}.{name}" if self.where else name
+
+    def only(self, *allowed: str) -> None:
+        for k in self.table:
+            if k not in allowed:
+                self.child(k, {}).fail(f"unknown key {k!r}; allowed here: {', '.join(allowed)}")
+
+    def child(self, name: str, value: Any) -> "_Reader":
+        return _Reader(self.file, value, self.key(name), self.lines)
+
+    def raw(self, name: str, default: Any = ...) -> Any:
+        if name in self.table:
+            return self.table[name]
+        if default is ...:
+            self.fail(f"missing key {name!r}")
+        return default
+
+    def number(self, name: str, default: Any = ..., lo: float = -np.inf, hi: float = np.inf,
+               strict_lo: bool = False) -> float:
+        v = self.raw(name, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            self.child(name, {}).fail(f"must be a number, got {v!r}")
+        if v < lo or v > hi or (strict_lo and v == lo):
+            bound = f"> {lo}" if strict_lo else f">= {lo}"
+            self.child(name, {}).fail(f"{v} is out of range; allowed: {bound} and <= {hi}")
+        return float(v)
+
+    def vector(self, name: str, default: Any = ..., lo: float = -np.inf, hi: float = np.inf) -> np.ndarray:
+        v = self.raw(name, default)
+        ok = isinstance(v, (list, tuple)) and len(v) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in v)
+        if not ok:
+            self.child(name, {}).fail(f"must be a list of 3 numbers like [0.0, 1.0, 2.0], got {v!r}")
+        arr = np.asarray(v, float)
+        if np.any(arr < lo) or np.any(arr > hi):
+            self.child(name, {}).fail(f"{v} is out of range; each value must be in [{lo}, {hi}]")
+        return arr
+
+    def text(self, name: str, default: Any = ..., choices: tuple = ()) -> str:
+        v = self.raw(name, default)
+        if not isinstance(v, str):
+            self.child(name, {}).fail(f"must be a string, got {v!r}")
+        if choices and v not in choices:
+            self.child(name, {}).fail(f"{v!r} is not allowed; choose one of {', '.join(choices)}")
+        return v
+
+    def tables(self, name: str, required: bool = True) -> list:
+        v = self.raw(name, ... if required else [])
+        if not isinstance(v, list) or (required and not v):
+            self.child(name, {}).fail(f"must be one or more [[{self.key(name)}]] tables")
+        return [_Reader(self.file, item, f"{self.key(name)}[{i}]", self.lines) for i, item in enumerate(v)]
+
+
+def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Trajectory:
+    keys = r.tables(name)
+    times, positions, headings = [], [], []
+    for k in keys:
+        k.only("t", "position", "heading_deg")
+        t = k.number("t", lo=0.0, hi=duration)
+        if times and t <= times[-1]:
+            k.child("t", {}).fail(f"{t} must be later than the previous keyframe's {times[-1]} (keyframes in time order)")
+        times.append(t)
+        positions.append(k.vector("position"))
+        headings.append(k.number("heading_deg", default=headings[-1] if headings else 0.0))
+    return Trajectory.build(times, positions, headings, smoothing)
+
+
+def _read_character(r: _Reader, duration: float) -> Character:
+    r.only("height_m", "smoothing_s", "path", "limits_deg", "colors")
+    smoothing = r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0)
+    limits = dict(DEFAULT_LIMITS_DEG)
+    lr = r.child("limits_deg", r.raw("limits_deg", {}))
+    lr.only(*JOINT_GROUPS)
+    for g in JOINT_GROUPS:
+        limits[g] = lr.number(g, default=limits[g], lo=0.0, hi=HARD_CAPS_DEG[g], strict_lo=True)
+    cr = r.child("colors", r.raw("colors", {}))
+    colors = {k: cr.vector(k, lo=0.0, hi=1.0) for k in cr.table}
+    return Character(path=_read_path(r, "path", duration, smoothing),
+                     height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
+                     colors=colors)
+
+
+def _read_target(r: _Reader, duration: float) -> Target:
+    r.only("name", "body", "size", "color", "offset_min", "offset_max", "smoothing_s", "path")
+    name = r.text("name")
+    if not NAME_RE.match(name):
+        r.child("name", {}).fail(f"{name!r} must be lower-case letters, digits and _ (it is used in file names)")
+    lo, hi = r.vector("offset_min"), r.vector("offset_max")
+    if np.any(lo > hi):
+        r.child("offset_min", {}).fail(f"{lo.tolist()} must be <= offset_max {hi.tolist()} on every axis")
+    return Target(name=name, body=r.text("body", choices=BODIES), size=r.vector("size", lo=0.01, hi=50.0),
+                  color=r.vector("color", default=[0.8, 0.8, 0.8], lo=0.0, hi=1.0), offset_min=lo,
+                  offset_max=hi, path=_read_path(r, "path", duration, r.number("smoothing_s", 0.0, 0.0, 2.0)))
+
+
+def _read_prop(r: _Reader) -> Prop:
+    r.only("name", "shape", "size", "position", "heading_deg", "color")
+    return Prop(name=r.text("name"), shape=r.text("shape", default="box", choices=SHAPES),
+                size=r.vector("size", lo=0.001, hi=1000.0), position=r.vector("position"),
+                heading_deg=r.number("heading_deg", default=0.0), color=r.vector("color", lo=0.0, hi=1.0))
+
+
+def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None) -> Scene:
+    """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
+    name the line of the offending key."""
+    r = _Reader(file, data, "", lines)
+    r.only("name", "duration_s", "camera", "character", "target", "prop")
+    duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
+    cam = r.child("camera", r.raw("camera"))
+    cam.only("position", "look_at", "yfov_deg")
+    camera = Camera(cam.vector("position"), cam.vector("look_at"), cam.number("yfov_deg", 40.0, 5.0, 120.0))
+    if np.allclose(camera.position, camera.look_at):
+        cam.fail("position and look_at must differ")
+    targets = tuple(_read_target(t, duration) for t in r.tables("target"))
+    names = [t.name for t in targets]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
+    return Scene(name=r.text("name"), duration_s=duration, camera=camera,
+                 character=_read_character(r.child("character", r.raw("character")), duration),
+                 targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
+                 source=file, digest=digest)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene TOML file. Raises SceneError naming the file and key."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise SceneError(f"{path}: cannot read the scene file ({e.strerror}); check the --scene path") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8-sig"))
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not UTF-8 text; save the scene as UTF-8") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{path}: invalid TOML: {e}") from None
+    return parse_scene(data, str(path), hashlib.sha256(raw).hexdigest(), key_lines(raw.decode("utf-8-sig")))

@@ -1,0 +1,296 @@
+"""The GA operators of paper section 5 as pure numpy functions: ranking selection, elites, UNDX, the
+target draw, uniform mutation, and `breed`, which composes them into the next generation.
+
+An individual, as the operators see it, is a target index `int in [0, n_targets)` and a vector
+`u: (g,) float in [0, 1]` of normalised real genes. They never decode `u`: the caller passes a
+`repair` callable that maps bred children `(k, g)` back into the valid set
+(`gazeiga.ga.space.GenomeSpace.repair_unit`). Every random function takes a required
+`rng: numpy.random.Generator` (the run derives it with `gazeiga.seeding.rng_for`).
+
+Population arrays: `targets (n,) int`, `U (n, g) float`, `fitness (n,)`, rows in the same order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig, is_int
+
+_DIRECTION_EPS = 1e-12  # |p2 - p1| below this (normalised units) counts as p1 == p2 in UNDX
+
+Repair = Callable[[np.ndarray], np.ndarray]
+
+
+# --------------------------------------------------------------------------------------------------
+# Selection
+
+
+def _fitness_array(fitness: np.ndarray) -> np.ndarray:
+    f = np.asarray(fitness, dtype=float)
+    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)):
+        raise ValueError(f"fitness must be a non-empty finite (n,) array, got shape {f.shape}")
+    return f
+
+
+def rank_probabilities(fitness: np.ndarray, pressure: float = SELECTION_PRESSURE) -> np.ndarray:
+    """Linear-ranking selection probabilities `(n,)` for `fitness (n,)`.
+
+    With ranks r = 0 (worst) .. n-1 (best), `p = (2 - s + 2 (s - 1) r / (n - 1)) / n`; tied
+    individuals share the average of their ranks, so equal fitness means equal probability.
+    """
+    f = _fitness_array(fitness)
+    if not 1.0 <= pressure <= 2.0:
+        raise ValueError(f"selection pressure must be in [1, 2], got {pressure!r}")
+    n = f.size
+    if n == 1:
+        return np.ones(1)
+    ranks = np.empty(n)
+    ranks[np.argsort(f, kind="stable")] = np.arange(n)
+    _, inverse = np.unique(f, return_inverse=True)
+    ranks = (np.bincount(inverse, weights=ranks) / np.bincount(inverse))[inverse]
+    return (2.0 - pressure + 2.0 * (pressure - 1.0) * ranks / (n - 1)) / n
+
+
+def select_parents(fitness: np.ndarray, k: int, rng: np.random.Generator,
+                   pressure: float = SELECTION_PRESSURE) -> np.ndarray:
+    """`(k,) int` row indices drawn with replacement by linear ranking selection."""
+    p = rank_probabilities(fitness, pressure)
+    return rng.choice(p.size, size=int(k), p=p)
+
+
+def select_triplets(fitness: np.ndarray, k: int, rng: np.random.Generator,
+                    pressure: float = SELECTION_PRESSURE) -> np.ndarray:
+    """`(k, 3) int` parents (p1, p2, p3) per child by linear ranking; the three are distinct rows
+    whenever enough individuals have non-zero probability (sequential draw without replacement)."""
+    p = rank_probabilities(fitness, pressure)
+    out = np.empty((int(k), 3), dtype=np.int64)
+    for c in range(int(k)):
+        q = p.copy()
+        for j in range(3):
+            if q.sum() <= 0.0:  # fewer than three selectable rows: allow a repeat
+                q = p.copy()
+            out[c, j] = rng.choice(p.size, p=q / q.sum())
+            q[out[c, j]] = 0.0
+    return out
+
+
+def elite_indices(fitness: np.ndarray, k: int) -> np.ndarray:
+    """`(k,) int` rows of the k highest fitnesses, best first; ties go to the lower row index."""
+    f = _fitness_array(fitness)
+    if not 0 <= k <= f.size:
+        raise ValueError(f"cannot keep {k} elites of {f.size} individuals")
+    return np.argsort(-f, kind="stable")[: int(k)].astype(np.int64)
+
+
+# --------------------------------------------------------------------------------------------------
+# Crossover: UNDX (Ono & Kobayashi 1997)
+
+
+def undx(p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, rng: np.random.Generator,
+         alpha: float = 0.5, beta: float = 0.35, size: int | None = None) -> np.ndarray:
+    """Unimodal normal distribution crossover.
+
+    `child = m + xi d + D sum_i eta_i e_i`, with `m = (p1 + p2) / 2`, `d = p2 - p1`, D the distance of
+    p3 from the line through p1 and p2, `e_i` an orthonormal basis of the (n-1)-dimensional
+    complement of d, `xi ~ N(0, alpha^2)` and `eta_i ~ N(0, (beta / sqrt(n))^2)`: alpha and beta are
+    standard deviations. The sum over a basis is drawn as an isotropic n-dimensional normal projected
+    onto the complement of d, which has the same distribution for every choice of basis.
+
+    Shapes: parents `(n,)` or batches `(m, n)` (broadcast) -> children of the broadcast shape; with
+    `size`, parents must be `(n,)` and `size` children `(size, n)` are drawn. Edge cases: n = 1 has no
+    complement (`child = m + xi d`); p1 == p2 (`|d| < 1e-12`) has no direction, so the complement is
+    the whole space and D is the distance of p3 from p1.
+    """
+    a, b, c = (np.asarray(p, dtype=float) for p in (p1, p2, p3))
+    a, b, c = np.broadcast_arrays(a, b, c)
+    if a.ndim == 0 or a.shape[-1] == 0:
+        raise ValueError(f"UNDX parents must be (n,) or (m, n) with n >= 1, got shape {a.shape}")
+    if size is not None:
+        if a.ndim != 1:
+            raise ValueError("undx(size=...) needs (n,) parents")
+        a, b, c = (np.broadcast_to(x, (int(size), a.size)) for x in (a, b, c))
+    shape, n = a.shape, a.shape[-1]
+    a, b, c = (x.reshape(-1, n) for x in (a, b, c))
+    xi = rng.normal(0.0, alpha, size=(a.shape[0], 1))
+    z = rng.normal(0.0, beta / np.sqrt(n), size=a.shape)
+    d = b - a
+    norm = np.linalg.norm(d, axis=1, keepdims=True)
+    has_dir = norm >= _DIRECTION_EPS
+    e0 = np.where(has_dir, d / np.where(has_dir, norm, 1.0), 0.0)  # 0 row: no direction
+    r = c - a
+    D = np.linalg.norm(r - np.sum(r * e0, axis=1, keepdims=True) * e0, axis=1, keepdims=True)
+    z_perp = z - np.sum(z * e0, axis=1, keepdims=True) * e0
+    child = (a + b) / 2.0 + xi * d + D * z_perp
+    return child.reshape(shape)
+
+
+# --------------------------------------------------------------------------------------------------
+# Target gene
+
+
+def target_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> np.ndarray:
+    """`(n_targets,)` probabilities `Pr^j = g_j / sum g` of drawing target j for a child (paper
+    eq. 2-3), with `g_j` the mean fitness of the individuals whose target is j.
+
+    A target no individual has has `g_j = 0` and probability 0: it is extinct for the draw. It can
+    still come back through mutation, which redraws a child's target uniformly among all
+    `n_targets` with the mutation rate (`mutate_targets`, applied in `breed`).
+    `targets (n,) int in [0, n_targets)`, `fitness (n,) >= 0` with a positive sum.
+    """
+    t = np.asarray(targets)
+    f = _fitness_array(fitness)
+    if not is_int(n_targets) or n_targets < 1:
+        raise ValueError(f"n_targets must be an integer >= 1, got {n_targets!r}")
+    if t.shape != f.shape or (t.size and (t.min() < 0 or t.max() >= n_targets)):
+        raise ValueError(f"targets must be (n,) ints in [0, {n_targets}) matching fitness {f.shape}")
+    if np.any(f < 0) or f.sum() <= 0:
+        raise ValueError("fitness must be non-negative with a positive sum to draw targets")
+    t = t.astype(np.int64)
+    counts = np.bincount(t, minlength=n_targets)
+    sums = np.bincount(t, weights=f, minlength=n_targets)
+    g = np.divide(sums, counts, out=np.zeros(n_targets), where=counts > 0)
+    return g / g.sum()
+
+
+def draw_targets(probs: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """`(k,) int` targets drawn independently with probabilities `probs (n_targets,)`."""
+    p = np.asarray(probs, dtype=float)
+    return rng.choice(p.size, size=int(k), p=p).astype(np.int64)
+
+
+# --------------------------------------------------------------------------------------------------
+# Mutation
+
+
+def mutation_mask(shape: tuple[int, ...], rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Boolean array of `shape`: each entry independently True with probability `rate`."""
+    if not 0.0 <= rate <= 1.0:
+        raise ValueError(f"mutation rate must be in [0, 1], got {rate!r}")
+    return rng.random(shape) < rate
+
+
+def _mutated(u: np.ndarray, rate: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(mutated copy of u, mask of redrawn genes); the mask is drawn before the new values."""
+    u = np.asarray(u, dtype=float)
+    mask = mutation_mask(u.shape, rate, rng)
+    return np.where(mask, rng.random(u.shape), u), mask
+
+
+def _mutated_targets(targets: np.ndarray, n_targets: int, rate: float,
+                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(targets, dtype=np.int64)
+    mask = mutation_mask(t.shape, rate, rng)
+    return np.where(mask, rng.integers(0, n_targets, size=t.shape), t), mask
+
+
+def mutate(u: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Copy of `u (..., n) in [0, 1]` in which each gene, independently with probability `rate`, is
+    redrawn uniformly in [0, 1] (its whole valid normalised range)."""
+    return _mutated(u, rate, rng)[0]
+
+
+def mutate_targets(targets: np.ndarray, n_targets: int, rate: float,
+                   rng: np.random.Generator) -> np.ndarray:
+    """Copy of `targets (k,) int` in which each entry, with probability `rate`, is redrawn uniformly
+    among all `n_targets` (so an extinct target can come back)."""
+    return _mutated_targets(targets, n_targets, rate, rng)[0]
+
+
+# --------------------------------------------------------------------------------------------------
+# Next generation
+
+
+@dataclass(frozen=True, eq=False)
+class Offspring:
+    """The next generation, elites first (best first), then bred children; P = cfg.population rows.
+
+    - `targets (P,) int`, `U (P, n) float in [0, 1]`: the individuals.
+    - `source (P,) int`: for an elite, its row in the parent population (keep its id and clip);
+      -1 for a bred child.
+    - `parents (P, 3) int`: UNDX parents (p1, p2, p3) of a child as parent-population rows; -1 for elites.
+    - `target_mutated (P,) bool`, `gene_mutated (P, n) bool`: which genes mutation redrew
+      (before repair); all False for elites.
+    """
+
+    targets: np.ndarray
+    U: np.ndarray
+    source: np.ndarray
+    parents: np.ndarray
+    target_mutated: np.ndarray
+    gene_mutated: np.ndarray
+
+    @property
+    def n_elites(self) -> int:
+        return int(np.count_nonzero(self.source >= 0))
+
+
+def breed(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfig,
+          rng: np.random.Generator, repair: Repair, *, n_targets: int) -> Offspring:
+    """The next generation of `cfg.population` individuals from the rated one.
+
+    `targets (n,) int`, `U (n, g) float`, `fitness (n,)` (rows aligned); `repair (k, g) -> (k, g)`
+    makes a bred child valid. Elites (`elite_indices`) are copied unchanged; each child gets parents
+    by ranking selection (`select_triplets`), real genes by `undx`, a target from
+    `target_probabilities`, then `mutate` / `mutate_targets` at `cfg.mutation_rate`, then `repair`.
+    Same inputs and the same rng state give bitwise identical output.
+    """
+    cfg.validate()
+    t = np.asarray(targets, dtype=np.int64)
+    U = np.asarray(U, dtype=float)
+    f = _fitness_array(fitness)
+    if U.ndim != 2 or U.shape[0] != f.size or t.shape != f.shape or U.shape[1] < 1:
+        raise ValueError(
+            f"breed needs targets (n,), U (n, g), fitness (n,); got {t.shape}, {U.shape}, {f.shape}")
+    if cfg.elites > f.size:
+        raise ValueError(f"cannot keep {cfg.elites} elites of {f.size} individuals")
+    g, k = U.shape[1], cfg.population - cfg.elites
+
+    elites = elite_indices(f, cfg.elites)
+    parents = select_triplets(f, k, rng, cfg.selection_pressure)
+    children = undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng,
+                    cfg.undx_alpha, cfg.undx_beta)
+    child_targets = draw_targets(target_probabilities(t, f, n_targets), k, rng)
+    children, gene_mut = _mutated(children, cfg.mutation_rate, rng)
+    child_targets, target_mut = _mutated_targets(child_targets, n_targets, cfg.mutation_rate, rng)
+
+    repaired = np.asarray(repair(children.copy()), dtype=float)
+    if repaired.shape != children.shape:
+        raise ValueError(f"repair returned shape {repaired.shape}, expected {children.shape}")
+    if not np.all(np.isfinite(repaired)) or repaired.min(initial=0.0) < 0 or repaired.max(initial=0.0) > 1:
+        raise ValueError("repair returned genes outside [0, 1] or not finite")
+
+    e = elites.size
+    return Offspring(
+        targets=np.concatenate([t[elites], child_targets]).astype(np.int64),
+        U=np.concatenate([U[elites], repaired]),
+        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
+        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
+        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
+        gene_mutated=np.concatenate([np.zeros((e, g), dtype=bool), gene_mut]),
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# Generation 0
+
+
+def initial_targets(n_targets: int, population: int, rng: np.random.Generator,
+                    shuffle: bool = True) -> np.ndarray:
+    """`(population,) int` targets with an equal share of each target (paper: "set equally").
+
+    `population // n_targets` of every target; the `population % n_targets` remaining places go to
+    distinct targets drawn without replacement. With `shuffle` (default) the order is permuted, so
+    that first-round matches (rows 0 vs 1, 2 vs 3, ...) are not all between equal targets.
+    """
+    if not is_int(n_targets) or n_targets < 1:
+        raise ValueError(f"n_targets must be an integer >= 1, got {n_targets!r}")
+    if not is_int(population) or population < 1:
+        raise ValueError(f"population must be an integer >= 1, got {population!r}")
+    base, extra = divmod(int(population), int(n_targets))
+    counts = np.full(n_targets, base, dtype=np.int64)
+    counts[rng.choice(n_targets, size=extra, replace=False)] += 1
+    out = np.repeat(np.arange(n_targets, dtype=np.int64), counts)
+    return rng.permutation(out) if shuffle else out

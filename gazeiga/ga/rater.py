@@ -1,0 +1,181 @@
+"""A simulated rater: a stand-in for a person in the paired-comparison tournament (benchmarks, tests).
+
+The rater has a hidden ideal genome and judges what a viewer SEES, not the genes: the gaze curves
+(`GazeResult.angles_deg`, yaw and pitch of chest, head and both eyes per frame).
+
+- Loss of a clip, in degrees (lower is better):
+  `loss(g) = curve_distance(animate(g), animate(ideal)) + wrong_target_penalty_deg * [g.target != ideal.target]`.
+  The curves already differ when the target is wrong; the explicit penalty makes "where to look"
+  dominate "how to look", as it does for the paper's viewers. `utility(g) = -loss(g)`.
+- Answer (Bradley-Terry / logistic latent-variable model): the rater perceives
+  `d = (loss_b - loss_a) + eps`, `eps ~ Logistic(0, s)` (d > 0 favours A, the left clip), answers A
+  when d > 0 and B otherwise, and "clearly" (A-1 / B-1) when `|d| >= clear_gap_deg`, else A-2 / B-2.
+  So `P(prefer A) = 1 / (1 + exp(-(loss_b - loss_a) / s))`.
+- Calibration: `error_rate` is the probability of preferring the clip with the HIGHER loss when the two
+  losses differ by exactly `reference_gap_deg`; hence `s = reference_gap_deg / ln((1 - e) / e)`, and at
+  any other gap g the error probability is `1 / (1 + exp(|g| / s))` (`error_probability`).
+  `error_rate = 0` is a noiseless rater (exact ties then go to a fair coin).
+
+Randomness comes only from the `rng` passed to `compare` (STYLE rule 3): the rater holds no stream
+of its own, so the caller decides which seeded stream a vote consumes (one standard-logistic draw per
+answer, always, so streams stay aligned whatever the noise level).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gazeiga.anim.gaze import CURVE_JOINTS, GazeResult, animate
+from gazeiga.anim.genome import Genome
+from gazeiga.anim.motion import character_motion
+from gazeiga.anim.scene import Scene
+from gazeiga.ga.space import GenomeSpace
+from gazeiga.ga.votes import vote_code
+
+# What the viewer looks at most: the head turns the whole face; two eyes count twice as much as one
+# eye, together as much as the head; the chest moves least and counts least.
+JOINT_WEIGHTS = {"chest": 1.0, "head": 2.0, "eye_l": 1.0, "eye_r": 1.0}
+RATER_FPS = 10                  # curves sampled at 10 fps: 60 frames for a 6 s clip, enough for RMS
+WRONG_TARGET_PENALTY_DEG = 10.0  # about twice the median curve distance of two random genomes
+REFERENCE_GAP_DEG = 5.0          # the median curve distance of two random same-target genomes (crossing)
+CLEAR_GAP_DEG = 10.0             # perceived difference from which the rater answers "clearly"
+REALISTIC_ERROR_RATE = 0.2       # see benchmarks/bench_iga.py for why this counts as realistic
+
+
+def _weights(joint_weights: dict) -> np.ndarray:
+    w = np.array([float(joint_weights[j]) for j in CURVE_JOINTS])
+    if np.any(w < 0) or w.sum() <= 0:
+        raise ValueError(f"joint weights must be >= 0 with a positive sum, got {joint_weights!r}")
+    return w / w.sum()
+
+
+def curve_distance(result_a: GazeResult, result_b: GazeResult,
+                   joint_weights: dict = JOINT_WEIGHTS) -> float:
+    """Weighted RMS difference in degrees of the applied gaze angles of two clips.
+
+    `sqrt(sum_j w_j mean_{t, axis} (angle_a - angle_b)^2)` over frames t, joints j (chest, head,
+    eye_l, eye_r; weights normalised to sum 1) and both axes (yaw, pitch). Symmetric, 0 for identical
+    curves; both results must have the same frames (same scene and fps).
+    """
+    a, b = np.asarray(result_a.angles_deg, float), np.asarray(result_b.angles_deg, float)
+    if a.shape != b.shape or a.ndim != 3 or a.shape[1:] != (len(CURVE_JOINTS), 2):
+        raise ValueError(f"curve_distance needs two (T, 4, 2) curves of equal T, got {a.shape} and {b.shape}")
+    per_joint = np.mean((a - b) ** 2, axis=(0, 2))  # (4,)
+    return float(np.sqrt(np.dot(_weights(joint_weights), per_joint)))
+
+
+def logistic_scale(error_rate: float, reference_gap_deg: float) -> float:
+    """Scale s (degrees) of the logistic noise with `P(prefer worse | gap = reference_gap_deg) = error_rate`;
+    0 for a noiseless rater."""
+    if not 0.0 <= error_rate < 0.5:
+        raise ValueError(f"error_rate must be in [0, 0.5) (0.5 is a coin flip), got {error_rate!r}")
+    if not reference_gap_deg > 0 or not math.isfinite(reference_gap_deg):
+        raise ValueError(f"reference_gap_deg must be a positive number of degrees, got {reference_gap_deg!r}")
+    if error_rate == 0.0:
+        return 0.0
+    return reference_gap_deg / math.log((1.0 - error_rate) / error_rate)
+
+
+def error_probability(gap_deg: float, scale_deg: float) -> float:
+    """Probability of preferring the worse clip when the losses differ by `gap_deg` (noise scale s);
+    a tie (gap 0) is 0.5."""
+    g = abs(float(gap_deg))
+    if scale_deg == 0.0:
+        return 0.5 if g == 0.0 else 0.0
+    return 1.0 / (1.0 + math.exp(min(g / scale_deg, 700.0)))
+
+
+def answer(loss_a: float, loss_b: float, scale_deg: float, clear_gap_deg: float,
+           rng: np.random.Generator) -> str:
+    """The vote "A-1" | "A-2" | "B-2" | "B-1" for clips with losses `loss_a` (left) and `loss_b` (right).
+
+    Exactly one `rng.logistic()` draw per call. Perceived `d = (loss_b - loss_a) + scale_deg * z`;
+    an exact tie (d == 0, only possible without noise) goes to the side of the sign of z.
+    """
+    z = float(rng.logistic())
+    d = (float(loss_b) - float(loss_a)) + float(scale_deg) * z
+    a_wins = d > 0.0 if d != 0.0 else z > 0.0
+    return vote_code(a_wins, clearly=abs(d) >= clear_gap_deg)
+
+
+class SimulatedRater:
+    """A noisy viewer whose taste is `ideal` (see the module docstring for the model).
+
+    `error_rate` is calibrated at `reference_gap_deg` (degrees of loss difference); `clear_gap_deg` is the
+    perceived difference from which answers are "clearly". Losses are cached per genome content hash,
+    so elites and repeated comparisons never re-animate.
+    """
+
+    def __init__(self, scene: Scene, ideal: Genome, *, fps: float = RATER_FPS,
+                 error_rate: float = REALISTIC_ERROR_RATE, reference_gap_deg: float = REFERENCE_GAP_DEG,
+                 clear_gap_deg: float = CLEAR_GAP_DEG, wrong_target_penalty_deg: float = WRONG_TARGET_PENALTY_DEG,
+                 joint_weights: dict = JOINT_WEIGHTS):
+        GenomeSpace.from_scene(scene).validate(ideal, "ideal genome")
+        if not wrong_target_penalty_deg >= 0:
+            raise ValueError(f"wrong_target_penalty_deg must be >= 0, got {wrong_target_penalty_deg!r}")
+        if not clear_gap_deg >= 0:
+            raise ValueError(f"clear_gap_deg must be >= 0, got {clear_gap_deg!r}")
+        _weights(joint_weights)
+        self.scene, self.ideal, self.fps = scene, ideal, fps
+        self.error_rate, self.reference_gap_deg = float(error_rate), float(reference_gap_deg)
+        self.scale_deg = logistic_scale(self.error_rate, self.reference_gap_deg)
+        self.clear_gap_deg = float(clear_gap_deg)
+        self.wrong_target_penalty_deg = float(wrong_target_penalty_deg)
+        self.joint_weights = dict(joint_weights)
+        self._base = character_motion(scene, fps)
+        self._ideal_curves = self.curves(ideal)
+        self._losses: dict[str, float] = {}
+        self.animations = 0  # clips actually animated (cache misses)
+
+    def curves(self, genome: Genome) -> GazeResult:
+        """The clip's gaze at the rater's fps (not cached; `loss` is)."""
+        return animate(self.scene, genome, self.fps, base=self._base)
+
+    def loss(self, genome: Genome) -> float:
+        """Degrees from the ideal (curve distance + wrong-target penalty); lower is better; cached."""
+        key = genome.content_hash()
+        if key not in self._losses:
+            self.animations += 1
+            distance = curve_distance(self.curves(genome), self._ideal_curves, self.joint_weights)
+            wrong = genome.target != self.ideal.target
+            self._losses[key] = distance + (self.wrong_target_penalty_deg if wrong else 0.0)
+        return self._losses[key]
+
+    def utility(self, genome: Genome) -> float:
+        """`-loss(genome)`: higher is better, 0 for the ideal."""
+        return -self.loss(genome)
+
+    def error_probability(self, gap_deg: float) -> float:
+        """Probability of preferring the worse clip at a loss difference of `gap_deg`."""
+        return error_probability(gap_deg, self.scale_deg)
+
+    def compare(self, genome_a: Genome, genome_b: Genome, rng: np.random.Generator) -> str:
+        """The vote on a pair shown with `genome_a` left (A) and `genome_b` right (B)."""
+        return answer(self.loss(genome_a), self.loss(genome_b), self.scale_deg, self.clear_gap_deg, rng)
+
+
+@dataclass(frozen=True)
+class IdealDraw:
+    """A hidden ideal for benchmarks: `genome`, plus how many random draws were rejected as invisible."""
+
+    genome: Genome
+    rejected: int
+
+
+def random_ideal(scene: Scene, target: int, rng: np.random.Generator, *, fps: float = RATER_FPS,
+                 min_peak_deg: float = 5.0, max_tries: int = 1000) -> IdealDraw:
+    """A random valid genome looking at `target` whose behaviour a viewer can see: the head or an eye
+    turns at least `min_peak_deg` somewhere (a person's ideal is a gaze, not a character that ignores
+    every target). Genes from `GenomeSpace.random_unit`."""
+    space = GenomeSpace.from_scene(scene)
+    base = character_motion(scene, fps)
+    for tries in range(max_tries):
+        genome = space.decode(target, space.random_unit(1, rng)[0])
+        peak = np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max()
+        if peak >= min_peak_deg:
+            return IdealDraw(genome, tries)
+    raise ValueError(f"no random genome for target {target} turned head or eyes >= {min_peak_deg} deg "
+                     f"in {max_tries} draws")

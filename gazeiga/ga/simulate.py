@@ -1,0 +1,150 @@
+"""Whole IGA runs played by a simulated rater, in memory: no files, no renders.
+
+`simulate` makes every decision through `gazeiga.evolution`, exactly as the run pipeline does (the
+same derived random streams, ids and bracket order), so a simulated run and a real run fed the same
+votes breed the same generations (tested). The rater's votes of generation g come from one stream
+`rng_for(seed, g, "rater")`, in match order; a single rater's vote becomes a `Result` exactly as
+`gazeiga.ga.votes.aggregate` decides it (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly).
+
+`generations` tournaments of P - 1 comparisons each are played (10 x 7 = 70 with the defaults); the
+last generation is rated but not bred from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from gazeiga.anim.genome import Genome
+from gazeiga.anim.scene import Scene
+from gazeiga.ga import evolution, operators
+from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.space import GenomeSpace
+from gazeiga.ga.tournament import Match, Result, fitness_vector, tournament_fitness
+from gazeiga.ga.votes import CLEARLY_MEAN, VOTE_SCORE
+from gazeiga.seeding import rng_for
+
+
+@dataclass(frozen=True, eq=False)
+class GenerationRecord:
+    """One rated generation of P individuals, rows in bracket order.
+
+    `ids (P,) int`, `targets (P,) int`, `U (P, 16)`, `genomes` (decoded), `source (P,) int` (for an
+    elite the id it copies, else -1), `results` (the P - 1 match results in play order, by id),
+    `votes` (the raw answers, same order), `fitness (P,)` from the tournament, `loss_deg (P,)` the
+    rater's TRUE loss (a person would not know it), `champion` the ROW that won the final.
+    """
+
+    generation: int
+    ids: np.ndarray
+    targets: np.ndarray
+    U: np.ndarray
+    genomes: tuple
+    source: np.ndarray
+    results: tuple
+    votes: tuple
+    fitness: np.ndarray
+    loss_deg: np.ndarray
+    champion: int
+
+    @property
+    def best_true(self) -> int:
+        """Row with the lowest true loss (first on ties)."""
+        return int(np.argmin(self.loss_deg))
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Every generation of one simulated run, plus what "best so far" means two ways.
+
+    - by tournament: the champion of the latest generation. The previous champion has the top fitness
+      and is kept as an elite, so the latest champion beat it or beat whoever beat it: this is the
+      individual a person would export.
+    - by TRUE utility: the lowest-loss individual seen so far in any generation (an oracle).
+    """
+
+    seed: int
+    records: tuple
+
+    @property
+    def comparisons(self) -> int:
+        return sum(len(r.results) for r in self.records)
+
+    @property
+    def champion_loss_deg(self) -> np.ndarray:
+        """(G,) true loss of each generation's champion (the best so far by tournament)."""
+        return np.array([r.loss_deg[r.champion] for r in self.records])
+
+    @property
+    def best_true_loss_deg(self) -> np.ndarray:
+        """(G,) running minimum of the true loss over all individuals rated so far."""
+        return np.minimum.accumulate([r.loss_deg.min() for r in self.records])
+
+    @property
+    def champion(self) -> Genome:
+        """The final champion (the run's result as a person would take it)."""
+        last = self.records[-1]
+        return last.genomes[last.champion]
+
+    @property
+    def best_true(self) -> tuple:
+        """(generation, row, genome) of the lowest true loss seen in the run (earliest on ties)."""
+        g = int(np.argmin([r.loss_deg.min() for r in self.records]))
+        row = self.records[g].best_true
+        return g, row, self.records[g].genomes[row]
+
+
+def vote_result(match: Match, vote: str) -> Result:
+    """The `Result` of one match from one rater's vote (as `gazeiga.ga.votes.aggregate` decides it)."""
+    score = VOTE_SCORE[vote]
+    winner, loser = (match.a, match.b) if score > 0 else (match.b, match.a)
+    return Result(match, winner, loser, clearly=abs(score) >= CLEARLY_MEAN)
+
+
+def play_tournament(seed: int, generation: int, members, genomes: dict, rater) -> tuple:
+    """(results, votes) of a full knockout over `members` (genomes by id) voted on by `rater`."""
+    votes_rng = rng_for(seed, generation, "rater")
+    results, votes = [], []
+    matches = evolution.first_matches(seed, generation, members)
+    while True:
+        round_results = []
+        for m in matches:
+            vote = rater.compare(genomes[m.a], genomes[m.b], votes_rng)
+            votes.append(vote)
+            round_results.append(vote_result(m, vote))
+        results.extend(round_results)
+        if len(round_results) == 1:
+            return tuple(results), tuple(votes)
+        matches = evolution.next_matches(seed, generation, round_results)
+
+
+def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int | None = None,
+             breed: Callable[..., operators.Offspring] = operators.breed) -> SimulationResult:
+    """Play `generations` (default `cfg.generations`) rated generations of an IGA run with `rater`
+    (anything with `compare(genome_a, genome_b, rng) -> vote` and `loss(genome) -> float`).
+    `breed` (same signature as `operators.breed`) lets a benchmark try an engine variant without editing
+    the engine. Same arguments -> identical result."""
+    cfg = cfg.validate()
+    n_gen = cfg.generations if generations is None else int(generations)
+    if n_gen < 1:
+        raise ValueError(f"generations must be >= 1, got {generations!r}")
+    space = GenomeSpace.from_scene(scene)
+    members = evolution.generation_zero(space, cfg.population, seed)
+    records = []
+    for g in range(n_gen):
+        genomes = {m.id: space.decode(m.target, np.array(m.u)) for m in members}
+        results, votes = play_tournament(seed, g, members, genomes, rater)
+        fitness = tournament_fitness(results, cfg)
+        ids = [m.id for m in members]
+        records.append(GenerationRecord(
+            generation=g, ids=np.array(ids), targets=np.array([m.target for m in members]),
+            U=np.array([m.u for m in members]), genomes=tuple(genomes[i] for i in ids),
+            source=np.array([-1 if m.source is None else m.source for m in members]), results=results,
+            votes=votes, fitness=fitness_vector(fitness, ids),
+            loss_deg=np.array([rater.loss(genomes[i]) for i in ids]), champion=ids.index(results[-1].winner)))
+        if g + 1 < n_gen:
+            members = evolution.next_generation(space, cfg, seed, g + 1, members, fitness,
+                                                1 + max(max(r.ids) for r in records), breed=breed)
+    return SimulationResult(int(seed), tuple(records))

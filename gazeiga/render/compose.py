@@ -1,0 +1,149 @@
+"""What a rater and an operator look at, built from finished clips: the side-by-side pair (A | B
+under a header with labels, the match id and a timeline bar) and contact sheets. Frames are
+`(H, W, 3) uint8` RGB; every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import math
+from pathlib import Path
+from typing import Iterator, Sequence
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from gazeiga.errors import VideoError
+from gazeiga.fsio import atomic_output
+from gazeiga.render.video import VideoInfo, iter_frames, probe, write_clip
+
+BAR_PX = 4  # height of the timeline bar at the bottom of a pair's header
+HEADER_BG = (24, 24, 24)
+LABEL_FG = (240, 240, 240)
+MATCH_FG = (170, 170, 170)
+BAR_BG = (64, 64, 64)
+BAR_FG = (255, 170, 0)
+
+
+def header_height(clip_height: int) -> int:
+    """Height in px (even) of the label strip `compose_pair` puts above clips `clip_height` px tall."""
+    h = max(24, clip_height // 8)
+    return h + h % 2
+
+
+def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *, match_id: str,
+                 fps: float, label_a: str = "A", label_b: str = "B", clips: VideoInfo | None = None) -> Path:
+    """Write A | B side by side under a header (labels, match id, timeline bar), atomically.
+
+    Both clips must decode to the same frame count and size (W, H); the output is
+    (2W, H + header_height(H)) with each clip copied pixel-exact from its decoded frames.
+    Streams frame by frame: at most one frame of each clip is in memory. `clips`, when the caller
+    knows what both clips are (a run knows its render settings), saves decoding each one an extra
+    time up front; the count and size are then checked while streaming instead.
+    """
+    if clips is None:
+        info_a, info_b = probe(clip_a), probe(clip_b)
+        if (info_a.n_frames, info_a.width, info_a.height) != (info_b.n_frames, info_b.width, info_b.height):
+            raise VideoError(f"{out_path}: clips differ ({clip_a}: {info_a.n_frames} frames of "
+                             f"{info_a.width}x{info_a.height}, {clip_b}: {info_b.n_frames} frames of "
+                             f"{info_b.width}x{info_b.height}); render both with the same settings")
+        clips = info_a
+    w, h = clips.width, clips.height
+    header = pair_header(2 * w, header_height(h), match_id, label_a, label_b)
+    frames = _pair_frames(clip_a, clip_b, header, clips.n_frames, out_path)
+    return write_clip(out_path, frames, fps, size=(2 * w, h + header.shape[0]),
+                      expected_frames=clips.n_frames)
+
+
+def pair_header(width: int, height: int, match_id: str, label_a: str = "A",
+                label_b: str = "B") -> np.ndarray:
+    """The static header strip: (height, width, 3) uint8, labels centred over each half, match id in
+    the middle, an empty timeline bar in the bottom BAR_PX rows."""
+    img = Image.new("RGB", (width, height), HEADER_BG)
+    draw = ImageDraw.Draw(img)
+    text_h = height - BAR_PX
+    big, small = _font(int(text_h * 0.8)), _font(max(8, int(text_h * 0.45)))
+    _text_centred(draw, (width / 4, text_h / 2), label_a, big, LABEL_FG)
+    _text_centred(draw, (3 * width / 4, text_h / 2), label_b, big, LABEL_FG)
+    _text_centred(draw, (width / 2, text_h / 2), match_id, small, MATCH_FG)
+    out = np.asarray(img).copy()
+    out[-BAR_PX:] = BAR_BG
+    return out
+
+
+def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, n: int,
+                 out_path: Path | str) -> Iterator[np.ndarray]:
+    hh, width = header.shape[:2]
+    with contextlib.closing(iter_frames(clip_a)) as fa, contextlib.closing(iter_frames(clip_b)) as fb:
+        for i, (a, b) in enumerate(itertools.zip_longest(fa, fb)):
+            if a is None or b is None or a.shape != b.shape or 2 * a.shape[1] != width:
+                raise VideoError(f"{out_path}: {clip_a} and {clip_b} differ at frame {i} (length or size); "
+                                 "render both with the same settings")
+            h, w = a.shape[:2]
+            out = np.empty((hh + h, width, 3), np.uint8)
+            out[:hh] = header
+            out[hh - BAR_PX:hh, :round(width * (i + 1) / n)] = BAR_FG
+            out[hh:, :w] = a
+            out[hh:, w:] = b
+            yield out
+
+
+def _font(size: int):
+    try:
+        return ImageFont.load_default(size=size)  # scalable on Pillow >= 10.1 with FreeType
+    except (TypeError, OSError, ImportError):
+        return ImageFont.load_default()
+
+
+def _text_centred(draw: ImageDraw.ImageDraw, centre: tuple[float, float], text: str, font,
+                  fill: tuple[int, int, int]) -> None:
+    left, top, right, bottom = draw.textbbox((0, 0), text, font=font)
+    x = centre[0] - (left + right) / 2
+    y = centre[1] - (top + bottom) / 2
+    draw.text((round(x), round(y)), text, font=font, fill=fill)
+
+
+# ---------------------------------------------------------------------------------------------- sheet
+
+def contact_sheet(frames: Sequence[np.ndarray] | np.ndarray, out_png: Path | str, *, columns: int = 4,
+                  labels: Sequence[str] | None = None, gap: int = 2) -> Path:
+    """Tile K frames (each (H, W, 3) uint8, same shape) into a PNG, row by row, atomically.
+
+    The sheet is (cols*W + (cols-1)*gap) x (rows*H + (rows-1)*gap) px, cols = min(columns, K),
+    rows = ceil(K / cols). labels (K strings) are drawn in each tile's top-left corner.
+    """
+    out_png = Path(out_png)
+    tiles = [np.asarray(f) for f in frames]
+    _check_sheet(out_png, tiles, columns, labels)
+    h, w = tiles[0].shape[:2]
+    cols = min(columns, len(tiles))
+    rows = math.ceil(len(tiles) / cols)
+    sheet = Image.new("RGB", (cols * w + (cols - 1) * gap, rows * h + (rows - 1) * gap), HEADER_BG)
+    draw = ImageDraw.Draw(sheet)
+    font = _font(max(10, h // 10))
+    for k, tile in enumerate(tiles):
+        x, y = (k % cols) * (w + gap), (k // cols) * (h + gap)
+        sheet.paste(Image.fromarray(tile), (x, y))
+        if labels is not None:
+            box = draw.textbbox((x + 3, y + 2), labels[k], font=font)
+            draw.rectangle((box[0] - 2, box[1] - 1, box[2] + 2, box[3] + 1), fill=HEADER_BG)
+            draw.text((x + 3, y + 2), labels[k], font=font, fill=LABEL_FG)
+    with atomic_output(out_png) as tmp:
+        sheet.save(tmp, format="PNG")
+    return out_png
+
+
+def _check_sheet(out_png: Path, tiles: list[np.ndarray], columns: int,
+                 labels: Sequence[str] | None) -> None:
+    if not tiles:
+        raise VideoError(f"{out_png}: no frames for the contact sheet")
+    if columns < 1:
+        raise VideoError(f"{out_png}: columns must be >= 1, got {columns}")
+    shape = tiles[0].shape
+    for k, t in enumerate(tiles):
+        if t.dtype != np.uint8 or t.ndim != 3 or t.shape[2] != 3 or t.shape != shape:
+            raise VideoError(f"{out_png}: frame {k} is {t.dtype} {t.shape}; need (H, W, 3) uint8, "
+                             f"all {shape}")
+    if labels is not None and len(labels) != len(tiles):
+        raise VideoError(f"{out_png}: {len(labels)} labels for {len(tiles)} frames; give one per frame")

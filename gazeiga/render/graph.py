@@ -1,0 +1,127 @@
+"""The pyrender scene graph of one Scene at one frame size: meshes uploaded once, node poses set per
+frame; the face close-up camera and the visibility test that lets its pass skip unseen nodes.
+
+It receives the `pyrender` module from `gazeiga.render.backend` and never imports GL itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.motion import Motion, humanoid, procedural_walk
+from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
+from gazeiga.render.settings import RenderSettings
+
+SKY = (0.72, 0.82, 0.93)
+AMBIENT = (0.36, 0.36, 0.39)
+SUN_FROM = (4.0, 9.0, 7.0)    # the directional light shines from here towards the origin
+SUN_INTENSITY = 0.90          # Lambert: a face lit head-on gets AMBIENT + this (before gamma)
+INSET_DISTANCE_M = 0.8        # inset camera: this far in front of the eyes, along the body's forward
+INSET_YFOV_DEG = 24.0
+_GRAPHS: dict = {}            # (scene key, width, height, pipeline) -> SceneGraph
+_MAX_GRAPHS = 4
+
+
+class SceneGraph:
+    """The pyrender scene for one Scene at one frame size: nodes made once, posed per frame."""
+
+    def __init__(self, scene, settings: RenderSettings, pyrender):
+        self.scene = scene
+        self.pr = pyrender
+        self.graph = pyrender.Scene(bg_color=(*SKY, 1.0), ambient_light=AMBIENT)
+        self.material = pyrender.MetallicRoughnessMaterial(
+            baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
+        cam = scene.camera
+        self.main_camera = self.graph.add(
+            pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0), pose=cam.pose())
+        left, top, iw, ih = settings.inset_rect()
+        f = (ih / 2) / np.tan(np.radians(INSET_YFOV_DEG) / 2)
+        self.inset_camera = self.graph.add(
+            pyrender.IntrinsicsCamera(fx=f, fy=f, cx=left + iw / 2, cy=top + ih / 2, znear=0.05, zfar=300.0),
+            pose=np.eye(4))
+        self.graph.add(pyrender.DirectionalLight(color=np.ones(3), intensity=SUN_INTENSITY),
+                       pose=geometry.look_at(SUN_FROM, (0.0, 0.0, 0.0)))
+        self.graph.main_camera_node = self.main_camera
+        self.spheres = {}                   # node -> (centre (3,) in its frame, radius m)
+        self.inset_tan = ((iw / 2) / f, (ih / 2) / f)
+        self._add(static_part(scene))
+        colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
+        s = scene.character.height_m / 1.75
+        self.character = {j: self._add(p) for j, p in humanoid_parts(s, colors).items()}
+        self.rigid = []                     # (node, target)
+        self.people = []                    # (target, skeleton, {joint: node})
+        for t in scene.targets:
+            if t.body == "person":
+                h = float(t.size[1])
+                parts = humanoid_parts(h / 1.75, {**DEFAULT_COLORS, "shirt": tuple(t.color),
+                                                  "hair": (0.30, 0.20, 0.10)}, eyes_in_head=True, detail=0)
+                self.people.append((t, humanoid(h), {j: self._add(p) for j, p in parts.items()}))
+            else:
+                part = {"car": car_part, "marker": marker_part}.get(t.body)
+                part = part(t.size, t.color) if part else box_part(t.size, (0, t.size[1] / 2, 0), t.color)
+                self.rigid.append((self._add(part), t))
+        self._times_key, self._target_poses = None, []
+
+    def _add(self, part):
+        positions, normals, rgb, faces = part
+        colors = np.concatenate([rgb, np.ones((len(rgb), 1))], axis=1)
+        primitive = self.pr.Primitive(positions=positions, normals=normals, color_0=colors,
+                                      indices=faces, material=self.material, mode=4)
+        node = self.graph.add(self.pr.Mesh([primitive]))
+        centre = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
+        self.spheres[node] = (centre, float(np.linalg.norm(positions - centre, axis=1).max()))
+        return node
+
+    def target_poses(self, times: np.ndarray) -> list:
+        """[(node, (T, 4, 4) world poses)] of every target node at these times (cached per times)."""
+        key = times.tobytes()
+        if key != self._times_key:
+            out = [(node, t.pose(times)) for node, t in self.rigid]
+            for i, (t, skeleton, nodes) in enumerate(self.people):
+                world = procedural_walk(skeleton, t.path, times, height_m=float(t.size[1]),
+                                        idle_seed=1.7 * (i + 1)).world()
+                out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
+            self._times_key, self._target_poses = key, out
+        return self._target_poses
+
+
+def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender) -> SceneGraph:
+    scene_key = scene.digest or f"id{id(scene)}"
+    key = (scene_key, settings.width, settings.height, pipeline)
+    g = _GRAPHS.get(key)
+    if g is None or (not scene.digest and g.scene is not scene):
+        while len(_GRAPHS) >= _MAX_GRAPHS:
+            _GRAPHS.pop(next(iter(_GRAPHS)))
+        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender)
+    return g
+
+
+def inset_camera_poses(motion: Motion, world: np.ndarray | None = None) -> np.ndarray:
+    """(T, 4, 4) face-inset camera: INSET_DISTANCE_M in front of the eyes along the body's (root's)
+    horizontal forward, looking back at the eyes, so turns of the head and eyes show.
+    world: motion.world() if already computed."""
+    world = motion.world() if world is None else world
+    sk = motion.skeleton
+    eyes = 0.5 * (world[:, sk.index("eye_l"), :3, 3] + world[:, sk.index("eye_r"), :3, 3])
+    forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
+    forward /= np.linalg.norm(forward, axis=1, keepdims=True)
+    aim = eyes - np.array([0.0, 0.05, 0.0]) * (motion.skeleton.offsets[0, 1] / 0.95)  # shoulders in view
+    return np.stack([geometry.look_at(a + INSET_DISTANCE_M * f, a) for a, f in zip(aim, forward)])
+
+
+
+def in_view(dynamic: list, spheres: dict, cameras: np.ndarray, tan_xy: tuple) -> np.ndarray:
+    """(T, N) bool: does camera pose cameras[t] (T, 4, 4) see node n's bounding sphere at frame t?
+    A conservative sphere-frustum test (no far plane); skipping unseen nodes saves their draw calls."""
+    centres = np.stack([geometry.apply(poses, np.broadcast_to(spheres[n][0], (len(poses), 3)))
+                        for n, poses in dynamic], axis=1)                                  # (T, N, 3)
+    radii = np.array([spheres[n][1] for n, _ in dynamic])
+    view = np.linalg.inv(cameras)
+    local = np.einsum("tij,tnj->tni", view[:, :3, :3], centres) + view[:, None, :3, 3]
+    depth = -local[..., 2]
+    ok = depth + radii > 0.0
+    for axis, tan in enumerate(tan_xy):
+        ok &= np.abs(local[..., axis]) <= depth * tan + radii * np.hypot(1.0, tan)
+    return ok
+

@@ -1,0 +1,73 @@
+"""Render settings: plain data, no GL. A run stores one `RenderSettings` and every command that
+renders for it honours it (size, frame rate, face inset, GL backend).
+
+`key()` is part of every clip's content hash. It includes the backend, because EGL renders into a
+multisampled framebuffer and OSMesa into a single-sampled one (their pixels differ), and
+RENDER_VERSION, to be bumped whenever the look changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from gazeiga.errors import RenderError
+
+RENDER_VERSION = 1            # bump when the look changes: it is part of every clip's content hash
+GL_BACKENDS = ("osmesa", "egl")
+INSET_FRACTION = 1 / 3        # inset width / frame width
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Frame size in px (even sides), frame rate, face inset on/off, GL backend."""
+
+    width: int = 480
+    height: int = 360
+    fps: float = 30
+    inset: bool = True
+    gl: str = "osmesa"
+
+    def __post_init__(self):
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 32 <= v <= 4096 or v % 2:
+                raise RenderError(f"render {name} {v!r}: must be an even whole number of pixels in 32..4096")
+        if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float)) or not 1 <= self.fps <= 240:
+            raise RenderError(f"render fps {self.fps!r}: must be a number in 1..240")
+        if not isinstance(self.inset, bool):
+            raise RenderError(f"render inset {self.inset!r}: must be true or false")
+        if self.gl not in GL_BACKENDS:
+            raise RenderError(f"GL backend {self.gl!r}: choose one of {', '.join(GL_BACKENDS)}")
+
+    def key(self) -> str:
+        """Stable text for clip content hashes; equal keys render equal pixels."""
+        return (f"render-v{RENDER_VERSION}-{self.width}x{self.height}-{self.fps:g}fps-"
+                f"inset{int(self.inset)}-{self.gl}")
+
+    def inset_rect(self) -> tuple[int, int, int, int]:
+        """(left, top, width, height) of the face inset in image pixels (top-right corner)."""
+        iw = max(16, 2 * round(self.width * INSET_FRACTION / 2))
+        ih = min(2 * round(iw * 3 / 8), self.height // 2)
+        return self.width - iw, 0, iw, ih
+
+    def border_px(self) -> int:
+        return max(1, round(self.width / 240))
+
+    def cli_args(self) -> list:
+        """The command-line flags (`--size`, `--fps`, `--no-inset`, `--gl`) that give these settings."""
+        if self.fps != int(self.fps):
+            raise RenderError(f"render settings {self.key()} cannot be given on the command line "
+                              "(--fps takes whole numbers)")
+        return ["--size", f"{self.width}x{self.height}", "--fps", str(int(self.fps)),
+                *([] if self.inset else ["--no-inset"]), "--gl", self.gl]
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "RenderSettings":
+        """The settings a run stored; unknown keys (a run made by a newer gazeiga) are an error."""
+        unknown = sorted(set(data) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise RenderError(f"unknown render setting(s) {', '.join(unknown)}; this run needs a newer gazeiga")
+        return cls(**data)

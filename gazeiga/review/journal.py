@@ -1,0 +1,126 @@
+"""The run's journal: append-only events (the source of truth) and the lock every mutation holds.
+
+Each journal line is one JSON event with a sequence number and a CRC-32 of its canonical form, so a
+truncated or corrupted line is detected and reported with its line number. Events carry no clock
+time: replaying the same decisions gives the same bytes, which is how kill-and-resume is tested.
+A torn LAST line (a write interrupted by a crash) is moved aside to `journal.torn-<n>.jsonl` and
+reported when the next mutation takes the lock; a bad line anywhere else stops the command.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import time
+import zlib
+from pathlib import Path
+from typing import Iterator
+
+from gazeiga.errors import RunError
+from gazeiga.fsio import append_line_durably, fsync_dir
+from gazeiga.review.state import RunState, replay
+
+JOURNAL = "journal.jsonl"
+LOCK = "run.lock"
+LOCK_TIMEOUT_S = 120.0
+
+
+def _canonical(event: dict) -> str:
+    return json.dumps(event, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+
+
+def encode_event(seq: int, kind: str, data: dict) -> str:
+    body = {"seq": seq, "event": kind, **data}
+    return _canonical({**body, "crc": f"{zlib.crc32(_canonical(body).encode()):08x}"})
+
+
+def decode_line(text: str, where: str) -> dict:
+    try:
+        event = json.loads(text)
+        crc = event.pop("crc")
+    except (json.JSONDecodeError, AttributeError, KeyError, TypeError):
+        raise RunError(f"{where}: corrupted journal line (not a complete event); restore the run from a "
+                       f"backup or ask for help: nothing after this line can be trusted") from None
+    if f"{zlib.crc32(_canonical(event).encode()):08x}" != crc:
+        raise RunError(f"{where}: journal line fails its checksum (the file was edited or damaged); "
+                       f"restore the run from a backup")
+    return event
+
+
+def read_journal(run_dir: Path, warnings: list | None = None) -> list:
+    """Every event, in order. RunError names a bad line. A torn LAST line (an interrupted append) is an
+    error too, unless `warnings` is given: then it is left out and a warning is added to the list."""
+    path = Path(run_dir) / JOURNAL
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); create one with `gazeiga new`") from None
+    lines = raw.split(b"\n")
+    if lines[-1]:
+        message = f"{path}:{len(lines)}: the last journal line is incomplete (an interrupted write)"
+        if warnings is None:
+            raise RunError(f"{message}; run any command that changes the run (e.g. `gazeiga advance`) "
+                           f"to set it aside")
+        warnings.append(f"{message}: ignored; the next change to the run sets it aside")
+    events = []
+    for number, line in enumerate(lines[:-1], start=1):
+        event = decode_line(line.decode("utf-8", "replace"), f"{path}:{number}")
+        if event.get("seq") != number:
+            raise RunError(f"{path}:{number}: journal sequence number {event.get('seq')} where {number} "
+                           f"was expected (lines were lost or reordered); restore the run from a backup")
+        events.append(event)
+    return events
+
+
+def _set_aside_torn_line(run_dir: Path) -> str | None:
+    """Called under the lock: move an incomplete last line to journal.torn-<n>.jsonl. Returns a notice."""
+    path = run_dir / JOURNAL
+    raw = path.read_bytes()
+    if not raw or raw.endswith(b"\n"):
+        return None
+    keep = raw[: raw.rfind(b"\n") + 1]
+    n = keep.count(b"\n") + 1
+    aside = run_dir / f"journal.torn-{n}.jsonl"
+    aside.write_bytes(raw[len(keep):])
+    with open(path, "rb+") as f:
+        f.truncate(len(keep))
+        os.fsync(f.fileno())
+    fsync_dir(run_dir)
+    return f"{path}:{n}: set aside an interrupted journal write in {aside.name}"
+
+
+@contextlib.contextmanager
+def locked(run_dir: Path, timeout_s: float = LOCK_TIMEOUT_S) -> Iterator[list]:
+    """Hold the run's lock (flock: released even on kill -9). Yields a list of notices for the user."""
+    run_dir = Path(run_dir)
+    if not (run_dir / JOURNAL).exists():
+        raise RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); create one with `gazeiga new`")
+    with open(run_dir / LOCK, "a+") as f:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise RunError(f"{run_dir}: another gazeiga command has held the run's lock for "
+                                   f"{timeout_s:.0f} s; wait for it to finish and try again") from None
+                time.sleep(0.05)
+        try:
+            notice = _set_aside_torn_line(run_dir)
+            yield [notice] if notice else []
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
+def append_event(run_dir: Path, kind: str, data: dict, seq: int) -> dict:
+    """Append one event (the caller holds the lock and passes the next sequence number)."""
+    append_line_durably(Path(run_dir) / JOURNAL, encode_event(seq, kind, data))
+    return {"seq": seq, "event": kind, **data}
+
+
+def load_state(run_dir: Path, warnings: list | None = None) -> RunState:
+    """The run's state, replayed from its journal."""
+    return replay(read_journal(Path(run_dir), warnings), str(Path(run_dir) / JOURNAL))

@@ -1,0 +1,70 @@
+"""Rendering what a run's open round needs: the clips of the current generation (through the render
+farm), the pairs of the open matches, and the generation's contact sheet.
+
+Final file names appear only after a verified atomic rename, so an existing clip is a finished one:
+a later round (whose clips all exist) goes straight to composing pairs, without decoding 8 clips.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from gazeiga import farm
+from gazeiga.fsio import sweep_partials
+from gazeiga.render import compose, video
+from gazeiga.review.layout import match_name
+
+
+def clip_jobs(run, idents) -> list:
+    """One render job per individual, into the run's clips folder, with the run's render settings."""
+    return [farm.ClipJob.create(run.scene, run.genome(i), run.settings, run.clip_path(i)) for i in idents]
+
+
+def render_clips(run, idents, *, workers=None, dask=None, progress=None) -> list:
+    """Render the clips of `idents` that are missing; the farm's outcomes, one per id."""
+    return farm.render_jobs(clip_jobs(run, idents), workers=workers, dask=dask, progress=progress)
+
+
+def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
+    """Render what the open round lacks: clips of the current generation, then its pairs and the
+    generation's contact sheet. Idempotent. Returns {"clips": rendered, "pairs": composed}."""
+    rnd = run.state.open_round
+    if rnd is None:
+        return {"clips": 0, "pairs": 0}
+    for folder in (run.layout.clips, run.layout.pairs):
+        sweep_partials(folder)
+    missing = [i for i in run.state.current.individuals if not run.clip_path(i).exists()]
+    outcomes = render_clips(run, missing, workers=workers, dask=dask, progress=progress) if missing else []
+    pairs, s = 0, run.settings
+    clips = video.VideoInfo(run.scene.n_frames(s.fps), s.width, s.height, s.fps)
+    for m, match in sorted(rnd.matches.items()):
+        out = run.layout.pair(rnd.generation, rnd.number, m)
+        if not out.exists():
+            compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=s.fps, clips=clips,
+                                 match_id=match_name(rnd.generation, rnd.number, m))
+            pairs += 1
+    if not run.layout.contact_sheet(run.state.current.number).exists():
+        write_contact_sheet(run)
+    return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
+
+
+def write_contact_sheet(run) -> Path:
+    """gen-NNN/contact.png: each individual at the middle of its keeping phase, labelled, for an
+    operator who would rather look than read population.json."""
+    fps = run.settings.fps
+    last_frame = run.scene.n_frames(fps) - 1
+    frames, labels = [], []
+    for ident in run.state.current.individuals:
+        genome = run.genome(ident)
+        wanted = min(int(0.5 * (genome.t_in + genome.t_out) * fps), last_frame)
+        frame = next(f for k, f in enumerate(video.iter_frames(run.clip_path(ident))) if k == wanted)
+        frames.append(frame.copy())
+        labels.append(f"#{ident} {genome.target} t={wanted / fps:.1f}s")
+    return compose.contact_sheet(frames, run.layout.contact_sheet(run.state.current.number), labels=labels)
+
+
+def pending_commands(run, exe: str = farm.commands.CLI_NAME) -> list:
+    """Shell lines that render the open round's missing clips (for OpenCue, Deadline, SLURM...)."""
+    if run.state.open_round is None:
+        return []
+    return farm.pending_commands(clip_jobs(run, list(run.state.current.individuals)), exe=exe)

@@ -1,0 +1,238 @@
+"""A run directory as an object: its state (replayed from the journal), vote ingestion, and `advance`,
+the round state machine.
+
+Every mutation takes the run lock, re-reads the journal, decides, appends events, then derives files
+(population.json, the blank ballot) that can always be re-derived from the journal. `advance` is
+resumable: killed anywhere, running it again finishes the same step the same way, because every
+random draw comes from `rng_for(seed, generation, purpose, ...)`. Rendering a round
+(`gazeiga.review.rendering`) and reporting (`gazeiga.review.status`) are functions that take a run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+
+from gazeiga.anim.genome import Genome
+from gazeiga.anim.scene import Scene
+from gazeiga.errors import BallotError, RunError
+from gazeiga.formats import ballot_csv
+from gazeiga.formats.scene_toml import load_scene
+from gazeiga.fsio import atomic_write_text
+from gazeiga.ga import evolution, votes
+from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.space import GenomeSpace
+from gazeiga.ga.tournament import tournament_fitness
+from gazeiga.render.settings import RenderSettings
+from gazeiga.review.journal import append_event, load_state, locked
+from gazeiga.review.layout import RunLayout, clip_name
+from gazeiga.review.state import apply_event
+from gazeiga.seeding import rng_for
+
+
+def ga_config(config: dict) -> IGAConfig:
+    """The run's GA settings from its stored config."""
+    return IGAConfig(**{f.name: config["iga"][f.name] for f in fields(IGAConfig)})
+
+
+class Run:
+    """An existing run directory. Opening it replays the journal once; a mutation re-reads it under
+    the lock, and `state` stays current after each event it appends."""
+
+    def __init__(self, run_dir: str | Path):
+        self.layout = RunLayout(run_dir)
+        self.dir = self.layout.root
+        self._reload()
+        self.scene: Scene = load_scene(self.layout.scene_copy)
+        if self.scene.digest != self.config["scene_digest"]:
+            raise RunError(f"{self.layout.scene_copy}: the run's scene copy was changed after the run was "
+                           f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
+        self.space = GenomeSpace.from_scene(self.scene)
+        self.ga_config = ga_config(self.config).validate()
+        self.settings = RenderSettings.from_dict(self.config["render"])
+
+    def _reload(self) -> None:
+        """Read the journal again (a mutation does this once it holds the lock)."""
+        self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
+        self.state = load_state(self.dir, self.warnings)
+        self.config = self.state.config
+
+    # ------------------------------------------------------------------ reading
+    def genome(self, ident: int) -> Genome:
+        ind = self.state.individual(ident)
+        return self.space.decode(ind.target, np.array(ind.u))
+
+    def clip_path(self, ident: int) -> Path:
+        return self.layout.clips / clip_name(self.scene, self.genome(ident), self.settings)
+
+    def open_round(self) -> ballot_csv.OpenRound:
+        rnd = self.state.open_round
+        if rnd is None:
+            raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
+        return ballot_csv.OpenRound(self.config["run"], rnd.generation, rnd.number, dict(rnd.matches), {
+            n: self.layout.relative(self.layout.pair(rnd.generation, rnd.number, n)) for n in rnd.matches})
+
+    def _no_open_round_reason(self) -> str:
+        if self.state.finished:
+            return "the run is finished; see its export/ folder (or `gazeiga export`)"
+        return "no round is open; run `gazeiga advance` to open the next one"
+
+    def fitness(self, generation: int) -> dict:
+        """id -> fitness of a fully rated generation (paper eq. 2-3), else {}."""
+        gen = self.state.generations[generation]
+        return tournament_fitness(gen.results(), self.ga_config) if gen.complete else {}
+
+    def best(self) -> tuple | None:
+        """(generation, id) of the champion of the latest fully rated generation."""
+        for gen in reversed(self.state.generations):
+            if gen.complete:
+                return gen.number, gen.champion
+        return None
+
+    def votes_by_match(self) -> dict:
+        rnd = self.state.open_round
+        out = {m: [] for m in (rnd.matches if rnd else {})}
+        for v in (rnd.votes if rnd else []):
+            out[v.match].append(v)
+        return out
+
+    def waiting_for(self) -> str:
+        """What the open round still needs, for people: each short match with its vote count."""
+        rnd, q = self.state.open_round, self.config["quorum"]
+        raters = {m: len({v.rater for v in vs}) for m, vs in self.votes_by_match().items()}
+        short = [f"match {m} ({raters[m]} of {q})" for m in self.missing_quorum()]
+        if not short:
+            return f"generation {rnd.generation + 1} round {rnd.number} has every vote it needs"
+        return (f"waiting for votes: generation {rnd.generation + 1} round {rnd.number} needs {q} "
+                f"rater{'s' if q > 1 else ''} per match; short: {', '.join(short)}; hand out "
+                f"`gazeiga ballot {self.dir}`")
+
+    def missing_quorum(self) -> list:
+        q = self.config["quorum"]
+        return [m for m, vs in self.votes_by_match().items() if len({v.rater for v in vs}) < q]
+
+    # ------------------------------------------------------------------ derived files
+    def write_derived(self) -> list:
+        """population.json of the current generation and the blank ballot of the open round."""
+        gen = self.state.current
+        fitness = self.fitness(gen.number)
+        people = [{"id": i, "source": ind.source, "parents": None if ind.parents is None else list(ind.parents),
+                   "fitness": fitness.get(i), "genome": self.genome(i).to_dict()}
+                  for i, ind in gen.individuals.items()]
+        path = self.layout.population(gen.number)
+        atomic_write_text(path, json.dumps(people, indent=1) + "\n")
+        written = [path]
+        if self.state.open_round is not None:
+            open_round = self.open_round()
+            ballot = self.layout.ballot(open_round.generation, open_round.round)
+            ballot_csv.write_ballot(ballot, open_round)
+            written.append(ballot)
+        return written
+
+    # ------------------------------------------------------------------ votes
+    def ingest(self, paths: list, *, replace: bool = False, default_rater: str | None = None) -> dict:
+        """Validate every file whole, then record their new votes. Nothing is recorded if any is bad."""
+        with locked(self.dir) as notices:
+            self._reload()
+            open_round = self.open_round()
+            existing = list(self.state.open_round.votes)
+            batches, unchanged = [], 0
+            for path in paths:
+                data = Path(path).read_bytes() if Path(path).is_file() else None
+                new = ballot_csv.parse_votes(path, open_round, default_rater=default_rater)
+                digest = hashlib.sha256(data).hexdigest() if data is not None else ""
+                existing, added, same = votes.merge_votes(existing, new, replace=replace)
+                unchanged += same
+                if added:
+                    batches.append((Path(path).name, digest, existing[len(existing) - added:]))
+            for name, digest, batch in batches:
+                self._append("votes", {"generation": open_round.generation, "round": open_round.round,
+                                       "file": name, "sha256": digest, "votes": [_vote_json(v) for v in batch]})
+        return {"added": sum(len(b[2]) for b in batches), "unchanged": unchanged, "notices": notices}
+
+    def record_vote(self, rater: str, match: int, answer: str, comment: str = "") -> None:
+        """One interactive vote (`gazeiga vote`); a changed answer replaces the rater's earlier one."""
+        if answer not in votes.VOTES:
+            raise BallotError(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
+        with locked(self.dir):
+            self._reload()
+            rnd = self.state.open_round
+            if rnd is None or match not in rnd.matches:
+                raise RunError(f"{self.dir}: match {match} is not open")
+            self._append("votes", {"generation": rnd.generation, "round": rnd.number, "file": "", "sha256": "",
+                                   "votes": [{"match": match, "rater": rater, "vote": answer, "comment": comment}]})
+
+    # ------------------------------------------------------------------ the state machine
+    def advance(self) -> list:
+        """Take every step that is due: close the open round if it has its quorum, open the next round,
+        breed the next generation, or finish the run. Returns what happened, one line per step."""
+        steps = []
+        with locked(self.dir) as notices:
+            steps += notices
+            self._reload()
+            while (step := self._next_step()) is not None:
+                steps.append(step)
+        if not steps and self.state.open_round is not None:
+            steps.append(self.waiting_for())
+        self.write_derived()
+        return steps
+
+    def _next_step(self) -> str | None:
+        state, seed = self.state, self.config["seed"]
+        if state.finished:
+            return None
+        rnd = state.open_round
+        gen = state.current
+        if rnd is not None:
+            if self.missing_quorum():
+                return None
+            outcomes = [_outcome_json(m, votes.aggregate(vs, rng_for(seed, gen.number, "tiebreak", rnd.number, m)))
+                        for m, vs in sorted(self.votes_by_match().items())]
+            self._append("round_closed", {"generation": gen.number, "round": rnd.number, "outcomes": outcomes})
+            ties = [f"match {o['match']} was a tie, broken by the run's seeded draw: individual {o['winner']} won"
+                    for o in outcomes if o["tie_broken"]]
+            return f"closed generation {gen.number + 1} round {rnd.number}" + "".join(f" ({t})" for t in ties)
+        if not gen.rounds:  # a bred generation (or a crash right after breeding): open its round 1
+            first = evolution.first_matches(seed, gen.number, list(gen.individuals.values()))
+            self._append("round_opened", round_event(gen.number, 1, first))
+            return f"opened generation {gen.number + 1} round 1"
+        last = gen.rounds[-1]
+        if len(last.matches) > 1:
+            matches = evolution.next_matches(seed, gen.number, last.results())
+            self._append("round_opened", round_event(gen.number, last.number + 1, matches))
+            return f"opened generation {gen.number + 1} round {last.number + 1}"
+        if gen.number + 1 < self.ga_config.generations:
+            self._breed(gen)
+            return f"bred generation {gen.number + 2} of {self.ga_config.generations}"
+        winner = gen.champion
+        self._append("finished", {"generation": gen.number, "best": winner})
+        return f"finished: the champion of generation {gen.number + 1} is individual {winner}"
+
+    def _breed(self, gen) -> None:
+        next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
+        members = evolution.next_generation(self.space, self.ga_config, self.config["seed"], gen.number + 1,
+                                            list(gen.individuals.values()), self.fitness(gen.number), next_id)
+        self._append("generation", {"generation": gen.number + 1, "individuals": [m.to_json() for m in members]})
+
+    def _append(self, kind: str, data: dict) -> None:
+        """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
+        apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
+
+
+def round_event(generation: int, rnd: int, matches: list) -> dict:
+    """The `round_opened` event of tournament matches (numbered from 1, as in every file)."""
+    return {"generation": generation, "round": rnd,
+            "matches": [{"match": m.number, "a": m.a, "b": m.b} for m in matches]}
+
+
+def _vote_json(v: votes.Vote) -> dict:
+    return {"match": v.match, "rater": v.rater, "vote": v.vote, "comment": v.comment}
+
+
+def _outcome_json(match: int, o: votes.MatchOutcome) -> dict:
+    return {"match": match, "winner": o.winner, "loser": o.loser, "clearly": o.clearly, "mean": o.mean,
+            "n_votes": o.n_votes, "tie_broken": o.tie_broken}

@@ -1,0 +1,45 @@
+"""What `gazeiga status` reports about a run: where it stands, the open matches and their votes,
+the current generation, and the best individual so far."""
+
+from __future__ import annotations
+
+
+def summary(state) -> str:
+    """One line for people: generations count from 1 here (file names keep gen-000)."""
+    rnd = state.open_round
+    total = state.config["iga"]["generations"]
+    if state.finished:
+        return f"finished after generation {state.finished['generation'] + 1} of {total}"
+    if rnd is None:
+        return f"generation {state.current.number + 1} of {total}: round closed, run `gazeiga advance`"
+    return f"generation {rnd.generation + 1} of {total}, round {rnd.number}: {len(rnd.matches)} open match{'es' if len(rnd.matches) > 1 else ''}"
+
+
+def status(run) -> dict:
+    """Everything `gazeiga status --json` prints."""
+    state, gen = run.state, run.state.current
+    rnd = state.open_round
+    fitness = run.fitness(gen.number)
+    votes = run.votes_by_match()
+    best = run.best()
+    matches = []
+    if rnd is not None:
+        open_round = run.open_round()
+        for number, match in sorted(open_round.matches.items()):
+            video = open_round.videos[number]
+            matches.append({"match": number, "a": match.a, "b": match.b, "video": video,
+                            "video_ready": (run.dir / video).exists(), "votes": len(votes[number]),
+                            "raters": sorted({v.rater for v in votes[number]})})
+    return {
+        "run": run.config["run"], "dir": str(run.dir), "finished": bool(state.finished),
+        "generation": gen.number, "generations": run.ga_config.generations,
+        "round": rnd.number if rnd else None, "quorum": run.config["quorum"],
+        "render": run.settings.to_dict(),
+        "matches": matches,
+        "individuals": [{"id": i, "target": genome["target"], "genome": genome, "fitness": fitness.get(i),
+                         "source": ind.source}
+                        for i, ind in sorted(gen.individuals.items()) for genome in [run.genome(i).to_dict()]],
+        "best_so_far": None if best is None else {"generation": best[0], "id": best[1],
+                                                  "genome": run.genome(best[1]).to_dict()},
+        "summary": summary(state),
+    }
