@@ -3,9 +3,9 @@ import csv
 import pytest
 from click.testing import CliRunner
 
+from conftest import CROSSING, DEMO_GENOME
 from gazeiga.cli import cli
 from gazeiga.formats.curves_csv import COLUMNS
-from conftest import CROSSING, DEMO_GENOME
 
 
 def run(*args):

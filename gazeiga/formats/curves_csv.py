@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gazeiga.fsio import atomic_write_text
 from gazeiga.anim.gaze import CURVE_JOINTS, GazeResult
+from gazeiga.fsio import atomic_write_text
 
 ANGLE_COLUMNS = tuple(f"{j}_{a}" for j in CURVE_JOINTS for a in ("yaw", "pitch"))
 COLUMNS = ("t", "weight", *ANGLE_COLUMNS, "gaze_x", "gaze_y", "gaze_z",

@@ -15,6 +15,7 @@ from gazeiga.anim.genome import JOINT_GROUPS, TIME_KEYS, Genome
 from gazeiga.errors import GenomeError
 from gazeiga.ga.space import GenomeSpace, genome_error
 
+
 def _json_key_line(text: str, key: str) -> int | None:
     """Line of `key` ("blend.head", "offset[1]") in a JSON text: each dotted part is searched as a
     quoted key after the previous one."""

@@ -12,8 +12,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim.genome import (BLEND, JOINT_GROUPS, MAX, MIN_MAX_DEG, N_REALS, OFFSET, THRESHOLD, TIME_KEYS,
-                                 TIMES, Genome)
+from gazeiga.anim.genome import (
+    BLEND,
+    JOINT_GROUPS,
+    MAX,
+    MIN_MAX_DEG,
+    N_REALS,
+    OFFSET,
+    THRESHOLD,
+    TIME_KEYS,
+    TIMES,
+    Genome,
+)
 from gazeiga.anim.scene import Scene
 from gazeiga.errors import GenomeError
 

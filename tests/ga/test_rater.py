@@ -9,16 +9,23 @@ import math
 import numpy as np
 import pytest
 
-from gazeiga.ga import operators
-from gazeiga.errors import GenomeError
-from gazeiga.ga.space import GenomeSpace
-from gazeiga.ga.config import IGAConfig
-from gazeiga.ga.tournament import Match
-from gazeiga.ga.rater import (CLEAR_GAP_DEG, REFERENCE_GAP_DEG, SimulatedRater, answer, curve_distance,
-                           error_probability, logistic_scale, random_ideal)
-from gazeiga.ga.simulate import simulate, vote_result
-from gazeiga.seeding import rng_for
 from conftest import with_genes
+from gazeiga.errors import GenomeError
+from gazeiga.ga import operators
+from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.rater import (
+    CLEAR_GAP_DEG,
+    REFERENCE_GAP_DEG,
+    SimulatedRater,
+    answer,
+    curve_distance,
+    error_probability,
+    logistic_scale,
+    random_ideal,
+)
+from gazeiga.ga.simulate import simulate, vote_result
+from gazeiga.ga.tournament import Match
+from gazeiga.seeding import rng_for
 
 FPS = 10
 
@@ -209,9 +216,9 @@ def test_simulate_is_deterministic_per_seed(scene, ideal):
 
 def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, ideal, space):
     """A real run directory fed the simulated rater's votes as ballots breeds the same generations."""
+    from conftest import CROSSING
     from gazeiga.review.create import RunOptions, create_run
     from gazeiga.review.run import Run
-    from conftest import CROSSING
 
     rater = SimulatedRater(scene, ideal, fps=FPS)
     cfg = IGAConfig(generations=3)

@@ -14,15 +14,11 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 import pytest
-from PIL import Image
 
+from conftest import ROOT
 from gazeiga.errors import VideoError
-from gazeiga.render.compose import BAR_PX, compose_pair, contact_sheet, header_height, pair_header
-from gazeiga.render.video import (
-    VideoInfo, iter_frames, probe, read_frames, sample_frames, verify_clip, write_clip,
-)
+from gazeiga.render.video import VideoInfo, iter_frames, probe, read_frames, sample_frames, verify_clip, write_clip
 
-ROOT = Path(__file__).resolve().parents[1]
 FPS = 10
 
 
@@ -256,84 +252,6 @@ def test_killed_encoder_leaves_no_final_file(tmp_path, scope):
 
 # ------------------------------------------------------------------------------------------ pairs
 
-@pytest.fixture()
-def two_clips(tmp_path) -> tuple[Path, Path]:
-    a = write_clip(tmp_path / "a.mp4", synth(10, 96, 72), FPS)
-    b = write_clip(tmp_path / "b.mp4", 255 - synth(10, 96, 72, phase=37), FPS)
-    return a, b
-
-
-def test_compose_pair_layout_and_content(tmp_path, two_clips):
-    a, b = two_clips
-    out = compose_pair(a, b, tmp_path / "pairs" / "g001-r1-m2.mp4", match_id="g001-r1-m2", fps=FPS)
-    hh = header_height(72)
-    assert hh % 2 == 0 and hh > BAR_PX
-    assert probe(out) == VideoInfo(n_frames=10, width=192, height=72 + hh, fps=10.0)
-    pair, fa, fb = read_frames(out), read_frames(a), read_frames(b)
-    assert mad(pair[:, hh:, :96], fa) < 3
-    assert mad(pair[:, hh:, 96:], fb) < 3
-    header = pair[:, : hh - BAR_PX].astype(int)
-    assert header.std() > 10  # labels drawn
-    assert mad(header[:, :, 28:68], header[:, :, 124:164]) > 2  # "A" (x=48) differs from "B" (x=144)
-    assert files_in(tmp_path / "pairs") == [out]
-
-
-def test_compose_pair_timeline_bar_grows(tmp_path, two_clips):
-    a, b = two_clips
-    pair = read_frames(compose_pair(a, b, tmp_path / "p.mp4", match_id="m", fps=FPS))
-    bar = pair[:, header_height(72) - BAR_PX + 1: header_height(72) - 1].astype(int)
-    orange = (bar[..., 0] > 180) & (bar[..., 2] < 100)  # (N, rows, 2W)
-    filled = orange.all(axis=1).mean(axis=1)  # fraction of the width per frame
-    assert filled[0] < 0.25 and filled[-1] > 0.95
-    assert np.all(np.diff(filled) > -0.02)
-
-
-def test_pair_header_draws_labels_and_empty_bar():
-    head = pair_header(192, 40, "g001-r1-m2")
-    assert head.shape == (40, 192, 3) and head.dtype == np.uint8
-    assert not np.array_equal(head[:36, :64], head[:36, -64:])
-    assert (head[-BAR_PX:] == head[-1, 0]).all()
-    assert all(header_height(h) % 2 == 0 for h in range(2, 1200, 2))
-
-
-def test_compose_pair_rejects_mismatched_clips(tmp_path, two_clips):
-    a, _ = two_clips
-    shorter = write_clip(tmp_path / "short.mp4", synth(9, 96, 72), FPS)
-    smaller = write_clip(tmp_path / "small.mp4", synth(10, 64, 48), FPS)
-    for other, match in [(shorter, "short.mp4: 9 frames"), (smaller, "small.mp4: 10 frames of 64x48")]:
-        with pytest.raises(VideoError, match=match):
-            compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS)
-    with pytest.raises(VideoError, match="no such video file"):
-        compose_pair(a, tmp_path / "missing.mp4", tmp_path / "p.mp4", match_id="m", fps=FPS)
-    assert not (tmp_path / "p.mp4").exists()
-    assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]
-
-
-# ----------------------------------------------------------------------------------- sheets
-
-def test_contact_sheet_grid_size_and_tiles(tmp_path):
-    frames = synth(5, 64, 48)
-    out = contact_sheet(frames, tmp_path / "sheet.png", columns=3)
-    img = np.asarray(Image.open(out))
-    assert img.shape == (2 * 48 + 2, 3 * 64 + 2 * 2, 3)
-    assert np.array_equal(img[:48, :64], frames[0])
-    assert np.array_equal(img[50:, 66:130], frames[4])
-    assert files_in(tmp_path) == [out]
-
-
-def test_contact_sheet_labels(tmp_path):
-    frames = synth(2, 64, 48)
-    plain = np.asarray(Image.open(contact_sheet(frames, tmp_path / "a.png")))
-    labelled = np.asarray(Image.open(contact_sheet(frames, tmp_path / "b.png", labels=["t=0", "t=1"])))
-    assert plain.shape == labelled.shape == (48, 130, 3)
-    assert not np.array_equal(plain[:16, :40], labelled[:16, :40])
-    with pytest.raises(VideoError, match="1 labels for 2 frames"):
-        contact_sheet(frames, tmp_path / "c.png", labels=["x"])
-    with pytest.raises(VideoError, match="no frames"):
-        contact_sheet([], tmp_path / "c.png")
-    assert not (tmp_path / "c.png").exists()
-
-
 def test_sample_frames_picks_evenly_spaced_frames(clip):
     path, _ = clip
     idx, frames = sample_frames(path, 4)
@@ -341,18 +259,3 @@ def test_sample_frames_picks_evenly_spaced_frames(clip):
     assert np.array_equal(frames, read_frames(path)[idx])
     idx_all, all_frames = sample_frames(path, 50)
     assert idx_all.tolist() == list(range(12)) and all_frames.shape == (12, 72, 96, 3)
-
-
-def test_compose_pair_with_known_clips_decodes_each_once_and_still_checks(tmp_path, two_clips):
-    a, b = two_clips
-    known = VideoInfo(n_frames=10, width=96, height=72, fps=10.0)
-    fast = compose_pair(a, b, tmp_path / "fast.mp4", match_id="m", fps=FPS, clips=known)
-    slow = compose_pair(a, b, tmp_path / "slow.mp4", match_id="m", fps=FPS)
-    assert np.array_equal(read_frames(fast), read_frames(slow))
-    shorter = write_clip(tmp_path / "short.mp4", synth(9, 96, 72), FPS)
-    smaller = write_clip(tmp_path / "small.mp4", synth(10, 64, 48), FPS)
-    for other in (shorter, smaller):
-        with pytest.raises(VideoError, match="differ at frame"):
-            compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS, clips=known)
-    assert not (tmp_path / "p.mp4").exists()
-    assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]

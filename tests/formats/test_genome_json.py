@@ -5,10 +5,10 @@ import re
 import numpy as np
 import pytest
 
-from gazeiga.errors import GenomeError
-from gazeiga.anim.genome import MIN_MAX_DEG
-from gazeiga.formats.genome_json import genome_from_dict, load_genome
 from conftest import DEMO_GENOME
+from gazeiga.anim.genome import MIN_MAX_DEG
+from gazeiga.errors import GenomeError
+from gazeiga.formats.genome_json import genome_from_dict, load_genome
 
 
 def test_demo_genome_loads_and_round_trips(space, demo_genome):

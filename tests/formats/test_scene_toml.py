@@ -3,9 +3,9 @@ import re
 import numpy as np
 import pytest
 
+from conftest import CROSSING
 from gazeiga.errors import SceneError
 from gazeiga.formats.scene_toml import load_scene
-from conftest import CROSSING
 
 
 def test_crossing_scene_has_the_papers_targets(scene):

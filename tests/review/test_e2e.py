@@ -11,11 +11,10 @@ import time
 import numpy as np
 import pytest
 
+from conftest import CROSSING, fill_ballot, invoke, prefers_higher_id, prefers_lower_id
 from gazeiga.render import video
 from gazeiga.review.journal import read_journal
 from gazeiga.review.run import Run
-from test_pipeline import fill_ballot, invoke, prefers_higher_id, prefers_lower_id
-from conftest import CROSSING
 
 pytestmark = pytest.mark.gl
 TINY = ("--size", "96x72", "--fps", "10")

@@ -20,10 +20,9 @@ import numpy as np
 import pytest
 
 from gazeiga import farm
-from gazeiga.farm import pool
-from gazeiga.farm.commands import write_job_genome
 from gazeiga.errors import FarmError
-from gazeiga.farm import ClipJob
+from gazeiga.farm import ClipJob, pool
+from gazeiga.farm.commands import write_job_genome
 from gazeiga.farm.jobs import is_finished, verify_job
 from gazeiga.fsio import PARTIAL_MARK
 from gazeiga.render.settings import RenderSettings

@@ -2,12 +2,13 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from conftest import with_genes
 from gazeiga.anim.gaze import CURVE_JOINTS, animate, joint_response, min_jerk, timeline_weight
 from gazeiga.anim.motion import character_motion
 from gazeiga.formats.genome_json import genome_from_dict
-from conftest import with_genes
 
 FPS = 30
 

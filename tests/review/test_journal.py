@@ -1,15 +1,13 @@
-import json
 import multiprocessing
 import time
 
 import pytest
 
+from conftest import CROSSING
 from gazeiga.errors import RunError
 from gazeiga.ga.config import IGAConfig
 from gazeiga.review.create import RunOptions, create_run
 from gazeiga.review.journal import JOURNAL, encode_event, load_state, locked, read_journal
-from gazeiga.review.run import Run
-from conftest import CROSSING
 
 
 @pytest.fixture

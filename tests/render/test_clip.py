@@ -5,21 +5,21 @@ from __future__ import annotations
 import dataclasses
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import ROOT
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import character_motion
 from gazeiga.errors import RenderError
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
-from gazeiga.render import backend, clip as render
+from gazeiga.render import backend
+from gazeiga.render import clip as render
 from gazeiga.render.settings import RenderSettings
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "crossing.toml"
 SMALL = RenderSettings(width=128, height=96, fps=10)
 
@@ -197,3 +197,4 @@ def test_render_clip_writes_an_mp4_with_every_frame(scene, base, tmp_path):
     decoded = video.read_frames(out)
     assert decoded.shape == (scene.n_frames(SMALL.fps), SMALL.height, SMALL.width, 3)
     assert np.abs(decoded.astype(int) - _frames(scene, base)).mean() < 8    # H.264 is lossy, not wrong
+

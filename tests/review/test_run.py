@@ -1,7 +1,5 @@
 """The review pipeline without GL (`--no-render`): state machine, ballots, raters, crashes, locks."""
 
-import csv
-import io
 import json
 import multiprocessing
 import shutil
@@ -9,42 +7,10 @@ import shutil
 import pytest
 from click.testing import CliRunner
 
+from conftest import CROSSING, fill_ballot, invoke, new_run, prefers_higher_id, prefers_lower_id
 from gazeiga.cli import cli
 from gazeiga.review.journal import JOURNAL
 from gazeiga.review.run import Run
-from conftest import CROSSING
-
-
-def invoke(*args, input=None, ok=True):
-    result = CliRunner().invoke(cli, [str(a) for a in args], input=input, catch_exceptions=False)
-    if ok:
-        assert result.exit_code == 0, result.output
-    return result
-
-
-def new_run(tmp_path, *extra, name="run"):
-    run_dir = tmp_path / name
-    invoke("new", run_dir, "--scene", CROSSING, "--seed", 11, "--no-render", *extra)
-    return run_dir
-
-
-def fill_ballot(run_dir, rater, choose, path):
-    """A scripted rater: fills a fresh ballot with choose(a, b) -> vote."""
-    text = invoke("ballot", run_dir, "--rater", rater).output
-    rows = list(csv.reader(io.StringIO(text)))
-    for row in rows[1:]:
-        row[8] = choose(int(row[4]), int(row[5]))
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        csv.writer(f).writerows(rows)
-    return path
-
-
-def prefers_higher_id(a, b):
-    return "A-1" if a > b else "B-2"
-
-
-def prefers_lower_id(a, b):
-    return "A-2" if a < b else "B-1"
 
 
 def journal(run_dir):

@@ -11,10 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from gazeiga.errors import BallotError
 from gazeiga.formats.ballot_csv import HEADER, OpenRound, ballot_text, parse_votes, write_ballot
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTE_SCORE, VOTES, MatchOutcome, Vote, aggregate, merge_votes
-from gazeiga.errors import BallotError
 
 RUN = "crossing-01"
 
