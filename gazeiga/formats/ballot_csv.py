@@ -27,6 +27,9 @@ from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote
 HEADER = ("run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment")
 FRESH_BALLOT = "get a fresh ballot with `gazeiga ballot RUN`"
 _INT_COLUMNS = ("generation", "round", "match", "a", "b")
+# A cell that a spreadsheet would run as a formula is written with a leading apostrophe (shown as
+# text); reading a ballot takes that apostrophe off again.
+FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
 _WHOLE_NUMBER = re.compile(r"[0-9]+")
 
 
@@ -51,6 +54,17 @@ class OpenRound:
 # Ballot out
 
 
+def cell_out(value) -> str:
+    """A cell as written: text a spreadsheet would take for a formula gets a leading apostrophe."""
+    text = str(value)
+    return "'" + text if text.startswith(FORMULA_LEADS) else text
+
+
+def cell_in(text: str) -> str:
+    """A cell as read: the apostrophe `cell_out` put before a formula lead is taken off."""
+    return text[1:] if text.startswith("'") and text[1:].startswith(FORMULA_LEADS) else text
+
+
 def ballot_text(open_round: OpenRound, rater: str = "") -> str:
     """The ballot CSV (UTF-8 text, LF, no BOM): header, then one row per open match in match order,
     with the rater prefilled if given and empty vote and comment."""
@@ -60,8 +74,8 @@ def ballot_text(open_round: OpenRound, rater: str = "") -> str:
     minimal.writerow(HEADER)
     for number in sorted(open_round.matches):
         match = open_round.matches[number]
-        row = [open_round.run, open_round.generation, open_round.round, number,
-               match.a, match.b, open_round.videos[number], rater.strip(), "", ""]
+        row = [cell_out(c) for c in (open_round.run, open_round.generation, open_round.round, number,
+                                     match.a, match.b, open_round.videos[number], rater.strip(), "", "")]
         # With an LF terminator csv leaves a lone CR unquoted, and readers take it as a line end.
         (quote_all if any("\r" in str(c) for c in row) else minimal).writerow(row)
     return buf.getvalue()
@@ -187,7 +201,7 @@ def _header_problem(cells: Sequence[str]) -> str | None:
 def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
               default_rater: str | None) -> Vote | None:
     """The vote of one data row, None if not voted; raises _BadRow with the row's first problem."""
-    cells = [c.strip() for c in cells]
+    cells = [cell_in(c.strip()) for c in cells]
     while len(cells) > len(HEADER) and not cells[-1]:
         cells.pop()
     if len(cells) != len(HEADER):

@@ -410,3 +410,18 @@ def test_ballot_text_quotes_a_lone_carriage_return(tmp_path):
     assert '"a\rb"' in text and text.count("\n") == 3
     path = filled_ballot(tmp_path, {1: "A-1"}, rater="a\rb")
     assert [v.rater for v in parse_votes(path, open_round())] == ["a\rb"]
+
+
+def test_cells_a_spreadsheet_would_run_as_formulas_are_neutralised_and_read_back(tmp_path):
+    evil = OpenRound("=cmd|'/c calc'!A1", 1, 2, open_round().matches, open_round().videos)
+    text = ballot_text(evil, rater="@bob")
+    row = next(csv.reader(text.splitlines()[1:]))
+    assert row[0] == "'=cmd|'/c calc'!A1" and row[7] == "'@bob"
+    assert all(not cell.startswith(("=", "+", "-", "@")) for line in text.splitlines() for cell in line.split(","))
+    path = tmp_path / "evil.csv"
+    rows = list(csv.reader(text.splitlines()))
+    rows[1][8], rows[1][9] = "A-1", "'-1 looked odd"
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerows(rows)
+    [vote] = parse_votes(path, evil)
+    assert (vote.run, vote.rater, vote.comment) == ("=cmd|'/c calc'!A1", "@bob", "-1 looked odd")
