@@ -40,6 +40,10 @@ _HUMANOID = (
     ("ankle_r", "knee_r", (0.0, -0.42, 0.0)),
     ("toe_r", "ankle_r", (0.0, -0.05, 0.14)),
 )
+# Where the bone of each leaf joint ends (its own frame, metres for a 1.75 m man): BVH's `End Site`,
+# so eyes, hands and toes have a length in Blender or MotionBuilder.
+_HUMANOID_ENDS = {"eye_l": (0.0, 0.0, 0.02), "eye_r": (0.0, 0.0, 0.02), "wrist_l": (0.0, -0.08, 0.0),
+                  "wrist_r": (0.0, -0.08, 0.0), "toe_l": (0.0, 0.0, 0.06), "toe_r": (0.0, 0.0, 0.06)}
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,7 @@ class Skeleton:
     names: tuple
     parents: tuple            # index of the parent, -1 for the root
     offsets: np.ndarray       # (J, 3) rest translation in the parent's frame (root: from the path origin)
+    ends: np.ndarray | None = None  # (J, 3) end of each joint's bone in its own frame (leaves: BVH End Site)
 
     def index(self, name: str) -> int:
         return self.names.index(name)
@@ -65,8 +70,10 @@ def humanoid(height_m: float = REFERENCE_HEIGHT_M) -> Skeleton:
     """The default character: pelvis root, spine, chest, neck, head, two eyes, arms, legs."""
     names = tuple(n for n, _, _ in _HUMANOID)
     parents = tuple(-1 if p is None else names.index(p) for _, p, _ in _HUMANOID)
-    offsets = np.array([o for _, _, o in _HUMANOID]) * (height_m / REFERENCE_HEIGHT_M)
-    return Skeleton(names, parents, offsets)
+    scale = height_m / REFERENCE_HEIGHT_M
+    offsets = np.array([o for _, _, o in _HUMANOID]) * scale
+    ends = np.array([_HUMANOID_ENDS.get(n, (0.0, 0.0, 0.0)) for n in names]) * scale
+    return Skeleton(names, parents, offsets, ends)
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,8 @@ def _hierarchy(skeleton: Skeleton, j: int, kids: dict, depth: int, root_offset) 
     for k in kids[j]:
         lines += _hierarchy(skeleton, k, kids, depth + 1, root_offset)
     if not kids[j]:
-        lines += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0.0000 0.0000 0.0000", f"{pad}  }}"]
+        end = (np.zeros(3) if skeleton.ends is None else skeleton.ends[j]) * CM_PER_M
+        lines += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {end[0]:.4f} {end[1]:.4f} {end[2]:.4f}", f"{pad}  }}"]
     return lines + [f"{pad}}}"]
 
 

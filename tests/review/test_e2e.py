@@ -7,13 +7,16 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from conftest import CROSSING, fill_ballot, invoke, prefers_higher_id, prefers_lower_id
 from gazeiga.render import video
+from gazeiga.render.settings import RenderSettings
 from gazeiga.review.journal import read_journal
+from gazeiga.review.layout import clip_name
 from gazeiga.review.run import Run
 
 pytestmark = pytest.mark.gl
@@ -82,34 +85,67 @@ def _render_in_background(run_dir):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
 
 
+def _wait_for(predicate, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.005)
+
+
 def test_kill_9_during_render_then_render_again_equals_an_uninterrupted_run(tmp_path):
     reference, crashed = tmp_path / "reference", tmp_path / "crashed"
     for run_dir in (reference, crashed):
-        invoke("new", run_dir, "--scene", CROSSING, "--seed", 4, "--no-render", *TINY)
+        invoke("new", run_dir, "--scene", CROSSING, "--seed", 4, "--population", 4, "--no-render", *TINY)
     invoke("render", reference, "--workers", 2, "--silent")
-    for delay in (1.5, 3.0):  # kill the whole process group (workers and encoders too) mid-render
-        proc = _render_in_background(crashed)
-        time.sleep(delay)
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    for name in files_of(crashed, "clips"):  # whatever has a final name is complete
+    proc = _render_in_background(crashed)
+    _wait_for(lambda: files_of(crashed, "clips"))       # the first clip is finished: kill mid-render
+    os.killpg(proc.pid, signal.SIGKILL)                 # the whole group: workers and encoders too
+    proc.wait()
+    finished = files_of(crashed, "clips")
+    assert 1 <= len(finished) < 4 and not files_of(crashed, "pairs")   # the kill landed mid-render
+    for name in finished:                                # whatever has a final name is complete
         assert video.probe(crashed / "clips" / name).n_frames == 60
-    invoke("render", crashed, "--workers", 2, "--silent")
+    out = invoke("render", crashed, "--workers", 2, "--silent").output
+    assert f"rendered {4 - len(finished)} clip" in out
     assert files_of(crashed, "clips") == files_of(reference, "clips")
     assert files_of(crashed, "pairs") == files_of(reference, "pairs")
     assert events_without_name(crashed) == events_without_name(reference)
 
 
-def test_jobs_lines_run_by_a_shell_loop_complete_a_round(tmp_path):
+def test_jobs_lines_run_by_a_shell_without_gazeiga_on_its_path(tmp_path):
     run_dir = tmp_path / "run"
     invoke("new", run_dir, "--scene", CROSSING, "--seed", 5, "--no-render", *TINY)
-    lines = invoke("jobs", run_dir).output.splitlines()
-    assert len(lines) == 8 and all(" render-clip " in line for line in lines)
-    env = {**os.environ, "PATH": f"{os.path.dirname(sys.executable)}:{os.environ['PATH']}"}
+    gazeiga = Path(sys.executable).with_name("gazeiga")        # as the README says: .venv/bin/gazeiga
+    lines = subprocess.run([str(gazeiga), "jobs", str(run_dir)], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    assert len(lines) == 8 and all(line.startswith(f"{gazeiga} render-clip --scene /") for line in lines)
+    env = {**os.environ, "PATH": "/usr/bin:/bin"}              # no gazeiga, no venv on the PATH
     subprocess.run(["bash", "-c", 'while read -r line; do eval "$line" >/dev/null || exit 1; done'],
-                   input="\n".join(lines) + "\n", text=True, env=env, check=True)
-    assert invoke("jobs", run_dir).output == ""
+                   input="\n".join(lines[:2]) + "\n", text=True, env=env, check=True, cwd=tmp_path)
+    assert len(invoke("jobs", run_dir, "--exe", "gazeiga").output.splitlines()) == 6
     out = invoke("render", run_dir, "--silent").output
-    assert "rendered 0 clips and 4 pairs" in out
+    assert "rendered 6 clips and 4 pairs" in out                # the two farm clips were taken as done
     frames = video.read_frames(run_dir / "pairs" / "g000-r1-m1.mp4")
     assert frames.shape[0] == 60 and np.ptp(frames) > 0
+
+
+def test_a_run_made_with_egl_renders_its_clips_with_egl(tmp_path):
+    run_dir = tmp_path / "run"
+    invoke("new", run_dir, "--scene", CROSSING, "--seed", 6, "--population", 4, "--no-render", "--gl", "egl",
+           "--size", "64x48", "--fps", "5")
+    status = json.loads(invoke("status", run_dir, "--json").output)
+    assert status["render"] == {"width": 64, "height": 48, "fps": 5, "inset": True, "gl": "egl"}
+    assert "rendered 4 clips and 2 pairs" in invoke("render", run_dir, "--workers", 2, "--silent").output
+    run = Run(run_dir)
+    ident = next(iter(run.state.current.individuals))
+    clip = run.clip_path(ident)
+    assert clip.exists() and clip.name == clip_name(run.scene, run.genome(ident), RenderSettings(64, 48, 5, True, "egl"))
+    genome = tmp_path / "g.json"
+    genome.write_text(run.genome(ident).to_json())
+    osmesa = tmp_path / "osmesa.mp4"
+    subprocess.run([sys.executable, "-m", "gazeiga", "preview", "--scene", str(run.layout.scene_copy), "--genome",
+                    str(genome), "-o", str(osmesa), "--size", "64x48", "--fps", "5", "--gl", "osmesa"], check=True,
+                   capture_output=True)
+    egl, ref = video.read_frames(clip).astype(int), video.read_frames(osmesa).astype(int)
+    assert egl.shape == ref.shape
+    assert 0 < np.abs(egl - ref).mean() < 8      # the same picture, antialiased differently: EGL's 4x MSAA

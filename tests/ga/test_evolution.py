@@ -1,0 +1,64 @@
+"""How a run drives the engine: generation 0, the streams each decision uses, ids and bracket order."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gazeiga.ga import evolution
+from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.evolution import Individual
+from gazeiga.ga.tournament import Result
+
+
+def test_generation_zero_has_equal_target_shares_and_puts_hand_made_genomes_first(space, demo_genome):
+    members = evolution.generation_zero(space, 8, seed=3, seed_genomes=(demo_genome,))
+    assert [m.id for m in members] == list(range(8))
+    target, u = space.encode(demo_genome)
+    assert members[0].target == target and np.allclose(members[0].u, u)
+    again = evolution.generation_zero(space, 8, seed=3)
+    assert [m.target for m in again[1:]] == [m.target for m in members[1:]]   # the seed decides the rest
+    counts = np.bincount([m.target for m in again], minlength=space.n_targets)
+    assert counts.max() - counts.min() <= 1
+    assert evolution.generation_zero(space, 8, seed=4) != again
+
+
+def play_final(seed, generation, members):
+    """Every match won by the lower id, clearly: the results of a whole bracket."""
+    results, matches = [], evolution.first_matches(seed, generation, members)
+    while True:
+        rnd = [Result(m, min(m.a, m.b), max(m.a, m.b), True) for m in matches]
+        results += rnd
+        if len(rnd) == 1:
+            return results
+        matches = evolution.next_matches(seed, generation, rnd)
+
+
+def test_next_generation_keeps_elite_ids_gives_children_new_ids_and_shuffles_the_bracket(space):
+    cfg = IGAConfig()
+    members = evolution.generation_zero(space, 8, seed=5)
+    fitness = {m.id: 10 - m.id for m in members}
+    bred = evolution.next_generation(space, cfg, 5, 1, members, fitness, next_id=8)
+    elites = [m for m in bred if m.source is not None]
+    assert sorted(m.id for m in elites) == [0, 1] and all(m.id == m.source and m.parents is None for m in elites)
+    children = [m for m in bred if m.source is None]
+    assert sorted(m.id for m in children) == list(range(8, 14))
+    assert all(len(m.parents) == 3 and set(m.parents) <= set(range(8)) for m in children)
+    assert [m.id for m in bred] != [0, 1, *range(8, 14)]                 # bracket order shuffled
+    assert bred == evolution.next_generation(space, cfg, 5, 1, members, fitness, next_id=8)  # replays
+    assert bred != evolution.next_generation(space, cfg, 6, 1, members, fitness, next_id=8)
+
+
+def test_matches_come_from_the_placement_stream_of_their_round():
+    members = [Individual(i, 0, (0.5,) * 16) for i in range(8)]
+    results = play_final(7, 2, members)
+    assert [r.match.round for r in results] == [1] * 4 + [2] * 2 + [3]
+    assert results == play_final(7, 2, members) and results[-1].winner == 0
+    sides = {tuple(m.a for m in evolution.first_matches(s, 2, members)) for s in range(20)}
+    assert len(sides) > 1
+
+
+def test_an_individual_round_trips_through_its_journal_form():
+    ind = Individual(12, 2, (0.25,) * 16, None, (3, 4, 5))
+    assert Individual.from_json(ind.to_json()) == ind
+    elite = Individual(3, 1, (0.5,) * 16, 3, None)
+    assert Individual.from_json(elite.to_json()) == elite
