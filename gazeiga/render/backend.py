@@ -61,7 +61,7 @@ def load(gl: str):
 
 
 # Lambert shading, per vertex, for our vertex-coloured, rigidly posed meshes. pyrender's PBR fragment
-# shader costs ~3x as much per pixel in llvmpipe, and the ground and road cover most of every frame;
+# shader costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame;
 # our faces are flat or finely tessellated, so lighting vertices loses nothing visible. Like pyrender,
 # the colour is (colour x light)^(1/2.2), so scene colours look as they did under pyrender's shader.
 LAMBERT_VERT = """#version 330 core

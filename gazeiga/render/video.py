@@ -116,8 +116,7 @@ def _open_writer(tmp: Path, fps: float, preset: str, crf: int):
         tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
         quality=None, macro_block_size=MACRO_BLOCK, ffmpeg_log_level="error",
         # One x264 thread: the bytes of a clip then do not depend on the core count of the node that
-        # encoded it, and with one render worker per core nothing is oversubscribed (measured on 2
-        # cores: 1 worker 16.4 s vs 17.7 s with x264's automatic threads; 2 workers ~10 s either way).
+        # encoded it, and with one render worker per core nothing is oversubscribed (README, measured).
         output_params=["-preset", preset, "-crf", str(crf), "-movflags", "+faststart", "-threads", "1"])
 
 
