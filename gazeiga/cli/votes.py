@@ -5,9 +5,10 @@ from __future__ import annotations
 import click
 
 from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
+from gazeiga.ga.votes import VOTES
 
-# The terminal's keys for the paper's four answers (the browser page uses the same).
-VOTE_KEYS = {"1": "A-1", "2": "A-2", "3": "B-2", "4": "B-1"}
+# The terminal's keys for the paper's four answers, in their order: 1 = A-1 ... 4 = B-1.
+VOTE_KEYS = {str(k): code for k, code in enumerate(VOTES, start=1)}
 
 
 @cli.command("ballot")
