@@ -3,6 +3,7 @@ import dataclasses
 import io
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 from hypothesis import settings
@@ -79,3 +80,27 @@ def prefers_higher_id(a, b):
 
 def prefers_lower_id(a, b):
     return "A-2" if a < b else "B-1"
+
+
+# ------------------------------------------------------------------ synthetic video frames
+
+def synth(n: int, w: int, h: int, phase: int = 0) -> np.ndarray:
+    """(n, h, w, 3) uint8: smooth gradients, a slowly changing blue, a moving red square."""
+    yy, xx = np.mgrid[0:h, 0:w]
+    out = np.empty((n, h, w, 3), np.uint8)
+    for i in range(n):
+        out[i] = np.stack([xx * 200 // w + 20, yy * 200 // h + 20,
+                           np.full_like(xx, (60 + 10 * i + phase) % 200)], -1)
+        s = max(4, h // 6)
+        x = (3 * i + phase) % (w - s)
+        out[i, h // 3:h // 3 + s, x:x + s] = (230, 60, 40)
+    return out
+
+
+def mad(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean absolute difference of two uint8 images or stacks."""
+    return float(np.abs(a.astype(np.int16) - b.astype(np.int16)).mean())
+
+
+def files_in(folder: Path) -> list[Path]:
+    return sorted(folder.iterdir())  # includes dot files (the .partial- temp names)

@@ -8,32 +8,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import files_in, mad, synth
 from gazeiga.errors import VideoError
 from gazeiga.render.compose import BAR_PX, compose_pair, contact_sheet, header_height, pair_header
 from gazeiga.render.video import VideoInfo, probe, read_frames, write_clip
 
 FPS = 10
-
-
-def synth(n: int, w: int, h: int, phase: int = 0) -> np.ndarray:
-    """(n, h, w, 3) uint8: smooth gradients, a slowly changing blue, a moving red square."""
-    yy, xx = np.mgrid[0:h, 0:w]
-    out = np.empty((n, h, w, 3), np.uint8)
-    for i in range(n):
-        out[i] = np.stack([xx * 200 // w + 20, yy * 200 // h + 20,
-                           np.full_like(xx, (60 + 10 * i + phase) % 200)], -1)
-        s = max(4, h // 6)
-        x = (3 * i + phase) % (w - s)
-        out[i, h // 3:h // 3 + s, x:x + s] = (230, 60, 40)
-    return out
-
-
-def mad(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(a.astype(np.int16) - b.astype(np.int16)).mean())
-
-
-def files_in(folder: Path) -> list[Path]:
-    return sorted(folder.iterdir())  # includes dot files (the .partial- temp names)
 
 
 @pytest.fixture()
