@@ -17,7 +17,7 @@ import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from gazeiga.errors import BallotError
 from gazeiga.fsio import atomic_write_text
@@ -65,20 +65,36 @@ def cell_in(text: str) -> str:
     return text[1:] if text.startswith("'") and text[1:].startswith(FORMULA_LEADS) else text
 
 
-def ballot_text(open_round: OpenRound, rater: str = "") -> str:
-    """The ballot CSV (UTF-8 text, LF, no BOM): header, then one row per open match in match order,
-    with the rater prefilled if given and empty vote and comment."""
-    buf = io.StringIO()
-    minimal = csv.writer(buf, lineterminator="\n")
-    quote_all = csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL)
-    minimal.writerow(HEADER)
+def ballot_rows(open_round: OpenRound, rater: str = "", filled: Mapping[int, tuple[str, str]] | None = None
+                ) -> list[list[str]]:
+    """The cells of each data row as written (`cell_out` applied), one row per open match in match order:
+    the rater prefilled if given; vote and comment from `filled` (match -> (vote, comment)), else empty."""
+    filled = filled or {}
+    rows = []
     for number in sorted(open_round.matches):
         match = open_round.matches[number]
-        row = [cell_out(c) for c in (open_round.run, open_round.generation, open_round.round, number,
-                                     match.a, match.b, open_round.videos[number], rater.strip(), "", "")]
-        # With an LF terminator csv leaves a lone CR unquoted, and readers take it as a line end.
-        (quote_all if any("\r" in str(c) for c in row) else minimal).writerow(row)
+        vote, comment = filled.get(number, ("", ""))
+        rows.append([cell_out(c) for c in (open_round.run, open_round.generation, open_round.round, number,
+                                           match.a, match.b, open_round.videos[number], rater.strip(),
+                                           vote, comment)])
+    return rows
+
+
+def row_text(cells: Sequence[str], *, quote_all: bool | None = None) -> str:
+    """One ballot line with its LF: csv's minimal quoting, or every cell quoted when a cell holds a CR
+    (`quote_all=None`): with an LF terminator csv leaves a lone CR unquoted, and readers take it as a
+    line end."""
+    if quote_all is None:
+        quote_all = any("\r" in c for c in cells)
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL if quote_all else csv.QUOTE_MINIMAL).writerow(cells)
     return buf.getvalue()
+
+
+def ballot_text(open_round: OpenRound, rater: str = "", filled: Mapping[int, tuple[str, str]] | None = None) -> str:
+    """The ballot CSV (UTF-8 text, LF, no BOM): header, then one row per open match in match order,
+    with the rater prefilled if given, and vote and comment from `filled` (a blank ballot without)."""
+    return row_text(HEADER) + "".join(row_text(row) for row in ballot_rows(open_round, rater, filled))
 
 
 def write_ballot(path: Path | str, open_round: OpenRound, rater: str = "") -> None:

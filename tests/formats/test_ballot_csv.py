@@ -425,3 +425,23 @@ def test_cells_a_spreadsheet_would_run_as_formulas_are_neutralised_and_read_back
         csv.writer(f).writerows(rows)
     [vote] = parse_votes(path, evil)
     assert (vote.run, vote.rater, vote.comment) == ("=cmd|'/c calc'!A1", "@bob", "-1 looked odd")
+
+
+def test_a_filled_ballot_is_the_blank_one_with_votes_and_comments_and_reads_back(tmp_path):
+    comments = {1: 'looked "odd", twice\nsecond line', 2: "=1+2"}
+    text = ballot_text(open_round(), rater="ann", filled={1: ("A-1", comments[1]), 2: ("", comments[2])})
+    blank = ballot_text(open_round(), rater="ann").splitlines(keepends=True)
+    lines = text.splitlines(keepends=True)
+    assert lines[0] == blank[0]
+    assert text == blank[0] + blank[1][:-3] + ',A-1,"looked ""odd"", twice\nsecond line"\n' + blank[2][:-3] + ",,'=1+2\n"
+    path = tmp_path / "filled.csv"
+    path.write_text(text, encoding="utf-8")
+    assert [(v.match, v.vote, v.comment) for v in parse_votes(path, open_round())] == [(1, "A-1", comments[1])]
+
+
+def test_a_filled_comment_holding_a_carriage_return_quotes_its_whole_row(tmp_path):
+    text = ballot_text(open_round(), rater="ann", filled={2: ("B-2", "one\rtwo")})
+    assert text.split("\n")[2] + "\n" == f'"{RUN}","1","2","2","7","0","pairs/g001-r2-m2.mp4","ann","B-2","one\rtwo"\n'
+    path = tmp_path / "cr.csv"
+    path.write_bytes(text.encode())
+    assert [(v.match, v.comment) for v in parse_votes(path, open_round())] == [(2, "one\rtwo")]
