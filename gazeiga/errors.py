@@ -34,3 +34,7 @@ class VideoError(GazeigaError):
 
 class FarmError(GazeigaError):
     """A render job failed on every retry, or the cluster could not be reached."""
+
+
+class ReviewError(GazeigaError):
+    """A review folder cannot be written: a bad rater name, pairs not rendered, or a folder in the way."""

@@ -1,6 +1,7 @@
 import csv
 import dataclasses
 import io
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ settings.load_profile("gazeiga")
 ROOT = Path(__file__).resolve().parent.parent
 CROSSING = ROOT / "scenes" / "crossing.toml"
 DEMO_GENOME = ROOT / "scenes" / "demo-genome.json"
+TINY = ("--size", "96x72", "--fps", "10")  # render settings that keep real renders fast
 
 
 @pytest.fixture(scope="session")
@@ -61,6 +63,20 @@ def new_run(tmp_path, *extra, name="run"):
     run_dir = tmp_path / name
     invoke("new", run_dir, "--scene", CROSSING, "--seed", 11, "--no-render", *extra)
     return run_dir
+
+
+@pytest.fixture(scope="session")
+def rendered_round(tmp_path_factory):
+    """A tiny run (seed 11, 96x72 at 10 fps) with round 1 rendered for real, made once per session.
+    Tests copy it (`copy_run`) before changing it."""
+    run_dir = tmp_path_factory.mktemp("rendered") / "run"
+    invoke("new", run_dir, "--scene", CROSSING, "--seed", 11, "--workers", 2, "--silent", *TINY)
+    return run_dir
+
+
+def copy_run(run_dir, dest):
+    """A copy of a run directory (a run's files are all relative to it)."""
+    return Path(shutil.copytree(run_dir, dest, symlinks=True))
 
 
 def fill_ballot(run_dir, rater, choose, path):

@@ -151,12 +151,20 @@ def status(run_dir, as_json):
         ready = "ready" if m["video_ready"] else "not rendered"
         click.echo(f"  match {m['match']}: A={m['a']} B={m['b']}  {m['votes']}/{info['quorum']} votes  "
                    f"{m['video']} ({ready})")
+    if info["round"] is not None:
+        click.echo(f"  ballots back: {', '.join(_ballot_back(b, len(info['matches'])) for b in info['ballots']) or 'none yet'}")
     for ind in info["individuals"]:
         fit = "" if ind["fitness"] is None else f"  fitness {ind['fitness']}"
         click.echo(f"  individual {ind['id']}: looks at {ind['target']}{fit}")
     if info["best_so_far"]:
         b = info["best_so_far"]
         click.echo(f"  best so far: individual {b['id']} (champion of generation {b['generation'] + 1})")
+
+
+def _ballot_back(ballot: dict, n_matches: int) -> str:
+    """`ann (4 of 4 matches: ann.csv)`; votes typed in `gazeiga vote` show as `terminal`."""
+    files = ", ".join(f or "terminal" for f in ballot["files"])
+    return f"{ballot['rater']} ({len(ballot['matches'])} of {n_matches} matches: {files})"
 
 
 @cli.command()

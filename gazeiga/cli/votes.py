@@ -1,14 +1,12 @@
-"""The raters' commands: ballot (a CSV to fill), ingest (filled CSVs back), vote (in this terminal)."""
+"""The raters' commands: ballot (a CSV to fill), review (a browser page that saves one), ingest (filled CSVs
+back), vote (in this terminal)."""
 
 from __future__ import annotations
 
 import click
 
 from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
-from gazeiga.ga.votes import VOTES
-
-# The terminal's keys for the paper's four answers, in their order: 1 = A-1 ... 4 = B-1.
-VOTE_KEYS = {str(k): code for k, code in enumerate(VOTES, start=1)}
+from gazeiga.ga.votes import VOTE_KEYS  # 1 = A-1 ... 4 = B-1, shared with the review page
 
 
 @cli.command("ballot")
@@ -32,6 +30,34 @@ def ballot_command(run_dir, out, rater):
         click.echo(f"wrote {out}: {plural(len(open_round.matches), 'match')}")
     else:
         click.echo(ballot_csv.ballot_text(open_round, rater), nl=False)
+
+
+@cli.command()
+@run_argument
+@click.option("--rater", required=True, help="The rater the page is for (written in every row of the ballot).")
+@click.option("-o", "--out", type=click.Path(file_okay=False),
+              help="The folder to write [default: RUN/review/gNNN-rR-NAME].")
+@user_errors
+def review(run_dir, rater, out):
+    """Write a review folder for one rater: a page to open in any browser (no network, nothing to
+    install) with the open round's pair videos, that saves a ballot CSV for `gazeiga ingest`.
+
+    \b
+    Zip it, mail it, or put it on a shared drive or web server. Writing it again for the same
+    rater replaces it (answers already given stay in the rater's browser).
+    Example:
+      gazeiga review renders/demo --rater ann
+      gazeiga ingest renders/demo demo-g000-r1-ann.csv     # when the ballot comes back
+    """
+    from gazeiga.review.page import build_review
+
+    folder = build_review(open_run(run_dir), rater, out)
+    how = "hard-linked" if not folder.copied else "copied" if not folder.linked else \
+        f"{folder.linked} hard-linked, {folder.copied} copied"
+    click.echo(f"wrote {folder.path}: index.html and {plural(folder.matches, 'pair video')} ({how})")
+    click.echo(f"for {rater.strip()}: open index.html in a browser, rate every match, press \"Download ballot\" "
+               f"and send back {folder.ballot_name}")
+    click.echo(f"then: gazeiga ingest {run_dir} {folder.ballot_name}")
 
 
 def _quorum_line(run) -> str:

@@ -20,6 +20,8 @@ A_CLEARLY, A_BETTER, B_BETTER, B_CLEARLY = "A-1", "A-2", "B-2", "B-1"
 VOTES = (A_CLEARLY, A_BETTER, B_BETTER, B_CLEARLY)
 MEANINGS = {A_CLEARLY: "A clearly more suitable", A_BETTER: "A more suitable",
             B_BETTER: "B more suitable", B_CLEARLY: "B clearly more suitable"}
+# The keys 1-4 of the four answers, in the terminal (`gazeiga vote`) and on the review page.
+VOTE_KEYS = {str(k): code for k, code in enumerate(VOTES, start=1)}
 # Score of each vote from A's point of view; the mean over raters decides a match.
 VOTE_SCORE = {A_CLEARLY: +2, A_BETTER: +1, B_BETTER: -1, B_CLEARLY: -2}
 CLEARLY_MEAN = 1.5  # |mean| >= this is a clear win (e_wide instead of e_narrow)

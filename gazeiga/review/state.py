@@ -22,6 +22,7 @@ class Round:
     number: int
     matches: dict                                   # match number (from 1) -> Match
     votes: list = field(default_factory=list)       # Vote
+    ballots: dict = field(default_factory=dict)     # rater -> names of the files their votes came in ("" = terminal)
     outcomes: dict | None = None                    # match number -> MatchOutcome, once closed
 
     def results(self) -> list:
@@ -118,6 +119,10 @@ def _apply(state: RunState, ev: dict) -> None:
         superseded = {(v["match"], v["rater"]) for v in ev["votes"]}
         rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded]
         rnd.votes += [_vote_from(v, run, rnd) for v in ev["votes"]]
+        for v in ev["votes"]:
+            files = rnd.ballots.setdefault(v["rater"], [])
+            if ev.get("file", "") not in files:
+                files.append(ev.get("file", ""))
         if ev.get("sha256"):
             state.sources[ev["sha256"]] = ev["seq"]
     elif kind == "round_closed":

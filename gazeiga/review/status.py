@@ -15,6 +15,16 @@ def summary(state) -> str:
     return f"generation {rnd.generation + 1} of {total}, round {rnd.number}: {len(rnd.matches)} open match{'es' if len(rnd.matches) > 1 else ''}"
 
 
+def ballots_back(rnd) -> list:
+    """Whose votes on the open round came back: per rater (by name), the matches they voted on and the
+    files their votes came in (`""`: typed in `gazeiga vote`)."""
+    voted = {}
+    for v in rnd.votes:
+        voted.setdefault(v.rater, set()).add(v.match)
+    return [{"rater": rater, "matches": sorted(voted[rater]), "files": rnd.ballots.get(rater, [])}
+            for rater in sorted(voted)]
+
+
 def status(run) -> dict:
     """Everything `gazeiga status --json` prints."""
     state, gen = run.state, run.state.current
@@ -36,6 +46,7 @@ def status(run) -> dict:
         "round": rnd.number if rnd else None, "quorum": run.config["quorum"],
         "render": run.settings.to_dict(),
         "matches": matches,
+        "ballots": ballots_back(rnd) if rnd is not None else [],
         "individuals": [{"id": i, "target": genome["target"], "genome": genome, "fitness": fitness.get(i),
                          "source": ind.source}
                         for i, ind in sorted(gen.individuals.items()) for genome in [run.genome(i).to_dict()]],
