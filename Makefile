@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps test demo bench bench-iga clean
+.PHONY: setup system-deps browser-deps test demo bench bench-iga clean
 
 setup: $(STAMP)
 
@@ -18,6 +18,13 @@ system-deps:
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq \
 	    libosmesa6 libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null; fi
 
+# The review page's tests drive Debian's Chromium (with the Python playwright package: no browser download).
+browser-deps:
+	@if [ -x /usr/bin/chromium ]; then :; else \
+	  echo "gazeiga: installing the system package chromium for the review page's tests (apt-get)"; \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; fi
+
 $(STAMP): pyproject.toml
 	@$(MAKE) --no-print-directory system-deps
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,7 +32,7 @@ $(STAMP): pyproject.toml
 	@$(PY) -m pip install -q --disable-pip-version-check -e '.[test,farm]'
 	@touch $(STAMP)
 
-test: $(STAMP)
+test: $(STAMP) browser-deps
 	$(PY) -m pytest -q
 
 # The main job: a real run in renders/demo with round 1 rendered (kept if it exists already).
