@@ -33,6 +33,7 @@ def next_steps(run) -> None:
         return
     click.echo(f"open: generation {rnd.generation + 1} round {rnd.number}, {plural(len(rnd.matches), 'match')}; "
                f"next:\n"
+               f"  gazeiga review {run.dir} --rater NAME      # a browser page per rater, or\n"
                f"  gazeiga vote {run.dir} --rater NAME        # rate in this terminal, or\n"
                f"  gazeiga ballot {run.dir} -o votes.csv      # hand a CSV to raters, then\n"
                f"  gazeiga ingest {run.dir} votes.csv\n"
