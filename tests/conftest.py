@@ -21,7 +21,7 @@ settings.load_profile("gazeiga")
 ROOT = Path(__file__).resolve().parent.parent
 CROSSING = ROOT / "scenes" / "crossing.toml"
 DEMO_GENOME = ROOT / "scenes" / "demo-genome.json"
-TINY = ("--size", "96x72", "--fps", "10")  # render settings that keep real renders fast
+TINY = ("--size", "96x72", "--fps", "5")  # render settings that keep real renders fast
 
 
 @pytest.fixture(scope="session")
@@ -67,7 +67,7 @@ def new_run(tmp_path, *extra, name="run"):
 
 @pytest.fixture(scope="session")
 def rendered_round(tmp_path_factory):
-    """A tiny run (seed 11, 96x72 at 10 fps) with round 1 rendered for real, made once per session.
+    """A tiny run (seed 11, 96x72 at 5 fps) with round 1 rendered for real, made once per session.
     Tests copy it (`copy_run`) before changing it."""
     run_dir = tmp_path_factory.mktemp("rendered") / "run"
     invoke("new", run_dir, "--scene", CROSSING, "--seed", 11, "--workers", 2, "--silent", *TINY)
