@@ -12,7 +12,7 @@ import pytest
 
 from conftest import TINY, copy_run, invoke, new_run
 from gazeiga.formats.ballot_csv import ballot_text
-from gazeiga.review.page import embedded_data
+from gazeiga.review.page import embedded_data, folder_name
 from gazeiga.review.run import Run
 
 pytestmark = [pytest.mark.gl, pytest.mark.browser]
@@ -61,7 +61,8 @@ def open_page(browser):
 def review_page(run_dir, rater="ann"):
     """`gazeiga review` for `rater`; the page's file URL and its embedded data."""
     invoke("review", run_dir, "--rater", rater)
-    [folder] = (run_dir / "review").iterdir()
+    run = Run(run_dir)
+    folder = run.layout.review / folder_name(run.open_round(), rater)
     return (folder / "index.html").as_uri(), embedded_data(folder / "index.html")
 
 
@@ -144,6 +145,9 @@ def test_a_rater_votes_reloads_downloads_and_the_round_closes(rendered_round, tm
     assert page.text_content("#message").startswith("Saved run-g000-r1-ann.csv (4 of 4 rated)")
     assert ballot.read_bytes() == ballot_text(Run(run_dir).open_round(), "ann", votes).encode()
     assert page.problems == []
+    bob, _ = review_page(run_dir, "bob")  # file:// pages share one origin: answers are kept per rater
+    page.goto(bob)
+    assert progress(page) == "Match 1 of 4 \u00b7 0 of 4 rated"
 
     assert "recorded 4 votes" in invoke("ingest", run_dir, ballot).output
     assert "ballots back: ann (4 of 4 matches: run-g000-r1-ann.csv)" in invoke("status", run_dir).output
