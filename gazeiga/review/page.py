@@ -149,15 +149,18 @@ def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder
 
 
 def _check_replaceable(target: Path, rater: str) -> None:
-    """Nothing at `target`, or an earlier review folder of this rater holding only its own files."""
+    """Nothing at `target`, an empty folder, or an earlier review folder of this rater holding only its
+    own files."""
     if not target.exists():
         return
     where = f"{target}: already exists and"
     if not target.is_dir():
         raise ReviewError(f"{where} is not a folder; choose another -o DIR")
+    if not any(target.iterdir()):
+        return  # an empty folder: the review folder takes its place
     previous = embedded_data(target / INDEX)
     if previous is None:
-        raise ReviewError(f"{where} is not a gazeiga review folder; choose another -o DIR (an empty or new one)")
+        raise ReviewError(f"{where} is not a gazeiga review folder; choose another -o DIR (a new or empty one)")
     if previous.get("rater") != rater:
         raise ReviewError(f"{where} holds the review folder of rater {previous.get('rater')!r}; "
                           "choose another -o DIR for this rater")

@@ -95,6 +95,10 @@ def test_writing_again_replaces_the_raters_folder_and_nothing_else(rendered_roun
     refused("--rater", "ann", "-o", out, says="holds files gazeiga did not write there (ann.csv)")
     refused("--rater", "ann", "-o", run_dir, says=f"{run_dir}: already exists and is not a gazeiga review folder")
     refused("--rater", "  ", "-o", out, says="the rater name is empty")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    invoke("review", run_dir, "--rater", "bob", "-o", empty)  # an empty folder is taken
+    assert sorted(p.name for p in empty.iterdir())[-1] == "index.html"
     refused("--rater", "a\nb", "-o", out, says="contains a control character")
 
 
