@@ -38,3 +38,8 @@ class FarmError(GazeigaError):
 
 class ReviewError(GazeigaError):
     """A review folder cannot be written: a bad rater name, pairs not rendered, or a folder in the way."""
+
+
+class FileError(GazeigaError):
+    """A file or folder cannot be read or written: missing, not a regular file, too large, on a full
+    disk or a read-only file system (`gazeiga.fsio` words every OSError this way)."""

@@ -1,7 +1,10 @@
 import csv
 import dataclasses
+import errno
 import io
+import os
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -120,3 +123,42 @@ def mad(a: np.ndarray, b: np.ndarray) -> float:
 
 def files_in(folder: Path) -> list[Path]:
     return sorted(folder.iterdir())  # includes dot files (the .partial- temp names)
+
+
+# ------------------------------------------------------------------ a small disk of our own
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 2 MB tmpfs mounted for this test only (needs root; skipped otherwise), unmounted afterwards.
+    For disk-full and read-only tests that must never touch a real disk."""
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tmpfs for a disk-full test needs root")
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mount)], capture_output=True, text=True)
+    if done.returncode:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=True)
+
+
+def fill_disk(mount):
+    """Fill the disk at `mount` to the last byte with one file; returns it (delete it to free the disk)."""
+    filler = mount / "filler"
+    fd = os.open(filler, os.O_WRONLY | os.O_CREAT, 0o644)
+    try:
+        for size in (1 << 16, 4096, 1):
+            try:
+                while True:
+                    os.write(fd, b"\0" * size)
+            except OSError as e:
+                assert e.errno == errno.ENOSPC
+    finally:
+        os.close(fd)
+    return filler
+
+
+def remount_read_only(mount):
+    subprocess.run(["mount", "-o", "remount,ro", str(mount)], check=True)

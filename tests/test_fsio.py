@@ -1,9 +1,28 @@
+import multiprocessing
 import os
+import signal
+import stat
+import subprocess
+import sys
+import threading
 import time
+from pathlib import Path
 
 import pytest
 
-from gazeiga.fsio import PARTIAL_MARK, atomic_output, atomic_write_text, partial_path, sweep_partials
+from gazeiga.errors import FileError
+from gazeiga.fsio import (
+    MAX_INPUT_BYTES,
+    PARTIAL_MARK,
+    atomic_output,
+    atomic_write_text,
+    claim,
+    output_target,
+    partial_path,
+    read_input,
+    sweep_partials,
+    sweep_tree,
+)
 
 
 def test_atomic_write_replaces_whole_files_and_cleans_up_on_error(tmp_path):
@@ -21,8 +40,10 @@ def test_partial_names_are_hidden_and_keep_the_suffix(tmp_path):
     assert p.name.startswith(".clip") and PARTIAL_MARK in p.name and p.suffix == ".mp4"
 
 
-def test_sweep_removes_only_old_partials(tmp_path):
-    old, fresh, clip = partial_path(tmp_path / "a.mp4"), partial_path(tmp_path / "b.mp4"), tmp_path / "c.mp4"
+def test_sweep_removes_another_hosts_partials_only_when_old(tmp_path):
+    """A writer on another farm node cannot be asked whether it is alive: its files go after an hour."""
+    old, fresh = (tmp_path / f".{n}.partial-node-2-{4242 + k}-0123abcd.mp4" for k, n in enumerate("ab"))
+    clip = tmp_path / "c.mp4"
     for p in (old, fresh, clip):
         p.write_bytes(b"x")
     past = time.time() - 7200
@@ -31,3 +52,137 @@ def test_sweep_removes_only_old_partials(tmp_path):
     assert sweep_partials(tmp_path) == [old]
     assert fresh.exists() and clip.exists() and not old.exists()
     assert sweep_partials(tmp_path / "missing") == []
+
+
+# ------------------------------------------------------------------ outputs that are not regular files
+
+def test_a_fifo_output_is_refused_and_stays_a_fifo(tmp_path):
+    fifo = tmp_path / "out.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(FileError, match=rf"^{fifo}: not a regular file"):
+        atomic_write_text(fifo, "data")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode) and sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+
+
+def test_a_device_output_is_refused_without_writing():
+    # Only checks: output_target never writes, so no code path here can reach a rename over /dev/null.
+    for device in ("/dev/null", "/dev/full", "/dev/zero"):
+        if os.path.exists(device):
+            with pytest.raises(FileError, match=rf"^{device}: not a regular file"):
+                output_target(device)
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="making a device node needs root")
+def test_a_device_node_output_is_refused_and_stays_a_device(tmp_path):
+    node = tmp_path / "null"   # our own node (the null device's numbers) in the test's folder, never /dev's
+    os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    with pytest.raises(FileError, match="not a regular file"):
+        atomic_write_text(node, "data")
+    assert stat.S_ISCHR(os.lstat(node).st_mode)
+
+
+def test_a_folder_output_is_refused(tmp_path):
+    (tmp_path / "d").mkdir()
+    with pytest.raises(FileError, match="not a regular file"):
+        atomic_write_text(tmp_path / "d", "data")
+
+
+def test_a_symlink_output_replaces_its_target_and_stays_a_link(tmp_path):
+    target, link = tmp_path / "target.csv", tmp_path / "link.csv"
+    target.write_text("old")
+    link.symlink_to(target.name)
+    atomic_write_text(link, "new")
+    assert link.is_symlink() and target.read_text() == "new"
+    dangling = tmp_path / "dangling.csv"
+    dangling.symlink_to("made.csv")
+    atomic_write_text(dangling, "made")
+    assert dangling.is_symlink() and (tmp_path / "made.csv").read_text() == "made"
+
+
+@pytest.mark.parametrize("where, reason", [("/proc/nope/b.csv", "cannot create the folder /proc/nope"),
+                                           ("/etc/passwd/x.csv", "/etc/passwd is not a folder")])
+def test_an_output_in_an_impossible_folder_is_one_line(where, reason):
+    with pytest.raises(FileError, match=rf"^{where}: {reason}"):
+        atomic_write_text(where, "data")
+
+
+# ------------------------------------------------------------------ inputs
+
+def test_inputs_that_are_not_regular_files_or_too_large_are_refused(tmp_path):
+    fifo = tmp_path / "ballot.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(FileError, match=rf"^{fifo}: not a regular file \(a FIFO\)"):
+        read_input(fifo, "ballot")   # returns at once: a FIFO is never opened
+    with pytest.raises(FileError, match=r"^/dev/zero: not a regular file \(a device\)"):
+        read_input("/dev/zero", "ballot")
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as f:
+        f.truncate(MAX_INPUT_BYTES + 1)   # sparse: takes no disk space
+    with pytest.raises(FileError, match=r"big.csv: 16.0 MB is too large for a ballot \(at most 16 MB\)"):
+        read_input(big, "ballot")
+    with pytest.raises(FileError, match=r"missing.csv: cannot read the ballot file \(No such file or directory\)"):
+        read_input(tmp_path / "missing.csv", "ballot")
+    (tmp_path / "ok.csv").write_bytes(b"x,y\n")
+    assert read_input(tmp_path / "ok.csv", "ballot") == b"x,y\n"
+
+
+# ------------------------------------------------------------------ temp files of dead writers
+
+def _partial_of_a_dead_writer(path):
+    """A temp file made by another process that has exited since (a killed writer)."""
+    code = f"from gazeiga.fsio import partial_path; p = partial_path({str(path)!r}); p.write_bytes(b'x'); print(p)"
+    return Path(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip())
+
+
+def test_sweep_removes_the_partials_of_dead_writers_at_once_and_keeps_live_ones(tmp_path):
+    dead = _partial_of_a_dead_writer(tmp_path / "a.mp4")
+    mine = partial_path(tmp_path / "b.mp4")
+    mine.write_bytes(b"x")
+    elsewhere = tmp_path / ".c.partial-farm-node-7-4242-0123abcd.mp4"   # another host: only the age rule
+    elsewhere.write_bytes(b"x")
+    dead_dir = _partial_of_a_dead_writer(tmp_path / "export")
+    dead_dir.unlink()
+    dead_dir.mkdir()
+    (dead_dir / "best.json").write_text("{}")
+    assert sorted(sweep_partials(tmp_path)) == sorted([dead, dead_dir])
+    assert mine.exists() and elsewhere.exists()
+
+
+def test_sweep_tree_reaches_every_folder_of_a_run(tmp_path):
+    (tmp_path / "gen-000").mkdir()
+    dead = [_partial_of_a_dead_writer(tmp_path / f) for f in ("gen-000/population.json", "population.json")]
+    assert sorted(sweep_tree(tmp_path)) == sorted(dead)
+
+
+# ------------------------------------------------------------------ claims
+
+def _hold_claim(path, started):
+    with claim(path):
+        started.set()
+        time.sleep(60)
+
+
+def test_a_claim_is_exclusive_and_expires_when_its_holder_is_killed(tmp_path):
+    out = tmp_path / "clip.mp4"
+    started = multiprocessing.Event()
+    holder = multiprocessing.Process(target=_hold_claim, args=(out, started))
+    holder.start()
+    try:
+        assert started.wait(30)
+        got = threading.Event()
+
+        def take():
+            with claim(out):
+                got.set()
+
+        taker = threading.Thread(target=take, daemon=True)
+        taker.start()
+        assert not got.wait(0.5)                  # held by a live process: we wait
+        os.kill(holder.pid, signal.SIGKILL)       # a crashed claimant: its claim expires with it
+        assert got.wait(10)
+        taker.join(10)
+    finally:
+        holder.kill()
+        holder.join()
+    assert not list(tmp_path.iterdir())           # the claim file goes with the last holder

@@ -24,7 +24,7 @@ from gazeiga.errors import FarmError
 from gazeiga.farm import ClipJob, pool
 from gazeiga.farm.commands import write_job_genome
 from gazeiga.farm.jobs import is_finished, verify_job
-from gazeiga.fsio import PARTIAL_MARK
+from gazeiga.fsio import PARTIAL_MARK, partial_writer
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review.layout import clip_name
 
@@ -55,7 +55,7 @@ class KillWhileWriting(threading.Thread):
     def run(self) -> None:
         while not self.stop.is_set() and len(self.killed) < self.times:
             for tmp in self.folder.glob(f".{self.stem}{PARTIAL_MARK}*"):
-                pid = int(tmp.name[len(self.stem) + 1 + len(PARTIAL_MARK):].split("-")[0])
+                pid = partial_writer(tmp.name)[1]
                 if pid not in self.killed:
                     with contextlib.suppress(ProcessLookupError):
                         os.kill(pid, signal.SIGKILL)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import files_in, mad, synth
-from gazeiga.errors import VideoError
+from conftest import files_in, fill_disk, mad, synth
+from gazeiga.errors import FileError, VideoError
 from gazeiga.render.compose import BAR_PX, compose_pair, contact_sheet, header_height, pair_header
 from gazeiga.render.video import VideoInfo, probe, read_frames, write_clip
 
@@ -113,3 +113,13 @@ def test_compose_pair_with_known_clips_decodes_each_once_and_still_checks(tmp_pa
             compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS, clips=known)
     assert not (tmp_path / "p.mp4").exists()
     assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]
+
+
+def test_a_pair_written_on_a_full_disk_says_the_disk_is_full(tmp_path, small_disk):
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 256, (40, 64, 64, 3), dtype=np.uint8) for _ in range(2)]  # noise: a big pair
+    clips = [write_clip(tmp_path / f"{side}.mp4", f, FPS) for side, f in zip("ab", frames)]
+    fill_disk(small_disk)
+    with pytest.raises(FileError, match=r"pair.mp4: the disk is full; free some space and run the command again"):
+        compose_pair(*clips, small_disk / "pair.mp4", match_id="g000-r1-m1", fps=FPS)
+    assert sorted(p.name for p in small_disk.iterdir()) == ["filler"]
