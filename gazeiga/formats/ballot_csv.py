@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from gazeiga.errors import BallotError
-from gazeiga.fsio import atomic_write_text
+from gazeiga.fsio import atomic_write_text, read_input
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote
 
@@ -30,7 +30,7 @@ _INT_COLUMNS = ("generation", "round", "match", "a", "b")
 # A cell that a spreadsheet would run as a formula is written with a leading apostrophe (shown as
 # text); reading a ballot takes that apostrophe off again.
 FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
-_WHOLE_NUMBER = re.compile(r"[0-9]+")
+_WHOLE_NUMBER = re.compile(r"[0-9]{1,18}")   # longer is not an id or a count, and int() refuses 4300+ digits
 
 
 @dataclass(frozen=True)
@@ -110,16 +110,17 @@ class _BadRow(Exception):
     """The first problem of one row, as `reason; fix` (internal)."""
 
 
-def parse_votes(path: Path | str, open_round: OpenRound, *,
-                default_rater: str | None = None) -> list[Vote]:
+def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str | None = None,
+                data: bytes | None = None) -> list[Vote]:
     """Read a filled ballot and check every row against `open_round`; return its votes in file order.
 
     Rows with an empty vote, and rows whose cells are all empty, are skipped. A row with no rater
     takes `default_rater`. The same rater voting the same on a match twice counts once. If any row
     is bad, raises one BallotError `file:line: reason; fix (and N more bad rows)` and returns nothing.
+    `data`: the file's bytes, when the caller has read them already (`read_ballot`).
     """
     source = str(path)
-    text = _read_text(path)
+    text = _decode(path, read_ballot(path) if data is None else data)
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
     bad: list[str] = []
     votes: list[Vote] = []
@@ -168,11 +169,12 @@ def parse_votes(path: Path | str, open_round: OpenRound, *,
     return votes
 
 
-def _read_text(path: Path | str) -> str:
-    try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise BallotError(f"{path}: cannot read the file ({e.strerror}); check the path") from None
+def read_ballot(path: Path | str) -> bytes:
+    """The bytes of a ballot file: a regular file of at most 16 MB (a FIFO or device is never opened)."""
+    return read_input(path, "ballot", error=BallotError)
+
+
+def _decode(path: Path | str, data: bytes) -> str:
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
@@ -232,15 +234,11 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
                       "(leave it empty to skip the match)")
     run = row["run"]
     if run != open_round.run:
-        if not run:
-            raise _BadRow(f"the run cell is empty, this run is {open_round.run!r}; "
-                          f"copy the rows from a fresh ballot ({FRESH_BALLOT})")
-        raise _BadRow(f"ballot is for run {run!r}, this run is {open_round.run!r}; "
-                      f"ingest it into run {run!r}")
+        raise _BadRow(_other_run(run, open_round.run))
     n = {}
     for col in _INT_COLUMNS:
         if not _WHOLE_NUMBER.fullmatch(row[col]):
-            raise _BadRow(f"{col} {row[col]!r} is not a whole number; "
+            raise _BadRow(f"{col} {_shown(row[col])} is not a whole number; "
                           f"copy the {col} column from a fresh ballot ({FRESH_BALLOT})")
         n[col] = int(row[col])
     here = (n["generation"], n["round"])
@@ -259,8 +257,32 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
                           "has them swapped; put them back: a and b say which side is which")
         raise _BadRow(f"match {ref.number} is a={ref.a} b={ref.b}, this row says a={n['a']} "
                       f"b={n['b']}; copy a and b from a fresh ballot")
+    expected = open_round.videos[ref.number]
+    if row["video"] != expected:
+        what = "is empty" if not row["video"] else f"{_shown(row['video'])} is not match {ref.number}'s pair"
+        raise _BadRow(f"the video cell {what}: it is {expected}; copy the video column from a fresh ballot "
+                      "(a changed video would credit the vote to the wrong clips)")
     rater = row["rater"] or (default_rater or "").strip()
     if not rater:
         raise _BadRow("no rater; write your name in the rater column")
     return Vote(run=run, generation=here[0], round=here[1], match=ref.number, a=ref.a, b=ref.b,
                 rater=rater, vote=vote, comment=row["comment"], line=line, source=source)
+
+
+def _shown(cell: str, limit: int = 24) -> str:
+    """A cell quoted for a message, cut short if long."""
+    return repr(cell) if len(cell) <= limit else f"{cell[:limit]!r}... ({len(cell)} characters)"
+
+
+def _other_run(cell: str, run: str) -> str:
+    """Why a run cell (`name#id`, the id made when the run was created) is not this run's."""
+    if not cell:
+        return f"the run cell is empty, this run is {run!r}; copy the rows from a fresh ballot ({FRESH_BALLOT})"
+    name, has_id, ident = cell.rpartition("#") if "#" in cell else (cell, "", "")
+    our_name, _, our_id = run.rpartition("#") if "#" in run else (run, "", "")
+    if name == our_name and has_id:
+        return (f"ballot is from another run also named {name!r} (run id {ident}; this run's id is {our_id}); "
+                "ingest it into the run it came from")
+    if name == our_name:
+        return f"the run cell {cell!r} lacks this run's id ({run!r}); copy the rows from a fresh ballot ({FRESH_BALLOT})"
+    return f"ballot is for run {_shown(cell)}, this run is {run!r}; ingest it into run {_shown(cell)}"

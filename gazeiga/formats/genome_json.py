@@ -13,6 +13,7 @@ import numpy as np
 
 from gazeiga.anim.genome import JOINT_GROUPS, TIME_KEYS, Genome
 from gazeiga.errors import GenomeError
+from gazeiga.fsio import read_input
 from gazeiga.ga.space import GenomeSpace, genome_error
 
 
@@ -71,13 +72,16 @@ def load_genome(path: str | Path, space: GenomeSpace) -> Genome:
     """Read and validate a genome JSON file; errors name the file and the key."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as e:
-        raise GenomeError(f"{path}: cannot read the genome file ({e.strerror})") from None
+        text = read_input(path, "genome", error=GenomeError).decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise GenomeError(f"{path}: not UTF-8 text (byte {e.start}); save the genome as UTF-8 JSON") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
         raise GenomeError(f"{path}:{e.lineno}: invalid JSON: {e.msg} (column {e.colno})") from None
+    except (RecursionError, ValueError) as e:  # ValueError: a number of more than 4300 digits
+        why = "arrays or objects nested too deeply" if isinstance(e, RecursionError) else "a number too long"
+        raise GenomeError(f"{path}: invalid genome JSON ({why}); see scenes/demo-genome.json") from None
     try:
         return genome_from_dict(data, space, where=str(path))
     except GenomeError as e:

@@ -18,6 +18,7 @@ from gazeiga.anim.genome import JOINT_GROUPS
 from gazeiga.anim.scene import BODIES, DEFAULT_LIMITS_DEG, HARD_CAPS_DEG, SHAPES, Camera, Character, Prop, Scene, Target
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
+from gazeiga.fsio import read_input
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -209,14 +210,13 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene TOML file. Raises SceneError naming the file and key."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise SceneError(f"{path}: cannot read the scene file ({e.strerror}); check the --scene path") from None
+    raw = read_input(path, "scene", error=SceneError)
     try:
         data = tomllib.loads(raw.decode("utf-8-sig"))
     except UnicodeDecodeError:
         raise SceneError(f"{path}: not UTF-8 text; save the scene as UTF-8") from None
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"{path}: invalid TOML: {e}") from None
+    except RecursionError:
+        raise SceneError(f"{path}: arrays or tables nested too deeply to be a scene; see scenes/crossing.toml") from None
     return parse_scene(data, str(path), hashlib.sha256(raw).hexdigest(), key_lines(raw.decode("utf-8-sig")))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import tempfile
 from pathlib import Path
 
@@ -169,6 +170,12 @@ BAD_ROWS = {
     "non-integer match": ([good_row(match="one")], 2, "match 'one' is not a whole number; "),
     "non-integer a": ([good_row(a="3.0")], 2, "a '3.0' is not a whole number; "),
     "empty generation": ([good_row(generation="")], 2, "generation '' is not a whole number; "),
+    "5000-digit match": ([good_row(match="9" * 5000)], 2,
+                         f"match '{'9' * 24}'... (5000 characters) is not a whole number; "),
+    "another match's video": ([good_row(video="pairs/g001-r2-m2.mp4")], 2,
+                              "the video cell 'pairs/g001-r2-m2.mp4' is not match 1's pair: it is "
+                              "pairs/g001-r2-m1.mp4; copy the video column from a fresh ballot"),
+    "empty video": ([good_row(video="")], 2, "the video cell is empty: it is pairs/g001-r2-m1.mp4; "),
     "conflicting duplicate": ([good_row(1), good_row(2), good_row(1, vote="B-1")], 4,
                               "rater 'ann' voted A-2 on match 1 at line 2 and B-1 here; "
                               "keep one of the two rows"),
@@ -246,7 +253,7 @@ def test_several_bad_rows_report_the_first_and_count_the_rest(tmp_path):
 
 
 def test_unreadable_and_non_utf8_files(tmp_path):
-    with pytest.raises(BallotError, match=r"nope\.csv: cannot read the file"):
+    with pytest.raises(BallotError, match=r"nope\.csv: cannot read the ballot file"):
         parse_votes(tmp_path / "nope.csv", open_round())
     path = write_rows(tmp_path / "votes.csv", [good_row(), good_row(2, comment="x")])
     path.write_bytes(path.read_bytes().replace(b",x\n", b",caf\xe9\n"))
@@ -445,3 +452,16 @@ def test_a_filled_comment_holding_a_carriage_return_quotes_its_whole_row(tmp_pat
     path = tmp_path / "cr.csv"
     path.write_bytes(text.encode())
     assert [(v.match, v.comment) for v in parse_votes(path, open_round())] == [(2, "one\rtwo")]
+
+
+def test_a_ballot_of_another_run_with_the_same_name_is_told_apart_by_its_id(tmp_path):
+    ours = dataclasses.replace(open_round(), run=f"{RUN}#aaaa1111")
+    cases = {f"{RUN}#bbbb2222": f"ballot is from another run also named {RUN!r} (run id bbbb2222; this run's id "
+                                "is aaaa1111); ingest it into the run it came from",
+             RUN: f"the run cell {RUN!r} lacks this run's id ('{RUN}#aaaa1111'); copy the rows from a fresh ballot"}
+    for cell, message in cases.items():
+        path = write_rows(tmp_path / "votes.csv", [good_row(run=cell)])
+        with pytest.raises(BallotError) as e:
+            parse_votes(path, ours)
+        assert str(e.value).startswith(f"{path}:2: {message}")
+    assert len(parse_votes(write_rows(tmp_path / "ok.csv", [good_row(run=ours.run)]), ours)) == 1

@@ -84,6 +84,8 @@ BAD = [
     (mutated(blend={"eye": 1.0}), r"blend must be an object with exactly the keys eye, head, chest"),
     ('{"target": "car",\n "offset": [0, 1, 0],,\n}', r"g.json:2: invalid JSON"),
     ("[1, 2]", r"must be a JSON object"),
+    ("[" * 100_000 + "]" * 100_000, r"invalid genome JSON \(arrays or objects nested too deeply\)"),
+    ('{"t_start": ' + "9" * 5000 + "}", r"invalid genome JSON \(a number too long\)"),
 ]
 
 
