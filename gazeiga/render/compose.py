@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Iterator, Sequence
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image, ImageDraw, ImageFont, PngImagePlugin
 
 from gazeiga.errors import VideoError
 from gazeiga.fsio import atomic_output
@@ -107,11 +107,12 @@ def _text_centred(draw: ImageDraw.ImageDraw, centre: tuple[float, float], text: 
 # ---------------------------------------------------------------------------------------------- sheet
 
 def contact_sheet(frames: Sequence[np.ndarray] | np.ndarray, out_png: Path | str, *, columns: int = 4,
-                  labels: Sequence[str] | None = None, gap: int = 2) -> Path:
+                  labels: Sequence[str] | None = None, gap: int = 2, text: dict | None = None) -> Path:
     """Tile K frames (each (H, W, 3) uint8, same shape) into a PNG, row by row, atomically.
 
     The sheet is (cols*W + (cols-1)*gap) x (rows*H + (rows-1)*gap) px, cols = min(columns, K),
-    rows = ceil(K / cols). labels (K strings) are drawn in each tile's top-left corner.
+    rows = ceil(K / cols). labels (K strings) are drawn in each tile's top-left corner. text: PNG text
+    chunks (key -> str) to store, read back with `sheet_text`.
     """
     out_png = Path(out_png)
     tiles = [np.asarray(f) for f in frames]
@@ -129,9 +130,21 @@ def contact_sheet(frames: Sequence[np.ndarray] | np.ndarray, out_png: Path | str
             box = draw.textbbox((x + 3, y + 2), labels[k], font=font)
             draw.rectangle((box[0] - 2, box[1] - 1, box[2] + 2, box[3] + 1), fill=HEADER_BG)
             draw.text((x + 3, y + 2), labels[k], font=font, fill=LABEL_FG)
+    info = PngImagePlugin.PngInfo()
+    for key, value in (text or {}).items():
+        info.add_itxt(key, value)
     with atomic_output(out_png) as tmp:
-        sheet.save(tmp, format="PNG")
+        sheet.save(tmp, format="PNG", pnginfo=info)
     return out_png
+
+
+def sheet_text(png: Path | str) -> dict:
+    """The PNG text chunks `contact_sheet` stored ({} if the file is missing or not a PNG)."""
+    try:
+        with Image.open(png) as img:
+            return dict(getattr(img, "text", {}))
+    except (OSError, SyntaxError, ValueError):
+        return {}
 
 
 def _check_sheet(out_png: Path, tiles: list[np.ndarray], columns: int,

@@ -9,13 +9,22 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from gazeiga.errors import RunError
+from gazeiga.errors import FileError, RunError
 from gazeiga.formats.scene_toml import load_scene
-from gazeiga.fsio import atomic_write_text, partial_path
+from gazeiga.fsio import (
+    atomic_write_bytes,
+    atomic_write_text,
+    make_folder,
+    os_error_message,
+    partial_path,
+    read_input,
+    sweep_partials,
+)
 from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
@@ -38,10 +47,12 @@ class RunOptions:
     ga: IGAConfig = field(default_factory=IGAConfig)
 
 
-def run_config(name: str, scene_source: str, scene_digest: str, options: RunOptions) -> dict:
-    """The `created` event's config: everything the run will ever need to know about its settings."""
-    return {"run": name, "scene_source": scene_source, "scene_digest": scene_digest, "seed": options.seed,
-            "quorum": options.quorum, "render": options.render.to_dict(), "iga": asdict(options.ga)}
+def run_config(name: str, scene_source: str, scene_digest: str, options: RunOptions, run_id: str = "") -> dict:
+    """The `created` event's config: everything the run will ever need to know about its settings.
+    run_id: drawn at random when the run is made, so ballots of two runs with one name are told apart."""
+    return {"run": name, "run_id": run_id, "scene_source": scene_source, "scene_digest": scene_digest,
+            "seed": options.seed, "quorum": options.quorum, "render": options.render.to_dict(),
+            "iga": asdict(options.ga)}
 
 
 def run_toml(config: dict) -> str:
@@ -54,36 +65,71 @@ def run_toml(config: dict) -> str:
 
 
 def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions, seed_genomes: tuple = ()) -> Run:
-    """Make the run directory with generation 0 and round 1 open (no rendering)."""
+    """Make the run directory with generation 0 and round 1 open (no rendering). On any failure nothing
+    is left behind (the run is built in a hidden sibling folder and renamed into place)."""
     run_dir = Path(run_dir)
-    if run_dir.exists() and any(run_dir.iterdir()):
-        raise RunError(f"{run_dir}: already exists and is not empty; choose a new run directory")
+    target = _run_path(run_dir)
     scene = load_scene(scene_path)
+    _check_options(options, seed_genomes)
+    config = run_config(target.name, str(scene_path), scene.digest, options, run_id=secrets.token_hex(4))
+    make_folder(target.parent, run_dir)
+    sweep_partials(target.parent)  # what killed `new`s left
+    tmp = partial_path(target)
+    try:
+        tmp.mkdir()
+        _build(tmp, read_input(scene_path, "scene"), config, scene, options, seed_genomes)
+        if target.exists():
+            target.rmdir()
+        tmp.rename(target)
+    except OSError as e:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise FileError(os_error_message(run_dir, e)) from None
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    run = Run(run_dir)
+    run.write_derived()
+    return run
+
+
+def _run_path(run_dir: Path) -> Path:
+    """The absolute path the run will have; RunError if it cannot be a new run's folder."""
+    target = run_dir.resolve()
+    here = Path.cwd().resolve()
+    if not target.name or target == here or target in here.parents:
+        raise RunError(f"{run_dir}: is {'the current folder' if target == here else 'above the current folder'}; "
+                       f"name a new folder for the run, e.g. `gazeiga new renders/trial --scene ...`")
+    if target.exists() and not target.is_dir():
+        raise RunError(f"{run_dir}: already exists and is not a folder; choose a new run directory")
+    if target.exists() and any(target.iterdir()):
+        raise RunError(f"{run_dir}: already exists and is not empty; choose a new run directory")
+    return target
+
+
+def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
+    seed = options.seed
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise RunError(f"seed {seed!r}: must be a whole number in 0..2**63-1")
     try:
         options.ga.validate()
     except ValueError as e:
         raise RunError(f"invalid run settings: {e}") from None
-    if options.quorum < 1:
+    if isinstance(options.quorum, bool) or not isinstance(options.quorum, int) or options.quorum < 1:
         raise RunError("--quorum must be at least 1")
-    population = options.ga.population
-    if len(seed_genomes) > population:
-        raise RunError(f"{len(seed_genomes)} seed genomes but the population is {population}")
-    config = run_config(run_dir.name, str(scene_path), scene.digest, options)
-    tmp = partial_path(run_dir)
-    tmp.mkdir(parents=True)
-    layout = RunLayout(tmp)
-    shutil.copyfile(scene_path, layout.scene_copy)
+    if len(seed_genomes) > options.ga.population:
+        raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.ga.population}")
+
+
+def _build(folder: Path, scene_bytes: bytes, config: dict, scene, options: RunOptions, seed_genomes: tuple) -> None:
+    """Fill `folder` with a new run: scene copy, run.toml, and the journal up to round 1 opened."""
+    layout = RunLayout(folder)
+    atomic_write_bytes(layout.scene_copy, scene_bytes)
     atomic_write_text(layout.run_toml, run_toml(config))
     os.chmod(layout.run_toml, 0o444)
     layout.journal.touch()
-    append_event(tmp, "created", {"config": config}, 1)
-    members = evolution.generation_zero(GenomeSpace.from_scene(scene), population, options.seed, seed_genomes)
-    append_event(tmp, "generation", {"generation": 0, "individuals": [m.to_json() for m in members]}, 2)
+    append_event(folder, "created", {"config": config}, 1)
+    members = evolution.generation_zero(GenomeSpace.from_scene(scene), options.ga.population, options.seed,
+                                        seed_genomes)
+    append_event(folder, "generation", {"generation": 0, "individuals": [m.to_json() for m in members]}, 2)
     first = evolution.first_matches(options.seed, 0, members)
-    append_event(tmp, "round_opened", round_event(0, 1, first), 3)
-    if run_dir.exists():
-        run_dir.rmdir()
-    tmp.rename(run_dir)
-    run = Run(run_dir)
-    run.write_derived()
-    return run
+    append_event(folder, "round_opened", round_event(0, 1, first), 3)

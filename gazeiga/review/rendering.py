@@ -3,6 +3,8 @@ farm), the pairs of the open matches, and the generation's contact sheet.
 
 Final file names appear only after a verified atomic rename, so an existing clip is a finished one:
 a later round (whose clips all exist) goes straight to composing pairs, without decoding 8 clips.
+Pairs are named by what they show (`gazeiga.review.layout.pair_name`) and the contact sheet carries
+it as PNG text, so neither is reused after the journal was rolled back to another history.
 """
 
 from __future__ import annotations
@@ -10,9 +12,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from gazeiga import farm
-from gazeiga.fsio import sweep_partials
+from gazeiga.fsio import claim, sweep_tree
 from gazeiga.render import compose, video
 from gazeiga.review.layout import match_name
+
+SHEET_KEY = "gazeiga-shows"   # PNG text of a contact sheet: what it shows, so a stale one is redrawn
 
 
 def clip_jobs(run, idents) -> list:
@@ -27,25 +31,34 @@ def render_clips(run, idents, *, workers=None, dask=None, progress=None) -> list
 
 def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
     """Render what the open round lacks: clips of the current generation, then its pairs and the
-    generation's contact sheet. Idempotent. Returns {"clips": rendered, "pairs": composed}."""
+    generation's contact sheet. Idempotent, and safe beside another render of the same run: each clip,
+    pair and sheet is claimed (`gazeiga.fsio.claim`) by the process making it, the others wait and
+    find it done. Returns {"clips": rendered, "pairs": composed} by this process."""
     rnd = run.state.open_round
     if rnd is None:
         return {"clips": 0, "pairs": 0}
-    for folder in (run.layout.clips, run.layout.pairs):
-        sweep_partials(folder)
+    sweep_tree(run.dir)
     missing = [i for i in run.state.current.individuals if not run.clip_path(i).exists()]
     outcomes = render_clips(run, missing, workers=workers, dask=dask, progress=progress) if missing else []
     pairs, s = 0, run.settings
     clips = video.VideoInfo(run.scene.n_frames(s.fps), s.width, s.height, s.fps)
     for m, match in sorted(rnd.matches.items()):
-        out = run.layout.pair(rnd.generation, rnd.number, m)
-        if not out.exists():
-            compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=s.fps, clips=clips,
-                                 match_id=match_name(rnd.generation, rnd.number, m))
-            pairs += 1
-    if not run.layout.contact_sheet(run.state.current.number).exists():
-        write_contact_sheet(run)
+        out = run.pair_path(rnd.generation, match)
+        with claim(out):
+            if not out.exists():
+                compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=s.fps, clips=clips,
+                                     match_id=match_name(rnd.generation, rnd.number, m))
+                pairs += 1
+    sheet = run.layout.contact_sheet(run.state.current.number)
+    with claim(sheet):
+        if compose.sheet_text(sheet).get(SHEET_KEY) != sheet_content(run):
+            write_contact_sheet(run)
     return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
+
+
+def sheet_content(run) -> str:
+    """What the current generation's contact sheet shows: its ids and their clips, in order."""
+    return " ".join(f"{i}:{run.clip_path(i).name}" for i in run.state.current.individuals)
 
 
 def write_contact_sheet(run) -> Path:
@@ -60,7 +73,8 @@ def write_contact_sheet(run) -> Path:
         frame = next(f for k, f in enumerate(video.iter_frames(run.clip_path(ident))) if k == wanted)
         frames.append(frame.copy())
         labels.append(f"#{ident} {genome.target} t={wanted / fps:.1f}s")
-    return compose.contact_sheet(frames, run.layout.contact_sheet(run.state.current.number), labels=labels)
+    return compose.contact_sheet(frames, run.layout.contact_sheet(run.state.current.number), labels=labels,
+                                 text={SHEET_KEY: sheet_content(run)})
 
 
 def pending_commands(run, exe: str = farm.commands.CLI_NAME) -> list:

@@ -22,11 +22,11 @@ from gazeiga.anim.scene import Scene
 from gazeiga.errors import BallotError, RunError
 from gazeiga.formats import ballot_csv
 from gazeiga.formats.scene_toml import load_scene
-from gazeiga.fsio import atomic_write_text
+from gazeiga.fsio import write_if_changed
 from gazeiga.ga import evolution, votes
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
-from gazeiga.ga.tournament import tournament_fitness
+from gazeiga.ga.tournament import Match, tournament_fitness
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
@@ -46,20 +46,32 @@ class Run:
     def __init__(self, run_dir: str | Path):
         self.layout = RunLayout(run_dir)
         self.dir = self.layout.root
-        self._reload()
+        self.reload()
         self.scene: Scene = load_scene(self.layout.scene_copy)
         if self.scene.digest != self.config["scene_digest"]:
             raise RunError(f"{self.layout.scene_copy}: the run's scene copy was changed after the run was "
                            f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
         self.space = GenomeSpace.from_scene(self.scene)
+        self._check_targets()
         self.ga_config = ga_config(self.config).validate()
         self.settings = RenderSettings.from_dict(self.config["render"])
 
-    def _reload(self) -> None:
+    def reload(self) -> None:
         """Read the journal again (a mutation does this once it holds the lock)."""
         self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
         self.state = load_state(self.dir, self.warnings)
         self.config = self.state.config
+        if hasattr(self, "space"):
+            self._check_targets()
+
+    def _check_targets(self) -> None:
+        """Every individual's target is one of the scene's (the journal alone cannot tell)."""
+        for gen in self.state.generations:
+            for k, ind in enumerate(gen.individuals.values()):
+                if ind.target >= self.space.n_targets:
+                    raise RunError(f"{self.layout.journal}:{gen.seq}: event 'generation' field individuals[{k}]."
+                                   f"target: must be a target index 0..{self.space.n_targets - 1} of the run's "
+                                   f"scene, got {ind.target}; restore the run from a backup")
 
     # ------------------------------------------------------------------ reading
     def genome(self, ident: int) -> Genome:
@@ -69,12 +81,17 @@ class Run:
     def clip_path(self, ident: int) -> Path:
         return self.layout.clips / clip_name(self.scene, self.genome(ident), self.settings)
 
+    def pair_path(self, generation: int, match: Match) -> Path:
+        """The pair video of `match`, named by what it shows (`gazeiga.review.layout.pair_name`)."""
+        return self.layout.pair(generation, match, self.clip_path(match.a).name, self.clip_path(match.b).name)
+
     def open_round(self) -> ballot_csv.OpenRound:
+        """The open round as ballots show it: the run as `name#id`, its matches and their pair videos."""
         rnd = self.state.open_round
         if rnd is None:
             raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
-        return ballot_csv.OpenRound(self.config["run"], rnd.generation, rnd.number, dict(rnd.matches), {
-            n: self.layout.relative(self.layout.pair(rnd.generation, rnd.number, n)) for n in rnd.matches})
+        return ballot_csv.OpenRound(self.state.label, rnd.generation, rnd.number, dict(rnd.matches), {
+            n: self.layout.relative(self.pair_path(rnd.generation, m)) for n, m in rnd.matches.items()})
 
     def _no_open_round_reason(self) -> str:
         if self.state.finished:
@@ -117,38 +134,48 @@ class Run:
 
     # ------------------------------------------------------------------ derived files
     def write_derived(self) -> list:
-        """population.json of the current generation and the blank ballot of the open round."""
-        gen = self.state.current
-        fitness = self.fitness(gen.number)
-        people = [{"id": i, "source": ind.source, "parents": None if ind.parents is None else list(ind.parents),
-                   "fitness": fitness.get(i), "genome": self.genome(i).to_dict()}
-                  for i, ind in gen.individuals.items()]
-        path = self.layout.population(gen.number)
-        atomic_write_text(path, json.dumps(people, indent=1) + "\n")
-        written = [path]
+        """population.json of every generation (with fitness once rated) and the blank ballot of the open
+        round; a file that already holds what it should is left alone. Returns the files written."""
+        written = []
+        for gen in self.state.generations:
+            fitness = self.fitness(gen.number)
+            people = [{"id": i, "source": ind.source, "parents": None if ind.parents is None else list(ind.parents),
+                       "fitness": fitness.get(i), "genome": self.genome(i).to_dict()}
+                      for i, ind in gen.individuals.items()]
+            path = self.layout.population(gen.number)
+            if write_if_changed(path, json.dumps(people, indent=1) + "\n"):
+                written.append(path)
         if self.state.open_round is not None:
             open_round = self.open_round()
             ballot = self.layout.ballot(open_round.generation, open_round.round)
-            ballot_csv.write_ballot(ballot, open_round)
-            written.append(ballot)
+            if write_if_changed(ballot, ballot_csv.ballot_text(open_round)):
+                written.append(ballot)
         return written
+
+    def check_writable(self) -> None:
+        """RunError now if a mutation could not write the run (before a rater spends time on it)."""
+        with locked(self.dir):
+            pass
 
     # ------------------------------------------------------------------ votes
     def ingest(self, paths: list, *, replace: bool = False, default_rater: str | None = None) -> dict:
-        """Validate every file whole, then record their new votes. Nothing is recorded if any is bad."""
+        """Validate every file whole, then record their new votes. Nothing is recorded if any is bad.
+        The files are read before the lock is taken: a FIFO or device is refused without waiting."""
+        files = [(Path(path), ballot_csv.read_ballot(path)) for path in paths]
         with locked(self.dir) as notices:
-            self._reload()
+            self.reload()
             open_round = self.open_round()
             existing = list(self.state.open_round.votes)
             batches, unchanged = [], 0
-            for path in paths:
-                data = Path(path).read_bytes() if Path(path).is_file() else None
-                new = ballot_csv.parse_votes(path, open_round, default_rater=default_rater)
-                digest = hashlib.sha256(data).hexdigest() if data is not None else ""
+            for path, data in files:
+                new = ballot_csv.parse_votes(path, open_round, default_rater=default_rater, data=data)
+                if not new:
+                    raise BallotError(f"{path}: the file held no votes; fill the vote column of at least one "
+                                      f"match with {', '.join(votes.VOTES)}")
                 existing, added, same = votes.merge_votes(existing, new, replace=replace)
                 unchanged += same
                 if added:
-                    batches.append((Path(path).name, digest, existing[len(existing) - added:]))
+                    batches.append((path.name, hashlib.sha256(data).hexdigest(), existing[len(existing) - added:]))
             for name, digest, batch in batches:
                 self._append("votes", {"generation": open_round.generation, "round": open_round.round,
                                        "file": name, "sha256": digest, "votes": [_vote_json(v) for v in batch]})
@@ -159,7 +186,7 @@ class Run:
         if answer not in votes.VOTES:
             raise BallotError(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
         with locked(self.dir):
-            self._reload()
+            self.reload()
             rnd = self.state.open_round
             if rnd is None or match not in rnd.matches:
                 raise RunError(f"{self.dir}: match {match} is not open")
@@ -173,7 +200,9 @@ class Run:
         steps = []
         with locked(self.dir) as notices:
             steps += notices
-            self._reload()
+            self.reload()
+            if self.state.finished:
+                return steps  # nothing is due and nothing is written (export/ may have been edited)
             while (step := self._next_step()) is not None:
                 steps.append(step)
         if not steps and self.state.open_round is not None:

@@ -14,6 +14,8 @@ from gazeiga.errors import RunError
 from gazeiga.ga.evolution import Individual
 from gazeiga.ga.tournament import Match, Result
 from gazeiga.ga.votes import MatchOutcome, Vote
+from gazeiga.review import events
+from gazeiga.review.events import BadEvent, whole
 
 
 @dataclass
@@ -35,6 +37,7 @@ class Generation:
     number: int
     individuals: dict        # id -> Individual, in bracket order
     rounds: list = field(default_factory=list)
+    seq: int = 0             # the journal line of its `generation` event (for error messages)
 
     @property
     def complete(self) -> bool:
@@ -60,6 +63,13 @@ class RunState:
     n_events: int = 0
 
     @property
+    def label(self) -> str:
+        """The run as ballots name it: `name#id` (the id is drawn when the run is created, so a ballot
+        of another run with the same name is told apart), or just the name for runs made before ids."""
+        run_id = self.config.get("run_id")
+        return f"{self.config['run']}#{run_id}" if run_id else self.config["run"]
+
+    @property
     def current(self) -> Generation:
         return self.generations[-1]
 
@@ -77,64 +87,85 @@ class RunState:
         raise KeyError(ident)
 
 
-def replay(events: list, where: str = "journal.jsonl") -> RunState:
-    """Fold the events into a RunState, checking they follow the run's state machine."""
-    if not events or events[0]["event"] != "created":
+def replay(journal: list, where: str = "journal.jsonl") -> RunState:
+    """Fold the events into a RunState, checking each field and that they follow the run's state machine."""
+    if not journal or journal[0].get("event") != "created":
         raise RunError(f"{where}:1: the journal must start with a 'created' event")
-    state = RunState(config=events[0]["config"], n_events=1)
-    for ev in events[1:]:
+    try:
+        events.check_config(journal[0].get("config"))
+    except BadEvent as e:
+        raise RunError(f"{where}:1: event 'created' {e}; restore the run from a backup") from None
+    state = RunState(config=journal[0]["config"], n_events=1)
+    for ev in journal[1:]:
         try:
             apply_event(state, ev)
-        except (KeyError, IndexError, TypeError, ValueError, AssertionError) as e:
-            raise RunError(f"{where}:{ev.get('seq')}: event {ev.get('event')!r} does not fit the run's "
-                           f"history ({type(e).__name__}: {e}); restore the run from a backup") from None
+        except BadEvent as e:
+            raise RunError(f"{where}:{ev.get('seq')}: event {ev.get('event')!r} {e}; restore the run from a "
+                           f"backup") from None
+        except (KeyError, IndexError, TypeError, ValueError) as e:
+            raise RunError(f"{where}:{ev.get('seq')}: event {ev.get('event')!r} does not fit the run's history "
+                           f"({e}); restore the run from a backup") from None
     return state
 
 
 def apply_event(state: RunState, ev: dict) -> None:
-    """Fold one event into `state` (replay, and a mutation keeping its state current after appending)."""
+    """Fold one event into `state` (replay, and a mutation keeping its state current after appending).
+    BadEvent names a field that cannot be replayed, ValueError an event out of the state machine's order."""
     _apply(state, ev)
     state.n_events += 1
 
 
 def _apply(state: RunState, ev: dict) -> None:
-    kind, run = ev["event"], state.config["run"]
+    kind = ev.get("event")
     if kind == "generation":
+        number = whole(ev, "generation")
+        events.check_individuals(ev)
         if state.generations and not state.current.complete or state.finished:
             raise ValueError("a new generation before the previous one was rated")
-        if ev["generation"] != len(state.generations):
-            raise ValueError(f"generation {ev['generation']} out of order")
-        state.generations.append(Generation(ev["generation"], {
-            i["id"]: Individual.from_json(i) for i in ev["individuals"]}))
+        if number != len(state.generations):
+            raise ValueError(f"generation {number} out of order")
+        state.generations.append(Generation(number, {
+            i["id"]: Individual.from_json(i) for i in ev["individuals"]}, seq=ev.get("seq", 0)))
     elif kind == "round_opened":
-        gen = state.current
-        if ev["generation"] != gen.number or state.open_round or ev["round"] != len(gen.rounds) + 1:
+        number, rnd = whole(ev, "generation"), whole(ev, "round", minimum=1)
+        if not state.generations or state.finished:
             raise ValueError("a round opened out of order")
-        gen.rounds.append(Round(gen.number, ev["round"], {
-            m["match"]: Match(ev["round"], m["match"], m["a"], m["b"]) for m in ev["matches"]}))
-    elif kind == "votes":
+        gen = state.current
+        if number != gen.number or state.open_round or rnd != len(gen.rounds) + 1:
+            raise ValueError("a round opened out of order")
+        entrants = (list(gen.individuals) if rnd == 1 else
+                    [o.winner for _, o in sorted(gen.rounds[-1].outcomes.items())])
+        events.check_matches(ev, set(gen.individuals), entrants)
+        gen.rounds.append(Round(gen.number, rnd, {
+            m["match"]: Match(rnd, m["match"], m["a"], m["b"]) for m in ev["matches"]}))
+    elif kind in ("votes", "round_closed"):
+        key = (whole(ev, "generation"), whole(ev, "round", minimum=1))
         rnd = state.open_round
-        if rnd is None or (ev["generation"], ev["round"]) != (rnd.generation, rnd.number):
-            raise ValueError("votes for a round that is not open")
-        superseded = {(v["match"], v["rater"]) for v in ev["votes"]}
-        rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded]
-        rnd.votes += [_vote_from(v, run, rnd) for v in ev["votes"]]
-        for v in ev["votes"]:
-            files = rnd.ballots.setdefault(v["rater"], [])
-            if ev.get("file", "") not in files:
-                files.append(ev.get("file", ""))
-        if ev.get("sha256"):
-            state.sources[ev["sha256"]] = ev["seq"]
-    elif kind == "round_closed":
-        rnd = state.open_round
-        if rnd is None or (ev["generation"], ev["round"]) != (rnd.generation, rnd.number):
-            raise ValueError("closing a round that is not open")
-        rnd.outcomes = {o["match"]: MatchOutcome(o["winner"], o["loser"], o["clearly"], o["mean"],
-                                                 o["n_votes"], o["tie_broken"]) for o in ev["outcomes"]}
+        if rnd is None or key != (rnd.generation, rnd.number):
+            raise ValueError(f"{'votes for' if kind == 'votes' else 'closing'} a round that is not open")
+        if kind == "votes":
+            events.check_votes(ev, rnd.matches)
+            superseded = {(v["match"], v["rater"]) for v in ev["votes"]}
+            rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded]
+            rnd.votes += [_vote_from(v, state.label, rnd) for v in ev["votes"]]
+            for v in ev["votes"]:
+                files = rnd.ballots.setdefault(v["rater"], [])
+                if ev.get("file", "") not in files:
+                    files.append(ev.get("file", ""))
+            if ev.get("sha256"):
+                state.sources[ev["sha256"]] = ev["seq"]
+        else:
+            events.check_outcomes(ev, rnd.matches)
+            rnd.outcomes = {o["match"]: MatchOutcome(o["winner"], o["loser"], o["clearly"], o["mean"],
+                                                     o["n_votes"], o["tie_broken"]) for o in ev["outcomes"]}
     elif kind == "finished":
-        if not state.current.complete:
+        if not state.generations or not state.current.complete or state.finished:
             raise ValueError("finished before the last generation was rated")
-        state.finished = {k: v for k, v in ev.items() if k not in ("seq", "event")}
+        if whole(ev, "generation") != state.current.number:
+            raise BadEvent("generation", f"must be the last generation, {state.current.number}")
+        if whole(ev, "best") != state.current.champion:
+            raise BadEvent("best", f"must be the champion of the last generation, {state.current.champion}")
+        state.finished = {k: v for k, v in ev.items() if k not in ("seq", "event", "crc")}
     else:
         raise ValueError(f"unknown event kind {kind!r}")
 

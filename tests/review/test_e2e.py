@@ -75,7 +75,8 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
 
 def events_without_name(run_dir):
     events = read_journal(run_dir)
-    events[0]["config"].pop("run")
+    for key in ("run", "run_id"):
+        events[0]["config"].pop(key)
     return events
 
 
@@ -125,7 +126,7 @@ def test_jobs_lines_run_by_a_shell_without_gazeiga_on_its_path(tmp_path):
     assert len(invoke("jobs", run_dir, "--exe", "gazeiga").output.splitlines()) == 6
     out = invoke("render", run_dir, "--silent").output
     assert "rendered 6 clips and 4 pairs" in out                # the two farm clips were taken as done
-    frames = video.read_frames(run_dir / "pairs" / "g000-r1-m1.mp4")
+    frames = video.read_frames(next((run_dir / "pairs").glob("g000-r1-m1-*.mp4")))
     assert frames.shape[0] == 60 and np.ptp(frames) > 0
 
 

@@ -2,7 +2,13 @@
 
 import json
 import multiprocessing
+import os
+import re
 import shutil
+import stat
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -170,3 +176,64 @@ def test_bad_inputs_give_one_line_errors(tmp_path):
         result = invoke(*args, ok=False)
         assert result.exit_code == 1, (args, result.output)
         assert result.output.startswith("Error: ") and result.output.count("\n") == 1, result.output
+
+
+def test_a_pair_is_named_by_what_it_shows_so_a_rolled_back_journal_does_not_reuse_it(tmp_path):
+    run_dir = new_run(tmp_path)
+    kept = journal(run_dir)                                   # generation 0, round 1 open, no votes
+    invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+    invoke("advance", run_dir, "--no-render")
+    first = json.loads(invoke("status", run_dir, "--json").output)["matches"]
+    assert all(re.fullmatch(r"pairs/g000-r2-m\d-[0-9a-f]{8}\.mp4", m["video"]) for m in first)
+    for m in first:                                           # as if `render` had made them
+        (run_dir / m["video"]).parent.mkdir(exist_ok=True)
+        (run_dir / m["video"]).write_bytes(b"pair")
+    (run_dir / JOURNAL).write_bytes(kept)                     # rolled back at a line boundary
+    invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_lower_id, tmp_path / "w.csv"))
+    invoke("advance", run_dir, "--no-render")
+    again = json.loads(invoke("status", run_dir, "--json").output)["matches"]
+    for old, new in zip(first, again):
+        assert (old["a"], old["b"]) != (new["a"], new["b"])   # other individuals meet now
+        assert new["video"] != old["video"] and not new["video_ready"]
+
+
+def test_population_json_has_the_fitness_of_every_rated_generation(tmp_path):
+    run_dir = new_run(tmp_path, "--generations", 2)
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+        invoke("advance", run_dir, "--no-render")
+    run = Run(run_dir)
+    for gen in run.state.generations:
+        people = json.loads((run_dir / f"gen-{gen.number:03d}" / "population.json").read_text())
+        assert {p["id"]: p["fitness"] for p in people} == run.fitness(gen.number)
+
+
+def _partial_of_a_dead_writer(path):
+    """A temp file made by a process that has exited since (a writer killed mid-write)."""
+    code = f"from gazeiga.fsio import partial_path; p = partial_path({str(path)!r}); p.write_bytes(b'x'); print(p)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    return Path(out.strip())
+
+
+def test_every_mutating_command_sweeps_the_temp_files_of_dead_writers(tmp_path):
+    run_dir = new_run(tmp_path, "--generations", 1)
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+        invoke("advance", run_dir, "--no-render")
+    (run_dir / "pairs").mkdir()
+    left = [_partial_of_a_dead_writer(run_dir / f) for f in ("pairs/g000-r3-m1.mp4", "gen-000/population.json",
+                                                             "export/history.csv", "journal.torn-9.jsonl")]
+    assert all(p.exists() for p in left)
+    invoke("advance", run_dir)          # a finished run: nothing to do, but the leftovers go at once
+    assert not any(p.exists() for p in left)
+
+
+def test_run_toml_is_a_read_only_snapshot_that_changes_nothing(tmp_path):
+    run_dir = new_run(tmp_path)
+    toml = run_dir / "run.toml"
+    assert not os.access(toml, os.W_OK) or os.geteuid() == 0
+    assert stat.S_IMODE(toml.stat().st_mode) == 0o444
+    assert toml.read_text().startswith("# gazeiga run settings: a read-only snapshot")
+    toml.chmod(0o644)
+    toml.write_text(toml.read_text().replace("quorum = 1", "quorum = 5"))
+    assert Run(run_dir).config["quorum"] == 1
