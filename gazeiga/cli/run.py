@@ -192,19 +192,29 @@ def advance(run_dir, no_render, workers, dask, silent):
         click.echo(f"the run is finished: nothing to do (its export is in {run.layout.export})")
         return
     if run.state.finished:
-        for path in export_run(run, run.layout.export, render_missing=not no_render):
-            click.echo(f"wrote {path}")
+        say_exported(export_run(run, run.layout.export, render_missing=not no_render))
     elif not no_render and run.state.open_round is not None:
         render_round(run, workers, dask, silent, quiet=True)
     next_steps(run)
 
 
+def say_exported(done: dict) -> None:
+    click.echo(f"exported the champion of generation {done['generation'] + 1}: individual {done['id']} "
+               f"to {done['dir']}")
+    for path in done["files"]:
+        click.echo(f"wrote {path}")
+
+
 @cli.command()
 @run_argument
 @click.option("-o", "--out", type=click.Path(file_okay=False), help="Folder [default: RUN/export].")
+@click.option("--no-render", is_flag=True, help="Do not render the champion's clip if it is missing (no MP4, "
+                                                "no contact sheet).")
 @user_errors
-def export(run_dir, out):
-    """Write the best genome (JSON), its MP4, BVH and curves, history.csv and fitness.png.
+def export(run_dir, out, no_render):
+    """Export the champion so far: its genome (JSON), MP4, BVH, curves and contact sheet, each named
+    best-gNNN-idI (generation from 0, individual id), with history.csv, fitness.png and export.json.
+    The folder is replaced whole: it always shows one champion.
 
     \b
     Example:
@@ -213,5 +223,4 @@ def export(run_dir, out):
     from gazeiga.review.export import export_run
 
     run = open_run(run_dir)
-    for path in export_run(run, out or run.layout.export):
-        click.echo(f"wrote {path}")
+    say_exported(export_run(run, out or run.layout.export, render_missing=not no_render))

@@ -1,10 +1,14 @@
-"""What a finished (or any) run hands back: best genome, its clip, BVH and curves, history, a plot."""
+"""What a finished (or any) run hands back: its champion's genome, clip, BVH, curves and contact sheet,
+every file named by the champion's generation and id, plus the run's history and a fitness plot."""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
+import os
 import shutil
+import stat
 from pathlib import Path
 
 from gazeiga.anim.gaze import animate
@@ -12,9 +16,12 @@ from gazeiga.anim.genome import GENE_NAMES
 from gazeiga.errors import RunError
 from gazeiga.formats.bvh import motion_to_bvh
 from gazeiga.formats.curves_csv import write_curves
-from gazeiga.fsio import atomic_output, atomic_write_text
+from gazeiga.fsio import atomic_output, atomic_write_text, make_folder, partial_path, replace_folder
 from gazeiga.render import compose, video
 from gazeiga.review import rendering
+from gazeiga.review.journal import locked
+
+MANIFEST = "export.json"   # which champion the folder shows; marks the folder as an export
 
 HISTORY_COLUMNS = ("generation", "id", "source", "parents", "target", "fitness", "champion", *GENE_NAMES)
 
@@ -65,26 +72,75 @@ def write_fitness_plot(run, path: Path) -> Path:
     return path
 
 
-def export_run(run, out_dir: Path, *, render_missing: bool = True) -> list:
-    """Write best.json, best.mp4, best.bvh, best-curves.csv, best-sheet.png, history.csv, fitness.png."""
-    best = run.best()
-    if best is None:
-        raise RunError(f"{run.dir}: no generation has been fully rated yet; vote and `gazeiga advance` first")
+def champion_stem(generation: int, ident: int) -> str:
+    """`best-gNNN-idI`: the start of the name of every export file of one champion."""
+    return f"best-g{generation:03d}-id{ident}"
+
+
+def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
+    """Export the run's champion (the winner of the latest fully rated generation) to `out_dir`:
+    best-gNNN-idI.json, .mp4, .bvh, -curves.csv, -sheet.png, and history.csv, fitness.png, export.json.
+
+    The folder always shows one champion: it is built whole under a temp name from the run's state read
+    under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
+    running meanwhile can never mix two champions' files. A folder that is neither empty nor an export
+    is never replaced. Returns {"generation", "id", "dir", "files"} (the files in the new folder)."""
     out_dir = Path(out_dir)
-    _, ident = best
-    genome = run.genome(ident)
+    target = _export_target(run, out_dir)
+    while True:
+        best = run.best()
+        if best is not None and render_missing and not run.clip_path(best[1]).exists():
+            rendering.render_clips(run, [best[1]])  # outside the lock: a clip is a pure function of its name
+        with locked(run.dir, write=False):
+            run.reload()
+            best = run.best()
+            if best is None:
+                raise RunError(f"{run.dir}: no generation has been fully rated yet; vote and `gazeiga advance` first")
+            if render_missing and not run.clip_path(best[1]).exists():
+                continue  # a new champion came meanwhile: render its clip first
+            tmp = partial_path(target)
+            try:
+                make_folder(tmp, out_dir)
+                names = _write_folder(run, tmp, *best)
+                replace_folder(tmp, target)
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+        return {"generation": best[0], "id": best[1], "dir": out_dir, "files": [out_dir / n for n in names]}
+
+
+def _export_target(run, out_dir: Path) -> Path:
+    """The folder to replace; RunError if it holds anything but an export (or is the run's own export/)."""
+    try:
+        st = os.stat(out_dir)
+    except FileNotFoundError:
+        return out_dir
+    if not stat.S_ISDIR(st.st_mode):
+        raise RunError(f"{out_dir}: not a folder; export into a new or empty folder")
+    target = Path(os.path.realpath(out_dir))
+    if any(target.iterdir()) and not (target / MANIFEST).exists() and target != Path(os.path.realpath(run.layout.export)):
+        raise RunError(f"{out_dir}: is not an export folder (it has no {MANIFEST}) and is not empty; export into a "
+                       "new or empty folder: an export replaces the whole folder")
+    return target
+
+
+def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
+    """Every export file of champion `ident` of `generation` into `folder`; their names."""
+    genome, stem = run.genome(ident), champion_stem(generation, ident)
     result = animate(run.scene, genome, run.settings.fps)
-    written = [write_history(run, out_dir / "history.csv"), write_fitness_plot(run, out_dir / "fitness.png")]
-    atomic_write_text(out_dir / "best.json", genome.to_json() + "\n")
-    atomic_write_text(out_dir / "best.bvh", motion_to_bvh(result.motion, run.settings.fps))
-    written += [out_dir / "best.json", out_dir / "best.bvh", write_curves(out_dir / "best-curves.csv", result)]
+    write_history(run, folder / "history.csv")
+    write_fitness_plot(run, folder / "fitness.png")
+    atomic_write_text(folder / f"{stem}.json", genome.to_json() + "\n")
+    atomic_write_text(folder / f"{stem}.bvh", motion_to_bvh(result.motion, run.settings.fps))
+    write_curves(folder / f"{stem}-curves.csv", result)
     clip = run.clip_path(ident)
-    if not clip.exists() and render_missing:
-        rendering.render_clips(run, [ident])
     if clip.exists():
-        with atomic_output(out_dir / "best.mp4") as tmp:
+        with atomic_output(folder / f"{stem}.mp4") as tmp:
             shutil.copyfile(clip, tmp)
         indices, frames = video.sample_frames(clip, 8)
-        labels = [f"t={result.times[i]:.1f}s" for i in indices]
-        written += [out_dir / "best.mp4", compose.contact_sheet(frames, out_dir / "best-sheet.png", labels=labels)]
-    return written
+        labels = [f"#{ident} t={result.times[i]:.1f}s" for i in indices]
+        compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
+    names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
+    manifest = {"run": run.state.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
+                "champion": f"individual {ident}, champion of generation {generation + 1}", "files": names}
+    atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+    return sorted([*names, MANIFEST])

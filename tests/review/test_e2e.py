@@ -56,6 +56,9 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
             bad.write_text("".join(lines))
             result = invoke("ingest", run_dir, ann, bad, ok=False)
             assert result.exit_code == 1 and "bad.csv:2:" in result.output
+        if rounds == 5:   # before the last votes: an export shows generation 1's champion
+            early = Run(run_dir).best()
+            assert f"individual {early[1]} to " in invoke("export", run_dir).output
         invoke("ingest", run_dir, ann, bob)
         invoke("advance", run_dir, "--workers", 2, "--silent")
         rounds += 1
@@ -64,11 +67,16 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
     # Elites reuse their clips: 8 + 6 children = 14 distinct clips at most.
     assert len(files_of(run_dir, "clips")) <= 14
     export = run_dir / "export"
-    for name in ("best.json", "best.mp4", "best.bvh", "best-curves.csv", "history.csv", "fitness.png", "best-sheet.png"):
-        assert (export / name).stat().st_size > 0, name
     generation, champion = run.best()
-    assert json.loads((export / "best.json").read_text()) == run.genome(champion).to_dict()
-    assert video.probe(export / "best.mp4").n_frames == 60
+    assert (generation, champion) != early
+    stem = f"best-g{generation:03d}-id{champion}"    # the final advance replaced the whole folder
+    assert sorted(p.name for p in export.iterdir()) == sorted(
+        [f"{stem}{end}" for end in (".json", ".mp4", ".bvh", "-curves.csv", "-sheet.png")]
+        + ["export.json", "fitness.png", "history.csv"])
+    assert all(p.stat().st_size > 0 for p in export.iterdir())
+    assert json.loads((export / f"{stem}.json").read_text()) == run.genome(champion).to_dict()
+    assert json.loads((export / "export.json").read_text())["id"] == champion
+    assert video.read_frames(export / f"{stem}.mp4").tobytes() == video.read_frames(run.clip_path(champion)).tobytes()
     history = (export / "history.csv").read_text().splitlines()
     assert len(history) == 1 + 16 and history[0].startswith("generation,id,source,parents,target,fitness")
 

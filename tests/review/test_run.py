@@ -208,6 +208,25 @@ def test_population_json_has_the_fitness_of_every_rated_generation(tmp_path):
         assert {p["id"]: p["fitness"] for p in people} == run.fitness(gen.number)
 
 
+def snapshot(run_dir):
+    """Every file with its bytes and inode: an atomic rewrite changes the inode even with equal bytes."""
+    return {p.relative_to(run_dir).as_posix(): (p.read_bytes(), p.stat().st_ino)
+            for p in sorted(run_dir.rglob("*")) if p.is_file()}
+
+
+def test_advance_on_a_finished_run_says_so_and_writes_nothing(tmp_path):
+    run_dir = new_run(tmp_path, "--generations", 1)
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+        invoke("advance", run_dir, "--no-render")
+    best = next((run_dir / "export").glob("best-*.json"))
+    best.write_text(best.read_text().replace('"eye": 1.0', '"eye": 0.9'))   # README: best.json is editable
+    before = snapshot(run_dir)
+    out = invoke("advance", run_dir).output
+    assert "the run is finished" in out
+    assert snapshot(run_dir) == before
+
+
 def _partial_of_a_dead_writer(path):
     """A temp file made by a process that has exited since (a writer killed mid-write)."""
     code = f"from gazeiga.fsio import partial_path; p = partial_path({str(path)!r}); p.write_bytes(b'x'); print(p)"
