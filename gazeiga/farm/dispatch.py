@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-from gazeiga.errors import FarmError
+from gazeiga.errors import FarmError, FileError
 from gazeiga.farm.cluster import run_dask
 from gazeiga.farm.jobs import ClipJob, JobOutcome, is_finished
 from gazeiga.farm.ledger import Ledger
 from gazeiga.farm.pool import cpu_count, run_pool
+from gazeiga.fsio import DISK_FULL, disk_full
 
 DASK_ENV = "GAZEIGA_DASK"          # scheduler address used when neither workers nor dask is given
 
@@ -46,6 +48,9 @@ def render_jobs(jobs: Iterable[ClipJob], *, workers: int | None = None, dask=Non
     elif todo:
         run_pool(todo, min(workers or cpu_count(), len(todo)), ledger)
     if ledger.failures:
+        full = next((f for f in sorted({Path(j.out_path).parent for j in todo}) if disk_full(f)), None)
+        if full is not None:  # one line that says what to do, not the same error once per job
+            raise FileError(f"{full}: {DISK_FULL}")
         raise FarmError(ledger.failure_message())
     return [ledger.outcomes[j.out_path] for j in jobs]
 

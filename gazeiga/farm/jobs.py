@@ -21,6 +21,7 @@ from gazeiga.anim.scene import Scene
 from gazeiga.errors import FarmError, GenomeError, VideoError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
+from gazeiga.fsio import claim
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.render import video
 from gazeiga.render.settings import RenderSettings
@@ -62,7 +63,8 @@ class ClipJob:
 
 @dataclass(frozen=True)
 class JobOutcome:
-    """One finished clip. rendered=False: it was already there and verified, nothing ran.
+    """One finished clip. rendered=False: it was already there and verified (or another process rendered
+    it meanwhile), nothing was rendered for this job.
     attempts: submissions by this client (the Dask scheduler's own retries are not counted);
     seconds: wall time of the successful run on its worker; worker: "host:pid"."""
 
@@ -89,14 +91,25 @@ def is_finished(job: ClipJob) -> bool:
     return True
 
 
-def run_job(job: ClipJob) -> str:
-    """Render `job` to job.out_path (atomically), verify it, and return the path; idempotent.
+def run_job(job: ClipJob) -> bool:
+    """Render `job` to job.out_path (atomically) and verify it; idempotent. True if it rendered, False if
+    the clip was there already. Another process rendering the same clip holds its claim
+    (`gazeiga.fsio.claim`): this one waits and finds it done, so a clip is rendered once even by two
+    `render`s at a time; a claimant that dies lets go of its claim.
 
     Raises FarmError if the scene file changed since the job was made, GenomeError for a genome the
     scene does not accept, RenderError/VideoError if rendering or the written file fails.
     """
     if is_finished(job):
-        return job.out_path
+        return False
+    with claim(job.out_path):
+        if is_finished(job):
+            return False
+        _render(job)
+    return True
+
+
+def _render(job: ClipJob) -> None:
     scene = load_scene(job.scene_path)
     if scene.digest != job.scene_digest:
         raise FarmError(f"{job.scene_path}: scene file changed since the run was created (sha256 "
@@ -114,7 +127,6 @@ def run_job(job: ClipJob) -> str:
     # write_clip decodes the temp file and checks frame count and size before renaming it into place,
     # so a second decode here would only repeat that check (the client still verifies on its side).
     clip.render_clip(scene, motion, job.settings, Path(job.out_path))
-    return job.out_path
 
 
 class JobFailed(Exception):
@@ -125,14 +137,15 @@ def worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def execute(job: ClipJob) -> tuple[str, float, str]:
-    """Worker side of every executor: (path, seconds, worker id); errors become one-line JobFailed."""
+def execute(job: ClipJob) -> tuple[str, float, str, bool]:
+    """Worker side of every executor: (path, seconds, worker id, rendered here); errors become one-line
+    JobFailed."""
     start = time.perf_counter()
     try:
-        path = run_job(job)
+        rendered = run_job(job)
     except Exception as e:  # noqa: BLE001 - any error is reported as this job's failure
         raise JobFailed(f"{one_line(e)} [on {worker_id()}]") from None
-    return path, time.perf_counter() - start, worker_id()
+    return job.out_path, time.perf_counter() - start, worker_id(), rendered
 
 
 def one_line(e: BaseException) -> str:

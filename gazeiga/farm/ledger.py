@@ -29,12 +29,12 @@ class Ledger:
     def submitted(self, job: ClipJob) -> None:
         self.attempts[job.out_path] = self.attempts.get(job.out_path, 0) + 1
 
-    def succeeded(self, job: ClipJob, result: tuple[str, float, str]) -> str | None:
+    def succeeded(self, job: ClipJob, result: tuple[str, float, str, bool]) -> str | None:
         """Verify the clip here; record it and return None, or return why it does not count."""
-        _, seconds, worker = result
+        _, seconds, worker, rendered = result
         error = verify_here(job, worker)
         if error is None:
-            self.outcomes[job.out_path] = JobOutcome(job, job.out_path, True, self.attempts.get(job.out_path, 1),
+            self.outcomes[job.out_path] = JobOutcome(job, job.out_path, rendered, self.attempts.get(job.out_path, 1),
                                                      seconds, worker)
             self.report()
         return error

@@ -1,6 +1,10 @@
 """The local render farm: a process pool ("spawn": a GL context does not survive fork), one GL context
 per worker, `LP_NUM_THREADS` and `PYOPENGL_PLATFORM` set in each worker before OpenGL is imported.
 
+Workers die with the process that started them (Linux `PR_SET_PDEATHSIG`, set by the pool's
+initializer): a `render` killed with -9 leaves no worker rendering queued clips, and with the workers
+gone multiprocessing's resource_tracker sees its pipe close and exits too.
+
 A worker that dies (SIGKILL, OOM, a driver crash) breaks the whole pool: the pool is recreated and the
 jobs that were in flight are run again one at a time, so a crash is charged to the job that caused it,
 not to the ones that happened to run beside it.
@@ -9,8 +13,10 @@ not to the ones that happened to run beside it.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import multiprocessing
 import os
+import signal
 from collections import deque
 from concurrent.futures.process import BrokenProcessPool
 from typing import Sequence
@@ -38,14 +44,32 @@ def worker_env(jobs: Sequence[ClipJob], workers: int) -> dict:
     return {"PYOPENGL_PLATFORM": backends[0], "LP_NUM_THREADS": threads}
 
 
-def _init_worker(env: dict) -> None:
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Have the kernel SIGKILL this process when its parent dies; exit now if it already has (it died
+    before we got here). A no-op where prctl does not exist (not Linux)."""
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return
+    prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _init_worker(env: dict, parent_pid: int) -> None:
     """Pool initializer: runs in each new worker before any job (and so before OpenGL is imported)."""
+    die_with_parent(parent_pid)
     os.environ.update(env)
 
 
 def _new_pool(workers: int, env: dict) -> cf.ProcessPoolExecutor:
+    # PR_SET_PDEATHSIG fires when the *thread* that started a worker ends. The pool starts workers in
+    # submit(), from the thread running run_pool, which returns only once the pool is shut down.
     return cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                  initializer=_init_worker, initargs=(env,))
+                                  initializer=_init_worker, initargs=(env, os.getpid()))
 
 
 def run_pool(todo: list[ClipJob], workers: int, ledger: Ledger) -> None:

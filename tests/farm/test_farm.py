@@ -156,14 +156,15 @@ def test_run_job_rejects_a_changed_scene(scene, space, tmp_path):
 @pytest.mark.gl
 def test_run_job_is_idempotent_and_rerenders_a_corrupt_file(scene, space, tmp_path):
     job = make_jobs(scene, space, tmp_path, n=1)[0]
-    out = Path(farm.run_job(job))
-    assert out == Path(job.out_path) and verify_job(job).n_frames == 30
+    assert farm.run_job(job) is True
+    out = Path(job.out_path)
+    assert verify_job(job).n_frames == 30
     first, mtime = out.read_bytes(), out.stat().st_mtime_ns
-    assert farm.run_job(job) == job.out_path and out.stat().st_mtime_ns == mtime
+    assert farm.run_job(job) is False and out.stat().st_mtime_ns == mtime
     out.write_bytes(first[: len(first) // 2])  # what a copy cut short leaves under the final name
     assert not is_finished(job)
-    farm.run_job(job)
-    assert out.read_bytes() == first
+    assert farm.run_job(job) is True
+    assert out.read_bytes() == first and sorted(p.name for p in out.parent.iterdir()) == [out.name]
 
 
 @pytest.mark.gl
