@@ -26,14 +26,21 @@ def _clip(scene_path, genome_path, out, curves, settings):
         raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, or both")
     scene = load_scene(scene_path)
     genome = load_genome(genome_path, GenomeSpace.from_scene(scene))
-    for path in preview(scene, genome, settings, out=out, curves=curves):
-        click.echo(f"wrote {path}")
+    to_stdout = curves == "-"
+    if to_stdout:  # the CSV is the command's output; what it wrote is said on stderr
+        from gazeiga.anim.gaze import animate
+        from gazeiga.formats.curves_csv import curves_csv
+
+        click.echo(curves_csv(animate(scene, genome, settings.fps)), nl=False)
+    for path in preview(scene, genome, settings, out=out, curves=None if to_stdout else curves):
+        click.echo(f"wrote {path}", err=to_stdout)
 
 
 @cli.command()
 @scene_genome_options
 @click.option("-o", "--out", type=click.Path(dir_okay=False), help="MP4 to write.")
-@click.option("--curves", type=click.Path(dir_okay=False), help="Per-frame gaze curves CSV (no GL needed).")
+@click.option("--curves", type=click.Path(dir_okay=False, allow_dash=True),
+              help="Per-frame gaze curves CSV (no GL needed; - for standard output).")
 @render_options
 @user_errors
 def preview(scene_path, genome_path, out, curves, settings):
@@ -50,7 +57,8 @@ def preview(scene_path, genome_path, out, curves, settings):
 @cli.command("render-clip")
 @scene_genome_options
 @click.option("-o", "--out", required=True, type=click.Path(dir_okay=False), help="MP4 to write (atomically).")
-@click.option("--curves", type=click.Path(dir_okay=False), help="Also write the per-frame gaze curves CSV.")
+@click.option("--curves", type=click.Path(dir_okay=False, allow_dash=True),
+              help="Also write the per-frame gaze curves CSV (- for standard output).")
 @render_options
 @user_errors
 def render_clip(scene_path, genome_path, out, curves, settings):

@@ -23,7 +23,8 @@ def cli():
 
 
 def user_errors(fn):
-    """Turn every GazeigaError into click's one-line 'Error: ...' with exit status 1."""
+    """Turn every GazeigaError into click's one-line 'Error: ...' with exit status 1. An OSError the
+    library did not word (it words those of every file it writes or is handed) is worded here."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -31,6 +32,10 @@ def user_errors(fn):
             return fn(*args, **kwargs)
         except GazeigaError as e:
             raise click.ClickException(str(e)) from None
+        except OSError as e:
+            from gazeiga.fsio import os_error_message
+
+            raise click.ClickException(os_error_message(e.filename or "gazeiga", e)) from None
 
     return wrapper
 

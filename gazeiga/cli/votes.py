@@ -11,7 +11,8 @@ from gazeiga.ga.votes import VOTE_KEYS  # 1 = A-1 ... 4 = B-1, shared with the r
 
 @cli.command("ballot")
 @run_argument
-@click.option("-o", "--out", type=click.Path(dir_okay=False), help="CSV to write [default: standard output].")
+@click.option("-o", "--out", type=click.Path(dir_okay=False, allow_dash=True),
+              help="CSV to write (- or none: standard output).")
 @click.option("--rater", default="", help="Prefill the rater column.")
 @user_errors
 def ballot_command(run_dir, out, rater):
@@ -25,7 +26,7 @@ def ballot_command(run_dir, out, rater):
     from gazeiga.formats import ballot_csv
 
     open_round = open_run(run_dir).open_round()
-    if out:
+    if out and out != "-":
         ballot_csv.write_ballot(out, open_round, rater)
         click.echo(f"wrote {out}: {plural(len(open_round.matches), 'match')}")
     else:
@@ -88,17 +89,38 @@ def ingest(run_dir, files, replace, rater):
     click.echo(_quorum_line(run))
 
 
-def _play(path) -> None:
+def player_command() -> list | None:
+    """The video player as a command line ($GAZEIGA_PLAYER, else xdg-open), None if there is none; a
+    one-line error if GAZEIGA_PLAYER names a program that does not exist."""
     import os
     import shlex
     import shutil
+
+    setting = os.environ.get("GAZEIGA_PLAYER")
+    if not setting:
+        found = shutil.which("xdg-open")
+        return [found] if found else None
+    try:
+        words = shlex.split(setting)
+    except ValueError as e:
+        raise click.ClickException(f"GAZEIGA_PLAYER: {setting!r} is not a command line ({e}); e.g. 'mpv --loop'")
+    if not words or shutil.which(words[0]) is None:
+        program = words[0] if words else setting
+        raise click.ClickException(f"GAZEIGA_PLAYER: {program}: no such program; set GAZEIGA_PLAYER to a video "
+                                   "player, e.g. 'mpv --loop', or leave out --play")
+    return words
+
+
+def _play(player: list | None, path) -> None:
     import subprocess
 
-    player = os.environ.get("GAZEIGA_PLAYER") or shutil.which("xdg-open")
-    if not player:
+    if player is None:
         click.echo("  (no player: set GAZEIGA_PLAYER, e.g. 'mpv --loop', or open the file yourself)")
         return
-    subprocess.Popen([*shlex.split(player), str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        subprocess.Popen([*player, str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError as e:
+        click.echo(f"  (cannot start {player[0]}: {e.strerror}; open the file yourself)")
 
 
 @cli.command()
@@ -107,7 +129,7 @@ def _play(path) -> None:
 @click.option("--play", is_flag=True, help="Open each pair with $GAZEIGA_PLAYER or xdg-open.")
 @user_errors
 def vote(run_dir, rater, play):
-    """Rate the open round in this terminal: keys 1-4, s to skip, q to quit.
+    """Rate the open round in this terminal: keys 1-4, s to skip, q to quit (or end the input).
 
     \b
     1 = A-1 (A clearly better)   2 = A-2 (A better)
@@ -117,21 +139,29 @@ def vote(run_dir, rater, play):
     """
     run = open_run(run_dir)
     open_round = run.open_round()
+    player = player_command() if play else None
+    run.check_writable()   # a read-only run says so before the rater watches anything
     mine = {v.match for vs in run.votes_by_match().values() for v in vs if v.rater == rater}
     todo = [m for m in sorted(open_round.matches) if m not in mine]
     click.echo(f"generation {open_round.generation + 1} round {open_round.round}: "
                f"{plural(len(todo), 'match')} to rate")
+    recorded = 0
     for n, m in enumerate(todo, start=1):
         match = open_round.matches[m]
         video = run.dir / open_round.videos[m]
         click.echo(f"\nmatch {m} ({n}/{len(todo)}): A = individual {match.a}, B = individual {match.b}\n  {video}")
         if play:
-            _play(video)
-        key = click.prompt("  1 A clearly / 2 A / 3 B / 4 B clearly / s skip / q quit",
-                           type=click.Choice([*VOTE_KEYS, "s", "q"]), show_choices=False)
+            _play(player, video)
+        try:
+            key = click.prompt("  1 A clearly / 2 A / 3 B / 4 B clearly / s skip / q quit",
+                               type=click.Choice([*VOTE_KEYS, "s", "q"]), show_choices=False)
+        except click.Abort:   # end of input (or Ctrl-C): stop here, keeping what was recorded
+            click.echo("\ninput ended")
+            break
         if key == "q":
             break
         if key != "s":
             run.record_vote(rater, m, VOTE_KEYS[key])
+            recorded += 1
             click.echo(f"  recorded {VOTE_KEYS[key]}")
-    click.echo("\n" + _quorum_line(run))
+    click.echo(f"\n{plural(recorded, 'vote')} recorded; " + _quorum_line(run))
