@@ -34,10 +34,10 @@ def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
     generation's contact sheet. Idempotent, and safe beside another render of the same run: each clip,
     pair and sheet is claimed (`gazeiga.fsio.claim`) by the process making it, the others wait and
     find it done. Returns {"clips": rendered, "pairs": composed} by this process."""
+    sweep_tree(run.dir)  # what killed writers left, whether or not there is anything to render
     rnd = run.state.open_round
     if rnd is None:
         return {"clips": 0, "pairs": 0}
-    sweep_tree(run.dir)
     missing = [i for i in run.state.current.individuals if not run.clip_path(i).exists()]
     outcomes = render_clips(run, missing, workers=workers, dask=dask, progress=progress) if missing else []
     pairs, s = 0, run.settings
