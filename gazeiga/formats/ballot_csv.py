@@ -44,6 +44,11 @@ class OpenRound:
     matches: dict[int, Match]
     videos: dict[int, str]
 
+    @property
+    def name(self) -> str:
+        """The run's name: `run` without the `#id` a run adds to tell two runs of one name apart."""
+        return self.run.rpartition("#")[0] if "#" in self.run else self.run
+
     def __post_init__(self) -> None:
         for number, match in self.matches.items():
             if (match.round, match.number) != (self.round, number) or number not in self.videos:

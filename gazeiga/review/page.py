@@ -59,7 +59,7 @@ def folder_name(open_round: ballot_csv.OpenRound, rater: str) -> str:
 
 def ballot_name(open_round: ballot_csv.OpenRound, rater: str) -> str:
     """`RUN-gNNN-rR-NAME.csv`: the file the page downloads."""
-    return f"{name_part(open_round.run)}-{folder_name(open_round, rater)}.csv"
+    return f"{name_part(open_round.name)}-{folder_name(open_round, rater)}.csv"
 
 
 def check_rater(rater: str) -> str:
@@ -85,7 +85,7 @@ def page_data(open_round: ballot_csv.OpenRound, rater: str) -> dict:
                         "plain": ballot_csv.row_text(cells, quote_all=False)[:-1],
                         "quoted": ballot_csv.row_text(cells, quote_all=True)[:-1],
                         "cr": any("\r" in c for c in cells)})
-    return {"format": PAGE_FORMAT, "run": open_round.run, "generation": open_round.generation,
+    return {"format": PAGE_FORMAT, "run": open_round.name, "generation": open_round.generation,
             "round": open_round.round, "rater": rater.strip(), "ballot_name": ballot_name(open_round, rater),
             "storage_key": "gazeiga-review:" + json.dumps([open_round.run, open_round.generation,
                                                            open_round.round, rater.strip()]),

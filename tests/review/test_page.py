@@ -32,10 +32,11 @@ def test_review_writes_the_page_and_hard_links_the_pairs(rendered_round, tmp_pat
                    'for ann: open index.html in a browser, rate every match, press "Download ballot" and send '
                    "back run-g000-r1-ann.csv",
                    f"then: gazeiga ingest {run_dir} run-g000-r1-ann.csv"]
+    videos = Run(run_dir).open_round().videos
     names = sorted(p.name for p in folder.iterdir())
-    assert names == ["g000-r1-m1.mp4", "g000-r1-m2.mp4", "g000-r1-m3.mp4", "g000-r1-m4.mp4", "index.html"]
+    assert names == sorted(Path(v).name for v in videos.values()) + ["index.html"]
     for m in range(1, 5):
-        assert os.path.samefile(folder / f"g000-r1-m{m}.mp4", run_dir / "pairs" / f"g000-r1-m{m}.mp4")
+        assert os.path.samefile(folder / Path(videos[m]).name, run_dir / videos[m])
     assert [p.name for p in (run_dir / "review").iterdir()] == ["g000-r1-ann"]  # no temp folder left
 
 
@@ -104,10 +105,11 @@ def test_writing_again_replaces_the_raters_folder_and_nothing_else(rendered_roun
 
 def test_pairs_not_rendered_yet_are_refused(rendered_round, tmp_path):
     run_dir = copy_run(rendered_round, tmp_path / "run")
-    (run_dir / "pairs" / "g000-r1-m3.mp4").unlink()
+    pair = run_dir / Run(run_dir).open_round().videos[3]
+    pair.unlink()
     result = invoke("review", run_dir, "--rater", "ann", ok=False)
     assert result.exit_code == 1
-    assert (f"Error: {run_dir / 'pairs' / 'g000-r1-m3.mp4'}: the pair of match 3 is not rendered yet (1 of 4 "
+    assert (f"Error: {pair}: the pair of match 3 is not rendered yet (1 of 4 "
             f"missing); run `gazeiga render {run_dir}` first") in result.output
     assert not (run_dir / "review").exists()
 
@@ -120,8 +122,8 @@ def test_another_file_system_gets_copies(rendered_round, tmp_path):
     with tempfile.TemporaryDirectory(dir=other) as elsewhere:
         out = Path(elsewhere) / "ann"
         assert "(copied)" in invoke("review", run_dir, "--rater", "ann", "-o", out).output
-        for m in range(1, 5):
-            copy, pair = out / f"g000-r1-m{m}.mp4", run_dir / "pairs" / f"g000-r1-m{m}.mp4"
+        for video in Run(run_dir).open_round().videos.values():
+            copy, pair = out / Path(video).name, run_dir / video
             assert copy.read_bytes() == pair.read_bytes() and not os.path.samefile(copy, pair)
 
 

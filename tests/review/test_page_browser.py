@@ -196,7 +196,7 @@ def test_a_run_name_holding_a_carriage_return_quotes_every_row_as_gazeiga_does(r
     page.fill("#comment", "fine, I think")
     ballot = download(page, tmp_path)
     expected = ballot_text(Run(run_dir).open_round(), "ann", {1: ("A-2", ""), 2: ("", "fine, I think")})
-    assert ballot.read_bytes() == expected.encode() and expected.split("\n")[2].startswith('"trial\r=1,""x""","0"')
+    assert ballot.read_bytes() == expected.encode() and expected.split("\n")[2].startswith('"trial\r=1,""x""#')
     assert "recorded 1 vote" in invoke("ingest", run_dir, ballot).output
     assert page.problems == []
 
@@ -204,7 +204,8 @@ def test_a_run_name_holding_a_carriage_return_quotes_every_row_as_gazeiga_does(r
 def test_a_missing_pair_file_and_nothing_to_download(rendered_round, tmp_path, open_page):
     run_dir = copy_run(rendered_round, tmp_path / "run")
     url, _ = review_page(run_dir)
-    (Path(url.removeprefix("file://")).parent / "g000-r1-m2.mp4").unlink()  # lost on the way to the rater
+    second = Path(Run(run_dir).open_round().videos[2]).name
+    (Path(url.removeprefix("file://")).parent / second).unlink()  # lost on the way to the rater
     page = open_page(url)
     downloads = []
     page.on("download", lambda d: downloads.append(d))
@@ -215,7 +216,7 @@ def test_a_missing_pair_file_and_nothing_to_download(rendered_round, tmp_path, o
     wait_playing(page, 1)
     page.keyboard.press("ArrowRight")
     page.wait_for_selector("#missing", state="visible")
-    assert page.text_content("#missing").startswith("The video of match 2 (g000-r1-m2.mp4) cannot be played: it "
+    assert page.text_content("#missing").startswith(f"The video of match 2 ({second}) cannot be played: it "
                                                     "is missing from this folder or damaged.")
     assert page.evaluate(VIDEO)["hidden"] and page.is_disabled("button[data-code='A-1']")
     page.keyboard.press("1")  # no vote on a match nobody could see
