@@ -3,8 +3,8 @@
 A journal line whose CRC is right can still have been edited (the CRC is recomputed in a minute), or
 written by a buggy or newer gazeiga. Each event's fields are checked here for type and for fitting the
 state it is replayed onto (ids in the generation, matches of the open round, winners of the previous
-round), so replay never meets a KeyError: `check_event` raises `BadEvent("field matches[0].a: must be
-a whole number, got 'zz'")` and the caller adds the journal line. Fields this version does not know are
+round), so replay never meets a KeyError: the `check_*` functions raise `BadEvent("field matches[0].a:
+must be a whole number >= 0, got 'zz'")` and the caller adds the journal line. Fields this version does not know are
 ignored (a newer gazeiga may add some).
 """
 

@@ -73,12 +73,12 @@ def test_export_reads_the_run_under_its_lock(tmp_path):
     run_dir = new_run(tmp_path, "--generations", 1)
     play(run_dir, tmp_path)
     started = multiprocessing.Event()
-    holder = multiprocessing.Process(target=_hold_lock, args=(run_dir, 1.0, started))
+    holder = multiprocessing.Process(target=_hold_lock, args=(run_dir, 0.6, started))
     holder.start()
     started.wait(10)
     t0 = time.monotonic()
     export_run(Run(run_dir), tmp_path / "out", render_missing=False)
-    assert time.monotonic() - t0 > 0.5    # it waited for the advance (or ingest) holding the lock
+    assert time.monotonic() - t0 > 0.3    # it waited for the advance (or ingest) holding the lock
     holder.join()
 
 
