@@ -33,6 +33,7 @@ from typing import Iterator
 from gazeiga.errors import FileError
 
 PARTIAL_MARK = ".partial-"
+CLAIM_SUFFIX = ".claim"             # `.<name>.claim`: the claim on making <name> (see `claim`)
 MAX_INPUT_BYTES = 16 << 20          # a ballot, genome or scene file larger than this is not one
 DISK_FULL_BYTES = 1 << 20           # less free space than this after a failed write: the disk is full
 FOREIGN_PARTIAL_AGE_S = 3600.0      # another host's temp file is swept only when this old
@@ -308,7 +309,27 @@ def sweep_partials(folder: Path | str, older_than_s: float = FOREIGN_PARTIAL_AGE
                 removed.append(path)
         except FileNotFoundError:  # its writer renamed or removed it meanwhile
             pass
+    for path in folder.glob(f".*{CLAIM_SUFFIX}") if folder.is_dir() else ():
+        if _remove_unheld_claim(path):
+            removed.append(path)
     return removed
+
+
+def _remove_unheld_claim(lock: Path) -> bool:
+    """Remove a claim file nobody holds (its holder was killed). Safe beside claimants: one that opened
+    it meanwhile sees it gone once it holds the lock, and makes a new one (see `claim`)."""
+    try:
+        fd = os.open(lock, os.O_RDWR)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.unlink(lock)
+        return True
+    except OSError:  # held: its claimant is alive
+        return False
+    finally:
+        os.close(fd)
 
 
 def sweep_tree(root: Path | str) -> list:
@@ -328,7 +349,7 @@ def claim(path: Path | str) -> Iterator[None]:
     flock on `.<name>.claim` beside it (holding `host:pid`), so it ends with its holder, even on kill -9;
     the last holder removes the file."""
     path = Path(path)
-    lock = path.with_name(f".{path.name}.claim")
+    lock = path.with_name(f".{path.name}{CLAIM_SUFFIX}")
     make_folder(path.parent, path)
     while True:
         try:

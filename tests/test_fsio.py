@@ -179,6 +179,7 @@ def test_a_claim_is_exclusive_and_expires_when_its_holder_is_killed(tmp_path):
         taker = threading.Thread(target=take, daemon=True)
         taker.start()
         assert not got.wait(0.5)                  # held by a live process: we wait
+        assert sweep_partials(tmp_path) == []     # and a sweep leaves it alone
         os.kill(holder.pid, signal.SIGKILL)       # a crashed claimant: its claim expires with it
         assert got.wait(10)
         taker.join(10)
@@ -186,3 +187,16 @@ def test_a_claim_is_exclusive_and_expires_when_its_holder_is_killed(tmp_path):
         holder.kill()
         holder.join()
     assert not list(tmp_path.iterdir())           # the claim file goes with the last holder
+
+
+def test_a_sweep_removes_the_claim_file_a_killed_holder_left(tmp_path):
+    out = tmp_path / "clip.mp4"
+    started = multiprocessing.Event()
+    holder = multiprocessing.Process(target=_hold_claim, args=(out, started))
+    holder.start()
+    assert started.wait(30)
+    os.kill(holder.pid, signal.SIGKILL)
+    holder.join()
+    left = [p.name for p in tmp_path.iterdir()]
+    assert left == [".clip.mp4.claim"]
+    assert [p.name for p in sweep_partials(tmp_path)] == left and not list(tmp_path.iterdir())
