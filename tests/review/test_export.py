@@ -63,23 +63,31 @@ def test_export_never_replaces_a_folder_that_is_not_an_export(tmp_path):
     assert "export.json" in names(tmp_path / "empty")
 
 
-def _hold_lock(run_dir, seconds, started):
+def _advance_holding_the_lock(run_dir, started):
+    """What `advance` does, slowly: take the lock, then close the final and finish the run."""
+    run = Run(run_dir)
     with locked(run_dir):
         started.set()
-        time.sleep(seconds)
+        time.sleep(0.5)
+        run.reload()
+        while run._next_step() is not None:
+            pass
 
 
 def test_export_reads_the_run_under_its_lock(tmp_path):
-    run_dir = new_run(tmp_path, "--generations", 1)
-    play(run_dir, tmp_path)
+    """An export started while an advance holds the lock shows what the advance decided."""
+    run_dir = new_run(tmp_path, "--generations", 2)
+    play(run_dir, tmp_path, rounds=5)
+    invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+    before = Run(run_dir)
+    assert before.best()[0] == 0 and not before.missing_quorum()
     started = multiprocessing.Event()
-    holder = multiprocessing.Process(target=_hold_lock, args=(run_dir, 0.6, started))
+    holder = multiprocessing.Process(target=_advance_holding_the_lock, args=(run_dir, started))
     holder.start()
     started.wait(10)
-    t0 = time.monotonic()
-    export_run(Run(run_dir), tmp_path / "out", render_missing=False)
-    assert time.monotonic() - t0 > 0.3    # it waited for the advance (or ingest) holding the lock
+    done = export_run(before, tmp_path / "out", render_missing=False)
     holder.join()
+    assert done["generation"] == 1 and (done["generation"], done["id"]) == Run(run_dir).best()
 
 
 def test_history_csv_lists_every_individual_sorted_with_the_runs_genes_and_fitness(tmp_path):
