@@ -20,7 +20,7 @@ from gazeiga.review.layout import clip_name
 from gazeiga.review.run import Run
 
 pytestmark = pytest.mark.gl
-TINY = ("--size", "96x72", "--fps", "10")
+TINY = ("--size", "96x72", "--fps", "5")   # 30 frames a clip
 
 
 def files_of(run_dir, folder):
@@ -42,9 +42,9 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
         run = Run(run_dir)
         status = json.loads(invoke("status", run_dir, "--json").output)
         assert all(m["video_ready"] for m in status["matches"])
-        for m in status["matches"]:  # every pair decodes to A | B under a header, 60 frames
+        for m in status["matches"]:  # every pair decodes to A | B under a header, 30 frames
             info = video.probe(run_dir / m["video"])
-            assert (info.n_frames, info.width) == (60, 192)
+            assert (info.n_frames, info.width) == (30, 192)
         tag = f"{status['generation']}-{status['round']}"
         ann = fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / f"ann-{tag}.csv")
         bob = fill_ballot(run_dir, "bob", prefers_lower_id if rounds == 0 else prefers_higher_id,
@@ -113,7 +113,7 @@ def test_kill_9_during_render_then_render_again_equals_an_uninterrupted_run(tmp_
     finished = files_of(crashed, "clips")
     assert 1 <= len(finished) < 4 and not files_of(crashed, "pairs")   # the kill landed mid-render
     for name in finished:                                # whatever has a final name is complete
-        assert video.probe(crashed / "clips" / name).n_frames == 60
+        assert video.probe(crashed / "clips" / name).n_frames == 30
     out = invoke("render", crashed, "--workers", 2, "--silent").output
     assert f"rendered {4 - len(finished)} clip" in out
     assert files_of(crashed, "clips") == files_of(reference, "clips")
@@ -123,19 +123,19 @@ def test_kill_9_during_render_then_render_again_equals_an_uninterrupted_run(tmp_
 
 def test_jobs_lines_run_by_a_shell_without_gazeiga_on_its_path(tmp_path):
     run_dir = tmp_path / "run"
-    invoke("new", run_dir, "--scene", CROSSING, "--seed", 5, "--no-render", *TINY)
+    invoke("new", run_dir, "--scene", CROSSING, "--seed", 5, "--population", 4, "--no-render", *TINY)
     gazeiga = Path(sys.executable).with_name("gazeiga")        # as the README says: .venv/bin/gazeiga
     lines = subprocess.run([str(gazeiga), "jobs", str(run_dir)], capture_output=True, text=True,
                            check=True).stdout.splitlines()
-    assert len(lines) == 8 and all(line.startswith(f"{gazeiga} render-clip --scene /") for line in lines)
+    assert len(lines) == 4 and all(line.startswith(f"{gazeiga} render-clip --scene /") for line in lines)
     env = {**os.environ, "PATH": "/usr/bin:/bin"}              # no gazeiga, no venv on the PATH
     subprocess.run(["bash", "-c", 'while read -r line; do eval "$line" >/dev/null || exit 1; done'],
                    input="\n".join(lines[:2]) + "\n", text=True, env=env, check=True, cwd=tmp_path)
-    assert len(invoke("jobs", run_dir, "--exe", "gazeiga").output.splitlines()) == 6
+    assert len(invoke("jobs", run_dir, "--exe", "gazeiga").output.splitlines()) == 2
     out = invoke("render", run_dir, "--silent").output
-    assert "rendered 6 clips and 4 pairs" in out                # the two farm clips were taken as done
+    assert "rendered 2 clips and 2 pairs" in out                # the two farm clips were taken as done
     frames = video.read_frames(next((run_dir / "pairs").glob("g000-r1-m1-*.mp4")))
-    assert frames.shape[0] == 60 and np.ptp(frames) > 0
+    assert frames.shape[0] == 30 and np.ptp(frames) > 0
 
 
 def test_a_run_made_with_egl_renders_its_clips_with_egl(tmp_path):
