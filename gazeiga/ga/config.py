@@ -36,7 +36,7 @@ class IGAConfig:
     - `e_champion`, `e_wide`, `e_narrow`: fitness of the champion and the penalty for losing clearly /
       narrowly (paper eq. 2-3); natural numbers with `e_narrow < e_wide < e_champion`, and
       `e_champion - rounds * e_wide > 0` so even a first-round loser of a chain of clear defeats keeps a
-      positive fitness (the target draw divides by mean fitness).
+      positive fitness (the target draw divides by the fitness sum).
     - `elites`: best individuals copied unchanged into the next generation (their clip is reused).
     - `selection_pressure`: linear-ranking pressure s in [1, 2]: the best rank is drawn with probability
       s/n and the worst (2-s)/n. 1.8 pulls hard toward what the viewer liked, which matters with only

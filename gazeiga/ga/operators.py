@@ -133,7 +133,11 @@ def undx(p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, rng: np.random.Generato
 
 def target_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> np.ndarray:
     """`(n_targets,)` probabilities `Pr^j = g_j / sum g` of drawing target j for a child (paper
-    eq. 2-3), with `g_j` the mean fitness of the individuals whose target is j.
+    eq. 2-3), with `g_j` the SUM of the fitness of the individuals whose target is j (the paper's
+    words; eq. 3's `/ n` divides by the population size n, the same for every target, so it cancels).
+    A target twice as common with the same fitness is drawn twice as often: the draw follows both
+    how many individuals look at a target and how the viewer rated them. (The mean per target, read
+    earlier, made Pr^j nearly uniform, as the fitness of rated individuals is 1..10.)
 
     A target no individual has has `g_j = 0` and probability 0: it is extinct for the draw. It can
     still come back through mutation, which redraws a child's target uniformly among all
@@ -148,10 +152,7 @@ def target_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: in
         raise ValueError(f"targets must be (n,) ints in [0, {n_targets}) matching fitness {f.shape}")
     if np.any(f < 0) or f.sum() <= 0:
         raise ValueError("fitness must be non-negative with a positive sum to draw targets")
-    t = t.astype(np.int64)
-    counts = np.bincount(t, minlength=n_targets)
-    sums = np.bincount(t, weights=f, minlength=n_targets)
-    g = np.divide(sums, counts, out=np.zeros(n_targets), where=counts > 0)
+    g = np.bincount(t.astype(np.int64), weights=f, minlength=n_targets)
     return g / g.sum()
 
 

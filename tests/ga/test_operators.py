@@ -174,8 +174,17 @@ def test_undx_batch_and_determinism():
 def test_target_probabilities_exact():
     f = np.array([10, 7, 7, 4, 4, 4, 1, 7])
     t = np.array([0, 1, 2, 3, 0, 1, 2, 3])
-    # g = [(10+4)/2, (7+4)/2, (7+1)/2, (4+7)/2] = [7, 5.5, 4, 5.5], sum 22
-    np.testing.assert_allclose(iga.target_probabilities(t, f, 4), np.array([7, 5.5, 4, 5.5]) / 22)
+    # g_j = sum of the fitness with target j: [10+4, 7+4, 7+1, 4+7] = [14, 11, 8, 11], sum 44
+    np.testing.assert_allclose(iga.target_probabilities(t, f, 4), np.array([14, 11, 8, 11]) / 44)
+
+
+def test_target_probabilities_follow_the_sum_not_the_mean():
+    """Two individuals of fitness 5 on target 0 weigh as much as one of fitness 10 on target 1; with
+    the mean reading target 1 would be drawn twice as often."""
+    p = iga.target_probabilities(np.array([0, 0, 1]), np.array([5, 5, 10]), 2)
+    np.testing.assert_allclose(p, [0.5, 0.5])
+    p = iga.target_probabilities(np.array([0, 0, 0, 1]), np.array([4, 4, 4, 4]), 2)
+    np.testing.assert_allclose(p, [0.75, 0.25])  # equal fitness: drawn as often as it is held
 
 
 def test_target_draw_chi_square():
