@@ -96,3 +96,58 @@ def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None
     gaze_point = target.gaze_point(base.times, genome.offset)
     weight = timeline_weight(base.times, *genome.times)
     return apply_gaze(base, gaze_point, weight, genome)
+
+
+def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -> np.ndarray:
+    """`(N, T, 4, 2)` applied (yaw, pitch) in degrees of chest, head, eye_l, eye_r for N genomes at
+    once: `animate(scene, g, fps).angles_deg` for each genome, without the full-body motion.
+
+    Only the gaze chain matters for the angles, so each stage's world transforms come from the
+    previous stage's rotated joint times a fixed base-pose relative transform (chest -> head,
+    head -> eye), instead of forward kinematics of the whole skeleton for every stage and genome.
+    """
+    base = character_motion(scene, fps) if base is None else base
+    genomes = list(genomes)
+    n, times = len(genomes), base.times
+    world = base.world()
+    sk = base.skeleton
+    chest, head = sk.index("chest"), sk.index("head")
+    eyes = sk.indices("eye_l", "eye_r")
+    gaze_point = np.empty((n, len(times), 3))
+    for j, target in enumerate(scene.targets):  # one path evaluation per target, offsets batched
+        rows = [k for k, g in enumerate(genomes) if g.target == target.name]
+        if rows:
+            poses = target.pose(times)
+            offsets = np.array([genomes[k].offset for k in rows], float)
+            gaze_point[rows] = np.einsum("tij,nj->nti", poses[:, :3, :3], offsets) + poses[None, :, :3, 3]
+    weight = np.stack([timeline_weight(times, *g.times) for g in genomes]) if n else np.zeros((0, len(times)))
+    params = {name: np.array([getattr(g, name) for g in genomes], float).reshape(n, 3)
+              for name in ("blend", "threshold", "max")}
+    inverse = np.linalg.inv(world)
+    relative = {"head": inverse[:, chest] @ world[:, head], "eye": inverse[:, head][:, None] @ world[:, eyes]}
+    angles = np.zeros((n, len(times), len(CURVE_JOINTS), 2))
+    parent = np.broadcast_to(world[:, chest], (n, len(times), 4, 4))  # the chest's own world (unturned)
+    for group, joints in STAGES:
+        g = JOINT_GROUPS.index(group)
+        if group == "chest":
+            frames = parent[:, :, None]                                       # (N, T, 1, 4, 4)
+        elif group == "head":
+            frames = (parent @ relative["head"])[:, :, None]
+        else:
+            frames = parent[:, :, None] @ relative["eye"][None]               # (N, T, 2, 4, 4)
+        rotation, position = frames[..., :3, :3], frames[..., :3, 3]
+        to_target = np.einsum("ntkji,ntkj->ntki", rotation, gaze_point[:, :, None] - position)
+        yaw, pitch = geometry.yaw_pitch_of(to_target)
+        shape = (n, 1, 1)
+        threshold, limit = np.radians(params["threshold"][:, g]).reshape(shape), np.radians(params["max"][:, g]).reshape(shape)
+        blend = params["blend"][:, g].reshape(shape)
+        applied = weight[:, :, None, None] * np.stack(
+            [joint_response(a, threshold, blend, limit) for a in (yaw, pitch)], axis=-1)  # (N, T, k, 2)
+        for k, joint in enumerate(joints):
+            angles[:, :, CURVE_JOINTS.index(joint)] = np.degrees(applied[:, :, k])
+        if group != "eye":  # the turned joint is the next stage's parent frame
+            turn = np.zeros((n, len(times), 4, 4))
+            turn[..., :3, :3] = geometry.yaw_pitch_rotation(applied[:, :, 0, 0], applied[:, :, 0, 1])
+            turn[..., 3, 3] = 1.0
+            parent = frames[:, :, 0] @ turn
+    return angles

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import with_genes
-from gazeiga.anim.gaze import CURVE_JOINTS, animate, joint_response, min_jerk, timeline_weight
+from gazeiga.anim.gaze import CURVE_JOINTS, animate, gaze_angles, joint_response, min_jerk, timeline_weight
 from gazeiga.anim.motion import character_motion
 from gazeiga.formats.genome_json import genome_from_dict
 
@@ -128,3 +128,17 @@ def test_repair_is_idempotent_and_json_round_trips(space, u, target):
     assert np.array_equal(space.repair_unit(once), once)
     genome = space.decode(target, once)
     assert genome_from_dict(json.loads(genome.to_json()), space) == genome
+
+
+def test_gaze_angles_of_many_genomes_at_once_equal_animate(scene, space, demo_genome):
+    """The batched chain-only computation is the controller itself, for every target and for
+    genomes whose joints stay in their dead zone."""
+    rng = np.random.default_rng(17)
+    genomes = [space.decode(k % space.n_targets, u) for k, u in enumerate(space.random_unit(24, rng))]
+    genomes += [demo_genome, with_genes(demo_genome, threshold={"eye": 30.0, "head": 59.0, "chest": 29.0})]
+    base = character_motion(scene, 10)
+    batch = gaze_angles(scene, genomes, 10, base)
+    assert batch.shape == (len(genomes), len(base.times), 4, 2)
+    for g, angles in zip(genomes, batch):
+        np.testing.assert_allclose(angles, animate(scene, g, 10, base=base).angles_deg, atol=1e-9)
+    assert gaze_angles(scene, [], 10, base).shape == (0, len(base.times), 4, 2)
