@@ -1,12 +1,18 @@
-"""How a run drives the IGA engine: which derived random stream each decision uses, the bracket
-order, and how ids are given. One place, used by a run (`gazeiga.review.run`) and by the in-memory
-simulation (`gazeiga.ga.simulate`), so a simulated run and a real one make the same decisions.
+"""How a run drives the engine: which derived random stream each decision uses, the bracket order,
+how ids are given, and the two engines. One place, used by a run (`gazeiga.review.run`) and by the
+in-memory simulation (`gazeiga.ga.simulate`), so a simulated run and a real one make the same decisions.
 
 - generation 0: `rng_for(seed, 0, "init")` draws the targets (equal shares), then the genes;
 - round r of generation g: left/right placement from `rng_for(seed, g, "placement", r)`;
-- generation g (g >= 1) is bred from g - 1 with `rng_for(seed, g, "breed")`; elites keep their id
-  (and so their clip), children get new ids; the bracket order is then shuffled with
-  `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1.
+- generation g (g >= 1) is bred from the rated generations before it with `rng_for(seed, g, "breed")`;
+  elites keep their id (and so their clip), children get new ids; the bracket order is then shuffled
+  with `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1.
+
+Engines (`engine_for(name, ...)`; a run stores the name):
+- `paper`: the paper's IGA (`operators.breed` on the last generation's tournament fitness); the
+  answer is the champion of the last rated generation.
+- `assisted`: `gazeiga.ga.assisted`: a preference model fit on every vote of the run ranks parents
+  and elites (from every generation shown) and gives the answer with its estimate and uncertainty.
 """
 
 from __future__ import annotations
@@ -15,10 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.ga import operators, tournament
+from gazeiga.anim.scene import Scene
+from gazeiga.ga import assisted, operators, tournament
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.seeding import rng_for
+
+ENGINES = ("paper", "assisted")
 
 
 @dataclass(frozen=True)
@@ -62,14 +71,28 @@ def next_matches(seed: int, generation: int, results) -> list:
     return tournament.next_round(results, rng_for(seed, generation, "placement", results[0].match.round + 1))
 
 
-def next_generation(space: GenomeSpace, cfg: IGAConfig, seed: int, generation: int, members,
-                    fitness: dict, next_id: int, *, breed=operators.breed) -> list:
-    """Individuals of `generation`, bred from the rated `members` of generation - 1 (fitness by id).
-    `breed` (signature of `operators.breed`) lets a benchmark try an engine variant."""
-    ids = [m.id for m in members]
-    offspring = breed(np.array([m.target for m in members]), np.array([m.u for m in members]),
-                      tournament.fitness_vector(fitness, ids), cfg, rng_for(seed, generation, "breed"),
-                      space.repair_unit, n_targets=space.n_targets)
+@dataclass(frozen=True)
+class Rated:
+    """One rated generation: its `members` (Individuals, bracket order) and every match `results`."""
+
+    members: tuple
+    results: tuple
+
+
+@dataclass(frozen=True)
+class Answer:
+    """What an engine returns as the run's result: an individual's `id`; for a model-based engine the
+    model's `estimate` of its utility over the average individual of generation 0 and the `sd` of
+    that estimate, in vote-noise units (+1: preferred in 73% of votes to that average)."""
+
+    id: int
+    estimate: float | None = None
+    sd: float | None = None
+
+
+def _individuals(offspring: operators.Offspring, ids: list, next_id: int, seed: int, generation: int) -> list:
+    """Individuals of a bred generation: elites keep the id of the row they copy (`ids[source]`),
+    children get ids from `next_id` on; then the bracket order is shuffled."""
     bred = []
     for k, target in enumerate(offspring.targets):
         u = tuple(float(x) for x in offspring.U[k])
@@ -81,3 +104,108 @@ def next_generation(space: GenomeSpace, cfg: IGAConfig, seed: int, generation: i
             next_id += 1
     order = rng_for(seed, generation, "placement", 0).permutation(len(bred))
     return [bred[k] for k in order]
+
+
+def next_generation(space: GenomeSpace, cfg: IGAConfig, seed: int, generation: int, members,
+                    fitness: dict, next_id: int, *, breed=operators.breed) -> list:
+    """The paper engine: individuals of `generation`, bred from the rated `members` of generation - 1
+    (fitness by id). `breed` (signature of `operators.breed`) lets a benchmark try a variant."""
+    ids = [m.id for m in members]
+    offspring = breed(np.array([m.target for m in members]), np.array([m.u for m in members]),
+                      tournament.fitness_vector(fitness, ids), cfg, rng_for(seed, generation, "breed"),
+                      space.repair_unit, n_targets=space.n_targets)
+    return _individuals(offspring, ids, next_id, seed, generation)
+
+
+class PaperEngine:
+    """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion."""
+
+    name = "paper"
+
+    def __init__(self, space: GenomeSpace, breed=operators.breed):
+        self.space, self.breed = space, breed
+
+    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history, next_id: int) -> list:
+        last = history[-1]
+        return next_generation(self.space, cfg, seed, generation, list(last.members),
+                               tournament.tournament_fitness(last.results, cfg), next_id, breed=self.breed)
+
+    def answer(self, cfg: IGAConfig, history) -> Answer:
+        return Answer(history[-1].results[-1].winner)
+
+
+class AssistedEngine:
+    """The model-assisted engine (`gazeiga.ga.assisted`) over a run's history of rated generations.
+    Every decision is a function of the history alone (the journal), so a resumed run decides alike."""
+
+    name = "assisted"
+
+    def __init__(self, scene: Scene, space: GenomeSpace, acfg: assisted.AssistedConfig | None = None):
+        self.space = space
+        self.acfg = acfg or assisted.AssistedConfig()
+        self.features = assisted.Features(scene, space, self.acfg.feature_fps)
+        self._models = {}  # history prefix -> (ids, targets, U, Model): each is fit once per process
+
+    def archive(self, history) -> tuple:
+        """(ids, targets (N,), U (N, 16)) of every individual shown, in order of first showing."""
+        seen = {}
+        for rated in history:
+            for m in rated.members:
+                seen.setdefault(m.id, m)
+        ids = list(seen)
+        return ids, np.array([seen[i].target for i in ids], dtype=np.int64), np.array([seen[i].u for i in ids])
+
+    def model(self, history) -> tuple:
+        """(ids, targets, U, Model) fit on every vote of `history`."""
+        key = tuple(history)
+        if key not in self._models:
+            ids, targets, U = self.archive(history)
+            row = {i: k for k, i in enumerate(ids)}
+            results = [r for rated in history for r in rated.results]
+            model = assisted.fit_model(self.features(targets, U), targets, [row[r.winner] for r in results],
+                                       [row[r.loser] for r in results], [r.clearly for r in results], self.acfg,
+                                       self.space.n_targets)
+            self._models[key] = (ids, targets, U, model)
+        return self._models[key]
+
+    def consistency(self, history) -> float:
+        """How predictable the rater is: the share of the votes of each generation g >= 1 that the
+        model fit on the generations before g predicted, as (hits + 3) / (votes + 6): three hits and
+        three misses of prior, so that one lucky generation does not count as a consistent rater."""
+        hits = n = 0
+        for g in range(1, len(history)):
+            model = self.model(history[:g])[3]
+            members = history[g].members
+            t = np.array([m.target for m in members], dtype=np.int64)
+            mean = model.predict(self.features(t, np.array([m.u for m in members])), t)
+            row = {m.id: k for k, m in enumerate(members)}
+            hits += sum(bool(mean[row[r.winner]] > mean[row[r.loser]]) for r in history[g].results)
+            n += len(history[g].results)
+        return (hits + 3) / (n + 6)
+
+    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history, next_id: int) -> list:
+        ids, targets, U, model = self.model(history)
+        threshold = self.acfg.screen_consistency
+        screen = threshold is not None and self.consistency(history) >= threshold
+        offspring = assisted.breed(targets, U, model, cfg, self.acfg, rng_for(seed, generation, "breed"),
+                                   self.space.repair_unit, self.features, n_targets=self.space.n_targets,
+                                   screen=screen)
+        return _individuals(offspring, ids, next_id, seed, generation)
+
+    def answer(self, cfg: IGAConfig, history) -> Answer:
+        """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the
+        average of generation 0 (vote-noise units: +1 is preferred in 73% of votes to that average)."""
+        ids, _, _, model = self.model(history)
+        best = assisted.pick(model)
+        mean, sd = model.relative(range(len(history[0].members)))
+        return Answer(ids[best], float(mean[best]), float(sd[best]))
+
+
+def engine_for(name: str, scene: Scene, space: GenomeSpace | None = None):
+    """The engine called `name` ("paper" or "assisted") for runs in `scene`."""
+    space = space or GenomeSpace.from_scene(scene)
+    if name == "paper":
+        return PaperEngine(space)
+    if name == "assisted":
+        return AssistedEngine(scene, space)
+    raise ValueError(f"unknown engine {name!r}; choose one of {', '.join(ENGINES)}")

@@ -1,12 +1,23 @@
 """A simulated rater: a stand-in for a person in the paired-comparison tournament (benchmarks, tests).
 
 The rater has a hidden ideal genome and judges what a viewer SEES, not the genes: the gaze curves
-(`GazeResult.angles_deg`, yaw and pitch of chest, head and both eyes per frame).
+(`GazeResult.angles_deg`, yaw and pitch of chest, head and both eyes per frame). Two utility
+models, so that no engine is tuned to a single definition of taste (`model=`):
 
-- Loss of a clip, in degrees (lower is better):
-  `loss(g) = curve_distance(animate(g), animate(ideal)) + wrong_target_penalty_deg * [g.target != ideal.target]`.
-  The curves already differ when the target is wrong; the explicit penalty makes "where to look"
-  dominate "how to look", as it does for the paper's viewers. `utility(g) = -loss(g)`.
+- `"curves"` (default): `loss(g) = curve_distance(animate(g), animate(ideal))
+  + wrong_target_penalty_deg * [g.target != ideal.target]`. The curves already differ when the target
+  is wrong; the explicit penalty makes "where to look" dominate "how to look", as it does for the
+  paper's viewers.
+- `"terms"`: a viewer who judges a few separate things (`look_terms`) and adds their differences
+  from the ideal's: the target (same penalty), when the gaze visibly starts and ends (the times the
+  head + eye turn crosses half its peak), how far the gaze turns (peak of the head + eye turn), the
+  head's share of that turn (head vs eyes) and how much the chest joins in. Weights
+  (`TERM_WEIGHTS`) make each term's median over random same-target genomes about 1.2 degrees and
+  the sum's median that of the curve model, so one noise calibration fits both. Not a distance in
+  curve space: it ignores the shape of the curves between the crossings, and it is flat where they
+  do not move.
+
+`utility(g) = -loss(g)` in both.
 - Answer (Bradley-Terry / logistic latent-variable model): the rater perceives
   `d = (loss_b - loss_a) + eps`, `eps ~ Logistic(0, s)` (d > 0 favours A, the left clip), answers A
   when d > 0 and B otherwise, and "clearly" (A-1 / B-1) when `|d| >= clear_gap_deg`, else A-2 / B-2.
@@ -28,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim.gaze import CURVE_JOINTS, GazeResult, animate
+from gazeiga.anim.gaze import CURVE_JOINTS, GazeResult, animate, gaze_angles
 from gazeiga.anim.genome import Genome
 from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
@@ -43,6 +54,12 @@ WRONG_TARGET_PENALTY_DEG = 10.0  # about twice the median curve distance of two 
 REFERENCE_GAP_DEG = 5.0          # the median curve distance of two random same-target genomes (crossing)
 CLEAR_GAP_DEG = 10.0             # perceived difference from which the rater answers "clearly"
 REALISTIC_ERROR_RATE = 0.2       # see benchmarks/bench_iga.py for why this counts as realistic
+RATER_MODELS = ("curves", "terms")
+# "terms" model: degrees of loss per unit of each look term (see look_terms). Each weight puts the
+# term's median difference between random same-target genomes and a random ideal at about 1.2 degrees,
+# and their sum's median (6.7) at the curve model's (benchmarks/bench_iga.py prints both spreads).
+TERM_WEIGHTS = {"onset_s": 1.2, "offset_s": 1.2, "turn_deg": 0.12, "head_share": 4.0, "chest_deg": 0.12}
+VISIBLE_TURN_DEG = 1.0           # a head + eye turn below this peak is no visible gaze at all
 
 
 def _weights(joint_weights: dict) -> np.ndarray:
@@ -65,6 +82,45 @@ def curve_distance(result_a: GazeResult, result_b: GazeResult,
         raise ValueError(f"curve_distance needs two (T, 4, 2) curves of equal T, got {a.shape} and {b.shape}")
     per_joint = np.mean((a - b) ** 2, axis=(0, 2))  # (4,)
     return float(np.sqrt(np.dot(_weights(joint_weights), per_joint)))
+
+
+def curve_distances(angles_deg: np.ndarray, reference_deg: np.ndarray,
+                    joint_weights: dict = JOINT_WEIGHTS) -> np.ndarray:
+    """`(N,)` `curve_distance` of N curves `(N, T, 4, 2)` to one reference `(T, 4, 2)`, in degrees."""
+    a, ref = np.asarray(angles_deg, float), np.asarray(reference_deg, float)
+    if a.ndim != 4 or a.shape[1:] != ref.shape:
+        raise ValueError(f"curve_distances needs (N, T, 4, 2) curves and a (T, 4, 2) reference, got {a.shape}, {ref.shape}")
+    return np.sqrt(np.mean((a - ref) ** 2, axis=(1, 3)) @ _weights(joint_weights))
+
+
+def look_terms(angles_deg: np.ndarray, times: np.ndarray) -> dict:
+    """What the "terms" rater judges of N clips `(N, T, 4, 2)` at frame `times (T,)`; each `(N,)`:
+
+    - `onset_s`, `offset_s`: first and last frame time at which the visible turn (head turn + the
+      mean eye turn, each the magnitude of (yaw, pitch)) reaches half its peak; a clip whose turn
+      never reaches VISIBLE_TURN_DEG has no gaze and both times are the clip's end;
+    - `turn_deg`: the peak of that visible turn;
+    - `head_share`: head peak / (head peak + eye peak), 0.5 when neither moves;
+    - `chest_deg`: the peak chest turn.
+    """
+    mag = np.hypot(angles_deg[..., 0], angles_deg[..., 1])          # (N, T, 4)
+    head, eye, chest = mag[:, :, 1], mag[:, :, 2:].mean(axis=2), mag[:, :, 0]
+    turn = head + eye
+    peak = turn.max(axis=1)
+    above = turn >= 0.5 * peak[:, None]
+    visible = peak >= VISIBLE_TURN_DEG
+    end = float(times[-1])
+    onset = np.where(visible, times[np.argmax(above, axis=1)], end)
+    offset = np.where(visible, times[above.shape[1] - 1 - np.argmax(above[:, ::-1], axis=1)], end)
+    hp, ep = head.max(axis=1), eye.max(axis=1)
+    share = np.where(hp + ep > 0, hp / np.maximum(hp + ep, 1e-12), 0.5)
+    return {"onset_s": onset, "offset_s": offset, "turn_deg": peak, "head_share": share,
+            "chest_deg": chest.max(axis=1)}
+
+
+def term_distances(terms: dict, reference: dict, weights: dict = TERM_WEIGHTS) -> np.ndarray:
+    """`(N,)` weighted sum of |term - reference term| (the "terms" model without the target)."""
+    return sum(float(weights[k]) * np.abs(np.asarray(terms[k]) - np.asarray(reference[k])[0]) for k in weights)
 
 
 def logistic_scale(error_rate: float, reference_gap_deg: float) -> float:
@@ -112,8 +168,10 @@ class SimulatedRater:
     def __init__(self, scene: Scene, ideal: Genome, *, fps: float = RATER_FPS,
                  error_rate: float = REALISTIC_ERROR_RATE, reference_gap_deg: float = REFERENCE_GAP_DEG,
                  clear_gap_deg: float = CLEAR_GAP_DEG, wrong_target_penalty_deg: float = WRONG_TARGET_PENALTY_DEG,
-                 joint_weights: dict = JOINT_WEIGHTS):
+                 joint_weights: dict = JOINT_WEIGHTS, model: str = "curves"):
         GenomeSpace.from_scene(scene).validate(ideal, "ideal genome")
+        if model not in RATER_MODELS:
+            raise ValueError(f"rater model must be one of {', '.join(RATER_MODELS)}, got {model!r}")
         if not wrong_target_penalty_deg >= 0:
             raise ValueError(f"wrong_target_penalty_deg must be >= 0, got {wrong_target_penalty_deg!r}")
         if not clear_gap_deg >= 0:
@@ -125,8 +183,10 @@ class SimulatedRater:
         self.clear_gap_deg = float(clear_gap_deg)
         self.wrong_target_penalty_deg = float(wrong_target_penalty_deg)
         self.joint_weights = dict(joint_weights)
+        self.model = model
         self._base = character_motion(scene, fps)
-        self._ideal_curves = self.curves(ideal)
+        self._ideal_angles = gaze_angles(scene, [ideal], fps, self._base)
+        self._ideal_terms = look_terms(self._ideal_angles, self._base.times)
         self._losses: dict[str, float] = {}
         self.animations = 0  # clips actually animated (cache misses)
 
@@ -135,14 +195,26 @@ class SimulatedRater:
         return animate(self.scene, genome, self.fps, base=self._base)
 
     def loss(self, genome: Genome) -> float:
-        """Degrees from the ideal (curve distance + wrong-target penalty); lower is better; cached."""
-        key = genome.content_hash()
-        if key not in self._losses:
-            self.animations += 1
-            distance = curve_distance(self.curves(genome), self._ideal_curves, self.joint_weights)
-            wrong = genome.target != self.ideal.target
-            self._losses[key] = distance + (self.wrong_target_penalty_deg if wrong else 0.0)
-        return self._losses[key]
+        """Degrees from the ideal (the model's distance + wrong-target penalty); lower is better; cached."""
+        return float(self.losses([genome])[0])
+
+    def losses(self, genomes) -> np.ndarray:
+        """`(N,)` `loss` of each genome; the cache misses are animated together (`gaze_angles`)."""
+        genomes = list(genomes)
+        keys = [g.content_hash() for g in genomes]
+        missing = {k: g for k, g in zip(keys, genomes) if k not in self._losses}
+        if missing:
+            todo = list(missing.values())
+            self.animations += len(todo)
+            angles = gaze_angles(self.scene, todo, self.fps, self._base)
+            if self.model == "curves":
+                distance = curve_distances(angles, self._ideal_angles[0], self.joint_weights)
+            else:
+                distance = term_distances(look_terms(angles, self._base.times), self._ideal_terms)
+            wrong = np.array([g.target != self.ideal.target for g in todo])
+            for k, d, w in zip(missing, distance, wrong):
+                self._losses[k] = float(d) + (self.wrong_target_penalty_deg if w else 0.0)
+        return np.array([self._losses[k] for k in keys])
 
     def utility(self, genome: Genome) -> float:
         """`-loss(genome)`: higher is better, 0 for the ideal."""

@@ -7,19 +7,19 @@ votes breed the same generations (tested). The rater's votes of generation g com
 `gazeiga.ga.votes.aggregate` decides it (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly).
 
 `generations` tournaments of P - 1 comparisons each are played (10 x 7 = 70 with the defaults); the
-last generation is rated but not bred from.
+last generation is rated but not bred from. The engine (`gazeiga.ga.evolution.PaperEngine` by default,
+or `AssistedEngine`) breeds, and gives its answer after every generation (`SimulationResult.answers`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from gazeiga.anim.genome import Genome
 from gazeiga.anim.scene import Scene
-from gazeiga.ga import evolution, operators
+from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Match, Result, fitness_vector, tournament_fitness
@@ -34,7 +34,8 @@ class GenerationRecord:
     `ids (P,) int`, `targets (P,) int`, `U (P, 16)`, `genomes` (decoded), `source (P,) int` (for an
     elite the id it copies, else -1), `results` (the P - 1 match results in play order, by id),
     `votes` (the raw answers, same order), `fitness (P,)` from the tournament, `loss_deg (P,)` the
-    rater's TRUE loss (a person would not know it), `champion` the ROW that won the final.
+    rater's TRUE loss (a person would not know it), `champion` the ROW that won the final, `answer`
+    the engine's answer after this generation (any individual shown so far) and its true loss.
     """
 
     generation: int
@@ -48,6 +49,8 @@ class GenerationRecord:
     fitness: np.ndarray
     loss_deg: np.ndarray
     champion: int
+    answer: evolution.Answer
+    answer_loss_deg: float
 
     @property
     def best_true(self) -> int:
@@ -84,9 +87,21 @@ class SimulationResult:
 
     @property
     def champion(self) -> Genome:
-        """The final champion (the run's result as a person would take it)."""
+        """The final champion (the paper engine's answer)."""
         last = self.records[-1]
         return last.genomes[last.champion]
+
+    @property
+    def answer_loss_deg(self) -> np.ndarray:
+        """(G,) true loss of the engine's answer after each generation."""
+        return np.array([r.answer_loss_deg for r in self.records])
+
+    def genome(self, ident: int) -> Genome:
+        """The genome of individual `ident` (any generation)."""
+        for r in self.records:
+            if ident in r.ids:
+                return r.genomes[int(np.flatnonzero(r.ids == ident)[0])]
+        raise KeyError(ident)
 
     @property
     def best_true(self) -> tuple:
@@ -121,21 +136,26 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater) -
 
 
 def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int | None = None,
-             breed: Callable[..., operators.Offspring] = operators.breed) -> SimulationResult:
-    """Play `generations` (default `cfg.generations`) rated generations of an IGA run with `rater`
-    (anything with `compare(genome_a, genome_b, rng) -> vote` and `loss(genome) -> float`).
-    `breed` (same signature as `operators.breed`) lets a benchmark try an engine variant without editing
-    the engine. Same arguments -> identical result."""
+             engine=None) -> SimulationResult:
+    """Play `generations` (default `cfg.generations`) rated generations of a run with `rater`
+    (anything with `compare(genome_a, genome_b, rng) -> vote` and `loss(genome) -> float`) and
+    `engine` (default: the paper's, `evolution.PaperEngine`). Same arguments -> identical result."""
     cfg = cfg.validate()
     n_gen = cfg.generations if generations is None else int(generations)
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
     space = GenomeSpace.from_scene(scene)
+    engine = engine or evolution.PaperEngine(space)
     members = evolution.generation_zero(space, cfg.population, seed)
-    records = []
+    records, history, shown = [], [], {}
     for g in range(n_gen):
         genomes = {m.id: space.decode(m.target, np.array(m.u)) for m in members}
+        shown.update(genomes)
+        if hasattr(rater, "losses"):
+            rater.losses(list(genomes.values()))  # animate the generation's clips in one batch
         results, votes = play_tournament(seed, g, members, genomes, rater)
+        history.append(evolution.Rated(tuple(members), results))
+        answer = engine.answer(cfg, history)
         fitness = tournament_fitness(results, cfg)
         ids = [m.id for m in members]
         records.append(GenerationRecord(
@@ -143,8 +163,8 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
             U=np.array([m.u for m in members]), genomes=tuple(genomes[i] for i in ids),
             source=np.array([-1 if m.source is None else m.source for m in members]), results=results,
             votes=votes, fitness=fitness_vector(fitness, ids),
-            loss_deg=np.array([rater.loss(genomes[i]) for i in ids]), champion=ids.index(results[-1].winner)))
+            loss_deg=np.array([rater.loss(genomes[i]) for i in ids]), champion=ids.index(results[-1].winner),
+            answer=answer, answer_loss_deg=float(rater.loss(shown[answer.id]))))
         if g + 1 < n_gen:
-            members = evolution.next_generation(space, cfg, seed, g + 1, members, fitness,
-                                                1 + max(max(r.ids) for r in records), breed=breed)
+            members = engine.next_generation(cfg, seed, g + 1, history, 1 + max(max(r.ids) for r in records))
     return SimulationResult(int(seed), tuple(records))

@@ -11,19 +11,22 @@ import pytest
 
 from conftest import with_genes
 from gazeiga.errors import GenomeError
-from gazeiga.ga import operators
+from gazeiga.ga import evolution, operators
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.rater import (
     CLEAR_GAP_DEG,
     REFERENCE_GAP_DEG,
+    TERM_WEIGHTS,
     SimulatedRater,
     answer,
     curve_distance,
     error_probability,
     logistic_scale,
+    look_terms,
     random_ideal,
 )
 from gazeiga.ga.simulate import simulate, vote_result
+from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Match
 from gazeiga.seeding import rng_for
 
@@ -81,6 +84,48 @@ def test_loss_adds_the_wrong_target_penalty_and_is_cached(scene, demo_genome):
         rater.loss(other)
         rater.compare(other, demo_genome, np.random.default_rng(0))
     assert rater.animations == before  # served from the content-hash cache
+
+
+# ------------------------------------------------------------------------------------- the "terms" model
+
+def test_look_terms_read_timing_turn_share_and_chest_off_the_curves():
+    times = np.arange(60) / 10.0
+    angles = np.zeros((2, 60, 4, 2))
+    ramp = np.clip(np.minimum(times - 1.0, 3.0 - times), 0.0, 1.0)  # up on [1, 2], down on [2, 3]
+    angles[0, :, 1, 0] = 30.0 * ramp                 # head yaw, peak 30
+    angles[0, :, 2, 1] = angles[0, :, 3, 1] = 10.0 * ramp  # both eyes' pitch, peak 10
+    angles[0, :, 0, 0] = -4.0 * ramp                 # chest
+    angles[1, :, 1, 0] = 0.5 * ramp                  # clip 1: a turn nobody sees
+    terms = look_terms(angles, times)
+    # the head + eye turn (30 + 10) ramp crosses half its peak at t = 1.5 and t = 2.5
+    assert terms["onset_s"][0] == pytest.approx(1.5) and terms["offset_s"][0] == pytest.approx(2.5)
+    assert terms["turn_deg"][0] == pytest.approx(40.0) and terms["head_share"][0] == pytest.approx(0.75)
+    assert terms["chest_deg"][0] == pytest.approx(4.0)
+    assert terms["onset_s"][1] == terms["offset_s"][1] == times[-1]  # invisible: no gaze at all
+
+
+def test_terms_loss_adds_weighted_term_differences_and_the_target_penalty(scene, demo_genome, randoms):
+    rater = SimulatedRater(scene, demo_genome, fps=FPS, model="terms")
+    assert rater.loss(demo_genome) == 0.0
+    times = rater.curves(demo_genome).times
+    ideal = look_terms(rater.curves(demo_genome).angles_deg[None], times)
+    for g in randoms[:6]:
+        terms = look_terms(rater.curves(g).angles_deg[None], times)
+        expected = sum(w * abs(terms[k][0] - ideal[k][0]) for k, w in TERM_WEIGHTS.items())
+        expected += 10.0 if g.target != demo_genome.target else 0.0
+        assert rater.loss(g) == pytest.approx(expected)
+    curves = SimulatedRater(scene, demo_genome, fps=FPS)
+    assert [rater.loss(g) for g in randoms] != pytest.approx([curves.loss(g) for g in randoms])
+    with pytest.raises(ValueError):
+        SimulatedRater(scene, demo_genome, model="taste")
+
+
+def test_losses_of_a_batch_equal_one_at_a_time(scene, ideal, randoms):
+    for model in ("curves", "terms"):
+        batch = SimulatedRater(scene, ideal, fps=FPS, model=model)
+        single = SimulatedRater(scene, ideal, fps=FPS, model=model)
+        np.testing.assert_allclose(batch.losses(randoms), [single.loss(g) for g in randoms], rtol=1e-12)
+        assert batch.animations == len(randoms)
 
 
 # ------------------------------------------------------------------------------------- noise model
@@ -214,7 +259,8 @@ def test_simulate_is_deterministic_per_seed(scene, ideal):
     assert not np.array_equal(a.records[0].U, other.records[0].U)
 
 
-def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, ideal, space):
+@pytest.mark.parametrize("engine", ["paper", "assisted"])
+def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, ideal, space, engine):
     """A real run directory fed the simulated rater's votes as ballots breeds the same generations."""
     from conftest import CROSSING
     from gazeiga.review.create import RunOptions, create_run
@@ -222,8 +268,8 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
 
     rater = SimulatedRater(scene, ideal, fps=FPS)
     cfg = IGAConfig(generations=3)
-    sim = simulate(scene, rater, cfg, 9)
-    run = create_run(tmp_path / "run", CROSSING, RunOptions(seed=9, ga=IGAConfig(generations=3)))
+    sim = simulate(scene, rater, cfg, 9, engine=evolution.engine_for(engine, scene, space))
+    run = create_run(tmp_path / "run", CROSSING, RunOptions(seed=9, engine=engine, ga=IGAConfig(generations=3)))
     for rec in sim.records:
         votes = iter(rec.votes)
         while True:
@@ -238,8 +284,10 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
         assert np.array_equal([i.u for i in gen.individuals.values()], rec.U)
         assert Run(run.dir).fitness(rec.generation) == dict(zip(rec.ids.tolist(), rec.fitness.tolist()))
     assert Run(run.dir).state.finished and sim.comparisons == 21
-    elites = sim.records[1].source[sim.records[1].source >= 0]
-    assert sim.records[0].ids[sim.records[0].champion] in elites  # the champion survives as an elite
+    assert Run(run.dir).best() == (2, sim.records[-1].answer.id)  # the same answer
+    if engine == "paper":
+        elites = sim.records[1].source[sim.records[1].source >= 0]
+        assert sim.records[0].ids[sim.records[0].champion] in elites  # the champion survives as an elite
 
 
 def test_zero_noise_runs_improve_on_generation_zero_in_most_seeds(scene, space):
@@ -267,6 +315,7 @@ def test_simulate_takes_an_engine_variant_for_breeding(scene, ideal):
         return operators.breed(*args, **kwargs)
 
     plain = simulate(scene, rater, IGAConfig(), 4, generations=3)
-    wrapped = simulate(scene, rater, IGAConfig(), 4, generations=3, breed=recording_breed)
+    wrapped = simulate(scene, rater, IGAConfig(), 4, generations=3,
+                       engine=evolution.PaperEngine(GenomeSpace.from_scene(scene), breed=recording_breed))
     assert len(calls) == 2
     assert all(np.array_equal(a.U, b.U) for a, b in zip(plain.records, wrapped.records))

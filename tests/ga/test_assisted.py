@@ -1,0 +1,198 @@
+"""gazeiga.ga.assisted and the assisted engine of gazeiga.ga.evolution: features, the model fit,
+breeding (elites, parents, targets, screening), the answer, and whole simulated runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from gazeiga.anim.gaze import animate
+from gazeiga.ga import assisted, evolution, preference
+from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.rater import SimulatedRater, random_ideal
+from gazeiga.ga.simulate import simulate
+
+ACFG = assisted.AssistedConfig()
+
+
+@pytest.fixture(scope="module")
+def features(scene, space):
+    return assisted.Features(scene, space, 10)
+
+
+@pytest.fixture(scope="module")
+def ideal(scene):
+    return random_ideal(scene, scene.target_index("car"), np.random.default_rng(3)).genome
+
+
+@pytest.fixture(scope="module")
+def run(scene, space, ideal):
+    """Four generations of a noiseless rater with the assisted engine, and the engine."""
+    engine = evolution.AssistedEngine(scene, space)
+    sim = simulate(scene, SimulatedRater(scene, ideal, error_rate=0.0), IGAConfig(), 5, generations=4, engine=engine)
+    return sim, engine
+
+
+def history_of(sim):
+    return [evolution.Rated(tuple(evolution.Individual(int(i), int(t), tuple(u)) for i, t, u in zip(r.ids, r.targets, r.U)),
+                            r.results) for r in sim.records]
+
+
+def test_feature_distance_is_the_rms_difference_of_the_gaze_angles(scene, space, features):
+    rng = np.random.default_rng(1)
+    targets, U = np.array([1, 1, 2]), space.random_unit(3, rng)
+    X = features(targets, U)
+    angles = [animate(scene, space.decode(t, u), 10).angles_deg for t, u in zip(targets, U)]
+    for a, b in ((0, 1), (0, 2)):
+        rms = math.sqrt(np.mean((angles[a] - angles[b]) ** 2))
+        assert np.linalg.norm(X[a] - X[b]) == pytest.approx(rms, rel=1e-9)
+    np.testing.assert_array_equal(features(targets[::-1], U[::-1]), X[::-1])  # cached rows, same values
+    Z = assisted.full_features(X, targets, 3, 10.0)
+    d2 = lambda i, j: float(np.sum((Z[i] - Z[j]) ** 2))  # noqa: E731
+    assert d2(0, 2) == pytest.approx(float(np.sum((X[0] - X[2]) ** 2)) + 100.0)
+    assert d2(0, 1) == pytest.approx(float(np.sum((X[0] - X[1]) ** 2)))
+
+
+def test_the_fit_keeps_the_grid_point_of_highest_evidence(run):
+    sim, engine = run
+    ids, targets, U, model = engine.model(history_of(sim))
+    row = {i: k for k, i in enumerate(ids)}
+    results = [r for rec in sim.records for r in rec.results]
+    winners, losers = [row[r.winner] for r in results], [row[r.loser] for r in results]
+    weights = [ACFG.clearly_weight if r.clearly else 1.0 for r in results]
+    Z = assisted.full_features(engine.features(targets, U), targets, 3, ACFG.target_gap_deg)
+    d2 = ((Z[:, None] - Z[None]) ** 2).sum(-1)
+    evidences = {(a, ell): preference.fit(preference.se_kernel(d2, a, ell), winners, losers, weights).log_evidence
+                 for a in ACFG.amplitudes for ell in ACFG.lengthscales_deg}
+    assert (model.amplitude, model.lengthscale) == max(evidences, key=evidences.get)
+    assert model.posterior.log_evidence == pytest.approx(max(evidences.values()), abs=1e-9)
+    np.testing.assert_allclose(model.predict(engine.features(targets, U), targets), model.mean, atol=1e-9)
+
+
+def test_the_model_learns_what_a_noiseless_rater_prefers(run, scene, ideal):
+    sim, engine = run
+    ids, targets, U, model = engine.model(history_of(sim))
+    rater = SimulatedRater(scene, ideal, error_rate=0.0)
+    loss = rater.losses([engine.space.decode(int(t), u) for t, u in zip(targets, U)])
+    rank = lambda x: np.argsort(np.argsort(x))  # noqa: E731
+    assert np.corrcoef(rank(model.mean), rank(-loss))[0, 1] > 0.7
+    assert loss[assisted.pick(model)] <= np.percentile(loss, 10)
+    mean, sd = model.relative(range(8))
+    assert mean[:8].sum() == pytest.approx(0.0, abs=1e-9) and np.all(sd > 0)
+    np.testing.assert_allclose(mean, model.mean - model.mean[:8].mean())
+    cov = model.posterior.covariance(model.kernel(model.Z, model.Z))
+    k = assisted.pick(model)  # var(f_k - mean of the first 8) from the full covariance
+    w = -np.full(len(mean), 0.0)
+    w[:8] -= 1 / 8
+    w[k] += 1
+    assert sd[k] == pytest.approx(math.sqrt(w @ cov @ w))
+
+
+def test_breeding_keeps_the_model_best_as_elites_and_each_child_in_its_parents_frame(run, space):
+    sim, engine = run
+    ids, targets, U, model = engine.model(history_of(sim))
+    cfg = IGAConfig(mutation_rate=0.2)  # more mutation, so both kinds of child appear
+
+    def bred(seed, screen=False):
+        return assisted.breed(targets, U, model, cfg, ACFG, np.random.default_rng(seed), space.repair_unit,
+                              engine.features, n_targets=3, screen=screen)
+
+    off = bred(0)
+    assert off.targets.shape == (8,) and off.U.shape == (8, 16) and off.n_elites == 2
+    np.testing.assert_array_equal(off.source[:2], np.argsort(-model.mean, kind="stable")[:2])
+    np.testing.assert_array_equal(off.U[:2], U[off.source[:2]])
+    children = 0
+    for seed in range(20):
+        off = bred(seed)
+        for k in range(2, 8):
+            p1, p2, p3 = off.parents[k]
+            assert p1 in np.argsort(-model.mean, kind="stable")[:ACFG.pool]
+            if np.count_nonzero(targets == targets[p1]) >= 3:
+                assert targets[p2] == targets[p3] == targets[p1] and p1 not in (p2, p3)
+            if not off.target_mutated[k]:
+                assert off.targets[k] == targets[p1]
+                children += 1
+        assert np.all((off.U >= 0) & (off.U <= 1))
+    assert children > 80
+    a, b = bred(7, screen=True), bred(7, screen=True)
+    assert a.U.tobytes() == b.U.tobytes() and a.targets.tobytes() == b.targets.tobytes()
+    assert not np.array_equal(a.U, bred(7).U)  # screening chose other children than the first six
+
+
+def test_screening_keeps_the_highest_expected_improvement(run, space):
+    sim, engine = run
+    _, _, _, model = engine.model(history_of(sim))
+    rng = np.random.default_rng(2)
+    targets, U = rng.integers(0, 3, 40), space.random_unit(40, rng)
+    X = engine.features(targets, U)
+    ei = assisted.expected_improvement(model, X, targets)
+    keep = assisted.screen_candidates(model, X, targets, 6)
+    assert len(keep) == 6 and np.all(np.diff(keep) > 0)
+    assert ei[keep].min() >= np.delete(ei, keep).max()
+
+
+def test_expected_improvement_is_the_normal_expectation(run, space):
+    sim, engine = run
+    _, _, _, model = engine.model(history_of(sim))
+    rng = np.random.default_rng(3)
+    targets, U = rng.integers(0, 3, 5), space.random_unit(5, rng)
+    X = engine.features(targets, U)
+    mean, sd = model.gain(X, targets, assisted.pick(model))
+    draws = mean[:, None] + sd[:, None] * rng.standard_normal((5, 400000))
+    monte_carlo = np.maximum(draws, 0.0).mean(axis=1)
+    np.testing.assert_allclose(assisted.expected_improvement(model, X, targets), monte_carlo,
+                               atol=4 * sd.max() / math.sqrt(400000) + 1e-12)
+
+
+class CoinRater:
+    """Votes at random: nothing in its votes is predictable."""
+
+    def __init__(self, rater):
+        self.rater = rater
+
+    def compare(self, a, b, rng):
+        return ("A-2", "B-2")[int(rng.random() < 0.5)]
+
+    def loss(self, genome):
+        return self.rater.loss(genome)
+
+
+def test_consistency_tells_a_consistent_rater_from_a_coin(run, scene, space, ideal):
+    sim, engine = run
+    consistent = engine.consistency(history_of(sim))
+    coin_engine = evolution.AssistedEngine(scene, space)
+    coin = simulate(scene, CoinRater(SimulatedRater(scene, ideal)), IGAConfig(), 5, generations=4, engine=coin_engine)
+    assert consistent >= ACFG.screen_consistency > coin_engine.consistency(history_of(coin))
+
+
+def test_assisted_runs_are_deterministic_and_answer_a_shown_individual(run, scene, space, ideal):
+    sim, engine = run
+    again = simulate(scene, SimulatedRater(scene, ideal, error_rate=0.0), IGAConfig(), 5, generations=4,
+                     engine=evolution.AssistedEngine(scene, space))
+    for a, b in zip(sim.records, again.records):
+        assert a.U.tobytes() == b.U.tobytes() and a.results == b.results and a.answer == b.answer
+    shown = {int(i) for rec in sim.records for i in rec.ids}
+    for rec in sim.records:
+        assert rec.answer.id in shown and rec.answer.sd > 0
+    # children keep their first parent's target; elites are earlier individuals (any generation)
+    for rec in sim.records[1:]:
+        for i, s in zip(rec.ids, rec.source):
+            assert s < 0 or s == i
+    paper = simulate(scene, SimulatedRater(scene, ideal, error_rate=0.0), IGAConfig(), 5, generations=4)
+    assert not np.array_equal(paper.records[1].U, sim.records[1].U)
+    with pytest.raises(ValueError, match="unknown engine"):
+        evolution.engine_for("fancy", scene)
+
+
+def test_a_config_without_screening_never_screens(run, scene, space, ideal):
+    sim, _ = run
+    engine = evolution.AssistedEngine(scene, space, dataclasses.replace(ACFG, screen_consistency=None))
+    history = history_of(sim)
+    a = engine.next_generation(IGAConfig(), 5, 4, history, 1000)
+    ids, targets, U, model = engine.model(history)
+    off = assisted.breed(targets, U, model, IGAConfig(), engine.acfg, evolution.rng_for(5, 4, "breed"),
+                         space.repair_unit, engine.features, n_targets=3, screen=False)
+    assert sorted(tuple(m.u) for m in a) == sorted(tuple(map(float, u)) for u in off.U)
