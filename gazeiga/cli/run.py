@@ -50,22 +50,26 @@ def next_steps(run) -> None:
               help="Generations to rate before the run finishes (the paper's 10).")
 @click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Raters whose votes close a match.")
+@click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
+              help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
+                   "fit on every vote of the run picks parents, elites and the answer.")
 @render_options
 @click.option("--seed-genome", "seed_genomes", multiple=True, type=click.Path(dir_okay=False),
               help="A hand-made genome JSON for generation 0 (repeatable).")
 @click.option("--no-render", is_flag=True, help="Only create the run; render later with `gazeiga render`.")
 @farm_options
 @user_errors
-def new(run_dir, scene_path, seed, population, generations, quorum, settings, seed_genomes, no_render,
+def new(run_dir, scene_path, seed, population, generations, quorum, engine, settings, seed_genomes, no_render,
         workers, dask, silent):
     """Create a run: generation 0 (equal shares of each target) with round 1 open.
 
-    The run keeps every render setting given here (--size, --fps, --no-inset, --gl); `render` and
-    `advance` render with them.
+    The run keeps every render setting given here (--size, --fps, --no-inset, --gl) and its engine;
+    `render` and `advance` render with them.
 
     \b
     Example:
       gazeiga new renders/demo --scene scenes/crossing.toml --seed 7
+      gazeiga new renders/trial --scene scenes/crossing.toml --engine assisted
     """
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
@@ -75,11 +79,11 @@ def new(run_dir, scene_path, seed, population, generations, quorum, settings, se
 
     space = GenomeSpace.from_scene(load_scene(scene_path))
     genomes = tuple(load_genome(g, space) for g in seed_genomes)
-    options = RunOptions(seed=seed, quorum=quorum, render=settings,
+    options = RunOptions(seed=seed, quorum=quorum, engine=engine, render=settings,
                          ga=IGAConfig(population=population, generations=generations))
     run = create_run(run_dir, scene_path, options, genomes)
-    click.echo(f"created {run.dir}: {population} individuals, seed {seed}, clips {settings.width}x{settings.height} "
-               f"at {settings.fps:g} fps ({settings.gl})")
+    click.echo(f"created {run.dir}: {population} individuals, seed {seed}, {engine} engine, clips "
+               f"{settings.width}x{settings.height} at {settings.fps:g} fps ({settings.gl})")
     if not no_render:
         render_round(run, workers, dask, silent)
     next_steps(run)
@@ -158,8 +162,16 @@ def status(run_dir, as_json):
         fit = "" if ind["fitness"] is None else f"  fitness {ind['fitness']}"
         click.echo(f"  individual {ind['id']}: looks at {ind['target']}{fit}")
     if info["best_so_far"]:
-        b = info["best_so_far"]
-        click.echo(f"  best so far: individual {b['id']} (champion of generation {b['generation'] + 1})")
+        click.echo(f"  best so far: {best_line(info['best_so_far'])}")
+
+
+def best_line(best: dict) -> str:
+    """The run's answer for people: the paper engine's champion, or the model's best with its estimate."""
+    if best["estimate"] is None:
+        return f"individual {best['id']} (champion of generation {best['generation'] + 1})"
+    return (f"individual {best['id']}, the model's best after generation {best['generation'] + 1}: "
+            f"{best['estimate']:+.2f} +- {best['sd']:.2f} over the average clip of generation 1 "
+            f"(+1 = preferred in 73% of votes)")
 
 
 def _ballot_back(ballot: dict, n_matches: int) -> str:

@@ -43,6 +43,7 @@ class RunOptions:
 
     seed: int = 0
     quorum: int = 1
+    engine: str = "paper"
     render: RenderSettings = field(default_factory=RenderSettings)
     ga: IGAConfig = field(default_factory=IGAConfig)
 
@@ -51,8 +52,8 @@ def run_config(name: str, scene_source: str, scene_digest: str, options: RunOpti
     """The `created` event's config: everything the run will ever need to know about its settings.
     run_id: drawn at random when the run is made, so ballots of two runs with one name are told apart."""
     return {"run": name, "run_id": run_id, "scene_source": scene_source, "scene_digest": scene_digest,
-            "seed": options.seed, "quorum": options.quorum, "render": options.render.to_dict(),
-            "iga": asdict(options.ga)}
+            "seed": options.seed, "quorum": options.quorum, "engine": options.engine,
+            "render": options.render.to_dict(), "iga": asdict(options.ga)}
 
 
 def run_toml(config: dict) -> str:
@@ -116,6 +117,8 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         raise RunError(f"invalid run settings: {e}") from None
     if isinstance(options.quorum, bool) or not isinstance(options.quorum, int) or options.quorum < 1:
         raise RunError("--quorum must be at least 1")
+    if options.engine not in evolution.ENGINES:
+        raise RunError(f"unknown engine {options.engine!r}; choose one of {', '.join(evolution.ENGINES)}")
     if len(seed_genomes) > options.ga.population:
         raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.ga.population}")
 

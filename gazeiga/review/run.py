@@ -39,6 +39,11 @@ def ga_config(config: dict) -> IGAConfig:
     return IGAConfig(**{f.name: config["iga"][f.name] for f in fields(IGAConfig)})
 
 
+def engine_name(config: dict) -> str:
+    """The run's engine ("paper" for runs made before there was a choice)."""
+    return config.get("engine", "paper")
+
+
 class Run:
     """An existing run directory. Opening it replays the journal once; a mutation re-reads it under
     the lock, and `state` stays current after each event it appends."""
@@ -55,6 +60,7 @@ class Run:
         self._check_targets()
         self.ga_config = ga_config(self.config).validate()
         self.settings = RenderSettings.from_dict(self.config["render"])
+        self.engine = evolution.engine_for(engine_name(self.config), self.scene, self.space)
 
     def reload(self) -> None:
         """Read the journal again (a mutation does this once it holds the lock)."""
@@ -103,12 +109,25 @@ class Run:
         gen = self.state.generations[generation]
         return tournament_fitness(gen.results(), self.ga_config) if gen.complete else {}
 
+    def history(self) -> list:
+        """Every fully rated generation as the engine sees it (members in bracket order, results)."""
+        return [evolution.Rated(tuple(gen.individuals.values()), tuple(gen.results()))
+                for gen in self.state.generations if gen.complete]
+
+    def answer(self) -> tuple | None:
+        """(generation, Answer): the engine's answer after the latest fully rated generation (the
+        paper engine: its champion; the assisted engine: the shown individual of best model mean)."""
+        history = self.history()
+        if not history:
+            return None
+        return len(history) - 1, self.engine.answer(self.ga_config, history)
+
     def best(self) -> tuple | None:
-        """(generation, id) of the champion of the latest fully rated generation."""
-        for gen in reversed(self.state.generations):
-            if gen.complete:
-                return gen.number, gen.champion
-        return None
+        """(generation, id) of the run's answer so far (see `answer`); a finished run's is journalled."""
+        if self.state.finished:
+            return self.state.finished["generation"], self.state.finished["best"]
+        answer = self.answer()
+        return None if answer is None else (answer[0], answer[1].id)
 
     def votes_by_match(self) -> dict:
         rnd = self.state.open_round
@@ -237,14 +256,16 @@ class Run:
         if gen.number + 1 < self.ga_config.generations:
             self._breed(gen)
             return f"bred generation {gen.number + 2} of {self.ga_config.generations}"
-        winner = gen.champion
-        self._append("finished", {"generation": gen.number, "best": winner})
-        return f"finished: the champion of generation {gen.number + 1} is individual {winner}"
+        _, answer = self.answer()
+        self._append("finished", {"generation": gen.number, "best": answer.id})
+        if self.engine.name == "paper":
+            return f"finished: the champion of generation {gen.number + 1} is individual {answer.id}"
+        return f"finished: the model's best of all generations is individual {answer.id}"
 
     def _breed(self, gen) -> None:
         next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
-        members = evolution.next_generation(self.space, self.ga_config, self.config["seed"], gen.number + 1,
-                                            list(gen.individuals.values()), self.fitness(gen.number), next_id)
+        members = self.engine.next_generation(self.ga_config, self.config["seed"], gen.number + 1,
+                                              self.history(), next_id)
         self._append("generation", {"generation": gen.number + 1, "individuals": [m.to_json() for m in members]})
 
     def _append(self, kind: str, data: dict) -> None:

@@ -32,6 +32,7 @@ def status(run) -> dict:
     fitness = run.fitness(gen.number)
     votes = run.votes_by_match()
     best = run.best()
+    answer = run.answer()[1] if best is not None else None
     matches = []
     if rnd is not None:
         open_round = run.open_round()
@@ -50,7 +51,9 @@ def status(run) -> dict:
         "individuals": [{"id": i, "target": genome["target"], "genome": genome, "fitness": fitness.get(i),
                          "source": ind.source}
                         for i, ind in sorted(gen.individuals.items()) for genome in [run.genome(i).to_dict()]],
+        "engine": run.engine.name,
         "best_so_far": None if best is None else {"generation": best[0], "id": best[1],
-                                                  "genome": run.genome(best[1]).to_dict()},
+                                                  "genome": run.genome(best[1]).to_dict(),
+                                                  "estimate": answer.estimate, "sd": answer.sd},
         "summary": summary(state),
     }

@@ -137,10 +137,12 @@ def derived_files(run_dir):
 
 
 @pytest.mark.parametrize("torn", [False, True])
-def test_a_crash_between_any_two_journal_writes_of_advance_resumes_exactly(tmp_path, torn):
+@pytest.mark.parametrize("engine", ["paper", "assisted"])
+def test_a_crash_between_any_two_journal_writes_of_advance_resumes_exactly(tmp_path, torn, engine):
     """A kill -9 during `advance` leaves the journal as a prefix of the uninterrupted one (each event
-    is one fsynced append), maybe with a torn last line. Every such state must resume identically."""
-    run_dir = new_run(tmp_path, "--generations", 2)
+    is one fsynced append), maybe with a torn last line. Every such state must resume identically:
+    the assisted engine refits its model from the journal alone and breeds the same generation."""
+    run_dir = new_run(tmp_path, "--generations", 2, "--engine", engine)
     for _ in range(2):  # through round 1 and 2 of generation 0
         invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
         invoke("advance", run_dir, "--no-render")
@@ -256,3 +258,22 @@ def test_run_toml_is_a_read_only_snapshot_that_changes_nothing(tmp_path):
     toml.chmod(0o644)
     toml.write_text(toml.read_text().replace("quorum = 1", "quorum = 5"))
     assert Run(run_dir).config["quorum"] == 1
+
+
+def test_an_assisted_run_answers_with_the_model_and_says_how_sure_it_is(tmp_path):
+    run_dir = new_run(tmp_path, "--generations", 2, "--engine", "assisted")
+    assert 'engine = "assisted"' in (run_dir / "run.toml").read_text()
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_lower_id, tmp_path / "v.csv"))
+        out = invoke("advance", run_dir, "--no-render").output
+    assert "the model's best of all generations is individual 0" in out  # ann always prefers the lowest id
+    run = Run(run_dir)
+    assert run.state.finished["best"] == 0 and run.best() == (1, 0)
+    info = json.loads(invoke("status", run_dir, "--json").output)
+    assert info["engine"] == "assisted" and info["best_so_far"]["id"] == 0
+    assert info["best_so_far"]["estimate"] > 0 and info["best_so_far"]["sd"] > 0
+    text = invoke("status", run_dir).output
+    assert "best so far: individual 0, the model's best after generation 2: +" in text
+    assert "over the average clip of generation 1" in text
+    paper = json.loads(invoke("status", new_run(tmp_path, name="paper"), "--json").output)
+    assert paper["engine"] == "paper" and paper["best_so_far"] is None
