@@ -50,25 +50,12 @@ def write_history(run, path: Path) -> Path:
 
 
 def write_fitness_plot(run, path: Path) -> Path:
-    """Fitness of every individual per generation (dots), with the mean and the best (lines)."""
-    from matplotlib.figure import Figure  # no pyplot: the caller's matplotlib backend stays as it is
+    """fitness.png (`gazeiga.review.fitness_plot.fitness_figure`): fitness per generation, and the
+    model's estimate of its answer for an assisted run."""
+    from gazeiga.review.fitness_plot import fitness_figure
 
-    rated = [(gen.number, run.fitness(gen.number)) for gen in run.state.generations if gen.complete]
-    fig = Figure(figsize=(6.4, 3.6), dpi=100)
-    ax = fig.subplots()
-    for g, fit in rated:
-        ax.scatter([g] * len(fit), list(fit.values()), s=14, color="0.55", zorder=2)
-    if rated:
-        xs = [g for g, _ in rated]
-        ax.plot(xs, [sum(f.values()) / len(f) for _, f in rated], "-o", color="tab:blue", label="mean")
-        ax.plot(xs, [max(f.values()) for _, f in rated], "-o", color="tab:orange", label="champion")
-        ax.legend(loc="lower right")
-    ax.set(xlabel="generation", ylabel="tournament fitness (eq. 2-3)",
-           title=f"{run.config['run']}: fitness per generation")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
     with atomic_output(path) as tmp:
-        fig.savefig(tmp, format="png")
+        fitness_figure(run).savefig(tmp, format="png")
     return path
 
 
