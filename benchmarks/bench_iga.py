@@ -1,213 +1,194 @@
-"""Does the IGA find a hidden ideal better than random search, for the same 70 comparisons?
+"""How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes each.
 
-Run: `make bench-iga` (or `.venv/bin/python benchmarks/bench_iga.py [--ideals 60 --seeds 2 ...]`).
-Not a test: it prints a table and takes about a minute on 2 cores.
+Two simulated raters of different taste. Run: `make bench-iga` (about 2 minutes on 2 cores), or `.venv/bin/python benchmarks/bench_iga.py
+--quick` while developing (a quarter of the cases). Not a test: it prints tables and writes a plot.
 
 Cases: `--ideals` hidden ideals (random valid genomes whose head or eyes visibly move,
-`rater.random_ideal`; targets in turn, so every target is the ideal equally often) x `--seeds` run
-seeds. Each case plays, with the same `SimulatedRater` (same ideal, same noise):
+`rater.random_ideal`, targets in turn) x `--seeds` run seeds, for each rater model (`curves`: the RMS
+of the gaze curves; `terms`: onset/offset timing, how far the gaze turns, head vs eye share, chest;
+both add the same wrong-target penalty; `gazeiga.ga.rater`) and each error rate (0, 0.2). Every
+case plays three methods with the same rater (same ideal, same noise model):
 
-- IGA: `gazeiga.simulate.simulate` for 10 generations (10 x 7 = 70 comparisons); its result is the
-  final champion (what the person would export). "IGA oracle" is the best TRUE loss it ever showed.
-- random search: king of the hill over 71 fresh random genomes (targets split equally, genes from
-  `GenomeSpace.random_unit`, like generation 0): the first holds, each of the other 70 challenges the
-  holder once (sides drawn at random), the winner holds; the final holder is the result. Same number of
-  comparisons and the same noisy rater; it sees 71 clips, the IGA 62 (8 + 9 x 6 bred, elites reused).
-- generation 0: the champion of the IGA's own first tournament (best of the initial 8 after 7 votes).
-- "IGA variant, p1 target + top-half UNDX" (NOT the paper, an experiment row): the same run with
-  `breed_p1_tophalf`: UNDX's p1, p2 drawn uniformly from the top half by fitness (p3 from the others)
-  and each child takes p1's target. Without noise it finds clearly better clips than the paper's
-  engine on the same cases; under realistic noise the final pick, not the search, limits both.
+- paper: `gazeiga.ga.simulate` with the paper engine for 10 generations (10 x 7 = 70 votes);
+- paper, mean reading: the same engine with the target draw's g_j the MEAN fitness per target, as it
+  was before this benchmark was rewritten (the before/after of that change);
+- assisted: the same with `--engine assisted`;
+- random search: 71 fresh random genomes (targets split equally, like generation 0) played king of
+  the hill: the first holds, each of the other 70 challenges the holder once (sides drawn at random).
 
-Ideals (`--ideal`): `uniform` (default) draws them from the same distribution random search and
-generation 0 sample (`rater.random_ideal`), which favours random search; `plausible` draws
-hand-plausible gazes instead (eyes and head follow the target, small dead zones, little chest,
-t_start..t_end spanning >= 1 s with 0.15-0.6 s ramps; `plausible_ideal`).
+Measured per method (losses in degrees: the rater's true loss, which a person would not know):
+- search: the loss of the best clip the method SHOWED (an oracle's pick, oracle vs oracle);
+- pick: the loss of the answer it returns. Random search is given the SAME pick rule as the engine
+  it is compared with: king of the hill (the final holder) for the paper engine, whose answer is its
+  last champion; the assisted engine's model (fit on random search's 70 votes, best mean among its
+  71 clips) for the assisted engine;
+- against random search: how often the engine's answer has the lower loss, the paired loss gap
+  (random search minus engine: positive favours the engine; median, mean +- s.e.), and the
+  probability that one fresh vote of the same rater prefers the engine's answer;
+- the answer's loss after 14, 21, 35, 49 and 70 votes (generations 2, 3, 5, 7, 10; random search
+  after as many challenges), as a table and a plot (`--plot`, a PNG; the path is printed).
+Standard errors are clustered by ideal (the seeds of one ideal are not independent), CR1.
 
-Beat-rates carry a standard error clustered by ideal (the seeds of one ideal are not independent).
+Timing: the assisted engine's model fit plus breeding per generation, in the benchmark's own runs
+(one BLAS thread per worker process; the goal is < 1 s). `--assisted KEY=VALUE ...` tries other
+`AssistedConfig` settings; the variants tried for issue 13 are in `bench_iga_variants.md`.
 
-Reported: the curve distance (degrees RMS, `rater.curve_distance`) of each method's result to the
-ideal, quartiles over cases, how often its target is right, and how often the IGA's result has a
-lower loss (distance + wrong-target penalty) than random search's.
-
-Noise levels, as `error_rate` = P(prefer the worse clip when the losses differ by the 5 deg reference
-gap, about the median distance of two random same-target genomes): 0.2 is called realistic: the rater
-is reliable on gross differences (wrong target, >= 10 deg: <= 6 % errors) and close to a coin flip on
-differences of 1-2 deg (36-43 % errors), as a person is on nearly identical clips. 0.35 is noisier.
-0 (noiseless) is shown as a reference.
+Noise, as `error_rate` = P(prefer the worse clip when the losses differ by 5 deg): 0.2 is called
+realistic: reliable on gross differences (wrong target, >= 10 deg: <= 6 % errors), close to a coin
+flip on 1-2 deg (36-43 % errors), as a person is on nearly identical clips. 0 is the reference.
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import multiprocessing
 import os
-import sys
-import time
-from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one BLAS thread per worker process
+
+import argparse  # noqa: E402
+import contextlib  # noqa: E402
+import dataclasses  # noqa: E402
+import multiprocessing  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from gazeiga.anim.gaze import animate  # noqa: E402
-from gazeiga.anim.motion import character_motion  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
+from gazeiga.ga import assisted, evolution  # noqa: E402
 from gazeiga.ga import operators as iga  # noqa: E402
 from gazeiga.ga.config import IGAConfig  # noqa: E402
-from gazeiga.ga.rater import IdealDraw, SimulatedRater, random_ideal  # noqa: E402
+from gazeiga.ga.rater import RATER_MODELS, SimulatedRater, error_probability, random_ideal  # noqa: E402
 from gazeiga.ga.simulate import simulate  # noqa: E402
 from gazeiga.ga.space import GenomeSpace  # noqa: E402
 
 SCENE = ROOT / "scenes" / "crossing.toml"
 BENCH_SEED = 20240501
-COMPARISONS = 70
-NOISE_LEVELS = (0.0, 0.2, 0.35)
+VOTES = 70
+CHECKPOINTS = (14, 21, 35, 49, 70)      # votes: after generations 2, 3, 5, 7, 10
+NOISE_LEVELS = (0.0, 0.2)
 REALISTIC = 0.2
-GOAL = 0.8
+METHODS = ("paper", "paper_mean", "assisted", "random")
 
-_scene = None
+_scene = _space = None
+_acfg = assisted.AssistedConfig()
 
 
-def _init() -> None:
-    global _scene
+def _init(acfg) -> None:
+    global _scene, _space, _acfg
     _scene = load_scene(SCENE)
+    _space = GenomeSpace.from_scene(_scene)
+    _acfg = acfg
 
 
 def _stream(*key: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([BENCH_SEED, *key]))
 
 
-def king_of_the_hill(scene, rater, comparisons: int, rng: np.random.Generator):
-    """The final holder of `comparisons` challenges over `comparisons + 1` random genomes."""
-    space = GenomeSpace.from_scene(scene)
-    n = comparisons + 1
+def king_of_the_hill(space, rater, votes: int, rng: np.random.Generator):
+    """`votes + 1` random genomes and the results of `votes` challenges of the holder:
+    (targets, U, genomes, winners (rows), losers, clearly, holders after each vote)."""
+    n = votes + 1
     targets = iga.initial_targets(space.n_targets, n, rng)
     U = space.random_unit(n, rng)
     genomes = [space.decode(int(t), u) for t, u in zip(targets, U)]
-    holder = genomes[0]
-    for challenger in genomes[1:]:
+    rater.losses(genomes)
+    holder, winners, losers, clearly, holders = 0, [], [], [], []
+    for challenger in range(1, n):
         left, right = (holder, challenger) if rng.random() < 0.5 else (challenger, holder)
-        vote = rater.compare(left, right, rng)
-        holder = left if vote.startswith("A") else right
-    return holder
+        vote = rater.compare(genomes[left], genomes[right], rng)
+        win, lose = (left, right) if vote.startswith("A") else (right, left)
+        winners.append(win), losers.append(lose), clearly.append(vote.endswith("-1"))
+        holder = win
+        holders.append(holder)
+    return targets, U, genomes, winners, losers, clearly, holders
 
 
-def breed_inherit(targets, U, fitness, cfg, rng, repair, *, n_targets):
-    """Experimental engine variant (`--target-draw inherit`, NOT the paper): `iga.breed`, then every
-    child whose target mutation did not fire takes the target of its first parent p1 instead of the
-    paper's draw from mean fitness per target, which ignores the parents."""
-    off = iga.breed(targets, U, fitness, cfg, rng, repair, n_targets=n_targets)
-    keep = (off.source >= 0) | off.target_mutated
-    inherited = np.asarray(targets, dtype=np.int64)[np.maximum(off.parents[:, 0], 0)]
-    return dataclasses.replace(off, targets=np.where(keep, off.targets, inherited))
+def mean_reading(targets, fitness, n_targets):
+    """The target draw as it was before: g_j the MEAN fitness of the individuals with target j."""
+    t, f = np.asarray(targets, dtype=np.int64), np.asarray(fitness, float)
+    counts = np.bincount(t, minlength=n_targets)
+    g = np.divide(np.bincount(t, weights=f, minlength=n_targets), counts, out=np.zeros(n_targets), where=counts > 0)
+    return g / g.sum()
 
 
-def breed_p1_tophalf(targets, U, fitness, cfg, rng, repair, *, n_targets):
-    """Experimental engine variant (NOT the paper): elites as in `iga.breed`; each child's UNDX parents
-    p1, p2 are drawn uniformly (distinct) from the top half of the population by fitness and p3
-    uniformly from the other rows; the child takes p1's target (unless target mutation fires); gene and
-    target mutation and repair as in `iga.breed`."""
-    t = np.asarray(targets, dtype=np.int64)
-    U = np.asarray(U, dtype=float)
-    f = np.asarray(fitness, dtype=float)
-    n, k = f.size, cfg.population - cfg.elites
-    elites = iga.elite_indices(f, cfg.elites)
-    top = np.argsort(-f, kind="stable")[: n // 2]
-    parents = np.empty((k, 3), dtype=np.int64)
-    for c in range(k):
-        p12 = rng.choice(top, 2, replace=False)
-        parents[c] = [p12[0], p12[1], rng.choice(np.setdiff1d(np.arange(n), p12))]
-    rng.random(k)  # keeps this variant's stream as it was when measured (an unused target draw)
-    children = iga.undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng,
-                        cfg.undx_alpha, cfg.undx_beta)
-    gene_mut = iga.mutation_mask(children.shape, cfg.mutation_rate, rng)
-    children = np.where(gene_mut, rng.random(children.shape), children)
-    target_mut = iga.mutation_mask((k,), cfg.mutation_rate, rng)
-    child_targets = np.where(target_mut, rng.integers(0, n_targets, size=k), t[parents[:, 0]])
-    e = elites.size
-    return iga.Offspring(
-        targets=np.concatenate([t[elites], child_targets]).astype(np.int64),
-        U=np.concatenate([U[elites], np.asarray(repair(children.copy()), dtype=float)]),
-        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
-        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
-        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
-        gene_mutated=np.concatenate([np.zeros((e, U.shape[1]), dtype=bool), gene_mut]))
-
-
-BREEDS = {"paper": iga.breed, "inherit": breed_inherit}
-
-
-def plausible_ideal(scene, target: int, rng: np.random.Generator, *, fps: float = 10,
-                    min_peak_deg: float = 5.0, max_tries: int = 1000) -> IdealDraw:
-    """A hand-plausible hidden ideal looking at `target`: eye gain 0.7-1, head 0.3-0.8, chest 0-0.3;
-    dead zones eye 0-3, head 0-10, chest 5-20 deg; limits eye 25-45, head 30-75, chest 5-25 deg;
-    t_start..t_end spans >= 1 s with 0.15-0.6 s ramps; offset uniform in the target's box; head or
-    eyes turn >= `min_peak_deg` (as `rater.random_ideal`)."""
-    space = GenomeSpace.from_scene(scene)
-    base = character_motion(scene, fps)
-    D = scene.duration_s
-    for tries in range(max_tries):
-        span = rng.uniform(1.0, D)
-        t0 = rng.uniform(0.0, D - span)
-        t3 = t0 + span
-        r_in, r_out = rng.uniform(0.15, 0.6, 2)
-        t1, t2 = t0 + r_in, t3 - r_out
-        if t2 < t1:
-            continue
-        blend = np.array([rng.uniform(0.7, 1.0), rng.uniform(0.3, 0.8), rng.uniform(0.0, 0.3)])
-        thr = np.array([rng.uniform(0, 3), rng.uniform(0, 10), rng.uniform(5, 20)])
-        mx = np.array([rng.uniform(25, 45), rng.uniform(30, 75), rng.uniform(5, 25)])
-        thr = np.minimum(thr, mx - 1.0)
-        u = np.concatenate([rng.random(3), np.array([t0, t1, t2, t3]) / D, blend,
-                            thr / space.caps_deg, mx / space.caps_deg])
-        genome = space.decode(target, space.repair_unit(u))
-        space.validate(genome)
-        if np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max() >= min_peak_deg:
-            return IdealDraw(genome, tries)
-    raise ValueError(f"no plausible ideal for target {target} in {max_tries} draws")
-
-
-def draw_ideal(scene, kind: str, ideal_index: int) -> IdealDraw:
-    target = ideal_index % len(scene.targets)
-    if kind == "uniform":
-        return random_ideal(scene, target, _stream(ideal_index))
-    return plausible_ideal(scene, target, _stream(ideal_index, 77))
-
-
-def _outcome(rater, genome) -> tuple:
-    loss = rater.loss(genome)
-    right = genome.target == rater.ideal.target
-    return loss, loss - (0.0 if right else rater.wrong_target_penalty_deg), right
+@contextlib.contextmanager
+def target_draw(probabilities):
+    """Run the paper engine with another target-draw reading (this process only)."""
+    saved = iga.target_probabilities
+    iga.target_probabilities = probabilities
+    try:
+        yield
+    finally:
+        iga.target_probabilities = saved
 
 
 def run_case(task: tuple) -> dict:
-    ideal_index, seed_index, error_rate, cfg, target_draw, ideal_kind = task
-    scene = _scene
-    draw = draw_ideal(scene, ideal_kind, ideal_index)
-    rater = SimulatedRater(scene, draw.genome, error_rate=error_rate)
+    model_name, error_rate, ideal_index, seed_index = task
+    scene, space, cfg = _scene, _space, IGAConfig()
+    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
     run_seed = 1000 * ideal_index + seed_index
-    sim = simulate(scene, rater, cfg, run_seed, breed=BREEDS[target_draw])
-    assert sim.comparisons == COMPARISONS, sim.comparisons
-    variant = simulate(scene, rater, cfg, run_seed, breed=breed_p1_tophalf)
-    rs = king_of_the_hill(scene, rater, COMPARISONS, _stream(ideal_index, seed_index, 1))
-    gen0 = sim.records[0].genomes[sim.records[0].champion]
-    oracle = sim.best_true[2]
-    last = sim.records[-1]
-    right_share = [np.mean([x.target == draw.genome.target for x in r.genomes]) for r in sim.records]
-    row = {int(i): k for k, i in enumerate(last.ids)}  # results name ids, loss_deg is by row
-    final_gaps = [abs(last.loss_deg[row[m.winner]] - last.loss_deg[row[m.loser]]) for m in last.results]
-    return {"iga": _outcome(rater, sim.champion), "random": _outcome(rater, rs), "gen0": _outcome(rater, gen0),
-            "oracle": _outcome(rater, oracle), "variant": _outcome(rater, variant.champion),
-            "ideal": ideal_index, "rejected": draw.rejected if seed_index == 0 else 0,
-            "animations": rater.animations, "right_share": right_share[1:],
-            "final_gap": float(np.median(final_gaps)),
-            "final_error": float(np.mean([rater.error_probability(x) for x in final_gaps]))}
+    out = {"ideal": ideal_index, "scale": None}
+    gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
+    for name in ("paper", "assisted"):
+        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+        engine = (_timed(evolution.AssistedEngine(scene, space, _acfg)) if name == "assisted"
+                  else evolution.PaperEngine(space))
+        sim = simulate(scene, rater, cfg, run_seed, engine=engine)
+        assert sim.comparisons == VOTES, sim.comparisons
+        out[name] = _record(sim, gens, ideal)
+        if name == "assisted":
+            out["seconds"] = engine.seconds
+        out["scale"] = rater.scale_deg
+    with target_draw(mean_reading):
+        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+        sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space))
+        out["paper_mean"] = _record(sim, gens, ideal)
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
+        space, rater, VOTES, _stream(ideal_index, seed_index, 1))
+    losses = rater.losses(genomes)
+    features = assisted.Features(scene, space, _acfg.feature_fps)(targets, U)
+    koth, model_pick, search = [], [], []
+    for c in CHECKPOINTS:
+        model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:c], losers[:c], clearly[:c], _acfg,
+                                      space.n_targets)
+        koth.append(float(losses[holders[c - 1]]))
+        model_pick.append(float(losses[assisted.pick(model)]))
+        search.append(float(losses[: c + 1].min()))
+    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search}
+    return out
 
 
-def _clustered_se(x, clusters) -> float:
+def _record(sim, gens, ideal) -> dict:
+    """The answer's and the best shown clip's loss at each checkpoint, and the share of bred
+    individuals (generations 2-10) that look at the ideal's target."""
+    return {"pick": [sim.records[g - 1].answer_loss_deg for g in gens],
+            "search": [float(sim.best_true_loss_deg[g - 1]) for g in gens],
+            "right_target": float(np.mean([[x.target == ideal.target for x in r.genomes] for r in sim.records[1:]]))}
+
+
+class _timed:
+    """Wraps an engine: seconds spent in model fitting + breeding per generation."""
+
+    def __init__(self, engine):
+        self.engine, self.seconds = engine, []
+
+    def next_generation(self, *args):
+        t = time.perf_counter()
+        self.engine._models.pop(tuple(args[3]), None)  # time the fit too, not only breeding from a cached model
+        members = self.engine.next_generation(*args)
+        self.seconds.append(time.perf_counter() - t)
+        return members
+
+    def answer(self, *args):
+        return self.engine.answer(*args)
+
+
+def clustered_se(x, clusters) -> float:
     """Standard error of the mean of `x` over cases clustered by ideal (cluster-robust, CR1)."""
     x, clusters = np.asarray(x, dtype=float), np.asarray(clusters)
     groups = np.unique(clusters)
@@ -217,83 +198,161 @@ def _clustered_se(x, clusters) -> float:
     return float(np.sqrt(np.sum(sums ** 2) * len(groups) / (len(groups) - 1)) / x.size)
 
 
-def _table(rows: list[dict], error_rate: float) -> float:
-    names = (("iga", "IGA, 10 gens (final champion)"), ("random", "random search, king of the hill"),
-             ("gen0", "generation 0 only (champion)"), ("oracle", "IGA oracle (best true ever shown)"),
-             ("variant", "IGA variant, p1 target + top-half UNDX"))
-    print(f"\nerror_rate = {error_rate:g}"
-          f"{'  (realistic)' if error_rate == REALISTIC else ''}   cases = {len(rows)}")
-    print(f"  {'method':<36}{'distance deg: q1':>17}{'median':>8}{'q3':>7}{'right target':>14}{'median loss':>13}")
-    for key, label in names:
-        loss = np.array([r[key][0] for r in rows])
-        dist = np.array([r[key][1] for r in rows])
-        right = np.mean([r[key][2] for r in rows])
-        q1, med, q3 = np.percentile(dist, [25, 50, 75])
-        print(f"  {label:<36}{q1:>17.2f}{med:>8.2f}{q3:>7.2f}{100 * right:>13.0f}%{np.median(loss):>13.2f}")
-    iga_loss = np.array([r["iga"][0] for r in rows])
-    rs_loss = np.array([r["random"][0] for r in rows])
-    g0_loss = np.array([r["gen0"][0] for r in rows])
-    oracle_loss = np.array([r["oracle"][0] for r in rows])
-    beats = float(np.mean(iga_loss < rs_loss))
-    ties = np.mean(iga_loss == rs_loss)
+def fresh_vote(loss_engine, loss_other, scale) -> np.ndarray:
+    """P(one fresh vote prefers the engine's answer) per case (a tie is a coin flip)."""
+    gap = np.asarray(loss_other) - np.asarray(loss_engine)
+    p_err = np.array([error_probability(g, s) for g, s in zip(gap, scale)])
+    return np.where(gap > 0, 1 - p_err, np.where(gap < 0, p_err, 0.5))
+
+
+def compare(rows, engine_key, other_key) -> dict:
+    """Paired comparison of the final answers (70 votes): engine vs other."""
+    a = np.array([_get(r, engine_key)[-1] for r in rows])
+    b = np.array([_get(r, other_key)[-1] for r in rows])
     ideals = [r["ideal"] for r in rows]
-    print(f"  IGA beats random search in {100 * beats:.0f}% of cases (s.e. "
-          f"{100 * _clustered_se(iga_loss < rs_loss, ideals):.0f}, ties {100 * ties:.0f}%), "
-          f"its own generation 0 in {100 * np.mean(iga_loss < g0_loss):.0f}%; "
-          f"IGA oracle beats random search in {100 * np.mean(oracle_loss < rs_loss):.0f}%")
-    var_loss = np.array([r["variant"][0] for r in rows])
-    print(f"  IGA variant (p1 target + top-half UNDX) beats random search in "
-          f"{100 * np.mean(var_loss < rs_loss):.0f}% (s.e. {100 * _clustered_se(var_loss < rs_loss, ideals):.0f}); "
-          f"paired difference to the IGA {100 * np.mean((var_loss < rs_loss) - 1.0 * (iga_loss < rs_loss)):+.0f} points "
-          f"(s.e. {100 * _clustered_se((var_loss < rs_loss) - 1.0 * (iga_loss < rs_loss), ideals):.0f})")
-    share = np.mean([np.mean(r["right_share"]) for r in rows])
-    gap = np.median([r["final_gap"] for r in rows])
-    err = np.mean([r["final_error"] for r in rows])
-    print(f"  bred generations 1-9: {100 * share:.0f}% of individuals have the ideal's target; last generation's "
-          f"matches: median loss gap {gap:.2f} deg, mean P(rater errs) {100 * err:.0f}%")
-    return beats
+    gap = b - a
+    pref = fresh_vote(a, b, [r["scale"] for r in rows])
+    return {"beats": np.mean(a < b), "beats_se": clustered_se(a < b, ideals), "ties": np.mean(a == b),
+            "median_gap": np.median(gap), "mean_gap": gap.mean(), "gap_se": clustered_se(gap, ideals),
+            "fresh": pref.mean(), "fresh_se": clustered_se(pref, ideals)}
+
+
+def _get(row, key):
+    method, field = key
+    return row[method][field]
+
+
+def report(rows, model_name, error_rate) -> dict:
+    """Print one (rater model, error rate) block; return the figures the goals need."""
+    tag = "  (realistic)" if error_rate == REALISTIC else ""
+    print(f"\nrater {model_name}, error_rate {error_rate:g}{tag}: {len(rows)} cases")
+    print(f"  {'method':<44}{'search: median best shown':>27}{'pick: q1':>10}{'median':>8}{'q3':>7}")
+    lines = (("paper engine (answer: last champion)", ("paper", "search"), ("paper", "pick")),
+             ("paper engine, mean reading (before)", ("paper_mean", "search"), ("paper_mean", "pick")),
+             ("assisted engine (answer: model's best)", ("assisted", "search"), ("assisted", "pick")),
+             ("random search, king of the hill", ("random", "search"), ("random", "pick")),
+             ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")))
+    for label, search, pick in lines:
+        s = np.median([_get(r, search)[-1] for r in rows])
+        q1, med, q3 = np.percentile([_get(r, pick)[-1] for r in rows], [25, 50, 75])
+        print(f"  {label:<44}{s:>27.2f}{q1:>10.2f}{med:>8.2f}{q3:>7.2f}")
+    share = "; ".join(f"{m} {100 * np.mean([r[m]['right_target'] for r in rows]):.0f}%"
+                      for m in ("paper", "paper_mean", "assisted"))
+    print(f"  bred individuals (generations 2-10) looking at the ideal's target: {share}")
+    out = {}
+    pairs = (("search: paper vs random (oracle vs oracle)", ("paper", "search"), ("random", "search"), "search_paper"),
+             ("search: assisted vs random (oracle vs oracle)", ("assisted", "search"), ("random", "search"), "search_assisted"),
+             ("pick: paper vs random, both king of the hill", ("paper", "pick"), ("random", "pick"), "paper"),
+             ("pick: paper, mean reading (before) vs random", ("paper_mean", "pick"), ("random", "pick"), "paper_mean"),
+             ("pick: paper, sum vs mean reading", ("paper", "pick"), ("paper_mean", "pick"), "sum_vs_mean"),
+             ("pick: assisted vs random, both the model's pick", ("assisted", "pick"), ("random", "model_pick"), "assisted"),
+             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"))
+    print(f"  {'paired, 70 votes':<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
+    for label, a, b, key in pairs:
+        c = compare(rows, a, b)
+        out[key] = c
+        print(f"  {label:<50}{100 * c['beats']:>6.0f}% +-{100 * c['beats_se']:<3.0f}{100 * c['ties']:>5.0f}%"
+              f"{c['median_gap']:>+13.2f}{c['mean_gap']:>+9.2f} +-{c['gap_se']:<4.2f}"
+              f"{100 * c['fresh']:>8.0f}% +-{100 * c['fresh_se']:.0f}")
+    print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} votes:")
+    curves = {}
+    for label, key in (("paper", ("paper", "pick")), ("paper, mean reading", ("paper_mean", "pick")),
+                       ("assisted", ("assisted", "pick")),
+                       ("random, king of the hill", ("random", "pick")),
+                       ("random, model's pick", ("random", "model_pick"))):
+        med = np.median([_get(r, key) for r in rows], axis=0)
+        curves[label] = med
+        print(f"    {label:<28}" + "".join(f"{v:>8.2f}" for v in med))
+    out["curves"] = curves
+    return out
+
+
+def plot(results: dict, path: Path) -> Path:
+    """Median loss of the answer against votes spent: one panel per (rater model, error rate)."""
+    from matplotlib.figure import Figure
+
+    raters = list(dict.fromkeys(m for m, _ in results))
+    noises = list(dict.fromkeys(e for _, e in results))
+    fig = Figure(figsize=(3.6 * len(noises), 2.9 * len(raters)), dpi=72)
+    axes = fig.subplots(len(raters), len(noises), squeeze=False)
+    for (m, e), r in results.items():
+        ax = axes[raters.index(m)][noises.index(e)]
+        for label, med in r["curves"].items():
+            ax.plot(CHECKPOINTS, med, "-o", ms=3, label=label)
+        ax.set(title=f"rater {m}, error rate {e:g}", xticks=CHECKPOINTS)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("votes")
+    for row in axes:
+        row[0].set_ylabel("median loss of answer (deg)")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
+def goals(results: dict) -> None:
+    print("\ngoals (error rate 0.2 unless noted, each rater model):")
+    for (model_name, e), r in results.items():
+        a = r["assisted"]
+        if e == REALISTIC:
+            paper70 = r["curves"]["paper"][-1]
+            assisted35 = r["curves"]["assisted"][CHECKPOINTS.index(35)]
+            checks = [(f"assisted beats random search (same pick) >= 65%: {100 * a['beats']:.0f}%", a["beats"] >= 0.65),
+                      (f"paired mean gap >= 1 deg: {a['mean_gap']:+.2f}", a["mean_gap"] >= 1.0),
+                      (f"fresh-vote preference >= 60%: {100 * a['fresh']:.0f}%", a["fresh"] >= 0.6),
+                      (f"assisted at 35 votes {assisted35:.2f} <= paper at 70 votes {paper70:.2f}", assisted35 <= paper70)]
+        else:
+            checks = [(f"noiseless: assisted beats random search >= 85%: {100 * a['beats']:.0f}%", a["beats"] >= 0.85)]
+        for text, ok in checks:
+            print(f"  rater {model_name:<7} {'MET    ' if ok else 'NOT MET'} {text}")
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--ideals", type=int, default=60, help="hidden ideals (default 60, targets in turn)")
     p.add_argument("--seeds", type=int, default=2, help="run seeds per ideal (default 2)")
+    p.add_argument("--quick", action="store_true", help="15 ideals x 2 seeds, for development")
     p.add_argument("--noise", type=float, nargs="+", default=list(NOISE_LEVELS), help="error rates")
-    p.add_argument("--workers", "--jobs", type=int, default=min(2, os.cpu_count() or 1),
-                   help="worker processes (default: min(2, cores))")
-    p.add_argument("--ideal", choices=("uniform", "plausible"), default="uniform",
-                   help="hidden ideals: uniform valid genomes (default, random search's own distribution) "
-                        "or hand-plausible gazes")
-    p.add_argument("--target-draw", choices=sorted(BREEDS), default="paper",
-                   help="child target: the paper's draw (default) or inherited from parent p1 (experiment)")
-    for field in dataclasses.fields(IGAConfig):  # --elites 1, --selection-pressure 2.0, ...
-        if field.name not in ("population", "generations"):
-            p.add_argument(f"--{field.name.replace('_', '-')}", type=type(field.default), default=None)
+    p.add_argument("--raters", nargs="+", default=list(RATER_MODELS), choices=RATER_MODELS)
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--plot", type=Path, default=ROOT / "renders" / "bench-iga.png", help="PNG of loss vs votes")
+    p.add_argument("--assisted", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="assisted engine settings to try (AssistedConfig fields), e.g. candidates=48")
     args = p.parse_args(argv)
-    overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(IGAConfig)
-                 if getattr(args, f.name, None) is not None}
-    cfg = dataclasses.replace(IGAConfig(), **overrides).validate()
-    print(f"bench-iga: {args.ideals} ideals x {args.seeds} seeds, {COMPARISONS} comparisons per method, "
-          f"scene {SCENE.name}, rater fps 10")
-    print(f"IGAConfig: {cfg}; target draw: {args.target_draw}; ideals: {args.ideal}")
+    ideals = 15 if args.quick else args.ideals
+    acfg = _parse_assisted(args.assisted)
+    print(f"bench-iga: {ideals} ideals x {args.seeds} seeds = {ideals * args.seeds} cases per rater and error "
+          f"rate, {VOTES} votes per method, scene {SCENE.name}\nassisted engine: {acfg}")
     t0 = time.perf_counter()
-    tasks = [(i, s, e, cfg, args.target_draw, args.ideal)
-             for e in args.noise for i in range(args.ideals) for s in range(args.seeds)]
-    with multiprocessing.Pool(args.workers, initializer=_init) as pool:
-        rows = pool.map(run_case, tasks, chunksize=8)
-    n = args.ideals * args.seeds
-    realistic_beats = None
-    for k, e in enumerate(args.noise):
-        beats = _table(rows[k * n:(k + 1) * n], e)
-        if e == REALISTIC:
-            realistic_beats = beats
-    rejected = sum(r["rejected"] for r in rows[:n])
-    print(f"\nideal draws rejected as invisible (< 5 deg head/eye peak): {rejected} of {rejected + args.ideals}; "
-          f"clips animated {sum(r['animations'] for r in rows)}; {time.perf_counter() - t0:.0f} s")
-    if realistic_beats is not None:
-        verdict = "MET" if realistic_beats >= GOAL else "NOT MET"
-        print(f"goal (IGA beats random search in >= {100 * GOAL:.0f}% at error_rate {REALISTIC:g}): {verdict}")
+    tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(ideals) for s in range(args.seeds)]
+    with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg,)) as pool:
+        rows = pool.map(run_case, tasks, chunksize=4)
+    n = ideals * args.seeds
+    results = {}
+    for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
+        results[(m, e)] = report(rows[k * n:(k + 1) * n], m, e)
+    seconds = np.concatenate([r["seconds"] for r in rows])
+    print(f"\nassisted engine, model fit + breeding per generation: median {1000 * np.median(seconds):.0f} ms, "
+          f"95th percentile {1000 * np.percentile(seconds, 95):.0f} ms, max {1000 * seconds.max():.0f} ms "
+          f"(goal < 1 s)")
+    goals(results)
+    print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _parse_assisted(items) -> assisted.AssistedConfig:
+    cfg = assisted.AssistedConfig()
+    changes = {}
+    for item in items:
+        key, _, value = item.partition("=")
+        if key not in {f.name for f in dataclasses.fields(cfg)}:
+            raise SystemExit(f"--assisted: unknown setting {key!r}")
+        default = getattr(cfg, key)
+        changes[key] = (tuple(float(v) for v in value.split(",")) if isinstance(default, tuple)
+                        else float(value) if default is None else type(default)(value))
+    return dataclasses.replace(cfg, **changes) if changes else cfg
 
 
 if __name__ == "__main__":
