@@ -40,9 +40,11 @@ def test_bad_size_is_a_clear_error(tmp_path):
     assert result.exit_code == 2 and "WIDTHxHEIGHT" in result.output
 
 
-def test_simulate_reports_every_generation_and_writes_the_champion(tmp_path):
-    out = tmp_path / "champion.json"
-    result = run("simulate", "--scene", CROSSING, "--ideal", DEMO_GENOME, "--generations", 2, "-o", out)
+@pytest.mark.parametrize("engine", ["paper", "assisted"])
+def test_simulate_reports_every_generation_and_writes_the_answer(tmp_path, engine):
+    out = tmp_path / "answer.json"
+    result = run("simulate", "--scene", CROSSING, "--ideal", DEMO_GENOME, "--generations", 2, "--engine", engine,
+                 "-o", out)
     assert result.exit_code == 0, result.output
     lines = result.output.splitlines()
     assert lines[0].startswith("generation") and lines[1].split()[0] == "1" and lines[2].split()[0] == "2"

@@ -17,19 +17,23 @@ from gazeiga.cli.common import cli, user_errors
               help="Generations to play.")
 @click.option("--error-rate", type=click.FloatRange(0.0, 0.49), default=0.2, show_default=True,
               help="Chance of preferring the worse clip when the clips differ by 5 degrees RMS.")
-@click.option("-o", "--out", type=click.Path(dir_okay=False), help="Write the final champion's genome JSON.")
+@click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
+              help="The engine that breeds and answers (see `gazeiga new --help`).")
+@click.option("-o", "--out", type=click.Path(dir_okay=False), help="Write the final answer's genome JSON.")
 @user_errors
-def simulate(scene_path, ideal_path, seed, generations, error_rate, out):
+def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, out):
     """Play a whole IGA run with a simulated rater (no rendering): how close does it get?
 
     \b
     Example:
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --seed 1
+      gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --engine assisted
     """
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.fsio import atomic_write_text
     from gazeiga.ga.config import IGAConfig
+    from gazeiga.ga.evolution import engine_for
     from gazeiga.ga.rater import SimulatedRater
     from gazeiga.ga.simulate import simulate as play
     from gazeiga.ga.space import GenomeSpace
@@ -37,11 +41,12 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, out):
     scene = load_scene(scene_path)
     ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene))
     rater = SimulatedRater(scene, ideal, error_rate=error_rate)
-    result = play(scene, rater, IGAConfig(generations=generations), seed)
-    click.echo("generation  champion loss (deg)  best shown so far (deg)  champion target")
+    space = GenomeSpace.from_scene(scene)
+    result = play(scene, rater, IGAConfig(generations=generations), seed, engine=engine_for(engine, scene, space))
+    click.echo("generation  answer loss (deg)  best shown so far (deg)  answer target")
     for rec, best in zip(result.records, result.best_true_loss_deg):
-        champion = rec.genomes[rec.champion]
-        click.echo(f"{rec.generation + 1:10d}  {rec.loss_deg[rec.champion]:19.2f}  {best:23.2f}  {champion.target}")
+        answer = result.genome(rec.answer.id)
+        click.echo(f"{rec.generation + 1:10d}  {rec.answer_loss_deg:17.2f}  {best:23.2f}  {answer.target}")
     if out:
-        atomic_write_text(out, result.champion.to_json() + "\n")
+        atomic_write_text(out, result.genome(result.records[-1].answer.id).to_json() + "\n")
         click.echo(f"wrote {out}")
