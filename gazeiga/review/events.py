@@ -16,6 +16,7 @@ from dataclasses import fields
 from gazeiga.anim.genome import N_REALS
 from gazeiga.errors import RenderError
 from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.evolution import ENGINES
 from gazeiga.ga.votes import VOTES
 from gazeiga.render.settings import RenderSettings
 
@@ -82,6 +83,8 @@ def check_config(config) -> None:
         text(config, "run_id", "config.")
     whole(config, "seed", "config.")
     whole(config, "quorum", "config.", minimum=1)
+    if config.get("engine", "paper") not in ENGINES:  # a run made before engines were a choice has none
+        raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {_short(config['engine'])}")
     try:
         RenderSettings.from_dict(table(config, "render", "config."))
     except (RenderError, TypeError) as e:

@@ -154,6 +154,7 @@ def _edit(run_dir, line, change):
 EDITS = [
     (1, lambda e: e["config"].pop("quorum"), "config.quorum: missing"),
     (1, lambda e: e["config"].pop("render"), "config.render: missing"),
+    (1, lambda e: e["config"].update(engine="fancy"), "config.engine: must be one of paper, assisted"),
     (1, lambda e: e["config"]["iga"].update(population="8"), "config.iga: population must be a power of two"),
     (1, lambda e: e["config"]["render"].update(width=481), "config.render: render width 481"),
     (1, lambda e: e.update(config=5), "config: must be an object"),
