@@ -178,10 +178,10 @@ class _timed:
         self.engine, self.seconds = engine, []
 
     def next_generation(self, *args):
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         self.engine._models.pop(tuple(args[3]), None)  # time the fit too, not only breeding from a cached model
         members = self.engine.next_generation(*args)
-        self.seconds.append(time.perf_counter() - t)
+        self.seconds.append((time.perf_counter() - t, time.process_time() - cpu))
         return members
 
     def answer(self, *args):
@@ -334,9 +334,10 @@ def main(argv=None) -> int:
     for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
         results[(m, e)] = report(rows[k * n:(k + 1) * n], m, e)
     seconds = np.concatenate([r["seconds"] for r in rows])
-    print(f"\nassisted engine, model fit + breeding per generation: median {1000 * np.median(seconds):.0f} ms, "
-          f"95th percentile {1000 * np.percentile(seconds, 95):.0f} ms, max {1000 * seconds.max():.0f} ms "
-          f"(goal < 1 s)")
+    for k, clock in enumerate(("wall clock", "CPU time of the process")):
+        print(f"{'' if k else chr(10)}assisted engine, model fit + breeding per generation ({clock}): median "
+              f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
+              f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
     goals(results)
     print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s")
     return 0
