@@ -1,6 +1,6 @@
 """How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes each.
 
-Two simulated raters of different taste. Run: `make bench-iga` (about 2 minutes on 2 cores), or `.venv/bin/python benchmarks/bench_iga.py
+Two simulated raters of different taste. Run: `make bench-iga` (2 minutes on a quiet 2-core machine), or `.venv/bin/python benchmarks/bench_iga.py
 --quick` while developing (a quarter of the cases). Not a test: it prints tables and writes a plot.
 
 Cases: `--ideals` hidden ideals (random valid genomes whose head or eyes visibly move,
