@@ -21,15 +21,25 @@ DEFAULT_LIMITS_DEG = {"eye": 45.0, "head": 75.0, "chest": 40.0}
 HARD_CAPS_DEG = {"eye": 60.0, "head": 100.0, "chest": 70.0}
 
 
+CAMERA_MODES = ("static", "follow")
+
+
 @dataclass(frozen=True)
 class Camera:
-    position: np.ndarray   # (3,) m
-    look_at: np.ndarray    # (3,) m
-    yfov_deg: float
+    """The main view. "static": at `position`, looking at `look_at` (world, m). "follow": at the
+    character's ground position + `position`, looking at his ground position + `look_at` (offsets in
+    world axes, m), so he stays framed, at the same size, wherever he walks."""
 
-    def pose(self) -> np.ndarray:
-        """(4, 4) camera-to-world, OpenGL convention."""
-        return geometry.look_at(self.position, self.look_at)
+    position: np.ndarray   # (3,) m: world point (static) or offset from the character (follow)
+    look_at: np.ndarray    # (3,) m: likewise
+    yfov_deg: float
+    mode: str = "static"
+
+    def poses(self, anchor: np.ndarray) -> np.ndarray:
+        """(T, 4, 4) camera-to-world, OpenGL convention; anchor (T, 3): the character's ground position
+        at each frame (ignored by a static camera)."""
+        anchor = np.asarray(anchor, float) if self.mode == "follow" else np.zeros((len(anchor), 3))
+        return np.stack([geometry.look_at(a + self.position, a + self.look_at) for a in anchor])
 
 
 @dataclass(frozen=True)
@@ -90,6 +100,10 @@ class Scene:
             return self.target_names.index(name)
         except ValueError:
             raise SceneError(f"unknown target {name!r}; this scene has {', '.join(self.target_names)}") from None
+
+    def camera_poses(self, times) -> np.ndarray:
+        """(T, 4, 4) main camera poses at times (T,) s: a follow camera moves with the character's path."""
+        return self.camera.poses(self.character.path.position(times))
 
     def n_frames(self, fps: float) -> int:
         """Frame count of a clip: duration x fps."""

@@ -15,7 +15,18 @@ from typing import Any
 import numpy as np
 
 from gazeiga.anim.genome import JOINT_GROUPS
-from gazeiga.anim.scene import BODIES, DEFAULT_LIMITS_DEG, HARD_CAPS_DEG, SHAPES, Camera, Character, Prop, Scene, Target
+from gazeiga.anim.scene import (
+    BODIES,
+    CAMERA_MODES,
+    DEFAULT_LIMITS_DEG,
+    HARD_CAPS_DEG,
+    SHAPES,
+    Camera,
+    Character,
+    Prop,
+    Scene,
+    Target,
+)
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
 from gazeiga.fsio import read_input
@@ -185,17 +196,34 @@ def _read_prop(r: _Reader) -> Prop:
                 heading_deg=r.number("heading_deg", default=0.0), color=r.vector("color", lo=0.0, hi=1.0))
 
 
+# The keys of each camera mode: (where the camera is, what it looks at).
+_CAMERA_KEYS = {"static": ("position", "look_at"), "follow": ("offset", "look_offset")}
+
+
+def _read_camera(r: _Reader) -> Camera:
+    """[camera]: mode "static" (position, look_at: world points) or "follow" (offset, look_offset: from
+    the character's ground position, world axes); yfov_deg for both."""
+    mode = r.text("mode", default="static", choices=CAMERA_MODES)
+    at, to = _CAMERA_KEYS[mode]
+    for other, keys in _CAMERA_KEYS.items():
+        for k in keys:
+            if other != mode and k in r.table:
+                r.child(k, {}).fail(f"is for mode = \"{other}\"; a {mode} camera takes {at} and {to}")
+    r.only("mode", at, to, "yfov_deg")
+    camera = Camera(r.vector(at, lo=-1000.0, hi=1000.0), r.vector(to, lo=-1000.0, hi=1000.0),
+                    r.number("yfov_deg", 40.0, 5.0, 120.0), mode)
+    if np.allclose(camera.position, camera.look_at):
+        r.child(to, {}).fail(f"must differ from {at} (the camera looks from {at} towards {to})")
+    return camera
+
+
 def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None) -> Scene:
     """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
     name the line of the offending key."""
     r = _Reader(file, data, "", lines)
     r.only("name", "duration_s", "camera", "character", "target", "prop")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
-    cam = r.child("camera", r.raw("camera"))
-    cam.only("position", "look_at", "yfov_deg")
-    camera = Camera(cam.vector("position"), cam.vector("look_at"), cam.number("yfov_deg", 40.0, 5.0, 120.0))
-    if np.allclose(camera.position, camera.look_at):
-        cam.fail("position and look_at must differ")
+    camera = _read_camera(r.child("camera", r.raw("camera")))
     targets = tuple(_read_target(t, duration) for t in r.tables("target"))
     names = [t.name for t in targets]
     for i, n in enumerate(names):

@@ -39,19 +39,22 @@ class ClipRenderer:
         _check_motion(motion, self._graph.character)
         world = motion.world()
         sk = motion.skeleton
+        main = self.scene.camera_poses(motion.times)        # (T, 4, 4): a follow camera moves with him
         dynamic = [(node, world[:, sk.index(j)]) for j, node in self._graph.character.items()]
         dynamic += self._graph.target_poses(np.asarray(motion.times, float))
         inset = inset_camera_poses(motion, world) if self.settings.inset else None
         seen = None if inset is None else in_view(dynamic, self._graph.spheres, inset, self._graph.inset_tan)
         for k in range(len(motion.times)):
-            yield self._frame(k, dynamic, None if inset is None else (inset[k], seen[k]))
+            yield self._frame(k, main[k], dynamic, None if inset is None else (inset[k], seen[k]))
 
-    def _frame(self, k: int, dynamic: list, inset) -> np.ndarray:
-        """Frame k: pose the nodes, draw the main view, then the inset (inset = (camera pose (4, 4),
-        (N,) bool: which dynamic nodes the inset camera can see) into its scissor rectangle."""
+    def _frame(self, k: int, main: np.ndarray, dynamic: list, inset) -> np.ndarray:
+        """Frame k: pose the nodes and the main camera (main: (4, 4) pose), draw the main view, then the
+        inset (inset = (camera pose (4, 4), (N,) bool: which dynamic nodes the inset camera can see)) into
+        its scissor rectangle."""
         b, g, r = backend.current(), self._graph.graph, self._offscreen
         for node, poses in dynamic:
             g.set_pose(node, poses[k])
+        g.set_pose(self._graph.main_camera, main)
         g.main_camera_node = self._graph.main_camera
         colour = self._pass(r, g)
         if inset is not None:

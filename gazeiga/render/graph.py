@@ -34,7 +34,8 @@ class SceneGraph:
             baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
         cam = scene.camera
         self.main_camera = self.graph.add(
-            pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0), pose=cam.pose())
+            pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0),
+            pose=scene.camera_poses([0.0])[0])
         left, top, iw, ih = settings.inset_rect()
         f = (ih / 2) / np.tan(np.radians(INSET_YFOV_DEG) / 2)
         self.inset_camera = self.graph.add(
