@@ -23,8 +23,8 @@ _HUMANOID = (
     ("chest", "spine", (0.0, 0.20, 0.0)),
     ("neck", "chest", (0.0, 0.20, 0.0)),
     ("head", "neck", (0.0, 0.10, 0.0)),
-    ("eye_l", "head", (0.032, 0.085, 0.088)),
-    ("eye_r", "head", (-0.032, 0.085, 0.088)),
+    ("eye_l", "head", (0.029, 0.088, 0.0655)),   # eyeball centres, deep enough that the (larger than life)
+    ("eye_r", "head", (-0.029, 0.088, 0.0655)),  # eyeballs of gazeiga.render.meshes fit inside the head
     ("shoulder_l", "chest", (0.19, 0.15, 0.0)),
     ("elbow_l", "shoulder_l", (0.0, -0.29, 0.0)),
     ("wrist_l", "elbow_l", (0.0, -0.26, 0.0)),

@@ -36,47 +36,57 @@ class ClipRenderer:
 
     def render_frames(self, motion: Motion) -> Iterator[np.ndarray]:
         """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion)."""
-        _check_motion(motion, self._graph.character)
-        world = motion.world()
-        sk = motion.skeleton
-        main = self.scene.camera_poses(motion.times)        # (T, 4, 4): a follow camera moves with him
-        dynamic = [(node, world[:, sk.index(j)]) for j, node in self._graph.character.items()]
-        dynamic += self._graph.target_poses(np.asarray(motion.times, float))
-        inset = inset_camera_poses(motion, world) if self.settings.inset else None
-        seen = None if inset is None else in_view(dynamic, self._graph.spheres, inset, self._graph.inset_tan)
+        g = self._graph
+        _check_motion(motion, g.character)
+        world, sk = motion.world(), motion.skeleton
+        dynamic = [(node, world[:, sk.index(j)]) for j, node in g.character.items()]
+        dynamic += [(node, world[:, sk.index(j)]) for j, node in g.closeup.items()]
+        dynamic += g.target_poses(np.asarray(motion.times, float))
+        closeup = set(g.closeup.values())
+        main_lod = np.array([n in g.main_only for n, _ in dynamic])      # his light face: main view only
+        closeup_lod = np.array([n in closeup for n, _ in dynamic])        # his fine face: close-up only
+        main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
+        views = [(g.main_camera, main, in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod, None)]
+        if self.settings.inset:
+            inset = inset_camera_poses(motion, g.head_sphere, g.inset_distance, world)
+            views.append((g.inset_camera, inset, in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod,
+                          self.settings.inset_rect()))
         for k in range(len(motion.times)):
-            yield self._frame(k, main[k], dynamic, None if inset is None else (inset[k], seen[k]))
+            yield self._frame(k, dynamic, [(camera, poses[k], seen[k], rect) for camera, poses, seen, rect in views])
 
-    def _frame(self, k: int, main: np.ndarray, dynamic: list, inset) -> np.ndarray:
-        """Frame k: pose the nodes and the main camera (main: (4, 4) pose), draw the main view, then the
-        inset (inset = (camera pose (4, 4), (N,) bool: which dynamic nodes the inset camera can see)) into
-        its scissor rectangle."""
+    def _frame(self, k: int, dynamic: list, views: list) -> np.ndarray:
+        """Frame k: pose the dynamic nodes, then draw each view: (camera node, its pose (4, 4), (N,) bool:
+        which dynamic nodes it draws (they are in its view, at its level of detail), scissor rectangle
+        (left, top, width, height) or None for the whole frame)."""
         b, g, r = backend.current(), self._graph.graph, self._offscreen
         for node, poses in dynamic:
             g.set_pose(node, poses[k])
-        g.set_pose(self._graph.main_camera, main)
-        g.main_camera_node = self._graph.main_camera
-        colour = self._pass(r, g)
-        if inset is not None:
-            left, top, iw, ih = self.settings.inset_rect()
-            g.set_pose(self._graph.inset_camera, inset[0])
-            g.main_camera_node = self._graph.inset_camera
-            for (node, _), visible in zip(dynamic, inset[1]):
-                node.mesh.is_visible = bool(visible)
-            r._platform.make_current()
-            b.GL.glEnable(b.GL.GL_SCISSOR_TEST)
-            b.GL.glScissor(left, self.settings.height - top - ih, iw, ih)
-            try:
-                colour = self._pass(r, g)
-            finally:
+        colour = None
+        try:
+            for camera, pose, seen, rect in views:
+                g.set_pose(camera, pose)
+                g.main_camera_node = camera
+                for (node, _), visible in zip(dynamic, seen):
+                    node.mesh.is_visible = bool(visible)
+                if rect is None:
+                    colour = self._pass(r, g)
+                    continue
+                left, top, w, h = rect
                 r._platform.make_current()
-                b.GL.glDisable(b.GL.GL_SCISSOR_TEST)
-                for node, _ in dynamic:
-                    node.mesh.is_visible = True
+                b.GL.glEnable(b.GL.GL_SCISSOR_TEST)
+                b.GL.glScissor(left, self.settings.height - top - h, w, h)
+                try:
+                    colour = self._pass(r, g)
+                finally:
+                    r._platform.make_current()
+                    b.GL.glDisable(b.GL.GL_SCISSOR_TEST)
+        finally:
+            for node, _ in dynamic:
+                node.mesh.is_visible = True
         if colour is None:
             colour = r._renderer.read_color_buf()
         frame = np.ascontiguousarray(colour)
-        if inset is not None:
+        if len(views) > 1:
             _draw_border(frame, self.settings)
         return frame
 
@@ -94,10 +104,11 @@ class ClipRenderer:
 
 
 def _draw_border(frame: np.ndarray, settings: RenderSettings) -> None:
+    """A light line along the close-up's inner edges (it sits in the bottom-right corner)."""
     left, top, iw, ih = settings.inset_rect()
     b = settings.border_px()
-    frame[top:top + ih + b, max(left - b, 0):left] = INSET_BORDER
-    frame[top + ih:top + ih + b, max(left - b, 0):left + iw] = INSET_BORDER
+    frame[max(top - b, 0):top, max(left - b, 0):] = INSET_BORDER
+    frame[max(top - b, 0):, max(left - b, 0):left] = INSET_BORDER
 
 
 def _check_motion(motion: Motion, joints: dict) -> None:

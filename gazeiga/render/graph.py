@@ -10,15 +10,25 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import Motion, humanoid, procedural_walk
-from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
+from gazeiga.render.meshes import (
+    DEFAULT_COLORS,
+    box_part,
+    car_part,
+    face_parts,
+    head_sphere,
+    humanoid_parts,
+    marker_part,
+    static_part,
+)
 from gazeiga.render.settings import RenderSettings
 
 SKY = (0.72, 0.82, 0.93)
 AMBIENT = (0.36, 0.36, 0.39)
 SUN_FROM = (4.0, 9.0, 7.0)    # the directional light shines from here towards the origin
 SUN_INTENSITY = 0.90          # Lambert: a face lit head-on gets AMBIENT + this (before gamma)
-INSET_DISTANCE_M = 0.8        # inset camera: this far in front of the eyes, along the body's forward
-INSET_YFOV_DEG = 24.0
+INSET_DISTANCE_M = 1.2        # face close-up camera: this far in front of the head (1.75 m man), along the
+                              # body's forward, so a head turn shows as a turn (not a lens distortion)
+INSET_MARGIN_PX = 2           # between the head's bounding sphere and the close-up's edge
 _GRAPHS: dict = {}            # (scene key, width, height, pipeline) -> SceneGraph
 _MAX_GRAPHS = 4
 
@@ -36,8 +46,11 @@ class SceneGraph:
         self.main_camera = self.graph.add(
             pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0),
             pose=scene.camera_poses([0.0])[0])
+        s = scene.character.height_m / 1.75
+        self.head_sphere = head_sphere(s)           # (centre in the head's frame, radius m)
+        self.inset_distance = INSET_DISTANCE_M * s
         left, top, iw, ih = settings.inset_rect()
-        f = (ih / 2) / np.tan(np.radians(INSET_YFOV_DEG) / 2)
+        f = inset_focal_px(min(iw, ih), self.head_sphere[1], self.inset_distance)
         self.inset_camera = self.graph.add(
             pyrender.IntrinsicsCamera(fx=f, fy=f, cx=left + iw / 2, cy=top + ih / 2, znear=0.05, zfar=300.0),
             pose=np.eye(4))
@@ -48,8 +61,13 @@ class SceneGraph:
         self.inset_tan = ((iw / 2) / f, (ih / 2) / f)
         self._add(static_part(scene))
         colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
-        s = scene.character.height_m / 1.75
-        self.character = {j: self._add(p) for j, p in humanoid_parts(s, colors).items()}
+        # Two levels of detail of his face: a light one for the main view, a fine one for the close-up.
+        main = {**humanoid_parts(s, colors), **face_parts(s, colors, detail=0)}
+        self.character = {j: self._add(p) for j, p in main.items()}                       # joint -> node
+        self.closeup = {j: self._add(p) for j, p in face_parts(s, colors, detail=1).items()}  # joint -> node
+        self.main_only = {self.character[j] for j in self.closeup}
+        self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * settings.width / settings.height,
+                         np.tan(np.radians(cam.yfov_deg) / 2))
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
         for t in scene.targets:
@@ -98,18 +116,21 @@ def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender) -> Sce
     return g
 
 
-def inset_camera_poses(motion: Motion, world: np.ndarray | None = None) -> np.ndarray:
-    """(T, 4, 4) face-inset camera: INSET_DISTANCE_M in front of the eyes along the body's (root's)
-    horizontal forward, looking back at the eyes, so turns of the head and eyes show.
+def inset_focal_px(side_px: int, radius_m: float, distance_m: float) -> float:
+    """Focal length (px) that fits a sphere of radius_m seen from distance_m into side_px, with a margin."""
+    return (side_px / 2 - INSET_MARGIN_PX) / np.tan(np.arcsin(radius_m / distance_m))
+
+
+def inset_camera_poses(motion: Motion, sphere: tuple, distance_m: float, world: np.ndarray | None = None) -> np.ndarray:
+    """(T, 4, 4) face close-up camera: distance_m in front of the head's bounding sphere (sphere = (centre in
+    the head's frame (3,), radius)) along the body's (root's) horizontal forward, looking back at it. It
+    follows the head wherever the chest and neck carry it, but not its turns, so turns show.
     world: motion.world() if already computed."""
     world = motion.world() if world is None else world
-    sk = motion.skeleton
-    eyes = 0.5 * (world[:, sk.index("eye_l"), :3, 3] + world[:, sk.index("eye_r"), :3, 3])
+    centre = geometry.apply(world[:, motion.skeleton.index("head")], np.broadcast_to(sphere[0], (len(world), 3)))
     forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
     forward /= np.linalg.norm(forward, axis=1, keepdims=True)
-    aim = eyes - np.array([0.0, 0.05, 0.0]) * (motion.skeleton.offsets[0, 1] / 0.95)  # shoulders in view
-    return np.stack([geometry.look_at(a + INSET_DISTANCE_M * f, a) for a, f in zip(aim, forward)])
-
+    return np.stack([geometry.look_at(c + distance_m * f, c) for c, f in zip(centre, forward)])
 
 
 def in_view(dynamic: list, spheres: dict, cameras: np.ndarray, tan_xy: tuple) -> np.ndarray:

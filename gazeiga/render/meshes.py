@@ -71,27 +71,157 @@ def _merge(parts: list) -> tuple:
             np.concatenate([p[3] + start for p, start in zip(parts, starts)]))
 
 
-def _eye_parts(s: float, colors: dict, centre=(0.0, 0.0, 0.0), detail: int = 1) -> list:
-    """Sclera ball with iris and pupil disks on its +z (where the eye points). Radius 21 mm: bigger than
-    life, so gaze reads at 480x360."""
-    r, c = 0.021 * s, np.asarray(centre, float)
-    return [_ellipsoid((r, r, r), c, colors["sclera"], 2 + detail),
-            _ellipsoid((0.56 * r, 0.56 * r, 0.2 * r), c + (0, 0, 0.9 * r), colors["iris"], 1 + detail),
-            _ellipsoid((0.28 * r, 0.28 * r, 0.1 * r), c + (0, 0, 1.05 * r), colors["pupil"], 1)]
+# The head, in the head joint's frame for a 1.75 m man (scaled by s): skin and hair ellipsoids (centre,
+# radii). The eyes are eyeballs of EYE_RADIUS_M (about twice life size, so that a 20 degree turn moves the
+# iris 9 mm) centred at the skeleton's eye joints, entirely inside the skin ellipsoid, which is cut open
+# in front of each; a socket lines each cut down to the eyeball. Nothing of an eye is outside the skin's
+# volume, so no eye can stick out of the head's outline at any head turn, from any view.
+SKIN = ((0.0, 0.095, 0.005), (0.083, 0.110, 0.098))
+HAIR = ((0.0, 0.125, -0.014), (0.089, 0.095, 0.100))
+HAIR_BACK = ((0.0, 0.088, -0.024), (0.086, 0.100, 0.088))   # covers the back of the skull down to the nape
+EYE_RADIUS_M = 0.026
+EYE_OPENING_M = 0.0045         # depth of the cut through the skin in front of each eye: sets the opening's size
+IRIS_DEG, PUPIL_DEG = 36.0, 17.0   # angular radii on the eyeball, around its forward (+z)
+
+
+def _ellipsoid_normal(point, ellipsoid) -> np.ndarray:
+    centre, radii = (np.asarray(v, float) for v in ellipsoid)
+    n = (np.asarray(point, float) - centre) / radii ** 2
+    return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+def _front_point(ellipsoid, x: float, y: float) -> np.ndarray:
+    """The point of the ellipsoid's front (+z) surface at (x, y)."""
+    (cx, cy, cz), (a, b, c) = ellipsoid
+    return np.array([x, y, cz + c * np.sqrt(1.0 - ((x - cx) / a) ** 2 - ((y - cy) / b) ** 2)])
+
+
+def _orient(positions, faces, normals) -> np.ndarray:
+    """faces (F, 3) wound so that each one's front (counter-clockwise) side faces its vertices' normals."""
+    p = positions[faces]
+    flip = (np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]) * normals[faces].sum(axis=1)).sum(axis=1) < 0
+    return np.where(flip[:, None], faces[:, ::-1], faces)
+
+
+def _eyeball(r: float, colors: dict, centre, detail: int) -> tuple:
+    """A sphere of radius r around `centre` looking along +z, in bands: pupil, iris, sclera. Each band has
+    its own vertices, so the colour edges are exact circles; normals are the sphere's."""
+    around, c = 12 + 20 * detail, np.asarray(centre, float)
+    bands = ((0.0, PUPIL_DEG, 2, colors["pupil"]), (PUPIL_DEG, IRIS_DEG, 2 + detail, colors["iris"]),
+             (IRIS_DEG, 180.0, 6 + 6 * detail, colors["sclera"]))
+    phi = np.linspace(0.0, 2.0 * np.pi, around + 1)[:-1]
+    parts = []
+    for lo, hi, rings, rgb in bands:
+        theta = np.radians(np.linspace(lo, hi, rings + 1))
+        t, p = np.meshgrid(theta, phi, indexing="ij")                      # (rings + 1, around)
+        unit = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(-1, 3)
+        i, j = np.meshgrid(np.arange(rings), np.arange(around), indexing="ij")
+        a, b = i * around + j, i * around + (j + 1) % around                # ring i; ring i + 1 is + around
+        faces = np.concatenate([np.stack([a, a + around, b], -1), np.stack([b, a + around, b + around], -1)])
+        faces = faces.reshape(-1, 3)
+        q = unit[faces]
+        faces = faces[np.linalg.norm(np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]), axis=1) > 1e-12]  # no pole slivers
+        parts.append((c + r * unit, unit, np.broadcast_to(np.asarray(rgb, float), unit.shape), _orient(unit, faces, unit)))
+    return _merge(parts)
+
+
+def _cut_skin(s: float, eyes: np.ndarray, detail: int) -> tuple:
+    """The skin ellipsoid (vertices (V, 3), faces (F, 3), indexed) cut open by a plane EYE_OPENING_M under
+    its surface in front of each eye (eyes (2, 3) centres), and each cut's axis (2, 3): the skin's normal
+    in front of the eye."""
+    skin = tuple(np.asarray(v, float) * s for v in SKIN)
+    m = trimesh.creation.icosphere(subdivisions=3 + detail)   # 642 or 2562 vertices
+    vertices, faces = m.vertices * skin[1] + skin[0], m.faces
+    axes = []
+    for eye in eyes:
+        front = _front_point(skin, eye[0], eye[1])
+        axes.append(_ellipsoid_normal(front, skin))
+        vertices, faces, _ = trimesh.intersections.slice_faces_plane(
+            vertices, faces, -axes[-1], front - EYE_OPENING_M * s * axes[-1])
+        vertices, index = np.unique(vertices.round(12), axis=0, return_inverse=True)   # the cut's new vertices
+        faces = index.ravel()[faces]                                                     # come once per face
+    return vertices, faces, np.array(axes)
+
+
+def _skin_with_sockets(s: float, rgb, eyes: np.ndarray, r_eye: float, detail: int) -> tuple:
+    """The skin, cut open in front of each eye (eyes (2, 3) centres), each cut lined with a socket: a
+    darker band from the cut's rim down inside the eyeball, so no gap shows between skin and eye."""
+    vertices, faces, axes = _cut_skin(s, eyes, detail)
+    normals = _ellipsoid_normal(vertices, tuple(np.asarray(v, float) * s for v in SKIN))
+    parts = [(vertices, normals, np.broadcast_to(np.asarray(rgb, float), vertices.shape), _orient(vertices, faces, normals))]
+    rim = vertices[_boundary_edges(faces)]                                    # (E, 2, 3), both cuts
+    nearest = np.argmin(np.linalg.norm(rim.mean(axis=1)[:, None] - eyes, axis=2), axis=1)
+    for i, (eye, axis) in enumerate(zip(eyes, axes)):
+        parts.append(_socket(rim[nearest == i], eye, axis, r_eye, np.asarray(rgb, float) * 0.6))
+    return _merge(parts)
+
+
+def _boundary_edges(faces) -> np.ndarray:
+    """(E, 2) vertex indices of the edges that belong to one face only (the rims of the cuts)."""
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    _, inverse, counts = np.unique(np.sort(edges, axis=1), axis=0, return_inverse=True, return_counts=True)
+    return edges[counts[inverse.ravel()] == 1]
+
+
+def _socket(rim, eye, axis, r_eye: float, rgb) -> tuple:
+    """The lining of one cut: quads from each rim edge (rim (E, 2, 3)) to its image at 0.97 r_eye from
+    the eye's centre (inside the eyeball), facing the eye's axis (the side seen through the cut)."""
+    inner = eye + 0.97 * r_eye * (rim - eye) / np.linalg.norm(rim - eye, axis=2, keepdims=True)
+    tris = np.concatenate([np.stack([rim[:, 0], rim[:, 1], inner[:, 1]], 1),
+                           np.stack([rim[:, 0], inner[:, 1], inner[:, 0]], 1)]).reshape(-1, 3)
+    normals = eye + ((tris - eye) @ axis)[:, None] * axis - tris
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    faces = np.arange(len(tris)).reshape(-1, 3)
+    return tris, normals, np.broadcast_to(rgb, tris.shape), _orient(tris, faces, normals)
+
+
+def _brow(s: float, rgb, side: int, detail: int) -> tuple:
+    """An eyebrow: a strip of the skin ellipsoid 0.5 mm above its surface, over the eye on `side` (+1 left)."""
+    centre, radii = (np.asarray(v, float) * s for v in SKIN)
+    lon = np.radians(side * np.linspace(6.0, 36.0, 4 + 4 * detail))     # around +y, from the face's front
+    lat = np.radians(np.linspace(10.0, 14.0, 3))                         # above the skin's equator
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    unit = np.stack([np.cos(la) * np.sin(lo), np.sin(la), np.cos(la) * np.cos(lo)], axis=-1).reshape(-1, 3)
+    surface = centre + unit * radii
+    normals = _ellipsoid_normal(surface, (centre, radii))
+    nu, nv = len(lon), len(lat)
+    i, j = np.meshgrid(np.arange(nv - 1), np.arange(nu - 1), indexing="ij")
+    a = i * nu + j
+    faces = np.concatenate([np.stack([a, a + 1, a + nu], -1), np.stack([a + 1, a + nu + 1, a + nu], -1)]).reshape(-1, 3)
+    lifted = surface + 0.0005 * s * normals
+    return lifted, normals, np.broadcast_to(np.asarray(rgb, float), surface.shape), _orient(lifted, faces, normals)
+
+
+def head_parts(s: float, colors: dict, eyes: np.ndarray, *, eyes_in_head: bool, detail: int) -> list:
+    """The head's parts in the head joint's frame; eyes (2, 3): the eye joints' offsets. With eyes_in_head
+    the eyeballs are part of the head (figures whose eyes never turn), else they are left to the eye joints."""
+    c, n, r = colors, 1 + detail, EYE_RADIUS_M * s
+    parts = [_skin_with_sockets(s, c["skin"], eyes, r, detail),
+             _ellipsoid(np.asarray(HAIR[1]) * s, np.asarray(HAIR[0]) * s, c["hair"], n + 1),
+             _ellipsoid(np.asarray(HAIR_BACK[1]) * s, np.asarray(HAIR_BACK[0]) * s, c["hair"], n),
+             _ellipsoid((0.015 * s, 0.026 * s, 0.022 * s), (0, 0.058 * s, 0.097 * s), np.asarray(c["skin"]) * 0.92, n),
+             box_part((0.040 * s, 0.009 * s, 0.012 * s), (0, 0.026 * s, 0.087 * s), c["lips"]),
+             box_part((0.020 * s, 0.052 * s, 0.032 * s), (0.083 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.92),
+             box_part((0.020 * s, 0.052 * s, 0.032 * s), (-0.083 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.92),
+             _brow(s, c["hair"], 1, detail), _brow(s, c["hair"], -1, detail)]
+    if eyes_in_head:
+        parts += [_eyeball(r, c, eye, detail) for eye in eyes]
+    return parts
+
+
+def face_parts(s: float, colors: dict, detail: int) -> dict:
+    """{"head", "eye_l", "eye_r"} -> part: the head and its eyeballs (each in its joint's frame)."""
+    sk = humanoid(1.75 * s)
+    eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
+    eye = _eyeball(EYE_RADIUS_M * s, colors, (0.0, 0.0, 0.0), detail)
+    return {"head": _merge(head_parts(s, colors, eyes, eyes_in_head=False, detail=detail)), "eye_l": eye, "eye_r": eye}
 
 
 def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail: int = 1) -> dict:
     """joint name -> part (in that joint's frame) for a humanoid scaled by s = height / 1.75 m.
-    detail 1 for the character (seen close up in the inset), 0 for far figures."""
+    detail 1 for the character (seen large), 0 for far figures. With eyes_in_head the eyeballs are part
+    of the head (figures whose eyes never turn); else the "eye_l" and "eye_r" joints carry them."""
     c, n = colors, 1 + detail
-    head = [_ellipsoid((0.080 * s, 0.110 * s, 0.098 * s), (0, 0.095 * s, 0.005 * s), c["skin"], n + 1),
-            _ellipsoid((0.086 * s, 0.095 * s, 0.100 * s), (0, 0.125 * s, -0.014 * s), c["hair"], n + 1),
-            box_part((0.026 * s, 0.048 * s, 0.045 * s), (0, 0.058 * s, 0.104 * s), np.asarray(c["skin"]) * 0.88),
-            box_part((0.036 * s, 0.009 * s, 0.012 * s), (0.035 * s, 0.113 * s, 0.096 * s), c["hair"]),
-            box_part((0.036 * s, 0.009 * s, 0.012 * s), (-0.035 * s, 0.113 * s, 0.096 * s), c["hair"]),
-            box_part((0.040 * s, 0.009 * s, 0.012 * s), (0, 0.028 * s, 0.087 * s), c["lips"]),
-            box_part((0.022 * s, 0.05 * s, 0.03 * s), (0.080 * s, 0.085 * s, 0.0), c["skin"]),
-            box_part((0.022 * s, 0.05 * s, 0.03 * s), (-0.080 * s, 0.085 * s, 0.0), c["skin"])]
     sections = 6 + 4 * detail
     parts = {
         "pelvis": [box_part((0.33 * s, 0.18 * s, 0.20 * s), (0, -0.02 * s, 0), c["trousers"])],
@@ -100,7 +230,6 @@ def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail
                   _ellipsoid((0.065 * s, 0.06 * s, 0.075 * s), (0.17 * s, 0.15 * s, 0), c["shirt"], n),
                   _ellipsoid((0.065 * s, 0.06 * s, 0.075 * s), (-0.17 * s, 0.15 * s, 0), c["shirt"], n),
                   _limb((0, 0.17 * s, 0), (0, 0.31 * s, 0.01 * s), 0.045 * s, c["skin"], sections)],
-        "head": head,
     }
     for side in ("l", "r"):
         parts[f"shoulder_{side}"] = [_limb((0, 0, 0), (0, -0.28 * s, 0), 0.052 * s, c["shirt"], sections)]
@@ -109,13 +238,26 @@ def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail
         parts[f"hip_{side}"] = [_limb((0, 0.02 * s, 0), (0, -0.43 * s, 0), 0.072 * s, c["trousers"], sections)]
         parts[f"knee_{side}"] = [_limb((0, 0, 0), (0, -0.42 * s, 0), 0.056 * s, c["trousers"], sections)]
         parts[f"ankle_{side}"] = [box_part((0.10 * s, 0.07 * s, 0.25 * s), (0, -0.025 * s, 0.05 * s), c["shoes"])]
+    out = {joint: _merge(p) for joint, p in parts.items()}
+    if eyes_in_head:
+        sk = humanoid(1.75 * s)
+        return {**out, "head": _merge(head_parts(s, c, sk.offsets[sk.indices("eye_l", "eye_r")], eyes_in_head=True,
+                                                 detail=detail))}
+    return {**out, **face_parts(s, c, detail)}
+
+
+def head_sphere(s: float) -> tuple:
+    """(centre (3,), radius m) of a sphere around every part of the head, in the head joint's frame: the
+    face close-up keeps it in view, so the whole head stays in frame however the head turns."""
     sk = humanoid(1.75 * s)
-    for eye in ("eye_l", "eye_r"):
-        if eyes_in_head:
-            head.extend(_eye_parts(s, c, sk.offsets[sk.index(eye)], detail))
-        else:
-            parts[eye] = _eye_parts(s, c, detail=detail)
-    return {joint: _merge(p) for joint, p in parts.items()}
+    eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
+    part = _merge(head_parts(s, DEFAULT_COLORS, eyes, eyes_in_head=True, detail=0))
+    points = part[0]
+    centre = points.mean(axis=0)
+    for i in range(1, 400):   # Badoiu-Clarkson: step towards the farthest point; converges to the smallest sphere
+        far = points[np.argmax(np.linalg.norm(points - centre, axis=1))]
+        centre = centre + (far - centre) / (i + 1)
+    return centre, float(np.linalg.norm(points - centre, axis=1).max())
 
 
 def car_part(size, rgb) -> tuple:

@@ -12,9 +12,10 @@ from dataclasses import asdict, dataclass
 
 from gazeiga.errors import RenderError
 
-RENDER_VERSION = 1            # bump when the look changes: it is part of every clip's content hash
+RENDER_VERSION = 2            # bump when the look changes: it is part of every clip's content hash
 GL_BACKENDS = ("osmesa", "egl")
-INSET_FRACTION = 1 / 3        # inset width / frame width
+INSET_FRACTION = 0.6          # the face close-up is a square this fraction of the frame height (at most half
+                              # its width), in the bottom-right corner: over the ground near the camera
 
 
 @dataclass(frozen=True)
@@ -45,10 +46,9 @@ class RenderSettings:
                 f"inset{int(self.inset)}-{self.gl}")
 
     def inset_rect(self) -> tuple[int, int, int, int]:
-        """(left, top, width, height) of the face inset in image pixels (top-right corner)."""
-        iw = max(16, 2 * round(self.width * INSET_FRACTION / 2))
-        ih = min(2 * round(iw * 3 / 8), self.height // 2)
-        return self.width - iw, 0, iw, ih
+        """(left, top, width, height) in image pixels of the face close-up (bottom-right corner)."""
+        side = min(2 * round(self.height * INSET_FRACTION / 2), 2 * (self.width // 4))
+        return self.width - side, self.height - side, side, side
 
     def border_px(self) -> int:
         return max(1, round(self.width / 240))

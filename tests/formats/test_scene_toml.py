@@ -42,7 +42,7 @@ BAD = [
     ("duration_s = 6.0", "duration_s = -1", r"duration_s: -1 is out of range"),
     ("duration_s = 6.0", "duration_s = \"six\"", r"duration_s: must be a number"),
     ('name = "crossing"', 'name = "crossing"\ncolour = 3', r"unknown key 'colour'; allowed here"),
-    ("yfov_deg = 38.0", "yfov_deg = 38.0\nfov = 3", r"camera.fov: unknown key 'fov'"),
+    ("yfov_deg = 52.0", "yfov_deg = 52.0\nfov = 3", r"camera.fov: unknown key 'fov'"),
     ('body = "car"', 'body = "truck"', r"target\[1\]\.body: 'truck' is not allowed; choose one of car, person"),
     ("t = 2.8", "t = 0.0", r"character\.path\[1\]\.t: 0.0 must be later than the previous keyframe"),
     ('name = "pedestrian"', 'name = "car"', r"'car' is used twice"),
@@ -52,11 +52,11 @@ BAD = [
     ("eye = 45.0, head", "eye = 145.0, head", r"character\.limits_deg\.eye: 145.0 is out of range"),
     ("[camera]", "[kamera]", r"unknown key 'kamera'"),
     ("duration_s = 6.0", "duration_s = 6.0\nduration_s = 7.0", r"invalid TOML"),
-    ("[camera]", '[camera]\nmode = "orbit"', r"camera\.mode: 'orbit' is not allowed; choose one of static, follow"),
-    ("position = [14.0, 4.6, 2.2]", 'mode = "follow"\nposition = [14.0, 4.6, 2.2]', r"camera\.position: is for mode = \"static\"; a follow camera takes offset and look_offset"),
-    ("yfov_deg = 38.0", "yfov_deg = 38.0\noffset = [1, 2, 3]", r"camera\.offset: is for mode = \"follow\"; a static camera takes position and look_at"),
-    ("look_at = [-5.0, 0.2, 1.6]", "look_at = [14.0, 4.6, 2.2]", r"camera\.look_at: must differ from position"),
-    ("position = [14.0, 4.6, 2.2]", "position = [14.0, 4.6]", r"camera\.position: must be a list of 3 numbers"),
+    ('mode = "follow"', 'mode = "orbit"', r"camera\.mode: 'orbit' is not allowed; choose one of static, follow"),
+    ("offset = [1.8, 1.6, -1.5]", "position = [1.8, 1.6, -1.5]",
+     r"camera\.position: is for mode = \"static\"; a follow camera takes offset and look_offset"),
+    ("look_offset = [-2.0, 0.4, 1.0]", "look_offset = [1.8, 1.6, -1.5]", r"camera\.look_offset: must differ from offset"),
+    ("offset = [1.8, 1.6, -1.5]", "offset = [1.8, 1.6]", r"camera\.offset: must be a list of 3 numbers"),
 ]
 
 
@@ -83,40 +83,43 @@ def test_missing_key_and_missing_file(tmp_path):
 
 
 def test_digest_changes_with_the_file(tmp_path, scene):
-    path = edit(tmp_path, "yfov_deg = 38.0", "yfov_deg = 39.0")
+    path = edit(tmp_path, "yfov_deg = 52.0", "yfov_deg = 53.0")
     assert load_scene(path).digest != scene.digest
 
 
-def follow(tmp_path, offset="[1.8, 1.6, -1.5]", look_offset="[-2.0, 0.4, 1.0]"):
-    """crossing.toml with a follow camera."""
+def with_camera(tmp_path, camera: str):
+    """crossing.toml with its [camera] table replaced by `camera` (TOML lines)."""
     text = CROSSING.read_text()
     start, end = text.index("[camera]"), text.index("[character]")
-    camera = f'[camera]\nmode = "follow"\noffset = {offset}\nlook_offset = {look_offset}\nyfov_deg = 50.0\n\n'
-    path = tmp_path / "follow.toml"
-    path.write_text(text[:start] + camera + text[end:])
+    path = tmp_path / "camera.toml"
+    path.write_text(text[:start] + "[camera]\n" + camera + "\n\n" + text[end:])
     return path
 
 
-def test_a_follow_camera_keeps_its_offset_from_the_walking_character(tmp_path):
-    scene = load_scene(follow(tmp_path))
+def test_a_follow_camera_keeps_its_offset_from_the_walking_character(scene):
+    assert scene.camera.mode == "follow"
     times = np.array([0.0, 1.5, 3.5, 5.9])
     poses = scene.camera_poses(times)
     ground = scene.character.path.position(times)
-    np.testing.assert_allclose(poses[:, :3, 3] - ground, np.broadcast_to([1.8, 1.6, -1.5], (4, 3)), atol=1e-12)
-    to_look = ground + [-2.0, 0.4, 1.0] - poses[:, :3, 3]          # it looks along its -z at the look point
+    offset, look = scene.camera.position, scene.camera.look_at
+    np.testing.assert_allclose(poses[:, :3, 3] - ground, np.broadcast_to(offset, (4, 3)), atol=1e-12)
+    to_look = ground + look - poses[:, :3, 3]                       # it looks along its -z at the look point
     np.testing.assert_allclose(-poses[:, :3, 2], to_look / np.linalg.norm(to_look, axis=1, keepdims=True), atol=1e-12)
-    assert ground[0, 2] < ground[-1, 2]                             # he did walk, and the camera with him
+    assert ground[0, 2] < ground[-1, 2] - 5                         # he did walk, and the camera with him
 
 
-def test_a_static_camera_does_not_move(scene):
+def test_a_static_camera_does_not_move(tmp_path):
+    scene = load_scene(with_camera(tmp_path, "position = [14.0, 4.6, 2.2]\nlook_at = [-5.0, 0.2, 1.6]"))
     poses = scene.camera_poses(np.array([0.0, 3.0, 5.9]))
     assert scene.camera.mode == "static" and np.array_equal(poses[0], poses[2])
+    np.testing.assert_allclose(poses[0, :3, 3], [14.0, 4.6, 2.2])
 
 
-def test_follow_camera_errors_name_the_key_and_line(tmp_path):
-    path = follow(tmp_path, offset="[1.0, 1.0, 1.0]", look_offset="[1.0, 1.0, 1.0]")
-    with pytest.raises(SceneError, match=r"follow\.toml:\d+: camera\.look_offset: must differ from offset"):
+def test_camera_keys_of_the_other_mode_are_errors_naming_the_line(tmp_path):
+    path = with_camera(tmp_path, 'mode = "static"\nposition = [1, 2, 3]\nlook_at = [0, 0, 0]\noffset = [1, 1, 1]')
+    with pytest.raises(SceneError, match=r"camera\.toml:11: camera\.offset: is for mode = \"follow\"; "
+                                         r"a static camera takes position and look_at"):
         load_scene(path)
-    path.write_text(path.read_text().replace("offset = [1.0, 1.0, 1.0]\n", "", 1))
-    with pytest.raises(SceneError, match=r"camera: missing key 'offset'"):
+    path = with_camera(tmp_path, 'mode = "follow"\nlook_offset = [1, 1, 1]')
+    with pytest.raises(SceneError, match=r"camera\.toml:7: camera: missing key 'offset'"):
         load_scene(path)

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from gazeiga.anim import geometry
 from gazeiga.anim.gaze import animate
-from gazeiga.anim.motion import character_motion
+from gazeiga.anim.motion import Motion, character_motion
 from gazeiga.errors import RenderError
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
@@ -22,6 +23,7 @@ from gazeiga.render.settings import RenderSettings
 
 SCENE = ROOT / "scenes" / "crossing.toml"
 SMALL = RenderSettings(width=128, height=96, fps=10)
+INSET_BORDER_RGB = np.array(render.INSET_BORDER, np.uint8)
 
 
 @pytest.fixture(scope="module")
@@ -68,10 +70,12 @@ def test_settings_key_names_every_pixel_affecting_setting():
     assert RenderSettings().key() == RenderSettings().key()
 
 
-def test_inset_rect_is_a_third_of_the_width_in_the_top_right_corner():
-    assert RenderSettings().inset_rect() == (320, 0, 160, 120)
-    left, top, w, h = SMALL.inset_rect()
-    assert left + w == SMALL.width and top == 0 and w % 2 == 0 and h % 2 == 0
+def test_face_close_up_is_a_square_in_the_bottom_right_corner():
+    assert RenderSettings().inset_rect() == (264, 144, 216, 216)        # 0.6 of the height at 480x360
+    for settings in (SMALL, RenderSettings(width=640, height=360), RenderSettings(width=320, height=480)):
+        left, top, w, h = settings.inset_rect()
+        assert (left + w, top + h) == (settings.width, settings.height) and w == h and w % 2 == 0
+        assert w <= settings.width // 2
 
 
 def test_missing_gl_library_is_a_render_error_with_the_fix():
@@ -95,6 +99,19 @@ def test_frames_have_the_clip_shape_and_are_not_blank(scene, base):
     assert frames[:, top:top + h, left:].std() > 10          # the face inset is drawn
 
 
+def man_box(scene, motion, settings, margin_px: int = 3) -> tuple:
+    """(x0, y0, x1, y1) px: the box, in every frame of the main view, around his joints and his head."""
+    world = motion.world()
+    points = np.concatenate([world[:, :, :3, 3], world[:, 4:5, :3, 3] + [0, 0.25, 0]], axis=1)   # + head top
+    view = np.linalg.inv(scene.camera_poses(motion.times))
+    local = np.einsum("tij,tnj->tni", view[:, :3, :3], points) + view[:, None, :3, 3]
+    f = (settings.height / 2) / np.tan(np.radians(scene.camera.yfov_deg) / 2)
+    x = settings.width / 2 + f * local[..., 0] / -local[..., 2]
+    y = settings.height / 2 - f * local[..., 1] / -local[..., 2]
+    pad = margin_px + f * 0.12 / -local[..., 2].max()          # limbs are up to 12 cm thick around the joints
+    return (int(x.min() - pad), int(y.min() - pad), int(np.ceil(x.max() + pad)), int(np.ceil(y.max() + pad)))
+
+
 @pytest.mark.gl
 def test_same_motion_same_pixels_and_gaze_changes_only_the_character(scene, base):
     a, a_again = _frames(scene, base), _frames(scene, base)
@@ -103,10 +120,15 @@ def test_same_motion_same_pixels_and_gaze_changes_only_the_character(scene, base
     b = _frames(scene, turned)
     left, top, w, h = SMALL.inset_rect()
     inset_diff = np.abs(a[:, top:top + h, left:].astype(int) - b[:, top:top + h, left:]).max(axis=(1, 2, 3))
-    assert inset_diff.max() > 60                              # the face turns in the inset
+    assert inset_diff.max() > 60                              # the face turns in the close-up
     assert (inset_diff > 0).sum() >= 5
-    # The man stays right of the first third of the main view: that third (road, pedestrian, car) is untouched.
-    assert np.array_equal(a[:, :, : SMALL.width // 3], b[:, :, : SMALL.width // 3])
+    # In the main view only pixels around him change: the road, the targets and the sky do not.
+    x0, y0, x1, y1 = man_box(scene, turned, SMALL)
+    changed = np.abs(a.astype(int) - b).max(axis=(0, 3)) > 0
+    changed[top - SMALL.border_px():, left - SMALL.border_px():] = False
+    ys, xs = np.nonzero(changed)
+    assert len(ys) > 0 and xs.min() >= x0 and xs.max() <= x1 and ys.min() >= y0 and ys.max() <= y1
+    assert (x1 - x0) * (y1 - y0) < 0.5 * SMALL.width * SMALL.height   # a real bound, not the whole frame
     # Frames where the gaze has no weight are identical everywhere.
     same = np.all(turned.local == base.local, axis=(1, 2, 3))
     assert same.any() and np.array_equal(a[same], b[same])
@@ -118,8 +140,11 @@ def test_without_inset_the_corner_shows_the_scene(scene, base):
     with_inset = _frames(scene, one)
     without = _frames(scene, one, dataclasses.replace(SMALL, inset=False))
     left, top, w, h = SMALL.inset_rect()
-    assert not np.array_equal(with_inset[:, top:top + h, left:], without[:, top:top + h, left:])
-    assert np.array_equal(with_inset[:, h + 2:, : left - 2], without[:, h + 2:, : left - 2])
+    b = SMALL.border_px()
+    assert not np.array_equal(with_inset[:, top:, left:], without[:, top:, left:])
+    assert np.array_equal(with_inset[:, : top - b], without[:, : top - b])          # above the close-up
+    assert np.array_equal(with_inset[:, :, : left - b], without[:, :, : left - b])  # left of it
+    assert (with_inset[:, top - b:top, left:] == INSET_BORDER_RGB).all()           # its border
 
 
 def _count_calls(monkeypatch, cls, name):
@@ -198,3 +223,78 @@ def test_render_clip_writes_an_mp4_with_every_frame(scene, base, tmp_path):
     assert decoded.shape == (scene.n_frames(SMALL.fps), SMALL.height, SMALL.width, 3)
     assert np.abs(decoded.astype(int) - _frames(scene, base)).mean() < 8    # H.264 is lossy, not wrong
 
+
+
+# ------------------------------------------------------------------------ the face close-up (GL)
+
+FULL = RenderSettings()            # the default 480x360: what the visibility goals are about
+
+
+def _posed(base, k: int, turns: list) -> Motion:
+    """Frame k of `base` once per entry of turns: {joint: (yaw, pitch) degrees} added to its pose."""
+    local = np.repeat(base.local[k:k + 1], len(turns), axis=0)
+    for i, turn in enumerate(turns):
+        for joint, (yaw, pitch) in turn.items():
+            j = base.skeleton.index(joint)
+            local[i, j] = local[i, j] @ geometry.yaw_pitch_rotation(np.radians(yaw), np.radians(pitch))
+    return Motion(base.skeleton, np.full(len(turns), base.times[k]), np.repeat(base.root[k:k + 1], len(turns), axis=0),
+                  local)
+
+
+def _close_up(frames: np.ndarray, settings=FULL) -> np.ndarray:
+    left, top, w, h = settings.inset_rect()
+    return frames[:, top:top + h, left:left + w].astype(int)
+
+
+@pytest.mark.gl
+def test_a_20_degree_eye_turn_is_plain_in_the_close_up(scene):
+    base = character_motion(scene, 10)
+    k = int(np.argmin(np.abs(base.times - 3.0)))                        # waiting at the kerb
+    eyes = lambda yaw, pitch: {"eye_l": (yaw, pitch), "eye_r": (yaw, pitch)}   # noqa: E731
+    frames = _close_up(_frames(scene, _posed(base, k, [{}, eyes(20, 0), eyes(-20, 0), eyes(0, 20)]), FULL))
+    changed = [(np.abs(f - frames[0]).max(axis=-1) > 24).sum() for f in frames[1:]]
+    assert min(changed) > 700, changed
+
+
+@pytest.mark.gl
+def test_the_close_up_eyes_show_pupil_iris_and_white_apart(scene):
+    """Around each eye at rest: black pupil, brown iris and white sclera, each clearly apart."""
+    from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
+    from gazeiga.render.meshes import EYE_RADIUS_M, head_sphere
+    base = character_motion(scene, 10)
+    one = _posed(base, 0, [{}])
+    frame = _frames(scene, one, FULL)[0].astype(int)
+    sphere = head_sphere(1.0)
+    camera = inset_camera_poses(one, sphere, INSET_DISTANCE_M)[0]
+    left, top, w, h = FULL.inset_rect()
+    f = inset_focal_px(w, sphere[1], INSET_DISTANCE_M)
+    world = one.world()[0]
+    for eye in ("eye_l", "eye_r"):
+        p = np.linalg.inv(camera) @ np.append(world[one.skeleton.index(eye), :3, 3], 1.0)
+        u, v = left + w / 2 + f * p[0] / -p[2], top + h / 2 - f * p[1] / -p[2]
+        r_px = f * EYE_RADIUS_M / -p[2]
+        yy, xx = np.mgrid[0:FULL.height, 0:FULL.width]
+        disc = frame[np.hypot(xx - u, yy - v) < 0.8 * r_px]                      # (N, 3) around the eye
+        pupil = disc.max(axis=1) < 40
+        white = disc.min(axis=1) > 190
+        iris = (disc[:, 0] > 90) & (disc[:, 0] < 190) & (disc[:, 0] - disc[:, 2] > 40)
+        assert pupil.mean() > 0.04 and white.mean() > 0.05 and iris.mean() > 0.15, (pupil.mean(), white.mean(), iris.mean())
+
+
+@pytest.mark.gl
+def test_the_whole_head_stays_in_the_close_up_at_the_scenes_limits(scene):
+    """At the corners of the head and chest limits, no hair or skin touches the close-up's top or the upper
+    half of its sides (below, his neck may; test_meshes checks every head vertex exactly)."""
+    lim = scene.character.limits_deg
+    base = character_motion(scene, 10)
+    turns = [{"chest": (c * lim["chest"], 0), "head": (yaw, pitch)} for c in (-1, 1)
+             for yaw, pitch in ((lim["head"], 0), (0, lim["head"]), (0, -lim["head"]), (-lim["head"], -lim["head"]))]
+    frames = _close_up(_frames(scene, _posed(base, 30, turns), FULL))
+    half = frames.shape[1] // 2
+    edges = np.concatenate([frames[:, 0], frames[:, :half, 0], frames[:, :half, -1]], axis=1)   # (T, 2 * side, 3)
+    r, g, b = edges[..., 0], edges[..., 1], edges[..., 2]
+    warm = (r - b > 30) & (r > g + 8)                                   # skin and hair; not sky, grass, road
+    assert not warm.any()
+    everywhere = frames.reshape(len(frames), -1, 3)
+    head = (everywhere[..., 0] - everywhere[..., 2] > 30) & (everywhere[..., 0] > everywhere[..., 1] + 8)
+    assert head.mean(axis=1).min() > 0.1                               # and the head is there, big
