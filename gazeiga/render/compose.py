@@ -1,6 +1,9 @@
-"""What a rater and an operator look at, built from finished clips: the side-by-side pair (A | B
-under a header with labels, the match id and a timeline bar) and contact sheets. Frames are
-`(H, W, 3) uint8` RGB; every file is written atomically.
+"""What a rater and an operator look at, built from finished clips: the side-by-side pair (A | B with
+a dark divider between them, under a header with the labels, the match id and a timeline bar) and
+contact sheets. Frames are `(H, W, 3) uint8` RGB; every file is written atomically.
+
+The labels and the match id are fitted into the header, each in its own column (A over clip A, the id
+over the divider, B over clip B), so no text ever runs into another or into a view.
 """
 
 from __future__ import annotations
@@ -26,6 +29,16 @@ BAR_BG = (64, 64, 64)
 BAR_FG = (255, 170, 0)
 
 
+def divider_width(clip_width: int) -> int:
+    """Width in px (even, so the pair's width stays even) of the dark strip between clip A and clip B."""
+    return max(4, 2 * round(clip_width / 120))
+
+
+def pair_size(clip_width: int, clip_height: int) -> tuple[int, int]:
+    """(width, height) px of the pair of two clips of this size: A, divider, B; header on top."""
+    return 2 * clip_width + divider_width(clip_width), clip_height + header_height(clip_height)
+
+
 def header_height(clip_height: int) -> int:
     """Height in px (even) of the label strip `compose_pair` puts above clips `clip_height` px tall."""
     h = max(24, clip_height // 8)
@@ -36,8 +49,9 @@ def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *
                  fps: float, label_a: str = "A", label_b: str = "B", clips: VideoInfo | None = None) -> Path:
     """Write A | B side by side under a header (labels, match id, timeline bar), atomically.
 
-    Both clips must decode to the same frame count and size (W, H); the output is
-    (2W, H + header_height(H)) with each clip copied pixel-exact from its decoded frames.
+    Both clips must decode to the same frame count and size (W, H); the output is pair_size(W, H):
+    clip A at x = 0 and clip B at x = W + divider_width(W), below header_height(H) rows, each copied
+    pixel-exact from its decoded frames.
     Streams frame by frame: at most one frame of each clip is in memory. `clips`, when the caller
     knows what both clips are (a run knows its render settings), saves decoding each one an extra
     time up front; the count and size are then checked while streaming instead.
@@ -50,23 +64,27 @@ def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *
                              f"{info_b.width}x{info_b.height}); render both with the same settings")
         clips = info_a
     w, h = clips.width, clips.height
-    header = pair_header(2 * w, header_height(h), match_id, label_a, label_b)
+    header = pair_header(w, header_height(h), match_id, label_a, label_b)
     frames = _pair_frames(clip_a, clip_b, header, clips.n_frames, out_path)
-    return write_clip(out_path, frames, fps, size=(2 * w, h + header.shape[0]),
-                      expected_frames=clips.n_frames)
+    return write_clip(out_path, frames, fps, size=pair_size(w, h), expected_frames=clips.n_frames)
 
 
-def pair_header(width: int, height: int, match_id: str, label_a: str = "A",
+def pair_header(clip_width: int, height: int, match_id: str, label_a: str = "A",
                 label_b: str = "B") -> np.ndarray:
-    """The static header strip: (height, width, 3) uint8, labels centred over each half, match id in
-    the middle, an empty timeline bar in the bottom BAR_PX rows."""
+    """The static header strip over a pair of clips clip_width px wide: (height, pair width, 3) uint8.
+    Label A is centred over clip A, label B over clip B, the match id over the divider, each shrunk to
+    fit its column (half a clip wide for a label; the rest for the id); an empty timeline bar fills the
+    bottom BAR_PX rows."""
+    width = pair_size(clip_width, 2)[0]
     img = Image.new("RGB", (width, height), HEADER_BG)
     draw = ImageDraw.Draw(img)
     text_h = height - BAR_PX
-    big, small = _font(int(text_h * 0.8)), _font(max(8, int(text_h * 0.45)))
-    _text_centred(draw, (width / 4, text_h / 2), label_a, big, LABEL_FG)
-    _text_centred(draw, (3 * width / 4, text_h / 2), label_b, big, LABEL_FG)
-    _text_centred(draw, (width / 2, text_h / 2), match_id, small, MATCH_FG)
+    columns = ((clip_width / 2, clip_width / 2, label_a, 0.8, LABEL_FG),
+               (width / 2, width - 2 * clip_width + clip_width / 2, match_id, 0.45, MATCH_FG),
+               (width - clip_width / 2, clip_width / 2, label_b, 0.8, LABEL_FG))
+    for x, column_w, text, size, colour in columns:
+        font = _fitted_font(draw, text, int(text_h * size), column_w - 4, text_h - 4)
+        _text_centred(draw, (x, text_h / 2), text, font, colour)
     out = np.asarray(img).copy()
     out[-BAR_PX:] = BAR_BG
     return out
@@ -77,7 +95,7 @@ def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, n: 
     hh, width = header.shape[:2]
     with contextlib.closing(iter_frames(clip_a)) as fa, contextlib.closing(iter_frames(clip_b)) as fb:
         for i, (a, b) in enumerate(itertools.zip_longest(fa, fb)):
-            if a is None or b is None or a.shape != b.shape or 2 * a.shape[1] != width:
+            if a is None or b is None or a.shape != b.shape or pair_size(*a.shape[1::-1])[0] != width:
                 raise VideoError(f"{out_path}: {clip_a} and {clip_b} differ at frame {i} (length or size); "
                                  "render both with the same settings")
             h, w = a.shape[:2]
@@ -85,8 +103,19 @@ def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, n: 
             out[:hh] = header
             out[hh - BAR_PX:hh, :round(width * (i + 1) / n)] = BAR_FG
             out[hh:, :w] = a
-            out[hh:, w:] = b
+            out[hh:, w:width - w] = HEADER_BG
+            out[hh:, width - w:] = b
             yield out
+
+
+def _fitted_font(draw: ImageDraw.ImageDraw, text: str, size: int, max_w: float, max_h: float):
+    """The default font at `size` px, or smaller until `text` fits in max_w x max_h."""
+    while True:
+        font = _font(size)
+        left, top, right, bottom = draw.textbbox((0, 0), text, font=font)
+        if (right - left <= max_w and bottom - top <= max_h) or size <= 6 or not hasattr(font, "size"):
+            return font
+        size -= 1
 
 
 def _font(size: int):

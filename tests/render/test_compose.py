@@ -10,7 +10,16 @@ from PIL import Image
 
 from conftest import files_in, fill_disk, mad, synth
 from gazeiga.errors import FileError, VideoError
-from gazeiga.render.compose import BAR_PX, compose_pair, contact_sheet, header_height, pair_header
+from gazeiga.render.compose import (
+    BAR_PX,
+    HEADER_BG,
+    compose_pair,
+    contact_sheet,
+    divider_width,
+    header_height,
+    pair_header,
+    pair_size,
+)
 from gazeiga.render.video import VideoInfo, probe, read_frames, write_clip
 
 FPS = 10
@@ -34,15 +43,18 @@ def two_clips(tmp_path) -> tuple[Path, Path]:
 def test_compose_pair_layout_and_content(tmp_path, two_clips):
     a, b = two_clips
     out = compose_pair(a, b, tmp_path / "pairs" / "g001-r1-m2.mp4", match_id="g001-r1-m2", fps=FPS)
-    hh = header_height(72)
-    assert hh % 2 == 0 and hh > BAR_PX
-    assert probe(out) == VideoInfo(n_frames=10, width=192, height=72 + hh, fps=10.0)
+    hh, d = header_height(72), divider_width(96)
+    assert hh % 2 == 0 and hh > BAR_PX and d % 2 == 0 and d >= 4
+    assert pair_size(96, 72) == (192 + d, 72 + hh)
+    assert probe(out) == VideoInfo(n_frames=10, width=192 + d, height=72 + hh, fps=10.0)
     pair, fa, fb = read_frames(out), read_frames(a), read_frames(b)
     assert mad(pair[:, hh:, :96], fa) < 3
-    assert mad(pair[:, hh:, 96:], fb) < 3
+    assert mad(pair[:, hh:, 96 + d:], fb) < 3
+    divider = pair[:, hh:, 96 + 1:96 + d - 1].astype(int)           # (inner columns: H.264 blurs its edges)
+    assert np.abs(divider - HEADER_BG).max() < 24                    # a dark strip between A and B
     header = pair[:, : hh - BAR_PX].astype(int)
     assert header.std() > 10  # labels drawn
-    assert mad(header[:, :, 28:68], header[:, :, 124:164]) > 2  # "A" (x=48) differs from "B" (x=144)
+    assert mad(header[:, :, 28:68], header[:, :, 124 + d:164 + d]) > 2  # "A" (x=48) differs from "B"
     assert files_in(tmp_path / "pairs") == [out]
 
 
@@ -50,18 +62,43 @@ def test_compose_pair_timeline_bar_grows(tmp_path, two_clips):
     a, b = two_clips
     pair = read_frames(compose_pair(a, b, tmp_path / "p.mp4", match_id="m", fps=FPS))
     bar = pair[:, header_height(72) - BAR_PX + 1: header_height(72) - 1].astype(int)
-    orange = (bar[..., 0] > 180) & (bar[..., 2] < 100)  # (N, rows, 2W)
+    orange = (bar[..., 0] > 180) & (bar[..., 2] < 100)  # (N, rows, pair width)
     filled = orange.all(axis=1).mean(axis=1)  # fraction of the width per frame
     assert filled[0] < 0.25 and filled[-1] > 0.95
     assert np.all(np.diff(filled) > -0.02)
 
 
+def ink_columns(header: np.ndarray) -> np.ndarray:
+    """(W,) bool: columns of the header's text rows with any text drawn (not the background)."""
+    return (np.abs(header[:-BAR_PX].astype(int) - HEADER_BG).max(axis=2) > 40).any(axis=0)
+
+
 def test_pair_header_draws_labels_and_empty_bar():
-    head = pair_header(192, 40, "g001-r1-m2")
-    assert head.shape == (40, 192, 3) and head.dtype == np.uint8
+    head = pair_header(96, 40, "g001-r1-m2")
+    assert head.shape == (40, 192 + divider_width(96), 3) and head.dtype == np.uint8
     assert not np.array_equal(head[:36, :64], head[:36, -64:])
     assert (head[-BAR_PX:] == head[-1, 0]).all()
     assert all(header_height(h) % 2 == 0 for h in range(2, 1200, 2))
+
+
+@pytest.mark.parametrize("label_a, label_b, match_id", [
+    ("A", "B", "g001-r1-m2"),
+    ("A: a very long label for the left clip", "B: and another one, just as long", "g010-r3-m1 (the final)"),
+])
+def test_header_text_stays_in_its_column_whatever_its_length(label_a, label_b, match_id):
+    """Label A over clip A, the match id over the divider, label B over clip B, none touching another."""
+    w, hh = 480, header_height(360)
+    head = pair_header(w, hh, match_id, label_a, label_b)
+    width = pair_size(w, 360)[0]
+    ink = ink_columns(head)
+    assert ink.shape == (width,) and not ink[:w // 4].any() and not ink[width - w // 4:].any()
+    edges = (w // 4, 3 * w // 4, width - 3 * w // 4, width - w // 4)     # A | id | B columns
+    for lo, hi in zip(edges, edges[1:]):
+        assert ink[lo + 1:hi - 1].any()                                      # each column has its text...
+    for edge in edges:
+        assert not ink[edge - 1:edge + 1].any()                              # ...and none crosses into the next
+    ink_rows = (np.abs(head.astype(int) - HEADER_BG).max(axis=2) > 40).any(axis=1)
+    assert not ink_rows[:1].any() and not ink_rows[-BAR_PX - 1:-BAR_PX].any()  # inside the strip, above the bar
 
 
 def test_compose_pair_rejects_mismatched_clips(tmp_path, two_clips):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import CROSSING, fill_ballot, invoke, prefers_higher_id, prefers_lower_id
-from gazeiga.render import video
+from gazeiga.render import compose, video
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review.journal import read_journal
 from gazeiga.review.layout import clip_name
@@ -42,9 +42,9 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
         run = Run(run_dir)
         status = json.loads(invoke("status", run_dir, "--json").output)
         assert all(m["video_ready"] for m in status["matches"])
-        for m in status["matches"]:  # every pair decodes to A | B under a header, 30 frames
+        for m in status["matches"]:  # every pair decodes to A | divider | B under a header, 30 frames
             info = video.probe(run_dir / m["video"])
-            assert (info.n_frames, info.width) == (30, 192)
+            assert (info.n_frames, info.width) == (30, compose.pair_size(96, 72)[0])
         tag = f"{status['generation']}-{status['round']}"
         ann = fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / f"ann-{tag}.csv")
         bob = fill_ballot(run_dir, "bob", prefers_lower_id if rounds == 0 else prefers_higher_id,
