@@ -1,11 +1,15 @@
 import csv
+import json
 
+import click
 import pytest
 from click.testing import CliRunner
 
 from conftest import CROSSING, DEMO_GENOME
 from gazeiga.cli import cli
+from gazeiga.cli.common import render_options
 from gazeiga.formats.curves_csv import COLUMNS
+from gazeiga.render.settings import RenderSettings
 
 
 def run(*args):
@@ -49,3 +53,19 @@ def test_simulate_reports_every_generation_and_writes_the_answer(tmp_path, engin
     lines = result.output.splitlines()
     assert lines[0].startswith("generation") and lines[1].split()[0] == "1" and lines[2].split()[0] == "2"
     assert run("preview", "--scene", CROSSING, "--genome", out, "--curves", tmp_path / "c.csv").exit_code == 0
+
+
+@pytest.mark.parametrize("settings", [RenderSettings(), RenderSettings(width=96, height=64, fps=12, inset=False,
+                                                                        gl="egl", overlay="gaze")])
+def test_render_flags_of_a_farm_job_line_give_back_the_same_settings(settings):
+    """RenderSettings.cli_args() (what `gazeiga jobs` prints) parsed by the shared render options of
+    new, preview and render-clip."""
+    @click.command()
+    @render_options
+    def echo(settings):
+        click.echo(json.dumps(settings.to_dict()))
+
+    result = CliRunner().invoke(echo, settings.cli_args(), catch_exceptions=False)
+    assert RenderSettings.from_dict(json.loads(result.output)) == settings
+    for command in ("new", "preview", "render-clip"):
+        assert "--overlay [none|gaze]" in run(command, "--help").output

@@ -49,21 +49,25 @@ def parse_size(ctx, param, value: str):
 
 
 def render_options(fn):
-    """--size, --fps, --no-inset, --gl, handed to the command as one `settings: RenderSettings`."""
+    """--size, --fps, --no-inset, --gl, --overlay, handed to the command as one `settings: RenderSettings`."""
 
     @functools.wraps(fn)
-    def wrapper(*args, size, fps, no_inset, gl, **kwargs):
+    def wrapper(*args, size, fps, no_inset, gl, overlay, **kwargs):
         from gazeiga.render.settings import RenderSettings
 
         try:
-            settings = RenderSettings(width=size[0], height=size[1], fps=fps, inset=not no_inset, gl=gl)
+            settings = RenderSettings(width=size[0], height=size[1], fps=fps, inset=not no_inset, gl=gl,
+                                      overlay=overlay)
         except RenderError as e:
             raise click.BadParameter(str(e), param_hint="--size/--fps") from None
         return fn(*args, settings=settings, **kwargs)
 
+    wrapper = click.option("--overlay", type=click.Choice(["none", "gaze"]), default="none", show_default=True,
+                           help="gaze: draw a line from his eyes to the gaze point, for operators checking "
+                                "the controller (raters should see clips without it).")(wrapper)
     wrapper = click.option("--gl", type=click.Choice(["osmesa", "egl"]), default="osmesa", show_default=True,
                            help="OpenGL backend for headless rendering (egl: GPUs, Mesa >= 25.1).")(wrapper)
-    wrapper = click.option("--no-inset", is_flag=True, help="Leave out the face close-up inset.")(wrapper)
+    wrapper = click.option("--no-inset", is_flag=True, help="Leave out the face close-up.")(wrapper)
     wrapper = click.option("--fps", type=click.IntRange(1, 120), default=30, show_default=True,
                            help="Frames per second of the clips.")(wrapper)
     wrapper = click.option("--size", default="480x360", show_default=True, callback=parse_size,

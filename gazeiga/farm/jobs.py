@@ -123,10 +123,10 @@ def _render(job: ClipJob) -> None:
     genome = genome_from_dict(data, GenomeSpace.from_scene(scene), where=f"genome of {job.name}")
     from gazeiga.render import clip  # meshes (trimesh) and GL only in processes that render
 
-    motion = animate(scene, genome, job.settings.fps).motion
+    result = animate(scene, genome, job.settings.fps)
     # write_clip decodes the temp file and checks frame count and size before renaming it into place,
     # so a second decode here would only repeat that check (the client still verifies on its side).
-    clip.render_clip(scene, motion, job.settings, Path(job.out_path))
+    clip.render_clip(scene, result.motion, job.settings, Path(job.out_path), gaze=result)
 
 
 class JobFailed(Exception):

@@ -5,18 +5,20 @@ them to an MP4.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
 
-from gazeiga.anim.gaze import animate
+from gazeiga.anim.gaze import GazeResult, animate
 from gazeiga.anim.motion import Motion
 from gazeiga.errors import RenderError
 from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output
 from gazeiga.render import backend, video
 from gazeiga.render.graph import in_view, inset_camera_poses, scene_graph
+from gazeiga.render.overlay import View, draw_gaze, gaze_lines
 from gazeiga.render.settings import RenderSettings
 
 INSET_BORDER = (250, 250, 250)
@@ -34,10 +36,12 @@ class ClipRenderer:
         self._offscreen = backend.renderer(settings, pipeline)
         self._graph = scene_graph(scene, settings, pipeline, backend.current().pyrender)
 
-    def render_frames(self, motion: Motion) -> Iterator[np.ndarray]:
-        """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion)."""
-        g = self._graph
+    def render_frames(self, motion: Motion, gaze: GazeResult | None = None) -> Iterator[np.ndarray]:
+        """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion).
+        `gaze` (the GazeResult that made the motion) is needed by the gaze overlay only."""
+        g, settings = self._graph, self.settings
         _check_motion(motion, g.character)
+        lines = _overlay_lines(settings, motion, gaze)
         world, sk = motion.world(), motion.skeleton
         dynamic = [(node, world[:, sk.index(j)]) for j, node in g.character.items()]
         dynamic += [(node, world[:, sk.index(j)]) for j, node in g.closeup.items()]
@@ -46,13 +50,21 @@ class ClipRenderer:
         main_lod = np.array([n in g.main_only for n, _ in dynamic])      # his light face: main view only
         closeup_lod = np.array([n in closeup for n, _ in dynamic])        # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
-        views = [(g.main_camera, main, in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod, None)]
-        if self.settings.inset:
+        whole = (0, 0, settings.width, settings.height)
+        views = [(g.main_camera, main, in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod, None,
+                  g.main_focal, (settings.width / 2, settings.height / 2), whole)]
+        if settings.inset:
             inset = inset_camera_poses(motion, g.head_sphere, g.inset_distance, world)
-            views.append((g.inset_camera, inset, in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod,
-                          self.settings.inset_rect()))
+            left, top, w, h = rect = settings.inset_rect()
+            views.append((g.inset_camera, inset, in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod, rect,
+                          g.inset_focal, (left + w / 2, top + h / 2), rect))
         for k in range(len(motion.times)):
-            yield self._frame(k, dynamic, [(camera, poses[k], seen[k], rect) for camera, poses, seen, rect in views])
+            frame = self._frame(k, dynamic, [(camera, poses[k], seen[k], scissor)
+                                             for camera, poses, seen, scissor, *_ in views])
+            if lines is not None and lines[1][k]:
+                for _, poses, _, _, focal, centre, rect in views:
+                    draw_gaze(frame, View(poses[k], focal, centre, rect), lines[0][k], settings.border_px())
+            yield frame
 
     def _frame(self, k: int, dynamic: list, views: list) -> np.ndarray:
         """Frame k: pose the dynamic nodes, then draw each view: (camera node, its pose (4, 4), (N,) bool:
@@ -111,6 +123,16 @@ def _draw_border(frame: np.ndarray, settings: RenderSettings) -> None:
     frame[max(top - b, 0):, max(left - b, 0):left] = INSET_BORDER
 
 
+def _overlay_lines(settings: RenderSettings, motion: Motion, gaze: GazeResult | None):
+    """(segments (T, 2, 3), drawn (T,)) of the gaze overlay, or None when it is off."""
+    if settings.overlay == "none":
+        return None
+    if gaze is None or len(gaze.times) != len(motion.times):
+        raise RenderError("the gaze overlay needs the gaze of the motion (render_clip(..., gaze=result) with the "
+                          "GazeResult of gazeiga.anim.gaze.animate)")
+    return gaze_lines(gaze.eye_position, gaze.gaze_point, gaze.weight)
+
+
 def _check_motion(motion: Motion, joints: dict) -> None:
     missing = [j for j in joints if j not in motion.skeleton.names]
     if missing:
@@ -120,31 +142,37 @@ def _check_motion(motion: Motion, joints: dict) -> None:
         raise RenderError("the motion has no frames to render")
 
 
-def render_clip(scene, motion: Motion, settings: RenderSettings, out_path) -> Path:
-    """Render every frame of `motion` and write an H.264 MP4 at `out_path` (atomically)."""
+def render_clip(scene, motion: Motion, settings: RenderSettings, out_path, *, gaze: GazeResult | None = None) -> Path:
+    """Render every frame of `motion` and write an H.264 MP4 at `out_path` (atomically). `gaze`: the
+    GazeResult that made the motion, needed by the gaze overlay only."""
     n = scene.n_frames(settings.fps)
     if len(motion.times) != n:
         raise RenderError(f"the motion has {len(motion.times)} frames but {scene.name} at {settings.fps:g} fps "
                           f"needs {n}; sample it at scene.frame_times({settings.fps:g})")
-    frames = ClipRenderer(scene, settings).render_frames(motion)
+    frames = ClipRenderer(scene, settings).render_frames(motion, gaze)
     return video.write_clip(out_path, frames, settings.fps, size=(settings.width, settings.height),
                             expected_frames=n)
 
 
-def render_frame(scene, motion: Motion, settings: RenderSettings, frame_index: int) -> np.ndarray:
+def render_frame(scene, motion: Motion, settings: RenderSettings, frame_index: int, *,
+                 gaze: GazeResult | None = None) -> np.ndarray:
     """One (H, W, 3) uint8 frame of `motion` (for docs and contact sheets)."""
     if not 0 <= frame_index < len(motion.times):
         raise RenderError(f"frame {frame_index} is outside the motion's 0..{len(motion.times) - 1}")
-    one = Motion(motion.skeleton, motion.times[frame_index:frame_index + 1],
-                 motion.root[frame_index:frame_index + 1], motion.local[frame_index:frame_index + 1])
-    return next(ClipRenderer(scene, settings).render_frames(one))
+    k = slice(frame_index, frame_index + 1)
+    one = Motion(motion.skeleton, motion.times[k], motion.root[k], motion.local[k])
+    if gaze is not None:
+        gaze = dataclasses.replace(gaze, times=gaze.times[k], weight=gaze.weight[k], gaze_point=gaze.gaze_point[k],
+                                   eye_position=gaze.eye_position[k])
+    return next(ClipRenderer(scene, settings).render_frames(one, gaze))
 
 
-def snapshot(scene, motion: Motion, settings: RenderSettings, frame_index: int, out_png) -> Path:
+def snapshot(scene, motion: Motion, settings: RenderSettings, frame_index: int, out_png, *,
+             gaze: GazeResult | None = None) -> Path:
     """Write frame `frame_index` as a PNG at `out_png` (atomically) and return the path."""
     from PIL import Image
 
-    frame = render_frame(scene, motion, settings, frame_index)
+    frame = render_frame(scene, motion, settings, frame_index, gaze=gaze)
     out_png = Path(out_png)
     with atomic_output(out_png) as tmp:
         Image.fromarray(frame).save(tmp, format="PNG")
@@ -158,5 +186,5 @@ def preview(scene, genome, settings: RenderSettings, *, out=None, curves=None) -
     if curves is not None:
         written.append(write_curves(curves, result))
     if out is not None:
-        written.append(render_clip(scene, result.motion, settings, Path(out)))
+        written.append(render_clip(scene, result.motion, settings, Path(out), gaze=result))
     return written

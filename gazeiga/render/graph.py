@@ -50,7 +50,8 @@ class SceneGraph:
         self.head_sphere = head_sphere(s)           # (centre in the head's frame, radius m)
         self.inset_distance = INSET_DISTANCE_M * s
         left, top, iw, ih = settings.inset_rect()
-        f = inset_focal_px(min(iw, ih), self.head_sphere[1], self.inset_distance)
+        f = self.inset_focal = inset_focal_px(min(iw, ih), self.head_sphere[1], self.inset_distance)
+        self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
         self.inset_camera = self.graph.add(
             pyrender.IntrinsicsCamera(fx=f, fy=f, cx=left + iw / 2, cy=top + ih / 2, znear=0.05, zfar=300.0),
             pose=np.eye(4))

@@ -14,19 +14,21 @@ from gazeiga.errors import RenderError
 
 RENDER_VERSION = 2            # bump when the look changes: it is part of every clip's content hash
 GL_BACKENDS = ("osmesa", "egl")
+OVERLAYS = ("none", "gaze")   # "gaze": a line from his eyes to the gaze point, for operators (not raters)
 INSET_FRACTION = 0.6          # the face close-up is a square this fraction of the frame height (at most half
                               # its width), in the bottom-right corner: over the ground near the camera
 
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """Frame size in px (even sides), frame rate, face inset on/off, GL backend."""
+    """Frame size in px (even sides), frame rate, face inset on/off, GL backend, overlay."""
 
     width: int = 480
     height: int = 360
     fps: float = 30
     inset: bool = True
     gl: str = "osmesa"
+    overlay: str = "none"
 
     def __post_init__(self):
         for name in ("width", "height"):
@@ -39,11 +41,14 @@ class RenderSettings:
             raise RenderError(f"render inset {self.inset!r}: must be true or false")
         if self.gl not in GL_BACKENDS:
             raise RenderError(f"GL backend {self.gl!r}: choose one of {', '.join(GL_BACKENDS)}")
+        if self.overlay not in OVERLAYS:
+            raise RenderError(f"overlay {self.overlay!r}: choose one of {', '.join(OVERLAYS)}")
 
     def key(self) -> str:
         """Stable text for clip content hashes; equal keys render equal pixels."""
+        overlay = "" if self.overlay == "none" else f"-overlay-{self.overlay}"
         return (f"render-v{RENDER_VERSION}-{self.width}x{self.height}-{self.fps:g}fps-"
-                f"inset{int(self.inset)}-{self.gl}")
+                f"inset{int(self.inset)}-{self.gl}{overlay}")
 
     def inset_rect(self) -> tuple[int, int, int, int]:
         """(left, top, width, height) in image pixels of the face close-up (bottom-right corner)."""
@@ -54,12 +59,13 @@ class RenderSettings:
         return max(1, round(self.width / 240))
 
     def cli_args(self) -> list:
-        """The command-line flags (`--size`, `--fps`, `--no-inset`, `--gl`) that give these settings."""
+        """The command-line flags (`--size`, `--fps`, `--no-inset`, `--gl`, `--overlay`) that give these settings."""
         if self.fps != int(self.fps):
             raise RenderError(f"render settings {self.key()} cannot be given on the command line "
                               "(--fps takes whole numbers)")
         return ["--size", f"{self.width}x{self.height}", "--fps", str(int(self.fps)),
-                *([] if self.inset else ["--no-inset"]), "--gl", self.gl]
+                *([] if self.inset else ["--no-inset"]), "--gl", self.gl,
+                *([] if self.overlay == "none" else ["--overlay", self.overlay])]
 
     def to_dict(self) -> dict:
         return asdict(self)

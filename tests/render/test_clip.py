@@ -57,7 +57,7 @@ def test_import_does_not_load_opengl():
 
 @pytest.mark.parametrize("kwargs, word", [({"width": 127}, "width"), ({"height": 0}, "height"),
                                           ({"fps": 0}, "fps"), ({"gl": "glx"}, "osmesa, egl"),
-                                          ({"inset": 1}, "inset")])
+                                          ({"inset": 1}, "inset"), ({"overlay": "lines"}, "none, gaze")])
 def test_settings_are_validated(kwargs, word):
     with pytest.raises(RenderError, match=word):
         RenderSettings(**kwargs)
@@ -65,8 +65,8 @@ def test_settings_are_validated(kwargs, word):
 
 def test_settings_key_names_every_pixel_affecting_setting():
     keys = {RenderSettings(**kw).key() for kw in
-            ({}, {"width": 640}, {"height": 480}, {"fps": 25}, {"inset": False}, {"gl": "egl"})}
-    assert len(keys) == 6
+            ({}, {"width": 640}, {"height": 480}, {"fps": 25}, {"inset": False}, {"gl": "egl"}, {"overlay": "gaze"})}
+    assert len(keys) == 7
     assert RenderSettings().key() == RenderSettings().key()
 
 
@@ -298,3 +298,21 @@ def test_the_whole_head_stays_in_the_close_up_at_the_scenes_limits(scene):
     everywhere = frames.reshape(len(frames), -1, 3)
     head = (everywhere[..., 0] - everywhere[..., 2] > 30) & (everywhere[..., 0] > everywhere[..., 1] + 8)
     assert head.mean(axis=1).min() > 0.1                               # and the head is there, big
+
+
+@pytest.mark.gl
+def test_the_gaze_overlay_draws_only_a_magenta_line_and_only_while_the_gaze_has_weight(scene):
+    from gazeiga.render.overlay import GAZE_RGB
+    g = load_genome(ROOT / "scenes" / "demo-genome.json", GenomeSpace.from_scene(scene))
+    result = animate(scene, g, SMALL.fps)
+    plain = _frames(scene, result.motion)
+    lined = np.stack(list(render.ClipRenderer(scene, dataclasses.replace(SMALL, overlay="gaze"))
+                          .render_frames(result.motion, result)))
+    changed = (plain != lined).any(axis=-1)                                  # (T, H, W)
+    assert (lined[changed] == GAZE_RGB).all()                                # nothing but the line changes
+    on = result.weight > 0
+    assert changed[on].any(axis=(1, 2)).all() and not changed[~on].any()
+    left, top, w, h = SMALL.inset_rect()
+    assert changed[on][:, :top, :left].any() and changed[on][:, top:, left:].any()   # in both views
+    with pytest.raises(RenderError, match="needs the gaze"):
+        next(render.ClipRenderer(scene, dataclasses.replace(SMALL, overlay="gaze")).render_frames(result.motion))

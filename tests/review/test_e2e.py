@@ -143,7 +143,7 @@ def test_a_run_made_with_egl_renders_its_clips_with_egl(tmp_path):
     invoke("new", run_dir, "--scene", CROSSING, "--seed", 6, "--population", 4, "--no-render", "--gl", "egl",
            "--size", "64x48", "--fps", "5")
     status = json.loads(invoke("status", run_dir, "--json").output)
-    assert status["render"] == {"width": 64, "height": 48, "fps": 5, "inset": True, "gl": "egl"}
+    assert status["render"] == {"width": 64, "height": 48, "fps": 5, "inset": True, "gl": "egl", "overlay": "none"}
     assert "rendered 4 clips and 2 pairs" in invoke("render", run_dir, "--workers", 2, "--silent").output
     run = Run(run_dir)
     ident = next(iter(run.state.current.individuals))
