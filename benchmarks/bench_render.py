@@ -2,7 +2,8 @@
 
     .venv/bin/python benchmarks/bench_render.py [--repeats 5] [--frames 180] [--rss-frames 2000]
 
-scenes/crossing.toml at 480x360 with the face inset, the demo genome's gaze. Each pipeline runs in its
+scenes/crossing.toml at 480x360 with everything on: the follow camera, the face close-up and the gaze
+overlay, the demo genome's gaze. Each pipeline runs in its
 own worker process (the GL backend is fixed per process, and the stock path leaks programs), warmed
 up once; then the repeats are interleaved (ours, pbr, stock, egl, ours, ...) so that load from other
 processes hits all of them alike. Reported: median wall-clock frames per second, and process CPU time
@@ -59,13 +60,13 @@ def worker(pipeline: str, gl: str) -> None:
 
     t0 = time.perf_counter()
     scene = load_scene(SCENE)
-    settings = RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl)
-    motion = animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps).motion
+    settings = RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl, overlay="gaze")
+    gaze = animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps)
     clip = ClipRenderer(scene, settings, pipeline=pipeline)
 
     def frames():
         while True:
-            yield from clip.render_frames(motion)
+            yield from clip.render_frames(gaze.motion, gaze)
 
     stream = frames()
     next(stream)
@@ -157,7 +158,7 @@ def report(workers: dict, memory: dict, args) -> None:
     med = {n: statistics.median(w.fps) for n, w in workers.items()}
     cpu = {n: statistics.median(w.cpu_ms) for n, w in workers.items()}
     gl = workers["ours"].ready["gl"]
-    print(f"gazeiga render benchmark: {SCENE.relative_to(ROOT)}, 480x360 + face inset, demo genome; "
+    print(f"gazeiga render benchmark: {SCENE.relative_to(ROOT)}, 480x360 + face close-up + gaze overlay, demo genome; "
           f"pyrender2 {version('pyrender2')}, PyOpenGL {version('PyOpenGL')}")
     print(f"GL: {gl.get('renderer')} / {gl.get('version')}; {os.cpu_count()} CPUs; "
           f"median of {args.repeats} interleaved repeats\n")
@@ -179,7 +180,7 @@ def report(workers: dict, memory: dict, args) -> None:
           f"{args.rss_frames} frames (growth {growth:+.1f} MB; every 500: {memory['samples']}), "
           f"peak RSS (VmHWM) {memory['peak']:.0f} MB")
     print()
-    goals = [(f"ours >= {GOAL_FPS:.0f} fps with the inset", med["ours"] >= GOAL_FPS),
+    goals = [(f"ours >= {GOAL_FPS:.0f} fps with everything on", med["ours"] >= GOAL_FPS),
              (f"ours >= {GOAL_RATIO:.0f}x stock", med["ours"] / med["stock"] >= GOAL_RATIO),
              (f"RSS growth < {GOAL_RSS_MB:.0f} MB over {args.rss_frames} frames", growth < GOAL_RSS_MB)]
     for text, ok in goals:
