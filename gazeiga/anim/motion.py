@@ -23,8 +23,8 @@ _HUMANOID = (
     ("chest", "spine", (0.0, 0.20, 0.0)),
     ("neck", "chest", (0.0, 0.20, 0.0)),
     ("head", "neck", (0.0, 0.10, 0.0)),
-    ("eye_l", "head", (0.029, 0.088, 0.0655)),   # eyeball centres, deep enough that the (larger than life)
-    ("eye_r", "head", (-0.029, 0.088, 0.0655)),  # eyeballs of gazeiga.render.meshes fit inside the head
+    ("eye_l", "head", (0.0319, 0.0968, 0.072)),   # eyeball centres, deep enough that the (larger than
+    ("eye_r", "head", (-0.0319, 0.0968, 0.072)),  # life) eyeballs of gazeiga.render.meshes fit in its head
     ("shoulder_l", "chest", (0.19, 0.15, 0.0)),
     ("elbow_l", "shoulder_l", (0.0, -0.29, 0.0)),
     ("wrist_l", "elbow_l", (0.0, -0.26, 0.0)),

@@ -71,11 +71,13 @@ def _merge(parts: list) -> tuple:
             np.concatenate([p[3] + start for p, start in zip(parts, starts)]))
 
 
-# The head, in the head joint's frame for a 1.75 m man (scaled by s): skin and hair ellipsoids (centre,
-# radii). The eyes are eyeballs of EYE_RADIUS_M (about twice life size, so that a 20 degree turn moves the
+# The head, in the head joint's frame for a 1.75 m man (scaled by s, then by HEAD_SCALE: a head a tenth
+# larger than life, and ears that stand out, read better at the main view's distance): skin and hair
+# ellipsoids (centre, radii). The eyes are eyeballs of EYE_RADIUS_M (about twice life size, so that a 20 degree turn moves the
 # iris 9 mm) centred at the skeleton's eye joints, entirely inside the skin ellipsoid, which is cut open
 # in front of each; a socket lines each cut down to the eyeball. Nothing of an eye is outside the skin's
 # volume, so no eye can stick out of the head's outline at any head turn, from any view.
+HEAD_SCALE = 1.1              # the skeleton's eye joints (gazeiga.anim.motion) are placed for it
 SKIN = ((0.0, 0.095, 0.005), (0.083, 0.110, 0.098))
 HAIR = ((0.0, 0.125, -0.014), (0.089, 0.095, 0.100))
 HAIR_BACK = ((0.0, 0.088, -0.024), (0.086, 0.100, 0.088))   # covers the back of the skull down to the nape
@@ -193,16 +195,18 @@ def _brow(s: float, rgb, side: int, detail: int) -> tuple:
 
 
 def head_parts(s: float, colors: dict, eyes: np.ndarray, *, eyes_in_head: bool, detail: int) -> list:
-    """The head's parts in the head joint's frame; eyes (2, 3): the eye joints' offsets. With eyes_in_head
-    the eyeballs are part of the head (figures whose eyes never turn), else they are left to the eye joints."""
+    """The head's parts in the head joint's frame (s = height / 1.75 m); eyes (2, 3): the eye joints'
+    offsets. With eyes_in_head the eyeballs are part of the head (figures whose eyes never turn), else they
+    are left to the eye joints."""
+    s = s * HEAD_SCALE
     c, n, r = colors, 1 + detail, EYE_RADIUS_M * s
     parts = [_skin_with_sockets(s, c["skin"], eyes, r, detail),
              _ellipsoid(np.asarray(HAIR[1]) * s, np.asarray(HAIR[0]) * s, c["hair"], n + 1),
              _ellipsoid(np.asarray(HAIR_BACK[1]) * s, np.asarray(HAIR_BACK[0]) * s, c["hair"], n),
              _ellipsoid((0.015 * s, 0.026 * s, 0.022 * s), (0, 0.058 * s, 0.097 * s), np.asarray(c["skin"]) * 0.92, n),
              box_part((0.040 * s, 0.009 * s, 0.012 * s), (0, 0.026 * s, 0.087 * s), c["lips"]),
-             box_part((0.020 * s, 0.052 * s, 0.032 * s), (0.083 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.92),
-             box_part((0.020 * s, 0.052 * s, 0.032 * s), (-0.083 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.92),
+             box_part((0.028 * s, 0.064 * s, 0.044 * s), (0.092 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.8),
+             box_part((0.028 * s, 0.064 * s, 0.044 * s), (-0.092 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.8),
              _brow(s, c["hair"], 1, detail), _brow(s, c["hair"], -1, detail)]
     if eyes_in_head:
         parts += [_eyeball(r, c, eye, detail) for eye in eyes]
@@ -213,7 +217,7 @@ def face_parts(s: float, colors: dict, detail: int) -> dict:
     """{"head", "eye_l", "eye_r"} -> part: the head and its eyeballs (each in its joint's frame)."""
     sk = humanoid(1.75 * s)
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
-    eye = _eyeball(EYE_RADIUS_M * s, colors, (0.0, 0.0, 0.0), detail)
+    eye = _eyeball(EYE_RADIUS_M * s * HEAD_SCALE, colors, (0.0, 0.0, 0.0), detail)
     return {"head": _merge(head_parts(s, colors, eyes, eyes_in_head=False, detail=detail)), "eye_l": eye, "eye_r": eye}
 
 

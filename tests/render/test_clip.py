@@ -260,7 +260,7 @@ def test_a_20_degree_eye_turn_is_plain_in_the_close_up(scene):
 def test_the_close_up_eyes_show_pupil_iris_and_white_apart(scene):
     """Around each eye at rest: black pupil, brown iris and white sclera, each clearly apart."""
     from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
-    from gazeiga.render.meshes import EYE_RADIUS_M, head_sphere
+    from gazeiga.render.meshes import EYE_RADIUS_M, HEAD_SCALE, head_sphere
     base = character_motion(scene, 10)
     one = _posed(base, 0, [{}])
     frame = _frames(scene, one, FULL)[0].astype(int)
@@ -272,7 +272,7 @@ def test_the_close_up_eyes_show_pupil_iris_and_white_apart(scene):
     for eye in ("eye_l", "eye_r"):
         p = np.linalg.inv(camera) @ np.append(world[one.skeleton.index(eye), :3, 3], 1.0)
         u, v = left + w / 2 + f * p[0] / -p[2], top + h / 2 - f * p[1] / -p[2]
-        r_px = f * EYE_RADIUS_M / -p[2]
+        r_px = f * EYE_RADIUS_M * HEAD_SCALE / -p[2]
         yy, xx = np.mgrid[0:FULL.height, 0:FULL.width]
         disc = frame[np.hypot(xx - u, yy - v) < 0.8 * r_px]                      # (N, 3) around the eye
         pupil = disc.max(axis=1) < 40

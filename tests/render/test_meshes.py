@@ -22,7 +22,7 @@ SETTINGS = RenderSettings()
 
 def skin_inside(points_head: np.ndarray, s: float = 1.0) -> np.ndarray:
     """(N,) the skin ellipsoid's implicit function (< 1 inside) at points in the head's frame."""
-    centre, radii = (np.asarray(v) * s for v in meshes.SKIN)
+    centre, radii = (np.asarray(v) * s * meshes.HEAD_SCALE for v in meshes.SKIN)
     return (((points_head - centre) / radii) ** 2).sum(axis=-1)
 
 
@@ -65,13 +65,14 @@ def test_eyeballs_and_sockets_are_inside_the_skin_at_any_eye_turn(detail):
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
     face = meshes.face_parts(1.0, meshes.DEFAULT_COLORS, detail)
     eye = face["eye_l"][0]
-    assert np.allclose(np.linalg.norm(eye, axis=1), meshes.EYE_RADIUS_M)     # a sphere: turning it moves colours only
+    r = meshes.EYE_RADIUS_M * meshes.HEAD_SCALE
+    assert np.allclose(np.linalg.norm(eye, axis=1), r)                       # a sphere: turning it moves colours only
     rng = np.random.default_rng(3)
     for centre in eyes:
         for yaw, pitch in rng.uniform(-60, 60, size=(20, 2)):               # beyond any eye limit
             turned = eye @ geometry.yaw_pitch_rotation(np.radians(yaw), np.radians(pitch)).T + centre
             assert skin_inside(turned).max() < 1.0
-    socket = meshes._skin_with_sockets(1.0, (1, 1, 1), eyes, meshes.EYE_RADIUS_M, detail)[0]
+    socket = meshes._skin_with_sockets(meshes.HEAD_SCALE, (1, 1, 1), eyes, r, detail)[0]
     assert skin_inside(socket).max() < 1.0 + 1e-9                            # the lining too (the skin is on 1)
 
 
@@ -81,8 +82,9 @@ def test_the_eye_openings_show_the_eyeball_and_nothing_else(s):
     eyeball; the socket lines every rim edge down into the eyeball, so no gap shows into the head."""
     sk = humanoid(1.75 * s)
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
-    r = meshes.EYE_RADIUS_M * s
-    positions, faces, axes = meshes._cut_skin(s, eyes, 1)
+    hs = s * meshes.HEAD_SCALE
+    r = meshes.EYE_RADIUS_M * hs
+    positions, faces, axes = meshes._cut_skin(hs, eyes, 1)
     rim = positions[np.unique(meshes._boundary_edges(faces))]
     nearest = np.argmin(np.linalg.norm(rim[:, None] - eyes, axis=2), axis=1)
     assert set(nearest) == {0, 1}                                               # two openings, nothing else cut
@@ -93,7 +95,7 @@ def test_the_eye_openings_show_the_eyeball_and_nothing_else(s):
         assert (np.linalg.norm(rel, axis=1) > r).all() and (rel @ axis > 0).all()   # outside it, in front
         lateral = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
         assert lateral.min() > 0.5 * r
-    lined = meshes._skin_with_sockets(s, (1, 1, 1), eyes, r, 1)[3]
+    lined = meshes._skin_with_sockets(hs, (1, 1, 1), eyes, r, 1)[3]
     assert len(lined) == len(faces) + 2 * len(meshes._boundary_edges(faces))   # two triangles per rim edge
 
 
@@ -111,7 +113,7 @@ def test_no_eye_is_outside_the_head_outline_at_any_allowed_turn(scene):
         to_head = np.linalg.inv(head)
         p = np.einsum("tij,tnj->tni", to_head[:, :3, :3], points) + to_head[:, None, :3, 3]    # head frame
         c = np.einsum("tij,tj->ti", to_head[:, :3, :3], cams[:, :3, 3]) + to_head[:, :3, 3]
-        centre, radii = (np.asarray(v) * s for v in meshes.SKIN)
+        centre, radii = (np.asarray(v) * s * meshes.HEAD_SCALE for v in meshes.SKIN)
         o, d = (c[:, None] - centre) / radii, (p - c[:, None]) / radii                        # unit-sphere space
         closest = o - ((o * d).sum(-1) / (d * d).sum(-1))[..., None] * d                       # ray's nearest point
         assert (np.linalg.norm(closest, axis=-1) < 1.0).all()
@@ -142,7 +144,7 @@ def test_eyes_are_big_enough_that_a_20_degree_turn_moves_the_iris_several_pixels
     s = scene.character.height_m / 1.75
     sphere = meshes.head_sphere(s)
     px_per_m = inset_focal_px(SETTINGS.inset_rect()[2], sphere[1], INSET_DISTANCE_M * s) / (INSET_DISTANCE_M * s)
-    r_px = meshes.EYE_RADIUS_M * s * px_per_m
+    r_px = meshes.EYE_RADIUS_M * meshes.HEAD_SCALE * s * px_per_m
     iris_px = r_px * np.sin(np.radians(meshes.IRIS_DEG))
     shift_px = r_px * np.sin(np.radians(20.0))
     assert iris_px > 10 and shift_px > 7 and shift_px > iris_px / 3
