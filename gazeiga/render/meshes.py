@@ -1,5 +1,6 @@
 """Meshes of everything gazeiga draws, as plain arrays (numpy + trimesh, no GL): the character and
-pedestrian (one rigid part per joint), cars, markers, and the static props merged into one part.
+pedestrian (one rigid part per joint; the head with its eyeballs inside it), cars, markers, and the
+static props merged into one part.
 
 A part is an indexed mesh in some joint's or object's frame: positions (N, 3), normals (N, 3),
 rgb (N, 3), faces (F, 3). Smooth parts share vertices; flat ones get three vertices per face.
@@ -73,10 +74,11 @@ def _merge(parts: list) -> tuple:
 
 # The head, in the head joint's frame for a 1.75 m man (scaled by s, then by HEAD_SCALE: a head a tenth
 # larger than life, and ears that stand out, read better at the main view's distance): skin and hair
-# ellipsoids (centre, radii). The eyes are eyeballs of EYE_RADIUS_M (about twice life size, so that a 20 degree turn moves the
-# iris 9 mm) centred at the skeleton's eye joints, entirely inside the skin ellipsoid, which is cut open
-# in front of each; a socket lines each cut down to the eyeball. Nothing of an eye is outside the skin's
-# volume, so no eye can stick out of the head's outline at any head turn, from any view.
+# ellipsoids (centre, radii). The eyes are eyeballs of EYE_RADIUS_M (over twice life size, so that a
+# 20 degree turn moves the iris 10 mm) centred at the skeleton's eye joints, entirely inside the skin
+# ellipsoid, which is cut open in front of each; a socket lines each cut down to the eyeball. Nothing of
+# an eye is outside the skin's volume, so no eye can stick out of the head's outline at any head turn,
+# from any view.
 HEAD_SCALE = 1.1              # the skeleton's eye joints (gazeiga.anim.motion) are placed for it
 SKIN = ((0.0, 0.095, 0.005), (0.083, 0.110, 0.098))
 HAIR = ((0.0, 0.125, -0.014), (0.089, 0.095, 0.100))
