@@ -63,9 +63,10 @@ class SceneGraph:
         self._add(static_part(scene))
         colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
         # Two levels of detail of his face: a light one for the main view, a fine one for the close-up.
-        main = {**humanoid_parts(s, colors), **face_parts(s, colors, detail=0)}
-        self.character = {j: self._add(p) for j, p in main.items()}                       # joint -> node
-        self.closeup = {j: self._add(p) for j, p in face_parts(s, colors, detail=1).items()}  # joint -> node
+        parts = humanoid_parts(s, colors)
+        fine = {j: parts[j] for j in ("head", "eye_l", "eye_r")}
+        self.character = {j: self._add(p) for j, p in {**parts, **face_parts(s, colors, detail=0)}.items()}
+        self.closeup = {j: self._add(p) for j, p in fine.items()}                          # joint -> node
         self.main_only = {self.character[j] for j in self.closeup}
         self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * settings.width / settings.height,
                          np.tan(np.radians(cam.yfov_deg) / 2))
