@@ -46,8 +46,10 @@ class ClipRenderer:
         dynamic = [(node, world[:, sk.index(j)]) for j, node in g.character.items()]
         dynamic += [(node, world[:, sk.index(j)]) for j, node in g.closeup.items()]
         dynamic += g.target_poses(np.asarray(motion.times, float))
+        dynamic.append((g.static, np.broadcast_to(np.eye(4), (len(motion.times), 4, 4))))
         closeup = set(g.closeup.values())
-        main_lod = np.array([n in g.main_only for n, _ in dynamic])      # his light face: main view only
+        main_lod = np.array([n in g.main_only or n is g.static for n, _ in dynamic])   # main view only: his
+        # light face, and the ground and props (the close-up shows his head against the sky, alone)
         closeup_lod = np.array([n in closeup for n, _ in dynamic])        # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
         whole = (0, 0, settings.width, settings.height)

@@ -60,7 +60,7 @@ class SceneGraph:
         self.graph.main_camera_node = self.main_camera
         self.spheres = {}                   # node -> (centre (3,) in its frame, radius m)
         self.inset_tan = ((iw / 2) / f, (ih / 2) / f)
-        self._add(static_part(scene))
+        self.static = self._add(static_part(scene))  # ground, road, props: the main view's only
         colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
         # Two levels of detail of his face: a light one for the main view, a fine one for the close-up.
         parts = humanoid_parts(s, colors)

@@ -84,7 +84,7 @@ SKIN = ((0.0, 0.095, 0.005), (0.083, 0.110, 0.098))
 HAIR = ((0.0, 0.125, -0.014), (0.089, 0.095, 0.100))
 HAIR_BACK = ((0.0, 0.088, -0.024), (0.086, 0.100, 0.088))   # covers the back of the skull down to the nape
 EYE_RADIUS_M = 0.026
-EYE_OPENING_M = 0.0045         # depth of the cut through the skin in front of each eye: sets the opening's size
+EYE_OPENING_M = 0.0055         # depth of the cut through the skin in front of each eye: sets the opening's size
 IRIS_DEG, PUPIL_DEG = 36.0, 17.0   # angular radii on the eyeball, around its forward (+z)
 
 
@@ -207,8 +207,8 @@ def head_parts(s: float, colors: dict, eyes: np.ndarray, *, eyes_in_head: bool, 
              _ellipsoid(np.asarray(HAIR_BACK[1]) * s, np.asarray(HAIR_BACK[0]) * s, c["hair"], n),
              _ellipsoid((0.015 * s, 0.026 * s, 0.022 * s), (0, 0.058 * s, 0.097 * s), np.asarray(c["skin"]) * 0.92, n),
              box_part((0.040 * s, 0.009 * s, 0.012 * s), (0, 0.026 * s, 0.087 * s), c["lips"]),
-             box_part((0.028 * s, 0.064 * s, 0.044 * s), (0.092 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.8),
-             box_part((0.028 * s, 0.064 * s, 0.044 * s), (-0.092 * s, 0.080 * s, 0.0), np.asarray(c["skin"]) * 0.8),
+             *(_ellipsoid((0.017 * s, 0.038 * s, 0.027 * s), (side * 0.092 * s, 0.080 * s, 0.0),
+                          np.asarray(c["skin"]) * 0.8, n) for side in (1, -1)),
              _brow(s, c["hair"], 1, detail), _brow(s, c["hair"], -1, detail)]
     if eyes_in_head:
         parts += [_eyeball(r, c, eye, detail) for eye in eyes]
