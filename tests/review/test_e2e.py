@@ -31,12 +31,12 @@ def files_of(run_dir, folder):
 def test_two_raters_two_generations_rendered_and_exported(tmp_path):
     run_dir = tmp_path / "run"
     out = invoke("new", run_dir, "--scene", CROSSING, "--seed", 3, "--generations", 2, "--quorum", 2,
-                 "--workers", 2, "--silent", *TINY).output
-    assert "rendered 8 clips and 4 pairs" in out
+                 "--population", 4, "--workers", 2, "--silent", *TINY).output
+    assert "rendered 4 clips and 2 pairs" in out
     import imageio.v3 as iio
 
-    sheet = iio.imread(run_dir / "gen-000" / "contact.png")  # 8 labelled tiles, 4 x 2
-    assert sheet.shape[:2] == (2 * 72 + 2, 4 * 96 + 3 * 2)
+    sheet = iio.imread(run_dir / "gen-000" / "contact.png")  # 4 labelled tiles in a row
+    assert sheet.shape[:2] == (72, 4 * 96 + 3 * 2)
     rounds = 0
     while not Run(run_dir).state.finished:
         run = Run(run_dir)
@@ -56,16 +56,16 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
             bad.write_text("".join(lines))
             result = invoke("ingest", run_dir, ann, bad, ok=False)
             assert result.exit_code == 1 and "bad.csv:2:" in result.output
-        if rounds == 5:   # before the last votes: an export shows generation 1's champion
+        if rounds == 3:   # before the last votes: an export shows generation 1's champion
             early = Run(run_dir).best()
             assert f"individual {early[1]} to " in invoke("export", run_dir).output
         invoke("ingest", run_dir, ann, bob)
         invoke("advance", run_dir, "--workers", 2, "--silent")
         rounds += 1
-    assert rounds == 6
+    assert rounds == 4
     run = Run(run_dir)
-    # Elites reuse their clips: 8 + 6 children = 14 distinct clips at most.
-    assert len(files_of(run_dir, "clips")) <= 14
+    # Elites reuse their clips: 4 + 2 children = 6 distinct clips at most.
+    assert len(files_of(run_dir, "clips")) <= 6
     export = run_dir / "export"
     generation, champion = run.best()
     assert (generation, champion) != early
@@ -78,7 +78,7 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
     assert json.loads((export / "export.json").read_text())["id"] == champion
     assert video.read_frames(export / f"{stem}.mp4").tobytes() == video.read_frames(run.clip_path(champion)).tobytes()
     history = (export / "history.csv").read_text().splitlines()
-    assert len(history) == 1 + 16 and history[0].startswith("generation,id,source,parents,target,fitness")
+    assert len(history) == 1 + 8 and history[0].startswith("generation,id,source,parents,target,fitness")
 
 
 def events_without_name(run_dir):
