@@ -24,7 +24,7 @@ from pathlib import Path
 
 from gazeiga.errors import ReviewError
 from gazeiga.formats import ballot_csv
-from gazeiga.fsio import atomic_write_text, fsync_dir, partial_path
+from gazeiga.fsio import atomic_write_text, fsync_dir, partial_path, replace_folder
 from gazeiga.ga.votes import MEANINGS, VOTE_KEYS
 
 TEMPLATE = "review_page.html"
@@ -141,7 +141,7 @@ def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder
         linked = sum(_link_or_copy(src, tmp / Path(open_round.videos[n]).name) for n, src in sources.items())
         atomic_write_text(tmp / INDEX, page_html(data))
         fsync_dir(tmp)
-        _swap_in(tmp, target)
+        replace_folder(tmp, target)  # an earlier folder of this rater goes in the same step
     finally:
         if tmp.exists():
             shutil.rmtree(tmp)
@@ -180,16 +180,3 @@ def _link_or_copy(src: Path, dst: Path) -> bool:
         with open(dst, "rb+") as f:
             os.fsync(f.fileno())
         return False
-
-
-def _swap_in(tmp: Path, target: Path) -> None:
-    """Rename the finished folder `tmp` to `target`, moving an earlier folder there aside first (a
-    folder cannot be renamed over a non-empty one) and removing it afterwards."""
-    old = None
-    if target.exists():
-        old = partial_path(target)
-        os.rename(target, old)
-    os.rename(tmp, target)
-    fsync_dir(target.parent)
-    if old is not None:
-        shutil.rmtree(old)
