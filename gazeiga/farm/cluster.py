@@ -38,9 +38,15 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
         for job in todo:
             ledger.submitted(job)
             futures[client.submit(execute, job, key=dask_key(job), pure=False, retries=ledger.retries)] = job
-        for future in distributed.as_completed(futures, loop=client.loop):
+        settled = distributed.as_completed(futures, loop=client.loop)
+        for future in settled:
             job = futures[future]
-            if future.status == "finished":
+            if future.status == "lost" and ledger.attempts[job.out_path] <= ledger.retries:
+                # Its worker died holding the result: the scheduler computes the task again (run_job then
+                # finds the clip already there, verified, and returns at once).
+                ledger.submitted(job)
+                settled.add(future)
+            elif future.status == "finished":
                 why = ledger.succeeded(job, future.result())
                 if why is not None:
                     ledger.failed(job, why)

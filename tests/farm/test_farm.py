@@ -47,20 +47,22 @@ class KillWhileWriting(threading.Thread):
     clip's folder for the writer's temp file, whose name carries the writer's pid. A real kill from
     outside, mid-render, the way an OOM killer or an operator would."""
 
-    def __init__(self, job, times: int = 1):
+    def __init__(self, job, times: int = 1, after_finishing: bool = False):
         super().__init__(daemon=True)
         self.folder, self.stem, self.times = Path(job.out_path).parent, Path(job.out_path).stem, times
+        self.final, self.after_finishing = Path(job.out_path), after_finishing  # or: once the clip is done
         self.killed, self.stop = [], threading.Event()
 
     def run(self) -> None:
+        writers = {}
         while not self.stop.is_set() and len(self.killed) < self.times:
-            for tmp in self.folder.glob(f".{self.stem}{PARTIAL_MARK}*"):
-                pid = partial_writer(tmp.name)[1]
-                if pid not in self.killed:
-                    with contextlib.suppress(ProcessLookupError):
-                        os.kill(pid, signal.SIGKILL)
-                        self.killed.append(pid)
-            time.sleep(0.01)
+            writers.update(dict.fromkeys(partial_writer(t.name)[1] for t in self.folder.glob(f".{self.stem}{PARTIAL_MARK}*")))
+            due = [p for p in writers if p not in self.killed and (not self.after_finishing or self.final.exists())]
+            for pid in due[: self.times - len(self.killed)]:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
+                    self.killed.append(pid)
+            time.sleep(0.002)
 
     def __enter__(self):
         self.start()
@@ -213,6 +215,17 @@ def test_dask_reschedules_a_killed_worker(scene, space, tmp_path, serial, cluste
     with KillWhileWriting(jobs[2]) as killer:
         farm.render_jobs(jobs, dask=cluster.scheduler_address)
     assert len(killer.killed) == 1
+    assert clip_bytes(jobs) == serial
+
+
+@pytest.mark.gl
+def test_dask_recomputes_a_clip_whose_worker_died_holding_the_result(scene, space, tmp_path, serial, cluster):
+    """The worker is killed just after its clip is finished: the scheduler loses the task's result and
+    computes it again (run_job finds the clip there and returns at once); nothing fails."""
+    jobs = make_jobs(scene, space, tmp_path)
+    with KillWhileWriting(jobs[1], after_finishing=True) as killer:
+        outcomes = farm.render_jobs(jobs, dask=cluster.scheduler_address)
+    assert len(killer.killed) == 1 and all(o.path == o.job.out_path for o in outcomes)
     assert clip_bytes(jobs) == serial
 
 
