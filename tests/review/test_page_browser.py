@@ -17,7 +17,7 @@ from gazeiga.review.run import Run
 
 pytestmark = [pytest.mark.gl, pytest.mark.browser]
 CHROMIUM = Path("/usr/bin/chromium")
-# What works on these machines (closed network, root): see /work/.library/env/machines/python.md.
+# Debian's chromium, run as root on a machine with no network: no sandbox, no GPU, nothing phoning home.
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync"]
 VIDEO = "() => { const v = document.querySelector('video'); return {ready: v.readyState, t: v.currentTime, " \
