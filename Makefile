@@ -32,8 +32,10 @@ $(STAMP): pyproject.toml
 	@$(PY) -m pip install -q --disable-pip-version-check -e '.[test,farm]'
 	@touch $(STAMP)
 
+# Both cores: each test file runs whole in one of TEST_WORKERS processes (0 = in this one).
+TEST_WORKERS ?= 2
 test: $(STAMP) browser-deps
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # The main job: a real run in renders/demo with round 1 rendered (kept if it exists already).
 demo: $(STAMP)
