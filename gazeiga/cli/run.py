@@ -211,8 +211,7 @@ def advance(run_dir, no_render, workers, dask, silent):
 
 
 def say_exported(done: dict) -> None:
-    click.echo(f"exported the champion of generation {done['generation'] + 1}: individual {done['id']} "
-               f"to {done['dir']}")
+    click.echo(f"exported {done['answer']}: individual {done['id']} to {done['dir']}")
     for path in done["files"]:
         click.echo(f"wrote {path}")
 

@@ -65,13 +65,14 @@ def champion_stem(generation: int, ident: int) -> str:
 
 
 def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
-    """Export the run's champion (the winner of the latest fully rated generation) to `out_dir`:
+    """Export the run's answer (the paper engine's champion of the latest fully rated generation, or the
+    assisted model's best of every generation shown) to `out_dir`:
     best-gNNN-idI.json, .mp4, .bvh, -curves.csv, -sheet.png, and history.csv, fitness.png, export.json.
 
     The folder always shows one champion: it is built whole under a temp name from the run's state read
     under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
     running meanwhile can never mix two champions' files. A folder that is neither empty nor an export
-    is never replaced. Returns {"generation", "id", "dir", "files"} (the files in the new folder)."""
+    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "dir", "files"}."""
     out_dir = Path(out_dir)
     target = _export_target(run, out_dir)
     while True:
@@ -92,7 +93,8 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
                 replace_folder(tmp, target)
             finally:
                 shutil.rmtree(tmp, ignore_errors=True)
-        return {"generation": best[0], "id": best[1], "dir": out_dir, "files": [out_dir / n for n in names]}
+        return {"generation": best[0], "id": best[1], "answer": run.answer_text(best[0]), "dir": out_dir,
+                "files": [out_dir / n for n in names]}
 
 
 def _export_target(run, out_dir: Path) -> Path:
@@ -128,6 +130,6 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
         compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
     manifest = {"run": run.state.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
-                "champion": f"individual {ident}, champion of generation {generation + 1}", "files": names}
+                "answer": f"individual {ident}, {run.answer_text(generation)}", "files": names}
     atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return sorted([*names, MANIFEST])

@@ -129,6 +129,13 @@ class Run:
         answer = self.answer()
         return None if answer is None else (answer[0], answer[1].id)
 
+    def answer_text(self, generation: int) -> str:
+        """What the answer after `generation` is, for people: the paper engine's champion of that
+        generation, or the assisted model's best of every generation shown until then."""
+        if self.engine.name == "assisted":
+            return f"the model's best after generation {generation + 1}"
+        return f"the champion of generation {generation + 1}"
+
     def votes_by_match(self) -> dict:
         rnd = self.state.open_round
         out = {m: [] for m in (rnd.matches if rnd else {})}

@@ -163,8 +163,11 @@ def _apply(state: RunState, ev: dict) -> None:
             raise ValueError("finished before the last generation was rated")
         if whole(ev, "generation") != state.current.number:
             raise BadEvent("generation", f"must be the last generation, {state.current.number}")
-        if whole(ev, "best") != state.current.champion:
+        best = whole(ev, "best")
+        if state.config.get("engine", "paper") == "paper" and best != state.current.champion:
             raise BadEvent("best", f"must be the champion of the last generation, {state.current.champion}")
+        if not any(best in g.individuals for g in state.generations):  # the assisted engine: any one shown
+            raise BadEvent("best", "must be an individual of the run")
         state.finished = {k: v for k, v in ev.items() if k not in ("seq", "event", "crc")}
     else:
         raise ValueError(f"unknown event kind {kind!r}")

@@ -277,3 +277,23 @@ def test_an_assisted_run_answers_with_the_model_and_says_how_sure_it_is(tmp_path
     assert "over the average clip of generation 1" in text
     paper = json.loads(invoke("status", new_run(tmp_path, name="paper"), "--json").output)
     assert paper["engine"] == "paper" and paper["best_so_far"] is None
+
+
+def test_an_assisted_run_whose_answer_is_not_the_last_champion_finishes_and_reads_back(tmp_path):
+    """The assisted engine's answer is any individual shown; its `finished` event must read back even
+    when that is not the last generation's champion (it once failed the journal's own check)."""
+    run_dir = new_run(tmp_path, "--generations", 2, "--engine", "assisted")
+    for rule in (prefers_lower_id, prefers_higher_id):  # generation 2 crowns what generation 1 voted down
+        generation = Run(run_dir).state.current.number
+        while not Run(run_dir).state.finished and Run(run_dir).state.current.number == generation:
+            invoke("ingest", run_dir, fill_ballot(run_dir, "ann", rule, tmp_path / "v.csv"))
+            out = invoke("advance", run_dir, "--no-render").output
+    run = Run(run_dir)
+    champion = run.state.current.champion
+    assert run.state.finished and run.state.finished["best"] != champion
+    assert f"the model's best of all generations is individual {run.state.finished['best']}" in out
+    assert f"exported the model's best after generation 2: individual {run.state.finished['best']}" in out
+    manifest = json.loads((run_dir / "export" / "export.json").read_text())
+    assert manifest["answer"] == f"individual {run.state.finished['best']}, the model's best after generation 2"
+    assert run.best() == (1, run.state.finished["best"])
+    assert json.loads(invoke("status", run_dir, "--json").output)["best_so_far"]["id"] == run.best()[1]
