@@ -55,6 +55,13 @@ def test_simulate_reports_every_generation_and_writes_the_answer(tmp_path, engin
     assert run("preview", "--scene", CROSSING, "--genome", out, "--curves", tmp_path / "c.csv").exit_code == 0
 
 
+def test_simulate_with_a_panel_of_raters_replays_and_differs_from_one_rater():
+    args = ("simulate", "--scene", CROSSING, "--ideal", DEMO_GENOME, "--generations", 3, "--engine", "assisted")
+    panel = [run(*args, "--raters", 3).output for _ in range(2)]
+    assert panel[0] == panel[1] and panel[0] != run(*args).output
+    assert run(*args, "--raters", 0).exit_code == 2
+
+
 @pytest.mark.parametrize("settings", [RenderSettings(), RenderSettings(width=96, height=64, fps=12, inset=False,
                                                                         gl="egl", overlay="gaze")])
 def test_render_flags_of_a_farm_job_line_give_back_the_same_settings(settings):

@@ -19,15 +19,19 @@ from gazeiga.cli.common import cli, user_errors
               help="Chance of preferring the worse clip when the clips differ by 5 degrees RMS.")
 @click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
               help="The engine that breeds and answers (see `gazeiga new --help`).")
+@click.option("--raters", type=click.IntRange(1, 25), default=1, show_default=True,
+              help="Votes a match, from raters of the same taste with noise of their own, merged as a "
+                   "run with that quorum merges its raters' votes.")
 @click.option("-o", "--out", type=click.Path(dir_okay=False), help="Write the final answer's genome JSON.")
 @user_errors
-def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, out):
+def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, raters, out):
     """Play a whole IGA run with a simulated rater (no rendering): how close does it get?
 
     \b
     Example:
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --seed 1
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --engine assisted
+      gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --raters 3
     """
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
@@ -42,7 +46,8 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, out)
     ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene))
     rater = SimulatedRater(scene, ideal, error_rate=error_rate)
     space = GenomeSpace.from_scene(scene)
-    result = play(scene, rater, IGAConfig(generations=generations), seed, engine=engine_for(engine, scene, space))
+    result = play(scene, rater, IGAConfig(generations=generations), seed, engine=engine_for(engine, scene, space),
+                  raters=raters)
     click.echo("generation  answer loss (deg)  best shown so far (deg)  answer target")
     for rec, best in zip(result.records, result.best_true_loss_deg):
         answer = result.genome(rec.answer.id)

@@ -73,10 +73,18 @@ def next_matches(seed: int, generation: int, results) -> list:
 
 @dataclass(frozen=True)
 class Rated:
-    """One rated generation: its `members` (Individuals, bracket order) and every match `results`."""
+    """One rated generation: its `members` (Individuals, bracket order), every match `results`, and
+    `votes`: each rater's vote read as a result of its own (`votes.vote_result`), when a match may have
+    had several; empty means one vote a match, the results themselves."""
 
     members: tuple
     results: tuple
+    votes: tuple = ()
+
+    @property
+    def comparisons(self) -> tuple:
+        """What the votes say, one comparison a vote: `votes`, or `results` when there are none."""
+        return self.votes or self.results
 
 
 @dataclass(frozen=True)
@@ -156,12 +164,12 @@ class AssistedEngine:
         return ids, np.array([seen[i].target for i in ids], dtype=np.int64), np.array([seen[i].u for i in ids])
 
     def model(self, history) -> tuple:
-        """(ids, targets, U, Model) fit on every vote of `history`."""
+        """(ids, targets, U, Model) fit on every vote of `history` (each rater's, where a match had several)."""
         key = tuple(history)
         if key not in self._models:
             ids, targets, U = self.archive(history)
             row = {i: k for k, i in enumerate(ids)}
-            results = [r for rated in history for r in rated.results]
+            results = [r for rated in history for r in rated.comparisons]
             model = assisted.fit_model(self.features(targets, U), targets, [row[r.winner] for r in results],
                                        [row[r.loser] for r in results], [r.clearly for r in results], self.acfg,
                                        self.space.n_targets)
@@ -179,8 +187,8 @@ class AssistedEngine:
             t = np.array([m.target for m in members], dtype=np.int64)
             mean = model.predict(self.features(t, np.array([m.u for m in members])), t)
             row = {m.id: k for k, m in enumerate(members)}
-            hits += sum(bool(mean[row[r.winner]] > mean[row[r.loser]]) for r in history[g].results)
-            n += len(history[g].results)
+            hits += sum(bool(mean[row[r.winner]] > mean[row[r.loser]]) for r in history[g].comparisons)
+            n += len(history[g].comparisons)
         return (hits + 3) / (n + 6)
 
     def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history, next_id: int) -> list:

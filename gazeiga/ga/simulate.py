@@ -4,7 +4,9 @@
 same derived random streams, ids and bracket order), so a simulated run and a real run fed the same
 votes breed the same generations (tested). The rater's votes of generation g come from one stream
 `rng_for(seed, g, "rater")`, in match order; a single rater's vote becomes a `Result` exactly as
-`gazeiga.ga.votes.aggregate` decides it (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly).
+`gazeiga.ga.votes.aggregate` decides it (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly). With
+`raters` > 1 each match gets that many answers (a panel of raters of one taste, each with noise of its
+own), merged as a run merges its raters' votes.
 
 `generations` tournaments of P - 1 comparisons each are played (10 x 7 = 70 with the defaults); the
 last generation is rated but not bred from. The engine (`gazeiga.ga.evolution.PaperEngine` by default,
@@ -22,8 +24,8 @@ from gazeiga.anim.scene import Scene
 from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
-from gazeiga.ga.tournament import Match, Result, fitness_vector, tournament_fitness
-from gazeiga.ga.votes import CLEARLY_MEAN, VOTE_SCORE
+from gazeiga.ga.tournament import Result, fitness_vector, tournament_fitness
+from gazeiga.ga.votes import Vote, aggregate, vote_result
 from gazeiga.seeding import rng_for
 
 
@@ -73,6 +75,7 @@ class SimulationResult:
 
     @property
     def comparisons(self) -> int:
+        """Matches played (each took `raters` votes)."""
         return sum(len(r.results) for r in self.records)
 
     @property
@@ -111,39 +114,44 @@ class SimulationResult:
         return g, row, self.records[g].genomes[row]
 
 
-def vote_result(match: Match, vote: str) -> Result:
-    """The `Result` of one match from one rater's vote (as `gazeiga.ga.votes.aggregate` decides it)."""
-    score = VOTE_SCORE[vote]
-    winner, loser = (match.a, match.b) if score > 0 else (match.b, match.a)
-    return Result(match, winner, loser, clearly=abs(score) >= CLEARLY_MEAN)
-
-
-def play_tournament(seed: int, generation: int, members, genomes: dict, rater) -> tuple:
-    """(results, votes) of a full knockout over `members` (genomes by id) voted on by `rater`."""
+def play_tournament(seed: int, generation: int, members, genomes: dict, rater, raters: int = 1) -> tuple:
+    """(results, votes, vote results) of a full knockout over `members` (genomes by id): each match gets
+    `raters` answers of `rater` (independent noise), merged as a run merges several raters' votes
+    (`votes.aggregate`, a tie broken by the run's own tiebreak stream)."""
     votes_rng = rng_for(seed, generation, "rater")
-    results, votes = [], []
+    results, codes, singles = [], [], []
     matches = evolution.first_matches(seed, generation, members)
     while True:
         round_results = []
         for m in matches:
-            vote = rater.compare(genomes[m.a], genomes[m.b], votes_rng)
-            votes.append(vote)
-            round_results.append(vote_result(m, vote))
+            answers = [rater.compare(genomes[m.a], genomes[m.b], votes_rng) for _ in range(raters)]
+            codes.extend(answers)
+            singles.extend(vote_result(m, code) for code in answers)
+            if raters == 1:
+                round_results.append(vote_result(m, answers[0]))
+            else:
+                ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
+                          for k, code in enumerate(answers)]
+                o = aggregate(ballot, rng_for(seed, generation, "tiebreak", m.round, m.number))
+                round_results.append(Result(m, o.winner, o.loser, o.clearly))
         results.extend(round_results)
         if len(round_results) == 1:
-            return tuple(results), tuple(votes)
+            return tuple(results), tuple(codes), tuple(singles)
         matches = evolution.next_matches(seed, generation, round_results)
 
 
 def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int | None = None,
-             engine=None) -> SimulationResult:
+             engine=None, raters: int = 1) -> SimulationResult:
     """Play `generations` (default `cfg.generations`) rated generations of a run with `rater`
     (anything with `compare(genome_a, genome_b, rng) -> vote` and `loss(genome) -> float`) and
-    `engine` (default: the paper's, `evolution.PaperEngine`). Same arguments -> identical result."""
+    `engine` (default: the paper's, `evolution.PaperEngine`), `raters` answers a match (a panel of
+    raters of the same taste). Same arguments -> identical result."""
     cfg = cfg.validate()
     n_gen = cfg.generations if generations is None else int(generations)
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
+    if not (isinstance(raters, int) and raters >= 1):
+        raise ValueError(f"raters must be a whole number >= 1, got {raters!r}")
     space = GenomeSpace.from_scene(scene)
     engine = engine or evolution.PaperEngine(space)
     members = evolution.generation_zero(space, cfg.population, seed)
@@ -153,8 +161,8 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
         shown.update(genomes)
         if hasattr(rater, "losses"):
             rater.losses(list(genomes.values()))  # animate the generation's clips in one batch
-        results, votes = play_tournament(seed, g, members, genomes, rater)
-        history.append(evolution.Rated(tuple(members), results))
+        results, votes, singles = play_tournament(seed, g, members, genomes, rater, raters)
+        history.append(evolution.Rated(tuple(members), results, singles))
         answer = engine.answer(cfg, history)
         fitness = tournament_fitness(results, cfg)
         ids = [m.id for m in members]

@@ -15,6 +15,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from gazeiga.errors import BallotError
+from gazeiga.ga.tournament import Match, Result
 
 A_CLEARLY, A_BETTER, B_BETTER, B_CLEARLY = "A-1", "A-2", "B-2", "B-1"
 VOTES = (A_CLEARLY, A_BETTER, B_BETTER, B_CLEARLY)
@@ -25,6 +26,14 @@ VOTE_KEYS = {str(k): code for k, code in enumerate(VOTES, start=1)}
 # Score of each vote from A's point of view; the mean over raters decides a match.
 VOTE_SCORE = {A_CLEARLY: +2, A_BETTER: +1, B_BETTER: -1, B_CLEARLY: -2}
 CLEARLY_MEAN = 1.5  # |mean| >= this is a clear win (e_wide instead of e_narrow)
+
+
+def vote_result(match: Match, vote: str) -> Result:
+    """One vote on `match` read as a result of its own, as `aggregate` decides a match of that one vote
+    (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly)."""
+    score = VOTE_SCORE[vote]
+    winner, loser = (match.a, match.b) if score > 0 else (match.b, match.a)
+    return Result(match, winner, loser, clearly=abs(score) >= CLEARLY_MEAN)
 
 
 def vote_code(a_wins: bool, clearly: bool) -> str:

@@ -110,8 +110,8 @@ class Run:
         return tournament_fitness(gen.results(), self.ga_config) if gen.complete else {}
 
     def history(self) -> list:
-        """Every fully rated generation as the engine sees it (members in bracket order, results)."""
-        return [evolution.Rated(tuple(gen.individuals.values()), tuple(gen.results()))
+        """Every fully rated generation as the engine sees it (members in bracket order, results, votes)."""
+        return [evolution.Rated(tuple(gen.individuals.values()), tuple(gen.results()), tuple(gen.vote_results()))
                 for gen in self.state.generations if gen.complete]
 
     def answer(self) -> tuple | None:

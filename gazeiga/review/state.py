@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from gazeiga.errors import RunError
 from gazeiga.ga.evolution import Individual
 from gazeiga.ga.tournament import Match, Result
-from gazeiga.ga.votes import MatchOutcome, Vote
+from gazeiga.ga.votes import MatchOutcome, Vote, vote_result
 from gazeiga.review import events
 from gazeiga.review.events import BadEvent, whole
 
@@ -30,6 +30,11 @@ class Round:
     def results(self) -> list:
         """The closed round's outcomes as tournament results, in match order."""
         return [Result(self.matches[n], o.winner, o.loser, bool(o.clearly)) for n, o in sorted(self.outcomes.items())]
+
+    def vote_results(self) -> list:
+        """Every vote of the closed round read as a result of its own, by match then rater (so the order
+        in which ballots came in does not matter)."""
+        return [vote_result(self.matches[v.match], v.vote) for v in sorted(self.votes, key=lambda v: (v.match, v.rater))]
 
 
 @dataclass
@@ -52,6 +57,10 @@ class Generation:
     def results(self) -> list:
         """Every result of the closed rounds, round by round."""
         return [r for rnd in self.rounds if rnd.outcomes is not None for r in rnd.results()]
+
+    def vote_results(self) -> list:
+        """Every vote of the closed rounds as a result of its own (`Round.vote_results`), round by round."""
+        return [r for rnd in self.rounds if rnd.outcomes is not None for r in rnd.vote_results()]
 
 
 @dataclass

@@ -41,6 +41,28 @@ def history_of(sim):
                             r.results) for r in sim.records]
 
 
+def test_the_model_counts_every_raters_vote_not_only_the_match_outcome(scene, space):
+    """Two raters a match: a split match (one vote each way, decided by the tiebreak) tells the model
+    less than a unanimous one with the same outcome; without per-vote data it sees only outcomes."""
+    from gazeiga.ga.votes import vote_result
+
+    members = evolution.generation_zero(space, 8, 4)
+    matches = evolution.first_matches(4, 0, members)
+    results = tuple(vote_result(m, "A-2") for m in matches)  # the round's outcomes: A wins every match
+    unanimous = tuple(vote_result(m, v) for m in matches for v in ("A-2", "A-2"))
+    split = tuple(vote_result(m, v) for m in matches for v in (("A-2", "B-2") if m.number == 1 else ("A-2", "A-2")))
+    engine = evolution.AssistedEngine(scene, space)
+
+    def gap(votes):
+        ids, _, _, model = engine.model([evolution.Rated(tuple(members), results, votes)])
+        first = matches[0]
+        return model.mean[ids.index(first.a)] - model.mean[ids.index(first.b)]
+
+    assert gap(unanimous) > gap(split) + 0.1
+    assert abs(gap(split)) < 0.5 * gap(unanimous)
+    assert gap(()) == gap(results)  # no per-vote data: the outcomes are the votes
+
+
 def test_feature_distance_is_the_rms_difference_of_the_gaze_angles(scene, space, features):
     rng = np.random.default_rng(1)
     targets, U = np.array([1, 1, 2]), space.random_unit(3, rng)
