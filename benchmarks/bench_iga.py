@@ -31,7 +31,9 @@ Standard errors are clustered by ideal (the seeds of one ideal are not independe
 
 Timing: the assisted engine's model fit plus breeding per generation, in the benchmark's own runs
 (one BLAS thread per worker process; the goal is < 1 s). `--assisted KEY=VALUE ...` tries other
-`AssistedConfig` settings; the variants tried for issue 13 are in `bench_iga_variants.md`.
+`AssistedConfig` settings; the variants tried for issue 13 are in `bench_iga_variants.md`. `--panel K`
+gives every match K votes (raters of one taste, each with noise of its own), merged as a run of
+quorum K merges them; every method then spends 70 x K votes (the checkpoints count matches).
 
 Noise, as `error_rate` = P(prefer the worse clip when the losses differ by 5 deg): 0.2 is called
 realistic: reliable on gross differences (wrong target, >= 10 deg: <= 6 % errors), close to a coin
@@ -64,6 +66,7 @@ from gazeiga.ga.config import IGAConfig  # noqa: E402
 from gazeiga.ga.rater import RATER_MODELS, SimulatedRater, error_probability, random_ideal  # noqa: E402
 from gazeiga.ga.simulate import simulate  # noqa: E402
 from gazeiga.ga.space import GenomeSpace  # noqa: E402
+from gazeiga.ga.votes import Vote, aggregate  # noqa: E402
 
 SCENE = ROOT / "scenes" / "crossing.toml"
 BENCH_SEED = 20240501
@@ -75,23 +78,25 @@ METHODS = ("paper", "paper_mean", "assisted", "random")
 
 _scene = _space = None
 _acfg = assisted.AssistedConfig()
+_panel = 1
 
 
-def _init(acfg) -> None:
-    global _scene, _space, _acfg
+def _init(acfg, panel) -> None:
+    global _scene, _space, _acfg, _panel
     _scene = load_scene(SCENE)
     _space = GenomeSpace.from_scene(_scene)
-    _acfg = acfg
+    _acfg, _panel = acfg, panel
 
 
 def _stream(*key: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([BENCH_SEED, *key]))
 
 
-def king_of_the_hill(space, rater, votes: int, rng: np.random.Generator):
-    """`votes + 1` random genomes and the results of `votes` challenges of the holder:
-    (targets, U, genomes, winners (rows), losers, clearly, holders after each vote)."""
-    n = votes + 1
+def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel: int = 1):
+    """`matches + 1` random genomes and `matches` challenges of the holder, each decided by `panel`
+    votes merged as a run merges its raters' (`votes.aggregate`): (targets, U, genomes, winners, losers,
+    clearly (rows and flags of every vote), holders after each match)."""
+    n = matches + 1
     targets = iga.initial_targets(space.n_targets, n, rng)
     U = space.random_unit(n, rng)
     genomes = [space.decode(int(t), u) for t, u in zip(targets, U)]
@@ -99,10 +104,15 @@ def king_of_the_hill(space, rater, votes: int, rng: np.random.Generator):
     holder, winners, losers, clearly, holders = 0, [], [], [], []
     for challenger in range(1, n):
         left, right = (holder, challenger) if rng.random() < 0.5 else (challenger, holder)
-        vote = rater.compare(genomes[left], genomes[right], rng)
-        win, lose = (left, right) if vote.startswith("A") else (right, left)
-        winners.append(win), losers.append(lose), clearly.append(vote.endswith("-1"))
-        holder = win
+        codes = [rater.compare(genomes[left], genomes[right], rng) for _ in range(panel)]
+        for code in codes:
+            win, lose = (left, right) if code.startswith("A") else (right, left)
+            winners.append(win), losers.append(lose), clearly.append(code.endswith("-1"))
+        if panel == 1:
+            holder = winners[-1]
+        else:
+            ballot = [Vote("koth", 0, 1, challenger, left, right, f"rater-{k}", c) for k, c in enumerate(codes)]
+            holder = aggregate(ballot, rng).winner
         holders.append(holder)
     return targets, U, genomes, winners, losers, clearly, holders
 
@@ -137,7 +147,7 @@ def run_case(task: tuple) -> dict:
         rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
         engine = (_timed(evolution.AssistedEngine(scene, space, _acfg)) if name == "assisted"
                   else evolution.PaperEngine(space))
-        sim = simulate(scene, rater, cfg, run_seed, engine=engine)
+        sim = simulate(scene, rater, cfg, run_seed, engine=engine, raters=_panel)
         assert sim.comparisons == VOTES, sim.comparisons
         out[name] = _record(sim, gens, ideal)
         if name == "assisted":
@@ -145,17 +155,18 @@ def run_case(task: tuple) -> dict:
         out["scale"] = rater.scale_deg
     with target_draw(mean_reading):
         rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-        sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space))
+        sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space), raters=_panel)
         out["paper_mean"] = _record(sim, gens, ideal)
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
     targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
-        space, rater, VOTES, _stream(ideal_index, seed_index, 1))
+        space, rater, VOTES, _stream(ideal_index, seed_index, 1), _panel)
     losses = rater.losses(genomes)
     features = assisted.Features(scene, space, _acfg.feature_fps)(targets, U)
     koth, model_pick, search = [], [], []
     for c in CHECKPOINTS:
-        model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:c], losers[:c], clearly[:c], _acfg,
-                                      space.n_targets)
+        v = c * _panel  # every vote of the first c matches
+        model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:v], losers[:v], clearly[:v], _acfg,
+                                   space.n_targets)
         koth.append(float(losses[holders[c - 1]]))
         model_pick.append(float(losses[assisted.pick(model)]))
         search.append(float(losses[: c + 1].min()))
@@ -186,6 +197,11 @@ class _timed:
 
     def answer(self, *args):
         return self.engine.answer(*args)
+
+
+def _unit() -> str:
+    """What the checkpoints count: votes, or matches when every match takes a panel's votes."""
+    return "votes" if _panel == 1 else f"matches ({_panel} votes each)"
 
 
 def clustered_se(x, clusters) -> float:
@@ -247,14 +263,14 @@ def report(rows, model_name, error_rate) -> dict:
              ("pick: paper, sum vs mean reading", ("paper", "pick"), ("paper_mean", "pick"), "sum_vs_mean"),
              ("pick: assisted vs random, both the model's pick", ("assisted", "pick"), ("random", "model_pick"), "assisted"),
              ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"))
-    print(f"  {'paired, 70 votes':<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
+    print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
     for label, a, b, key in pairs:
         c = compare(rows, a, b)
         out[key] = c
         print(f"  {label:<50}{100 * c['beats']:>6.0f}% +-{100 * c['beats_se']:<3.0f}{100 * c['ties']:>5.0f}%"
               f"{c['median_gap']:>+13.2f}{c['mean_gap']:>+9.2f} +-{c['gap_se']:<4.2f}"
               f"{100 * c['fresh']:>8.0f}% +-{100 * c['fresh_se']:.0f}")
-    print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} votes:")
+    print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} {_unit()}:")
     curves = {}
     for label, key in (("paper", ("paper", "pick")), ("paper, mean reading", ("paper_mean", "pick")),
                        ("assisted", ("assisted", "pick")),
@@ -282,7 +298,7 @@ def plot(results: dict, path: Path) -> Path:
         ax.set(title=f"rater {m}, error rate {e:g}", xticks=CHECKPOINTS)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
-        ax.set_xlabel("votes")
+        ax.set_xlabel(_unit())
     for row in axes:
         row[0].set_ylabel("median loss of answer (deg)")
     axes[0][0].legend(fontsize=7)
@@ -302,7 +318,7 @@ def goals(results: dict) -> None:
             checks = [(f"assisted beats random search (same pick) >= 65%: {100 * a['beats']:.0f}%", a["beats"] >= 0.65),
                       (f"paired mean gap >= 1 deg: {a['mean_gap']:+.2f}", a["mean_gap"] >= 1.0),
                       (f"fresh-vote preference >= 60%: {100 * a['fresh']:.0f}%", a["fresh"] >= 0.6),
-                      (f"assisted at 35 votes {assisted35:.2f} <= paper at 70 votes {paper70:.2f}", assisted35 <= paper70)]
+                      (f"assisted at 35 {_unit()} {assisted35:.2f} <= paper at 70: {paper70:.2f}", assisted35 <= paper70)]
         else:
             checks = [(f"noiseless: assisted beats random search >= 85%: {100 * a['beats']:.0f}%", a["beats"] >= 0.85)]
         for text, ok in checks:
@@ -316,6 +332,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="15 ideals x 2 seeds, for development")
     p.add_argument("--noise", type=float, nargs="+", default=list(NOISE_LEVELS), help="error rates")
     p.add_argument("--raters", nargs="+", default=list(RATER_MODELS), choices=RATER_MODELS)
+    p.add_argument("--panel", type=int, default=1,
+                   help="votes a match (raters of one taste, each with noise of its own; default 1)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     p.add_argument("--plot", type=Path, default=ROOT / "renders" / "bench-iga.png", help="PNG of loss vs votes")
     p.add_argument("--assisted", nargs="*", default=[], metavar="KEY=VALUE",
@@ -323,11 +341,15 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     ideals = 15 if args.quick else args.ideals
     acfg = _parse_assisted(args.assisted)
+    votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
     print(f"bench-iga: {ideals} ideals x {args.seeds} seeds = {ideals * args.seeds} cases per rater and error "
-          f"rate, {VOTES} votes per method, scene {SCENE.name}\nassisted engine: {acfg}")
+          f"rate, {votes} per method, scene {SCENE.name}\nassisted engine: {acfg}")
     t0 = time.perf_counter()
     tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(ideals) for s in range(args.seeds)]
-    with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg,)) as pool:
+    if args.panel < 1:
+        raise SystemExit("--panel: at least 1 vote a match")
+    globals()["_panel"] = args.panel  # this process's labels; the workers get it from _init
+    with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel)) as pool:
         rows = pool.map(run_case, tasks, chunksize=4)
     n = ideals * args.seeds
     results = {}
