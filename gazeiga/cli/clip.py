@@ -3,6 +3,8 @@ render-farm job)."""
 
 from __future__ import annotations
 
+import os
+
 import click
 
 from gazeiga.cli.common import cli, render_options, user_errors
@@ -24,6 +26,8 @@ def _clip(scene_path, genome_path, out, curves, settings):
 
     if out is None and curves is None:
         raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, or both")
+    if out is not None and curves not in (None, "-") and os.path.realpath(out) == os.path.realpath(curves):
+        raise click.UsageError(f"-o and --curves are the same file ({out}); give the curves CSV a name of its own")
     scene = load_scene(scene_path)
     genome = load_genome(genome_path, GenomeSpace.from_scene(scene))
     to_stdout = curves == "-"

@@ -32,12 +32,20 @@ def user_errors(fn):
             return fn(*args, **kwargs)
         except GazeigaError as e:
             raise click.ClickException(str(e)) from None
+        except BrokenPipeError as e:
+            if e.filename is None:  # standard output's reader left (`gazeiga status RUN | head -1`):
+                raise               # click exits with status 1 and says nothing to nobody
+            raise click.ClickException(_os_error(e)) from None
         except OSError as e:
-            from gazeiga.fsio import os_error_message
-
-            raise click.ClickException(os_error_message(e.filename or "gazeiga", e)) from None
+            raise click.ClickException(_os_error(e)) from None
 
     return wrapper
+
+
+def _os_error(e: OSError) -> str:
+    from gazeiga.fsio import os_error_message
+
+    return os_error_message(e.filename or "gazeiga", e)
 
 
 def parse_size(ctx, param, value: str):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import click
 
 from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
-from gazeiga.ga.votes import VOTE_KEYS  # 1 = A-1 ... 4 = B-1, shared with the review page
+from gazeiga.ga.votes import VOTE_KEYS, rater_name  # 1 = A-1 ... 4 = B-1, shared with the review page
 
 
 @cli.command("ballot")
@@ -138,6 +138,7 @@ def vote(run_dir, rater, play):
       gazeiga vote renders/demo --rater ann --play
     """
     run = open_run(run_dir)
+    rater = rater_name(rater)
     open_round = run.open_round()
     player = player_command() if play else None
     run.check_writable()   # a read-only run says so before the rater watches anything
@@ -161,7 +162,7 @@ def vote(run_dir, rater, play):
         if key == "q":
             break
         if key != "s":
-            run.record_vote(rater, m, VOTE_KEYS[key])
+            run.record_vote(rater, m, VOTE_KEYS[key], shown=(open_round.generation, match))
             recorded += 1
             click.echo(f"  recorded {VOTE_KEYS[key]}")
     click.echo(f"\n{plural(recorded, 'vote')} recorded; " + _quorum_line(run))

@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 from gazeiga.errors import BallotError
 from gazeiga.fsio import atomic_write_text, read_input
 from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote
+from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote, rater_name
 
 HEADER = ("run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment")
 FRESH_BALLOT = "get a fresh ballot with `gazeiga ballot RUN`"
@@ -249,12 +249,13 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
     here = (n["generation"], n["round"])
     if here != (open_round.generation, open_round.round):
         state = "closed" if here < (open_round.generation, open_round.round) else "not open yet"
-        raise _BadRow(f"generation {here[0]} round {here[1]} is {state}; the open round is "
-                      f"generation {open_round.generation} round {open_round.round}: {FRESH_BALLOT}")
+        raise _BadRow(f"this row's round is {state} (generation {here[0] + 1} round {here[1]}: generation cell "
+                      f"{here[0]}, counted from 0 as in gen-000); the open round is generation "
+                      f"{open_round.generation + 1} round {open_round.round}: {FRESH_BALLOT}")
     ref = open_round.matches.get(n["match"])
     if ref is None:
         open_list = ", ".join(str(m) for m in sorted(open_round.matches)) or "none"
-        raise _BadRow(f"generation {here[0]} round {here[1]} has no open match {n['match']} "
+        raise _BadRow(f"generation {here[0] + 1} round {here[1]} has no open match {n['match']} "
                       f"(open: {open_list}); copy the match column from a fresh ballot")
     if (n["a"], n["b"]) != (ref.a, ref.b):
         if (n["a"], n["b"]) == (ref.b, ref.a):
@@ -270,6 +271,10 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
     rater = row["rater"] or (default_rater or "").strip()
     if not rater:
         raise _BadRow("no rater; write your name in the rater column")
+    try:
+        rater = rater_name(rater)
+    except BallotError as e:
+        raise _BadRow(f"{e} in the rater column") from None
     return Vote(run=run, generation=here[0], round=here[1], match=ref.number, a=ref.a, b=ref.b,
                 rater=rater, vote=vote, comment=row["comment"], line=line, source=source)
 

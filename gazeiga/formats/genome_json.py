@@ -9,10 +9,9 @@ import json
 import re
 from pathlib import Path
 
-import numpy as np
-
 from gazeiga.anim.genome import JOINT_GROUPS, TIME_KEYS, Genome
 from gazeiga.errors import GenomeError
+from gazeiga.formats import is_number, shown
 from gazeiga.fsio import read_input
 from gazeiga.ga.space import GenomeSpace, genome_error
 
@@ -32,8 +31,8 @@ def _json_key_line(text: str, key: str) -> int | None:
 
 
 def _number(where: str, key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise genome_error(where, key, f"{key} must be a number, got {value!r}")
+    if not is_number(value):
+        raise genome_error(where, key, f"{key} must be a number, got {shown(value)}")
     return float(value)
 
 
@@ -41,7 +40,7 @@ def _joints(where: str, data: dict, key: str) -> tuple:
     table = data.get(key)
     if not isinstance(table, dict) or set(table) != set(JOINT_GROUPS):
         raise genome_error(where, key, f"{key} must be an object with exactly the keys eye, head, chest, "
-                          f"like {{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {table!r}")
+                          f"like {{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {shown(table)}")
     return tuple(_number(where, f"{key}.{g}", table[g]) for g in JOINT_GROUPS)
 
 
@@ -58,9 +57,9 @@ def genome_from_dict(data, space: GenomeSpace, where: str = "genome") -> Genome:
             raise GenomeError(f"{where}: missing key {key!r}")
     offset = data["offset"]
     if not isinstance(offset, list) or len(offset) != 3:
-        raise genome_error(where, "offset", f"offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {offset!r}")
+        raise genome_error(where, "offset", f"offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {shown(offset)}")
     if not isinstance(data["target"], str):
-        raise genome_error(where, "target", f"target must be a target name string, got {data['target']!r}")
+        raise genome_error(where, "target", f"target must be a target name string, got {shown(data['target'])}")
     genome = Genome(data["target"], tuple(_number(where, f"offset[{i}]", v) for i, v in enumerate(offset)),
                     *(_number(where, k, data[k]) for k in TIME_KEYS),
                     _joints(where, data, "blend"), _joints(where, data, "threshold"), _joints(where, data, "max"))

@@ -29,6 +29,7 @@ from gazeiga.anim.scene import (
 )
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
+from gazeiga.formats import is_number, shown
 from gazeiga.fsio import read_input
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -114,8 +115,8 @@ class _Reader:
     def number(self, name: str, default: Any = ..., lo: float = -np.inf, hi: float = np.inf,
                strict_lo: bool = False) -> float:
         v = self.raw(name, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-            self.child(name, {}).fail(f"must be a number, got {v!r}")
+        if not is_number(v):
+            self.child(name, {}).fail(f"must be a number, got {shown(v)}")
         if v < lo or v > hi or (strict_lo and v == lo):
             bound = f"> {lo}" if strict_lo else f">= {lo}"
             self.child(name, {}).fail(f"{v} is out of range; allowed: {bound} and <= {hi}")
@@ -123,10 +124,9 @@ class _Reader:
 
     def vector(self, name: str, default: Any = ..., lo: float = -np.inf, hi: float = np.inf) -> np.ndarray:
         v = self.raw(name, default)
-        ok = isinstance(v, (list, tuple)) and len(v) == 3 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in v)
+        ok = isinstance(v, (list, tuple)) and len(v) == 3 and all(is_number(x) for x in v)
         if not ok:
-            self.child(name, {}).fail(f"must be a list of 3 numbers like [0.0, 1.0, 2.0], got {v!r}")
+            self.child(name, {}).fail(f"must be a list of 3 numbers like [0.0, 1.0, 2.0], got {shown(v)}")
         arr = np.asarray(v, float)
         if np.any(arr < lo) or np.any(arr > hi):
             self.child(name, {}).fail(f"{v} is out of range; each value must be in [{lo}, {hi}]")

@@ -28,6 +28,18 @@ VOTE_SCORE = {A_CLEARLY: +2, A_BETTER: +1, B_BETTER: -1, B_CLEARLY: -2}
 CLEARLY_MEAN = 1.5  # |mean| >= this is a clear win (e_wide instead of e_narrow)
 
 
+def rater_name(raw: str) -> str:
+    """A rater's name as it is recorded: spaces around it taken off; BallotError if that leaves nothing or
+    it holds a control character (a tab, a line break), so one person is one name in every path."""
+    name = str(raw).strip()
+    if not name:
+        raise BallotError("the rater name is empty; give one (one vote per rater per match, so one name per person)")
+    if any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise BallotError(f"the rater name {name!r} contains a control character (a tab or line break); "
+                          "give a plain name")
+    return name
+
+
 def vote_result(match: Match, vote: str) -> Result:
     """One vote on `match` read as a result of its own, as `aggregate` decides a match of that one vote
     (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly)."""
@@ -112,7 +124,7 @@ def merge_votes(existing: Sequence[Vote], new: Iterable[Vote], *,
             at = f" at {old.where}" if old.source or old.line else ""
             raise BallotError(
                 f"{v.where}: rater {v.rater!r} already voted {old.vote}{at} on generation "
-                f"{v.generation} round {v.round} match {v.match}, this row says {v.vote}; ingest "
+                f"{v.generation + 1} round {v.round} match {v.match}, this row says {v.vote}; ingest "
                 "with `--replace` to let the new vote replace the old one, or fix the row")
     merged = [v for v in existing if v.key not in fresh] + list(fresh.values())
     return merged, len(fresh), unchanged

@@ -16,7 +16,7 @@ from gazeiga.anim.genome import GENE_NAMES
 from gazeiga.errors import RunError
 from gazeiga.formats.bvh import motion_to_bvh
 from gazeiga.formats.curves_csv import write_curves
-from gazeiga.fsio import atomic_output, atomic_write_text, make_folder, partial_path, replace_folder
+from gazeiga.fsio import atomic_output, atomic_write_text, make_folder, partial_path, replace_folder, sweep_partials
 from gazeiga.render import compose, video
 from gazeiga.review import rendering
 from gazeiga.review.journal import locked
@@ -75,6 +75,7 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
     is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "dir", "files"}."""
     out_dir = Path(out_dir)
     target = _export_target(run, out_dir)
+    sweep_partials(target.parent)  # the temp folder of a killed export beside it
     while True:
         best = run.best()
         if best is not None and render_missing and not run.clip_path(best[1]).exists():
@@ -97,6 +98,14 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
                 "files": [out_dir / n for n in names]}
 
 
+def shows_the_answer(run, out_dir: Path) -> bool:
+    """Whether `out_dir` is an export of this run's current answer (a killed final `advance` can leave a
+    finished run without one)."""
+    manifest, best = _manifest(out_dir), run.best()
+    return (best is not None and manifest.get("run") == run.state.label
+            and (manifest.get("generation"), manifest.get("id")) == best)
+
+
 def _export_target(run, out_dir: Path) -> Path:
     """The folder to replace; RunError if it holds anything but an export (or is the run's own export/)."""
     try:
@@ -106,10 +115,25 @@ def _export_target(run, out_dir: Path) -> Path:
     if not stat.S_ISDIR(st.st_mode):
         raise RunError(f"{out_dir}: not a folder; export into a new or empty folder")
     target = Path(os.path.realpath(out_dir))
-    if any(target.iterdir()) and not (target / MANIFEST).exists() and target != Path(os.path.realpath(run.layout.export)):
+    if target == Path(os.path.realpath(run.layout.export)) or not any(target.iterdir()):
+        return target
+    if not (target / MANIFEST).exists():
         raise RunError(f"{out_dir}: is not an export folder (it has no {MANIFEST}) and is not empty; export into a "
                        "new or empty folder: an export replaces the whole folder")
+    other = _manifest(target).get("run")
+    if other != run.state.label:
+        raise RunError(f"{out_dir}: is the export of another run ({other!r}); export into a new or empty folder "
+                       "(an export replaces the whole folder)")
     return target
+
+
+def _manifest(folder: Path) -> dict:
+    """An export folder's export.json, {} if it cannot be read."""
+    try:
+        data = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 def _write_folder(run, folder: Path, generation: int, ident: int) -> list:

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from gazeiga.errors import ReviewError
+from gazeiga.errors import BallotError, ReviewError
 from gazeiga.formats import ballot_csv
 from gazeiga.fsio import atomic_write_text, fsync_dir, partial_path, replace_folder
+from gazeiga.ga import votes
 from gazeiga.ga.votes import MEANINGS, VOTE_KEYS
 
 TEMPLATE = "review_page.html"
@@ -64,13 +65,10 @@ def ballot_name(open_round: ballot_csv.OpenRound, rater: str) -> str:
 
 def check_rater(rater: str) -> str:
     """The rater's name as it goes in the ballot (spaces around it taken off), or ReviewError."""
-    name = rater.strip()
-    if not name:
-        raise ReviewError("the rater name is empty; give one with --rater NAME (one vote per rater per match)")
-    if any(ord(c) < 32 or ord(c) == 127 for c in name):
-        raise ReviewError(f"the rater name {name!r} contains a control character (a tab or line break); "
-                          "give a plain name with --rater NAME")
-    return name
+    try:
+        return votes.rater_name(rater)
+    except BallotError as e:
+        raise ReviewError(f"{e}: --rater NAME") from None
 
 
 def page_data(open_round: ballot_csv.OpenRound, rater: str) -> dict:

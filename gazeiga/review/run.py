@@ -207,15 +207,22 @@ class Run:
                                        "file": name, "sha256": digest, "votes": [_vote_json(v) for v in batch]})
         return {"added": sum(len(b[2]) for b in batches), "unchanged": unchanged, "notices": notices}
 
-    def record_vote(self, rater: str, match: int, answer: str, comment: str = "") -> None:
-        """One interactive vote (`gazeiga vote`); a changed answer replaces the rater's earlier one."""
+    def record_vote(self, rater: str, match: int, answer: str, comment: str = "", *, shown=None) -> None:
+        """One interactive vote (`gazeiga vote`); a changed answer replaces the rater's earlier one.
+        `shown`: (generation, `Match`) the rater was shown; the vote is refused if that is no longer open
+        (the round closed meanwhile), so an answer never lands on another round's clips."""
         if answer not in votes.VOTES:
             raise BallotError(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
+        rater = votes.rater_name(rater)
         with locked(self.dir):
             self.reload()
             rnd = self.state.open_round
             if rnd is None or match not in rnd.matches:
                 raise RunError(f"{self.dir}: match {match} is not open")
+            if shown is not None and (rnd.generation, rnd.matches[match]) != shown:
+                raise RunError(f"{self.dir}: the round of match {match} closed while you watched it (match {match} "
+                               f"is now A = individual {rnd.matches[match].a}, B = individual "
+                               f"{rnd.matches[match].b}); nothing was recorded: run `gazeiga vote` again")
             self._append("votes", {"generation": rnd.generation, "round": rnd.number, "file": "", "sha256": "",
                                    "votes": [{"match": match, "rater": rater, "vote": answer, "comment": comment}]})
 

@@ -5,9 +5,13 @@ files that are not files, binary or absurd files, a read-only run, a full disk, 
 import csv
 import io
 import os
+import re
 import shutil
 import stat
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 import pytest
 
@@ -294,3 +298,103 @@ def test_a_full_disk_loses_nothing_and_says_so(small_disk, tmp_path):
     filler = fill_disk(small_disk)
     error_line(invoke("export", run_dir, "--no-render", ok=False), full)
     assert not (run_dir / "export").exists() and hidden_leftovers(small_disk) == []
+
+
+# ------------------------------------------------------------------ found by an adversarial pass
+
+@pytest.mark.parametrize("name", ["", "  ", "x\ty", "a\nb", "esc\x1b"])
+def test_vote_refuses_an_empty_or_control_character_rater_and_writes_nothing(tmp_path, name):
+    """An empty --rater (an unset shell variable) once wrote a vote the run's own journal check refused:
+    every later command failed."""
+    run_dir = new_run(tmp_path)
+    before = (run_dir / JOURNAL).read_bytes()
+    error_line(invoke("vote", run_dir, "--rater", name, input="1\n", ok=False), "the rater name")
+    assert (run_dir / JOURNAL).read_bytes() == before
+    assert invoke("status", run_dir).exit_code == 0
+
+
+def test_a_rater_is_one_name_whichever_way_the_vote_comes_in(tmp_path):
+    run_dir = new_run(tmp_path)
+    invoke("vote", run_dir, "--rater", " ann ", input="1\n")
+    invoke("vote", run_dir, "--rater", "ann", input="1\n")            # the same person, the same vote
+    ballot = fill_ballot(run_dir, " ann", prefers_higher_id, tmp_path / "ann.csv")
+    invoke("ingest", run_dir, ballot, "--replace")
+    assert {v.rater for v in Run(run_dir).state.open_round.votes} == {"ann"}
+    tabbed = tmp_path / "tab.csv"
+    tabbed.write_text(ballot.read_text().replace(",ann,", ",ann\tx,", 1))
+    error_line(invoke("ingest", run_dir, tabbed, ok=False), "tab.csv:2:", "control character", "rater column")
+
+
+def test_a_terminal_vote_for_a_round_that_closed_meanwhile_is_refused(tmp_path):
+    """`vote` shows match 1 of round 1; meanwhile another rater's ballot closes the round and round 2
+    opens with another match 1: the answer must not land on round 2's clips."""
+    run_dir = new_run(tmp_path)
+    watcher = Run(run_dir)
+    open_round = watcher.open_round()
+    shown = (open_round.generation, open_round.matches[1])
+    invoke("ingest", run_dir, fill_ballot(run_dir, "bob", prefers_higher_id, tmp_path / "bob.csv"))
+    invoke("advance", run_dir, "--no-render")
+    before = (run_dir / JOURNAL).read_bytes()
+    with pytest.raises(RunError, match="closed while you watched it.*nothing was recorded"):
+        watcher.record_vote("ann", 1, "B-1", shown=shown)
+    assert (run_dir / JOURNAL).read_bytes() == before
+    watcher.record_vote("ann", 1, "B-1", shown=(0, Run(run_dir).open_round().matches[1]))  # what is open now
+
+
+def test_an_advance_stopped_before_the_export_writes_it_when_run_again(tmp_path):
+    """The `finished` event is journalled before the export is written: an advance killed (or whose
+    output was closed) in between left a finished run without an export that `advance` said it had."""
+    run_dir = new_run(tmp_path, "--generations", 1)
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+        invoke("advance", run_dir, "--no-render")
+    exported = sorted(p.name for p in (run_dir / "export").iterdir())
+    shutil.rmtree(run_dir / "export")                        # as if killed right after `finished`
+    out = invoke("advance", run_dir, "--no-render").output
+    assert "its export is missing: writing it" in out and "exported the champion of generation 1" in out
+    assert sorted(p.name for p in (run_dir / "export").iterdir()) == exported
+    before = {p.name: p.stat().st_mtime_ns for p in (run_dir / "export").iterdir()}
+    assert "nothing to do" in invoke("advance", run_dir, "--no-render").output
+    assert {p.name: p.stat().st_mtime_ns for p in (run_dir / "export").iterdir()} == before
+
+
+def test_export_never_replaces_the_export_of_another_run(tmp_path):
+    runs = []
+    for name in ("one", "two"):
+        run_dir = new_run(tmp_path, "--generations", 1, name=name)
+        while not Run(run_dir).state.finished:
+            invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+            invoke("advance", run_dir, "--no-render")
+        runs.append(run_dir)
+    theirs = sorted((runs[0] / "export").iterdir())
+    error_line(invoke("export", runs[1], "-o", runs[0] / "export", "--no-render", ok=False),
+               "is the export of another run")
+    assert sorted((runs[0] / "export").iterdir()) == theirs
+    assert invoke("export", runs[1], "-o", tmp_path / "fresh", "--no-render").exit_code == 0
+    assert invoke("export", runs[1], "-o", tmp_path / "fresh", "--no-render").exit_code == 0  # its own: replaced
+
+
+@pytest.mark.parametrize("value, says", [("18446744073709551616", "is out of range"),
+                                         ("9" * 400, "must be a number, got 99999")])
+def test_a_genome_with_an_integer_too_large_for_a_float(tmp_path, value, says):
+    genome = tmp_path / "big.json"
+    genome.write_text(re.sub(r'"t_start": [0-9.]+', f'"t_start": {value}', DEMO_GENOME.read_text()))
+    assert value in genome.read_text()
+    out = error_line(invoke("preview", "--scene", CROSSING, "--genome", genome, "--curves", "-", ok=False), "big.json:")
+    assert says in out and len(out) < 300
+
+
+def test_preview_refuses_one_file_for_the_clip_and_the_curves(tmp_path):
+    result = invoke("preview", "--scene", CROSSING, "--genome", DEMO_GENOME, "-o", tmp_path / "o.mp4",
+                    "--curves", tmp_path / "o.mp4", ok=False)
+    assert result.exit_code == 2 and "-o and --curves are the same file" in result.output
+    assert not (tmp_path / "o.mp4").exists()
+
+
+def test_a_closed_standard_output_is_no_error_message(tmp_path):
+    run_dir = new_run(tmp_path)
+    exe = Path(sys.executable).with_name("gazeiga")
+    p = subprocess.Popen([exe, "status", run_dir], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()                                        # the reader left (`| head -0`)
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=60) == 1 and "Error" not in err and "Traceback" not in err, err

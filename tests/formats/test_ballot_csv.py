@@ -155,14 +155,15 @@ BAD_ROWS = {
                   "ballot is for run 'other-run', this run is 'crossing-01'; "),
     "empty run": ([good_row(run="")], 2, "the run cell is empty"),
     "closed round": ([good_row(round="1")], 2,
-                     "generation 1 round 1 is closed; the open round is generation 1 round 2: "
-                     "get a fresh ballot with `gazeiga ballot RUN`"),
+                     "this row's round is closed (generation 2 round 1: generation cell 1, counted from 0 as in "
+                     "gen-000); the open round is generation 2 round 2: get a fresh ballot with `gazeiga ballot RUN`"),
     "closed generation": ([good_row(generation="0", round="3")], 2,
-                          "generation 0 round 3 is closed; the open round is generation 1 round 2"),
+                          "this row's round is closed (generation 1 round 3: generation cell 0"),
     "not yet open": ([good_row(generation="2", round="1")], 2,
-                     "generation 2 round 1 is not open yet; the open round is generation 1 round 2"),
+                     "this row's round is not open yet (generation 3 round 1: generation cell 2, counted from 0 "
+                     "as in gen-000); the open round is generation 2 round 2"),
     "unknown match": ([good_row(), good_row(match="9")], 3,
-                      "generation 1 round 2 has no open match 9 (open: 1, 2); "),
+                      "generation 2 round 2 has no open match 9 (open: 1, 2); "),
     "swapped a/b": ([good_row(a="6", b="3")], 2,
                     "match 1 has a=3 (left) and b=6 (right), this row has them swapped; "),
     "wrong a/b": ([good_row(a="3", b="7")], 2, "match 1 is a=3 b=6, this row says a=3 b=7; "),
@@ -273,8 +274,12 @@ printable = st.text(st.characters(blacklist_categories=("Cs", "Cc"), blacklist_c
                     | st.sampled_from([",", '"', "\n", "\r", " "]), max_size=20)
 
 
+names = st.text(st.characters(blacklist_categories=("Cs", "Cc"), blacklist_characters="\ufeff")
+                | st.sampled_from([",", '"', " "]), max_size=20)   # a rater's name holds no line break
+
+
 @settings(max_examples=40, deadline=None)
-@given(rater=printable.filter(str.strip), comment=printable, v=st.sampled_from(VOTES))
+@given(rater=names.filter(str.strip), comment=printable, v=st.sampled_from(VOTES))
 def test_round_trip_any_rater_and_comment(rater, comment, v):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "votes.csv"
@@ -387,7 +392,7 @@ def test_merge_conflict_names_line_rater_match_and_replace():
     with pytest.raises(BallotError) as e:
         merge_votes(existing, new)
     text = str(e.value)
-    assert text.startswith("later.csv:5: rater 'ann' already voted A-2 on generation 1 round 2 "
+    assert text.startswith("later.csv:5: rater 'ann' already voted A-2 on generation 2 round 2 "
                            "match 1, this row says B-1; ")
     assert "--replace" in text and "\n" not in text
     assert (existing, new) == snapshot
@@ -415,8 +420,9 @@ def test_merge_keys_include_round():
 def test_ballot_text_quotes_a_lone_carriage_return(tmp_path):
     text = ballot_text(open_round(), rater="a\rb")
     assert '"a\rb"' in text and text.count("\n") == 3
-    path = filled_ballot(tmp_path, {1: "A-1"}, rater="a\rb")
-    assert [v.rater for v in parse_votes(path, open_round())] == ["a\rb"]
+    path = filled_ballot(tmp_path, {1: "A-1"}, rater="a\rb")   # written faithfully, but a name with a
+    with pytest.raises(BallotError, match=r":2: the rater name 'a\\rb' contains a control character"):
+        parse_votes(path, open_round())                         # line break is no rater's name
 
 
 def test_cells_a_spreadsheet_would_run_as_formulas_are_neutralised_and_read_back(tmp_path):

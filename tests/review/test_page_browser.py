@@ -153,7 +153,7 @@ def test_a_rater_votes_reloads_downloads_and_the_round_closes(rendered_round, tm
     assert "ballots back: ann (4 of 4 matches: run-g000-r1-ann.csv)" in invoke("status", run_dir).output
     assert "closed generation 1 round 1" in invoke("advance", run_dir, "--no-render").output
     again = invoke("ingest", run_dir, ballot, ok=False)  # the page of a closed round
-    assert again.exit_code == 1 and "generation 0 round 1 is closed" in again.output
+    assert again.exit_code == 1 and "this row's round is closed (generation 1 round 1" in again.output
 
 
 COMMENTS = ["=1+2", "-x", "@SUM(A1)", "\tTab", "\rCR first", "a,b", 'say "hi"', "two\nlines",
