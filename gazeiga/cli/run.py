@@ -40,12 +40,20 @@ def next_steps(run) -> None:
                f"  gazeiga advance {run.dir}")
 
 
+def _power_of_two(n: int) -> int:
+    if n < 2 or n > 1024 or n & (n - 1):
+        raise click.BadParameter(f"{n} is not a power of two from 2 to 1024 (the knockout bracket pairs everyone "
+                                 "in every round); try 4, 8 or 16")
+    return n
+
+
 @cli.command()
 @run_argument
 @click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of every random draw of the run (a whole number >= 0).")
-@click.option("--population", type=int, default=8, show_default=True, help="Individuals per generation (power of two).")
+@click.option("--population", type=int, default=8, show_default=True, callback=lambda ctx, param, n: _power_of_two(n),
+              help="Individuals per generation: 2, 4, 8 (the paper's), 16, ... (a knockout bracket).")
 @click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
               help="Generations to rate before the run finishes (the paper's 10).")
 @click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
@@ -80,7 +88,7 @@ def new(run_dir, scene_path, seed, population, generations, quorum, engine, sett
     space = GenomeSpace.from_scene(load_scene(scene_path))
     genomes = tuple(load_genome(g, space) for g in seed_genomes)
     options = RunOptions(seed=seed, quorum=quorum, engine=engine, render=settings,
-                         ga=IGAConfig(population=population, generations=generations))
+                         ga=IGAConfig.for_population(population, generations=generations))
     run = create_run(run_dir, scene_path, options, genomes)
     click.echo(f"created {run.dir}: {population} individuals, seed {seed}, {engine} engine, clips "
                f"{settings.width}x{settings.height} at {settings.fps:g} fps ({settings.gl})")

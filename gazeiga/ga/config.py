@@ -59,6 +59,15 @@ class IGAConfig:
     undx_alpha: float = 0.5
     undx_beta: float = 0.35
 
+    @classmethod
+    def for_population(cls, population: int, **changes) -> "IGAConfig":
+        """The paper's settings for another power-of-two population: as many elites as the paper's 2 of
+        8 where there is room (1 of 2), and the champion's fitness raised just enough that a bracket
+        of more rounds keeps every fitness positive (16: 13). For 8 it is the paper's exactly."""
+        rounds = n_rounds(population)
+        e_champion = max(cls.e_champion, rounds * cls.e_wide + 1)
+        return cls(population=population, e_champion=e_champion, elites=min(cls.elites, population // 2), **changes)
+
     def validate(self) -> "IGAConfig":
         """Raise ValueError naming the first bad field and what is allowed; return self when valid."""
         rounds = n_rounds(self.population)

@@ -297,3 +297,21 @@ def test_an_assisted_run_whose_answer_is_not_the_last_champion_finishes_and_read
     assert manifest["answer"] == f"individual {run.state.finished['best']}, the model's best after generation 2"
     assert run.best() == (1, run.state.finished["best"])
     assert json.loads(invoke("status", run_dir, "--json").output)["best_so_far"]["id"] == run.best()[1]
+
+
+@pytest.mark.parametrize("engine", ["paper", "assisted"])
+@pytest.mark.parametrize("population", [2, 16])
+def test_a_population_other_than_8_runs_to_the_end(tmp_path, population, engine):
+    """`--population` takes any power of two: the paper's constants are adapted (elites, and a champion
+    fitness that keeps a 4-round bracket's fitness positive), not refused with advice nobody can follow."""
+    run_dir = new_run(tmp_path, "--population", population, "--generations", 3, "--engine", engine)
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+        invoke("advance", run_dir, "--no-render")
+    run = Run(run_dir)
+    assert [len(g.individuals) for g in run.state.generations] == [population] * 3
+    assert all(min(run.fitness(g).values()) > 0 for g in range(3))
+    assert run.ga_config.elites == (1 if population == 2 else 2)
+    for bad in (1, 6, 2048):
+        result = invoke("new", tmp_path / f"bad{bad}", "--scene", CROSSING, "--population", bad, "--no-render", ok=False)
+        assert result.exit_code == 2 and "is not a power of two from 2 to 1024" in result.output
