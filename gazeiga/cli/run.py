@@ -23,7 +23,8 @@ def render_round(run, workers, dask, silent, quiet=False) -> None:
     if done["clips"] or done["pairs"]:
         click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')}")
     elif not quiet:
-        click.echo("nothing to render: every clip and pair of the open round exists")
+        click.echo("nothing to render: the run is finished" if run.state.finished
+                   else "nothing to render: every clip and pair of the open round exists")
 
 
 def next_steps(run) -> None:

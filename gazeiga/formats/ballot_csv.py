@@ -138,8 +138,11 @@ def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str |
         except StopIteration:
             break
         except csv.Error as e:
-            bad.append(f"{source}:{reader.line_num}: not valid CSV ({e}); "
-                       "check the quotes around this cell")
+            if "field larger than field limit" in str(e):
+                bad.append(f"{source}:{line}: a cell is longer than {csv.field_size_limit()} characters; "
+                           "shorten the comment (or the cell that ran on)")
+            else:
+                bad.append(f"{source}:{reader.line_num}: not valid CSV ({e}); check the quotes around this cell")
             break
         if not header_done:
             header_done = True

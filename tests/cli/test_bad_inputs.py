@@ -167,6 +167,16 @@ def test_a_ballot_with_a_5000_digit_number(tmp_path):
     error_line(invoke("ingest", run_dir, path, ok=False), f"{path}:3: match", "is not a whole number")
 
 
+def test_a_comment_longer_than_a_csv_cell_may_be_says_so(tmp_path):
+    run_dir = new_run(tmp_path)
+    path = fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "b.csv")
+    rows = list(csv.reader(io.StringIO(path.read_text())))
+    rows[3][9] = "a quoted, long comment " * 6000
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerows(rows)
+    error_line(invoke("ingest", run_dir, path, ok=False), f"{path}:4: a cell is longer than", "shorten the comment")
+
+
 # ------------------------------------------------------------------ new
 
 def test_new_in_the_current_folder_is_refused(tmp_path, monkeypatch):
@@ -355,6 +365,7 @@ def test_an_advance_stopped_before_the_export_writes_it_when_run_again(tmp_path)
     assert sorted(p.name for p in (run_dir / "export").iterdir()) == exported
     before = {p.name: p.stat().st_mtime_ns for p in (run_dir / "export").iterdir()}
     assert "nothing to do" in invoke("advance", run_dir, "--no-render").output
+    assert invoke("render", run_dir).output == "nothing to render: the run is finished\n"
     assert {p.name: p.stat().st_mtime_ns for p in (run_dir / "export").iterdir()} == before
 
 

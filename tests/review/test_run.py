@@ -315,3 +315,15 @@ def test_a_population_other_than_8_runs_to_the_end(tmp_path, population, engine)
     for bad in (1, 6, 2048):
         result = invoke("new", tmp_path / f"bad{bad}", "--scene", CROSSING, "--population", bad, "--no-render", ok=False)
         assert result.exit_code == 2 and "is not a power of two from 2 to 1024" in result.output
+
+
+def test_export_removes_what_a_killed_export_left_beside_its_folder(tmp_path):
+    run_dir = new_run(tmp_path, "--generations", 1)
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
+        invoke("advance", run_dir, "--no-render")
+    left = _partial_of_a_dead_writer(run_dir / "export")       # a killed export's temp folder (a file will do)
+    assert left.exists() and left.parent == run_dir
+    invoke("export", run_dir, "--no-render")
+    assert not left.exists()
+
