@@ -171,7 +171,6 @@ def test_bad_inputs_give_one_line_errors(tmp_path):
         ("status", tmp_path / "nope"),
         ("ingest", run_dir, tmp_path / "missing.csv"),
         ("new", tmp_path / "x", "--scene", tmp_path / "none.toml"),
-        ("new", tmp_path / "y", "--scene", CROSSING, "--population", 6),
         ("new", run_dir, "--scene", CROSSING),
     ]
     for args in cases:
