@@ -292,7 +292,17 @@ def _writer_alive(name: str) -> bool | None:
         return False
     except (PermissionError, OverflowError):
         return True
-    return True
+    return not _exited(writer[1])
+
+
+def _exited(pid: int) -> bool:
+    """Whether `pid` has exited but not been reaped yet (a zombie: a killed pool worker whose parent
+    died too waits for init); False where /proc cannot tell."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            return f.read().rsplit(b")", 1)[1].split()[0] in (b"Z", b"X")
+    except (OSError, IndexError):
+        return False
 
 
 def sweep_partials(folder: Path | str, older_than_s: float = FOREIGN_PARTIAL_AGE_S) -> list:

@@ -149,6 +149,22 @@ def test_sweep_removes_the_partials_of_dead_writers_at_once_and_keeps_live_ones(
     assert mine.exists() and elsewhere.exists()
 
 
+def test_the_partial_of_a_writer_that_exited_but_is_not_reaped_yet_is_swept(tmp_path):
+    """A pool worker killed with its parent is a zombie until init reaps it: `kill(pid, 0)` still finds
+    it, but it writes no more (a `render` re-run at once after a kill -9 left its temp clip)."""
+    code = f"from gazeiga.fsio import partial_path; p = partial_path({str(tmp_path / 'a.mp4')!r}); p.write_bytes(b'x')"
+    child = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        deadline = time.monotonic() + 60
+        while Path(f"/proc/{child.pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z":  # exited, not reaped
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        left = list(tmp_path.glob(".a.partial-*"))
+        assert len(left) == 1 and sweep_partials(tmp_path) == left
+    finally:
+        child.wait()
+
+
 def test_sweep_tree_reaches_every_folder_of_a_run(tmp_path):
     (tmp_path / "gen-000").mkdir()
     dead = [_partial_of_a_dead_writer(tmp_path / f) for f in ("gen-000/population.json", "population.json")]
