@@ -42,6 +42,10 @@ class Camera:
         return np.stack([geometry.look_at(a + self.position, a + self.look_at) for a in anchor])
 
 
+# The character's colours a scene may set ([character.colors]); the renderer has a default for each.
+CHARACTER_COLORS = ("skin", "shirt", "trousers", "hair", "shoes", "sclera", "iris", "pupil", "lips")
+
+
 @dataclass(frozen=True)
 class Character:
     path: Trajectory
@@ -108,6 +112,14 @@ class Scene:
     def n_frames(self, fps: float) -> int:
         """Frame count of a clip: duration x fps."""
         return int(round(self.duration_s * fps))
+
+    def too_short(self, fps: float) -> str | None:
+        """Why a clip of this scene at `fps` cannot be made (fewer than 2 frames), or None."""
+        n = self.n_frames(fps)
+        if n >= 2:
+            return None
+        return (f"duration_s = {self.duration_s:g} s at {fps:g} fps gives {n} frame(s) and a clip needs at least 2; "
+                "raise --fps or the scene's duration_s")
 
     def frame_times(self, fps: float) -> np.ndarray:
         """(T,) times of the frames, k / fps."""

@@ -26,6 +26,8 @@ def _clip(scene_path, genome_path, out, curves, settings):
 
     if out is None and curves is None:
         raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, or both")
+    if out is not None and not str(out).lower().endswith(".mp4"):
+        raise click.UsageError(f"-o {out}: the clip is an H.264 MP4; give a file name ending in .mp4")
     if out is not None and curves not in (None, "-") and os.path.realpath(out) == os.path.realpath(curves):
         raise click.UsageError(f"-o and --curves are the same file ({out}); give the curves CSV a name of its own")
     scene = load_scene(scene_path)

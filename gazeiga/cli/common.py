@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import re
 import sys
 
 import click
@@ -84,11 +85,41 @@ def render_options(fn):
 
 
 def farm_options(fn):
+    fn = _one_farm(fn)
     fn = click.option("--silent", is_flag=True, help="No progress bar.")(fn)
-    fn = click.option("--dask", envvar="GAZEIGA_DASK", metavar="tcp://HOST:8786",
-                      help="Send render jobs to a Dask scheduler (env GAZEIGA_DASK).")(fn)
+    fn = click.option("--dask", envvar="GAZEIGA_DASK", metavar="tcp://HOST:8786", callback=_dask_address,
+                      help="Send render jobs to a Dask scheduler (env GAZEIGA_DASK) instead of local processes.")(fn)
     fn = click.option("--workers", type=click.IntRange(1, 256), help="Local render processes [default: CPU count].")(fn)
     return fn
+
+
+_DASK_ADDRESS = re.compile(r"^(tcp|tls)://[^\s:/]+:\d{1,5}$")
+
+
+def _dask_address(ctx, param, value):
+    """A scheduler address `tcp://HOST:PORT` (or tls://); anything else is refused before any connection."""
+    if value is None:
+        return None
+    if not _DASK_ADDRESS.match(value):
+        raise click.BadParameter(f"{value!r} is not a Dask scheduler address; give tcp://HOST:PORT, "
+                                 "e.g. tcp://127.0.0.1:8786 (what `dask scheduler` prints)")
+    return value
+
+
+def _one_farm(fn):
+    """--workers and --dask are alternatives: both on the command line is an error; --workers beats a
+    GAZEIGA_DASK set in the environment."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, workers, dask, **kwargs):
+        if workers is not None and dask is not None:
+            if click.get_current_context().get_parameter_source("dask").name == "ENVIRONMENT":
+                dask = None
+            else:
+                raise click.UsageError("--workers is for local processes and --dask for a scheduler: give one of them")
+        return fn(*args, workers=workers, dask=dask, **kwargs)
+
+    return wrapper
 
 
 def run_argument(fn):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import sys
 
 import click
@@ -28,17 +29,17 @@ def render_round(run, workers, dask, silent, quiet=False) -> None:
 
 
 def next_steps(run) -> None:
-    rnd = run.state.open_round
+    rnd, d = run.state.open_round, shlex.quote(str(run.dir))  # hints a user pastes into a shell
     if rnd is None:
-        click.echo(f"done: see {run.layout.export}" if run.state.finished else f"next: gazeiga advance {run.dir}")
+        click.echo(f"done: see {run.layout.export}" if run.state.finished else f"next: gazeiga advance {d}")
         return
     click.echo(f"open: generation {rnd.generation + 1} round {rnd.number}, {plural(len(rnd.matches), 'match')}; "
                f"next:\n"
-               f"  gazeiga review {run.dir} --rater NAME      # a browser page per rater, or\n"
-               f"  gazeiga vote {run.dir} --rater NAME        # rate in this terminal, or\n"
-               f"  gazeiga ballot {run.dir} -o votes.csv      # hand a CSV to raters, then\n"
-               f"  gazeiga ingest {run.dir} votes.csv\n"
-               f"  gazeiga advance {run.dir}")
+               f"  gazeiga review {d} --rater NAME      # a browser page per rater, or\n"
+               f"  gazeiga vote {d} --rater NAME        # rate in this terminal, or\n"
+               f"  gazeiga ballot {d} -o votes.csv      # hand a CSV to raters, then\n"
+               f"  gazeiga ingest {d} votes.csv\n"
+               f"  gazeiga advance {d}")
 
 
 def _power_of_two(n: int) -> int:

@@ -3,6 +3,8 @@ back), vote (in this terminal)."""
 
 from __future__ import annotations
 
+import shlex
+
 import click
 
 from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
@@ -58,14 +60,14 @@ def review(run_dir, rater, out):
     click.echo(f"wrote {folder.path}: index.html and {plural(folder.matches, 'pair video')} ({how})")
     click.echo(f"for {rater.strip()}: open index.html in a browser, rate every match, press \"Download ballot\" "
                f"and send back {folder.ballot_name}")
-    click.echo(f"then: gazeiga ingest {run_dir} {folder.ballot_name}")
+    click.echo(f"then: gazeiga ingest {shlex.quote(str(run_dir))} {shlex.quote(folder.ballot_name)}")
 
 
 def _quorum_line(run) -> str:
     missing = run.missing_quorum()
     if missing:
         return f"still short of the quorum: {plural(len(missing), 'match')} ({', '.join(map(str, missing))})"
-    return f"every match has its quorum: gazeiga advance {run.dir}"
+    return f"every match has its quorum: gazeiga advance {shlex.quote(str(run.dir))}"
 
 
 @cli.command()

@@ -14,10 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from gazeiga.anim.genome import JOINT_GROUPS
+from gazeiga.anim.genome import JOINT_GROUPS, MIN_MAX_DEG
 from gazeiga.anim.scene import (
     BODIES,
     CAMERA_MODES,
+    CHARACTER_COLORS,
     DEFAULT_LIMITS_DEG,
     HARD_CAPS_DEG,
     SHAPES,
@@ -33,6 +34,7 @@ from gazeiga.formats import is_number, shown
 from gazeiga.fsio import read_input
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+WORLD_M = 1000.0  # every position within a kilometre of the origin: a street, and float32 GL precision
 
 _ARRAY_TABLE = re.compile(r"^\[\[\s*([A-Za-z0-9_.]+)\s*\]\]")
 _TABLE = re.compile(r"^\[\s*([A-Za-z0-9_.]+)\s*\]")
@@ -143,8 +145,13 @@ class _Reader:
     def tables(self, name: str, required: bool = True) -> list:
         v = self.raw(name, ... if required else [])
         if not isinstance(v, list) or (required and not v):
-            self.child(name, {}).fail(f"must be one or more [[{self.key(name)}]] tables")
+            self.child(name, {}).fail(f"must be one or more [[{_table_header(self.key(name))}]] tables")
         return [_Reader(self.file, item, f"{self.key(name)}[{i}]", self.lines) for i, item in enumerate(v)]
+
+
+def _table_header(key: str) -> str:
+    """The TOML header of an array of tables at `key`: `target[0].path` -> `target.path`."""
+    return re.sub(r"\[\d+\]", "", key)
 
 
 def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Trajectory:
@@ -156,7 +163,7 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
         if times and t <= times[-1]:
             k.child("t", {}).fail(f"{t} must be later than the previous keyframe's {times[-1]} (keyframes in time order)")
         times.append(t)
-        positions.append(k.vector("position"))
+        positions.append(k.vector("position", lo=-WORLD_M, hi=WORLD_M))
         headings.append(k.number("heading_deg", default=headings[-1] if headings else 0.0))
     return Trajectory.build(times, positions, headings, smoothing)
 
@@ -168,8 +175,9 @@ def _read_character(r: _Reader, duration: float) -> Character:
     lr = r.child("limits_deg", r.raw("limits_deg", {}))
     lr.only(*JOINT_GROUPS)
     for g in JOINT_GROUPS:
-        limits[g] = lr.number(g, default=limits[g], lo=0.0, hi=HARD_CAPS_DEG[g], strict_lo=True)
+        limits[g] = lr.number(g, default=limits[g], lo=MIN_MAX_DEG, hi=HARD_CAPS_DEG[g])  # a genome's max >= 1
     cr = r.child("colors", r.raw("colors", {}))
+    cr.only(*CHARACTER_COLORS)
     colors = {k: cr.vector(k, lo=0.0, hi=1.0) for k in cr.table}
     return Character(path=_read_path(r, "path", duration, smoothing),
                      height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
@@ -192,7 +200,7 @@ def _read_target(r: _Reader, duration: float) -> Target:
 def _read_prop(r: _Reader) -> Prop:
     r.only("name", "shape", "size", "position", "heading_deg", "color")
     return Prop(name=r.text("name"), shape=r.text("shape", default="box", choices=SHAPES),
-                size=r.vector("size", lo=0.001, hi=1000.0), position=r.vector("position"),
+                size=r.vector("size", lo=0.001, hi=1000.0), position=r.vector("position", lo=-WORLD_M, hi=WORLD_M),
                 heading_deg=r.number("heading_deg", default=0.0), color=r.vector("color", lo=0.0, hi=1.0))
 
 
@@ -210,7 +218,7 @@ def _read_camera(r: _Reader) -> Camera:
             if other != mode and k in r.table:
                 r.child(k, {}).fail(f"is for mode = \"{other}\"; a {mode} camera takes {at} and {to}")
     r.only("mode", at, to, "yfov_deg")
-    camera = Camera(r.vector(at, lo=-1000.0, hi=1000.0), r.vector(to, lo=-1000.0, hi=1000.0),
+    camera = Camera(r.vector(at, lo=-WORLD_M, hi=WORLD_M), r.vector(to, lo=-WORLD_M, hi=WORLD_M),
                     r.number("yfov_deg", 40.0, 5.0, 120.0), mode)
     if np.allclose(camera.position, camera.look_at):
         r.child(to, {}).fail(f"must differ from {at} (the camera looks from {at} towards {to})")

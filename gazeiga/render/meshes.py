@@ -13,10 +13,12 @@ import trimesh
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import humanoid
+from gazeiga.anim.scene import CHARACTER_COLORS
 
 DEFAULT_COLORS = {"skin": (0.87, 0.70, 0.56), "shirt": (0.22, 0.42, 0.72), "trousers": (0.20, 0.20, 0.24),
                   "hair": (0.15, 0.10, 0.07), "shoes": (0.08, 0.08, 0.09), "sclera": (1.0, 1.0, 1.0),
                   "iris": (0.22, 0.13, 0.06), "pupil": (0.0, 0.0, 0.0), "lips": (0.62, 0.32, 0.30)}
+assert tuple(DEFAULT_COLORS) == CHARACTER_COLORS  # a default for every colour a scene may set
 
 
 def _part(mesh: trimesh.Trimesh, rgb, smooth: bool) -> tuple:

@@ -72,6 +72,8 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     target = _run_path(run_dir)
     scene = load_scene(scene_path)
     _check_options(options, seed_genomes)
+    if (why := scene.too_short(options.render.fps)) is not None:
+        raise RunError(f"{scene_path}: {why}")
     config = run_config(target.name, str(scene_path), scene.digest, options, run_id=secrets.token_hex(4))
     make_folder(target.parent, run_dir)
     sweep_partials(target.parent)  # what killed `new`s left

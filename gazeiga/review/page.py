@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import shutil
 from dataclasses import dataclass
 from importlib import resources
@@ -128,7 +129,7 @@ def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder
     missing = [n for n, path in sources.items() if not path.is_file()]
     if missing:
         raise ReviewError(f"{sources[missing[0]]}: the pair of match {missing[0]} is not rendered yet "
-                          f"({len(missing)} of {len(sources)} missing); run `gazeiga render {run.dir}` first")
+                          f"({len(missing)} of {len(sources)} missing); run `gazeiga render {shlex.quote(str(run.dir))}` first")
     target = Path(out) if out is not None else run.layout.review / folder_name(open_round, rater)
     _check_replaceable(target, rater)
     data = page_data(open_round, rater)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shlex
 from dataclasses import fields
 from pathlib import Path
 
@@ -152,7 +153,7 @@ class Run:
             return f"generation {rnd.generation + 1} round {rnd.number} has every vote it needs"
         return (f"waiting for votes: generation {rnd.generation + 1} round {rnd.number} needs {q} "
                 f"rater{'s' if q > 1 else ''} per match; short: {', '.join(short)}; hand out "
-                f"`gazeiga ballot {self.dir}`")
+                f"`gazeiga ballot {shlex.quote(str(self.dir))}`")
 
     def missing_quorum(self) -> list:
         q = self.config["quorum"]

@@ -6,6 +6,7 @@ import csv
 import io
 import os
 import re
+import shlex
 import shutil
 import stat
 import subprocess
@@ -409,3 +410,39 @@ def test_a_closed_standard_output_is_no_error_message(tmp_path):
     p.stdout.close()                                        # the reader left (`| head -0`)
     err = p.stderr.read().decode()
     assert p.wait(timeout=60) == 1 and "Error" not in err and "Traceback" not in err, err
+
+
+def test_a_scene_too_short_for_two_frames_is_refused_by_new_and_leaves_nothing(tmp_path):
+    scene = tmp_path / "short.toml"
+    text = re.sub(r"(?m)^t = (2\.8|4\.2|6\.0)$", lambda m: f"t = {float(m.group(1)) / 60:.3f}", CROSSING.read_text())
+    scene.write_text(text.replace("duration_s = 6.0", "duration_s = 0.1", 1))
+    error_line(invoke("new", tmp_path / "r", "--scene", scene, "--fps", 5, "--no-render", ok=False),
+               "short.toml: duration_s = 0.1 s at 5 fps gives 0 frame(s)", "raise --fps")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.toml"]
+
+
+def test_the_commands_it_suggests_can_be_pasted_into_a_shell(tmp_path):
+    run_dir = tmp_path / "my run $(touch pwned)"
+    out = invoke("new", run_dir, "--scene", CROSSING, "--population", 2, "--no-render").output
+    hint = next(line for line in out.splitlines() if "gazeiga ingest" in line).split("#")[0].strip()
+    words = shlex.split(hint)
+    assert words[:2] == ["gazeiga", "ingest"] and words[2] == str(run_dir)
+
+
+@pytest.mark.parametrize("args, says", [
+    (("--dask", "tcp://127.0.0.1"), "is not a Dask scheduler address; give tcp://HOST:PORT"),
+    (("--dask", "garbage"), "is not a Dask scheduler address"),
+    (("--dask", "tcp://127.0.0.1:8786", "--workers", "2"), "give one of them"),
+    (("--workers", "2", "--dask", "tcp://127.0.0.1:8786"), "give one of them"),
+])
+def test_farm_options_are_checked_before_anything_connects(tmp_path, args, says):
+    run_dir = new_run(tmp_path)
+    result = invoke("render", run_dir, *args, ok=False)
+    assert result.exit_code == 2 and says in result.output and "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("name", ["out", "clip.gif", "frame.png"])
+def test_a_clip_is_written_only_to_an_mp4_name(tmp_path, name):
+    result = invoke("render-clip", "--scene", CROSSING, "--genome", DEMO_GENOME, "-o", tmp_path / name, ok=False)
+    assert result.exit_code == 2 and "give a file name ending in .mp4" in result.output
+    assert list(tmp_path.iterdir()) == []

@@ -57,6 +57,12 @@ BAD = [
      r"camera\.position: is for mode = \"static\"; a follow camera takes offset and look_offset"),
     ("look_offset = [-2.0, 0.4, 1.0]", "look_offset = [1.8, 1.6, -1.5]", r"camera\.look_offset: must differ from offset"),
     ("offset = [1.8, 1.6, -1.5]", "offset = [1.8, 1.6]", r"camera\.offset: must be a list of 3 numbers"),
+    # found by an adversarial pass: each was accepted, and broke later
+    ("eye = 45.0, head", "eye = 0.5, head", r"character\.limits_deg\.eye: 0.5 is out of range; allowed: >= 1.0"),
+    ("skin = [0.87, 0.70, 0.56]", "skn = [0.0, 1.0, 0.0]", r"character\.colors\.skn: unknown key 'skn'; allowed here: skin"),
+    ("position = [0.4, 0.0, -4.5]", "position = [1e300, 0.0, -4.5]",
+     r"character\.path\[0\]\.position: \[1e\+300, 0.0, -4.5\] is out of range; each value must be in \[-1000.0, 1000.0\]"),
+    ("t = 2.8", "t = 18446744073709551616", r"character\.path\[1\]\.t: 18446744073709551616 is out of range"),
 ]
 
 
@@ -123,3 +129,15 @@ def test_camera_keys_of_the_other_mode_are_errors_naming_the_line(tmp_path):
     path = with_camera(tmp_path, 'mode = "follow"\nlook_offset = [1, 1, 1]')
     with pytest.raises(SceneError, match=r"camera\.toml:7: camera: missing key 'offset'"):
         load_scene(path)
+
+
+def test_an_empty_path_names_the_toml_header_to_write(tmp_path):
+    path = edit(tmp_path, "[[target.path]]\nt = 0.0\nposition = [-12.0, 0.0, -0.6]\n", "path = []\n")
+    with pytest.raises(SceneError, match=r"target\[0\]\.path: must be one or more \[\[target\.path\]\] tables"):
+        load_scene(path)
+
+
+def test_a_clip_needs_two_frames(scene):
+    assert scene.too_short(30.0) is None
+    assert "gives 0 frame(s)" in scene.too_short(0.01) and "raise --fps" in scene.too_short(0.01)
+
