@@ -32,6 +32,14 @@ class VideoError(GazeigaError):
     """An MP4 could not be written or read back as expected."""
 
 
+class ClipMismatch(VideoError):
+    """A clip given to a pair is not what the pair was told to expect (size or length): `clip` names it."""
+
+    def __init__(self, message: str, clip):
+        super().__init__(message)
+        self.clip = clip
+
+
 class FarmError(GazeigaError):
     """A render job failed on every retry, or the cluster could not be reached."""
 

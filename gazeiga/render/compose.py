@@ -17,7 +17,7 @@ from typing import Iterator, Sequence
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont, PngImagePlugin
 
-from gazeiga.errors import VideoError
+from gazeiga.errors import ClipMismatch, VideoError
 from gazeiga.fsio import atomic_output
 from gazeiga.render.video import VideoInfo, iter_frames, probe, write_clip
 
@@ -65,7 +65,7 @@ def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *
         clips = info_a
     w, h = clips.width, clips.height
     header = pair_header(w, header_height(h), match_id, label_a, label_b)
-    frames = _pair_frames(clip_a, clip_b, header, clips.n_frames, out_path)
+    frames = _pair_frames(clip_a, clip_b, header, clips, out_path)
     return write_clip(out_path, frames, fps, size=pair_size(w, h), expected_frames=clips.n_frames)
 
 
@@ -90,14 +90,17 @@ def pair_header(clip_width: int, height: int, match_id: str, label_a: str = "A",
     return out
 
 
-def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, n: int,
+def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, clips: VideoInfo,
                  out_path: Path | str) -> Iterator[np.ndarray]:
     hh, width = header.shape[:2]
+    n = clips.n_frames
     with contextlib.closing(iter_frames(clip_a)) as fa, contextlib.closing(iter_frames(clip_b)) as fb:
         for i, (a, b) in enumerate(itertools.zip_longest(fa, fb)):
-            if a is None or b is None or a.shape != b.shape or pair_size(*a.shape[1::-1])[0] != width:
-                raise VideoError(f"{out_path}: {clip_a} and {clip_b} differ at frame {i} (length or size); "
-                                 "render both with the same settings")
+            for clip, frame in ((clip_a, a), (clip_b, b)):
+                if frame is None or i >= n or frame.shape[:2] != (clips.height, clips.width):
+                    what = "ends" if frame is None else "is too long" if i >= n else f"is {frame.shape[1]}x{frame.shape[0]}"
+                    raise ClipMismatch(f"{out_path}: {clip} {what} at frame {i}, not {n} frames of "
+                                       f"{clips.width}x{clips.height}; render it again with the run's settings", clip)
             h, w = a.shape[:2]
             out = np.empty((hh + h, width, 3), np.uint8)
             out[:hh] = header

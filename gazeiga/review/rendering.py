@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from gazeiga import farm
+from gazeiga.errors import ClipMismatch
 from gazeiga.fsio import claim, sweep_tree
 from gazeiga.render import compose, video
 from gazeiga.review.layout import match_name
@@ -46,14 +47,28 @@ def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
         out = run.pair_path(rnd.generation, match)
         with claim(out):
             if not out.exists():
-                compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=s.fps, clips=clips,
-                                     match_id=match_name(rnd.generation, rnd.number, m))
+                _compose(run, match, out, clips, match_name(rnd.generation, rnd.number, m), workers, dask)
                 pairs += 1
     sheet = run.layout.contact_sheet(run.state.current.number)
     with claim(sheet):
         if compose.sheet_text(sheet).get(SHEET_KEY) != sheet_content(run):
             write_contact_sheet(run)
     return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
+
+
+def _compose(run, match, out, clips, match_id, workers, dask) -> None:
+    """Compose one pair; a clip that is not of the run's settings (a farm job line run with other
+    options wrote it) is rendered again, once, and the pair composed from the new one."""
+    paths = {run.clip_path(i): i for i in (match.a, match.b)}
+    for attempt in (1, 2):
+        try:
+            compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=run.settings.fps,
+                                 clips=clips, match_id=match_id)
+            return
+        except ClipMismatch as e:
+            if attempt == 2 or Path(e.clip) not in paths:
+                raise
+            render_clips(run, [paths[Path(e.clip)]], workers=workers, dask=dask)
 
 
 def sheet_content(run) -> str:

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from conftest import files_in, fill_disk, mad, synth
-from gazeiga.errors import FileError, VideoError
+from gazeiga.errors import ClipMismatch, FileError, VideoError
 from gazeiga.render.compose import (
     BAR_PX,
     HEADER_BG,
@@ -145,9 +145,10 @@ def test_compose_pair_with_known_clips_decodes_each_once_and_still_checks(tmp_pa
     assert np.array_equal(read_frames(fast), read_frames(slow))
     shorter = write_clip(tmp_path / "short.mp4", synth(9, 96, 72), FPS)
     smaller = write_clip(tmp_path / "small.mp4", synth(10, 64, 48), FPS)
-    for other in (shorter, smaller):
-        with pytest.raises(VideoError, match="differ at frame"):
+    for other, says in ((shorter, "ends at frame 9"), (smaller, "is 64x48 at frame 0")):
+        with pytest.raises(ClipMismatch, match=f"{other.name} {says}, not 10 frames of 96x72") as e:
             compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS, clips=known)
+        assert e.value.clip == other  # which clip to render again
     assert not (tmp_path / "p.mp4").exists()
     assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]
 

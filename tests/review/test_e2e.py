@@ -158,3 +158,22 @@ def test_a_run_made_with_egl_renders_its_clips_with_egl(tmp_path):
     egl, ref = video.read_frames(clip).astype(int), video.read_frames(osmesa).astype(int)
     assert egl.shape == ref.shape
     assert 0 < np.abs(egl - ref).mean() < 8      # the same picture, antialiased differently: EGL's 4x MSAA
+
+
+def test_a_clip_of_other_settings_is_rendered_again_not_a_dead_end(tmp_path):
+    """A job line run with another --size leaves a clip that exists but is not the run's: `render` used
+    to fail on its pair every time ("render both with the same settings") and never replace it."""
+    run_dir = tmp_path / "run"
+    invoke("new", run_dir, "--scene", CROSSING, "--seed", 2, "--population", 2, "--no-render", *TINY)
+    run = Run(run_dir)
+    ident = next(iter(run.state.current.individuals))
+    genome = tmp_path / "g.json"
+    genome.write_text(run.genome(ident).to_json())
+    invoke("render-clip", "--scene", run_dir / "scene.toml", "--genome", genome, "-o", run.clip_path(ident),
+           "--size", "128x96", "--fps", "5")
+    assert video.probe(run.clip_path(ident)).width == 128
+    out = invoke("render", run_dir, "--workers", 1, "--silent").output
+    assert "and 1 pair" in out
+    assert (video.probe(run.clip_path(ident)).width, video.probe(run.clip_path(ident)).height) == (96, 72)
+    pair = next((run_dir / "pairs").glob("*.mp4"))
+    assert video.probe(pair).width == compose.pair_size(96, 72)[0]
