@@ -5,6 +5,7 @@ directory at the same path (README: "Rendering and the render farm")."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from gazeiga.errors import FarmError
@@ -12,7 +13,8 @@ from gazeiga.farm.jobs import ClipJob, execute, one_line
 from gazeiga.farm.ledger import Ledger
 
 DASK_CONNECT_TIMEOUT_S = 30
-DASK_WORKER_WAIT_S = 120           # how long to wait for a first worker before giving up
+DASK_WORKER_WAIT_S = 120           # how long to wait for a worker (a first one, or after all left)
+POLL_S = 0.1                       # how often to look for finished tasks and workers
 
 
 def dask_key(job: ClipJob) -> str:
@@ -39,7 +41,7 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
             ledger.submitted(job)
             futures[client.submit(execute, job, key=dask_key(job), pure=False, retries=ledger.retries)] = job
         settled = distributed.as_completed(futures, loop=client.loop)
-        for future in settled:
+        for future in _as_they_settle(settled, client):
             job = futures[future]
             if future.status == "lost" and ledger.attempts[job.out_path] <= ledger.retries:
                 # Its worker died holding the result: the scheduler computes the task again (run_job then
@@ -55,6 +57,27 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
     finally:
         if own:
             client.close()
+
+
+def _as_they_settle(settled, client):
+    """The futures of `settled` as they finish; FarmError once the scheduler has had no worker for
+    DASK_WORKER_WAIT_S (every worker left mid-render: the tasks would wait for one forever)."""
+    alone_since = None
+    while not settled.is_empty():
+        batch = settled.next_batch(block=False)
+        if batch:
+            alone_since = None
+            yield from batch
+            continue
+        if client.scheduler_info().get("workers"):
+            alone_since = None
+        elif alone_since is None:
+            alone_since = time.monotonic()
+        elif time.monotonic() - alone_since > DASK_WORKER_WAIT_S:
+            raise FarmError(f"every Dask worker left {client.scheduler.address} and none joined for "
+                            f"{DASK_WORKER_WAIT_S} s; start some (dask worker {client.scheduler.address} "
+                            "--nthreads 1) and run the command again: finished clips are kept")
+        time.sleep(POLL_S)
 
 
 def _connect(distributed, address: str):

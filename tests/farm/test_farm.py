@@ -261,3 +261,31 @@ def test_pending_commands_run_by_a_shell_loop(scene, space, tmp_path, serial):
     assert [o.rendered for o in outcomes] == [False, False]
     assert farm.pending_commands(jobs) == []
     assert clip_bytes(jobs) == {k: v for k, v in serial.items() if k in clip_bytes(jobs)}
+
+
+@pytest.mark.gl
+def test_a_dask_render_whose_workers_all_left_says_so_instead_of_waiting_forever(scene, space, tmp_path,
+                                                                              monkeypatch):
+    """The only worker is retired once the first clip is done: the other tasks would wait for a worker
+    forever. After DASK_WORKER_WAIT_S without one the render stops with what to do; the finished clip stays."""
+    distributed = pytest.importorskip("distributed")
+    from gazeiga.farm import cluster as dask_farm
+
+    monkeypatch.setattr(dask_farm, "DASK_WORKER_WAIT_S", 2)
+    jobs = make_jobs(scene, space, tmp_path, n=6, settings=RenderSettings(width=160, height=120, fps=10))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as lone:
+        def retire_after_the_first_clip():
+            deadline = time.monotonic() + 120
+            while not any(Path(j.out_path).exists() for j in jobs) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            lone.scale(0)   # as an operator stopping the only `dask worker`
+
+        retirer = threading.Thread(target=retire_after_the_first_clip)
+        retirer.start()
+        started = time.monotonic()
+        with pytest.raises(FarmError, match="every Dask worker left .* and none joined for 2 s; start some"):
+            farm.render_jobs(jobs, dask=lone.scheduler_address)
+        retirer.join()
+    assert time.monotonic() - started < 90
+    assert 1 <= sum(is_finished(j) for j in jobs) < 6
