@@ -90,6 +90,9 @@ def _connect(distributed, address: str):
 
 def _dask_error(future) -> str:
     """One line for a task that did not finish: the worker's error, or why the scheduler gave up."""
+    if future.status == "cancelled":
+        return ("the Dask scheduler dropped the task (cancelled: it was stopped, or lost this client); the clips "
+                "finished so far are kept: render again once it is back, or with --workers")
     if future.status != "error":
         return f"the Dask scheduler dropped the task ({future.status})"
     error = future.exception()
