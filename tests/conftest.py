@@ -16,6 +16,7 @@ from gazeiga.cli import cli
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
+from gazeiga.review.run import Run
 
 # Property tests draw their examples from a fixed seed: a failure replays, CI never flakes on luck.
 settings.register_profile("gazeiga", derandomize=True, print_blob=True)
@@ -99,6 +100,16 @@ def prefers_higher_id(a, b):
 
 def prefers_lower_id(a, b):
     return "A-2" if a < b else "B-1"
+
+
+def play_to_the_end(run_dir, tmp_path, choose=prefers_higher_id) -> str:
+    """One scripted rater votes every round (`choose`) and `advance --no-render` closes it, until the
+    run is finished; the last advance's output."""
+    out = ""
+    while not Run(run_dir).state.finished:
+        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", choose, tmp_path / "v.csv"))
+        out = invoke("advance", run_dir, "--no-render").output
+    return out
 
 
 # ------------------------------------------------------------------ synthetic video frames

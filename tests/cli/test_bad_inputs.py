@@ -23,6 +23,7 @@ from conftest import (
     fill_disk,
     invoke,
     new_run,
+    play_to_the_end,
     prefers_higher_id,
     remount_read_only,
 )
@@ -356,9 +357,7 @@ def test_an_advance_stopped_before_the_export_writes_it_when_run_again(tmp_path)
     """The `finished` event is journalled before the export is written: an advance killed (or whose
     output was closed) in between left a finished run without an export that `advance` said it had."""
     run_dir = new_run(tmp_path, "--generations", 1)
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-        invoke("advance", run_dir, "--no-render")
+    play_to_the_end(run_dir, tmp_path)
     exported = sorted(p.name for p in (run_dir / "export").iterdir())
     shutil.rmtree(run_dir / "export")                        # as if killed right after `finished`
     out = invoke("advance", run_dir, "--no-render").output
@@ -374,9 +373,7 @@ def test_export_never_replaces_the_export_of_another_run(tmp_path):
     runs = []
     for name in ("one", "two"):
         run_dir = new_run(tmp_path, "--generations", 1, name=name)
-        while not Run(run_dir).state.finished:
-            invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-            invoke("advance", run_dir, "--no-render")
+        play_to_the_end(run_dir, tmp_path)
         runs.append(run_dir)
     theirs = sorted((runs[0] / "export").iterdir())
     error_line(invoke("export", runs[1], "-o", runs[0] / "export", "--no-render", ok=False),

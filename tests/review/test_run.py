@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from conftest import CROSSING, fill_ballot, invoke, new_run, prefers_higher_id, prefers_lower_id
+from conftest import CROSSING, fill_ballot, invoke, new_run, play_to_the_end, prefers_higher_id, prefers_lower_id
 from gazeiga.cli import cli
 from gazeiga.review.journal import JOURNAL
 from gazeiga.review.run import Run
@@ -200,9 +200,7 @@ def test_a_pair_is_named_by_what_it_shows_so_a_rolled_back_journal_does_not_reus
 
 def test_population_json_has_the_fitness_of_every_rated_generation(tmp_path):
     run_dir = new_run(tmp_path, "--generations", 2)
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-        invoke("advance", run_dir, "--no-render")
+    play_to_the_end(run_dir, tmp_path)
     run = Run(run_dir)
     for gen in run.state.generations:
         people = json.loads((run_dir / f"gen-{gen.number:03d}" / "population.json").read_text())
@@ -217,9 +215,7 @@ def snapshot(run_dir):
 
 def test_advance_on_a_finished_run_says_so_and_writes_nothing(tmp_path):
     run_dir = new_run(tmp_path, "--generations", 1)
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-        invoke("advance", run_dir, "--no-render")
+    play_to_the_end(run_dir, tmp_path)
     best = next((run_dir / "export").glob("best-*.json"))
     best.write_text(best.read_text().replace('"eye": 1.0', '"eye": 0.9'))   # README: best.json is editable
     before = snapshot(run_dir)
@@ -237,9 +233,7 @@ def _partial_of_a_dead_writer(path):
 
 def test_every_mutating_command_sweeps_the_temp_files_of_dead_writers(tmp_path):
     run_dir = new_run(tmp_path, "--generations", 1)
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-        invoke("advance", run_dir, "--no-render")
+    play_to_the_end(run_dir, tmp_path)
     (run_dir / "pairs").mkdir()
     left = [_partial_of_a_dead_writer(run_dir / f) for f in ("pairs/g000-r3-m1.mp4", "gen-000/population.json",
                                                              "export/history.csv", "journal.torn-9.jsonl")]
@@ -262,9 +256,7 @@ def test_run_toml_is_a_read_only_snapshot_that_changes_nothing(tmp_path):
 def test_an_assisted_run_answers_with_the_model_and_says_how_sure_it_is(tmp_path):
     run_dir = new_run(tmp_path, "--generations", 2, "--engine", "assisted")
     assert 'engine = "assisted"' in (run_dir / "run.toml").read_text()
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_lower_id, tmp_path / "v.csv"))
-        out = invoke("advance", run_dir, "--no-render").output
+    out = play_to_the_end(run_dir, tmp_path, prefers_lower_id)
     assert "the model's best of all generations is individual 0" in out  # ann always prefers the lowest id
     run = Run(run_dir)
     assert run.state.finished["best"] == 0 and run.best() == (1, 0)
@@ -304,9 +296,7 @@ def test_a_population_other_than_8_runs_to_the_end(tmp_path, population, engine)
     """`--population` takes any power of two: the paper's constants are adapted (elites, and a champion
     fitness that keeps a 4-round bracket's fitness positive), not refused with advice nobody can follow."""
     run_dir = new_run(tmp_path, "--population", population, "--generations", 3, "--engine", engine)
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-        invoke("advance", run_dir, "--no-render")
+    play_to_the_end(run_dir, tmp_path)
     run = Run(run_dir)
     assert [len(g.individuals) for g in run.state.generations] == [population] * 3
     assert all(min(run.fitness(g).values()) > 0 for g in range(3))
@@ -318,9 +308,7 @@ def test_a_population_other_than_8_runs_to_the_end(tmp_path, population, engine)
 
 def test_export_removes_what_a_killed_export_left_beside_its_folder(tmp_path):
     run_dir = new_run(tmp_path, "--generations", 1)
-    while not Run(run_dir).state.finished:
-        invoke("ingest", run_dir, fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "v.csv"))
-        invoke("advance", run_dir, "--no-render")
+    play_to_the_end(run_dir, tmp_path)
     left = _partial_of_a_dead_writer(run_dir / "export")       # a killed export's temp folder (a file will do)
     assert left.exists() and left.parent == run_dir
     invoke("export", run_dir, "--no-render")
