@@ -108,11 +108,8 @@ def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel
         for code in codes:
             win, lose = (left, right) if code.startswith("A") else (right, left)
             winners.append(win), losers.append(lose), clearly.append(code.endswith("-1"))
-        if panel == 1:
-            holder = winners[-1]
-        else:
-            ballot = [Vote("koth", 0, 1, challenger, left, right, f"rater-{k}", c) for k, c in enumerate(codes)]
-            holder = aggregate(ballot, rng).winner
+        ballot = [Vote("koth", 0, 1, challenger, left, right, f"rater-{k}", c) for k, c in enumerate(codes)]
+        holder = aggregate(ballot, rng).winner  # draws only on a tie, which one vote never is
         holders.append(holder)
     return targets, U, genomes, winners, losers, clearly, holders
 
@@ -348,7 +345,7 @@ def main(argv=None) -> int:
     tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(ideals) for s in range(args.seeds)]
     if args.panel < 1:
         raise SystemExit("--panel: at least 1 vote a match")
-    globals()["_panel"] = args.panel  # this process's labels; the workers get it from _init
+    _init(acfg, args.panel)  # this process's labels; the workers get the same from the pool's initializer
     with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel)) as pool:
         rows = pool.map(run_case, tasks, chunksize=4)
     n = ideals * args.seeds

@@ -42,7 +42,7 @@ def next_steps(run) -> None:
                f"  gazeiga advance {d}")
 
 
-def _power_of_two(n: int) -> int:
+def _power_of_two(ctx, param, n: int) -> int:
     if n < 2 or n > 1024 or n & (n - 1):
         raise click.BadParameter(f"{n} is not a power of two from 2 to 1024 (the knockout bracket pairs everyone "
                                  "in every round); try 4, 8 or 16")
@@ -54,7 +54,7 @@ def _power_of_two(n: int) -> int:
 @click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
 @click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
               help="Seed of every random draw of the run (a whole number >= 0).")
-@click.option("--population", type=int, default=8, show_default=True, callback=lambda ctx, param, n: _power_of_two(n),
+@click.option("--population", type=int, default=8, show_default=True, callback=_power_of_two,
               help="Individuals per generation: 2, 4, 8 (the paper's), 16, ... (a knockout bracket).")
 @click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
               help="Generations to rate before the run finishes (the paper's 10).")

@@ -127,13 +127,10 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
             answers = [rater.compare(genomes[m.a], genomes[m.b], votes_rng) for _ in range(raters)]
             codes.extend(answers)
             singles.extend(vote_result(m, code) for code in answers)
-            if raters == 1:
-                round_results.append(vote_result(m, answers[0]))
-            else:
-                ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
-                          for k, code in enumerate(answers)]
-                o = aggregate(ballot, rng_for(seed, generation, "tiebreak", m.round, m.number))
-                round_results.append(Result(m, o.winner, o.loser, o.clearly))
+            ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
+                      for k, code in enumerate(answers)]
+            o = aggregate(ballot, rng_for(seed, generation, "tiebreak", m.round, m.number))  # one vote: no draw
+            round_results.append(Result(m, o.winner, o.loser, o.clearly))
         results.extend(round_results)
         if len(round_results) == 1:
             return tuple(results), tuple(codes), tuple(singles)
