@@ -14,7 +14,11 @@ def is_number(value) -> bool:
         return False
 
 
-def shown(value, limit: int = 40) -> str:
-    """`repr(value)`, shortened for a message (a 5000-digit number or a long string)."""
-    text = repr(value)
-    return text if len(text) <= limit else f"{text[:limit - 12]}... ({len(text)} characters)"
+def shown(value, limit: int = 24) -> str:
+    """A value quoted for a message, cut after `limit` characters if long (a 5000-digit number, a
+    pasted essay): `'9999'... (5000 characters)`."""
+    text = value if isinstance(value, str) else repr(value)
+    if len(text) <= limit:
+        return repr(value)
+    head = repr(text[:limit]) if isinstance(value, str) else text[:limit]
+    return f"{head}... ({len(text)} characters)"

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from gazeiga.errors import BallotError
+from gazeiga.formats import shown
 from gazeiga.fsio import atomic_write_text, read_input
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote, rater_name
@@ -206,8 +207,8 @@ def _header_problem(cells: Sequence[str]) -> str | None:
         return f"the header line is empty; {exact}"
 
     def listed(what: str, cols: list[str]) -> str:
-        shown = ", ".join(repr(c) if c else "(empty)" for c in cols)
-        return f"{what} column{'s' if len(cols) > 1 else ''} {shown}"
+        names_shown = ", ".join(repr(c) if c else "(empty)" for c in cols)
+        return f"{what} column{'s' if len(cols) > 1 else ''} {names_shown}"
 
     unexpected = [n for n in names if n not in HEADER]
     missing = [h for h in HEADER if h not in names]
@@ -246,7 +247,7 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
     n = {}
     for col in _INT_COLUMNS:
         if not _WHOLE_NUMBER.fullmatch(row[col]):
-            raise _BadRow(f"{col} {_shown(row[col])} is not a whole number; "
+            raise _BadRow(f"{col} {shown(row[col])} is not a whole number; "
                           f"copy the {col} column from a fresh ballot ({FRESH_BALLOT})")
         n[col] = int(row[col])
     here = (n["generation"], n["round"])
@@ -268,7 +269,7 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
                       f"b={n['b']}; copy a and b from a fresh ballot")
     expected = open_round.videos[ref.number]
     if row["video"] != expected:
-        what = "is empty" if not row["video"] else f"{_shown(row['video'])} is not match {ref.number}'s pair"
+        what = "is empty" if not row["video"] else f"{shown(row['video'])} is not match {ref.number}'s pair"
         raise _BadRow(f"the video cell {what}: it is {expected}; copy the video column from a fresh ballot "
                       "(a changed video would credit the vote to the wrong clips)")
     rater = row["rater"] or (default_rater or "").strip()
@@ -282,11 +283,6 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
                 rater=rater, vote=vote, comment=row["comment"], line=line, source=source)
 
 
-def _shown(cell: str, limit: int = 24) -> str:
-    """A cell quoted for a message, cut short if long."""
-    return repr(cell) if len(cell) <= limit else f"{cell[:limit]!r}... ({len(cell)} characters)"
-
-
 def _other_run(cell: str, run: str) -> str:
     """Why a run cell (`name#id`, the id made when the run was created) is not this run's."""
     if not cell:
@@ -298,4 +294,4 @@ def _other_run(cell: str, run: str) -> str:
                 "ingest it into the run it came from")
     if name == our_name:
         return f"the run cell {cell!r} lacks this run's id ({run!r}); copy the rows from a fresh ballot ({FRESH_BALLOT})"
-    return f"ballot is for run {_shown(cell)}, this run is {run!r}; ingest it into run {_shown(cell)}"
+    return f"ballot is for run {shown(cell)}, this run is {run!r}; ingest it into run {shown(cell)}"

@@ -15,6 +15,7 @@ from dataclasses import fields
 
 from gazeiga.anim.genome import N_REALS
 from gazeiga.errors import RenderError
+from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.evolution import ENGINES
 from gazeiga.ga.votes import VOTES
@@ -37,21 +38,21 @@ def _get(data: dict, key: str, path: str):
 def whole(data: dict, key: str, path: str = "", minimum: int = 0) -> int:
     value = _get(data, key, path)
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise BadEvent(f"{path}{key}", f"must be a whole number >= {minimum}, got {_short(value)}")
+        raise BadEvent(f"{path}{key}", f"must be a whole number >= {minimum}, got {shown(value)}")
     return value
 
 
 def text(data: dict, key: str, path: str = "", *, empty: bool = True) -> str:
     value = _get(data, key, path)
     if not isinstance(value, str) or (not empty and not value):
-        raise BadEvent(f"{path}{key}", f"must be text{'' if empty else ' (not empty)'}, got {_short(value)}")
+        raise BadEvent(f"{path}{key}", f"must be text{'' if empty else ' (not empty)'}, got {shown(value)}")
     return value
 
 
 def table(data: dict, key: str, path: str = "") -> dict:
     value = _get(data, key, path)
     if not isinstance(value, dict):
-        raise BadEvent(f"{path}{key}", f"must be an object, got {_short(value)}")
+        raise BadEvent(f"{path}{key}", f"must be an object, got {shown(value)}")
     return value
 
 
@@ -59,16 +60,11 @@ def rows(data: dict, key: str, path: str = "") -> list:
     """A list of objects."""
     value = _get(data, key, path)
     if not isinstance(value, list):
-        raise BadEvent(f"{path}{key}", f"must be a list, got {_short(value)}")
+        raise BadEvent(f"{path}{key}", f"must be a list, got {shown(value)}")
     for k, item in enumerate(value):
         if not isinstance(item, dict):
-            raise BadEvent(f"{path}{key}[{k}]", f"must be an object, got {_short(item)}")
+            raise BadEvent(f"{path}{key}[{k}]", f"must be an object, got {shown(item)}")
     return value
-
-
-def _short(value) -> str:
-    shown = repr(value)
-    return shown if len(shown) <= 40 else shown[:37] + "..."
 
 
 # ---------------------------------------------------------------------------------------------- kinds
@@ -76,7 +72,7 @@ def _short(value) -> str:
 def check_config(config) -> None:
     """The `created` event's config: what `review.run.Run` reads from it."""
     if not isinstance(config, dict):
-        raise BadEvent("config", f"must be an object, got {_short(config)}")
+        raise BadEvent("config", f"must be an object, got {shown(config)}")
     for key in ("run", "scene_source", "scene_digest"):
         text(config, key, "config.")
     if "run_id" in config:
@@ -84,7 +80,7 @@ def check_config(config) -> None:
     whole(config, "seed", "config.")
     whole(config, "quorum", "config.", minimum=1)
     if config.get("engine", "paper") not in ENGINES:  # a run made before engines were a choice has none
-        raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {_short(config['engine'])}")
+        raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {shown(config['engine'])}")
     try:
         RenderSettings.from_dict(table(config, "render", "config."))
     except (RenderError, TypeError) as e:
@@ -110,12 +106,12 @@ def check_individuals(ev: dict) -> None:
         whole(ind, "target", where)
         u = _get(ind, "u", where)
         if not (isinstance(u, list) and len(u) == N_REALS and all(_unit(x) for x in u)):
-            raise BadEvent(f"{where}u", f"must be a list of {N_REALS} numbers in [0, 1], got {_short(u)}")
+            raise BadEvent(f"{where}u", f"must be a list of {N_REALS} numbers in [0, 1], got {shown(u)}")
         for key in ("source", "parents"):
             value = ind.get(key)
             ids = [value] if key == "source" else value
             if value is not None and not (isinstance(ids, list) and all(_id(i) for i in ids)):
-                raise BadEvent(f"{where}{key}", f"must be null or individual ids, got {_short(value)}")
+                raise BadEvent(f"{where}{key}", f"must be null or individual ids, got {shown(value)}")
 
 
 def _unit(x) -> bool:
@@ -155,7 +151,7 @@ def check_votes(ev: dict, open_matches: dict) -> None:
             raise BadEvent(f"{where}match", f"no match {match} is open")
         text(v, "rater", where, empty=False)
         if _get(v, "vote", where) not in VOTES:
-            raise BadEvent(f"{where}vote", f"must be one of {', '.join(VOTES)}, got {_short(v['vote'])}")
+            raise BadEvent(f"{where}vote", f"must be one of {', '.join(VOTES)}, got {shown(v['vote'])}")
         if "comment" in v:
             text(v, "comment", where)
     for key in ("file", "sha256"):
@@ -177,8 +173,8 @@ def check_outcomes(ev: dict, open_matches: dict) -> None:
                                              "other the loser")
         for key in ("clearly", "tie_broken"):
             if not isinstance(_get(o, key, where), bool):
-                raise BadEvent(f"{where}{key}", f"must be true or false, got {_short(o[key])}")
+                raise BadEvent(f"{where}{key}", f"must be true or false, got {shown(o[key])}")
         mean = _get(o, "mean", where)
         if isinstance(mean, bool) or not isinstance(mean, (int, float)) or not math.isfinite(mean):
-            raise BadEvent(f"{where}mean", f"must be a number, got {_short(mean)}")
+            raise BadEvent(f"{where}mean", f"must be a number, got {shown(mean)}")
         whole(o, "n_votes", where)
