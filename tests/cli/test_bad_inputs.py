@@ -159,24 +159,19 @@ def test_binary_and_deeply_nested_genome_files(tmp_path):
     error_line(invoke("new", tmp_path / "r", "--scene", scene, ok=False), f"{scene}", "nested too deeply")
 
 
-def test_a_ballot_with_a_5000_digit_number(tmp_path):
+@pytest.mark.parametrize("row, column, value, says", [
+    (2, 3, "9" * 5000, ":3: match '9999"),                                            # a 5000-digit number
+    (3, 9, "a quoted, long comment " * 6000, ":4: a cell is longer than"),         # over csv's cell limit
+])
+def test_a_ballot_cell_too_long_is_a_one_line_error(tmp_path, row, column, value, says):
     run_dir = new_run(tmp_path)
     path = fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "b.csv")
     rows = list(csv.reader(io.StringIO(path.read_text())))
-    rows[2][3] = "9" * 5000
+    rows[row][column] = value
     with open(path, "w", newline="") as f:
         csv.writer(f).writerows(rows)
-    error_line(invoke("ingest", run_dir, path, ok=False), f"{path}:3: match", "is not a whole number")
-
-
-def test_a_comment_longer_than_a_csv_cell_may_be_says_so(tmp_path):
-    run_dir = new_run(tmp_path)
-    path = fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "b.csv")
-    rows = list(csv.reader(io.StringIO(path.read_text())))
-    rows[3][9] = "a quoted, long comment " * 6000
-    with open(path, "w", newline="") as f:
-        csv.writer(f).writerows(rows)
-    error_line(invoke("ingest", run_dir, path, ok=False), f"{path}:4: a cell is longer than", "shorten the comment")
+    out = error_line(invoke("ingest", run_dir, path, ok=False), f"{path}{says}")
+    assert len(out) < 400
 
 
 # ------------------------------------------------------------------ new
