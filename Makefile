@@ -4,9 +4,14 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
+# The application installs from this lock (every package at an exact version, with hashes); pyproject.toml
+# keeps the library's ranges. `make lock` regenerates it; `make test-latest` tries the newest allowed releases.
+LOCK := requirements.lock
+UV := .venv-lock/bin/uv
+UV_VERSION := 0.13.15
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps browser-deps test demo bench bench-iga clean
+.PHONY: setup system-deps browser-deps test test-latest lock demo bench bench-iga clean
 
 setup: $(STAMP)
 
@@ -25,12 +30,34 @@ browser-deps:
 	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; fi
 
-$(STAMP): pyproject.toml
+# A venv made from another lock is rebuilt whole, so it holds exactly the lock's packages (nothing left over).
+$(STAMP): pyproject.toml $(LOCK)
 	@$(MAKE) --no-print-directory system-deps
+	@if [ -d $(VENV) ] && ! cmp -s $(LOCK) $(VENV)/installed.lock; then \
+	  echo "gazeiga: $(LOCK) changed: rebuilding $(VENV) from it"; rm -rf $(VENV); fi
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	@echo "gazeiga: installing the project into $(VENV)"
-	@$(PY) -m pip install -q --disable-pip-version-check -e '.[test,farm]'
+	@echo "gazeiga: installing the locked packages and the project into $(VENV)"
+	@$(PY) -m pip install -q --disable-pip-version-check --require-hashes --no-deps -r $(LOCK)
+	@$(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
+	@$(PY) -m pip check -q >/dev/null || { $(PY) -m pip check; exit 1; }
+	@cp $(LOCK) $(VENV)/installed.lock
 	@touch $(STAMP)
+
+# Regenerate the lock from pyproject.toml's ranges (runtime + the farm and test extras), newest allowed releases.
+lock:
+	@test -x $(UV) || { $(PYTHON) -m venv .venv-lock && .venv-lock/bin/pip install -q --disable-pip-version-check uv==$(UV_VERSION); }
+	$(UV) pip compile pyproject.toml --extra test --extra farm --python-version 3.11 --generate-hashes --custom-compile-command "make lock" \
+	  --quiet -o $(LOCK)
+	@echo "gazeiga: $(LOCK) regenerated; run 'make test' (it rebuilds $(VENV) from the new lock) and commit the lock"
+
+# The warning light, not a gate (CI does not run it): the suite on the newest releases pyproject allows, in its
+# own venv, so a new release that breaks us is seen before `make lock` takes it in.
+test-latest: browser-deps
+	@$(MAKE) --no-print-directory system-deps
+	rm -rf .venv-latest && $(PYTHON) -m venv .venv-latest
+	.venv-latest/bin/pip install -q --disable-pip-version-check --upgrade -e '.[test,farm]'
+	.venv-latest/bin/pip freeze --exclude-editable | grep -i -E '^(pyopengl|pyrender2|numpy|trimesh)=='
+	.venv-latest/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -p no:cacheprovider
 
 # Both cores: each test file runs whole in one of TEST_WORKERS processes (0 = in this one).
 TEST_WORKERS ?= 2
@@ -55,4 +82,4 @@ bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis
+	rm -rf $(VENV) .venv-latest .venv-lock build *.egg-info .pytest_cache .hypothesis
