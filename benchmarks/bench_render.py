@@ -9,11 +9,18 @@ up once; then the repeats are interleaved (ours, pbr, stock, egl, ours, ...) so 
 processes hits all of them alike. Reported: median wall-clock frames per second, and process CPU time
 per frame (llvmpipe's threads included), which is steadier on a shared machine.
 
-Pipelines (gazeiga.render.backend.PIPELINES):
-  ours   stable shader cache + uniform memo + Lambert shader + colour-only read-back (the default)
-  pbr    the same with pyrender's PBR shader (shows what the shader costs)
-  stock  pyrender 0.2.2 as installed: recompiles every program per primitive per frame under OSMesa
-  egl    ours, through EGL (surfaceless llvmpipe here; the GPU path on farm nodes)
+Pipelines (gazeiga.render.backend.PIPELINES); each reference switches one part of ours off, so every
+part is shown to pay on the machine and PyOpenGL at hand:
+  ours      uniform memo + Lambert shader + colour-only read-back (the default)
+  pbr       pyrender's PBR shader instead of Lambert
+  nomemo    pyrender's ShaderProgram, which sends every uniform for every primitive
+  fullread  colour and depth read back by pyrender's render()
+  stock     pyrender as installed (its program cache recompiles every program every frame under OSMesa
+            with PyOpenGL 3.1.x; not with 4.0, which is why the stock ratio is printed with the version)
+  egl       ours, through EGL (surfaceless llvmpipe here; the GPU path on farm nodes)
+
+Goals are ratios of CPU time per frame, which is steadier than wall clock on a shared machine; absolute
+fps are printed with the GL renderer and CPU count they were measured on.
 """
 
 from __future__ import annotations
@@ -30,13 +37,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "crossing.toml"
 GENOME = ROOT / "scenes" / "demo-genome.json"
-GOAL_FPS, GOAL_RATIO, GOAL_RSS_MB = 60.0, 6.0, 50.0
-WORKERS = {  # name: (pipeline, gl, share of --frames per repeat: stock is ~100x slower)
+GOAL_STOCK, GOAL_PART, GOAL_RSS_MB = 3.0, 1.1, 50.0   # CPU-per-frame ratios; MB
+WORKERS = {  # name: (pipeline, gl, share of --frames per repeat: the slow references render fewer)
     "ours": ("ours", "osmesa", 1.0),
     "pbr": ("pbr", "osmesa", 1 / 3),
-    "stock": ("stock", "osmesa", 1 / 12),
+    "nomemo": ("nomemo", "osmesa", 1 / 2),
+    "fullread": ("fullread", "osmesa", 1 / 2),
+    "stock": ("stock", "osmesa", 1 / 6),
     "egl": ("ours", "egl", 1.0),
 }
+LABELS = {"ours": "ours: uniform memo + Lambert + colour-only read-back",
+          "pbr": "ours with pyrender's PBR shader",
+          "nomemo": "ours without the uniform memo",
+          "fullread": "ours reading colour and depth back",
+          "stock": "pyrender as installed",
+          "egl": "ours through EGL"}
+PARTS = {"pbr": "the Lambert shader", "nomemo": "the uniform memo", "fullread": "the colour-only read-back"}
 
 
 def rss_mb(field: str = "VmRSS") -> float:
@@ -162,27 +178,27 @@ def report(workers: dict, memory: dict, args) -> None:
           f"pyrender2 {version('pyrender2')}, PyOpenGL {version('PyOpenGL')}")
     print(f"GL: {gl.get('renderer')} / {gl.get('version')}; {os.cpu_count()} CPUs; "
           f"median of {args.repeats} interleaved repeats\n")
-    labels = {"ours": "ours: shim + uniform memo + Lambert, colour-only read",
-              "pbr": "ours with pyrender's PBR shader",
-              "stock": "pyrender as installed (stock shader cache)",
-              "egl": "ours through EGL"}
     print(f"{'pipeline':<56}{'backend':<8}{'frames':>7}{'fps':>9}{'min..max':>15}{'CPU ms/f':>10}")
     for n, w in workers.items():
         per = max(3, round(args.frames * w.share))
         spread = f"{min(w.fps):.1f}..{max(w.fps):.1f}"
-        print(f"{labels[n]:<56}{w.gl:<8}{per:>7}{med[n]:>9.1f}{spread:>15}{cpu[n]:>10.1f}")
+        print(f"{LABELS[n]:<56}{w.gl:<8}{per:>7}{med[n]:>9.1f}{spread:>15}{cpu[n]:>10.1f}")
     print()
-    print(f"ours / stock: {med['ours'] / med['stock']:.1f}x fps ({cpu['stock'] / cpu['ours']:.1f}x less CPU per frame)")
-    print(f"ours / pbr:   {med['ours'] / med['pbr']:.1f}x fps (the Lambert shader)")
-    print(f"ours / egl:   {med['ours'] / med['egl']:.2f}x fps")
+    ratio = {n: cpu[n] / cpu["ours"] for n in workers}
+    print(f"ours / stock (PyOpenGL {version('PyOpenGL')}): {med['ours'] / med['stock']:.1f}x fps, "
+          f"{ratio['stock']:.1f}x less CPU per frame")
+    for n, part in PARTS.items():
+        print(f"ours / {n + ':':<9} {med['ours'] / med[n]:.2f}x fps, {ratio[n]:.2f}x less CPU per frame ({part})")
+    print(f"ours / egl:       {med['ours'] / med['egl']:.2f}x fps")
     growth = memory["after"] - memory["before"]
     print(f"memory (ours, osmesa): RSS {memory['before']:.0f} MB -> {memory['after']:.0f} MB over "
           f"{args.rss_frames} frames (growth {growth:+.1f} MB; every 500: {memory['samples']}), "
           f"peak RSS (VmHWM) {memory['peak']:.0f} MB")
     print()
-    goals = [(f"ours >= {GOAL_FPS:.0f} fps with everything on", med["ours"] >= GOAL_FPS),
-             (f"ours >= {GOAL_RATIO:.0f}x stock", med["ours"] / med["stock"] >= GOAL_RATIO),
-             (f"RSS growth < {GOAL_RSS_MB:.0f} MB over {args.rss_frames} frames", growth < GOAL_RSS_MB)]
+    goals = [(f"ours uses <= 1/{GOAL_STOCK:.0f} of stock's CPU per frame", ratio["stock"] >= GOAL_STOCK)]
+    goals += [(f"{part} pays: >= {GOAL_PART}x less CPU per frame with it", ratio[n] >= GOAL_PART)
+              for n, part in PARTS.items()]
+    goals.append((f"RSS growth < {GOAL_RSS_MB:.0f} MB over {args.rss_frames} frames", growth < GOAL_RSS_MB))
     for text, ok in goals:
         print(f"  [{'ok' if ok else 'MISSED'}] {text}")
 

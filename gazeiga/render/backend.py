@@ -5,13 +5,14 @@ by default, "egl" for GPUs and Mesa >= 25.1); the explicit setting wins over an 
 variable, and the backend is fixed per process. One `pyrender.OffscreenRenderer` is kept per process,
 frame size and pipeline, and reused across clips.
 
-The shim (`LeanProgramCache`): pyrender's `ShaderProgramCache` keys programs by
-`OpenGL.contextdata.getContext()`, which under OSMesa is a new object on every call, so every
-primitive's program would be compiled again on every frame and never freed. Ours keys by shader
-names and defines only (one cache per renderer, one context per renderer); its programs remember
-uniform locations and skip re-sending unchanged uniforms, and it swaps pyrender's PBR shader for a
-per-vertex Lambert one. Pipelines other than "ours" keep pyrender's shader ("pbr") or render as
-installed ("stock"), for the benchmark.
+The shim (`LeanProgramCache`) replaces pyrender's program cache. Its programs remember uniform locations
+and skip re-sending unchanged uniforms (pyrender sets V, P and every light again for every primitive),
+and it swaps pyrender's PBR shader for a per-vertex Lambert one (`shaders/gazeiga_lambert.*`); under OSMesa
+the clip reads back only the colour buffer. Each of the three still pays with PyOpenGL 4.0, which fixed the
+cache key that made stock pyrender recompile every program every frame under OSMesa (measured in
+`benchmarks/bench_render.py`, whose reference pipelines switch each one off: "pbr", "nomemo", "fullread";
+"stock" is pyrender as installed). Its programs are keyed by shader names and defines (one cache per
+renderer, one context per renderer), so they are compiled once under any PyOpenGL.
 """
 
 from __future__ import annotations
@@ -25,9 +26,11 @@ import numpy as np
 from gazeiga.errors import RenderError
 from gazeiga.render.settings import RenderSettings
 
-# "ours": stable shader cache + uniform memo + Lambert shader + colour-only read-back (the default);
-# "pbr": the same with pyrender's PBR shader; "stock": pyrender as installed. See benchmarks/bench_render.py.
-PIPELINES = ("ours", "pbr", "stock")
+# "ours": the shim (uniform memo + Lambert shader) + colour-only read-back, the default. For the benchmark, each
+# switches one part off: "pbr" pyrender's shader, "nomemo" no uniform memo, "fullread" colour and depth read back
+# by pyrender's render(); "stock" is pyrender as installed.
+PIPELINES = ("ours", "pbr", "nomemo", "fullread", "stock")
+SHADER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
 GL_HINTS = {"osmesa": "install libosmesa6 (apt-get install libosmesa6) or use --gl egl",
             "egl": "install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use --gl osmesa"}
 
@@ -55,8 +58,10 @@ def load(gl: str):
     except Exception as e:  # missing shared library, broken PyOpenGL: one line and the fix
         raise RenderError(f"cannot load OpenGL for gl={gl} ({type(e).__name__}: {e}); {GL_HINTS[gl]}") from None
     _BACKEND = types.SimpleNamespace(gl=gl, pyrender=pyrender, GL=GL, caches={
-        "ours": _lean_cache_class(pyrender, GL, lambert=True),
-        "pbr": _lean_cache_class(pyrender, GL, lambert=False)})
+        "ours": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
+        "fullread": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
+        "pbr": _lean_cache_class(pyrender, GL, lambert=False, memo=True),
+        "nomemo": _lean_cache_class(pyrender, GL, lambert=True, memo=False)})
     return _BACKEND
 
 
@@ -64,48 +69,13 @@ def load(gl: str):
 # shader costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame;
 # our faces are flat or finely tessellated, so lighting vertices loses nothing visible. Like pyrender,
 # the colour is (colour x light)^(1/2.2), so scene colours look as they did under pyrender's shader.
-LAMBERT_VERT = """#version 330 core
-struct DirectionalLight { vec3 color; float intensity; vec3 direction; };
-struct Material { vec4 base_color_factor; };
-layout(location = 0) in vec3 position;
-layout(location = NORMAL_LOC) in vec3 normal;
-layout(location = COLOR_0_LOC) in vec4 color_0;
-layout(location = INST_M_LOC) in mat4 inst_m;
-uniform mat4 M;
-uniform mat4 V;
-uniform mat4 P;
-uniform Material material;
-uniform DirectionalLight directional_lights[MAX_DIRECTIONAL_LIGHTS];
-uniform int n_directional_lights;
-uniform vec3 ambient_light;
-out vec4 lit_color;
-void main()
-{
-    mat4 model = M * inst_m;
-    gl_Position = P * V * model * vec4(position, 1.0);
-    vec3 n = normalize(mat3(model) * normal);  // node poses are rigid: no inverse-transpose needed
-    vec3 light = ambient_light;
-    for (int i = 0; i < n_directional_lights; i++) {
-        light += directional_lights[i].color * directional_lights[i].intensity
-                 * max(dot(n, -directional_lights[i].direction), 0.0);
-    }
-    vec4 base = material.base_color_factor * color_0;
-    lit_color = vec4(pow(clamp(base.rgb * light, 0.0, 1.0), vec3(1.0 / 2.2)), base.a);
-}
-"""
-LAMBERT_FRAG = """#version 330 core
-in vec4 lit_color;
-out vec4 frag_color;
-void main()
-{
-    frag_color = lit_color;
-}
-"""
-_LAMBERT_SOURCES = {"gazeiga-lambert.vert": LAMBERT_VERT, "gazeiga-lambert.frag": LAMBERT_FRAG}
+# Lambert shading per vertex, for our vertex-coloured, rigidly posed meshes: pyrender's PBR fragment shader
+# costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame.
+_LAMBERT_SHADERS = {"mesh.vert": "gazeiga_lambert.vert", "mesh.frag": "gazeiga_lambert.frag"}
 _PBR_ONLY_DEFINES = ("HAS_", "SHADOWS", "USE_GLOSSY", "TANGENT_LOC", "TEXCOORD")
 
 
-def _lean_cache_class(pyrender, GL, lambert: bool):
+def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
     from pyrender.shader_program import ShaderProgram, ShaderProgramCache
 
     class LeanProgram(ShaderProgram):
@@ -123,15 +93,6 @@ def _lean_cache_class(pyrender, GL, lambert: bool):
         def _remove_from_context(self):
             self._sent, self._locations = {}, {}
             super()._remove_from_context()
-
-        def _load(self, shader_filename):
-            name = os.path.basename(shader_filename)
-            if name not in _LAMBERT_SOURCES:
-                return super()._load(shader_filename)
-            text = _LAMBERT_SOURCES[name]
-            for define, value in self.defines.items():   # same substitution as pyrender's _load
-                text = text.replace(define, str(value))
-            return text
 
         def set_uniform(self, name, value, unsigned=False):
             array = isinstance(value, np.ndarray)
@@ -160,20 +121,22 @@ def _lean_cache_class(pyrender, GL, lambert: bool):
         """Programs keyed by shader files and defines, without pyrender's per-call GL context id
         (which never compares equal under OSMesa). One cache per renderer, one context per renderer.
         With lambert=True, the PBR program for textureless, shadowless, vertex-coloured primitives
-        with normals is replaced by LAMBERT_* (shader names and the define substitution are
-        pyrender's; preprocessor #ifdef is resolved by pyrender before that, so these use none)."""
+        with normals is our Lambert one (pyrender loads it and substitutes its defines as for its own;
+        it resolves #ifdef before that, so ours uses none). memo=False (benchmark only): pyrender's
+        ShaderProgram, which sends every uniform every time."""
 
         def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
             defines = dict(defines or {})
+            folder = self.shader_dir
             if (lambert and (vertex_shader, fragment_shader) == ("mesh.vert", "mesh.frag")
                     and {"NORMAL_LOC", "COLOR_0_LOC"} <= defines.keys() and not any(d.startswith(_PBR_ONLY_DEFINES) for d in defines)):
-                vertex_shader, fragment_shader = _LAMBERT_SOURCES
+                vertex_shader, fragment_shader, folder = _LAMBERT_SHADERS[vertex_shader], _LAMBERT_SHADERS[fragment_shader], SHADER_DIR
             key = (vertex_shader, fragment_shader, geometry_shader, tuple(sorted(defines.items())))
             program = self._program_cache.get(key)
             if program is None:
-                path = lambda name: None if name is None else os.path.join(self.shader_dir, name)  # noqa: E731
-                program = LeanProgram(path(vertex_shader), path(fragment_shader), path(geometry_shader),
-                                      defines=defines)
+                path = lambda name: None if name is None else os.path.join(folder, name)  # noqa: E731
+                program = (LeanProgram if memo else ShaderProgram)(
+                    path(vertex_shader), path(fragment_shader), path(geometry_shader), defines=defines)
                 self._program_cache[key] = program
             return program
 

@@ -107,7 +107,7 @@ class ClipRenderer:
     def _pass(self, r, g):
         """One forward pass; returns the colour buffer if the backend read it back, else None."""
         flags = backend.current().pyrender.RenderFlags
-        if self.pipeline == "stock":
+        if self.pipeline in ("stock", "fullread"):
             return r.render(g)[0]          # pyrender as installed: reads colour and depth back
         r._platform.make_current()
         if r._platform.supports_framebuffers():     # EGL: render into pyrender's FBO and read it

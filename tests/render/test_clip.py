@@ -159,24 +159,41 @@ def _count_calls(monkeypatch, cls, name):
     return calls
 
 
-@pytest.mark.gl
-@pytest.mark.parametrize("pipeline", ["ours", "stock"])
-def test_shader_programs_are_compiled_once_not_every_frame(scene, base, monkeypatch, pipeline):
-    backend.load(SMALL.gl)
+def _programs_compiled_per_frame(scene, base, monkeypatch, cache=None) -> list:
+    """How many shader programs each of frames 2-4 compiles; `cache` replaces the renderer's program cache."""
     from pyrender.shader_program import ShaderProgram
     settings = dataclasses.replace(SMALL, inset=False)
-    frames = render.ClipRenderer(scene, settings, pipeline=pipeline).render_frames(base)
+    clip = render.ClipRenderer(scene, settings)
+    if cache is not None:
+        monkeypatch.setattr(clip._offscreen._renderer, "_program_cache", cache)
+    frames = clip.render_frames(base)
     compiled = _count_calls(monkeypatch, ShaderProgram, "_add_to_context")
     counts = []
     for _ in range(4):
         next(frames)
         counts.append(len(compiled))
     frames.close()
-    new_per_frame = np.diff(counts)
-    if pipeline == "ours":
-        assert new_per_frame.tolist() == [0, 0, 0]       # constant after the first frame
-    else:                                                # pyrender as installed under OSMesa: it grows,
-        assert new_per_frame.min() > 0                   # which shows this test can fail
+    return np.diff(counts).tolist()
+
+
+@pytest.mark.gl
+def test_shader_programs_are_compiled_once_not_every_frame(scene, base, monkeypatch):
+    assert _programs_compiled_per_frame(scene, base, monkeypatch) == [0, 0, 0]
+
+
+@pytest.mark.gl
+def test_a_program_cache_that_misses_is_seen_by_the_compile_count(scene, base, monkeypatch):
+    """The negative control of the test above, built here rather than found in a library's bug: a cache
+    that never hits compiles programs on every frame, and the count shows it."""
+    b = backend.load(SMALL.gl)
+
+    class MissingCache(b.caches["ours"]):
+        def get_program(self, *args, **kwargs):
+            self._program_cache.clear()          # forget every program: each call compiles anew
+            return super().get_program(*args, **kwargs)
+
+    per_frame = _programs_compiled_per_frame(scene, base, monkeypatch, MissingCache())
+    assert min(per_frame) > 0
 
 
 @pytest.mark.gl
