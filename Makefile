@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps browser-deps test demo bench bench-iga clean
+.PHONY: setup system-deps browser-deps test demo bench bench-iga docs clean
 
 setup: $(STAMP)
 
@@ -53,6 +53,10 @@ bench: $(STAMP)
 
 bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py
+
+# README.md's command list and docs/commands.md, from the --help texts (a test fails when they drift).
+docs: $(STAMP)
+	$(PY) -m gazeiga.cli.reference
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis
