@@ -17,7 +17,8 @@ from typing import Callable
 
 import numpy as np
 
-from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig, is_int
+from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
+from gazeiga.values import is_whole
 
 _DIRECTION_EPS = 1e-12  # |p2 - p1| below this (normalised units) counts as p1 == p2 in UNDX
 
@@ -146,7 +147,7 @@ def target_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: in
     """
     t = np.asarray(targets)
     f = _fitness_array(fitness)
-    if not is_int(n_targets) or n_targets < 1:
+    if not is_whole(n_targets) or n_targets < 1:
         raise ValueError(f"n_targets must be an integer >= 1, got {n_targets!r}")
     if t.shape != f.shape or (t.size and (t.min() < 0 or t.max() >= n_targets)):
         raise ValueError(f"targets must be (n,) ints in [0, {n_targets}) matching fitness {f.shape}")
@@ -286,9 +287,9 @@ def initial_targets(n_targets: int, population: int, rng: np.random.Generator,
     distinct targets drawn without replacement. With `shuffle` (default) the order is permuted, so
     that first-round matches (rows 0 vs 1, 2 vs 3, ...) are not all between equal targets.
     """
-    if not is_int(n_targets) or n_targets < 1:
+    if not is_whole(n_targets) or n_targets < 1:
         raise ValueError(f"n_targets must be an integer >= 1, got {n_targets!r}")
-    if not is_int(population) or population < 1:
+    if not is_whole(population) or population < 1:
         raise ValueError(f"population must be an integer >= 1, got {population!r}")
     base, extra = divmod(int(population), int(n_targets))
     counts = np.full(n_targets, base, dtype=np.int64)
