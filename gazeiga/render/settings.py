@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from gazeiga.errors import RenderError
+from gazeiga.values import is_number, is_whole
 
 RENDER_VERSION = 2            # bump when the look changes: it is part of every clip's content hash
 GL_BACKENDS = ("osmesa", "egl")
@@ -33,9 +34,9 @@ class RenderSettings:
     def __post_init__(self):
         for name in ("width", "height"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 32 <= v <= 4096 or v % 2:
+            if not is_whole(v) or not 32 <= v <= 4096 or v % 2:
                 raise RenderError(f"render {name} {v!r}: must be an even whole number of pixels in 32..4096")
-        if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float)) or not 1 <= self.fps <= 240:
+        if not is_number(self.fps) or not 1 <= self.fps <= 240:
             raise RenderError(f"render fps {self.fps!r}: must be a number in 1..240")
         if not isinstance(self.inset, bool):
             raise RenderError(f"render inset {self.inset!r}: must be true or false")
