@@ -14,6 +14,7 @@ from gazeiga.farm.jobs import ClipJob, JobOutcome, is_finished
 from gazeiga.farm.ledger import Ledger
 from gazeiga.farm.pool import cpu_count, run_pool
 from gazeiga.fsio import DISK_FULL, disk_full
+from gazeiga.values import is_whole
 
 DASK_ENV = "GAZEIGA_DASK"          # scheduler address used when neither workers nor dask is given
 
@@ -30,9 +31,9 @@ def render_jobs(jobs: Iterable[ClipJob], *, workers: int | None = None, dask=Non
     clips settle, first with the count already there.
     """
     jobs = list(jobs)
-    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+    if not is_whole(retries, minimum=0):
         raise FarmError(f"retries must be a whole number >= 0, got {retries!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+    if workers is not None and not is_whole(workers, minimum=1):
         raise FarmError(f"workers must be a whole number >= 1, got {workers!r}")
     unique = unique_jobs(jobs)
     ledger = Ledger(len(unique), retries, progress)

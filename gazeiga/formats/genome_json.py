@@ -11,9 +11,10 @@ from pathlib import Path
 
 from gazeiga.anim.genome import JOINT_GROUPS, TIME_KEYS, Genome
 from gazeiga.errors import GenomeError
-from gazeiga.formats import is_number, shown
+from gazeiga.formats import shown
 from gazeiga.fsio import read_input
 from gazeiga.ga.space import GenomeSpace, genome_error
+from gazeiga.values import is_number
 
 
 def _json_key_line(text: str, key: str) -> int | None:

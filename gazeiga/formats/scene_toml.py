@@ -30,8 +30,9 @@ from gazeiga.anim.scene import (
 )
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
-from gazeiga.formats import is_number, shown
+from gazeiga.formats import shown
 from gazeiga.fsio import read_input
+from gazeiga.values import is_number
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 WORLD_M = 1000.0  # every position within a kilometre of the origin: a street, and float32 GL precision

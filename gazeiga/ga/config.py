@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 
-import numpy as np
+from gazeiga.values import is_number, is_whole
 
 SELECTION_PRESSURE = 1.8  # default linear-ranking pressure (see IGAConfig)
 MUTATION_RATE = 1.0 / 16.0  # default per-gene mutation probability (see IGAConfig)
-
-
-def is_int(x: object) -> bool:
-    return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
 
 
 def is_power_of_two(n: int) -> bool:
@@ -21,7 +16,7 @@ def is_power_of_two(n: int) -> bool:
 
 def n_rounds(population: int) -> int:
     """Rounds of a knockout bracket over `population` (a power of two): 8 -> 3."""
-    if not is_int(population) or population < 2 or not is_power_of_two(int(population)):
+    if not is_whole(population) or population < 2 or not is_power_of_two(int(population)):
         raise ValueError(f"population must be a power of two >= 2, got {population!r}")
     return int(population).bit_length() - 1
 
@@ -71,11 +66,11 @@ class IGAConfig:
     def validate(self) -> "IGAConfig":
         """Raise ValueError naming the first bad field and what is allowed; return self when valid."""
         rounds = n_rounds(self.population)
-        if not is_int(self.generations) or self.generations < 1:
+        if not is_whole(self.generations) or self.generations < 1:
             raise ValueError(f"generations must be an integer >= 1, got {self.generations!r}")
         for name in ("e_champion", "e_wide", "e_narrow"):
             value = getattr(self, name)
-            if not is_int(value):
+            if not is_whole(value):
                 raise ValueError(f"{name} must be a natural number (paper eq. 3), got {value!r}")
         if not 0 < self.e_narrow < self.e_wide < self.e_champion:
             raise ValueError(
@@ -86,18 +81,18 @@ class IGAConfig:
             raise ValueError(
                 f"e_champion={self.e_champion} - {rounds} rounds * e_wide={self.e_wide} = {lowest}: "
                 "the lowest possible fitness must be positive; raise e_champion or lower e_wide")
-        if not is_int(self.elites) or not 0 <= self.elites < self.population:
+        if not is_whole(self.elites) or not 0 <= self.elites < self.population:
             raise ValueError(
                 f"elites must be an integer in [0, population={self.population}), got {self.elites!r}")
         s = self.selection_pressure
-        if not isinstance(s, numbers.Real) or not 1.0 <= float(s) <= 2.0:
+        if not is_number(s) or not 1.0 <= s <= 2.0:
             raise ValueError(f"selection_pressure must be in [1, 2] (linear ranking), got {s!r}")
         r = self.mutation_rate
-        if not isinstance(r, numbers.Real) or not 0.0 <= float(r) <= 1.0:
+        if not is_number(r) or not 0.0 <= r <= 1.0:
             raise ValueError(f"mutation_rate must be a probability in [0, 1], got {r!r}")
         for name in ("undx_alpha", "undx_beta"):
             value = getattr(self, name)
-            if not isinstance(value, numbers.Real) or not np.isfinite(value) or value < 0:
+            if not is_number(value) or value < 0:
                 raise ValueError(f"{name} must be a finite standard deviation >= 0, got {value!r}")
         return self
 

@@ -27,6 +27,7 @@ from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Result, fitness_vector, tournament_fitness
 from gazeiga.ga.votes import Vote, aggregate, vote_result
 from gazeiga.seeding import rng_for
+from gazeiga.values import is_whole
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,7 +148,7 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
     n_gen = cfg.generations if generations is None else int(generations)
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
-    if not (isinstance(raters, int) and raters >= 1):
+    if not is_whole(raters, minimum=1):
         raise ValueError(f"raters must be a whole number >= 1, got {raters!r}")
     space = GenomeSpace.from_scene(scene)
     engine = engine or evolution.PaperEngine(space)

@@ -12,7 +12,8 @@ from typing import Hashable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from gazeiga.ga.config import IGAConfig, is_int, is_power_of_two, n_rounds
+from gazeiga.ga.config import IGAConfig, is_power_of_two, n_rounds
+from gazeiga.values import is_whole
 
 
 @dataclass(frozen=True)
@@ -26,9 +27,9 @@ class Match:
     b: Hashable
 
     def __post_init__(self) -> None:
-        if not is_int(self.round) or self.round < 1:
+        if not is_whole(self.round) or self.round < 1:
             raise ValueError(f"match round must be an integer >= 1, got {self.round!r}")
-        if not is_int(self.number) or self.number < 1:
+        if not is_whole(self.number) or self.number < 1:
             raise ValueError(f"match number must be an integer >= 1, got {self.number!r}")
         if self.a == self.b:
             raise ValueError(f"match {self.label}: an individual cannot meet itself")

@@ -32,6 +32,7 @@ from gazeiga.render.settings import RenderSettings
 from gazeiga.review.journal import append_event
 from gazeiga.review.layout import RunLayout
 from gazeiga.review.run import Run, round_event
+from gazeiga.values import is_whole
 
 RUN_TOML_HEADER = ("# gazeiga run settings: a read-only snapshot for people. The run reads its settings from\n"
                    "# journal.jsonl (the first event), never from this file: editing it changes nothing.\n")
@@ -111,13 +112,13 @@ def _run_path(run_dir: Path) -> Path:
 
 def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
     seed = options.seed
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+    if not is_whole(seed, minimum=0) or seed >= 2**63:
         raise RunError(f"seed {seed!r}: must be a whole number in 0..2**63-1")
     try:
         options.ga.validate()
     except ValueError as e:
         raise RunError(f"invalid run settings: {e}") from None
-    if isinstance(options.quorum, bool) or not isinstance(options.quorum, int) or options.quorum < 1:
+    if not is_whole(options.quorum, minimum=1):
         raise RunError("--quorum must be at least 1")
     if options.engine not in evolution.ENGINES:
         raise RunError(f"unknown engine {options.engine!r}; choose one of {', '.join(evolution.ENGINES)}")
