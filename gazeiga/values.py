@@ -14,7 +14,7 @@ def is_whole(value, minimum: int | None = None) -> bool:
     """An integer (Python's or numpy's), not a bool, and at least `minimum` if one is given."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         return False
-    return minimum is None or value >= minimum
+    return minimum is None or bool(value >= minimum)
 
 
 def is_number(value) -> bool:
@@ -30,4 +30,4 @@ def is_number(value) -> bool:
 
 def is_unit(value) -> bool:
     """A number in [0, 1] (a gene in the GA's normalised space)."""
-    return is_number(value) and 0.0 <= value <= 1.0
+    return is_number(value) and bool(0.0 <= value <= 1.0)
