@@ -40,16 +40,6 @@ class Individual:
     source: int | None = None    # id of the individual an elite copies
     parents: tuple | None = None  # ids of a child's UNDX parents (p1, p2, p3)
 
-    def to_json(self) -> dict:
-        return {"id": self.id, "target": self.target, "u": list(self.u), "source": self.source,
-                "parents": None if self.parents is None else list(self.parents)}
-
-    @classmethod
-    def from_json(cls, data: dict) -> "Individual":
-        parents = data.get("parents")
-        return cls(int(data["id"]), int(data["target"]), tuple(float(x) for x in data["u"]),
-                   data.get("source"), None if parents is None else tuple(parents))
-
 
 def generation_zero(space: GenomeSpace, population: int, seed: int, seed_genomes=()) -> list:
     """Individuals 0..P-1: equal shares of each target, uniform genes; hand-made genomes first."""

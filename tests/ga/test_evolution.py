@@ -55,10 +55,3 @@ def test_matches_come_from_the_placement_stream_of_their_round():
     assert results == play_final(7, 2, members) and results[-1].winner == 0
     sides = {tuple(m.a for m in evolution.first_matches(s, 2, members)) for s in range(20)}
     assert len(sides) > 1
-
-
-def test_an_individual_round_trips_through_its_journal_form():
-    ind = Individual(12, 2, (0.25,) * 16, None, (3, 4, 5))
-    assert Individual.from_json(ind.to_json()) == ind
-    elite = Individual(3, 1, (0.5,) * 16, 3, None)
-    assert Individual.from_json(elite.to_json()) == elite
