@@ -11,7 +11,7 @@ import json
 import os
 import secrets
 import shutil
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from gazeiga.errors import FileError, RunError
@@ -29,9 +29,11 @@ from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.render.settings import RenderSettings
+from gazeiga.review import events
+from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event
 from gazeiga.review.layout import RunLayout
-from gazeiga.review.run import Run, round_event
+from gazeiga.review.run import Run
 from gazeiga.values import is_whole
 
 RUN_TOML_HEADER = ("# gazeiga run settings: a read-only snapshot for people. The run reads its settings from\n"
@@ -49,16 +51,9 @@ class RunOptions:
     ga: IGAConfig = field(default_factory=IGAConfig)
 
 
-def run_config(name: str, scene_source: str, scene_digest: str, options: RunOptions, run_id: str = "") -> dict:
-    """The `created` event's config: everything the run will ever need to know about its settings.
-    run_id: drawn at random when the run is made, so ballots of two runs with one name are told apart."""
-    return {"run": name, "run_id": run_id, "scene_source": scene_source, "scene_digest": scene_digest,
-            "seed": options.seed, "quorum": options.quorum, "engine": options.engine,
-            "render": options.render.to_dict(), "iga": asdict(options.ga)}
-
-
-def run_toml(config: dict) -> str:
+def run_toml(config: RunConfig) -> str:
     """`run.toml`: the config as TOML (scalars first, then one table per group)."""
+    config = config.encode()
     value = lambda v: json.dumps(v) if isinstance(v, str) else str(v).lower() if isinstance(v, bool) else repr(v)  # noqa: E731
     lines = [RUN_TOML_HEADER] + [f"{k} = {value(v)}\n" for k, v in config.items() if not isinstance(v, dict)]
     for table, values in ((k, v) for k, v in config.items() if isinstance(v, dict)):
@@ -75,13 +70,14 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     _check_options(options, seed_genomes)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
-    config = run_config(target.name, str(scene_path), scene.digest, options, run_id=secrets.token_hex(4))
+    config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, options.quorum,
+                       options.engine, options.render, options.ga)
     make_folder(target.parent, run_dir)
     sweep_partials(target.parent)  # what killed `new`s left
     tmp = partial_path(target)
     try:
         tmp.mkdir()
-        _build(tmp, read_input(scene_path, "scene"), config, scene, options, seed_genomes)
+        _build(tmp, read_input(scene_path, "scene"), config, scene, seed_genomes)
         if target.exists():
             target.rmdir()
         tmp.rename(target)
@@ -126,16 +122,15 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.ga.population}")
 
 
-def _build(folder: Path, scene_bytes: bytes, config: dict, scene, options: RunOptions, seed_genomes: tuple) -> None:
+def _build(folder: Path, scene_bytes: bytes, config: RunConfig, scene, seed_genomes: tuple) -> None:
     """Fill `folder` with a new run: scene copy, run.toml, and the journal up to round 1 opened."""
     layout = RunLayout(folder)
     atomic_write_bytes(layout.scene_copy, scene_bytes)
     atomic_write_text(layout.run_toml, run_toml(config))
     os.chmod(layout.run_toml, 0o444)
     layout.journal.touch()
-    append_event(folder, "created", {"config": config}, 1)
-    members = evolution.generation_zero(GenomeSpace.from_scene(scene), options.ga.population, options.seed,
-                                        seed_genomes)
-    append_event(folder, "generation", {"generation": 0, "individuals": [m.to_json() for m in members]}, 2)
-    first = evolution.first_matches(options.seed, 0, members)
-    append_event(folder, "round_opened", round_event(0, 1, first), 3)
+    append_event(folder, events.CREATED, events.encode_created(config), 1)
+    members = evolution.generation_zero(GenomeSpace.from_scene(scene), config.iga.population, config.seed, seed_genomes)
+    append_event(folder, events.GENERATION, events.encode_generation(0, members), 2)
+    first = evolution.first_matches(config.seed, 0, members)
+    append_event(folder, events.ROUND_OPENED, events.encode_round_opened(0, 1, first), 3)

@@ -1,25 +1,31 @@
-"""The journal's events, checked field by field before a run replays them.
+"""The journal's events, each kind in one place: `encode_*` gives an event's fields from the values a
+run works with, `decode_*` checks the fields and gives those values back. A new field touches only
+its kind's pair here.
 
 A journal line whose CRC is right can still have been edited (the CRC is recomputed in a minute), or
-written by a buggy or newer gazeiga. Each event's fields are checked here for type and for fitting the
-state it is replayed onto (ids in the generation, matches of the open round, winners of the previous
-round), so replay never meets a KeyError: the `check_*` functions raise `BadEvent("field matches[0].a:
-must be a whole number >= 0, got 'zz'")` and the caller adds the journal line. Fields this version does not know are
-ignored (a newer gazeiga may add some).
+written by a buggy or newer gazeiga. So `decode_*` checks each field for type and for fitting the state
+it is replayed onto (ids in the generation, matches of the open round, winners of the previous round),
+and replay never meets a KeyError: it raises `BadEvent("field matches[0].a: must be a whole number
+>= 0, got 'zz'")` and the caller adds the journal line. Fields this version does not know are ignored
+(a newer gazeiga may add some).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import fields
+from dataclasses import asdict, dataclass, fields
 
 from gazeiga.anim.genome import N_REALS
 from gazeiga.errors import RenderError
 from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
-from gazeiga.ga.evolution import ENGINES
-from gazeiga.ga.votes import VOTES
+from gazeiga.ga.evolution import ENGINES, Individual
+from gazeiga.ga.tournament import Match
+from gazeiga.ga.votes import VOTES, MatchOutcome, Vote
 from gazeiga.render.settings import RenderSettings
+from gazeiga.values import is_number, is_unit, is_whole
+
+CREATED, GENERATION, ROUND_OPENED, VOTES_CAST, ROUND_CLOSED, FINISHED = (
+    "created", "generation", "round_opened", "votes", "round_closed", "finished")
 
 
 class BadEvent(ValueError):
@@ -29,6 +35,8 @@ class BadEvent(ValueError):
         super().__init__(f"field {path}: {problem}")
 
 
+# ---------------------------------------------------------------------------------------------- fields
+
 def _get(data: dict, key: str, path: str):
     if key not in data:
         raise BadEvent(f"{path}{key}", "missing")
@@ -37,7 +45,7 @@ def _get(data: dict, key: str, path: str):
 
 def whole(data: dict, key: str, path: str = "", minimum: int = 0) -> int:
     value = _get(data, key, path)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+    if not is_whole(value, minimum):
         raise BadEvent(f"{path}{key}", f"must be a whole number >= {minimum}, got {shown(value)}")
     return value
 
@@ -46,6 +54,13 @@ def text(data: dict, key: str, path: str = "", *, empty: bool = True) -> str:
     value = _get(data, key, path)
     if not isinstance(value, str) or (not empty and not value):
         raise BadEvent(f"{path}{key}", f"must be text{'' if empty else ' (not empty)'}, got {shown(value)}")
+    return value
+
+
+def flag(data: dict, key: str, path: str = "") -> bool:
+    value = _get(data, key, path)
+    if not isinstance(value, bool):
+        raise BadEvent(f"{path}{key}", f"must be true or false, got {shown(value)}")
     return value
 
 
@@ -67,114 +82,219 @@ def rows(data: dict, key: str, path: str = "") -> list:
     return value
 
 
-# ---------------------------------------------------------------------------------------------- kinds
+def round_key(ev: dict) -> tuple:
+    """(generation, round) of an event about one round: `round_opened`, `votes`, `round_closed`."""
+    return whole(ev, "generation"), whole(ev, "round", minimum=1)
 
-def check_config(config) -> None:
-    """The `created` event's config: what `review.run.Run` reads from it."""
-    if not isinstance(config, dict):
-        raise BadEvent("config", f"must be an object, got {shown(config)}")
-    for key in ("run", "scene_source", "scene_digest"):
-        text(config, key, "config.")
-    if "run_id" in config:
-        text(config, "run_id", "config.")
-    whole(config, "seed", "config.")
-    whole(config, "quorum", "config.", minimum=1)
-    if config.get("engine", "paper") not in ENGINES:  # a run made before engines were a choice has none
-        raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {shown(config['engine'])}")
+
+# ---------------------------------------------------------------------------------------------- created
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The `created` event: everything the run will ever need to know about its settings.
+    run_id: drawn at random when the run is made, so ballots of two runs with one name are told apart."""
+
+    run: str
+    run_id: str
+    scene_source: str
+    scene_digest: str
+    seed: int
+    quorum: int
+    engine: str
+    render: RenderSettings
+    iga: IGAConfig
+
+    @property
+    def label(self) -> str:
+        """The run as ballots and exports name it: `name#id`."""
+        return f"{self.run}#{self.run_id}"
+
+    def encode(self) -> dict:
+        return {"run": self.run, "run_id": self.run_id, "scene_source": self.scene_source,
+                "scene_digest": self.scene_digest, "seed": self.seed, "quorum": self.quorum, "engine": self.engine,
+                "render": self.render.to_dict(), "iga": asdict(self.iga)}
+
+    @classmethod
+    def decode(cls, config) -> RunConfig:
+        if not isinstance(config, dict):
+            raise BadEvent("config", f"must be an object, got {shown(config)}")
+        where = "config."
+        names = {key: text(config, key, where, empty=key != "run_id") for key in ("run", "run_id", "scene_source",
+                                                                                  "scene_digest")}
+        engine = text(config, "engine", where)
+        if engine not in ENGINES:
+            raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {shown(engine)}")
+        return cls(**names, seed=whole(config, "seed", where), quorum=whole(config, "quorum", where, minimum=1),
+                   engine=engine, render=_render(table(config, "render", where)), iga=_iga(table(config, "iga", where)))
+
+
+def _render(data: dict) -> RenderSettings:
     try:
-        RenderSettings.from_dict(table(config, "render", "config."))
+        return RenderSettings.from_dict(data)
     except (RenderError, TypeError) as e:
         raise BadEvent("config.render", str(e)) from None
-    iga = table(config, "iga", "config.")
+
+
+def _iga(data: dict) -> IGAConfig:
     for f in fields(IGAConfig):
-        _get(iga, f.name, "config.iga.")
+        _get(data, f.name, "config.iga.")
     try:
-        IGAConfig(**{f.name: iga[f.name] for f in fields(IGAConfig)}).validate()
+        return IGAConfig(**{f.name: data[f.name] for f in fields(IGAConfig)}).validate()
     except (ValueError, TypeError) as e:
         raise BadEvent("config.iga", str(e)) from None
 
 
-def check_individuals(ev: dict) -> None:
-    """A `generation` event: individuals with distinct ids, a target index, 16 unit genes."""
-    seen = set()
+def encode_created(config: RunConfig) -> dict:
+    return {"config": config.encode()}
+
+
+def decode_created(ev: dict) -> RunConfig:
+    return RunConfig.decode(ev.get("config"))
+
+
+# ---------------------------------------------------------------------------------------------- generation
+
+def encode_generation(number: int, members: list) -> dict:
+    return {"generation": number, "individuals": [encode_individual(m) for m in members]}
+
+
+def encode_individual(m: Individual) -> dict:
+    return {"id": m.id, "target": m.target, "u": list(m.u), "source": m.source,
+            "parents": None if m.parents is None else list(m.parents)}
+
+
+def decode_generation(ev: dict) -> tuple:
+    """(generation number, [Individual]): distinct ids, a target index, 16 unit genes each."""
+    number = whole(ev, "generation")
+    members, seen = [], set()
     for k, ind in enumerate(rows(ev, "individuals")):
         where = f"individuals[{k}]."
         ident = whole(ind, "id", where)
         if ident in seen:
             raise BadEvent(f"{where}id", f"id {ident} appears twice")
         seen.add(ident)
-        whole(ind, "target", where)
+        target = whole(ind, "target", where)
         u = _get(ind, "u", where)
-        if not (isinstance(u, list) and len(u) == N_REALS and all(_unit(x) for x in u)):
+        if not (isinstance(u, list) and len(u) == N_REALS and all(is_unit(x) for x in u)):
             raise BadEvent(f"{where}u", f"must be a list of {N_REALS} numbers in [0, 1], got {shown(u)}")
-        for key in ("source", "parents"):
-            value = ind.get(key)
-            ids = [value] if key == "source" else value
-            if value is not None and not (isinstance(ids, list) and all(_id(i) for i in ids)):
-                raise BadEvent(f"{where}{key}", f"must be null or individual ids, got {shown(value)}")
+        source, parents = _ids(ind, "source", where), _ids(ind, "parents", where)
+        members.append(Individual(ident, target, tuple(float(x) for x in u), None if source is None else source[0],
+                                  None if parents is None else tuple(parents)))
+    return number, members
 
 
-def _unit(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and 0.0 <= x <= 1.0
+def _ids(ind: dict, key: str, where: str) -> list | None:
+    """`source` (one id) or `parents` (a list of ids) as a list, or None."""
+    value = ind.get(key)
+    ids = [value] if key == "source" else value
+    if value is not None and not (isinstance(ids, list) and all(is_whole(i, 0) for i in ids)):
+        raise BadEvent(f"{where}{key}", f"must be null or individual ids, got {shown(value)}")
+    return None if value is None else ids
 
 
-def _id(x) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool) and x >= 0
+# ---------------------------------------------------------------------------------------------- round_opened
+
+def encode_round_opened(generation: int, rnd: int, matches: list) -> dict:
+    """Tournament matches, numbered from 1 as in every file."""
+    return {"generation": generation, "round": rnd,
+            "matches": [{"match": m.number, "a": m.a, "b": m.b} for m in matches]}
 
 
-def check_matches(ev: dict, members: set, entrants: list) -> None:
-    """A `round_opened` event: matches 1..n pairing each of `entrants` (ids) once, all in `members`."""
-    matches = rows(ev, "matches")
-    met = []
-    for k, m in enumerate(matches):
+def decode_round_opened(ev: dict, members: set, entrants: list) -> list:
+    """The round's [Match]: matches 1..n pairing each of `entrants` (ids) once, all in `members`."""
+    generation, rnd = round_key(ev)
+    matches, met = [], []
+    for k, m in enumerate(rows(ev, "matches")):
         where = f"matches[{k}]."
         if whole(m, "match", where, minimum=1) != k + 1:
             raise BadEvent(f"{where}match", f"must be {k + 1} (matches are numbered from 1 in order)")
         for side in ("a", "b"):
             ident = whole(m, side, where)
             if ident not in members:
-                raise BadEvent(f"{where}{side}", f"individual {ident} is not in generation {ev['generation']}")
+                raise BadEvent(f"{where}{side}", f"individual {ident} is not in generation {generation}")
             if ident not in entrants:
                 raise BadEvent(f"{where}{side}", f"individual {ident} is not in this round (it lost, or is "
                                                  "not in the bracket)")
             met.append(ident)
+        matches.append(Match(rnd, k + 1, m["a"], m["b"]))
     if sorted(met) != sorted(entrants):
         raise BadEvent("matches", f"must pair each of {sorted(entrants)} once, got {sorted(met)}")
+    return matches
 
 
-def check_votes(ev: dict, open_matches: dict) -> None:
-    """A `votes` event: each vote for an open match, by a named rater, one of the four answers."""
+# ---------------------------------------------------------------------------------------------- votes
+
+def encode_votes(generation: int, rnd: int, votes: list, file: str = "", sha256: str = "") -> dict:
+    """Votes of one round, as one ballot file (its name and digest) or the terminal (both "") gave them."""
+    return {"generation": generation, "round": rnd, "file": file, "sha256": sha256,
+            "votes": [{"match": v.match, "rater": v.rater, "vote": v.vote, "comment": v.comment} for v in votes]}
+
+
+def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
+    """(file name, [Vote]) for the open round's `matches` (number -> Match) of the run labelled `run`:
+    each vote for an open match, by a named rater, one of the four answers."""
+    generation, rnd = round_key(ev)
+    votes = []
     for k, v in enumerate(rows(ev, "votes")):
         where = f"votes[{k}]."
-        match = whole(v, "match", where, minimum=1)
-        if match not in open_matches:
-            raise BadEvent(f"{where}match", f"no match {match} is open")
-        text(v, "rater", where, empty=False)
+        number = whole(v, "match", where, minimum=1)
+        if number not in matches:
+            raise BadEvent(f"{where}match", f"no match {number} is open")
+        rater = text(v, "rater", where, empty=False)
         if _get(v, "vote", where) not in VOTES:
             raise BadEvent(f"{where}vote", f"must be one of {', '.join(VOTES)}, got {shown(v['vote'])}")
-        if "comment" in v:
-            text(v, "comment", where)
-    for key in ("file", "sha256"):
-        if key in ev:
-            text(ev, key)
+        comment = text(v, "comment", where) if "comment" in v else ""
+        m = matches[number]
+        votes.append(Vote(run, generation, rnd, number, m.a, m.b, rater, v["vote"], comment))
+    names = [text(ev, key) if key in ev else "" for key in ("file", "sha256")]
+    return names[0], votes
 
 
-def check_outcomes(ev: dict, open_matches: dict) -> None:
-    """A `round_closed` event: one outcome per match of the round, between its two individuals."""
+# ---------------------------------------------------------------------------------------------- round_closed
+
+def encode_round_closed(generation: int, rnd: int, outcomes: dict) -> dict:
+    """`outcomes`: match number -> MatchOutcome, for every match of the round."""
+    return {"generation": generation, "round": rnd, "outcomes": [
+        {"match": n, "winner": o.winner, "loser": o.loser, "clearly": o.clearly, "mean": o.mean,
+         "n_votes": o.n_votes, "tie_broken": o.tie_broken} for n, o in sorted(outcomes.items())]}
+
+
+def decode_round_closed(ev: dict, matches: dict) -> dict:
+    """Match number -> MatchOutcome: one outcome per match of the round, between its two individuals."""
+    round_key(ev)
     outcomes = rows(ev, "outcomes")
-    if sorted(o.get("match") for o in outcomes) != sorted(open_matches):
-        raise BadEvent("outcomes", f"must give every match of the round once ({sorted(open_matches)})")
+    if sorted(o.get("match") for o in outcomes) != sorted(matches):
+        raise BadEvent("outcomes", f"must give every match of the round once ({sorted(matches)})")
+    decoded = {}
     for k, o in enumerate(outcomes):
         where = f"outcomes[{k}]."
-        match = open_matches[o["match"]]
+        match = matches[o["match"]]
         pair = sorted((match.a, match.b))
-        if sorted((whole(o, "winner", where), whole(o, "loser", where))) != pair:
+        winner, loser = whole(o, "winner", where), whole(o, "loser", where)
+        if sorted((winner, loser)) != pair:
             raise BadEvent(f"{where}winner", f"must be one of the match's two individuals {pair}, with the "
                                              "other the loser")
-        for key in ("clearly", "tie_broken"):
-            if not isinstance(_get(o, key, where), bool):
-                raise BadEvent(f"{where}{key}", f"must be true or false, got {shown(o[key])}")
+        clearly, tie_broken = flag(o, "clearly", where), flag(o, "tie_broken", where)
         mean = _get(o, "mean", where)
-        if isinstance(mean, bool) or not isinstance(mean, (int, float)) or not math.isfinite(mean):
+        if not is_number(mean):
             raise BadEvent(f"{where}mean", f"must be a number, got {shown(mean)}")
-        whole(o, "n_votes", where)
+        decoded[o["match"]] = MatchOutcome(winner, loser, clearly, mean, whole(o, "n_votes", where), tie_broken)
+    return decoded
+
+
+# ---------------------------------------------------------------------------------------------- finished
+
+@dataclass(frozen=True)
+class Finished:
+    """The run's end: its last generation and the individual its engine answered with."""
+
+    generation: int
+    best: int
+
+
+def encode_finished(finished: Finished) -> dict:
+    return {"generation": finished.generation, "best": finished.best}
+
+
+def decode_finished(ev: dict) -> Finished:
+    return Finished(whole(ev, "generation"), whole(ev, "best"))

@@ -102,7 +102,7 @@ def shows_the_answer(run, out_dir: Path) -> bool:
     """Whether `out_dir` is an export of this run's current answer (a killed final `advance` can leave a
     finished run without one)."""
     manifest, best = _manifest(out_dir), run.best()
-    return (best is not None and manifest.get("run") == run.state.label
+    return (best is not None and manifest.get("run") == run.config.label
             and (manifest.get("generation"), manifest.get("id")) == best)
 
 
@@ -121,7 +121,7 @@ def _export_target(run, out_dir: Path) -> Path:
         raise RunError(f"{out_dir}: is not an export folder (it has no {MANIFEST}) and is not empty; export into a "
                        "new or empty folder: an export replaces the whole folder")
     other = _manifest(target).get("run")
-    if other != run.state.label:
+    if other != run.config.label:
         raise RunError(f"{out_dir}: is the export of another run ({other!r}); export into a new or empty folder "
                        "(an export replaces the whole folder)")
     return target
@@ -153,7 +153,7 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
         labels = [f"#{ident} t={result.times[i]:.1f}s" for i in indices]
         compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
-    manifest = {"run": run.state.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
+    manifest = {"run": run.config.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
                 "answer": f"individual {ident}, {run.answer_text(generation)}", "files": names}
     atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return sorted([*names, MANIFEST])

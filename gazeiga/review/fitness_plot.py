@@ -33,7 +33,7 @@ def fitness_figure(run):
                                          label="model's best: estimate +- sd"))
         model_ax.set_ylabel("model: utility over generation 1")
     ax.set(xlabel="generation", ylabel="tournament fitness (eq. 2-3)",
-           title=f"{run.config['run']}: fitness per generation")
+           title=f"{run.config.run}: fitness per generation")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     if rated:
         ax.set_xlim(min(xs) - 0.5, max(xs) + 0.5)

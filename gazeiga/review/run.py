@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import shlex
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -25,24 +24,14 @@ from gazeiga.formats import ballot_csv
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import write_if_changed
 from gazeiga.ga import evolution, votes
-from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Match, tournament_fitness
-from gazeiga.render.settings import RenderSettings
+from gazeiga.review import events
+from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
 from gazeiga.review.state import apply_event
 from gazeiga.seeding import rng_for
-
-
-def ga_config(config: dict) -> IGAConfig:
-    """The run's GA settings from its stored config."""
-    return IGAConfig(**{f.name: config["iga"][f.name] for f in fields(IGAConfig)})
-
-
-def engine_name(config: dict) -> str:
-    """The run's engine ("paper" for runs made before there was a choice)."""
-    return config.get("engine", "paper")
 
 
 class Run:
@@ -54,20 +43,20 @@ class Run:
         self.dir = self.layout.root
         self.reload()
         self.scene: Scene = load_scene(self.layout.scene_copy)
-        if self.scene.digest != self.config["scene_digest"]:
+        if self.scene.digest != self.config.scene_digest:
             raise RunError(f"{self.layout.scene_copy}: the run's scene copy was changed after the run was "
-                           f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
+                           f"created; restore it (sha256 {self.config.scene_digest[:12]}...) or start a new run")
         self.space = GenomeSpace.from_scene(self.scene)
         self._check_targets()
-        self.ga_config = ga_config(self.config).validate()
-        self.settings = RenderSettings.from_dict(self.config["render"])
-        self.engine = evolution.engine_for(engine_name(self.config), self.scene, self.space)
+        self.ga_config = self.config.iga
+        self.settings = self.config.render
+        self.engine = evolution.engine_for(self.config.engine, self.scene, self.space)
 
     def reload(self) -> None:
         """Read the journal again (a mutation does this once it holds the lock)."""
         self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
         self.state = load_state(self.dir, self.warnings)
-        self.config = self.state.config
+        self.config: RunConfig = self.state.config
         if hasattr(self, "space"):
             self._check_targets()
 
@@ -97,7 +86,7 @@ class Run:
         rnd = self.state.open_round
         if rnd is None:
             raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
-        return ballot_csv.OpenRound(self.state.label, rnd.generation, rnd.number, dict(rnd.matches), {
+        return ballot_csv.OpenRound(self.config.label, rnd.generation, rnd.number, dict(rnd.matches), {
             n: self.layout.relative(self.pair_path(rnd.generation, m)) for n, m in rnd.matches.items()})
 
     def _no_open_round_reason(self) -> str:
@@ -126,7 +115,7 @@ class Run:
     def best(self) -> tuple | None:
         """(generation, id) of the run's answer so far (see `answer`); a finished run's is journalled."""
         if self.state.finished:
-            return self.state.finished["generation"], self.state.finished["best"]
+            return self.state.finished.generation, self.state.finished.best
         answer = self.answer()
         return None if answer is None else (answer[0], answer[1].id)
 
@@ -146,7 +135,7 @@ class Run:
 
     def waiting_for(self) -> str:
         """What the open round still needs, for people: each short match with its vote count."""
-        rnd, q = self.state.open_round, self.config["quorum"]
+        rnd, q = self.state.open_round, self.config.quorum
         raters = {m: len({v.rater for v in vs}) for m, vs in self.votes_by_match().items()}
         short = [f"match {m} ({raters[m]} of {q})" for m in self.missing_quorum()]
         if not short:
@@ -156,7 +145,7 @@ class Run:
                 f"`gazeiga ballot {shlex.quote(str(self.dir))}`")
 
     def missing_quorum(self) -> list:
-        q = self.config["quorum"]
+        q = self.config.quorum
         return [m for m, vs in self.votes_by_match().items() if len({v.rater for v in vs}) < q]
 
     # ------------------------------------------------------------------ derived files
@@ -204,8 +193,8 @@ class Run:
                 if added:
                     batches.append((path.name, hashlib.sha256(data).hexdigest(), existing[len(existing) - added:]))
             for name, digest, batch in batches:
-                self._append("votes", {"generation": open_round.generation, "round": open_round.round,
-                                       "file": name, "sha256": digest, "votes": [_vote_json(v) for v in batch]})
+                self._append(events.VOTES_CAST, events.encode_votes(open_round.generation, open_round.round, batch,
+                                                                    name, digest))
         return {"added": sum(len(b[2]) for b in batches), "unchanged": unchanged, "notices": notices}
 
     def record_vote(self, rater: str, match: int, answer: str, comment: str = "", *, shown=None) -> None:
@@ -224,8 +213,9 @@ class Run:
                 raise RunError(f"{self.dir}: the round of match {match} closed while you watched it (match {match} "
                                f"is now A = individual {rnd.matches[match].a}, B = individual "
                                f"{rnd.matches[match].b}); nothing was recorded: run `gazeiga vote` again")
-            self._append("votes", {"generation": rnd.generation, "round": rnd.number, "file": "", "sha256": "",
-                                   "votes": [{"match": match, "rater": rater, "vote": answer, "comment": comment}]})
+            m = rnd.matches[match]
+            vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, rater, answer, comment)
+            self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote]))
 
     # ------------------------------------------------------------------ the state machine
     def advance(self) -> list:
@@ -245,7 +235,7 @@ class Run:
         return steps
 
     def _next_step(self) -> str | None:
-        state, seed = self.state, self.config["seed"]
+        state, seed = self.state, self.config.seed
         if state.finished:
             return None
         rnd = state.open_round
@@ -253,51 +243,37 @@ class Run:
         if rnd is not None:
             if self.missing_quorum():
                 return None
-            outcomes = [_outcome_json(m, votes.aggregate(vs, rng_for(seed, gen.number, "tiebreak", rnd.number, m)))
-                        for m, vs in sorted(self.votes_by_match().items())]
-            self._append("round_closed", {"generation": gen.number, "round": rnd.number, "outcomes": outcomes})
-            ties = [f"match {o['match']} was a tie, broken by the run's seeded draw: individual {o['winner']} won"
-                    for o in outcomes if o["tie_broken"]]
+            outcomes = {m: votes.aggregate(vs, rng_for(seed, gen.number, "tiebreak", rnd.number, m))
+                        for m, vs in sorted(self.votes_by_match().items())}
+            self._append(events.ROUND_CLOSED, events.encode_round_closed(gen.number, rnd.number, outcomes))
+            ties = [f"match {m} was a tie, broken by the run's seeded draw: individual {o.winner} won"
+                    for m, o in sorted(outcomes.items()) if o.tie_broken]
             return f"closed generation {gen.number + 1} round {rnd.number}" + "".join(f" ({t})" for t in ties)
         if not gen.rounds:  # a bred generation (or a crash right after breeding): open its round 1
             first = evolution.first_matches(seed, gen.number, list(gen.individuals.values()))
-            self._append("round_opened", round_event(gen.number, 1, first))
+            self._append(events.ROUND_OPENED, events.encode_round_opened(gen.number, 1, first))
             return f"opened generation {gen.number + 1} round 1"
         last = gen.rounds[-1]
         if len(last.matches) > 1:
             matches = evolution.next_matches(seed, gen.number, last.results())
-            self._append("round_opened", round_event(gen.number, last.number + 1, matches))
+            self._append(events.ROUND_OPENED, events.encode_round_opened(gen.number, last.number + 1, matches))
             return f"opened generation {gen.number + 1} round {last.number + 1}"
         if gen.number + 1 < self.ga_config.generations:
             self._breed(gen)
             return f"bred generation {gen.number + 2} of {self.ga_config.generations}"
         _, answer = self.answer()
-        self._append("finished", {"generation": gen.number, "best": answer.id})
+        self._append(events.FINISHED, events.encode_finished(events.Finished(gen.number, answer.id)))
         if self.engine.name == "paper":
             return f"finished: the champion of generation {gen.number + 1} is individual {answer.id}"
         return f"finished: the model's best of all generations is individual {answer.id}"
 
     def _breed(self, gen) -> None:
         next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
-        members = self.engine.next_generation(self.ga_config, self.config["seed"], gen.number + 1,
+        members = self.engine.next_generation(self.ga_config, self.config.seed, gen.number + 1,
                                               self.history(), next_id)
-        self._append("generation", {"generation": gen.number + 1, "individuals": [m.to_json() for m in members]})
+        self._append(events.GENERATION, events.encode_generation(gen.number + 1, members))
 
     def _append(self, kind: str, data: dict) -> None:
         """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
         apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
 
-
-def round_event(generation: int, rnd: int, matches: list) -> dict:
-    """The `round_opened` event of tournament matches (numbered from 1, as in every file)."""
-    return {"generation": generation, "round": rnd,
-            "matches": [{"match": m.number, "a": m.a, "b": m.b} for m in matches]}
-
-
-def _vote_json(v: votes.Vote) -> dict:
-    return {"match": v.match, "rater": v.rater, "vote": v.vote, "comment": v.comment}
-
-
-def _outcome_json(match: int, o: votes.MatchOutcome) -> dict:
-    return {"match": match, "winner": o.winner, "loser": o.loser, "clearly": o.clearly, "mean": o.mean,
-            "n_votes": o.n_votes, "tie_broken": o.tie_broken}

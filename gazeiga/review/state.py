@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 from gazeiga.errors import RunError
 from gazeiga.ga.evolution import Individual
-from gazeiga.ga.tournament import Match, Result
-from gazeiga.ga.votes import MatchOutcome, Vote, vote_result
+from gazeiga.ga.tournament import Result
+from gazeiga.ga.votes import vote_result
 from gazeiga.review import events
-from gazeiga.review.events import BadEvent, whole
+from gazeiga.review.events import BadEvent, Finished, RunConfig
 
 
 @dataclass
@@ -65,18 +65,10 @@ class Generation:
 
 @dataclass
 class RunState:
-    config: dict
+    config: RunConfig
     generations: list = field(default_factory=list)
-    finished: dict | None = None
-    sources: dict = field(default_factory=dict)   # sha256 of ingested files -> event seq
+    finished: Finished | None = None
     n_events: int = 0
-
-    @property
-    def label(self) -> str:
-        """The run as ballots name it: `name#id` (the id is drawn when the run is created, so a ballot
-        of another run with the same name is told apart), or just the name for runs made before ids."""
-        run_id = self.config.get("run_id")
-        return f"{self.config['run']}#{run_id}" if run_id else self.config["run"]
 
     @property
     def current(self) -> Generation:
@@ -98,13 +90,13 @@ class RunState:
 
 def replay(journal: list, where: str = "journal.jsonl") -> RunState:
     """Fold the events into a RunState, checking each field and that they follow the run's state machine."""
-    if not journal or journal[0].get("event") != "created":
+    if not journal or journal[0].get("event") != events.CREATED:
         raise RunError(f"{where}:1: the journal must start with a 'created' event")
     try:
-        events.check_config(journal[0].get("config"))
+        config = events.decode_created(journal[0])
     except BadEvent as e:
         raise RunError(f"{where}:1: event 'created' {e}; restore the run from a backup") from None
-    state = RunState(config=journal[0]["config"], n_events=1)
+    state = RunState(config=config, n_events=1)
     for ev in journal[1:]:
         try:
             apply_event(state, ev)
@@ -120,69 +112,71 @@ def replay(journal: list, where: str = "journal.jsonl") -> RunState:
 def apply_event(state: RunState, ev: dict) -> None:
     """Fold one event into `state` (replay, and a mutation keeping its state current after appending).
     BadEvent names a field that cannot be replayed, ValueError an event out of the state machine's order."""
-    _apply(state, ev)
+    _APPLY.get(ev.get("event"), _unknown)(state, ev)
     state.n_events += 1
 
 
-def _apply(state: RunState, ev: dict) -> None:
-    kind = ev.get("event")
-    if kind == "generation":
-        number = whole(ev, "generation")
-        events.check_individuals(ev)
-        if state.generations and not state.current.complete or state.finished:
-            raise ValueError("a new generation before the previous one was rated")
-        if number != len(state.generations):
-            raise ValueError(f"generation {number} out of order")
-        state.generations.append(Generation(number, {
-            i["id"]: Individual.from_json(i) for i in ev["individuals"]}, seq=ev.get("seq", 0)))
-    elif kind == "round_opened":
-        number, rnd = whole(ev, "generation"), whole(ev, "round", minimum=1)
-        if not state.generations or state.finished:
-            raise ValueError("a round opened out of order")
-        gen = state.current
-        if number != gen.number or state.open_round or rnd != len(gen.rounds) + 1:
-            raise ValueError("a round opened out of order")
-        entrants = (list(gen.individuals) if rnd == 1 else
-                    [o.winner for _, o in sorted(gen.rounds[-1].outcomes.items())])
-        events.check_matches(ev, set(gen.individuals), entrants)
-        gen.rounds.append(Round(gen.number, rnd, {
-            m["match"]: Match(rnd, m["match"], m["a"], m["b"]) for m in ev["matches"]}))
-    elif kind in ("votes", "round_closed"):
-        key = (whole(ev, "generation"), whole(ev, "round", minimum=1))
-        rnd = state.open_round
-        if rnd is None or key != (rnd.generation, rnd.number):
-            raise ValueError(f"{'votes for' if kind == 'votes' else 'closing'} a round that is not open")
-        if kind == "votes":
-            events.check_votes(ev, rnd.matches)
-            superseded = {(v["match"], v["rater"]) for v in ev["votes"]}
-            rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded]
-            rnd.votes += [_vote_from(v, state.label, rnd) for v in ev["votes"]]
-            for v in ev["votes"]:
-                files = rnd.ballots.setdefault(v["rater"], [])
-                if ev.get("file", "") not in files:
-                    files.append(ev.get("file", ""))
-            if ev.get("sha256"):
-                state.sources[ev["sha256"]] = ev["seq"]
-        else:
-            events.check_outcomes(ev, rnd.matches)
-            rnd.outcomes = {o["match"]: MatchOutcome(o["winner"], o["loser"], o["clearly"], o["mean"],
-                                                     o["n_votes"], o["tie_broken"]) for o in ev["outcomes"]}
-    elif kind == "finished":
-        if not state.generations or not state.current.complete or state.finished:
-            raise ValueError("finished before the last generation was rated")
-        if whole(ev, "generation") != state.current.number:
-            raise BadEvent("generation", f"must be the last generation, {state.current.number}")
-        best = whole(ev, "best")
-        if state.config.get("engine", "paper") == "paper" and best != state.current.champion:
-            raise BadEvent("best", f"must be the champion of the last generation, {state.current.champion}")
-        if not any(best in g.individuals for g in state.generations):  # the assisted engine: any one shown
-            raise BadEvent("best", "must be an individual of the run")
-        state.finished = {k: v for k, v in ev.items() if k not in ("seq", "event", "crc")}
-    else:
-        raise ValueError(f"unknown event kind {kind!r}")
+def _generation(state: RunState, ev: dict) -> None:
+    number, members = events.decode_generation(ev)
+    if state.generations and not state.current.complete or state.finished:
+        raise ValueError("a new generation before the previous one was rated")
+    if number != len(state.generations):
+        raise ValueError(f"generation {number} out of order")
+    state.generations.append(Generation(number, {m.id: m for m in members}, seq=ev.get("seq", 0)))
 
 
-def _vote_from(data: dict, run: str, rnd: Round) -> Vote:
-    match = rnd.matches[data["match"]]
-    return Vote(run, rnd.generation, rnd.number, match.number, match.a, match.b, data["rater"], data["vote"],
-                data.get("comment", ""))
+def _round_opened(state: RunState, ev: dict) -> None:
+    number, rnd = events.round_key(ev)
+    if not state.generations or state.finished:
+        raise ValueError("a round opened out of order")
+    gen = state.current
+    if number != gen.number or state.open_round or rnd != len(gen.rounds) + 1:
+        raise ValueError("a round opened out of order")
+    entrants = (list(gen.individuals) if rnd == 1 else
+                [o.winner for _, o in sorted(gen.rounds[-1].outcomes.items())])
+    matches = events.decode_round_opened(ev, set(gen.individuals), entrants)
+    gen.rounds.append(Round(gen.number, rnd, {m.number: m for m in matches}))
+
+
+def _open_round_of(state: RunState, ev: dict, doing: str) -> Round:
+    rnd = state.open_round
+    if rnd is None or events.round_key(ev) != (rnd.generation, rnd.number):
+        raise ValueError(f"{doing} a round that is not open")
+    return rnd
+
+
+def _votes(state: RunState, ev: dict) -> None:
+    rnd = _open_round_of(state, ev, "votes for")
+    file, votes = events.decode_votes(ev, state.config.label, rnd.matches)
+    superseded = {(v.match, v.rater) for v in votes}
+    rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded] + votes
+    for v in votes:
+        files = rnd.ballots.setdefault(v.rater, [])
+        if file not in files:
+            files.append(file)
+
+
+def _round_closed(state: RunState, ev: dict) -> None:
+    rnd = _open_round_of(state, ev, "closing")
+    rnd.outcomes = events.decode_round_closed(ev, rnd.matches)
+
+
+def _finished(state: RunState, ev: dict) -> None:
+    if not state.generations or not state.current.complete or state.finished:
+        raise ValueError("finished before the last generation was rated")
+    finished = events.decode_finished(ev)
+    if finished.generation != state.current.number:
+        raise BadEvent("generation", f"must be the last generation, {state.current.number}")
+    if state.config.engine == "paper" and finished.best != state.current.champion:
+        raise BadEvent("best", f"must be the champion of the last generation, {state.current.champion}")
+    if not any(finished.best in g.individuals for g in state.generations):  # the assisted engine: any one shown
+        raise BadEvent("best", "must be an individual of the run")
+    state.finished = finished
+
+
+def _unknown(state: RunState, ev: dict) -> None:
+    raise ValueError(f"unknown event kind {ev.get('event')!r}")
+
+
+_APPLY = {events.GENERATION: _generation, events.ROUND_OPENED: _round_opened, events.VOTES_CAST: _votes,
+          events.ROUND_CLOSED: _round_closed, events.FINISHED: _finished}

@@ -7,9 +7,9 @@ from __future__ import annotations
 def summary(state) -> str:
     """One line for people: generations count from 1 here (file names keep gen-000)."""
     rnd = state.open_round
-    total = state.config["iga"]["generations"]
+    total = state.config.iga.generations
     if state.finished:
-        return f"finished after generation {state.finished['generation'] + 1} of {total}"
+        return f"finished after generation {state.finished.generation + 1} of {total}"
     if rnd is None:
         return f"generation {state.current.number + 1} of {total}: round closed, run `gazeiga advance`"
     return f"generation {rnd.generation + 1} of {total}, round {rnd.number}: {len(rnd.matches)} open match{'es' if len(rnd.matches) > 1 else ''}"
@@ -42,9 +42,9 @@ def status(run) -> dict:
                             "video_ready": (run.dir / video).exists(), "votes": len(votes[number]),
                             "raters": sorted({v.rater for v in votes[number]})})
     return {
-        "run": run.config["run"], "dir": str(run.dir), "finished": bool(state.finished),
+        "run": run.config.run, "dir": str(run.dir), "finished": bool(state.finished),
         "generation": gen.number, "generations": run.ga_config.generations,
-        "round": rnd.number if rnd else None, "quorum": run.config["quorum"],
+        "round": rnd.number if rnd else None, "quorum": run.config.quorum,
         "render": run.settings.to_dict(),
         "matches": matches,
         "ballots": ballots_back(rnd) if rnd is not None else [],

@@ -51,7 +51,7 @@ def test_two_raters_two_generations_rendered_and_exported(tmp_path):
                           tmp_path / f"bob-{tag}.csv")
         if rounds == 2:
             lines = bob.read_text().splitlines(keepends=True)
-            lines[1] = "other" + lines[1][len(run.config["run"]):]  # a row of another run: line 2
+            lines[1] = "other" + lines[1][len(run.config.run):]  # a row of another run: line 2
             bad = tmp_path / "bad.csv"
             bad.write_text("".join(lines))
             result = invoke("ingest", run_dir, ann, bad, ok=False)

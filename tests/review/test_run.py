@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 from conftest import CROSSING, fill_ballot, invoke, new_run, play_to_the_end, prefers_higher_id, prefers_lower_id
 from gazeiga.cli import cli
-from gazeiga.review.journal import JOURNAL
+from gazeiga.review.journal import JOURNAL, read_journal
 from gazeiga.review.run import Run
 
 
@@ -127,7 +127,8 @@ def test_two_ingests_at_once_both_land(tmp_path):
         assert p.exitcode == 0
     votes = Run(run_dir).state.open_round.votes
     assert sorted(v.rater for v in votes) == ["ann"] * 4 + ["bob"] * 4
-    assert len(Run(run_dir).state.sources) == 2  # each file recorded once
+    recorded = [e["file"] for e in read_journal(run_dir) if e["event"] == "votes"]
+    assert sorted(recorded) == ["a.csv", "b.csv"]  # each file recorded once
 
 
 def derived_files(run_dir):
@@ -250,7 +251,7 @@ def test_run_toml_is_a_read_only_snapshot_that_changes_nothing(tmp_path):
     assert toml.read_text().startswith("# gazeiga run settings: a read-only snapshot")
     toml.chmod(0o644)
     toml.write_text(toml.read_text().replace("quorum = 1", "quorum = 5"))
-    assert Run(run_dir).config["quorum"] == 1
+    assert Run(run_dir).config.quorum == 1
 
 
 def test_an_assisted_run_answers_with_the_model_and_says_how_sure_it_is(tmp_path):
@@ -259,7 +260,7 @@ def test_an_assisted_run_answers_with_the_model_and_says_how_sure_it_is(tmp_path
     out = play_to_the_end(run_dir, tmp_path, prefers_lower_id)
     assert "the model's best of all generations is individual 0" in out  # ann always prefers the lowest id
     run = Run(run_dir)
-    assert run.state.finished["best"] == 0 and run.best() == (1, 0)
+    assert run.state.finished.best == 0 and run.best() == (1, 0)
     info = json.loads(invoke("status", run_dir, "--json").output)
     assert info["engine"] == "assisted" and info["best_so_far"]["id"] == 0
     assert info["best_so_far"]["estimate"] > 0 and info["best_so_far"]["sd"] > 0
@@ -281,12 +282,12 @@ def test_an_assisted_run_whose_answer_is_not_the_last_champion_finishes_and_read
             out = invoke("advance", run_dir, "--no-render").output
     run = Run(run_dir)
     champion = run.state.current.champion
-    assert run.state.finished and run.state.finished["best"] != champion
-    assert f"the model's best of all generations is individual {run.state.finished['best']}" in out
-    assert f"exported the model's best after generation 2: individual {run.state.finished['best']}" in out
+    assert run.state.finished and run.state.finished.best != champion
+    assert f"the model's best of all generations is individual {run.state.finished.best}" in out
+    assert f"exported the model's best after generation 2: individual {run.state.finished.best}" in out
     manifest = json.loads((run_dir / "export" / "export.json").read_text())
-    assert manifest["answer"] == f"individual {run.state.finished['best']}, the model's best after generation 2"
-    assert run.best() == (1, run.state.finished["best"])
+    assert manifest["answer"] == f"individual {run.state.finished.best}, the model's best after generation 2"
+    assert run.best() == (1, run.state.finished.best)
     assert json.loads(invoke("status", run_dir, "--json").output)["best_so_far"]["id"] == run.best()[1]
 
 
