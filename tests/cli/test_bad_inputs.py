@@ -228,7 +228,7 @@ def test_a_ballot_from_another_run_with_the_same_name(tmp_path):
     error_line(invoke("ingest", ours, foreign, ok=False), "theirs.csv:2: ", "another run also named 'trial'")
     assert (ours / JOURNAL).read_bytes() == before
     cell = next(csv.DictReader(io.StringIO(invoke("ballot", ours).output)))["run"]
-    assert cell.startswith("trial#") and cell == f"trial#{Run(ours).config['run_id']}"
+    assert cell.startswith("trial#") and cell == f"trial#{Run(ours).config.run_id}"
 
 
 @pytest.mark.parametrize("video", ["pairs/g000-r1-m2.mp4", "", "../other/pairs/g000-r1-m1.mp4"])
