@@ -203,22 +203,15 @@ def advance(run_dir, no_render, workers, dask, silent):
     Example:
       gazeiga advance renders/demo
     """
-    from gazeiga.review.export import export_run, shows_the_answer
-
     run = open_run(run_dir)
-    finished_before = bool(run.state.finished)
-    steps = run.advance()
-    if finished_before and shows_the_answer(run, run.layout.export):
-        click.echo(f"the run is finished: nothing to do (its export is in {run.layout.export})")
-        return
-    if finished_before:  # the advance that finished it was stopped before its export was written
-        steps.append("the run is finished, but its export is missing: writing it")
-    # The export is written before anything is printed: a closed standard output cannot stop it.
-    done = export_run(run, run.layout.export, render_missing=not no_render) if run.state.finished else None
-    for step in steps:
+    # advance writes the export before anything is printed: a closed standard output cannot stop it.
+    done = run.advance(render_missing=not no_render)
+    for step in done.steps:
         click.echo(step)
-    if done:
-        say_exported(done)
+    if done.exported:
+        say_exported(done.exported)
+    elif run.state.finished:
+        return  # nothing was due, and its export shows the answer
     elif not no_render and run.state.open_round is not None:
         render_round(run, workers, dask, silent, quiet=True)
     next_steps(run)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shlex
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,14 @@ from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
 from gazeiga.review.state import apply_event
 from gazeiga.seeding import rng_for
+
+
+@dataclass(frozen=True)
+class Advanced:
+    """What one `Run.advance` did: its steps, one line each for people, and the export it wrote."""
+
+    steps: list
+    exported: dict | None = None  # `export_run`'s report, when this advance wrote the run's export
 
 
 class Run:
@@ -218,21 +227,38 @@ class Run:
             self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote]))
 
     # ------------------------------------------------------------------ the state machine
-    def advance(self) -> list:
+    def advance(self, *, render_missing: bool = True) -> Advanced:
         """Take every step that is due: close the open round if it has its quorum, open the next round,
-        breed the next generation, or finish the run. Returns what happened, one line per step."""
+        breed the next generation, or finish the run and write its export (`RUN/export/`, rendering the
+        answer's clip if it is missing unless `render_missing` is False).
+
+        A finished run has nothing due: its export is left as it is (an edited best-*.json stays), unless
+        it is missing because the advance that finished the run was stopped before writing it."""
+        steps, finished_before = self._take_steps()
+        if not self.state.finished:
+            return Advanced(steps)
+        from gazeiga.review.export import export_run, shows_the_answer
+
+        if finished_before and shows_the_answer(self, self.layout.export):
+            return Advanced(steps + [f"the run is finished: nothing to do (its export is in {self.layout.export})"])
+        if finished_before:
+            steps.append("the run is finished, but its export is missing: writing it")
+        return Advanced(steps, export_run(self, self.layout.export, render_missing=render_missing))
+
+    def _take_steps(self) -> tuple:
+        """(what happened, one line per step; whether the run was finished already)."""
         steps = []
         with locked(self.dir) as notices:
             steps += notices
             self.reload()
             if self.state.finished:
-                return steps  # nothing is due and nothing is written (export/ may have been edited)
+                return steps, True  # nothing is due and nothing is written
             while (step := self._next_step()) is not None:
                 steps.append(step)
         if not steps and self.state.open_round is not None:
             steps.append(self.waiting_for())
         self.write_derived()
-        return steps
+        return steps, False
 
     def _next_step(self) -> str | None:
         state, seed = self.state, self.config.seed

@@ -284,7 +284,7 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
             for m in sorted(run.state.open_round.matches):
                 for k, vote in reversed(list(enumerate([next(votes) for _ in range(raters)]))):
                     run.record_vote(f"sim-{k + 1}", m, vote)
-            run.advance()
+            run.advance(render_missing=False)
         gen = Run(run.dir).state.generations[rec.generation]
         assert list(gen.individuals) == rec.ids.tolist()
         assert np.array_equal([i.u for i in gen.individuals.values()], rec.U)
