@@ -13,7 +13,12 @@ class SceneError(GazeigaError):
 
 
 class GenomeError(GazeigaError):
-    """A genome (JSON file or value) is malformed or out of range."""
+    """A genome (JSON file or value) is malformed or out of range. `where` names what was read, `key`
+    the genome key at fault ("blend.head", "offset[1]"), so a file reader can add that key's line."""
+
+    def __init__(self, reason: str, *, where: str = "", key: str = ""):
+        super().__init__(f"{where}: {reason}" if where else reason)
+        self.reason, self.where, self.key = reason, where, key
 
 
 class BallotError(GazeigaError):

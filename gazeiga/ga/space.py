@@ -97,8 +97,8 @@ class GenomeSpace:
     def validate(self, genome: Genome, where: str = "genome") -> None:
         """Raise GenomeError naming the key and the allowed range (no clamping)."""
         if genome.target not in self.target_names:
-            raise genome_error(where, "target", f"target {genome.target!r} is not in the scene; "
-                              f"choose one of {', '.join(self.target_names)}")
+            raise GenomeError(f"target {genome.target!r} is not in the scene; "
+                              f"choose one of {', '.join(self.target_names)}", where=where, key="target")
         j = self.target_names.index(genome.target)
         for axis, v, lo, hi in zip("xyz", genome.offset, self.offset_min[j], self.offset_max[j]):
             _check(where, f"offset[{'xyz'.index(axis)}]", v, lo, hi, f"({axis} inside {genome.target}'s offset box)")
@@ -113,18 +113,13 @@ class GenomeSpace:
             _check(where, f"blend.{g}", genome.blend[i], 0.0, 1.0, "")
             _check(where, f"max.{g}", genome.max[i], MIN_MAX_DEG, cap, f"(degrees; the scene's {g} limit is {cap:g})")
             if not 0.0 <= genome.threshold[i] < genome.max[i]:
-                raise genome_error(where, f"threshold.{g}", f"threshold.{g} = {genome.threshold[i]:g} is out of range; "
-                                  f"allowed: 0 <= threshold.{g} < max.{g} ({genome.max[i]:g})")
-
-
-def genome_error(where: str, key: str, message: str) -> GenomeError:
-    """A GenomeError that remembers its key, so `load_genome` can add the key's line."""
-    error = GenomeError(f"{where}: {message}")
-    error.key = key
-    return error
+                raise GenomeError(f"threshold.{g} = {genome.threshold[i]:g} is out of range; allowed: "
+                                  f"0 <= threshold.{g} < max.{g} ({genome.max[i]:g})",
+                                  where=where, key=f"threshold.{g}")
 
 
 
 def _check(where: str, key: str, value: float, lo: float, hi: float, why: str) -> None:
     if not lo <= value <= hi:
-        raise genome_error(where, key, f"{key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip())
+        raise GenomeError(f"{key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip(), where=where,
+                          key=key)
