@@ -13,7 +13,7 @@ from gazeiga.anim.genome import JOINT_GROUPS, TIME_KEYS, Genome
 from gazeiga.errors import GenomeError
 from gazeiga.formats import shown
 from gazeiga.fsio import read_input
-from gazeiga.ga.space import GenomeSpace, genome_error
+from gazeiga.ga.space import GenomeSpace
 from gazeiga.values import is_number
 
 
@@ -33,15 +33,15 @@ def _json_key_line(text: str, key: str) -> int | None:
 
 def _number(where: str, key: str, value) -> float:
     if not is_number(value):
-        raise genome_error(where, key, f"{key} must be a number, got {shown(value)}")
+        raise GenomeError(f"{key} must be a number, got {shown(value)}", where=where, key=key)
     return float(value)
 
 
 def _joints(where: str, data: dict, key: str) -> tuple:
     table = data.get(key)
     if not isinstance(table, dict) or set(table) != set(JOINT_GROUPS):
-        raise genome_error(where, key, f"{key} must be an object with exactly the keys eye, head, chest, "
-                          f"like {{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {shown(table)}")
+        raise GenomeError(f"{key} must be an object with exactly the keys eye, head, chest, like "
+                          f"{{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {shown(table)}", where=where, key=key)
     return tuple(_number(where, f"{key}.{g}", table[g]) for g in JOINT_GROUPS)
 
 
@@ -49,18 +49,20 @@ def genome_from_dict(data, space: GenomeSpace, where: str = "genome") -> Genome:
     """Build and validate a Genome from its JSON object."""
     allowed = ("target", "offset", *TIME_KEYS, "blend", "threshold", "max")
     if not isinstance(data, dict):
-        raise GenomeError(f"{where}: must be a JSON object with keys {', '.join(allowed)}")
+        raise GenomeError(f"must be a JSON object with keys {', '.join(allowed)}", where=where)
     for key in data:
         if key not in allowed:
-            raise genome_error(where, key, f"unknown key {key!r}; allowed: {', '.join(allowed)}")
+            raise GenomeError(f"unknown key {key!r}; allowed: {', '.join(allowed)}", where=where, key=key)
     for key in allowed:
         if key not in data:
-            raise GenomeError(f"{where}: missing key {key!r}")
+            raise GenomeError(f"missing key {key!r}", where=where)
     offset = data["offset"]
     if not isinstance(offset, list) or len(offset) != 3:
-        raise genome_error(where, "offset", f"offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {shown(offset)}")
+        raise GenomeError(f"offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {shown(offset)}",
+                          where=where, key="offset")
     if not isinstance(data["target"], str):
-        raise genome_error(where, "target", f"target must be a target name string, got {shown(data['target'])}")
+        raise GenomeError(f"target must be a target name string, got {shown(data['target'])}", where=where,
+                          key="target")
     genome = Genome(data["target"], tuple(_number(where, f"offset[{i}]", v) for i, v in enumerate(offset)),
                     *(_number(where, k, data[k]) for k in TIME_KEYS),
                     _joints(where, data, "blend"), _joints(where, data, "threshold"), _joints(where, data, "max"))
@@ -85,7 +87,7 @@ def load_genome(path: str | Path, space: GenomeSpace) -> Genome:
     try:
         return genome_from_dict(data, space, where=str(path))
     except GenomeError as e:
-        line = _json_key_line(text, getattr(e, "key", ""))
+        line = _json_key_line(text, e.key) if e.key else None
         if line is None:
             raise
-        raise GenomeError(f"{path}:{line}:{str(e)[len(str(path)) + 1:]}") from None
+        raise GenomeError(e.reason, where=f"{path}:{line}", key=e.key) from None
