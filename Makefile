@@ -11,7 +11,7 @@ UV := .venv-lock/bin/uv
 UV_VERSION := 0.13.15
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps browser-deps test test-latest lock demo bench bench-iga clean
+.PHONY: setup system-deps browser-deps test test-latest lock demo bench bench-iga docs clean
 
 setup: $(STAMP)
 
@@ -80,6 +80,10 @@ bench: $(STAMP)
 
 bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py
+
+# README.md's command list and docs/commands.md, from the --help texts (a test fails when they drift).
+docs: $(STAMP)
+	$(PY) -m gazeiga.cli.reference
 
 clean:
 	rm -rf $(VENV) .venv-latest .venv-lock build *.egg-info .pytest_cache .hypothesis
