@@ -47,7 +47,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one BLAS thread per worker process
 
 import argparse  # noqa: E402
-import contextlib  # noqa: E402
 import dataclasses  # noqa: E402
 import multiprocessing  # noqa: E402
 import sys  # noqa: E402
@@ -115,22 +114,12 @@ def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel
 
 
 def mean_reading(targets, fitness, n_targets):
-    """The target draw as it was before: g_j the MEAN fitness of the individuals with target j."""
+    """The target rule as it was before: Pr^j from g_j the MEAN fitness of the individuals with target j."""
     t, f = np.asarray(targets, dtype=np.int64), np.asarray(fitness, float)
     counts = np.bincount(t, minlength=n_targets)
     g = np.divide(np.bincount(t, weights=f, minlength=n_targets), counts, out=np.zeros(n_targets), where=counts > 0)
-    return g / g.sum()
-
-
-@contextlib.contextmanager
-def target_draw(probabilities):
-    """Run the paper engine with another target-draw reading (this process only)."""
-    saved = iga.target_probabilities
-    iga.target_probabilities = probabilities
-    try:
-        yield
-    finally:
-        iga.target_probabilities = saved
+    probs = g / g.sum()
+    return lambda parents, rng: iga.draw_targets(probs, len(parents), rng)
 
 
 def run_case(task: tuple) -> dict:
@@ -150,10 +139,9 @@ def run_case(task: tuple) -> dict:
         if name == "assisted":
             out["seconds"] = engine.seconds
         out["scale"] = rater.scale_deg
-    with target_draw(mean_reading):
-        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-        sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space), raters=_panel)
-        out["paper_mean"] = _record(sim, gens, ideal)
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space, mean_reading), raters=_panel)
+    out["paper_mean"] = _record(sim, gens, ideal)
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
     targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
         space, rater, VOTES, _stream(ideal_index, seed_index, 1), _panel)

@@ -10,6 +10,7 @@ import sys
 import click
 
 from gazeiga.cli.common import Progress, cli, farm_options, open_run, plural, render_options, run_argument, user_errors
+from gazeiga.ga.evolution import ENGINES
 
 
 def render_round(run, workers, dask, silent, quiet=False) -> None:
@@ -60,7 +61,7 @@ def _power_of_two(ctx, param, n: int) -> int:
               help="Generations to rate before the run finishes (the paper's 10).")
 @click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Raters whose votes close a match.")
-@click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
+@click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
               help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
                    "fit on every vote of the run picks parents, elites and the answer.")
 @render_options

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from gazeiga.cli.common import cli, user_errors
+from gazeiga.ga.evolution import ENGINES
 
 
 @cli.command()
@@ -17,7 +18,7 @@ from gazeiga.cli.common import cli, user_errors
               help="Generations to play.")
 @click.option("--error-rate", type=click.FloatRange(0.0, 0.49), default=0.2, show_default=True,
               help="Chance of preferring the worse clip when the clips differ by 5 degrees RMS.")
-@click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
+@click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
               help="The engine that breeds and answers (see `gazeiga new --help`).")
 @click.option("--raters", type=click.IntRange(1, 25), default=1, show_default=True,
               help="Votes a match, from raters of the same taste with noise of their own, merged as a "

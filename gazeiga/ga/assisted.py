@@ -197,31 +197,20 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
     """The next generation of `cfg.population` from the archive (`targets (N,)`, `U (N, g)`, rows as
     the model's): elites first (`source` = archive row), then children (`parents` = archive rows).
 
-    Children: UNDX of `_parents`, the target of p1, then gene and target mutation at
-    `cfg.mutation_rate` and `repair`. With `screen`, `acfg.candidates` children are bred and the
-    `population - elites` of highest expected improvement over the best mean are kept.
+    `operators.breed` with the model's order: the archive's best by mean as elites, `_parents` as the
+    selection and the target of p1 as the child's. With `screen`, `acfg.candidates` children are bred
+    and the `population - elites` of highest expected improvement over the best mean are kept.
     `features(targets, U) -> (N, F)` gives the model's features of the candidates."""
     order = _ranked(model.mean)
     elites = order[: min(acfg.elites, order.size, cfg.population - 1)]
     k = cfg.population - elites.size
-    n_bred = max(k, acfg.candidates) if screen else k
-    parents = _parents(targets, order, n_bred, acfg, rng)
-    kids = operators.undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng, cfg.undx_alpha, cfg.undx_beta)
-    gene_mut = operators.mutation_mask(kids.shape, cfg.mutation_rate, rng)
-    kids = repair(np.where(gene_mut, rng.random(kids.shape), kids))
-    target_mut = operators.mutation_mask((n_bred,), cfg.mutation_rate, rng)
-    kid_t = np.where(target_mut, rng.integers(0, n_targets, size=n_bred), targets[parents[:, 0]]).astype(np.int64)
-    if n_bred > k:
-        keep = screen_candidates(model, features(kid_t, kids), kid_t, k)
-        kids, kid_t, parents, gene_mut, target_mut = kids[keep], kid_t[keep], parents[keep], gene_mut[keep], target_mut[keep]
-    e = elites.size
-    return operators.Offspring(
-        targets=np.concatenate([targets[elites], kid_t]).astype(np.int64),
-        U=np.concatenate([U[elites], np.asarray(kids, dtype=float)]),
-        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
-        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
-        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
-        gene_mutated=np.concatenate([np.zeros((e, U.shape[1]), dtype=bool), gene_mut]))
+    offspring = operators.breed(targets, U, elites, lambda n, r: _parents(targets, order, n, acfg, r),
+                                operators.first_parents_target(targets), cfg, rng, repair, n_targets=n_targets,
+                                children=max(k, acfg.candidates) if screen else k)
+    if len(offspring.targets) - elites.size > k:
+        kid_t, kids = offspring.targets[elites.size:], offspring.U[elites.size:]
+        offspring = offspring.keep_children(screen_candidates(model, features(kid_t, kids), kid_t, k))
+    return offspring
 
 
 def screen_candidates(model: Model, X: np.ndarray, targets: np.ndarray, k: int) -> np.ndarray:

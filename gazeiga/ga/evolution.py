@@ -6,11 +6,13 @@ in-memory simulation (`gazeiga.ga.simulate`), so a simulated run and a real one 
 - round r of generation g: left/right placement from `rng_for(seed, g, "placement", r)`;
 - generation g (g >= 1) is bred from the rated generations before it with `rng_for(seed, g, "breed")`;
   elites keep their id (and so their clip), children get new ids; the bracket order is then shuffled
-  with `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1.
+  with `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1;
+  children's ids start one past every id shown (`next_id`);
+- a tied vote of match m of round r is broken by `tiebreak_rng(seed, g, r, m)`.
 
-Engines (`engine_for(name, ...)`; a run stores the name):
-- `paper`: the paper's IGA (`operators.breed` on the last generation's tournament fitness); the
-  answer is the champion of the last rated generation.
+Engines (`Engine`; `ENGINES` by name, `engine_for(name, ...)`; a run stores the name):
+- `paper`: the paper's IGA (`operators.breed_by_fitness` on the last generation's tournament
+  fitness); the answer is the champion of the last rated generation.
 - `assisted`: `gazeiga.ga.assisted`: a preference model fit on every vote of the run ranks parents
   and elites (from every generation shown) and gives the answer with its estimate and uncertainty.
 """
@@ -18,6 +20,7 @@ Engines (`engine_for(name, ...)`; a run stores the name):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -26,8 +29,6 @@ from gazeiga.ga import assisted, operators, tournament
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.seeding import rng_for
-
-ENGINES = ("paper", "assisted")
 
 
 @dataclass(frozen=True)
@@ -98,48 +99,96 @@ class Answer:
     sd: float | None = None
 
 
-def _individuals(offspring: operators.Offspring, ids: list, next_id: int, seed: int, generation: int) -> list:
+def next_id(history) -> int:
+    """The id of the first child bred after the rated generations `history`: one past every id shown
+    (ids are never reused, so a clip, a vote and a journal line always name one individual)."""
+    return 1 + max(m.id for rated in history for m in rated.members)
+
+
+def tiebreak_rng(seed: int, generation: int, rnd: int, match: int) -> np.random.Generator:
+    """The stream that breaks a tied vote of match `match` of round `rnd` (`votes.aggregate`)."""
+    return rng_for(seed, generation, "tiebreak", rnd, match)
+
+
+def _individuals(offspring: operators.Offspring, ids: list, first_id: int, seed: int, generation: int) -> list:
     """Individuals of a bred generation: elites keep the id of the row they copy (`ids[source]`),
-    children get ids from `next_id` on; then the bracket order is shuffled."""
-    bred = []
+    children get ids from `first_id` on; then the bracket order is shuffled."""
+    bred, new_id = [], first_id
     for k, target in enumerate(offspring.targets):
         u = tuple(float(x) for x in offspring.U[k])
         if offspring.source[k] >= 0:
             elite = ids[offspring.source[k]]
             bred.append(Individual(elite, int(target), u, elite, None))
         else:
-            bred.append(Individual(next_id, int(target), u, None, tuple(ids[p] for p in offspring.parents[k])))
-            next_id += 1
+            bred.append(Individual(new_id, int(target), u, None, tuple(ids[p] for p in offspring.parents[k])))
+            new_id += 1
     order = rng_for(seed, generation, "placement", 0).permutation(len(bred))
     return [bred[k] for k in order]
 
 
-def next_generation(space: GenomeSpace, cfg: IGAConfig, seed: int, generation: int, members,
-                    fitness: dict, next_id: int, *, breed=operators.breed) -> list:
-    """The paper engine: individuals of `generation`, bred from the rated `members` of generation - 1
-    (fitness by id). `breed` (signature of `operators.breed`) lets a benchmark try a variant."""
-    ids = [m.id for m in members]
-    offspring = breed(np.array([m.target for m in members]), np.array([m.u for m in members]),
-                      tournament.fitness_vector(fitness, ids), cfg, rng_for(seed, generation, "breed"),
-                      space.repair_unit, n_targets=space.n_targets)
-    return _individuals(offspring, ids, next_id, seed, generation)
+class Engine(Protocol):
+    """What a run asks of an engine; `ENGINES` lists them by the name a run stores.
+
+    - `name`; `answer_is_champion`: the answer is always the last generation's champion (a finished
+      run's journalled best is checked against it); `estimates`: its `Answer` carries an estimate
+      and sd (plotted in fitness.png).
+    - `for_scene(scene, space)`: the engine with its defaults for runs in `scene`.
+    - `next_generation(cfg, seed, generation, history)`: the Individuals of `generation`, bred from the
+      rated generations `history` (ids from `next_id(history)` on).
+    - `answer(cfg, history)`; `answer_text(generation)`, `final_text(generation)`: what the answer
+      after `generation` is, and what a finished run's is, in words for people.
+    """
+
+    name: ClassVar[str]
+    answer_is_champion: ClassVar[bool]
+    estimates: ClassVar[bool]
+
+    @classmethod
+    def for_scene(cls, scene: Scene, space: GenomeSpace) -> "Engine": ...
+
+    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history) -> list: ...
+
+    def answer(self, cfg: IGAConfig, history) -> Answer: ...
+
+    def answer_text(self, generation: int) -> str: ...
+
+    def final_text(self, generation: int) -> str: ...
 
 
 class PaperEngine:
-    """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion."""
+    """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion.
+    `target_rule(targets, fitness, n_targets) -> operators.TargetRule` lets a benchmark try another
+    reading of the child's target draw (default the paper's `operators.fitness_share`)."""
 
     name = "paper"
+    answer_is_champion = True
+    estimates = False
 
-    def __init__(self, space: GenomeSpace, breed=operators.breed):
-        self.space, self.breed = space, breed
+    def __init__(self, space: GenomeSpace, target_rule=operators.fitness_share):
+        self.space, self.target_rule = space, target_rule
 
-    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history, next_id: int) -> list:
-        last = history[-1]
-        return next_generation(self.space, cfg, seed, generation, list(last.members),
-                               tournament.tournament_fitness(last.results, cfg), next_id, breed=self.breed)
+    @classmethod
+    def for_scene(cls, scene: Scene, space: GenomeSpace) -> "PaperEngine":
+        return cls(space)
+
+    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history) -> list:
+        members = list(history[-1].members)
+        ids = [m.id for m in members]
+        fitness = tournament.fitness_vector(tournament.tournament_fitness(history[-1].results, cfg), ids)
+        offspring = operators.breed_by_fitness(
+            np.array([m.target for m in members]), np.array([m.u for m in members]), fitness, cfg,
+            rng_for(seed, generation, "breed"), self.space.repair_unit, n_targets=self.space.n_targets,
+            target_rule=self.target_rule)
+        return _individuals(offspring, ids, next_id(history), seed, generation)
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         return Answer(history[-1].results[-1].winner)
+
+    def answer_text(self, generation: int) -> str:
+        return f"the champion of generation {generation + 1}"
+
+    def final_text(self, generation: int) -> str:
+        return self.answer_text(generation)
 
 
 class AssistedEngine:
@@ -147,12 +196,19 @@ class AssistedEngine:
     Every decision is a function of the history alone (the journal), so a resumed run decides alike."""
 
     name = "assisted"
+    answer_is_champion = False
+    estimates = True
 
     def __init__(self, scene: Scene, space: GenomeSpace, acfg: assisted.AssistedConfig | None = None):
         self.space = space
         self.acfg = acfg or assisted.AssistedConfig()
         self.features = assisted.Features(scene, space, self.acfg.feature_fps)
         self._models = {}  # history prefix -> (ids, targets, U, Model): each is fit once per process
+
+    @classmethod
+    def for_scene(cls, scene: Scene, space: GenomeSpace) -> "AssistedEngine":
+        return cls(scene, space)
+
 
     def archive(self, history) -> tuple:
         """(ids, targets (N,), U (N, 16)) of every individual shown, in order of first showing."""
@@ -191,14 +247,14 @@ class AssistedEngine:
             n += len(history[g].comparisons)
         return (hits + 3) / (n + 6)
 
-    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history, next_id: int) -> list:
+    def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history) -> list:
         ids, targets, U, model = self.model(history)
         threshold = self.acfg.screen_consistency
         screen = threshold is not None and self.consistency(history) >= threshold
         offspring = assisted.breed(targets, U, model, cfg, self.acfg, rng_for(seed, generation, "breed"),
                                    self.space.repair_unit, self.features, n_targets=self.space.n_targets,
                                    screen=screen)
-        return _individuals(offspring, ids, next_id, seed, generation)
+        return _individuals(offspring, ids, next_id(history), seed, generation)
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the
@@ -209,11 +265,18 @@ class AssistedEngine:
         return Answer(ids[best], float(mean[best]), float(sd[best]))
 
 
-def engine_for(name: str, scene: Scene, space: GenomeSpace | None = None):
-    """The engine called `name` ("paper" or "assisted") for runs in `scene`."""
-    space = space or GenomeSpace.from_scene(scene)
-    if name == "paper":
-        return PaperEngine(space)
-    if name == "assisted":
-        return AssistedEngine(scene, space)
-    raise ValueError(f"unknown engine {name!r}; choose one of {', '.join(ENGINES)}")
+    def answer_text(self, generation: int) -> str:
+        return f"the model's best after generation {generation + 1}"
+
+    def final_text(self, generation: int) -> str:
+        return "the model's best of all generations"
+
+
+ENGINES = {engine.name: engine for engine in (PaperEngine, AssistedEngine)}
+
+
+def engine_for(name: str, scene: Scene, space: GenomeSpace | None = None) -> Engine:
+    """The engine called `name` (a key of `ENGINES`) for runs in `scene`."""
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine {name!r}; choose one of {', '.join(ENGINES)}")
+    return ENGINES[name].for_scene(scene, space or GenomeSpace.from_scene(scene))

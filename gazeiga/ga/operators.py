@@ -1,5 +1,7 @@
 """The GA operators of paper section 5 as pure numpy functions: ranking selection, elites, UNDX, the
-target draw, uniform mutation, and `breed`, which composes them into the next generation.
+target draw, uniform mutation, and `breed`, which composes them into the next generation from a
+parent selection and a child's target rule (the paper's: `breed_by_fitness`; the assisted engine's:
+`gazeiga.ga.assisted.breed`).
 
 An individual, as the operators see it, is a target index `int in [0, n_targets)` and a vector
 `u: (g,) float in [0, 1]` of normalised real genes. They never decode `u`: the caller passes a
@@ -12,7 +14,7 @@ Population arrays: `targets (n,) int`, `U (n, g) float`, `fitness (n,)`, rows in
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Callable
 
 import numpy as np
@@ -206,7 +208,7 @@ def mutate_targets(targets: np.ndarray, n_targets: int, rate: float,
 
 @dataclass(frozen=True, eq=False)
 class Offspring:
-    """The next generation, elites first (best first), then bred children; P = cfg.population rows.
+    """The next generation, elites first (best first), then bred children.
 
     - `targets (P,) int`, `U (P, n) float in [0, 1]`: the individuals.
     - `source (P,) int`: for an elite, its row in the parent population (keep its id and clip);
@@ -227,51 +229,99 @@ class Offspring:
     def n_elites(self) -> int:
         return int(np.count_nonzero(self.source >= 0))
 
+    def keep_children(self, rows) -> "Offspring":
+        """The elites and only the children at `rows` (indices among the children, in that order)."""
+        keep = np.concatenate([np.arange(self.n_elites), self.n_elites + np.asarray(rows, dtype=np.int64)])
+        return Offspring(*(getattr(self, f.name)[keep] for f in fields(self)))
 
-def breed(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfig,
-          rng: np.random.Generator, repair: Repair, *, n_targets: int) -> Offspring:
-    """The next generation of `cfg.population` individuals from the rated one.
 
-    `targets (n,) int`, `U (n, g) float`, `fitness (n,)` (rows aligned); `repair (k, g) -> (k, g)`
-    makes a bred child valid. Elites (`elite_indices`) are copied unchanged; each child gets parents
-    by ranking selection (`select_triplets`), real genes by `undx`, a target from
-    `target_probabilities`, then `mutate` / `mutate_targets` at `cfg.mutation_rate`, then `repair`.
-    Same inputs and the same rng state give bitwise identical output.
+# A parent selection: (k, rng) -> (k, 3) int parent rows (p1, p2, p3) of k children.
+Selection = Callable[[int, np.random.Generator], np.ndarray]
+# A child's target rule: (parents (k, 3), rng) -> the k children's targets (before mutation).
+TargetRule = Callable[[np.ndarray, np.random.Generator], np.ndarray]
+
+
+def ranking_selection(fitness: np.ndarray, pressure: float = SELECTION_PRESSURE) -> Selection:
+    """The paper's parent selection: triplets by linear ranking of `fitness (n,)` (`select_triplets`)."""
+    f = _fitness_array(fitness)
+    return lambda k, rng: select_triplets(f, k, rng, pressure)
+
+
+def fitness_share(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> TargetRule:
+    """The paper's target rule: each child's target drawn by `target_probabilities` (Pr^j = g_j / sum g)."""
+    probs = target_probabilities(targets, fitness, n_targets)
+    return lambda parents, rng: draw_targets(probs, len(parents), rng)
+
+
+def first_parents_target(targets: np.ndarray) -> TargetRule:
+    """A child looks at its first parent's target (the offset genes live in that target's frame)."""
+    t = np.asarray(targets, dtype=np.int64)
+    return lambda parents, rng: t[np.asarray(parents)[:, 0]]
+
+
+def breed(targets: np.ndarray, U: np.ndarray, elites: np.ndarray, select: Selection, target_rule: TargetRule,
+          cfg: IGAConfig, rng: np.random.Generator, repair: Repair, *, n_targets: int,
+          children: int | None = None) -> Offspring:
+    """The next generation from the rated population `targets (n,) int`, `U (n, g) float`: the rows
+    `elites` copied unchanged, then `children` (default `cfg.population - len(elites)`) bred ones.
+
+    Each child gets parents from `select`, real genes by `undx`, a target from `target_rule`, then
+    `mutate` / `mutate_targets` at `cfg.mutation_rate`, then `repair (k, g) -> (k, g)`, which must give
+    genes in [0, 1] (checked). Same inputs and the same rng state give bitwise identical output.
     """
     cfg.validate()
     t = np.asarray(targets, dtype=np.int64)
     U = np.asarray(U, dtype=float)
-    f = _fitness_array(fitness)
-    if U.ndim != 2 or U.shape[0] != f.size or t.shape != f.shape or U.shape[1] < 1:
-        raise ValueError(
-            f"breed needs targets (n,), U (n, g), fitness (n,); got {t.shape}, {U.shape}, {f.shape}")
-    if cfg.elites > f.size:
-        raise ValueError(f"cannot keep {cfg.elites} elites of {f.size} individuals")
-    g, k = U.shape[1], cfg.population - cfg.elites
+    elites = np.asarray(elites, dtype=np.int64)
+    if U.ndim != 2 or U.shape[0] != t.shape[0] or U.shape[1] < 1:
+        raise ValueError(f"breed needs targets (n,) and U (n, g); got {t.shape}, {U.shape}")
+    if elites.ndim != 1 or (elites.size and (elites.min() < 0 or elites.max() >= t.shape[0])):
+        raise ValueError(f"elites must be rows of the {t.shape[0]} individuals, got {elites.tolist()}")
+    g = U.shape[1]
+    k = cfg.population - elites.size if children is None else int(children)
 
-    elites = elite_indices(f, cfg.elites)
-    parents = select_triplets(f, k, rng, cfg.selection_pressure)
-    children = undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng,
-                    cfg.undx_alpha, cfg.undx_beta)
-    child_targets = draw_targets(target_probabilities(t, f, n_targets), k, rng)
-    children, gene_mut = _mutated(children, cfg.mutation_rate, rng)
-    child_targets, target_mut = _mutated_targets(child_targets, n_targets, cfg.mutation_rate, rng)
+    parents = np.asarray(select(k, rng), dtype=np.int64)
+    kids = undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng, cfg.undx_alpha, cfg.undx_beta)
+    kid_targets = np.asarray(target_rule(parents, rng), dtype=np.int64)
+    kids, gene_mut = _mutated(kids, cfg.mutation_rate, rng)
+    kid_targets, target_mut = _mutated_targets(kid_targets, n_targets, cfg.mutation_rate, rng)
+    repaired = _repaired(repair, kids)
 
+    e = elites.size
+    return Offspring(
+        targets=np.concatenate([t[elites], kid_targets]).astype(np.int64),
+        U=np.concatenate([U[elites], repaired]),
+        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
+        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
+        target_mutated=np.concatenate([np.zeros((e, *target_mut.shape[1:]), dtype=bool), target_mut]),
+        gene_mutated=np.concatenate([np.zeros((e, g), dtype=bool), gene_mut]),
+    )
+
+
+def _repaired(repair: Repair, children: np.ndarray) -> np.ndarray:
+    """`repair(children)`, checked: same shape, finite, every gene in [0, 1]."""
     repaired = np.asarray(repair(children.copy()), dtype=float)
     if repaired.shape != children.shape:
         raise ValueError(f"repair returned shape {repaired.shape}, expected {children.shape}")
     if not np.all(np.isfinite(repaired)) or repaired.min(initial=0.0) < 0 or repaired.max(initial=0.0) > 1:
         raise ValueError("repair returned genes outside [0, 1] or not finite")
+    return repaired
 
-    e = elites.size
-    return Offspring(
-        targets=np.concatenate([t[elites], child_targets]).astype(np.int64),
-        U=np.concatenate([U[elites], repaired]),
-        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
-        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
-        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
-        gene_mutated=np.concatenate([np.zeros((e, g), dtype=bool), gene_mut]),
-    )
+
+def breed_by_fitness(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfig,
+                     rng: np.random.Generator, repair: Repair, *, n_targets: int,
+                     target_rule=fitness_share) -> Offspring:
+    """The paper's breeding (section 5) from tournament `fitness (n,)`: `cfg.elites` elites
+    (`elite_indices`), parents by linear ranking, each child's target by `target_rule(targets,
+    fitness, n_targets)` (default the paper's `fitness_share`)."""
+    cfg.validate()
+    f = _fitness_array(fitness)
+    if np.shape(targets)[:1] != f.shape:
+        raise ValueError(f"breed needs targets (n,) and fitness (n,); got {np.shape(targets)}, {f.shape}")
+    if cfg.elites > f.size:
+        raise ValueError(f"cannot keep {cfg.elites} elites of {f.size} individuals")
+    return breed(targets, U, elite_indices(f, cfg.elites), ranking_selection(f, cfg.selection_pressure),
+                 target_rule(targets, f, n_targets), cfg, rng, repair, n_targets=n_targets)
 
 
 # --------------------------------------------------------------------------------------------------

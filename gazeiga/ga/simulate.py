@@ -129,7 +129,7 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
             singles.extend(vote_result(m, code) for code in answers)
             ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
                       for k, code in enumerate(answers)]
-            o = aggregate(ballot, rng_for(seed, generation, "tiebreak", m.round, m.number))  # one vote: no draw
+            o = aggregate(ballot, evolution.tiebreak_rng(seed, generation, m.round, m.number))  # one vote: no draw
             round_results.append(Result(m, o.winner, o.loser, o.clearly))
         results.extend(round_results)
         if len(round_results) == 1:
@@ -171,5 +171,5 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
             loss_deg=np.array([rater.loss(genomes[i]) for i in ids]), champion=ids.index(results[-1].winner),
             answer=answer, answer_loss_deg=float(rater.loss(shown[answer.id]))))
         if g + 1 < n_gen:
-            members = engine.next_generation(cfg, seed, g + 1, history, 1 + max(max(r.ids) for r in records))
+            members = engine.next_generation(cfg, seed, g + 1, history)
     return SimulationResult(int(seed), tuple(records))

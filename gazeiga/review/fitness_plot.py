@@ -24,7 +24,7 @@ def fitness_figure(run):
                                   s=14, color="0.55", zorder=2, label="an individual"))
         handles += ax.plot(xs, [sum(f.values()) / len(f) for _, f in rated], "-o", color="tab:blue", label="mean")
         handles += ax.plot(xs, [max(f.values()) for _, f in rated], "-o", color="tab:orange", label="champion")
-    if rated and run.engine.name == "assisted":
+    if rated and run.engine.estimates:
         history = run.history()
         answers = [run.engine.answer(run.ga_config, history[:k]) for k in range(1, len(history) + 1)]
         model_ax = ax.twinx()

@@ -32,17 +32,11 @@ from gazeiga.render.settings import RenderSettings
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
 from gazeiga.review.state import apply_event
-from gazeiga.seeding import rng_for
 
 
 def ga_config(config: dict) -> IGAConfig:
     """The run's GA settings from its stored config."""
     return IGAConfig(**{f.name: config["iga"][f.name] for f in fields(IGAConfig)})
-
-
-def engine_name(config: dict) -> str:
-    """The run's engine ("paper" for runs made before there was a choice)."""
-    return config.get("engine", "paper")
 
 
 class Run:
@@ -61,7 +55,7 @@ class Run:
         self._check_targets()
         self.ga_config = ga_config(self.config).validate()
         self.settings = RenderSettings.from_dict(self.config["render"])
-        self.engine = evolution.engine_for(engine_name(self.config), self.scene, self.space)
+        self.engine = evolution.engine_for(self.config.get("engine", "paper"), self.scene, self.space)
 
     def reload(self) -> None:
         """Read the journal again (a mutation does this once it holds the lock)."""
@@ -133,9 +127,7 @@ class Run:
     def answer_text(self, generation: int) -> str:
         """What the answer after `generation` is, for people: the paper engine's champion of that
         generation, or the assisted model's best of every generation shown until then."""
-        if self.engine.name == "assisted":
-            return f"the model's best after generation {generation + 1}"
-        return f"the champion of generation {generation + 1}"
+        return self.engine.answer_text(generation)
 
     def votes_by_match(self) -> dict:
         rnd = self.state.open_round
@@ -253,7 +245,7 @@ class Run:
         if rnd is not None:
             if self.missing_quorum():
                 return None
-            outcomes = [_outcome_json(m, votes.aggregate(vs, rng_for(seed, gen.number, "tiebreak", rnd.number, m)))
+            outcomes = [_outcome_json(m, votes.aggregate(vs, evolution.tiebreak_rng(seed, gen.number, rnd.number, m)))
                         for m, vs in sorted(self.votes_by_match().items())]
             self._append("round_closed", {"generation": gen.number, "round": rnd.number, "outcomes": outcomes})
             ties = [f"match {o['match']} was a tie, broken by the run's seeded draw: individual {o['winner']} won"
@@ -273,14 +265,10 @@ class Run:
             return f"bred generation {gen.number + 2} of {self.ga_config.generations}"
         _, answer = self.answer()
         self._append("finished", {"generation": gen.number, "best": answer.id})
-        if self.engine.name == "paper":
-            return f"finished: the champion of generation {gen.number + 1} is individual {answer.id}"
-        return f"finished: the model's best of all generations is individual {answer.id}"
+        return f"finished: {self.engine.final_text(gen.number)} is individual {answer.id}"
 
     def _breed(self, gen) -> None:
-        next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
-        members = self.engine.next_generation(self.ga_config, self.config["seed"], gen.number + 1,
-                                              self.history(), next_id)
+        members = self.engine.next_generation(self.ga_config, self.config["seed"], gen.number + 1, self.history())
         self._append("generation", {"generation": gen.number + 1, "individuals": [m.to_json() for m in members]})
 
     def _append(self, kind: str, data: dict) -> None:

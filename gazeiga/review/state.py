@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gazeiga.errors import RunError
-from gazeiga.ga.evolution import Individual
+from gazeiga.ga.evolution import ENGINES, Individual
 from gazeiga.ga.tournament import Match, Result
 from gazeiga.ga.votes import MatchOutcome, Vote, vote_result
 from gazeiga.review import events
@@ -173,7 +173,7 @@ def _apply(state: RunState, ev: dict) -> None:
         if whole(ev, "generation") != state.current.number:
             raise BadEvent("generation", f"must be the last generation, {state.current.number}")
         best = whole(ev, "best")
-        if state.config.get("engine", "paper") == "paper" and best != state.current.champion:
+        if ENGINES[state.config.get("engine", "paper")].answer_is_champion and best != state.current.champion:
             raise BadEvent("best", f"must be the champion of the last generation, {state.current.champion}")
         if not any(best in g.individuals for g in state.generations):  # the assisted engine: any one shown
             raise BadEvent("best", "must be an individual of the run")

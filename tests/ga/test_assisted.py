@@ -144,6 +144,34 @@ def test_breeding_keeps_the_model_best_as_elites_and_each_child_in_its_parents_f
     assert not np.array_equal(a.U, bred(7).U)  # screening chose other children than the first six
 
 
+@pytest.mark.parametrize("screen", [False, True])
+def test_an_assisted_child_is_always_repaired_into_the_genomes_bounds_and_order(run, space, screen):
+    """Wide UNDX and heavy mutation send raw children far outside [0, 1] and out of order: every child
+    bred (screened or not) is repaired, decodes into a genome the space accepts, and a repair that
+    leaves genes outside [0, 1] is refused rather than bred."""
+    from gazeiga.anim.genome import MAX, THRESHOLD, TIMES
+
+    sim, engine = run
+    ids, targets, U, model = engine.model(history_of(sim))
+    cfg = IGAConfig(undx_alpha=3.0, undx_beta=3.0, mutation_rate=0.3)
+    raw_outside = 0
+    for seed in range(15):
+        off = assisted.breed(targets, U, model, cfg, ACFG, np.random.default_rng(seed), space.repair_unit,
+                             engine.features, n_targets=3, screen=screen)
+        raw = assisted.breed(targets, U, model, cfg, ACFG, np.random.default_rng(seed), lambda x: np.clip(x, 0, 1),
+                             engine.features, n_targets=3, screen=False)
+        raw_outside += int(np.any(np.diff(raw.U[2:, TIMES], axis=1) < 0))
+        kids = off.U[off.source < 0]
+        assert np.all((kids >= 0) & (kids <= 1))
+        assert np.all(np.diff(kids[:, TIMES], axis=1) >= 0) and np.all(kids[:, THRESHOLD] < kids[:, MAX])
+        for t, u in zip(off.targets, off.U):
+            space.validate(space.decode(int(t), u))
+    assert raw_outside >= 10  # without the repair the times would be out of order
+    with pytest.raises(ValueError, match="outside"):
+        assisted.breed(targets, U, model, cfg, ACFG, np.random.default_rng(0), lambda x: x + 2.0,
+                       engine.features, n_targets=3, screen=screen)
+
+
 def test_screening_keeps_the_highest_expected_improvement(run, space):
     sim, engine = run
     _, _, _, model = engine.model(history_of(sim))
@@ -205,15 +233,13 @@ def test_assisted_runs_are_deterministic_and_answer_a_shown_individual(run, scen
             assert s < 0 or s == i
     paper = simulate(scene, SimulatedRater(scene, ideal, error_rate=0.0), IGAConfig(), 5, generations=4)
     assert not np.array_equal(paper.records[1].U, sim.records[1].U)
-    with pytest.raises(ValueError, match="unknown engine"):
-        evolution.engine_for("fancy", scene)
 
 
 def test_a_config_without_screening_never_screens(run, scene, space, ideal):
     sim, _ = run
     engine = evolution.AssistedEngine(scene, space, dataclasses.replace(ACFG, screen_consistency=None))
     history = history_of(sim)
-    a = engine.next_generation(IGAConfig(), 5, 4, history, 1000)
+    a = engine.next_generation(IGAConfig(), 5, 4, history)
     ids, targets, U, model = engine.model(history)
     off = assisted.breed(targets, U, model, IGAConfig(), engine.acfg, evolution.rng_for(5, 4, "breed"),
                          space.repair_unit, engine.features, n_targets=3, screen=False)

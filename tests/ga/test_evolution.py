@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
@@ -33,19 +34,35 @@ def play_final(seed, generation, members):
         matches = evolution.next_matches(seed, generation, rnd)
 
 
-def test_next_generation_keeps_elite_ids_gives_children_new_ids_and_shuffles_the_bracket(space):
+@pytest.mark.parametrize("name", list(evolution.ENGINES))
+def test_next_generation_keeps_elite_ids_gives_children_new_ids_and_shuffles_the_bracket(space, scene, name):
+    """Both engines: elites keep their id, children are numbered one past every id shown."""
+    engine = evolution.engine_for(name, scene, space)
     cfg = IGAConfig()
-    members = evolution.generation_zero(space, 8, seed=5)
-    fitness = {m.id: 10 - m.id for m in members}
-    bred = evolution.next_generation(space, cfg, 5, 1, members, fitness, next_id=8)
+    members = tuple(evolution.generation_zero(space, 8, seed=5))
+    history = [evolution.Rated(members, tuple(play_final(5, 0, members)))]
+    bred = engine.next_generation(cfg, 5, 1, history)
     elites = [m for m in bred if m.source is not None]
-    assert sorted(m.id for m in elites) == [0, 1] and all(m.id == m.source and m.parents is None for m in elites)
+    assert len(elites) == 2 and all(m.id == m.source and m.parents is None for m in elites)
+    if name == "paper":  # the lower id wins every match: 0 is the champion, kept as an elite
+        assert 0 in {m.id for m in elites}
     children = [m for m in bred if m.source is None]
-    assert sorted(m.id for m in children) == list(range(8, 14))
+    assert sorted(m.id for m in children) == list(range(8, 14)) and evolution.next_id(history) == 8
     assert all(len(m.parents) == 3 and set(m.parents) <= set(range(8)) for m in children)
     assert [m.id for m in bred] != [0, 1, *range(8, 14)]                 # bracket order shuffled
-    assert bred == evolution.next_generation(space, cfg, 5, 1, members, fitness, next_id=8)  # replays
-    assert bred != evolution.next_generation(space, cfg, 6, 1, members, fitness, next_id=8)
+    assert bred == engine.next_generation(cfg, 5, 1, history)  # replays
+    assert bred != engine.next_generation(cfg, 6, 1, history)
+    later = history + [evolution.Rated(tuple(bred), tuple(play_final(5, 1, bred)))]
+    assert min(m.id for m in engine.next_generation(cfg, 5, 2, later) if m.source is None) == 14
+
+
+def test_the_engine_registry_answers_what_a_run_asks_by_name():
+    assert list(evolution.ENGINES) == ["paper", "assisted"]
+    paper, assisted = evolution.ENGINES["paper"], evolution.ENGINES["assisted"]
+    assert paper.answer_is_champion and not assisted.answer_is_champion
+    assert assisted.estimates and not paper.estimates
+    with pytest.raises(ValueError, match="unknown engine 'fancy'; choose one of paper, assisted"):
+        evolution.engine_for("fancy", None)
 
 
 def test_matches_come_from_the_placement_stream_of_their_round():

@@ -222,7 +222,7 @@ def test_mutation_brings_extinct_target_back():
     fitness = np.array([10, 7, 7, 4, 9, 8, 8, 7])
     back = children = 0
     for seed in range(600):
-        off = iga.breed(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
+        off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
         kids = off.targets[off.source < 0]
         back += np.sum(kids == 2)
         children += kids.size
@@ -260,7 +260,7 @@ def population(seed: int, n: int = 8, n_targets: int = 3):
 def test_breed_size_validity_and_elites(pop, elites):
     cfg = IGAConfig(population=pop, elites=elites, e_champion=20)
     targets, U, fitness = population(1, pop)
-    off = iga.breed(targets, U, fitness, cfg, rng_for(1, 1, "breed"), repair, n_targets=3)
+    off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(1, 1, "breed"), repair, n_targets=3)
     assert off.U.shape == (pop, 16) and off.targets.shape == (pop,)
     assert off.n_elites == elites
     assert_valid(off.U)
@@ -282,7 +282,7 @@ def test_breed_deterministic():
     targets, U, fitness = population(2)
 
     def run(seed):
-        return iga.breed(targets, U, fitness, cfg, rng_for(seed, 3, "breed"), repair, n_targets=3)
+        return iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 3, "breed"), repair, n_targets=3)
 
     a, b, c = run(7), run(7), run(8)
     for field in ("targets", "U", "source", "parents", "target_mutated", "gene_mutated"):
@@ -296,7 +296,7 @@ def test_breed_selection_pressure():
     fitness = np.array([4, 10, 7, 1, 7, 4, 9, 6])        # champion row 1, last-ranked row 3
     counts = np.zeros(8, dtype=int)
     for seed in range(300):
-        off = iga.breed(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
+        off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
         counts += np.bincount(off.parents[off.source < 0].ravel(), minlength=8)
     assert counts[1] > 2 * counts[3]
     assert counts[1] == counts.max() and counts[3] == counts.min()
@@ -306,13 +306,41 @@ def test_breed_rejects_bad_input():
     cfg = IGAConfig()
     targets, U, fitness = population(4)
     with pytest.raises(ValueError, match="breed needs"):
-        iga.breed(targets, U[:7], fitness, cfg, rng(0), repair, n_targets=3)
+        iga.breed_by_fitness(targets, U[:7], fitness, cfg, rng(0), repair, n_targets=3)
     with pytest.raises(ValueError, match="repair returned shape"):
-        iga.breed(targets, U, fitness, cfg, rng(0), lambda x: x[:1], n_targets=3)
+        iga.breed_by_fitness(targets, U, fitness, cfg, rng(0), lambda x: x[:1], n_targets=3)
     with pytest.raises(ValueError, match="outside"):
-        iga.breed(targets, U, fitness, cfg, rng(0), lambda x: x + 5.0, n_targets=3)
+        iga.breed_by_fitness(targets, U, fitness, cfg, rng(0), lambda x: x + 5.0, n_targets=3)
     with pytest.raises(ValueError):
-        iga.breed(targets, U, fitness, IGAConfig(e_narrow=5), rng(0), repair, n_targets=3)
+        iga.breed_by_fitness(targets, U, fitness, IGAConfig(e_narrow=5), rng(0), repair, n_targets=3)
+
+
+def test_breed_takes_the_parent_selection_and_the_childs_target_rule():
+    """The one breed composes what it is given: these parents and these targets, in the rng order
+    select -> UNDX -> target rule -> mutation (an engine's variant plugs in here)."""
+    targets, U, fitness = population(5)
+    seen = []
+
+    def select(k, r):
+        return np.tile([4, 5, 6], (k, 1))
+
+    def last_target(parents, r):
+        seen.append(parents.copy())
+        return np.full(len(parents), 2)
+
+    cfg = IGAConfig(mutation_rate=0.0)
+    off = iga.breed(targets, U, np.array([7, 1]), select, last_target, cfg, rng(3), repair, n_targets=3)
+    assert off.source.tolist() == [7, 1, -1, -1, -1, -1, -1, -1] and off.n_elites == 2
+    assert np.all(off.parents[2:] == [4, 5, 6]) and np.all(off.targets[2:] == 2) and len(seen[0]) == 6
+    assert np.array_equal(off.U[:2], U[[7, 1]]) and np.array_equal(off.targets[:2], targets[[7, 1]])
+    paper = iga.breed(targets, U, iga.elite_indices(fitness, 2), iga.ranking_selection(fitness),
+                      iga.fitness_share(targets, fitness, 3), IGAConfig(), rng(3), repair, n_targets=3)
+    same = iga.breed_by_fitness(targets, U, fitness, IGAConfig(), rng(3), repair, n_targets=3)
+    assert paper.U.tobytes() == same.U.tobytes() and paper.targets.tobytes() == same.targets.tobytes()
+    more = iga.breed(targets, U, np.array([0]), select, last_target, cfg, rng(3), repair, n_targets=3, children=20)
+    kept = more.keep_children([19, 3])
+    assert len(more.U) == 21 and kept.source.tolist() == [0, -1, -1]
+    assert np.array_equal(kept.U[1:], more.U[[20, 4]]) and np.array_equal(kept.parents, more.parents[[0, 20, 4]])
 
 
 @settings(max_examples=40, deadline=None)
@@ -322,7 +350,7 @@ def test_breed_property_always_valid(fitness, seed, n_targets):
     r = rng(seed)
     targets = r.integers(0, n_targets, size=8)
     U = repair(r.random((8, 16)))
-    off = iga.breed(targets, U, np.array(fitness), IGAConfig(), r, repair, n_targets=n_targets)
+    off = iga.breed_by_fitness(targets, U, np.array(fitness), IGAConfig(), r, repair, n_targets=n_targets)
     assert off.U.shape == (8, 16)
     assert_valid(off.U)
     assert np.all((off.targets >= 0) & (off.targets < n_targets))

@@ -314,16 +314,22 @@ def test_zero_noise_runs_improve_on_generation_zero_in_most_seeds(scene, space):
     assert improved_champion >= 10 and improved_best >= 10
 
 
-def test_simulate_takes_an_engine_variant_for_breeding(scene, ideal):
+def test_simulate_takes_an_engine_variant_for_the_target_rule(scene, ideal):
     rater = SimulatedRater(scene, ideal, fps=FPS)
     calls = []
 
-    def recording_breed(*args, **kwargs):
-        calls.append(args[4])  # the rng
-        return operators.breed(*args, **kwargs)
+    def recording_rule(targets, fitness, n_targets):
+        calls.append(len(targets))
+        return operators.fitness_share(targets, fitness, n_targets)
 
+    def first_target(targets, fitness, n_targets):
+        return lambda parents, rng: np.zeros(len(parents), dtype=np.int64)
+
+    space = GenomeSpace.from_scene(scene)
     plain = simulate(scene, rater, IGAConfig(), 4, generations=3)
-    wrapped = simulate(scene, rater, IGAConfig(), 4, generations=3,
-                       engine=evolution.PaperEngine(GenomeSpace.from_scene(scene), breed=recording_breed))
-    assert len(calls) == 2
+    wrapped = simulate(scene, rater, IGAConfig(), 4, generations=3, engine=evolution.PaperEngine(space, recording_rule))
+    assert calls == [8, 8]
     assert all(np.array_equal(a.U, b.U) for a, b in zip(plain.records, wrapped.records))
+    cfg = IGAConfig(mutation_rate=0.0)
+    other = simulate(scene, rater, cfg, 4, generations=3, engine=evolution.PaperEngine(space, first_target))
+    assert all(np.all(r.targets[r.source < 0] == 0) for r in other.records[1:])
