@@ -12,14 +12,14 @@ import contextlib
 import itertools
 import math
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Sequence
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont, PngImagePlugin
 
 from gazeiga.errors import ClipMismatch, VideoError
 from gazeiga.fsio import atomic_output
-from gazeiga.render.video import VideoInfo, iter_frames, probe, write_clip
+from gazeiga.render.video import FilterReport, VideoInfo, iter_frames, probe, write_filtered
 
 BAR_PX = 4  # height of the timeline bar at the bottom of a pair's header
 HEADER_BG = (24, 24, 24)
@@ -50,23 +50,81 @@ def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *
     """Write A | B side by side under a header (labels, match id, timeline bar), atomically.
 
     Both clips must decode to the same frame count and size (W, H); the output is pair_size(W, H):
-    clip A at x = 0 and clip B at x = W + divider_width(W), below header_height(H) rows, each copied
-    pixel-exact from its decoded frames.
-    Streams frame by frame: at most one frame of each clip is in memory. `clips`, when the caller
-    knows what both clips are (a run knows its render settings), saves decoding each one an extra
-    time up front; the count and size are then checked while streaming instead.
+    clip A at x = 0 and clip B at x = W + divider_width(W), below header_height(H) rows, each its
+    decoded frames as they are (one H.264 generation more; no colour conversion on the way).
+    One ffmpeg process decodes both, lays them out under the drawn header and draws the bar
+    (`_pair_graph`); no frame passes through Python. `clips`, when the caller knows what both clips
+    are (a run knows its render settings), saves decoding each one up front; ffmpeg's report of the
+    frames it decoded is then checked instead, and a clip that is not `clips` is ClipMismatch.
     """
     if clips is None:
-        info_a, info_b = probe(clip_a), probe(clip_b)
-        if (info_a.n_frames, info_a.width, info_a.height) != (info_b.n_frames, info_b.width, info_b.height):
-            raise VideoError(f"{out_path}: clips differ ({clip_a}: {info_a.n_frames} frames of "
-                             f"{info_a.width}x{info_a.height}, {clip_b}: {info_b.n_frames} frames of "
-                             f"{info_b.width}x{info_b.height}); render both with the same settings")
-        clips = info_a
-    w, h = clips.width, clips.height
+        clips = _same_clips(clip_a, clip_b, out_path)
+    w, h, n = clips.width, clips.height, clips.n_frames
+
+    def check(report: FilterReport) -> None:
+        if report.sizes == ((w, h),) * 2 and report.decoded == (n, n) and report.encoded == n:
+            return
+        _find_mismatch(clip_a, clip_b, clips, out_path)     # which clip is wrong, and how: decodes both
+        if not report.error:
+            raise VideoError(f"{out_path}: ffmpeg wrote {report.encoded} frames from clips of "
+                             f"{report.decoded} frames, expected {n}; nothing was written")
+
     header = pair_header(w, header_height(h), match_id, label_a, label_b)
-    frames = _pair_frames(clip_a, clip_b, header, clips, out_path)
-    return write_clip(out_path, frames, fps, size=pair_size(w, h), expected_frames=clips.n_frames)
+    write_filtered(out_path, [clip_a, clip_b], _pair_graph(w, h, n, fps), fps, still=header, check=check)
+    return Path(out_path)
+
+
+def _pair_graph(clip_width: int, clip_height: int, n_frames: int, fps: float) -> str:
+    """The ffmpeg filter graph of a pair: inputs 0 and 1 the clips, input 2 the header (one frame,
+    repeated); output [out]. hstack and vstack run to their longest input, so a clip that is too long
+    shows in the frame count, and refuse inputs whose heights (widths) differ."""
+    d, hh = divider_width(clip_width), header_height(clip_height)
+    width = pair_size(clip_width, clip_height)[0]
+    rate = repr(float(fps))
+    # Frame i of n fills (i + 1) / n of the width, to the nearest even px (ffmpeg's round: halves away
+    # from zero): a yuv420p overlay sits on the chroma grid, and ffmpeg would round an odd x down itself.
+    bar_x = f"2*round(W*(round(t*{rate})+1)/{2 * n_frames})-W"
+    return (f"[0:v]pad=iw+{d}:ih:0:0:color={_hex(HEADER_BG)}[a];"
+            f"[a][1:v]hstack=inputs=2[ab];"
+            f"[2:v][ab]vstack=inputs=2,setpts=N/({rate}*TB)[hv];"
+            f"color=c={_hex(BAR_FG)}:s={width}x{BAR_PX}:r={rate}[bar];"
+            f"[hv][bar]overlay=x='{bar_x}':y={hh - BAR_PX}:shortest=1,format=yuv420p[out]")
+
+
+def _hex(rgb: tuple[int, int, int]) -> str:
+    return "0x" + "".join(f"{c:02X}" for c in rgb)
+
+
+def _same_clips(clip_a: Path | str, clip_b: Path | str, out_path: Path | str) -> VideoInfo:
+    info_a, info_b = probe(clip_a), probe(clip_b)
+    if (info_a.n_frames, info_a.width, info_a.height) != (info_b.n_frames, info_b.width, info_b.height):
+        raise VideoError(f"{out_path}: clips differ ({clip_a}: {info_a.n_frames} frames of "
+                         f"{info_a.width}x{info_a.height}, {clip_b}: {info_b.n_frames} frames of "
+                         f"{info_b.width}x{info_b.height}); render both with the same settings")
+    return info_a
+
+
+def _find_mismatch(clip_a: Path | str, clip_b: Path | str, clips: VideoInfo, out_path: Path | str) -> None:
+    """ClipMismatch naming the first clip that is not `clips`, frame for frame; returns if both are."""
+    n, count = clips.n_frames, 0
+    with contextlib.closing(iter_frames(clip_a)) as fa, contextlib.closing(iter_frames(clip_b)) as fb:
+        for count, frames in enumerate(itertools.zip_longest(fa, fb)):
+            sides = list(zip((clip_a, clip_b), frames))
+            for clip, frame in sides:          # (the one with frames left over, not the one that ended)
+                if frame is not None and count >= n:
+                    _mismatch(out_path, clip, f"is too long at frame {count}", clips)
+            for clip, frame in sides:
+                if frame is None or frame.shape[:2] != (clips.height, clips.width):
+                    what = "ends" if frame is None else f"is {frame.shape[1]}x{frame.shape[0]}"
+                    _mismatch(out_path, clip, f"{what} at frame {count}", clips)
+            count += 1
+    if count < n:
+        _mismatch(out_path, clip_a, f"ends at frame {count}", clips)
+
+
+def _mismatch(out_path: Path | str, clip: Path | str, what: str, clips: VideoInfo):
+    raise ClipMismatch(f"{out_path}: {clip} {what}, not {clips.n_frames} frames of {clips.width}x{clips.height}; "
+                       "render it again with the run's settings", clip)
 
 
 def pair_header(clip_width: int, height: int, match_id: str, label_a: str = "A",
@@ -88,27 +146,6 @@ def pair_header(clip_width: int, height: int, match_id: str, label_a: str = "A",
     out = np.asarray(img).copy()
     out[-BAR_PX:] = BAR_BG
     return out
-
-
-def _pair_frames(clip_a: Path | str, clip_b: Path | str, header: np.ndarray, clips: VideoInfo,
-                 out_path: Path | str) -> Iterator[np.ndarray]:
-    hh, width = header.shape[:2]
-    n = clips.n_frames
-    with contextlib.closing(iter_frames(clip_a)) as fa, contextlib.closing(iter_frames(clip_b)) as fb:
-        for i, (a, b) in enumerate(itertools.zip_longest(fa, fb)):
-            for clip, frame in ((clip_a, a), (clip_b, b)):
-                if frame is None or i >= n or frame.shape[:2] != (clips.height, clips.width):
-                    what = "ends" if frame is None else "is too long" if i >= n else f"is {frame.shape[1]}x{frame.shape[0]}"
-                    raise ClipMismatch(f"{out_path}: {clip} {what} at frame {i}, not {n} frames of "
-                                       f"{clips.width}x{clips.height}; render it again with the run's settings", clip)
-            h, w = a.shape[:2]
-            out = np.empty((hh + h, width, 3), np.uint8)
-            out[:hh] = header
-            out[hh - BAR_PX:hh, :round(width * (i + 1) / n)] = BAR_FG
-            out[hh:, :w] = a
-            out[hh:, w:width - w] = HEADER_BG
-            out[hh:, width - w:] = b
-            yield out
 
 
 def _fitted_font(draw: ImageDraw.ImageDraw, text: str, size: int, max_w: float, max_h: float):

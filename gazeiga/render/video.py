@@ -1,8 +1,9 @@
 """MP4 clips: write, read and verify.
 
-The only module that writes or reads video. Encoding is H.264 (libx264, yuv420p, ``+faststart``)
-through imageio and imageio-ffmpeg's bundled ffmpeg. Frames are ``(H, W, 3) uint8`` RGB arrays;
-sizes are given as ``(width, height)``.
+The only module that writes or reads video. Encoding is H.264 (libx264 High, yuv420p, ``+faststart``)
+through imageio-ffmpeg's bundled ffmpeg: frames from Python through imageio (`write_clip`), or made by
+ffmpeg itself from other videos and a still with a filter graph (`write_filtered`), no frame passing
+through Python. Frames are ``(H, W, 3) uint8`` RGB arrays; sizes are given as ``(width, height)``.
 
 Every write goes through `gazeiga.fsio.atomic_output`: a file under its final name is complete and
 decodes to exactly the frames that were written. A leftover ``.partial-`` file (a killed process)
@@ -12,9 +13,11 @@ may still be a playable MP4 with fewer frames: never trust one, `verify_clip` re
 from __future__ import annotations
 
 import contextlib
+import re
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator, Sequence
 
 import imageio.v2 as imageio
 import imageio_ffmpeg
@@ -111,13 +114,17 @@ def _encode(tmp: Path, path: Path, frames: Iterable[np.ndarray], fps: float,
     return n, shape
 
 
+def _x264_args(preset: str, crf: int) -> list[str]:
+    # One x264 thread: the bytes of a clip then do not depend on the core count of the node that
+    # encoded it, and with one render worker per core nothing is oversubscribed (README, measured).
+    return ["-preset", preset, "-crf", str(crf), "-movflags", "+faststart", "-threads", "1"]
+
+
 def _open_writer(tmp: Path, fps: float, preset: str, crf: int):
     return imageio.get_writer(
         tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
         quality=None, macro_block_size=MACRO_BLOCK, ffmpeg_log_level="error",
-        # One x264 thread: the bytes of a clip then do not depend on the core count of the node that
-        # encoded it, and with one render worker per core nothing is oversubscribed (README, measured).
-        output_params=["-preset", preset, "-crf", str(crf), "-movflags", "+faststart", "-threads", "1"])
+        output_params=_x264_args(preset, crf))
 
 
 def _check_frame(path: Path, frame: np.ndarray, shape: tuple | None, index: int) -> np.ndarray:
@@ -128,6 +135,81 @@ def _check_frame(path: Path, frame: np.ndarray, shape: tuple | None, index: int)
         raise VideoError(f"{path}: frame {index} is {a.shape[1]}x{a.shape[0]}, the clip is "
                          f"{shape[1]}x{shape[0]}; every frame must have the same size")
     return a
+
+
+# ------------------------------------------------------------------------------------- filter graph
+
+@dataclass(frozen=True)
+class FilterReport:
+    """What one `write_filtered` run of ffmpeg did, read from its own report, for the caller to check
+    against what it expected. Per video input, in order: its size (width, height) and the frames
+    decoded from it (None where the report does not say); the frames encoded; ffmpeg's error line if
+    it failed, else ""."""
+
+    sizes: tuple
+    decoded: tuple
+    encoded: int
+    error: str = ""
+
+
+def write_filtered(path: Path | str, videos: Sequence[Path | str], graph: str, fps: float, *,
+                   still: np.ndarray | None = None, check: Callable[[FilterReport], None] | None = None,
+                   preset: str = "veryfast", crf: int = 20) -> FilterReport:
+    """Encode the output `[out]` of an ffmpeg filter graph over `videos` (inputs 0..k-1) and `still`
+    ((H, W, 3) uint8, one frame, input k) as H.264 MP4 at `path`, atomically, in one ffmpeg process.
+
+    check(report) runs before the file takes its final name; raising there leaves nothing behind.
+    The file is kept only if ffmpeg succeeded and its report is complete (VideoError otherwise).
+    """
+    path = Path(path)
+    _check_encode_args(path, fps, None, preset, crf)
+    for video in videos:
+        if not Path(video).is_file():
+            raise VideoError(f"{video}: no such video file; render it first")
+    with atomic_output(path) as tmp:
+        done = subprocess.run(_filter_command(tmp, videos, graph, fps, still, preset, crf),
+                              input=b"" if still is None else np.ascontiguousarray(still).tobytes(),
+                              capture_output=True)
+        report = _filter_report(done.stderr.decode(errors="replace"), len(videos), done.returncode)
+        if check is not None:
+            check(report)
+        if report.error:
+            raise VideoError(f"{path}: ffmpeg failed ({report.error}); nothing was written")
+        if report.encoded < 1 or None in report.decoded or None in report.sizes:
+            raise VideoError(f"{path}: ffmpeg's report says {report.encoded} frames were written and does "
+                             f"not list every input; use imageio-ffmpeg's bundled ffmpeg (unset IMAGEIO_FFMPEG_EXE)")
+    return report
+
+
+def _filter_command(tmp: Path, videos: Sequence, graph: str, fps: float, still: np.ndarray | None,
+                    preset: str, crf: int) -> list[str]:
+    rate = repr(float(fps))
+    inputs = [arg for video in videos for arg in ("-i", str(video))]
+    if still is not None:
+        h, w = still.shape[:2]
+        inputs += ["-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-framerate", rate, "-i", "pipe:0"]
+    # -v verbose: the per-input "frames decoded" and per-output "frames encoded" lines are the report.
+    return [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-nostats", "-v", "verbose", "-y", *inputs,
+            "-filter_complex", graph, "-map", "[out]", "-an", "-r", rate, "-c:v", "libx264",
+            "-pix_fmt", "yuv420p", *_x264_args(preset, crf), "-f", "mp4", str(tmp)]
+
+
+_INPUT_SIZE = re.compile(r"^\s*Stream #(\d+):\d+\S*: Video: .*?, (\d+)x(\d+)\b", re.M)
+_DECODED = re.compile(r"Input stream #(\d+):\d+ \(video\): \d+ packets read \(\d+ bytes\); (\d+) frames decoded")
+_ENCODED = re.compile(r"Output stream #0:\d+ \(video\): (\d+) frames encoded")
+
+
+def _filter_report(log: str, n_videos: int, returncode: int) -> FilterReport:
+    head = log.split("Stream mapping:", 1)[0]          # the inputs' stream lines come before the mapping
+    sizes = {int(k): (int(w), int(h)) for k, w, h in _INPUT_SIZE.findall(head)}
+    decoded = {int(k): int(n) for k, n in _DECODED.findall(log)}
+    encoded = _ENCODED.findall(log)
+    errors = [ln.strip() for ln in log.splitlines() if re.search(r"error|invalid|failed|cannot|no such", ln, re.I)
+              and "0 decode errors" not in ln]
+    return FilterReport(sizes=tuple(sizes.get(k) for k in range(n_videos)),
+                        decoded=tuple(decoded.get(k) for k in range(n_videos)),
+                        encoded=int(encoded[-1]) if encoded else 0,
+                        error=(errors[-1][:160] if errors else f"exit status {returncode}") if returncode else "")
 
 
 # ----------------------------------------------------------------------------------------------- read

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import math
+import subprocess
 from pathlib import Path
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import files_in, fill_disk, mad, synth
+from conftest import files_in, fill_disk, synth
 from gazeiga.errors import ClipMismatch, FileError, VideoError
 from gazeiga.render.compose import (
+    BAR_FG,
     BAR_PX,
     HEADER_BG,
     compose_pair,
@@ -40,22 +44,56 @@ def two_clips(tmp_path) -> tuple[Path, Path]:
 
 # ----------------------------------------------------------------------------------- sheets
 
-def test_compose_pair_layout_and_content(tmp_path, two_clips):
+def drawn_header(clip_width: int, clip_height: int, match_id: str, n: int) -> np.ndarray:
+    """(n, header height, pair width, 3): the header pair_header draws, with frame i's timeline bar
+    filled to (i + 1) / n of the width (to the nearest even px, as the chroma grid places it)."""
+    head = pair_header(clip_width, header_height(clip_height), match_id)
+    out = np.repeat(head[None], n, axis=0)
+    width = head.shape[1]
+    for i in range(n):
+        out[i, -BAR_PX:, :2 * math.floor(width * (i + 1) / (2 * n) + 0.5)] = BAR_FG
+    return out
+
+
+def top_level_boxes(mp4: Path) -> list[str]:
+    """The MP4's top-level box types in file order (ftyp, moov, mdat...)."""
+    data, boxes, at = mp4.read_bytes(), [], 0
+    while at + 8 <= len(data):
+        size, kind = int.from_bytes(data[at:at + 4], "big"), data[at + 4:at + 8].decode("latin-1")
+        if size == 1:
+            size = int.from_bytes(data[at + 8:at + 16], "big")
+        boxes.append(kind)
+        at += size if size else len(data)
+    return boxes
+
+
+def video_stream_line(mp4: Path) -> str:
+    """ffmpeg's description of the file's video stream ("Video: h264 (High) ... yuv420p(...) ...")."""
+    log = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(mp4)], capture_output=True,
+                         text=True).stderr
+    return next(line for line in log.splitlines() if "Video:" in line)
+
+
+def test_a_pair_decodes_to_its_clips_beside_each_other_under_the_drawn_header(tmp_path, two_clips):
     a, b = two_clips
     out = compose_pair(a, b, tmp_path / "pairs" / "g001-r1-m2.mp4", match_id="g001-r1-m2", fps=FPS)
     hh, d = header_height(72), divider_width(96)
     assert hh % 2 == 0 and hh > BAR_PX and d % 2 == 0 and d >= 4
     assert pair_size(96, 72) == (192 + d, 72 + hh)
     assert probe(out) == VideoInfo(n_frames=10, width=192 + d, height=72 + hh, fps=10.0)
-    pair, fa, fb = read_frames(out), read_frames(a), read_frames(b)
-    assert mad(pair[:, hh:, :96], fa) < 3
-    assert mad(pair[:, hh:, 96 + d:], fb) < 3
+    pair = read_frames(out)
+    for half, clip in ((pair[:, hh:, :96], a), (pair[:, hh:, 96 + d:], b)):   # one H.264 generation apart
+        err = np.abs(half.astype(int) - read_frames(clip))
+        assert err.mean() < 2.5 and np.percentile(err, 99) <= 12
     divider = pair[:, hh:, 96 + 1:96 + d - 1].astype(int)           # (inner columns: H.264 blurs its edges)
     assert np.abs(divider - HEADER_BG).max() < 24                    # a dark strip between A and B
-    header = pair[:, : hh - BAR_PX].astype(int)
-    assert header.std() > 10  # labels drawn
-    assert mad(header[:, :, 28:68], header[:, :, 124 + d:164 + d]) > 2  # "A" (x=48) differs from "B"
+    err = np.abs(pair[:, :hh].astype(int) - drawn_header(96, 72, "g001-r1-m2", 10))
+    assert err.mean() < 1.5 and np.percentile(err, 99) <= 12 and np.percentile(err, 99.9) <= 40  # text edges
+    assert pair[:, : hh - BAR_PX].astype(int).std() > 10  # labels drawn
     assert files_in(tmp_path / "pairs") == [out]
+    stream = video_stream_line(out)
+    assert "h264 (High)" in stream and "yuv420p" in stream
+    assert top_level_boxes(out).index("moov") < top_level_boxes(out).index("mdat")  # faststart: plays as it loads
 
 
 def test_compose_pair_timeline_bar_grows(tmp_path, two_clips):
@@ -143,12 +181,15 @@ def test_compose_pair_with_known_clips_decodes_each_once_and_still_checks(tmp_pa
     fast = compose_pair(a, b, tmp_path / "fast.mp4", match_id="m", fps=FPS, clips=known)
     slow = compose_pair(a, b, tmp_path / "slow.mp4", match_id="m", fps=FPS)
     assert np.array_equal(read_frames(fast), read_frames(slow))
-    shorter = write_clip(tmp_path / "short.mp4", synth(9, 96, 72), FPS)
-    smaller = write_clip(tmp_path / "small.mp4", synth(10, 64, 48), FPS)
-    for other, says in ((shorter, "ends at frame 9"), (smaller, "is 64x48 at frame 0")):
-        with pytest.raises(ClipMismatch, match=f"{other.name} {says}, not 10 frames of 96x72") as e:
-            compose_pair(a, other, tmp_path / "p.mp4", match_id="m", fps=FPS, clips=known)
-        assert e.value.clip == other  # which clip to render again
+    wrong = {"short.mp4": (synth(9, 96, 72), "ends at frame 9"), "long.mp4": (synth(11, 96, 72), "is too long at frame 10"),
+             "small.mp4": (synth(10, 64, 48), "is 64x48 at frame 0"), "wide.mp4": (synth(10, 128, 72), "is 128x72 at frame 0"),
+             "tall.mp4": (synth(10, 96, 80), "is 96x80 at frame 0")}
+    for name, (frames, says) in wrong.items():
+        other = write_clip(tmp_path / name, frames, FPS)
+        for first, second in ((a, other), (other, b)):
+            with pytest.raises(ClipMismatch, match=f"{other.name} {says}, not 10 frames of 96x72") as e:
+                compose_pair(first, second, tmp_path / "p.mp4", match_id="m", fps=FPS, clips=known)
+            assert e.value.clip == other  # which clip to render again
     assert not (tmp_path / "p.mp4").exists()
     assert not [p for p in files_in(tmp_path) if ".partial-" in p.name]
 
