@@ -6,6 +6,7 @@ import json
 import os
 import shlex
 import sys
+import time
 
 import click
 
@@ -17,12 +18,14 @@ def render_round(run, workers, dask, silent, quiet=False) -> None:
     from gazeiga.review.rendering import render_round as render
 
     progress = Progress("rendering clips", silent)
+    start = time.perf_counter()
     try:
         done = render(run, workers=workers, dask=dask, progress=progress)
     finally:
         progress.close()
     if done["clips"] or done["pairs"]:
-        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')}")
+        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')} "
+                   f"in {time.perf_counter() - start:.1f} s")
     elif not quiet:
         click.echo("nothing to render: the run is finished" if run.state.finished
                    else "nothing to render: every clip and pair of the open round exists")

@@ -9,10 +9,13 @@ it as PNG text, so neither is reused after the journal was rolled back to anothe
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import threading
 from pathlib import Path
 
 from gazeiga import farm
 from gazeiga.errors import ClipMismatch
+from gazeiga.farm.pool import cpu_count
 from gazeiga.fsio import claim, sweep_tree
 from gazeiga.render import compose, video
 from gazeiga.review.layout import match_name
@@ -32,43 +35,100 @@ def render_clips(run, idents, *, workers=None, dask=None, progress=None) -> list
 
 def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
     """Render what the open round lacks: clips of the current generation, then its pairs and the
-    generation's contact sheet. Idempotent, and safe beside another render of the same run: each clip,
-    pair and sheet is claimed (`gazeiga.fsio.claim`) by the process making it, the others wait and
-    find it done. Returns {"clips": rendered, "pairs": composed} by this process."""
+    generation's contact sheet. A pair is composed as soon as both its clips exist, in a thread of
+    its own beside the clips still rendering (clips are rendered in match order, so the first pairs
+    are ready first). Idempotent, and safe beside another render of the same run: each clip, pair and
+    sheet is claimed (`gazeiga.fsio.claim`) by the process making it, the others wait and find it
+    done. Returns {"clips": rendered, "pairs": composed} by this process."""
     sweep_tree(run.dir)  # what killed writers left, whether or not there is anything to render
     rnd = run.state.open_round
     if rnd is None:
         return {"clips": 0, "pairs": 0}
-    missing = [i for i in run.state.current.individuals if not run.clip_path(i).exists()]
-    outcomes = render_clips(run, missing, workers=workers, dask=dask, progress=progress) if missing else []
-    pairs, s = 0, run.settings
-    clips = video.VideoInfo(run.scene.n_frames(s.fps), s.width, s.height, s.fps)
-    for m, match in sorted(rnd.matches.items()):
-        out = run.pair_path(rnd.generation, match)
-        with claim(out):
-            if not out.exists():
-                _compose(run, match, out, clips, match_name(rnd.generation, rnd.number, m), workers, dask)
-                pairs += 1
+    in_match_order = [i for _, match in sorted(rnd.matches.items()) for i in (match.a, match.b)]
+    everyone = dict.fromkeys([*in_match_order, *run.state.current.individuals])
+    missing = [i for i in everyone if not run.clip_path(i).exists()]
+    with _Pairs(run, rnd) as pairs:
+        pairs.start_ready()
+        outcomes = render_clips(run, missing, workers=workers, dask=dask,
+                                progress=pairs.settled(progress)) if missing else []
+        pairs.start_ready()
+    for match, out, match_id, error in pairs.mismatched:   # a clip of other settings: rendered again, once
+        _compose_again(run, match, out, match_id, error, workers, dask)
     sheet = run.layout.contact_sheet(run.state.current.number)
     with claim(sheet):
         if compose.sheet_text(sheet).get(SHEET_KEY) != sheet_content(run):
             write_contact_sheet(run)
-    return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs}
+    return {"clips": sum(o.rendered for o in outcomes), "pairs": pairs.composed + len(pairs.mismatched)}
 
 
-def _compose(run, match, out, clips, match_id, workers, dask) -> None:
-    """Compose one pair; a clip that is not of the run's settings (a farm job line run with other
-    options wrote it) is rendered again, once, and the pair composed from the new one."""
+class _Pairs:
+    """The open round's pairs, each composed in a thread (ffmpeg does the work; a thread only waits
+    for it) once both its clips exist; at most one a core at a time. On exit, waits for all of them
+    and raises the first error; pairs whose clip was not of the run's settings are left in `mismatched`."""
+
+    def __init__(self, run, rnd):
+        self.run, self.generation, self.round = run, rnd.generation, rnd.number
+        self.waiting = dict(sorted(rnd.matches.items()))
+        s = run.settings
+        self.clips = video.VideoInfo(run.scene.n_frames(s.fps), s.width, s.height, s.fps)
+        self.pool = cf.ThreadPoolExecutor(max_workers=min(cpu_count(), max(1, len(self.waiting))))
+        self.futures, self.mismatched, self.composed = [], [], 0
+        self.lock = threading.Lock()
+
+    def settled(self, progress):
+        """A farm progress callback that also starts the pairs whose clips have just appeared."""
+        def report(done: int, total: int) -> None:
+            self.start_ready()
+            if progress is not None:
+                progress(done, total)
+        return report
+
+    def start_ready(self) -> None:
+        for m, match in list(self.waiting.items()):
+            if self.run.clip_path(match.a).exists() and self.run.clip_path(match.b).exists():
+                del self.waiting[m]
+                self.futures.append(self.pool.submit(self._compose, match, match_name(self.generation, self.round, m)))
+
+    def _compose(self, match, match_id: str) -> None:
+        out = self.run.pair_path(self.generation, match)
+        with claim(out):
+            if out.exists():
+                return
+            try:
+                _compose(self.run, match, out, self.clips, match_id)
+            except ClipMismatch as e:
+                with self.lock:
+                    self.mismatched.append((match, out, match_id, e))
+                return
+        with self.lock:
+            self.composed += 1
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
+        if exc[0] is None:
+            for future in self.futures:
+                future.result()          # the first pair that failed raises here
+
+
+def _compose(run, match, out, clips, match_id) -> None:
+    compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=run.settings.fps,
+                         clips=clips, match_id=match_id)
+
+
+def _compose_again(run, match, out, match_id, error: ClipMismatch, workers, dask) -> None:
+    """The pair whose clip `error` names is not of the run's settings (a farm job line run with other
+    options wrote it): that clip is rendered again, once, and the pair composed from the new one."""
     paths = {run.clip_path(i): i for i in (match.a, match.b)}
-    for attempt in (1, 2):
-        try:
-            compose.compose_pair(run.clip_path(match.a), run.clip_path(match.b), out, fps=run.settings.fps,
-                                 clips=clips, match_id=match_id)
-            return
-        except ClipMismatch as e:
-            if attempt == 2 or Path(e.clip) not in paths:
-                raise
-            render_clips(run, [paths[Path(e.clip)]], workers=workers, dask=dask)
+    if Path(error.clip) not in paths:
+        raise error
+    render_clips(run, [paths[Path(error.clip)]], workers=workers, dask=dask)
+    s = run.settings
+    with claim(out):
+        if not out.exists():
+            _compose(run, match, out, video.VideoInfo(run.scene.n_frames(s.fps), s.width, s.height, s.fps), match_id)
 
 
 def sheet_content(run) -> str:

@@ -3,6 +3,7 @@ through two generations -> export; and a real `kill -9` in the middle of `render
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -177,3 +178,15 @@ def test_a_clip_of_other_settings_is_rendered_again_not_a_dead_end(tmp_path):
     assert (video.probe(run.clip_path(ident)).width, video.probe(run.clip_path(ident)).height) == (96, 72)
     pair = next((run_dir / "pairs").glob("*.mp4"))
     assert video.probe(pair).width == compose.pair_size(96, 72)[0]
+
+
+def test_a_pair_is_composed_as_soon_as_its_clips_exist_while_the_others_render(tmp_path):
+    run_dir = tmp_path / "run"
+    invoke("new", run_dir, "--scene", CROSSING, "--seed", 8, "--population", 4, "--no-render", *TINY)
+    out = invoke("render", run_dir, "--workers", 1, "--silent").output
+    assert re.search(r"rendered 4 clips and 2 pairs in \d+\.\d s", out)    # and says how long it took
+    run = Run(run_dir)
+    first = run.state.open_round.matches[1]
+    pair = run.pair_path(0, first).stat().st_mtime_ns
+    later = [run.clip_path(i).stat().st_mtime_ns for i in run.state.current.individuals if i not in (first.a, first.b)]
+    assert max(run.clip_path(i).stat().st_mtime_ns for i in (first.a, first.b)) < pair < max(later)
