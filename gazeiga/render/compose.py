@@ -86,7 +86,8 @@ def _pair_graph(clip_width: int, clip_height: int, n_frames: int, fps: float) ->
     bar_x = f"2*round(W*(round(t*{rate})+1)/{2 * n_frames})-W"
     return (f"[0:v]pad=iw+{d}:ih:0:0:color={_hex(HEADER_BG)}[a];"
             f"[a][1:v]hstack=inputs=2[ab];"
-            f"[2:v][ab]vstack=inputs=2,setpts=N/({rate}*TB)[hv];"
+            f"[2:v]format=yuv420p[head];"       # else vstack would meet the RGB header in RGB: every frame converted twice
+            f"[head][ab]vstack=inputs=2,setpts=N/({rate}*TB)[hv];"
             f"color=c={_hex(BAR_FG)}:s={width}x{BAR_PX}:r={rate}[bar];"
             f"[hv][bar]overlay=x='{bar_x}':y={hh - BAR_PX}:shortest=1,format=yuv420p[out]")
 
