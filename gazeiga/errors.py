@@ -20,6 +20,10 @@ class BallotError(GazeigaError):
     """A ballot/vote CSV file is malformed or does not match the run."""
 
 
+class MotionError(GazeigaError):
+    """A motion file (BVH) is malformed, or its skeleton cannot be mapped to the gaze joints."""
+
+
 class RunError(GazeigaError):
     """A run directory is missing, locked, corrupted, or not in the state a command needs."""
 

@@ -1,7 +1,7 @@
 """The gaze controller (paper section 4, after Unity's Head Look Controller).
 
 Chain order chest -> head -> eyes. Each joint measures the horizontal and vertical angle between its
-forward (+z, after its parents' gaze rotation) and the vector to the gaze point, so a later joint only
+forward (its look frame's +z, after its parents' gaze rotation; see `gazeiga.anim.motion.GazeRig`) and the vector to the gaze point, so a later joint only
 turns by what is still left over. Per joint (eq. 1): a' = sign(a) max(0, |a| - TA),
 theta = clamp(BM a', -MA, +MA), applied as w(t) * theta on top of the base animation. Pure numpy.
 """
@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gazeiga.anim import geometry
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.genome import JOINT_GROUPS, Genome
-from gazeiga.anim.motion import Motion, character_motion
+from gazeiga.anim.motion import Motion
 from gazeiga.anim.scene import Scene
 
 # Stages in chain order: (joint group of the genome, joints it turns). Joints of one stage measure
@@ -64,9 +65,17 @@ class GazeResult:
     base: Motion               # the base motion alone
 
 
+def steady_yaw(yaw: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Yaw (rad) unwrapped along time (`axis`) and clamped to +-pi: a target passing behind the
+    character keeps its side (the turn saturates) instead of flipping from +180 to -180 degrees."""
+    return np.clip(np.unwrap(yaw, axis=axis), -np.pi, np.pi)
+
+
 def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome: Genome) -> GazeResult:
-    """Layer the gaze of `genome` on `base` (T frames), aiming at gaze_point (T, 3) with weight (T,)."""
-    skeleton = base.skeleton
+    """Layer the gaze of `genome` on `base` (T frames), aiming at gaze_point (T, 3) with weight (T,).
+    Each joint measures in its look frame (`base.gaze_rig`: the character's left, up and forward carried
+    by that joint's animated pose) and turns in it, on top of its animated local rotation."""
+    rig = base.gaze_rig
     local = base.local.copy()
     angles = np.zeros((len(base.times), len(CURVE_JOINTS), 2))
     for group, joints in STAGES:
@@ -74,24 +83,25 @@ def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome:
         g = JOINT_GROUPS.index(group)
         threshold, limit = np.radians([genome.threshold[g], genome.max[g]])
         for joint in joints:
-            j = skeleton.index(joint)
-            rotation, position = world[:, j, :3, :3], world[:, j, :3, 3]
-            to_target = np.einsum("tji,tj->ti", rotation, gaze_point - position)  # into the joint's frame
+            j, frame = rig.index(joint), rig.look_frames(world, joint)
+            rotation, position = frame[:, :3, :3], frame[:, :3, 3]
+            to_target = np.einsum("tji,tj->ti", rotation, gaze_point - position)  # into the joint's look frame
             yaw, pitch = geometry.yaw_pitch_of(to_target)
             applied = weight[:, None] * np.stack(
-                [joint_response(a, threshold, genome.blend[g], limit) for a in (yaw, pitch)], axis=1)
+                [joint_response(a, threshold, genome.blend[g], limit) for a in (steady_yaw(yaw), pitch)], axis=1)
             moving = np.any(applied != 0.0, axis=1)  # dead zone or w = 0: the joint keeps its base pose
-            local[moving, j] = local[moving, j] @ geometry.yaw_pitch_rotation(applied[moving, 0], applied[moving, 1])
+            turn = rig.look[j] @ geometry.yaw_pitch_rotation(applied[moving, 0], applied[moving, 1]) @ rig.look[j].T
+            local[moving, j] = local[moving, j] @ turn
             angles[:, CURVE_JOINTS.index(joint)] = np.degrees(applied)
     motion = base.with_local(local)
     world = motion.world()
-    eyes = world[:, skeleton.indices("eye_l", "eye_r")]
+    eyes = np.stack([rig.look_frames(world, eye) for eye in ("eye_l", "eye_r")], axis=1)
     return GazeResult(base.times, weight, angles, gaze_point, eyes[..., :3, 3], eyes[..., :3, 2], motion, base)
 
 
 def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
     """The scene character's motion at `fps` with `genome`'s gaze layered on."""
-    base = character_motion(scene, fps) if base is None else base
+    base = base_motion(scene, fps) if base is None else base
     target = scene.targets[scene.target_index(genome.target)]
     gaze_point = target.gaze_point(base.times, genome.offset)
     weight = timeline_weight(base.times, *genome.times)
@@ -106,13 +116,12 @@ def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -
     previous stage's rotated joint times a fixed base-pose relative transform (chest -> head,
     head -> eye), instead of forward kinematics of the whole skeleton for every stage and genome.
     """
-    base = character_motion(scene, fps) if base is None else base
+    base = base_motion(scene, fps) if base is None else base
     genomes = list(genomes)
     n, times = len(genomes), base.times
-    world = base.world()
-    sk = base.skeleton
-    chest, head = sk.index("chest"), sk.index("head")
-    eyes = sk.indices("eye_l", "eye_r")
+    world, rig = base.world(), base.gaze_rig
+    chest, head = rig.look_frames(world, "chest"), rig.look_frames(world, "head")
+    eyes = np.stack([rig.look_frames(world, eye) for eye in ("eye_l", "eye_r")], axis=1)
     gaze_point = np.empty((n, len(times), 3))
     for j, target in enumerate(scene.targets):  # one path evaluation per target, offsets batched
         rows = [k for k, g in enumerate(genomes) if g.target == target.name]
@@ -123,10 +132,9 @@ def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -
     weight = np.stack([timeline_weight(times, *g.times) for g in genomes]) if n else np.zeros((0, len(times)))
     params = {name: np.array([getattr(g, name) for g in genomes], float).reshape(n, 3)
               for name in ("blend", "threshold", "max")}
-    inverse = np.linalg.inv(world)
-    relative = {"head": inverse[:, chest] @ world[:, head], "eye": inverse[:, head][:, None] @ world[:, eyes]}
+    relative = {"head": np.linalg.inv(chest) @ head, "eye": np.linalg.inv(head)[:, None] @ eyes}
     angles = np.zeros((n, len(times), len(CURVE_JOINTS), 2))
-    parent = np.broadcast_to(world[:, chest], (n, len(times), 4, 4))  # the chest's own world (unturned)
+    parent = np.broadcast_to(chest, (n, len(times), 4, 4))  # the chest's own look frame (unturned)
     for group, joints in STAGES:
         g = JOINT_GROUPS.index(group)
         if group == "chest":
@@ -138,6 +146,7 @@ def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -
         rotation, position = frames[..., :3, :3], frames[..., :3, 3]
         to_target = np.einsum("ntkji,ntkj->ntki", rotation, gaze_point[:, :, None] - position)
         yaw, pitch = geometry.yaw_pitch_of(to_target)
+        yaw = steady_yaw(yaw, axis=1)
         shape = (n, 1, 1)
         threshold, limit = np.radians(params["threshold"][:, g]).reshape(shape), np.radians(params["max"][:, g]).reshape(shape)
         blend = params["blend"][:, g].reshape(shape)

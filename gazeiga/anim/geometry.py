@@ -82,3 +82,86 @@ def look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> np.ndarr
     right /= np.linalg.norm(right)
     true_up = np.cross(back, right)
     return rigid(np.stack([right, true_up, back], axis=1), eye)
+
+
+# Euler angles as BVH writes them: the channels of a joint list its rotations in order, and the
+# rotation is their product in that order (e.g. "Zrotation Xrotation Yrotation": R = Rz Rx Ry).
+AXIS_ROTATIONS = {"X": rot_x, "Y": rot_y, "Z": rot_z}
+
+
+def euler_matrix(angles_deg: np.ndarray, order: str) -> np.ndarray:
+    """(..., 3, 3) rotations R = R_order[0] R_order[1] ... of angles_deg (..., len(order)); order like "ZXY"."""
+    a = np.radians(np.asarray(angles_deg, float))
+    out = np.broadcast_to(np.eye(3), a.shape[:-1] + (3, 3)).copy()
+    for k, axis in enumerate(order):
+        out = out @ AXIS_ROTATIONS[axis](a[..., k])
+    return out
+
+
+def euler_angles(R: np.ndarray, order: str, near_deg: np.ndarray | None = None) -> np.ndarray:
+    """(..., 3) angles in degrees with euler_matrix(angles, order) == R, for a Tait-Bryan order (three
+    different axes). `near_deg` (..., 3): of the two solutions (each up to 360 degrees), the one nearest
+    these angles, so a written curve keeps the branch and turn count of the curve it replaces."""
+    i, j, k = ("XYZ".index(c) for c in order)
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0   # an even (cyclic) order or an odd one
+    R = np.asarray(R, float)
+    b = np.arcsin(np.clip(sign * R[..., i, k], -1.0, 1.0))
+    a = np.arctan2(-sign * R[..., j, k], R[..., k, k])
+    c = np.arctan2(-sign * R[..., i, j], R[..., i, i])
+    first = np.degrees(np.stack([a, b, c], axis=-1))
+    if near_deg is None:
+        return first
+    second = first + np.array([180.0, 0.0, 180.0])
+    second[..., 1] = 180.0 * np.sign(first[..., 1] + 1e-300) - first[..., 1]
+    near = np.asarray(near_deg, float)
+    candidates = [near + (s - near + 180.0) % 360.0 - 180.0 for s in (first, second)]
+    distance = [np.abs(c - near).sum(axis=-1, keepdims=True) for c in candidates]
+    return np.where(distance[0] <= distance[1], candidates[0], candidates[1])
+
+
+def quaternions(R: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions (w, x, y, z) of rotations (..., 3, 3) (Shepperd's method, stable)."""
+    R = np.asarray(R, float)
+    m = np.stack([1.0 + R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2], 1.0 + R[..., 0, 0] - R[..., 1, 1] - R[..., 2, 2],
+                  1.0 - R[..., 0, 0] + R[..., 1, 1] - R[..., 2, 2], 1.0 - R[..., 0, 0] - R[..., 1, 1] + R[..., 2, 2]],
+                 axis=-1)
+    big = np.argmax(m, axis=-1)[..., None]
+    q = np.stack([
+        np.stack([m[..., 0], R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1),
+        np.stack([R[..., 2, 1] - R[..., 1, 2], m[..., 1], R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0]], -1),
+        np.stack([R[..., 0, 2] - R[..., 2, 0], R[..., 0, 1] + R[..., 1, 0], m[..., 2], R[..., 1, 2] + R[..., 2, 1]], -1),
+        np.stack([R[..., 1, 0] - R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], m[..., 3]], -1),
+    ], axis=-2)
+    q = np.take_along_axis(q, big[..., None], axis=-2)[..., 0, :]
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quaternion_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations of quaternions (..., 4) (w, x, y, z), normalised first."""
+    q = np.asarray(q, float)
+    w, x, y, z = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def slerp(R0: np.ndarray, R1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) spherical interpolation from rotations R0 to R1 (..., 3, 3) at fractions s (...)."""
+    q0, q1 = quaternions(R0), quaternions(R1)
+    dot = np.sum(q0 * q1, axis=-1)
+    q1 = np.where(dot[..., None] < 0, -q1, q1)          # the short way round
+    dot = np.abs(dot)
+    s = np.asarray(s, float)[..., None]
+    angle = np.arccos(np.clip(dot, -1.0, 1.0))[..., None]
+    sin = np.sin(angle)
+    small = sin < 1e-6                                   # nearly equal: linear is exact enough
+    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / np.where(small, 1.0, sin))
+    w1 = np.where(small, s, np.sin(s * angle) / np.where(small, 1.0, sin))
+    return quaternion_matrix(w0 * q0 + w1 * q1)
+
+
+def nearest_rotation(M: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation nearest to M (an average of rotations), by SVD."""
+    u, _, vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ np.diag([1.0, 1.0, d]) @ vt

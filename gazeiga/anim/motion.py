@@ -76,29 +76,76 @@ def humanoid(height_m: float = REFERENCE_HEIGHT_M) -> Skeleton:
     return Skeleton(names, parents, offsets, ends)
 
 
+GAZE_ROLES = ("chest", "neck", "head", "eye_l", "eye_r")
+
+
+@dataclass(frozen=True)
+class GazeRig:
+    """Which joints of a skeleton the gaze controller turns, and how each one looks.
+
+    joints: role (GAZE_ROLES) -> joint index. look (J, 3, 3): each joint's look frame in its own frame,
+    columns (left, up, forward) = inverse(R_ref) x the character's axes at a reference pose, so a joint
+    whose rest orientation is anything at all still turns about the character's up and left. Identity
+    for the procedural man (his joints' +z is his forward). virtual_eyes: the eye joints were added
+    (the skeleton had none). how: role -> how it was decided (for `gazeiga motion`)."""
+
+    joints: dict
+    look: np.ndarray
+    virtual_eyes: bool = False
+    how: dict | None = None
+
+    def index(self, role: str) -> int:
+        return self.joints[role]
+
+    def look_frames(self, world: np.ndarray, role: str) -> np.ndarray:
+        """(T, 4, 4) world look frames of `role` (x left, y up, z forward) from world transforms (T, J, 4, 4)."""
+        j = self.joints[role]
+        out = world[:, j].copy()
+        out[:, :3, :3] = world[:, j, :3, :3] @ self.look[j]
+        return out
+
+
+def named_rig(skeleton: Skeleton) -> GazeRig:
+    """The rig of a skeleton whose gaze joints are named as the roles (the procedural man's)."""
+    joints = {role: skeleton.index(role) for role in GAZE_ROLES if role in skeleton.names}
+    look = np.broadcast_to(np.eye(3), (skeleton.n_joints, 3, 3)).copy()
+    return GazeRig(joints, look, how={role: "by name" for role in joints})
+
+
 @dataclass(frozen=True)
 class Motion:
-    """times (T,) s, root (T, 4, 4) world pose of the skeleton origin, local (T, J, 3, 3) rotations."""
+    """times (T,) s, root (T, 4, 4) world pose of the skeleton origin (it carries the character's
+    ground position and heading), local (T, J, 3, 3) rotations, translation (T, J, 3) per-frame local
+    translations (None: the skeleton's rest offsets), rig: the gaze joints (None: by name)."""
 
     skeleton: Skeleton
     times: np.ndarray
     root: np.ndarray
     local: np.ndarray
+    translation: np.ndarray | None = None
+    rig: GazeRig | None = None
 
     def with_local(self, local: np.ndarray) -> "Motion":
         return replace(self, local=local)
 
+    @property
+    def gaze_rig(self) -> GazeRig:
+        return named_rig(self.skeleton) if self.rig is None else self.rig
+
     def world(self) -> np.ndarray:
         """(T, J, 4, 4) world transforms of every joint."""
-        return forward_kinematics(self.skeleton, self.root, self.local)
+        return forward_kinematics(self.skeleton, self.root, self.local, self.translation)
 
 
-def forward_kinematics(skeleton: Skeleton, root: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """(T, J, 4, 4) world transforms: world[j] = world[parent] @ T(offset_j) @ R(local_j)."""
+def forward_kinematics(skeleton: Skeleton, root: np.ndarray, local: np.ndarray,
+                       translation: np.ndarray | None = None) -> np.ndarray:
+    """(T, J, 4, 4) world transforms: world[j] = world[parent] @ T(offset_j) @ R(local_j), with offset_j
+    the per-frame translation (T, J, 3) when given."""
     n_frames = local.shape[0]
     world = np.empty((n_frames, skeleton.n_joints, 4, 4))
     for j, parent in enumerate(skeleton.parents):
-        joint = geometry.rigid(local[:, j], np.broadcast_to(skeleton.offsets[j], (n_frames, 3)))
+        offset = skeleton.offsets[j] if translation is None else translation[:, j]
+        joint = geometry.rigid(local[:, j], np.broadcast_to(offset, (n_frames, 3)))
         world[:, j] = (root if parent < 0 else world[:, parent]) @ joint
     return world
 
@@ -170,9 +217,3 @@ def procedural_walk(skeleton: Skeleton, path: Trajectory, times, *, height_m: fl
     root[:, 1, 3] += leg * (np.cos(stance) - 1.0)
     return Motion(skeleton, times, root, local)
 
-
-def character_motion(scene, fps: float) -> Motion:
-    """The scene character's base motion sampled at the clip's frame times."""
-    skeleton = humanoid(scene.character.height_m)
-    return procedural_walk(skeleton, scene.character.path, scene.frame_times(fps),
-                           height_m=scene.character.height_m)

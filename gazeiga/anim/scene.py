@@ -48,10 +48,16 @@ CHARACTER_COLORS = ("skin", "shirt", "trousers", "hair", "shoes", "sclera", "iri
 
 @dataclass(frozen=True)
 class Character:
+    """The gazing character. Its base motion is the procedural walk along `path`, or a take (`take`, a
+    `gazeiga.anim.take.TakeSource`: a BVH placed in the scene); then `path` is the take's ground path
+    (his position under the hips and heading, smoothed) and `height_m` its standing height."""
+
     path: Trajectory
     height_m: float
     limits_deg: dict          # MA cap per joint group: eye, head, chest
     colors: dict              # name -> (3,) RGB in [0, 1]
+    take: object = None       # TakeSource | None
+    motion_file: str = ""     # the take's file as the scene names it (relative to the scene file)
 
 
 @dataclass(frozen=True)

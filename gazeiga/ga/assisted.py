@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
-from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
 from gazeiga.ga import operators, preference
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
@@ -69,7 +69,7 @@ class Features:
 
     def __init__(self, scene: Scene, space: GenomeSpace, fps: float):
         self.scene, self.space, self.fps = scene, space, float(fps)
-        self.base = character_motion(scene, self.fps)
+        self.base = base_motion(scene, self.fps)
         self._cache: dict = {}
 
     def __call__(self, targets: np.ndarray, U: np.ndarray) -> np.ndarray:

@@ -39,9 +39,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import CURVE_JOINTS, GazeResult, animate, gaze_angles
 from gazeiga.anim.genome import Genome
-from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.votes import vote_code
@@ -184,7 +184,7 @@ class SimulatedRater:
         self.wrong_target_penalty_deg = float(wrong_target_penalty_deg)
         self.joint_weights = dict(joint_weights)
         self.model = model
-        self._base = character_motion(scene, fps)
+        self._base = base_motion(scene, fps)
         self._ideal_angles = gaze_angles(scene, [ideal], fps, self._base)
         self._ideal_terms = look_terms(self._ideal_angles, self._base.times)
         self._losses: dict[str, float] = {}
@@ -243,7 +243,7 @@ def random_ideal(scene: Scene, target: int, rng: np.random.Generator, *, fps: fl
     turns at least `min_peak_deg` somewhere (a person's ideal is a gaze, not a character that ignores
     every target). Genes from `GenomeSpace.random_unit`."""
     space = GenomeSpace.from_scene(scene)
-    base = character_motion(scene, fps)
+    base = base_motion(scene, fps)
     for tries in range(max_tries):
         genome = space.decode(target, space.random_unit(1, rng)[0])
         peak = np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max()

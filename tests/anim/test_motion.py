@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from gazeiga.anim.motion import character_motion, forward_kinematics, humanoid, procedural_walk
+from gazeiga.anim.base import base_motion
+from gazeiga.anim.motion import forward_kinematics, humanoid, procedural_walk
 
 
 def test_rest_skeleton_proportions():
@@ -16,7 +17,7 @@ def test_rest_skeleton_proportions():
 
 
 def test_walk_is_a_pure_function_of_time(scene):
-    a, b = character_motion(scene, 30), character_motion(scene, 30)
+    a, b = base_motion(scene, 30), base_motion(scene, 30)
     assert np.array_equal(a.local, b.local) and np.array_equal(a.root, b.root)
     sk = a.skeleton
     single = procedural_walk(sk, scene.character.path, a.times[[47]])
@@ -24,7 +25,7 @@ def test_walk_is_a_pure_function_of_time(scene):
 
 
 def test_legs_swing_while_walking_and_rest_while_waiting(scene):
-    m = character_motion(scene, 30)
+    m = base_motion(scene, 30)
     hip = m.skeleton.index("hip_l")
     swing = np.degrees(np.arctan2(m.local[:, hip, 2, 1], m.local[:, hip, 1, 1]))
     walking, waiting = (m.times > 0.5) & (m.times < 2.2), (m.times > 3.4) & (m.times < 3.6)
@@ -34,7 +35,7 @@ def test_legs_swing_while_walking_and_rest_while_waiting(scene):
 
 
 def test_feet_do_not_slide_much(scene):
-    m = character_motion(scene, 60)
+    m = base_motion(scene, 60)
     world = m.world()
     sk = m.skeleton
     for toe in ("toe_l", "toe_r"):

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import Motion, character_motion, humanoid
+from gazeiga.anim.base import base_motion
+from gazeiga.anim.motion import Motion, humanoid
 from gazeiga.render import meshes
 from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
 from gazeiga.render.settings import RenderSettings
@@ -29,7 +30,7 @@ def skin_inside(points_head: np.ndarray, s: float = 1.0) -> np.ndarray:
 def turned_motions(scene) -> Motion:
     """One frame of his base motion (standing at the kerb) per combination of chest, head and eye turns at
     the corners of the scene's limits (yaw and pitch, degrees): (T, ...) with T combinations."""
-    base = character_motion(scene, 10)
+    base = base_motion(scene, 10)
     k = int(np.argmin(np.abs(base.times - 3.5)))
     lim = scene.character.limits_deg
     corners = lambda L: [(0, 0), (L, 0), (-L, 0), (0, L), (0, -L), (L, L), (-L, -L), (L, -L), (-L, L)]  # noqa: E731

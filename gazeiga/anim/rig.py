@@ -1,0 +1,258 @@
+"""Skeleton semantics: which joints of any skeleton are the chest, neck, head and eyes, where its left
+and right are, and the character's axes, found the way look-at tools do it (Head Look Controller,
+Final IK): from the animated motion, never from rest offsets alone (some data sets' rest poses lie on
+their side). Pure numpy.
+
+Names (docs/motion.md has the table): a name is cut into lower-case words at separators and case
+changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`ORG-` prefix:
+`mixamorig:LeftEye` -> (left, eye), `spine_03` -> (spine, 03), `Bip01 L Clavicle` -> (bip01, l, clavicle).
+- head: the joint whose last word is "head" (not `HeadTop_End`); nearest the root if several.
+- neck: the joint above the chest with a word starting "neck" nearest the head (`Neck1`, `upperneck`).
+- chest: the spine-like joint (spine, chest, thorax, torso, back) nearest below the neck or head
+  (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`).
+- eyes: a left/right pair below the head with the word "eye" (`LeftEye`, `eye.L`, `lEye`, `FACIAL_L_Eye`).
+Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
+highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
+above it (Rigify's `DEF-spine.006`). Left/right pairs: two joints whose names differ only by
+left/right, a separate L/R, or a leading l/r (`lfemur`/`rfemur`).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.motion import GAZE_ROLES, GazeRig, Skeleton
+from gazeiga.errors import MotionError
+
+SPINE_WORDS = ("spine", "chest", "thorax", "torso", "back", "upperchest", "abdomen")
+_PREFIX = re.compile(r"^(def|org|mch)[-_.]", re.IGNORECASE)
+_WORDS = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+")
+_SIDE_TOKEN = re.compile(r"(?<![A-Za-z])([LlRr])(?![a-z])")
+_SIDE_WORD = re.compile(r"(left|right)", re.IGNORECASE)
+
+
+RigError = MotionError
+
+def words(name: str) -> tuple:
+    """Lower-case words of a joint name, without namespace and DEF-/ORG-/MCH- prefix."""
+    base = _PREFIX.sub("", re.split(r"[:|]", name)[-1])
+    return tuple(w.lower() for w in _WORDS.findall(base))
+
+
+def _swapped(name: str) -> list:
+    """(other side's name, this side: +1 left, -1 right) for every way `name` could name a side."""
+    out = []
+    flip = {"l": "r", "r": "l", "L": "R", "R": "L"}
+    for m in _SIDE_WORD.finditer(name):
+        word = m.group(1)
+        other = {"left": "right", "right": "left"}[word.lower()]
+        other = other.upper() if word.isupper() else other.capitalize() if word[0].isupper() else other
+        out.append((name[:m.start()] + other + name[m.end():], 1 if word.lower() == "left" else -1))
+    for m in _SIDE_TOKEN.finditer(name):
+        c = m.group(1)
+        out.append((name[:m.start()] + flip[c] + name[m.end():], 1 if c in "lL" else -1))
+    if name[:1] in flip:   # a leading l/r glued to the word: CMU's ASF names (lfemur), Daz (lThigh)
+        out.append((flip[name[0]] + name[1:], 1 if name[0] in "lL" else -1))
+    return out
+
+
+def side_pairs(skeleton: Skeleton) -> list:
+    """[(left index, right index)] of every left/right pair of joints, in skeleton order."""
+    index = {n: i for i, n in enumerate(skeleton.names)}
+    pairs = set()
+    for i, name in enumerate(skeleton.names):
+        for other, side in _swapped(name):
+            j = index.get(other)
+            if j is not None and j != i:
+                pairs.add((i, j) if side > 0 else (j, i))
+    return sorted(pairs)
+
+
+def _ancestors(skeleton: Skeleton, j: int) -> list:
+    """[j, parent, grandparent, ..., root]."""
+    out = []
+    while j >= 0:
+        out.append(j)
+        j = skeleton.parents[j]
+    return out
+
+
+def _common_ancestor(skeleton: Skeleton, a: int, b: int) -> int:
+    above = set(_ancestors(skeleton, a))
+    return next(j for j in _ancestors(skeleton, b) if j in above)
+
+
+def _children(skeleton: Skeleton) -> list:
+    kids = [[] for _ in skeleton.names]
+    for j, p in enumerate(skeleton.parents):
+        if p >= 0:
+            kids[p].append(j)
+    return kids
+
+
+def _depth(skeleton: Skeleton, j: int) -> int:
+    return len(_ancestors(skeleton, j))
+
+
+def _head_by_name(skeleton: Skeleton) -> int | None:
+    found = [j for j, n in enumerate(skeleton.names) if words(n)[-1:] == ("head",)]
+    return min(found, key=lambda j: _depth(skeleton, j)) if found else None
+
+
+def _chest_by_structure(skeleton: Skeleton, pairs: list, head: int | None) -> int | None:
+    """The nearest common ancestor of the shoulders: of the pairs whose common ancestor lies on the
+    way to the head (or has a non-side child going on up), the one highest up the body."""
+    sided = {j for p in pairs for j in p}
+    kids = _children(skeleton)
+    best = None
+    for left, right in pairs:
+        c = _common_ancestor(skeleton, left, right)
+        if head is not None:
+            if c not in _ancestors(skeleton, head) or c == head:
+                continue
+        elif not any(k not in sided and kids[k] for k in kids[c]):
+            continue
+        if best is None or _depth(skeleton, c) > _depth(skeleton, best):
+            best = c
+    return best
+
+
+def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
+    """The end of the chain above the chest: follow its one child that is not a side joint; a last
+    joint named like an end marker (`HeadTop_End`, `head_nub`) gives way to its parent."""
+    sided = {j for p in pairs for j in p}
+    kids = _children(skeleton)
+    j, path = chest, []
+    while len(up := [k for k in kids[j] if k not in sided]) == 1:
+        j = up[0]
+        path.append(j)
+    if len(path) > 1 and {"end", "top", "nub", "tip"} & set(words(skeleton.names[path[-1]])):
+        path.pop()
+    return path[-1] if path else None
+
+
+def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dict]:
+    """({role: joint index or None (eyes)}, {role: how it was decided}) for chest, neck, head, eye_l,
+    eye_r. `given`: role -> joint name, from the scene (it wins). RigError when it cannot decide."""
+    given = dict(given or {})
+    index = {n: i for i, n in enumerate(skeleton.names)}
+    joints, how = {}, {}
+    for role, name in given.items():
+        if role not in GAZE_ROLES:
+            raise RigError(f"joints: unknown role {role!r}; the roles are {', '.join(GAZE_ROLES)}")
+        if name not in index:
+            raise RigError(f"joints: {role} = {name!r} is not a joint of this skeleton; its joints are "
+                           f"{_listing(skeleton)}")
+        joints[role], how[role] = index[name], "given in the scene"
+    twice = [n for n in set(given.values()) if list(given.values()).count(n) > 1]
+    if twice:
+        raise RigError(f"joints: {twice[0]!r} is given for two roles; each role needs a joint of its own")
+    pairs = side_pairs(skeleton)
+    if "head" not in joints:
+        head = _head_by_name(skeleton)
+        if head is not None:
+            joints["head"], how["head"] = head, "by name"
+    if "chest" not in joints:
+        chest = _chest_by_name(skeleton, joints.get("head"))
+        if chest is not None:
+            joints["chest"], how["chest"] = chest, "by name (the spine joint nearest the neck)"
+        elif (chest := _chest_by_structure(skeleton, pairs, joints.get("head"))) is not None:
+            joints["chest"], how["chest"] = chest, "by structure (the common ancestor of the shoulders)"
+    if "head" not in joints and "chest" in joints:
+        head = _chain_end(skeleton, joints["chest"], pairs)
+        if head is not None:
+            joints["head"], how["head"] = head, "by structure (the end of the chain above the chest)"
+    for role in ("head", "chest"):
+        if role not in joints:
+            raise RigError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
+                           f"{{ {role} = \"...\" }}; this skeleton's joints are {_listing(skeleton)}")
+    if joints["chest"] not in _ancestors(skeleton, joints["head"]) or joints["chest"] == joints["head"]:
+        raise RigError(f"the chest {skeleton.names[joints['chest']]!r} is not above the head "
+                       f"{skeleton.names[joints['head']]!r}; name both in the scene's [character] joints")
+    if "neck" not in joints:
+        joints["neck"], how["neck"] = _neck(skeleton, joints["chest"], joints["head"])
+    if "eye_l" not in joints and "eye_r" not in joints:
+        eyes = _eyes(skeleton, joints["head"], pairs)
+        if eyes is not None:
+            (joints["eye_l"], joints["eye_r"]), how["eye_l"] = eyes, how["eye_r"] = "by name"
+    if ("eye_l" in joints) != ("eye_r" in joints):
+        raise RigError("joints: give both eye_l and eye_r, or neither (then gazeiga adds virtual eyes)")
+    return joints, how
+
+
+def _chest_by_name(skeleton: Skeleton, head: int | None) -> int | None:
+    if head is None:
+        return None
+    for j in _ancestors(skeleton, head)[1:]:
+        w = words(skeleton.names[j])
+        if w and any(w[0].startswith(s) for s in SPINE_WORDS):
+            return j
+    return None
+
+
+def _neck(skeleton: Skeleton, chest: int, head: int) -> tuple:
+    between = _ancestors(skeleton, head)[1:]
+    between = between[:between.index(chest)]            # head's parent ... chest's child
+    for j in between:
+        if any(w.startswith("neck") or w.endswith("neck") for w in words(skeleton.names[j])):
+            return j, "by name"
+    if between:
+        return between[-1], "by structure (the chest's child on the way to the head)"
+    return None, "none: the head hangs from the chest"
+
+
+def _eyes(skeleton: Skeleton, head: int, pairs: list):
+    for left, right in pairs:
+        if "eye" in words(skeleton.names[left]) and head in _ancestors(skeleton, left)[1:]:
+            return left, right
+    return None
+
+
+def _listing(skeleton: Skeleton, most: int = 40) -> str:
+    names = list(skeleton.names[:most]) + ([f"... ({skeleton.n_joints} in all)"] if skeleton.n_joints > most else [])
+    return ", ".join(names)
+
+
+def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: list) -> np.ndarray:
+    """(T, 3, 3) the character's axes at each frame, columns (left, up, forward), from world transforms
+    (T, J, 4, 4) of the animated take: up from the hips to the head, left from the left/right pairs
+    (the hips to the chest for those below the chest), forward = left x up."""
+    positions = world[:, :, :3, 3]
+    below = [p for p in pairs if joints["chest"] not in _ancestors(skeleton, p[0])]
+    hips = (positions[:, [p[0] for p in below[:1]]] + positions[:, [p[1] for p in below[:1]]]).mean(axis=1) / 2 \
+        if below else positions[:, 0]
+    up = _unit(positions[:, joints["head"]] - hips)
+    if not pairs:
+        raise RigError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
+                       "so its left cannot be told; name its joints with Left/Right")
+    across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in pairs)
+    left = across - np.sum(across * up, axis=1, keepdims=True) * up
+    if np.any(np.linalg.norm(left, axis=1) < 1e-6):
+        raise RigError("the skeleton's left/right pairs do not point across its body; check their names")
+    left = _unit(left)
+    return np.stack([left, up, np.cross(left, up)], axis=-1)
+
+
+def look_axes(world: np.ndarray, axes: np.ndarray, j: int) -> np.ndarray:
+    """(3, 3) joint j's look frame in its own frame: inverse(R_j) x the character's axes, averaged over
+    the frames (world (T, J, 4, 4), axes (T, 3, 3)), so no single frame's pose decides it."""
+    per_frame = np.swapaxes(world[:, j, :3, :3], 1, 2) @ axes
+    return geometry.nearest_rotation(per_frame.mean(axis=0))
+
+
+def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict) -> tuple[GazeRig, np.ndarray]:
+    """The rig (every mapped joint's look axes from the animated take) and the character's axes (T, 3, 3)."""
+    axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
+    look = np.broadcast_to(np.eye(3), (skeleton.n_joints, 3, 3)).copy()
+    for role, j in joints.items():
+        if j is not None:
+            look[j] = look_axes(world, axes, j)
+    return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
