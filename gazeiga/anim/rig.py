@@ -244,12 +244,10 @@ def look_axes(world: np.ndarray, axes: np.ndarray, j: int) -> np.ndarray:
 
 
 def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict) -> tuple[GazeRig, np.ndarray]:
-    """The rig (every mapped joint's look axes from the animated take) and the character's axes (T, 3, 3)."""
+    """The rig (every joint's look axes from the animated take; the controller uses the mapped ones, the
+    renderer all) and the character's axes (T, 3, 3)."""
     axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
-    look = np.broadcast_to(np.eye(3), (skeleton.n_joints, 3, 3)).copy()
-    for role, j in joints.items():
-        if j is not None:
-            look[j] = look_axes(world, axes, j)
+    look = np.stack([look_axes(world, axes, j) for j in range(skeleton.n_joints)])   # every joint: the body draws
     return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
 
 

@@ -42,6 +42,7 @@ class Take:
     translations: np.ndarray
     source: str = ""
     first_frame: int = 0
+    source_digest: str = ""     # sha256 of the file's bytes
 
     @property
     def n_frames(self) -> int:

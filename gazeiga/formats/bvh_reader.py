@@ -11,6 +11,8 @@ The HIERARCHY text and every frame's numbers are kept as written, for the export
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,6 +47,7 @@ class BvhFile:
     lines: list                 # the frame lines as written
     values: np.ndarray          # (N, C) float
     first_line: int             # file line number of the first frame line
+    digest: str = ""            # sha256 of the file's bytes
 
     def skeleton(self) -> Skeleton:
         return Skeleton(self.names, self.parents, self.offsets, self.ends)
@@ -66,7 +69,7 @@ def load_bvh(path: str | Path) -> BvhFile:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         text = raw.decode("latin-1")  # joint names in a legacy encoding; the numbers are ASCII either way
-    return parse_bvh(text, str(path))
+    return dataclasses.replace(parse_bvh(text, str(path)), digest=hashlib.sha256(raw).hexdigest())
 
 
 def parse_bvh(text: str, path: str = "<bvh>") -> BvhFile:
@@ -249,4 +252,5 @@ def take_of(bvh: BvhFile) -> Take:
         for c, name in enumerate(channels):
             if name.endswith("position"):
                 translations[:, k, "XYZ".index(name[0])] = bvh.values[:, bvh.columns[k] + c]
-    return Take(bvh.skeleton(), bvh.frame_time_s, rotations, translations, bvh.path, reference_pose_frame(rotations))
+    return Take(bvh.skeleton(), bvh.frame_time_s, rotations, translations, bvh.path, reference_pose_frame(rotations),
+                bvh.digest or hashlib.sha256("".join(bvh.lines).encode()).hexdigest())

@@ -29,7 +29,7 @@ from gazeiga.anim.scene import (
     Target,
 )
 from gazeiga.anim.trajectory import Trajectory
-from gazeiga.errors import SceneError
+from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import is_number, shown
 from gazeiga.fsio import read_input
 
@@ -168,9 +168,65 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
     return Trajectory.build(times, positions, headings, smoothing)
 
 
-def _read_character(r: _Reader, duration: float) -> Character:
-    r.only("height_m", "smoothing_s", "path", "limits_deg", "colors")
+TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
+WALK_KEYS = ("height_m", "smoothing_s", "path")
+
+
+def _read_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+    if "motion" in r.table:
+        for k in WALK_KEYS:
+            if k in r.table:
+                r.child(k, {}).fail(f"is for the procedural walk; a character with a motion file takes "
+                                    f"{', '.join(TAKE_KEYS)} (his path and height come from the take)")
+        r.only(*TAKE_KEYS, "limits_deg", "colors")
+    else:
+        for k in TAKE_KEYS[1:]:
+            if k in r.table:
+                r.child(k, {}).fail("is for a character with a motion file; add motion = \"file.bvh\" or remove it")
+        r.only(*WALK_KEYS, "limits_deg", "colors")
+    limits, colors = _limits_and_colors(r)
+    if "motion" in r.table:
+        take, file = _read_take(r, duration, folder)
+        return Character(path=take.ground, height_m=take.height_m, limits_deg=limits, colors=colors, take=take,
+                         motion_file=file)
     smoothing = r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0)
+    return Character(path=_read_path(r, "path", duration, smoothing),
+                     height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
+                     colors=colors)
+
+
+def _read_take(r: _Reader, duration: float, folder: Path | None):
+    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
+    from gazeiga.anim.take import place_take
+    from gazeiga.formats.bvh_reader import load_bvh, take_of
+
+    name = r.text("motion")
+    if not name.lower().endswith(".bvh"):
+        r.child("motion", {}).fail(f"{name!r}: a motion file is a BVH (.bvh); export the take as BVH")
+    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    bvh = load_bvh(path)
+    given = r.child("joints", r.raw("joints", {}))
+    for role, joint in given.table.items():
+        if not isinstance(joint, str):
+            given.child(role, {}).fail(f"must be a joint name (a string), got {shown(joint)}")
+    try:
+        take = take_of(bvh)
+    except GazeigaError as e:
+        r.child("motion", {}).fail(str(e))
+    try:
+        source = place_take(take, duration_s=duration, start_s=r.number("start_s", 0.0, 0.0, 3600.0),
+                            position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
+                            heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given.table or None,
+                            scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
+    except GazeigaError as e:
+        message = str(e)
+        key = next((k for k in ("joints", "scale", "start_s") if message.startswith(k) or f" {k} " in message[:60]),
+                   "motion")
+        r.child(key, {}).fail(f"{path}: {message}")
+    return source, str(path)
+
+
+def _limits_and_colors(r: _Reader) -> tuple[dict, dict]:
     limits = dict(DEFAULT_LIMITS_DEG)
     lr = r.child("limits_deg", r.raw("limits_deg", {}))
     lr.only(*JOINT_GROUPS)
@@ -178,10 +234,7 @@ def _read_character(r: _Reader, duration: float) -> Character:
         limits[g] = lr.number(g, default=limits[g], lo=MIN_MAX_DEG, hi=HARD_CAPS_DEG[g])  # a genome's max >= 1
     cr = r.child("colors", r.raw("colors", {}))
     cr.only(*CHARACTER_COLORS)
-    colors = {k: cr.vector(k, lo=0.0, hi=1.0) for k in cr.table}
-    return Character(path=_read_path(r, "path", duration, smoothing),
-                     height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
-                     colors=colors)
+    return limits, {k: cr.vector(k, lo=0.0, hi=1.0) for k in cr.table}
 
 
 def _read_target(r: _Reader, duration: float) -> Target:
@@ -225,9 +278,9 @@ def _read_camera(r: _Reader) -> Camera:
     return camera
 
 
-def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None) -> Scene:
+def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None, folder: Path | None = None) -> Scene:
     """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
-    name the line of the offending key."""
+    name the line of the offending key; `folder`: where a motion file's relative path starts."""
     r = _Reader(file, data, "", lines)
     r.only("name", "duration_s", "camera", "character", "target", "prop")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
@@ -237,8 +290,10 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     for i, n in enumerate(names):
         if n in names[:i]:
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
-    return Scene(name=r.text("name"), duration_s=duration, camera=camera,
-                 character=_read_character(r.child("character", r.raw("character")), duration),
+    character = _read_character(r.child("character", r.raw("character")), duration, folder)
+    if character.take is not None:  # a clip's content hash covers the take's bytes too
+        digest = hashlib.sha256(f"{digest}:{character.take.take.source_digest}".encode()).hexdigest()
+    return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
                  source=file, digest=digest)
 
@@ -255,4 +310,5 @@ def load_scene(path: str | Path) -> Scene:
         raise SceneError(f"{path}: invalid TOML: {e}") from None
     except RecursionError:
         raise SceneError(f"{path}: arrays or tables nested too deeply to be a scene; see scenes/crossing.toml") from None
-    return parse_scene(data, str(path), hashlib.sha256(raw).hexdigest(), key_lines(raw.decode("utf-8-sig")))
+    return parse_scene(data, str(path), hashlib.sha256(raw).hexdigest(), key_lines(raw.decode("utf-8-sig")),
+                       path.parent)

@@ -40,11 +40,10 @@ class ClipRenderer:
         """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion).
         `gaze` (the GazeResult that made the motion) is needed by the gaze overlay only."""
         g, settings = self._graph, self.settings
-        _check_motion(motion, g.character)
+        _check_motion(motion, g.body)
         lines = _overlay_lines(settings, motion, gaze)
-        world, sk = motion.world(), motion.skeleton
-        dynamic = [(node, world[:, sk.index(j)]) for j, node in g.character.items()]
-        dynamic += [(node, world[:, sk.index(j)]) for j, node in g.closeup.items()]
+        world = motion.world()
+        dynamic = g.character_poses(motion, world)
         dynamic += g.target_poses(np.asarray(motion.times, float))
         dynamic.append((g.static, np.broadcast_to(np.eye(4), (len(motion.times), 4, 4))))
         closeup = set(g.closeup.values())
@@ -139,7 +138,7 @@ def _check_motion(motion: Motion, joints: dict) -> None:
     missing = [j for j in joints if j not in motion.skeleton.names]
     if missing:
         raise RenderError(f"the motion's skeleton has no joint(s) {', '.join(missing)}; "
-                          "render a motion made from gazeiga.anim.motion.humanoid()")
+                          "render the scene's own base motion (gazeiga.anim.base.base_motion)")
     if len(motion.times) == 0:
         raise RenderError("the motion has no frames to render")
 

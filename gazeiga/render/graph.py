@@ -20,7 +20,10 @@ from gazeiga.render.meshes import (
     marker_part,
     static_part,
 )
+from gazeiga.render.body import body_parts
 from gazeiga.render.settings import RenderSettings
+
+FACE = ("head", "eye_l", "eye_r")
 
 SKY = (0.72, 0.82, 0.93)
 AMBIENT = (0.36, 0.36, 0.39)
@@ -62,12 +65,19 @@ class SceneGraph:
         self.inset_tan = ((iw / 2) / f, (ih / 2) / f)
         self.static = self._add(static_part(scene))  # ground, road, props: the main view's only
         colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
-        # Two levels of detail of his face: a light one for the main view, a fine one for the close-up.
-        parts = humanoid_parts(s, colors)
-        fine = {j: parts[j] for j in ("head", "eye_l", "eye_r")}
-        self.character = {j: self._add(p) for j, p in {**parts, **face_parts(s, colors, detail=0)}.items()}
-        self.closeup = {j: self._add(p) for j, p in fine.items()}                          # joint -> node
-        self.main_only = {self.character[j] for j in self.closeup}
+        # His body: joint name -> node. His face (head, eye_l, eye_r -> node), posed by the rig's look
+        # frames, in two levels of detail: a light one for the main view, a fine one for the close-up.
+        take = scene.character.take
+        if take is None:
+            body = {j: p for j, p in humanoid_parts(s, colors).items() if j not in FACE}
+        else:
+            body = body_parts(take.skeleton, take.rig, s, colors)
+        self.body = {j: self._add(p) for j, p in body.items()}
+        self.face = {j: self._add(p) for j, p in face_parts(s, colors, detail=0).items()}
+        self.closeup = {j: self._add(p) for j, p in face_parts(s, colors, detail=1).items()}
+        self.main_only = set(self.face.values())
+        man = humanoid(scene.character.height_m)
+        self.sockets = man.offsets[man.indices("eye_l", "eye_r")]   # his eyes' centres in the head's look frame
         self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * settings.width / settings.height,
                          np.tan(np.radians(cam.yfov_deg) / 2))
         self.rigid = []                     # (node, target)
@@ -83,6 +93,22 @@ class SceneGraph:
                 part = part(t.size, t.color) if part else box_part(t.size, (0, t.size[1] / 2, 0), t.color)
                 self.rigid.append((self._add(part), t))
         self._times_key, self._target_poses = None, []
+
+    def character_poses(self, motion: Motion, world: np.ndarray) -> list:
+        """[(node, (T, 4, 4) world poses)] of his body and both levels of his face. The head and eyes
+        ride on the rig's look frames: our eyeballs sit in our head's sockets and turn as his eye
+        joints do (virtual ones when the skeleton has none)."""
+        rig, sk = motion.gaze_rig, motion.skeleton
+        out = [(node, world[:, sk.index(j)]) for j, node in self.body.items()]
+        head = rig.look_frames(world, "head")
+        face = {"head": head}
+        for k, eye in enumerate(("eye_l", "eye_r")):
+            pose = rig.look_frames(world, eye)
+            pose[:, :3, 3] = geometry.apply(head, np.broadcast_to(self.sockets[k], (len(head), 3)))
+            face[eye] = pose
+        out += [(node, face[j]) for j, node in self.face.items()]
+        out += [(node, face[j]) for j, node in self.closeup.items()]
+        return out
 
     def _add(self, part):
         positions, normals, rgb, faces = part
@@ -129,7 +155,8 @@ def inset_camera_poses(motion: Motion, sphere: tuple, distance_m: float, world: 
     follows the head wherever the chest and neck carry it, but not its turns, so turns show.
     world: motion.world() if already computed."""
     world = motion.world() if world is None else world
-    centre = geometry.apply(world[:, motion.skeleton.index("head")], np.broadcast_to(sphere[0], (len(world), 3)))
+    head = motion.gaze_rig.look_frames(world, "head")
+    centre = geometry.apply(head, np.broadcast_to(sphere[0], (len(world), 3)))
     forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
     forward /= np.linalg.norm(forward, axis=1, keepdims=True)
     return np.stack([geometry.look_at(c + distance_m * f, c) for c, f in zip(centre, forward)])
