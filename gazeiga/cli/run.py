@@ -228,6 +228,8 @@ def say_exported(done: dict) -> None:
     click.echo(f"exported {done['answer']}: individual {done['id']} to {done['dir']}")
     for path in done["files"]:
         click.echo(f"wrote {path}")
+    for note in done.get("notes", []):
+        click.echo(f"note: {note}")
 
 
 @cli.command()

@@ -82,3 +82,62 @@ def bvh_to_motion(text: str, skeleton: Skeleton) -> tuple:
     root = geometry.rigid(np.broadcast_to(np.eye(3), (n, 3, 3)), data[:, :3] / CM_PER_M - skeleton.offsets[0])
     local[:, 0] = pelvis_rot
     return Motion(skeleton, np.arange(n) / fps, root, local), fps
+
+
+# ------------------------------------------------------------------------------- a take's own BVH
+
+DECIMALS = 6                   # rewritten values; every other value keeps the file's own text
+
+
+def rewrite_rotations(bvh, frames: np.ndarray, joints: list, rotations: np.ndarray, changed: np.ndarray) -> str:
+    """The BVH's text with the rotation values of `joints` (file joint indices) at `frames` (K,) replaced
+    by `rotations` (K, len(joints), 3, 3), each in that joint's own Euler order and on the branch nearest
+    its old values, where `changed` (K, len(joints)) is true. The HIERARCHY text, every other value and
+    every other frame are the file's own characters."""
+    lines = list(bvh.lines)
+    for j_pos, j in enumerate(joints):
+        order, cols = bvh.rotation_order(j), bvh.rotation_columns(j)
+        rows = np.flatnonzero(changed[:, j_pos])
+        if not len(rows) or not order:
+            continue
+        old = bvh.values[frames[rows]][:, cols]
+        new = geometry.euler_angles(rotations[rows, j_pos], order, near_deg=old)
+        for k, values in zip(frames[rows], new):
+            words = lines[k].split() if isinstance(lines[k], str) else lines[k]
+            for c, v in zip(cols, values):
+                words[c] = f"{v:.{DECIMALS}f}"
+            lines[k] = words
+    return bvh.header + "".join((" ".join(line) if isinstance(line, list) else line) + end
+                                for line, end in zip(lines, bvh.endings))
+
+
+def take_to_bvh(bvh, base, gazed, frames: np.ndarray) -> tuple[str, list]:
+    """(text, notes): the take's BVH with the gaze of `gazed` (a Motion at the take's own frames
+    `frames`, made from `base`) written onto its mapped joints; notes say what was not written."""
+    rig = gazed.gaze_rig
+    roles = [r for r in ("chest", "head", "eye_l", "eye_r") if rig.index(r) < len(bvh.names)]
+    joints = [rig.index(r) for r in roles]
+    changed = np.any(gazed.local[:, joints] != base.local[:, joints], axis=(2, 3))
+    notes = [] if not rig.virtual_eyes else ["the skeleton has no eye joints: the eyes' gaze is not in the BVH "
+                                             "(only the chest and head turns are)"]
+    return rewrite_rotations(bvh, frames, joints, gazed.local[:, joints], changed), notes
+
+
+def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
+    """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
+    with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
+    procedural man, his skeleton (`motion_to_bvh`)."""
+    from gazeiga.anim.base import base_motion
+    from gazeiga.anim.gaze import animate
+    from gazeiga.formats.bvh_reader import load_bvh
+
+    source = scene.character.take
+    if source is None:
+        return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
+    bvh = load_bvh(scene.character.motion_file)
+    if bvh.digest != source.take.source_digest:
+        raise GazeigaError(f"{bvh.path}: the motion file changed since the scene was read; run the command again")
+    times = source.native_times(scene.duration_s)
+    base = base_motion(scene, times=times)
+    gazed = animate(scene, genome, fps, base=base).motion
+    return take_to_bvh(bvh, base, gazed, source.frames_of(times))

@@ -36,7 +36,7 @@ class BvhFile:
 
     path: str
     header: str                 # everything before the first frame line, exactly as in the file
-    newline: str                # "\n" or "\r\n", as the file has it
+    endings: list               # each frame line's line ending, as in the file ("\n", "\r\n" or "")
     names: tuple
     parents: tuple
     offsets: np.ndarray         # (J, 3) file units
@@ -74,8 +74,8 @@ def load_bvh(path: str | Path) -> BvhFile:
 
 def parse_bvh(text: str, path: str = "<bvh>") -> BvhFile:
     """Parse BVH text (see the module's docstring)."""
-    newline = "\r\n" if "\r\n" in text[:4096] else "\n"
-    lines = text.splitlines()
+    raw = text.splitlines(keepends=True)
+    lines = [line.rstrip("\r\n") for line in raw]
     tokens = _Tokens(lines, path)
     if not lines or not "".join(lines[:50]).strip():
         raise MotionError(f"{path}:1: the file is empty; give a BVH file (it starts with HIERARCHY)")
@@ -84,8 +84,11 @@ def parse_bvh(text: str, path: str = "<bvh>") -> BvhFile:
     n_columns = sum(len(c) for c in hierarchy["channels"])
     frame_lines, values = _read_frames(lines, first, frames, n_columns, path)
     columns = tuple(int(c) for c in np.cumsum([0] + [len(c) for c in hierarchy["channels"]])[:-1])
-    header = "".join(line + newline for line in lines[:first - 1])
-    return BvhFile(path, header, newline, tuple(hierarchy["names"]), tuple(hierarchy["parents"]),
+    header = "".join(raw[:first - 1])
+    endings = [line[len(kept):] for line, kept in zip(raw[first - 1:], lines[first - 1:])]
+    tail = "".join(raw[first - 1 + len(frame_lines):])       # blank lines after the last frame
+    endings[len(frame_lines) - 1] += tail
+    return BvhFile(path, header, endings[:len(frame_lines)], tuple(hierarchy["names"]), tuple(hierarchy["parents"]),
                    np.array(hierarchy["offsets"], float).reshape(-1, 3), np.array(hierarchy["ends"], float).reshape(-1, 3),
                    tuple(hierarchy["channels"]), columns, frame_time, frame_lines, values, first)
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.genome import GENE_NAMES
 from gazeiga.errors import RunError
-from gazeiga.formats.bvh import motion_to_bvh
+from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output, atomic_write_text, make_folder, partial_path, replace_folder, sweep_partials
 from gazeiga.render import compose, video
@@ -72,7 +72,8 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
     The folder always shows one champion: it is built whole under a temp name from the run's state read
     under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
     running meanwhile can never mix two champions' files. A folder that is neither empty nor an export
-    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "dir", "files"}."""
+    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "dir", "files", "notes"
+    (what the BVH could not hold, e.g. the eyes of a skeleton without eye joints)}."""
     out_dir = Path(out_dir)
     target = _export_target(run, out_dir)
     sweep_partials(target.parent)  # the temp folder of a killed export beside it
@@ -95,7 +96,7 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
             finally:
                 shutil.rmtree(tmp, ignore_errors=True)
         return {"generation": best[0], "id": best[1], "answer": run.answer_text(best[0]), "dir": out_dir,
-                "files": [out_dir / n for n in names]}
+                "files": [out_dir / n for n in names], "notes": _manifest(target).get("notes", [])}
 
 
 def shows_the_answer(run, out_dir: Path) -> bool:
@@ -143,7 +144,8 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
     write_history(run, folder / "history.csv")
     write_fitness_plot(run, folder / "fitness.png")
     atomic_write_text(folder / f"{stem}.json", genome.to_json() + "\n")
-    atomic_write_text(folder / f"{stem}.bvh", motion_to_bvh(result.motion, run.settings.fps))
+    bvh, notes = scene_bvh(run.scene, genome, run.settings.fps)
+    atomic_write_text(folder / f"{stem}.bvh", bvh)
     write_curves(folder / f"{stem}-curves.csv", result)
     clip = run.clip_path(ident)
     if clip.exists():
@@ -154,6 +156,7 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
         compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
     manifest = {"run": run.state.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
-                "answer": f"individual {ident}, {run.answer_text(generation)}", "files": names}
+                "answer": f"individual {ident}, {run.answer_text(generation)}", "files": names,
+                **({"notes": notes} if notes else {})}
     atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return sorted([*names, MANIFEST])
