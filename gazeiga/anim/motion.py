@@ -128,6 +128,11 @@ class Motion:
     def with_local(self, local: np.ndarray) -> "Motion":
         return replace(self, local=local)
 
+    def frames(self, k) -> "Motion":
+        """The frames `k` (a slice or index array) of this motion."""
+        translation = None if self.translation is None else self.translation[k]
+        return replace(self, times=self.times[k], root=self.root[k], local=self.local[k], translation=translation)
+
     @property
     def gaze_rig(self) -> GazeRig:
         return named_rig(self.skeleton) if self.rig is None else self.rig

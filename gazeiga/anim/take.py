@@ -53,6 +53,27 @@ class Take:
         """From the first animated frame to the last."""
         return (self.n_frames - 1 - self.first_frame) * self.frame_time_s
 
+    def frame_position(self, times) -> np.ndarray:
+        """(T,) fractional frame index of times (T,) s from the first animated frame; exact frames stay exact."""
+        f = np.asarray(times, float) / self.frame_time_s + self.first_frame
+        f = np.where(np.abs(f - np.round(f)) < 1e-6, np.round(f), f)
+        return np.clip(f, self.first_frame, self.n_frames - 1)
+
+    def at(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(rotations (T, J, 3, 3), translations (T, J, 3)) at times (T,) s from the first animated
+        frame: rotations slerped and translations lerped between frames; on a frame, its own values."""
+        f = self.frame_position(times)
+        i0 = np.floor(f).astype(int)
+        i1 = np.minimum(i0 + 1, self.n_frames - 1)
+        frac = f - i0
+        rot = self.rotations[i0].copy()
+        moving = frac > 0
+        if moving.any():
+            rot[moving] = geometry.slerp(self.rotations[i0[moving]], self.rotations[i1[moving]],
+                                         np.broadcast_to(frac[moving, None], (int(moving.sum()), self.skeleton.n_joints)))
+        trans = self.translations[i0] + frac[:, None, None] * (self.translations[i1] - self.translations[i0])
+        return rot, trans
+
 
 def reference_pose_frame(rotations: np.ndarray) -> int:
     """1 if frame 0 is a reference pose (a T-pose before the take, as in one CMU release): its step to
@@ -84,11 +105,6 @@ class TakeSource:
     up_file: np.ndarray        # (3,) the take's up and forward at the window's start, in the file's axes
     forward_file: np.ndarray
 
-    def frame_position(self, times) -> np.ndarray:
-        """(T,) fractional frame index of scene times (from the window's start); exact frames stay exact."""
-        f = (self.start_s + np.asarray(times, float)) / self.take.frame_time_s + self.take.first_frame
-        f = np.where(np.abs(f - np.round(f)) < 1e-6, np.round(f), f)
-        return np.clip(f, self.take.first_frame, self.take.n_frames - 1)
 
     def native_times(self, duration_s: float) -> np.ndarray:
         """(K,) scene times of the take's own frames within [0, duration_s]."""
@@ -99,23 +115,14 @@ class TakeSource:
 
     def frames_of(self, times) -> np.ndarray:
         """(T,) the take's frame numbers at scene times that fall on its frames."""
-        return np.round(self.frame_position(times)).astype(int)
+        return np.round(self.take.frame_position(self.start_s + np.asarray(times, float))).astype(int)
 
     def sample(self, times) -> Motion:
         """The base Motion at scene times (T,): rotations slerped, translations lerped between frames."""
         times = np.asarray(times, float)
-        take, s = self.take, self.scale
-        f = self.frame_position(times)
-        i0 = np.floor(f).astype(int)
-        i1 = np.minimum(i0 + 1, take.n_frames - 1)
-        frac = f - i0
-        rot = take.rotations[i0].copy()
-        moving = frac > 0
-        if moving.any():
-            rot[moving] = geometry.slerp(take.rotations[i0[moving]], take.rotations[i1[moving]],
-                                         np.broadcast_to(frac[moving, None], (int(moving.sum()), take.skeleton.n_joints)))
-        trans = s * (take.translations[i0] + frac[:, None, None] * (take.translations[i1] - take.translations[i0]))
-        n, extra = len(times), self.skeleton.n_joints - take.skeleton.n_joints
+        rot, trans = self.take.at(self.start_s + times)
+        trans = self.scale * trans
+        n, extra = len(times), self.skeleton.n_joints - self.take.skeleton.n_joints
         if extra:   # the virtual eyes: fixed in the head, unturned
             rot = np.concatenate([rot, np.broadcast_to(np.eye(3), (n, extra, 3, 3))], axis=1)
             trans = np.concatenate([trans, np.broadcast_to(self.skeleton.offsets[-extra:], (n, extra, 3))], axis=1)

@@ -141,3 +141,27 @@ def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     base = base_motion(scene, times=times)
     gazed = animate(scene, genome, fps, base=base).motion
     return take_to_bvh(bvh, base, gazed, source.frames_of(times))
+
+
+def resampled_bvh(bvh, start_s: float, duration_s: float, fps: float) -> str:
+    """The BVH's window [start_s, start_s + duration_s] resampled to `fps` (rotations slerped), with its
+    HIERARCHY text as it is: to trim a long take to what a scene needs."""
+    import re
+
+    from gazeiga.formats.bvh_reader import take_of
+
+    take = take_of(bvh)
+    times = start_s + np.arange(int(round(duration_s * fps)) + 1) / fps
+    rotations, translations = take.at(times)
+    columns = np.empty((len(times), bvh.values.shape[1]))
+    for j, channels in enumerate(bvh.channels):
+        if bvh.rotation_order(j):
+            near = bvh.values[np.round(take.frame_position(times)).astype(int)][:, bvh.rotation_columns(j)]
+            columns[:, bvh.rotation_columns(j)] = geometry.euler_angles(rotations[:, j], bvh.rotation_order(j), near)
+        for c, name in enumerate(channels):
+            if name.endswith("position"):
+                columns[:, bvh.columns[j] + c] = translations[:, j, "XYZ".index(name[0])]
+    header = re.sub(r"Frames:\s*\d+", f"Frames: {len(times)}", bvh.header)
+    header = re.sub(r"Frame Time:\s*\S+", f"Frame Time: {1.0 / fps:.7f}", header)
+    end = bvh.endings[0] if bvh.endings[0] in ("\n", "\r\n") else "\n"
+    return header + "".join(" ".join(f"{v:.4f}" for v in row) + end for row in columns)

@@ -161,7 +161,7 @@ def render_frame(scene, motion: Motion, settings: RenderSettings, frame_index: i
     if not 0 <= frame_index < len(motion.times):
         raise RenderError(f"frame {frame_index} is outside the motion's 0..{len(motion.times) - 1}")
     k = slice(frame_index, frame_index + 1)
-    one = Motion(motion.skeleton, motion.times[k], motion.root[k], motion.local[k])
+    one = motion.frames(k)
     if gaze is not None:
         gaze = dataclasses.replace(gaze, times=gaze.times[k], weight=gaze.weight[k], gaze_point=gaze.gaze_point[k],
                                    eye_position=gaze.eye_position[k])
