@@ -58,6 +58,7 @@ class Character:
     colors: dict              # name -> (3,) RGB in [0, 1]
     take: object = None       # TakeSource | None
     motion_file: str = ""     # the take's file as the scene names it (relative to the scene file)
+    motion_path: str = ""     # ... and where it was read from
 
 
 @dataclass(frozen=True)

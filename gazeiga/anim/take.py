@@ -75,10 +75,11 @@ class Take:
         return rot, trans
 
 
-def reference_pose_frame(rotations: np.ndarray) -> int:
-    """1 if frame 0 is a reference pose (a T-pose before the take, as in one CMU release): its step to
-    frame 1 is over 20 degrees and ten times the take's median frame-to-frame step; else 0."""
-    if len(rotations) < 4:
+def reference_pose_frame(rotations: np.ndarray, round_first: bool = True) -> int:
+    """1 if frame 0 is a reference pose (a T-pose before the take, as in CMU's MotionBuilder-friendly
+    release): its angles are whole degrees (`round_first`, the reader knows), and its step to frame 1
+    is over 20 degrees and ten times the take's median frame-to-frame step; else 0."""
+    if len(rotations) < 4 or not round_first:
         return 0
     steps = _step_deg(rotations[:-1], rotations[1:])        # (N - 1,) largest joint change per step
     return int(steps[0] > 20.0 and steps[0] > 10.0 * np.median(steps[1:]))

@@ -134,7 +134,7 @@ def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     source = scene.character.take
     if source is None:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
-    bvh = load_bvh(scene.character.motion_file)
+    bvh = load_bvh(scene.character.motion_path)
     if bvh.digest != source.take.source_digest:
         raise GazeigaError(f"{bvh.path}: the motion file changed since the scene was read; run the command again")
     times = source.native_times(scene.duration_s)

@@ -188,7 +188,7 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
     if "motion" in r.table:
         take, file = _read_take(r, duration, folder)
         return Character(path=take.ground, height_m=take.height_m, limits_deg=limits, colors=colors, take=take,
-                         motion_file=file)
+                         motion_file=r.table["motion"], motion_path=file)
     smoothing = r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0)
     return Character(path=_read_path(r, "path", duration, smoothing),
                      height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,

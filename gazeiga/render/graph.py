@@ -10,6 +10,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import Motion, humanoid, procedural_walk
+from gazeiga.render.body import body_parts
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
     box_part,
@@ -20,7 +21,6 @@ from gazeiga.render.meshes import (
     marker_part,
     static_part,
 )
-from gazeiga.render.body import body_parts
 from gazeiga.render.settings import RenderSettings
 
 FACE = ("head", "eye_l", "eye_r")

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from gazeiga.errors import FileError, RunError
+from gazeiga.formats.bvh_reader import MAX_BVH_BYTES
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
     atomic_write_bytes,
@@ -74,6 +75,10 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     _check_options(options, seed_genomes)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
+    motion = scene.character.motion_file
+    if motion and (Path(motion).is_absolute() or ".." in Path(motion).parts):
+        raise RunError(f"{scene_path}: motion = {motion!r}: a run keeps a copy of the take beside its scene, so the "
+                       "motion file must be in the scene's folder or below it (e.g. motions/walk.bvh)")
     config = run_config(target.name, str(scene_path), scene.digest, options, run_id=secrets.token_hex(4))
     make_folder(target.parent, run_dir)
     sweep_partials(target.parent)  # what killed `new`s left
@@ -129,6 +134,10 @@ def _build(folder: Path, scene_bytes: bytes, config: dict, scene, options: RunOp
     """Fill `folder` with a new run: scene copy, run.toml, and the journal up to round 1 opened."""
     layout = RunLayout(folder)
     atomic_write_bytes(layout.scene_copy, scene_bytes)
+    if scene.character.take is not None:   # the take beside the scene copy, where its motion key finds it
+        copy = folder / scene.character.motion_file
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(copy, read_input(scene.character.motion_path, "motion", max_bytes=MAX_BVH_BYTES))
     atomic_write_text(layout.run_toml, run_toml(config))
     os.chmod(layout.run_toml, 0o444)
     layout.journal.touch()

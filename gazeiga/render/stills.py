@@ -1,0 +1,88 @@
+"""Stills: frames at chosen times as one PNG, to check a framing without encoding a clip
+(`gazeiga preview --stills 1.0,3.0 -o frames.png`), and the contact sheet of a take with its mapped
+gaze joints marked (`gazeiga motion FILE.bvh --sheet out.png`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from gazeiga.anim.motion import Motion
+from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Character, Scene
+from gazeiga.errors import RenderError
+from gazeiga.render.clip import ClipRenderer
+from gazeiga.render.compose import contact_sheet
+from gazeiga.render.overlay import View
+from gazeiga.render.settings import RenderSettings
+
+# Marks of the mapped joints on a take's sheet (RGB): chest, neck, head, eyes.
+MARKS = {"chest": (230, 40, 40), "neck": (250, 160, 0), "head": (30, 90, 250), "eye_l": (0, 200, 80),
+         "eye_r": (0, 200, 80)}
+SHEET_CAMERA = Camera(np.array([2.0, 1.5, 2.8]), np.array([0.0, 1.0, 0.0]), 45.0, "follow")  # in front, on his left
+
+
+def frame_indices(motion: Motion, times_s) -> np.ndarray:
+    """The frame of `motion` nearest each time (s); RenderError for a time outside it."""
+    times = np.asarray(times_s, float)
+    last = motion.times[-1]
+    outside = [f"{t:g}" for t in times if t < -1e-9 or t > last + 1e-9]
+    if outside:
+        raise RenderError(f"--stills {', '.join(outside)}: outside the clip's 0-{last:g} s")
+    return np.abs(motion.times[None, :] - times[:, None]).argmin(axis=1)
+
+
+def write_stills(scene: Scene, motion: Motion, settings: RenderSettings, times_s, out_png, *, gaze=None,
+                 marks: bool = False) -> Path:
+    """The frames of `motion` at `times_s` side by side in one PNG (4 a row), labelled with their times."""
+    k = frame_indices(motion, times_s)
+    frames = list(ClipRenderer(scene, settings).render_frames(motion.frames(k), _gaze_frames(gaze, k)))
+    if marks:
+        view_poses = scene.camera_poses(motion.times[k])
+        focal = (settings.height / 2) / np.tan(np.radians(scene.camera.yfov_deg) / 2)
+        world = motion.frames(k).world()
+        for frame, pose, w in zip(frames, view_poses, world):
+            _mark_joints(frame, View(pose, focal, (settings.width / 2, settings.height / 2),
+                                     (0, 0, settings.width, settings.height)), motion, w)
+    return contact_sheet(frames, out_png, labels=[f"t={motion.times[i]:.2f}s" for i in k])
+
+
+def _gaze_frames(gaze, k):
+    if gaze is None:
+        return None
+    import dataclasses
+
+    return dataclasses.replace(gaze, times=gaze.times[k], weight=gaze.weight[k], gaze_point=gaze.gaze_point[k],
+                               eye_position=gaze.eye_position[k], eye_forward=gaze.eye_forward[k])
+
+
+def _mark_joints(frame: np.ndarray, view: View, motion: Motion, world: np.ndarray) -> None:
+    """A square of MARKS' colour on each mapped joint (world (J, 4, 4) of one frame), in place."""
+    rig = motion.gaze_rig
+    for role, rgb in MARKS.items():
+        if role not in rig.joints:
+            continue
+        (u, v), depth = (a[0] for a in view.project(world[None, rig.index(role), :3, 3]))
+        if depth <= 0 or not (np.isfinite(u) and np.isfinite(v)):
+            continue
+        r = max(2, frame.shape[1] // 160)
+        x0, y0 = int(round(u)), int(round(v))
+        frame[max(0, y0 - r):max(0, y0 + r + 1), max(0, x0 - r):max(0, x0 + r + 1)] = rgb
+
+
+def take_scene(source, name: str = "take") -> Scene:
+    """A bare scene around a placed take (no targets, no props), seen from in front on his left."""
+    duration = source.take.duration_s - source.start_s
+    character = Character(path=source.ground, height_m=source.height_m, limits_deg=dict(DEFAULT_LIMITS_DEG),
+                          colors={}, take=source)
+    return Scene(name=name, duration_s=duration, camera=SHEET_CAMERA, character=character, targets=(), props=(),
+                 source=name, digest="")
+
+
+def take_sheet(source, out_png, *, count: int = 8, size=(320, 240)) -> Path:
+    """`count` frames spread over the take, its mapped gaze joints marked (MARKS), as one PNG."""
+    scene = take_scene(source)
+    times = np.linspace(0.0, scene.duration_s, count)
+    motion = source.sample(times)
+    settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
+    return write_stills(scene, motion, settings, times, out_png, marks=True)
