@@ -18,16 +18,34 @@ def scene_genome_options(fn):
     return fn
 
 
-def _clip(scene_path, genome_path, out, curves, settings):
+def _stills_option(ctx, param, value):
+    """--stills 1.0,3.0 -> (1.0, 3.0)."""
+    if value is None:
+        return None
+    try:
+        times = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not a list of times in seconds, e.g. 1.0,3.0") from None
+    if not times or len(times) > 16 or any(t != t for t in times):
+        raise click.BadParameter(f"{value!r}: give 1 to 16 times in seconds, e.g. 1.0,3.0")
+    return times
+
+
+def _clip(scene_path, genome_path, out, curves, settings, bvh=None, stills=None):
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.space import GenomeSpace
     from gazeiga.render.clip import preview
 
-    if out is None and curves is None:
-        raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, or both")
-    if out is not None and not str(out).lower().endswith(".mp4"):
-        raise click.UsageError(f"-o {out}: the clip is an H.264 MP4; give a file name ending in .mp4")
+    if out is None and curves is None and bvh is None:
+        raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, --bvh OUT.bvh, or several")
+    if stills is not None and (out is None or not str(out).lower().endswith(".png")):
+        raise click.UsageError("--stills writes one PNG: give -o FRAMES.png with it")
+    if bvh is not None and not str(bvh).lower().endswith(".bvh"):
+        raise click.UsageError(f"--bvh {bvh}: give a file name ending in .bvh")
+    if stills is None and out is not None and not str(out).lower().endswith(".mp4"):
+        raise click.UsageError(f"-o {out}: the clip is an H.264 MP4; give a file name ending in .mp4 "
+                               "(or --stills T1,T2 -o frames.png for stills)")
     if out is not None and curves not in (None, "-") and os.path.realpath(out) == os.path.realpath(curves):
         raise click.UsageError(f"-o and --curves are the same file ({out}); give the curves CSV a name of its own")
     scene = load_scene(scene_path)
@@ -38,26 +56,57 @@ def _clip(scene_path, genome_path, out, curves, settings):
         from gazeiga.formats.curves_csv import curves_csv
 
         click.echo(curves_csv(animate(scene, genome, settings.fps)), nl=False)
-    for path in preview(scene, genome, settings, out=out, curves=None if to_stdout else curves):
+    written = preview(scene, genome, settings, out=None if stills else out, curves=None if to_stdout else curves)
+    if stills is not None:
+        written.append(_write_stills(scene, genome, settings, stills, out))
+    for path in written:
         click.echo(f"wrote {path}", err=to_stdout)
+    if bvh is not None:
+        _write_bvh(scene, genome, settings.fps, bvh, to_stdout)
+
+
+def _write_stills(scene, genome, settings, times, out):
+    from gazeiga.anim.gaze import animate
+    from gazeiga.render.stills import write_stills
+
+    result = animate(scene, genome, settings.fps)
+    return write_stills(scene, result.motion, settings, times, out, gaze=result)
+
+
+def _write_bvh(scene, genome, fps, path, to_stderr: bool):
+    from gazeiga.formats.bvh import scene_bvh
+    from gazeiga.fsio import atomic_write_text
+
+    text, notes = scene_bvh(scene, genome, fps)
+    atomic_write_text(path, text)
+    click.echo(f"wrote {path}", err=to_stderr)
+    for note in notes:
+        click.echo(f"note: {note}", err=to_stderr)
 
 
 @cli.command()
 @scene_genome_options
-@click.option("-o", "--out", type=click.Path(dir_okay=False), help="MP4 to write.")
+@click.option("-o", "--out", type=click.Path(dir_okay=False), help="MP4 to write (a PNG with --stills).")
 @click.option("--curves", type=click.Path(dir_okay=False, allow_dash=True),
               help="Per-frame gaze curves CSV (no GL needed; - for standard output).")
+@click.option("--bvh", type=click.Path(dir_okay=False),
+              help="Also export the result as BVH: a take's own skeleton with the gaze on its mapped joints "
+                   "(or gazeiga's man for the procedural walk).")
+@click.option("--stills", callback=_stills_option, metavar="T1,T2,...",
+              help="Write the frames at these times (s) as one PNG to -o, instead of a clip: to check a framing.")
 @render_options
 @user_errors
-def preview(scene_path, genome_path, out, curves, settings):
+def preview(scene_path, genome_path, out, curves, bvh, stills, settings):
     """Render one hand-set genome (the paper's HAND condition).
 
     \b
-    Example:
+    Examples:
       gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-genome.json \\
           -o renders/demo.mp4 --curves renders/demo.csv
+      gazeiga preview --scene scenes/mocap-walk.toml --genome scenes/demo-genome.json \\
+          --stills 1.0,3.0 -o frames.png --bvh renders/hand.bvh
     """
-    _clip(scene_path, genome_path, out, curves, settings)
+    _clip(scene_path, genome_path, out, curves, settings, bvh, stills)
 
 
 @cli.command("render-clip")
