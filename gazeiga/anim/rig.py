@@ -177,7 +177,8 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
     if "eye_l" not in joints and "eye_r" not in joints:
         eyes = _eyes(skeleton, joints["head"], pairs)
         if eyes is not None:
-            (joints["eye_l"], joints["eye_r"]), how["eye_l"] = eyes, how["eye_r"] = "by name"
+            joints["eye_l"], joints["eye_r"] = eyes
+            how["eye_l"] = how["eye_r"] = "by name"
     if ("eye_l" in joints) != ("eye_r" in joints):
         raise RigError("joints: give both eye_l and eye_r, or neither (then gazeiga adds virtual eyes)")
     return joints, how
@@ -216,10 +217,21 @@ def _listing(skeleton: Skeleton, most: int = 40) -> str:
     return ", ".join(names)
 
 
+def trunk_pairs(world: np.ndarray, skeleton: Skeleton, pairs: list) -> list:
+    """The left/right pairs where the limbs leave the trunk (hips, shoulders): of the pairs whose two
+    joints lie apart, those with no such pair above them. A hand or foot swings across the body as
+    he walks; the top of a limb hardly does."""
+    apart = np.linalg.norm(world[:, [p[0] for p in pairs], :3, 3] - world[:, [p[1] for p in pairs], :3, 3], axis=2)
+    apart = np.median(apart, axis=0)
+    wide = {p for p, d in zip(pairs, apart) if d > 0.1 * apart.max()}
+    sided = {j: p for p in wide for j in p}
+    return [p for p in wide if not any(a in sided for a in _ancestors(skeleton, p[0])[1:])]
+
+
 def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: list) -> np.ndarray:
     """(T, 3, 3) the character's axes at each frame, columns (left, up, forward), from world transforms
-    (T, J, 4, 4) of the animated take: up from the hips to the head, left from the left/right pairs
-    (the hips to the chest for those below the chest), forward = left x up."""
+    (T, J, 4, 4) of the animated take: up from the hips to the head, left from the left/right pairs where
+    the limbs leave the trunk, forward = left x up."""
     positions = world[:, :, :3, 3]
     below = [p for p in pairs if joints["chest"] not in _ancestors(skeleton, p[0])]
     hips = (positions[:, [p[0] for p in below[:1]]] + positions[:, [p[1] for p in below[:1]]]).mean(axis=1) / 2 \
@@ -228,7 +240,7 @@ def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: l
     if not pairs:
         raise RigError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
                        "so its left cannot be told; name its joints with Left/Right")
-    across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in pairs)
+    across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, pairs))
     left = across - np.sum(across * up, axis=1, keepdims=True) * up
     if np.any(np.linalg.norm(left, axis=1) < 1e-6):
         raise RigError("the skeleton's left/right pairs do not point across its body; check their names")

@@ -256,7 +256,7 @@ def take_of(bvh: BvhFile) -> Take:
             if name.endswith("position"):
                 translations[:, k, "XYZ".index(name[0])] = bvh.values[:, bvh.columns[k] + c]
     angles = bvh.values[:, [c for j in range(len(bvh.names)) for c in bvh.rotation_columns(j)]]
-    whole = len(angles) > 1 and bool(np.all(angles[0] == np.round(angles[0])) and np.any(angles[1] != np.round(angles[1])))
+    whole = len(angles) > 1 and bool(np.all(angles[0] == np.round(angles[0])))
     return Take(bvh.skeleton(), bvh.frame_time_s, rotations, translations, bvh.path,
                 reference_pose_frame(rotations, whole),
                 bvh.digest or hashlib.sha256("".join(bvh.lines).encode()).hexdigest())
