@@ -221,7 +221,8 @@ def trunk_pairs(world: np.ndarray, skeleton: Skeleton, pairs: list) -> list:
     """The left/right pairs where the limbs leave the trunk (hips, shoulders): of the pairs whose two
     joints lie apart, those with no such pair above them. A hand or foot swings across the body as
     he walks; the top of a limb hardly does."""
-    apart = np.linalg.norm(world[:, [p[0] for p in pairs], :3, 3] - world[:, [p[1] for p in pairs], :3, 3], axis=2)
+    positions = world[:, :, :3, 3]
+    apart = np.linalg.norm(positions[:, [p[0] for p in pairs]] - positions[:, [p[1] for p in pairs]], axis=2)
     apart = np.median(apart, axis=0)
     wide = {p for p, d in zip(pairs, apart) if d > 0.1 * apart.max()}
     sided = {j: p for p in wide for j in p}
