@@ -1,0 +1,147 @@
+"""Skeleton semantics: the gaze joints of every common convention, its units and axes, found from the
+animated take; a structural fallback; errors that list the skeleton's joints."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from synthetic_bvh import CONVENTIONS, make_take
+
+from gazeiga.anim.rig import map_joints, words
+from gazeiga.anim.take import place_take
+from gazeiga.errors import MotionError
+from gazeiga.formats.bvh_reader import parse_bvh, take_of
+
+
+def placed(text, **kwargs):
+    return place_take(take_of(parse_bvh(text)), duration_s=kwargs.pop("duration_s", 1.5), **kwargs)
+
+
+def mapping(source):
+    rig, names = source.rig, source.skeleton.names
+    eyes = None if rig.virtual_eyes else (names[rig.index("eye_l")], names[rig.index("eye_r")])
+    return names[rig.index("chest")], names[rig.index("neck")], names[rig.index("head")], eyes
+
+
+def face_direction(source, take, times):
+    """(T, 3) where the face points, from the head's own frame and the generator's truth."""
+    world = source.sample(times).world()
+    return world[:, source.rig.index("head"), :3, :3] @ take.head_forward
+
+
+@pytest.mark.parametrize("convention", sorted(CONVENTIONS))
+def test_each_convention_maps_its_gaze_joints_by_name(convention):
+    take = make_take(convention)
+    source = placed(take.text)
+    assert mapping(source) == take.expect
+    assert source.rig.virtual_eyes == (take.expect[3] is None)
+
+
+@pytest.mark.parametrize("convention", sorted(CONVENTIONS))
+def test_axes_come_from_the_motion_even_when_the_rest_pose_lies_on_its_side(convention):
+    """A rest pose on its side, z up, every joint in another rotation order: the same mapping, he stands
+    up (+y), and the rig's forward of the head is where his face points (within a degree)."""
+    take = make_take(convention, side_lying=True, up="z", mixed_orders=True)
+    source = placed(take.text)
+    assert mapping(source) == take.expect
+    times = np.linspace(0.0, 1.5, 7)
+    motion = source.sample(times)
+    world = motion.world()
+    head = source.rig.look_frames(world, "head")
+    face = face_direction(source, take, times)
+    angle = np.degrees(np.arccos(np.clip(np.sum(head[:, :3, 2] * face, axis=1), -1, 1)))
+    assert angle.max() < 1.0
+    up = head[:, :3, 1]
+    assert np.all(up[:, 1] > 0.98)                        # his head's up is the scene's up
+    assert world[:, :, 1, 3].min() > -0.02                # on the ground, not under it
+    assert abs(head[0, 2, 2] - 1.0) < 0.02                # heading_deg 0: he faces +z at the start
+
+
+@pytest.mark.parametrize("unit, name", [(1.0, "metres"), (100.0, "centimetres"), (1 / 0.0254, "inches"),
+                                        (1 / 0.056444, "CMU")])
+def test_units_from_his_standing_height(unit, name):
+    source = placed(make_take("smpl", unit=unit).text)
+    assert source.scale_how.startswith(name)
+    assert 1.4 <= source.height_m <= 2.1
+    assert source.height_m == pytest.approx(placed(make_take("smpl", unit=1.0).text).height_m, rel=1e-6)
+
+
+def test_a_scale_that_makes_him_too_small_or_too_large_is_refused():
+    text = make_take("smpl").text
+    assert placed(text, scale=1.1).height_m == pytest.approx(1.1 * placed(text).height_m)
+    for scale in (0.01, 100.0):
+        with pytest.raises(MotionError, match=r"^scale = .* makes him .* m tall.*about 1\.0"):
+            placed(text, scale=scale)
+
+
+def test_without_telling_names_the_structure_decides():
+    """Names that say nothing (but left/right): the chest hangs both shoulders, the head ends the chain."""
+    take = make_take("rigify")
+    anonymous = take.text
+    stems = sorted({re.sub(r"\.(L|R)$", "", n) for n in take.names}, key=len, reverse=True)
+    for name in sorted(take.names, key=len, reverse=True):
+        stem = re.sub(r"\.(L|R)$", "", name)
+        anonymous = re.sub(rf"(?<![\w.-]){re.escape(name)}(?![\w.])", f"bone{stems.index(stem):02d}{name[len(stem):]}",
+                           anonymous)
+    assert "spine" not in anonymous and "DEF" not in anonymous
+    rig = placed(anonymous).rig
+    assert rig.how["chest"].startswith("by structure") and rig.how["head"].startswith("by structure")
+    names = take.names            # the same joints as Rigify's own names give (the order is the file's)
+    assert (names[rig.index("chest")], names[rig.index("neck")], names[rig.index("head")]) == take.expect[:3]
+
+
+def test_a_mapping_given_in_the_scene_wins_and_is_checked():
+    take = make_take("mixamo")
+    source = placed(take.text, joints={"head": "mixamorig:Neck", "chest": "mixamorig:Spine1"})
+    assert mapping(source)[:3:2] == ("mixamorig:Spine1", "mixamorig:Neck")
+    assert source.rig.how["head"] == "given in the scene"
+    with pytest.raises(MotionError, match=r"head = 'Noggin' is not a joint of this skeleton; its joints are "
+                                          r"mixamorig:Hips, "):
+        placed(take.text, joints={"head": "Noggin"})
+    with pytest.raises(MotionError, match="given for two roles"):
+        placed(take.text, joints={"head": "mixamorig:Head", "neck": "mixamorig:Head"})
+    with pytest.raises(MotionError, match="unknown role 'nose'"):
+        placed(take.text, joints={"nose": "mixamorig:Head"})
+
+
+def test_a_skeleton_that_cannot_be_decided_lists_its_joints():
+    text = """HIERARCHY
+ROOT a
+{
+OFFSET 0 0 0
+CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+JOINT b
+{
+OFFSET 0 1 0
+CHANNELS 3 Zrotation Xrotation Yrotation
+End Site
+{
+OFFSET 0 1 0
+}
+}
+}
+MOTION
+Frames: 2
+Frame Time: 0.5
+0 0 0 0 0 0 0 0 0
+0 0 0 0 0 0 0 0 0
+"""
+    with pytest.raises(MotionError, match=r"cannot tell which joint is the head; name it in the scene's "
+                                          r"\[character\] joints = .* joints are a, b$"):
+        placed(text, duration_s=0.5)
+
+
+def test_a_take_shorter_than_the_scene_is_refused():
+    text = make_take("smpl", n_frames=120).text        # 1 s at 120 fps
+    with pytest.raises(MotionError, match=r"the take is 0\.99 s long .* the scene needs 0\.5 \+ 1 s"):
+        placed(text, duration_s=1.0, start_s=0.5)
+
+
+def test_words_of_a_joint_name():
+    assert words("mixamorig:LeftEye") == ("left", "eye")
+    assert words("DEF-spine.003") == ("spine", "003")
+    assert words("Bip01 L Clavicle") == ("bip", "01", "l", "clavicle")
+    assert words("HeadTop_End") == ("head", "top", "end")
+    assert map_joints.__doc__
