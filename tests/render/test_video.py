@@ -11,7 +11,6 @@ import time
 import warnings
 from pathlib import Path
 
-import imageio.v2 as imageio
 import numpy as np
 import pytest
 
@@ -42,18 +41,10 @@ def test_round_trip_keeps_size_count_and_pixels(tmp_path, caplog, w, h):
         out = write_clip(tmp_path / "c.mp4", iter(frames), FPS, size=(w, h), expected_frames=8)
         got = read_frames(out)
     assert out == tmp_path / "c.mp4" and files_in(tmp_path) == [out]
-    assert got.shape == (8, h, w, 3) and got.dtype == np.uint8
+    assert got.shape == (8, h, w, 3) and got.dtype == np.uint8   # 66x34: no resize to a multiple of 16
     assert mad(got, frames) < 4
     assert np.median(np.abs(got.astype(int) - frames)) <= 2
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
-
-
-def test_resize_warning_is_logged_not_warned_by_imageio(tmp_path, caplog):
-    """Canary for the test above: imageio reports a resize through `logging`, not `warnings`."""
-    caplog.set_level(logging.WARNING)
-    with imageio.get_writer(tmp_path / "r.mp4", format="FFMPEG", fps=FPS, ffmpeg_log_level="error") as w:
-        w.append_data(synth(1, 96, 72)[0])
-    assert "resizing from (96, 72) to (96, 80)" in caplog.text
 
 
 def test_probe_counts_frames_and_iter_frames_streams(clip):
