@@ -97,13 +97,23 @@ class MatchOutcome:
     tie_broken: bool
 
 
+class VoteConflict(ValueError):
+    """A rater's new vote on a match differs from the one recorded (`old`): the caller decides whether
+    the new one replaces it."""
+
+    def __init__(self, old: Vote, new: Vote):
+        at = f" at {old.where}" if old.source or old.line else ""
+        super().__init__(f"{new.where}: rater {new.rater!r} already voted {old.vote}{at} on generation "
+                         f"{new.generation + 1} round {new.round} match {new.match}, this row says {new.vote}")
+        self.old, self.new = old, new
+
 
 def merge_votes(existing: Sequence[Vote], new: Iterable[Vote], *,
                 replace: bool = False) -> tuple[list[Vote], int, int]:
     """Fold `new` votes into `existing` (neither is modified); returns (merged, added, unchanged).
 
     One vote per `Vote.key` (run, generation, round, match, rater). A new vote equal in value to the
-    recorded one is unchanged (the comment is not compared). A different value raises BallotError
+    recorded one is unchanged (the comment is not compared). A different value raises VoteConflict
     unless `replace`, in which case it supersedes. `merged` is `existing` minus superseded votes,
     followed by the `added` votes (new or superseding) in the order of `new`: they are
     `merged[len(merged) - added:]`.
@@ -121,11 +131,7 @@ def merge_votes(existing: Sequence[Vote], new: Iterable[Vote], *,
             fresh.pop(v.key, None)
             fresh[v.key] = v
         else:
-            at = f" at {old.where}" if old.source or old.line else ""
-            raise BallotError(
-                f"{v.where}: rater {v.rater!r} already voted {old.vote}{at} on generation "
-                f"{v.generation + 1} round {v.round} match {v.match}, this row says {v.vote}; ingest "
-                "with `--replace` to let the new vote replace the old one, or fix the row")
+            raise VoteConflict(old, v)
     merged = [v for v in existing if v.key not in fresh] + list(fresh.values())
     return merged, len(fresh), unchanged
 
@@ -135,27 +141,26 @@ def aggregate(votes: Sequence[Vote], rng: np.random.Generator) -> MatchOutcome:
 
     The mean score (+2 +1 -1 -2 from a's side) decides: > 0 a wins, < 0 b wins; `|mean| >= 1.5` is
     a clear win. A tie (mean 0) takes exactly one draw from `rng` and is never clear; otherwise
-    `rng` is not used.
+    `rng` is not used. ValueError if the votes are not one vote per rater on one match, in the four codes.
     """
     votes = list(votes)
     if not votes:
-        raise BallotError("no votes to aggregate; a match needs at least one vote")
+        raise ValueError("no votes to aggregate; a match needs at least one vote")
     first = votes[0]
     raters: set[str] = set()
     for v in votes:
         if (v.run, v.generation, v.round, v.match, v.a, v.b) != (
                 first.run, first.generation, first.round, first.match, first.a, first.b):
-            raise BallotError(
+            raise ValueError(
                 f"{v.where}: vote is for run {v.run!r} generation {v.generation} round {v.round} "
                 f"match {v.match} (a={v.a} b={v.b}), the others for run {first.run!r} generation "
                 f"{first.generation} round {first.round} match {first.match} (a={first.a} "
                 f"b={first.b}); aggregate one match at a time")
         if v.vote not in VOTE_SCORE:
-            raise BallotError(f"{v.where}: vote {v.vote!r} is not one of {', '.join(VOTES)}; "
-                              "normalise votes with parse_votes")
+            raise ValueError(f"{v.where}: vote {v.vote!r} is not one of {', '.join(VOTES)}")
         if v.rater in raters:
-            raise BallotError(f"{v.where}: rater {v.rater!r} has two votes on match {v.match}; "
-                              "merge votes with merge_votes first")
+            raise ValueError(f"{v.where}: rater {v.rater!r} has two votes on match {v.match}; "
+                             "merge a rater's votes first (merge_votes)")
         raters.add(v.rater)
     total = sum(VOTE_SCORE[v.vote] for v in votes)
     n = len(votes)

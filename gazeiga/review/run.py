@@ -197,7 +197,11 @@ class Run:
                 if not new:
                     raise BallotError(f"{path}: the file held no votes; fill the vote column of at least one "
                                       f"match with {', '.join(votes.VOTES)}")
-                existing, added, same = votes.merge_votes(existing, new, replace=replace)
+                try:
+                    existing, added, same = votes.merge_votes(existing, new, replace=replace)
+                except votes.VoteConflict as e:
+                    raise BallotError(f"{e}; ingest with `--replace` to let the new vote replace the old one, "
+                                      "or fix the row") from None
                 unchanged += same
                 if added:
                     batches.append((path.name, hashlib.sha256(data).hexdigest(), existing[len(existing) - added:]))

@@ -84,6 +84,9 @@ def test_same_rater_changing_a_vote_needs_replace(tmp_path):
     before = journal(run_dir)
     result = invoke("ingest", run_dir, second, ok=False)
     assert result.exit_code == 1 and "--replace" in result.output and journal(run_dir) == before
+    assert re.search(r"a2\.csv:\d+: rater 'ann' already voted [AB]-\d on generation 1 round 1 "
+                     r"match \d, this row says [AB]-\d; ingest with `--replace` to let the new vote replace the old "
+                     r"one, or fix the row\n$", result.output), result.output
     invoke("ingest", run_dir, second, "--replace")
     votes = Run(run_dir).state.open_round.votes
     assert len(votes) == 4 and all(v.vote in ("A-2", "B-1") for v in votes)
