@@ -27,8 +27,8 @@ models, so that no engine is tuned to a single definition of taste (`model=`):
   any other gap g the error probability is `1 / (1 + exp(|g| / s))` (`error_probability`).
   `error_rate = 0` is a noiseless rater (exact ties then go to a fair coin).
 
-Randomness comes only from the `rng` passed to `compare` (STYLE rule 3): the rater holds no stream
-of its own, so the caller decides which seeded stream a vote consumes (one standard-logistic draw per
+Randomness comes only from the `rng` passed to `compare`, as everywhere in the GA: the rater holds no
+stream of its own, so the caller decides which seeded stream a vote consumes (one standard-logistic draw per
 answer, always, so streams stay aligned whatever the noise level).
 """
 
