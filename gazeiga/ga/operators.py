@@ -137,8 +137,8 @@ def target_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: in
     eq. 2-3), with `g_j` the SUM of the fitness of the individuals whose target is j (the paper's
     words; eq. 3's `/ n` divides by the population size n, the same for every target, so it cancels).
     A target twice as common with the same fitness is drawn twice as often: the draw follows both
-    how many individuals look at a target and how the viewer rated them. (The mean per target, read
-    earlier, made Pr^j nearly uniform, as the fitness of rated individuals is 1..10.)
+    how many individuals look at a target and how the viewer rated them. (The mean per target would
+    make Pr^j nearly uniform, as the fitness of rated individuals is 1..10.)
 
     A target no individual has has `g_j = 0` and probability 0: it is extinct for the draw. It can
     still come back through mutation, which redraws a child's target uniformly among all
