@@ -207,7 +207,6 @@ def gl_info(settings: RenderSettings = RenderSettings()) -> dict:
             (("vendor", GL.GL_VENDOR), ("renderer", GL.GL_RENDERER), ("version", GL.GL_VERSION))}
 
 
-
 def current():
     """The loaded backend (SimpleNamespace with gl, pyrender, GL); RenderError if none is loaded yet."""
     if _BACKEND is None:

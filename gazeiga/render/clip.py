@@ -116,7 +116,6 @@ class ClipRenderer:
         return None
 
 
-
 def _draw_border(frame: np.ndarray, settings: RenderSettings) -> None:
     """A light line along the close-up's inner edges (it sits in the bottom-right corner)."""
     left, top, iw, ih = settings.inset_rect()

@@ -148,4 +148,3 @@ def in_view(dynamic: list, spheres: dict, cameras: np.ndarray, tan_xy: tuple) ->
     for axis, tan in enumerate(tan_xy):
         ok &= np.abs(local[..., axis]) <= depth * tan + radii * np.hypot(1.0, tan)
     return ok
-

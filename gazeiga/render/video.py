@@ -223,4 +223,3 @@ def _decode_error(name: Path, err: BaseException) -> VideoError:
 def _first_line(err: BaseException) -> str:
     lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
     return lines[0][:160] if lines else ""
-
