@@ -118,7 +118,6 @@ class GenomeSpace:
                                   where=where, key=f"threshold.{g}")
 
 
-
 def _check(where: str, key: str, value: float, lo: float, hi: float, why: str) -> None:
     if not lo <= value <= hi:
         raise GenomeError(f"{key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip(), where=where,
