@@ -29,8 +29,6 @@ def _json_key_line(text: str, key: str) -> int | None:
     return text.count("\n", 0, position) + 1
 
 
-
-
 def _number(where: str, key: str, value) -> float:
     if not is_number(value):
         raise GenomeError(f"{key} must be a number, got {shown(value)}", where=where, key=key)
