@@ -51,4 +51,3 @@ def pending_commands(jobs: Iterable[ClipJob], folder: str | Path | None = None, 
             write_job_genome(job, folder)
             lines.append(job_command(job, folder, exe))
     return lines
-

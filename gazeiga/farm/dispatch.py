@@ -72,4 +72,3 @@ def finished_flags(jobs: Sequence[ClipJob]) -> list[bool]:
         return [is_finished(j) for j in jobs]
     with cf.ThreadPoolExecutor(max_workers=min(len(jobs), max(2, cpu_count()))) as pool:
         return list(pool.map(is_finished, jobs))
-

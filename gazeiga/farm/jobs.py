@@ -76,7 +76,6 @@ class JobOutcome:
     worker: str = ""
 
 
-
 def verify_job(job: ClipJob) -> video.VideoInfo:
     """Raise VideoError unless job.out_path decodes to job.n_frames frames of the job's size."""
     return video.verify_clip(job.out_path, job.n_frames, job.settings.width, job.settings.height)

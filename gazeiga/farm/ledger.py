@@ -61,4 +61,3 @@ def verify_here(job: ClipJob, worker: str) -> str | None:
                 return (f"{worker} reported it done, but here: {one_line(e)} (is the run directory "
                         "shared at the same path?)")
         time.sleep(0.2)
-

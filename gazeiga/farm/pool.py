@@ -129,4 +129,3 @@ def _retry_or_fail(job: ClipJob, error: str, queue: deque, ledger: Ledger) -> No
         queue.append(job)
     else:
         ledger.failed(job, error)
-

@@ -95,4 +95,3 @@ class IGAConfig:
             if not is_number(value) or value < 0:
                 raise ValueError(f"{name} must be a finite standard deviation >= 0, got {value!r}")
         return self
-

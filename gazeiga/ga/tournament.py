@@ -166,4 +166,3 @@ def tournament_fitness(results: Iterable[Result], cfg: IGAConfig) -> dict[Hashab
 def fitness_vector(fitness: Mapping[Hashable, float], ids: Sequence[Hashable]) -> np.ndarray:
     """`(n,) float` fitness in the order of `ids` (the population rows); KeyError names a missing id."""
     return np.array([fitness[i] for i in ids], dtype=float)
-

@@ -306,4 +306,3 @@ class Run:
     def _append(self, kind: str, data: dict) -> None:
         """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
         apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
-

@@ -296,6 +296,7 @@ def test_a_full_disk_loses_nothing_and_says_so(small_disk, tmp_path):
     reference = new_run(tmp_path, "--generations", 1)
     while not Run(reference).state.finished:
         _vote_and_advance(reference, tmp_path)
+
     def events(run):   # a ballot names its run (name and id), so only the files' hashes differ
         return [{k: v for k, v in e.items() if k != "sha256"} for e in read_journal(run)[1:]]
 

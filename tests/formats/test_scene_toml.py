@@ -140,4 +140,3 @@ def test_an_empty_path_names_the_toml_header_to_write(tmp_path):
 def test_a_clip_needs_two_frames(scene):
     assert scene.too_short(30.0) is None
     assert "gives 0 frame(s)" in scene.too_short(0.01) and "raise --fps" in scene.too_short(0.01)
-

@@ -209,6 +209,5 @@ def test_fitness_properties(case):
         assert f[r.loser] == f[r.winner] - (cfg.e_wide if r.clearly else cfg.e_narrow)
 
 
-
 def test_fitness_vector():
     assert fitness_vector({"a": 3, "b": 7}, ["b", "a"]).tolist() == [7.0, 3.0]

@@ -224,7 +224,6 @@ def test_render_clip_writes_an_mp4_with_every_frame(scene, base, tmp_path):
     assert np.abs(decoded.astype(int) - _frames(scene, base)).mean() < 8    # H.264 is lossy, not wrong
 
 
-
 # ------------------------------------------------------------------------ the face close-up (GL)
 
 FULL = RenderSettings()            # the default 480x360: what the visibility goals are about

@@ -31,6 +31,7 @@ def test_the_same_seed_gives_the_same_journal(tmp_path):
     a = create_run(tmp_path / "a", CROSSING, RunOptions(seed=9))
     b = create_run(tmp_path / "b", CROSSING, RunOptions(seed=9))
     c = create_run(tmp_path / "c", CROSSING, RunOptions(seed=10))
+
     def events(run):
         out = read_journal(run.dir)
         for key in ("run", "run_id"):   # the name, and the id drawn for this run

@@ -321,7 +321,6 @@ def test_export_removes_what_a_killed_export_left_beside_its_folder(tmp_path):
     assert not left.exists()
 
 
-
 def test_a_library_caller_of_advance_gets_the_export_the_command_writes(tmp_path):
     """The export policy is the run's, not the command's: the advance that finishes writes the export,
     a later one leaves it alone, and one after an export that went missing writes it again."""
