@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -73,3 +74,14 @@ def test_the_code_is_clean_of_unused_names_and_unsorted_imports():
     result = subprocess.run([str(Path(sys.executable).with_name("ruff")), "check", "--no-cache", "gazeiga", "tests",
                              "benchmarks"], cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout
+
+
+@pytest.mark.parametrize("source, rule", [("x = 1\n\n\n\ny = 2\n", "E303"), ("x = 1 \n", "W291"),
+                                          ("x = 1\n\n", "W391")])
+def test_the_lint_also_catches_blank_lines_and_stray_whitespace(tmp_path, source, rule):
+    sample = tmp_path / "sample.py"
+    sample.write_text(source)
+    result = subprocess.run([str(Path(sys.executable).with_name("ruff")), "check", "--no-cache", "--output-format",
+                             "json", "--config", str(ROOT / "pyproject.toml"), str(sample)],
+                            capture_output=True, text=True)
+    assert [found["code"] for found in json.loads(result.stdout)] == [rule]
