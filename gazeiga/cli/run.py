@@ -6,10 +6,12 @@ import json
 import os
 import shlex
 import sys
+import time
 
 import click
 
 from gazeiga.cli.common import Progress, cli, farm_options, open_run, plural, render_options, run_argument, user_errors
+from gazeiga.ga.evolution import ENGINES
 
 
 def render_round(run, workers, dask, silent, quiet=False) -> None:
@@ -17,12 +19,14 @@ def render_round(run, workers, dask, silent, quiet=False) -> None:
     from gazeiga.review.rendering import render_round as render
 
     progress = Progress("rendering clips", silent)
+    start = time.perf_counter()
     try:
         done = render(run, workers=workers, dask=dask, progress=progress)
     finally:
         progress.close()
     if done["clips"] or done["pairs"]:
-        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')}")
+        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')} "
+                   f"in {time.perf_counter() - start:.1f} s")
     elif not quiet:
         click.echo("nothing to render: the run is finished" if run.state.finished
                    else "nothing to render: every clip and pair of the open round exists")
@@ -60,7 +64,7 @@ def _power_of_two(ctx, param, n: int) -> int:
               help="Generations to rate before the run finishes (the paper's 10).")
 @click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Raters whose votes close a match.")
-@click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
+@click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
               help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
                    "fit on every vote of the run picks parents, elites and the answer.")
 @render_options

@@ -32,7 +32,6 @@ from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
 from gazeiga.review.state import apply_event
-from gazeiga.seeding import rng_for
 
 
 @dataclass(frozen=True)
@@ -131,9 +130,7 @@ class Run:
     def answer_text(self, generation: int) -> str:
         """What the answer after `generation` is, for people: the paper engine's champion of that
         generation, or the assisted model's best of every generation shown until then."""
-        if self.engine.name == "assisted":
-            return f"the model's best after generation {generation + 1}"
-        return f"the champion of generation {generation + 1}"
+        return self.engine.answer_text(generation)
 
     def votes_by_match(self) -> dict:
         rnd = self.state.open_round
@@ -273,7 +270,7 @@ class Run:
         if rnd is not None:
             if self.missing_quorum():
                 return None
-            outcomes = {m: votes.aggregate(vs, rng_for(seed, gen.number, "tiebreak", rnd.number, m))
+            outcomes = {m: votes.aggregate(vs, evolution.tiebreak_rng(seed, gen.number, rnd.number, m))
                         for m, vs in sorted(self.votes_by_match().items())}
             self._append(events.ROUND_CLOSED, events.encode_round_closed(gen.number, rnd.number, outcomes))
             ties = [f"match {m} was a tie, broken by the run's seeded draw: individual {o.winner} won"
@@ -293,14 +290,10 @@ class Run:
             return f"bred generation {gen.number + 2} of {self.ga_config.generations}"
         _, answer = self.answer()
         self._append(events.FINISHED, events.encode_finished(events.Finished(gen.number, answer.id)))
-        if self.engine.name == "paper":
-            return f"finished: the champion of generation {gen.number + 1} is individual {answer.id}"
-        return f"finished: the model's best of all generations is individual {answer.id}"
+        return f"finished: {self.engine.final_text(gen.number)} is individual {answer.id}"
 
     def _breed(self, gen) -> None:
-        next_id = 1 + max(i for generation in self.state.generations for i in generation.individuals)
-        members = self.engine.next_generation(self.ga_config, self.config.seed, gen.number + 1,
-                                              self.history(), next_id)
+        members = self.engine.next_generation(self.ga_config, self.config.seed, gen.number + 1, self.history())
         self._append(events.GENERATION, events.encode_generation(gen.number + 1, members))
 
     def _append(self, kind: str, data: dict) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gazeiga.errors import RunError
-from gazeiga.ga.evolution import Individual
+from gazeiga.ga.evolution import ENGINES, Individual
 from gazeiga.ga.tournament import Result
 from gazeiga.ga.votes import vote_result
 from gazeiga.review import events
@@ -167,7 +167,7 @@ def _finished(state: RunState, ev: dict) -> None:
     finished = events.decode_finished(ev)
     if finished.generation != state.current.number:
         raise BadEvent("generation", f"must be the last generation, {state.current.number}")
-    if state.config.engine == "paper" and finished.best != state.current.champion:
+    if ENGINES[state.config.engine].answer_is_champion and finished.best != state.current.champion:
         raise BadEvent("best", f"must be the champion of the last generation, {state.current.champion}")
     if not any(finished.best in g.individuals for g in state.generations):  # the assisted engine: any one shown
         raise BadEvent("best", "must be an individual of the run")
