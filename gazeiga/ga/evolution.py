@@ -199,7 +199,6 @@ class AssistedEngine:
     def for_scene(cls, scene: Scene, space: GenomeSpace) -> "AssistedEngine":
         return cls(scene, space)
 
-
     def archive(self, history) -> tuple:
         """(ids, targets (N,), U (N, 16)) of every individual shown, in order of first showing."""
         seen = {}
@@ -253,7 +252,6 @@ class AssistedEngine:
         best = assisted.pick(model)
         mean, sd = model.relative(range(len(history[0].members)))
         return Answer(ids[best], float(mean[best]), float(sd[best]))
-
 
     def answer_text(self, generation: int) -> str:
         return f"the model's best after generation {generation + 1}"
