@@ -57,13 +57,6 @@ def rank_probabilities(fitness: np.ndarray, pressure: float = SELECTION_PRESSURE
     return (2.0 - pressure + 2.0 * (pressure - 1.0) * ranks / (n - 1)) / n
 
 
-def select_parents(fitness: np.ndarray, k: int, rng: np.random.Generator,
-                   pressure: float = SELECTION_PRESSURE) -> np.ndarray:
-    """`(k,) int` row indices drawn with replacement by linear ranking selection."""
-    p = rank_probabilities(fitness, pressure)
-    return rng.choice(p.size, size=int(k), p=p)
-
-
 def select_triplets(fitness: np.ndarray, k: int, rng: np.random.Generator,
                     pressure: float = SELECTION_PRESSURE) -> np.ndarray:
     """`(k, 3) int` parents (p1, p2, p3) per child by linear ranking; the three are distinct rows
@@ -176,31 +169,22 @@ def mutation_mask(shape: tuple[int, ...], rate: float, rng: np.random.Generator)
     return rng.random(shape) < rate
 
 
-def _mutated(u: np.ndarray, rate: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """(mutated copy of u, mask of redrawn genes); the mask is drawn before the new values."""
+def mutate(u: np.ndarray, rate: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(copy of `u (..., n) in [0, 1]` in which each gene, independently with probability `rate`, is
+    redrawn uniformly in [0, 1] (its whole valid normalised range), mask of the redrawn genes); the
+    mask is drawn before the new values."""
     u = np.asarray(u, dtype=float)
     mask = mutation_mask(u.shape, rate, rng)
     return np.where(mask, rng.random(u.shape), u), mask
 
 
-def _mutated_targets(targets: np.ndarray, n_targets: int, rate: float,
-                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def mutate_targets(targets: np.ndarray, n_targets: int, rate: float,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(copy of `targets (k,) int` in which each entry, with probability `rate`, is redrawn uniformly
+    among all `n_targets` (so an extinct target can come back), mask of the redrawn entries)."""
     t = np.asarray(targets, dtype=np.int64)
     mask = mutation_mask(t.shape, rate, rng)
     return np.where(mask, rng.integers(0, n_targets, size=t.shape), t), mask
-
-
-def mutate(u: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
-    """Copy of `u (..., n) in [0, 1]` in which each gene, independently with probability `rate`, is
-    redrawn uniformly in [0, 1] (its whole valid normalised range)."""
-    return _mutated(u, rate, rng)[0]
-
-
-def mutate_targets(targets: np.ndarray, n_targets: int, rate: float,
-                   rng: np.random.Generator) -> np.ndarray:
-    """Copy of `targets (k,) int` in which each entry, with probability `rate`, is redrawn uniformly
-    among all `n_targets` (so an extinct target can come back)."""
-    return _mutated_targets(targets, n_targets, rate, rng)[0]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -284,8 +268,8 @@ def breed(targets: np.ndarray, U: np.ndarray, elites: np.ndarray, select: Select
     parents = np.asarray(select(k, rng), dtype=np.int64)
     kids = undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng, cfg.undx_alpha, cfg.undx_beta)
     kid_targets = np.asarray(target_rule(parents, rng), dtype=np.int64)
-    kids, gene_mut = _mutated(kids, cfg.mutation_rate, rng)
-    kid_targets, target_mut = _mutated_targets(kid_targets, n_targets, cfg.mutation_rate, rng)
+    kids, gene_mut = mutate(kids, cfg.mutation_rate, rng)
+    kid_targets, target_mut = mutate_targets(kid_targets, n_targets, cfg.mutation_rate, rng)
     repaired = _repaired(repair, kids)
 
     e = elites.size

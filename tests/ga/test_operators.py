@@ -66,11 +66,11 @@ def test_rank_probabilities_properties(values, s):
         assert np.ptp(p[f == v]) < 1e-15                    # ties equal
 
 
-def test_select_parents_follows_rank_probabilities():
+def test_the_first_parent_follows_rank_probabilities():
     f = np.array([10, 7, 7, 4, 4, 4, 1, 7])
-    idx = iga.select_parents(f, 40000, rng(11))
+    idx = iga.select_triplets(f, 20000, rng(11))[:, 0]
     obs = np.bincount(idx, minlength=8)
-    exp = 40000 * iga.rank_probabilities(f)
+    exp = 20000 * iga.rank_probabilities(f)
     assert ((obs - exp) ** 2 / exp).sum() < 24.322          # chi-square 99.9%, 7 dof
 
 
@@ -211,7 +211,8 @@ def test_extinct_target_has_probability_zero():
 
 def test_mutation_brings_extinct_target_back():
     rate, n = 1 / 16, 30000
-    t = iga.mutate_targets(np.zeros(n, dtype=int), 3, rate, rng(4))
+    t, redrawn = iga.mutate_targets(np.zeros(n, dtype=int), 3, rate, rng(4))
+    assert np.all(redrawn[t != 0])
     frac = np.mean(t == 2)
     assert frac == pytest.approx(rate / 3, abs=4 * np.sqrt(rate / 3 / n))
     assert np.mean(t != 0) == pytest.approx(2 * rate / 3, abs=4 * np.sqrt(2 * rate / 3 / n))
@@ -235,13 +236,15 @@ def test_mutation_brings_extinct_target_back():
 
 def test_mutate():
     u = rng(0).random((2000, 16))
-    assert np.array_equal(iga.mutate(u, 0.0, rng(1)), u)
-    m1 = iga.mutate(u, 1.0, rng(1))
+    assert np.array_equal(iga.mutate(u, 0.0, rng(1))[0], u)
+    m1, redrawn = iga.mutate(u, 1.0, rng(1))
+    assert redrawn.all()
     assert np.all(m1 != u) and np.all((m1 >= 0) & (m1 < 1))
     before = u.copy()
-    m = iga.mutate(u, 0.25, rng(2))
+    m, redrawn = iga.mutate(u, 0.25, rng(2))
     assert np.array_equal(u, before)                      # input untouched
     changed = m != u
+    assert np.array_equal(changed, redrawn)
     assert changed.mean() == pytest.approx(0.25, abs=4 * np.sqrt(0.25 * 0.75 / u.size))
     assert m[changed].mean() == pytest.approx(0.5, abs=4 * np.sqrt(1 / 12 / changed.sum()))
     with pytest.raises(ValueError):
