@@ -84,6 +84,9 @@ def test_same_rater_changing_a_vote_needs_replace(tmp_path):
     before = journal(run_dir)
     result = invoke("ingest", run_dir, second, ok=False)
     assert result.exit_code == 1 and "--replace" in result.output and journal(run_dir) == before
+    assert re.search(r"a2\.csv:\d+: rater 'ann' already voted [AB]-\d on generation 1 round 1 "
+                     r"match \d, this row says [AB]-\d; ingest with `--replace` to let the new vote replace the old "
+                     r"one, or fix the row\n$", result.output), result.output
     invoke("ingest", run_dir, second, "--replace")
     votes = Run(run_dir).state.open_round.votes
     assert len(votes) == 4 and all(v.vote in ("A-2", "B-1") for v in votes)
@@ -316,7 +319,6 @@ def test_export_removes_what_a_killed_export_left_beside_its_folder(tmp_path):
     assert left.exists() and left.parent == run_dir
     invoke("export", run_dir, "--no-render")
     assert not left.exists()
-
 
 
 def test_a_library_caller_of_advance_gets_the_export_the_command_writes(tmp_path):
