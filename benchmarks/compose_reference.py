@@ -48,8 +48,12 @@ def _pair_frames(clip_a, clip_b, header, clips: VideoInfo):
 
 
 def install() -> None:
-    """Make this process's gazeiga compose pairs the old way (for the reference `advance`)."""
+    """Make this process's gazeiga compose pairs the old way, one after the other (for the reference
+    `advance`)."""
+    from gazeiga.review import rendering
+
     compose.compose_pair = compose_pair_python
+    rendering.cpu_count = lambda: 1     # one composing thread: a pair at a time
 
 
 if __name__ == "__main__":

@@ -5,12 +5,16 @@ directory at the same path (README: "Rendering and the render farm")."""
 
 from __future__ import annotations
 
+import os
+import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 from gazeiga.errors import FarmError
 from gazeiga.farm.jobs import ClipJob, execute, one_line
 from gazeiga.farm.ledger import Ledger
+from gazeiga.farm.pool import cpu_count, llvmpipe_threads
 
 DASK_CONNECT_TIMEOUT_S = 30
 DASK_WORKER_WAIT_S = 120           # how long to wait for a worker (a first one, or after all left)
@@ -36,6 +40,7 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
         except (TimeoutError, OSError):
             raise FarmError(f"no Dask workers joined {client.scheduler.address} within {DASK_WORKER_WAIT_S} s; "
                             f"start some: dask worker {client.scheduler.address} --nthreads 1") from None
+        split_llvmpipe_threads(client)
         futures = {}
         for job in todo:
             ledger.submitted(job)
@@ -57,6 +62,24 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
     finally:
         if own:
             client.close()
+
+
+def split_llvmpipe_threads(client) -> dict:
+    """Give every worker process of the cluster that has no LP_NUM_THREADS of its own (and has not loaded
+    GL yet) the llvmpipe threads `llvmpipe_threads` chooses from its host's cores and the clips the
+    workers on that host render at once (their threads). Returns {worker address: LP_NUM_THREADS}."""
+    workers = client.scheduler_info()["workers"]
+    renders = Counter()
+    for info in workers.values():
+        renders[info["host"]] += info["nthreads"]
+    return client.run(_set_llvmpipe_threads, {address: renders[info["host"]] for address, info in workers.items()})
+
+
+def _set_llvmpipe_threads(renders: dict, dask_worker=None) -> str:
+    """Worker side of split_llvmpipe_threads (an operator's own LP_NUM_THREADS wins)."""
+    if "LP_NUM_THREADS" not in os.environ and "OpenGL" not in sys.modules:
+        os.environ["LP_NUM_THREADS"] = str(llvmpipe_threads(cpu_count(), renders.get(dask_worker.address, 1)))
+    return os.environ.get("LP_NUM_THREADS", "")
 
 
 def _as_they_settle(settled, client):

@@ -40,8 +40,15 @@ def worker_env(jobs: Sequence[ClipJob], workers: int) -> dict:
     if len(backends) > 1:
         raise FarmError(f"jobs use several GL backends ({', '.join(backends)}); a process can only use "
                         "one: render each backend's jobs in a separate call")
-    threads = os.environ.get("LP_NUM_THREADS") or str(max(1, cpu_count() // workers))
+    threads = os.environ.get("LP_NUM_THREADS") or str(llvmpipe_threads(cpu_count(), workers))
     return {"PYOPENGL_PLATFORM": backends[0], "LP_NUM_THREADS": threads}
+
+
+def llvmpipe_threads(cores: int, renders: int) -> int:
+    """LP_NUM_THREADS for each of `renders` processes rendering at once on a machine with `cores` cores:
+    llvmpipe's rasterizer threads (Mesa's software renderer; a GPU driver ignores it). Its default, one
+    thread a core in every process, oversubscribes the cores as soon as two processes render."""
+    return max(1, cores // renders)
 
 
 PR_SET_PDEATHSIG = 1

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ import pytest
 from gazeiga import farm
 from gazeiga.errors import FarmError
 from gazeiga.farm import ClipJob, pool
+from gazeiga.farm import cluster as cluster_module
 from gazeiga.farm.commands import write_job_genome
 from gazeiga.farm.jobs import is_finished, verify_job
 from gazeiga.fsio import PARTIAL_MARK, partial_writer
@@ -187,6 +189,17 @@ def test_dask_cluster_matches_serial_bytes(scene, space, tmp_path, serial, clust
     outcomes = farm.render_jobs([*jobs, jobs[0]], dask=cluster.scheduler_address)
     assert len(outcomes) == 4 and all(o.rendered for o in outcomes)
     assert clip_bytes(jobs) == serial
+
+
+def test_dask_workers_split_the_cores_between_their_llvmpipe_threads(scene, space, tmp_path, cluster, monkeypatch):
+    import distributed
+
+    farm.render_jobs(make_jobs(scene, space, tmp_path, n=1), dask=cluster.scheduler_address)
+    with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
+        seen = client.run(lambda: os.environ.get("LP_NUM_THREADS"))
+    assert list(seen.values()) == [str(pool.llvmpipe_threads(pool.cpu_count(), 2))] * 2   # 2 x 1 thread here
+    monkeypatch.setenv("LP_NUM_THREADS", "3")                                  # an operator's own choice wins
+    assert cluster_module._set_llvmpipe_threads({"w": 2}, types.SimpleNamespace(address="w")) == "3"
 
 
 @pytest.mark.gl
