@@ -24,7 +24,7 @@ def fitness_figure(run):
                                   s=14, color="0.55", zorder=2, label="an individual"))
         handles += ax.plot(xs, [sum(f.values()) / len(f) for _, f in rated], "-o", color="tab:blue", label="mean")
         handles += ax.plot(xs, [max(f.values()) for _, f in rated], "-o", color="tab:orange", label="champion")
-    if rated and run.engine.name == "assisted":
+    if rated and run.engine.estimates:
         history = run.history()
         answers = [run.engine.answer(run.ga_config, history[:k]) for k in range(1, len(history) + 1)]
         model_ax = ax.twinx()
@@ -33,7 +33,7 @@ def fitness_figure(run):
                                          label="model's best: estimate +- sd"))
         model_ax.set_ylabel("model: utility over generation 1")
     ax.set(xlabel="generation", ylabel="tournament fitness (eq. 2-3)",
-           title=f"{run.config['run']}: fitness per generation")
+           title=f"{run.config.run}: fitness per generation")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     if rated:
         ax.set_xlim(min(xs) - 0.5, max(xs) + 0.5)
