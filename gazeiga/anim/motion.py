@@ -171,6 +171,14 @@ def procedural_walk(skeleton: Skeleton, path: Trajectory, times, *, height_m: fl
     return Motion(skeleton, times, root, local)
 
 
+def pedestrian_motion(target, times, k: int) -> Motion:
+    """The walk of a person target (body "person") along its path at `times` (T,): a humanoid of the
+    target's height. k (0, 1, ...): its place among the scene's people, which sets its breathing phase,
+    so people standing still do not breathe in step."""
+    height_m = float(target.size[1])
+    return procedural_walk(humanoid(height_m), target.path, times, height_m=height_m, idle_seed=1.7 * (k + 1))
+
+
 def character_motion(scene, fps: float) -> Motion:
     """The scene character's base motion sampled at the clip's frame times."""
     skeleton = humanoid(scene.character.height_m)

@@ -17,6 +17,7 @@ renderer, one context per renderer), so they are compiled once under any PyOpenG
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import types
@@ -35,7 +36,7 @@ GL_HINTS = {"osmesa": "install libosmesa6 (apt-get install libosmesa6) or use --
             "egl": "install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use --gl osmesa"}
 
 _BACKEND = None               # SimpleNamespace(gl, pyrender, GL, caches: pipeline -> cache class), set once
-_RENDERERS: dict = {}         # (width, height, pipeline) -> pyrender.OffscreenRenderer
+_RENDERERS: dict = {}         # (width, height, pipeline) -> Offscreen
 
 
 def load(gl: str):
@@ -69,8 +70,6 @@ def load(gl: str):
 # shader costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame;
 # our faces are flat or finely tessellated, so lighting vertices loses nothing visible. Like pyrender,
 # the colour is (colour x light)^(1/2.2), so scene colours look as they did under pyrender's shader.
-# Lambert shading per vertex, for our vertex-coloured, rigidly posed meshes: pyrender's PBR fragment shader
-# costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame.
 _LAMBERT_SHADERS = {"mesh.vert": "gazeiga_lambert.vert", "mesh.frag": "gazeiga_lambert.frag"}
 _PBR_ONLY_DEFINES = ("HAS_", "SHADOWS", "USE_GLOSSY", "TANGENT_LOC", "TEXCOORD")
 
@@ -143,8 +142,60 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
     return LeanProgramCache
 
 
-def renderer(settings: RenderSettings, pipeline: str):
-    """The process-wide OffscreenRenderer for this size and pipeline (see PIPELINES)."""
+class Offscreen:
+    """One GL context of one frame size and pipeline (a pyrender OffscreenRenderer, made once per process
+    and kept): make it current, scissor a rectangle, draw a pyrender scene, read the colour back. The
+    only holder of pyrender's private parts (its platform and renderer) and of the GL calls they need."""
+
+    def __init__(self, renderer, pipeline: str, width: int, height: int):
+        self._r, self.pipeline, self.width, self.height = renderer, pipeline, width, height
+        self.pyrender = _BACKEND.pyrender     # the module, to build scene graphs with (graph.py)
+
+    def make_current(self) -> None:
+        self._r._platform.make_current()
+
+    @contextlib.contextmanager
+    def scissor(self, rect: tuple | None):
+        """Draw only into rect (left, top, width, height) of the frame, top-left origin, while inside;
+        None (or the whole frame): no scissor."""
+        if rect is None or tuple(rect) == (0, 0, self.width, self.height):
+            yield
+            return
+        GL, (left, top, w, h) = _BACKEND.GL, rect
+        self.make_current()
+        GL.glEnable(GL.GL_SCISSOR_TEST)
+        GL.glScissor(left, self.height - top - h, w, h)     # GL counts rows from the bottom
+        try:
+            yield
+        finally:
+            self.make_current()                 # pyrender's render() may have switched context
+            GL.glDisable(GL.GL_SCISSOR_TEST)
+
+    def draw(self, scene) -> np.ndarray | None:
+        """One forward pass of `scene` (a pyrender.Scene) over what the frame holds already; the colour
+        buffer (H, W, 3) uint8 if this pass read it back (EGL, and the benchmark's "stock"/"fullread"),
+        else None: read it once with read_colour() after the frame's last pass."""
+        flags = _BACKEND.pyrender.RenderFlags
+        if self.pipeline in ("stock", "fullread"):
+            return self._r.render(scene)[0]          # pyrender as installed: reads colour and depth back
+        self.make_current()
+        if self._r._platform.supports_framebuffers():  # EGL: render into pyrender's FBO and read it
+            return self._r._renderer.render(scene, flags.OFFSCREEN)[0]
+        self._r._renderer.render(scene, flags.NONE)   # OSMesa: draw into the context's own buffer
+        return None
+
+    def read_colour(self) -> np.ndarray:
+        """(H, W, 3) uint8: the colour buffer as drawn so far (top row first)."""
+        return self._r._renderer.read_color_buf()
+
+    def swap_program_cache(self, cache):
+        """Compile and keep shader programs in `cache` from now on; returns the cache it replaces."""
+        old, self._r._renderer._program_cache = self._r._renderer._program_cache, cache
+        return old
+
+
+def renderer(settings: RenderSettings, pipeline: str) -> Offscreen:
+    """The process-wide GL context for this size and pipeline (see PIPELINES)."""
     b = load(settings.gl)
     key = (settings.width, settings.height, pipeline)
     if key not in _RENDERERS:
@@ -153,22 +204,19 @@ def renderer(settings: RenderSettings, pipeline: str):
         except Exception as e:
             raise RenderError(f"cannot create a {settings.gl} GL context "
                               f"({type(e).__name__}: {e}); {GL_HINTS[settings.gl]}") from None
+        offscreen = Offscreen(r, pipeline, settings.width, settings.height)
         if pipeline != "stock":
-            r._platform.make_current()
-            r._renderer._program_cache.clear()
-            r._renderer._program_cache = b.caches[pipeline]()
-        _RENDERERS[key] = r
+            offscreen.swap_program_cache(b.caches[pipeline]())   # a new context: nothing compiled yet
+        _RENDERERS[key] = offscreen
     return _RENDERERS[key]
 
 
 def gl_info(settings: RenderSettings = RenderSettings()) -> dict:
     """{"vendor", "renderer", "version"} of the GL context this process renders with."""
-    r = renderer(settings, "ours")
-    r._platform.make_current()
+    renderer(settings, "ours").make_current()
     GL = _BACKEND.GL
     return {name: (GL.glGetString(code) or b"?").decode(errors="replace") for name, code in
             (("vendor", GL.GL_VENDOR), ("renderer", GL.GL_RENDERER), ("version", GL.GL_VERSION))}
-
 
 
 def current():

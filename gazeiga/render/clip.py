@@ -18,8 +18,9 @@ from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output
 from gazeiga.render import backend, video
 from gazeiga.render.graph import in_view, inset_camera_poses, scene_graph
-from gazeiga.render.overlay import View, draw_gaze, gaze_lines
+from gazeiga.render.overlay import draw_gaze, gaze_lines
 from gazeiga.render.settings import RenderSettings
+from gazeiga.render.view import View
 
 INSET_BORDER = (250, 250, 250)
 
@@ -34,7 +35,7 @@ class ClipRenderer:
             raise RenderError(f"unknown render pipeline {pipeline!r}; choose one of {', '.join(backend.PIPELINES)}")
         self.scene, self.settings, self.pipeline = scene, settings, pipeline
         self._offscreen = backend.renderer(settings, pipeline)
-        self._graph = scene_graph(scene, settings, pipeline, backend.current().pyrender)
+        self._graph = scene_graph(scene, settings, pipeline, self._offscreen.pyrender)
 
     def render_frames(self, motion: Motion, gaze: GazeResult | None = None) -> Iterator[np.ndarray]:
         """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion).
@@ -52,69 +53,43 @@ class ClipRenderer:
         # light face, and the ground and props (the close-up shows his head against the sky, alone)
         closeup_lod = np.array([n in closeup for n, _ in dynamic])        # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
-        whole = (0, 0, settings.width, settings.height)
-        views = [(g.main_camera, main, in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod, None,
-                  g.main_focal, (settings.width / 2, settings.height / 2), whole)]
+        views = [View(main, g.main_focal, (settings.width / 2, settings.height / 2),
+                      (0, 0, settings.width, settings.height), g.main_camera,
+                      in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod)]
         if settings.inset:
             inset = inset_camera_poses(motion, g.head_sphere, g.inset_distance, world)
             left, top, w, h = rect = settings.inset_rect()
-            views.append((g.inset_camera, inset, in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod, rect,
-                          g.inset_focal, (left + w / 2, top + h / 2), rect))
+            views.append(View(inset, g.inset_focal, (left + w / 2, top + h / 2), rect, g.inset_camera,
+                              in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod))
         for k in range(len(motion.times)):
-            frame = self._frame(k, dynamic, [(camera, poses[k], seen[k], scissor)
-                                             for camera, poses, seen, scissor, *_ in views])
+            frame = self._frame(k, dynamic, views)
             if lines is not None and lines[1][k]:
-                for _, poses, _, _, focal, centre, rect in views:
-                    draw_gaze(frame, View(poses[k], focal, centre, rect), lines[0][k], settings.border_px())
+                for view in views:
+                    draw_gaze(frame, view, k, lines[0][k], settings.border_px())
             yield frame
 
     def _frame(self, k: int, dynamic: list, views: list) -> np.ndarray:
-        """Frame k: pose the dynamic nodes, then draw each view: (camera node, its pose (4, 4), (N,) bool:
-        which dynamic nodes it draws (they are in its view, at its level of detail), scissor rectangle
-        (left, top, width, height) or None for the whole frame)."""
-        b, g, r = backend.current(), self._graph.graph, self._offscreen
+        """Frame k: pose the dynamic nodes, then draw each view (the first fills the frame, a later one
+        is drawn over it into its rectangle) with the nodes it sees."""
+        g, gl = self._graph.graph, self._offscreen
         for node, poses in dynamic:
             g.set_pose(node, poses[k])
         colour = None
         try:
-            for camera, pose, seen, rect in views:
-                g.set_pose(camera, pose)
-                g.main_camera_node = camera
-                for (node, _), visible in zip(dynamic, seen):
+            for view in views:
+                g.set_pose(view.camera, view.poses[k])
+                g.main_camera_node = view.camera
+                for (node, _), visible in zip(dynamic, view.seen[k]):
                     node.mesh.is_visible = bool(visible)
-                if rect is None:
-                    colour = self._pass(r, g)
-                    continue
-                left, top, w, h = rect
-                r._platform.make_current()
-                b.GL.glEnable(b.GL.GL_SCISSOR_TEST)
-                b.GL.glScissor(left, self.settings.height - top - h, w, h)
-                try:
-                    colour = self._pass(r, g)
-                finally:
-                    r._platform.make_current()
-                    b.GL.glDisable(b.GL.GL_SCISSOR_TEST)
+                with gl.scissor(view.rect):
+                    colour = gl.draw(g)
         finally:
             for node, _ in dynamic:
                 node.mesh.is_visible = True
-        if colour is None:
-            colour = r._renderer.read_color_buf()
-        frame = np.ascontiguousarray(colour)
+        frame = np.ascontiguousarray(gl.read_colour() if colour is None else colour)
         if len(views) > 1:
             _draw_border(frame, self.settings)
         return frame
-
-    def _pass(self, r, g):
-        """One forward pass; returns the colour buffer if the backend read it back, else None."""
-        flags = backend.current().pyrender.RenderFlags
-        if self.pipeline in ("stock", "fullread"):
-            return r.render(g)[0]          # pyrender as installed: reads colour and depth back
-        r._platform.make_current()
-        if r._platform.supports_framebuffers():     # EGL: render into pyrender's FBO and read it
-            return r._renderer.render(g, flags.OFFSCREEN)[0]
-        r._renderer.render(g, flags.NONE)           # OSMesa: draw; the caller reads colour once
-        return None
-
 
 
 def _draw_border(frame: np.ndarray, settings: RenderSettings) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import Motion, humanoid, procedural_walk
+from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
     box_part,
@@ -100,8 +100,7 @@ class SceneGraph:
         if key != self._times_key:
             out = [(node, t.pose(times)) for node, t in self.rigid]
             for i, (t, skeleton, nodes) in enumerate(self.people):
-                world = procedural_walk(skeleton, t.path, times, height_m=float(t.size[1]),
-                                        idle_seed=1.7 * (i + 1)).world()
+                world = pedestrian_motion(t, times, i).world()
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses

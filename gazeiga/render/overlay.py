@@ -1,39 +1,17 @@
 """The operators' gaze overlay (`--overlay gaze`, off by default): a thin line from between his eyes to
 the gaze point, and a dot on the point, in every view, while the gaze has weight. Drawn over the finished
 frame (never hidden by the scene), so an operator can check where the controller aims; raters see clips
-without it. Pure numpy: a view is a camera pose, a focal length and a principal point, in frame pixels.
+without it. Pure numpy: it projects into each `View` of the frame.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
+
+from gazeiga.render.view import View
 
 GAZE_RGB = (255, 0, 200)      # magenta: no scene colour is near it
 NEAR_M = 0.05                 # the line is cut where it passes behind this plane of the camera
-
-
-@dataclass(frozen=True)
-class View:
-    """Where a view's pixels come from: camera-to-world pose (4, 4) (OpenGL: it looks down its -z),
-    focal length and principal point (cx, cy) in frame pixels, and the rectangle (left, top, w, h) it
-    fills in the frame."""
-
-    pose: np.ndarray
-    focal_px: float
-    centre_px: tuple
-    rect: tuple
-
-    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, 2) frame pixels (x right, y down) and (N,) depths in front of the camera of world points (N, 3)."""
-        view = np.linalg.inv(self.pose)
-        local = np.asarray(points, float) @ view[:3, :3].T + view[:3, 3]
-        depth = -local[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uv = np.stack([self.centre_px[0] + self.focal_px * local[:, 0] / depth,
-                           self.centre_px[1] - self.focal_px * local[:, 1] / depth], axis=1)
-        return uv, depth
 
 
 def gaze_lines(eye_position: np.ndarray, gaze_point: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -42,18 +20,19 @@ def gaze_lines(eye_position: np.ndarray, gaze_point: np.ndarray, weight: np.ndar
     return np.stack([eye_position.mean(axis=1), gaze_point], axis=1), np.asarray(weight) > 0
 
 
-def draw_gaze(frame: np.ndarray, view: View, segment: np.ndarray, width_px: int, rgb=GAZE_RGB) -> None:
-    """Draw the segment (2, 3) world, eyes first, into `frame` (H, W, 3) uint8 within view.rect, in
-    place: the part of it in front of the camera, and a dot on its end (the gaze point) if visible."""
+def draw_gaze(frame: np.ndarray, view: View, k: int, segment: np.ndarray, width_px: int, rgb=GAZE_RGB) -> None:
+    """Draw the segment (2, 3) world, eyes first, into `frame` (H, W, 3) uint8, frame k of the clip,
+    within view.rect, in place: the part of it in front of the camera, and a dot on its end (the gaze
+    point) if visible."""
     a, b = np.asarray(segment, float)
-    (ua, ub), (da, db) = view.project(np.stack([a, b]))
+    (ua, ub), (da, db) = view.project(np.stack([a, b]), k)
     if da < NEAR_M and db < NEAR_M:
         return
     if da < NEAR_M or db < NEAR_M:                       # cut it at the near plane, keep the front part
         t = (NEAR_M - da) / (db - da)
         cut = a + t * (b - a)
         a, b = (cut, b) if da < NEAR_M else (a, cut)
-        (ua, ub), _ = view.project(np.stack([a, b]))
+        (ua, ub), _ = view.project(np.stack([a, b]), k)
     _line(frame, ua, ub, view.rect, width_px, rgb)
     if db >= NEAR_M:
         _line(frame, ub, ub, view.rect, 2 * width_px + 1, rgb)

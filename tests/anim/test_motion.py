@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gazeiga.anim.motion import character_motion, forward_kinematics, humanoid, procedural_walk
+from gazeiga.anim.motion import character_motion, forward_kinematics, humanoid, pedestrian_motion, procedural_walk
 
 
 def test_rest_skeleton_proportions():
@@ -42,3 +42,14 @@ def test_feet_do_not_slide_much(scene):
         planted = p[:, 1] < np.percentile(p[:, 1], 15)  # the lowest frames: the foot carries the weight
         speed = np.linalg.norm(np.diff(p, axis=0), axis=1) * 60
         assert np.median(speed[planted[1:]]) < 0.6  # m/s, versus a walking speed of ~1.4
+
+
+def test_a_pedestrian_walks_its_path_at_its_height_out_of_step_with_the_others(scene):
+    person = next(t for t in scene.targets if t.body == "person")
+    times = scene.frame_times(30)
+    first, second = pedestrian_motion(person, times, 0), pedestrian_motion(person, times, 1)
+    np.testing.assert_allclose(first.root[:, [0, 2], 3], person.pose(times)[:, [0, 2], 3], atol=1e-9)   # on its path
+    head = first.world()[:, first.skeleton.index("head"), 1, 3]
+    assert 1.4 < head.max() < float(person.size[1])                              # a 1.7 m person's head
+    assert not np.allclose(first.local, second.local)                            # they breathe out of step
+    np.testing.assert_allclose(second.local, pedestrian_motion(person, times, 1).local)   # a pure function

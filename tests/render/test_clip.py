@@ -164,15 +164,18 @@ def _programs_compiled_per_frame(scene, base, monkeypatch, cache=None) -> list:
     from pyrender.shader_program import ShaderProgram
     settings = dataclasses.replace(SMALL, inset=False)
     clip = render.ClipRenderer(scene, settings)
-    if cache is not None:
-        monkeypatch.setattr(clip._offscreen._renderer, "_program_cache", cache)
-    frames = clip.render_frames(base)
-    compiled = _count_calls(monkeypatch, ShaderProgram, "_add_to_context")
-    counts = []
-    for _ in range(4):
-        next(frames)
-        counts.append(len(compiled))
-    frames.close()
+    ours = None if cache is None else clip._offscreen.swap_program_cache(cache)
+    try:
+        frames = clip.render_frames(base)
+        compiled = _count_calls(monkeypatch, ShaderProgram, "_add_to_context")
+        counts = []
+        for _ in range(4):
+            next(frames)
+            counts.append(len(compiled))
+        frames.close()
+    finally:
+        if ours is not None:
+            clip._offscreen.swap_program_cache(ours)
     return np.diff(counts).tolist()
 
 
