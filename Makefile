@@ -52,7 +52,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_farm.py
 
 bench-iga: $(STAMP)
-	$(PY) benchmarks/bench_iga.py
+	$(PY) benchmarks/bench_iga.py --readme $(BENCH_IGA_ARGS)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

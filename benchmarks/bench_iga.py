@@ -1,10 +1,14 @@
-"""How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes each.
+"""How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes
+each, against the information limit (an engine that knows the simulated rater, `true_model.py`).
 
-Two simulated raters of different taste. Run: `make bench-iga` (2 minutes on a quiet 2-core machine), or `.venv/bin/python benchmarks/bench_iga.py
---quick` while developing (a quarter of the cases). Not a test: it prints tables and writes a plot.
+Two simulated raters of different taste. Run: `make bench-iga` (the held-out cases; it writes its output
+into the marked section of benchmarks/README.md), or `.venv/bin/python benchmarks/bench_iga.py --quick`
+while developing (15 ideals). Not a test: it prints tables and writes a plot.
 
-Cases: `--ideals` hidden ideals (random valid genomes whose head or eyes visibly move,
-`rater.random_ideal`, targets in turn) x `--seeds` run seeds, for each rater model (`curves`: the RMS
+Cases (`--cases`): `tuning` is ideals 0-59 with run seed 0, where every variant of
+`bench_iga_variants.md` is chosen; `held-out` (the default) is ideals 60-179 with run seeds 1-2, where
+the figures are reported. `--ideals` / `--seeds` take the first so many of the set. An ideal is a random
+valid genome whose head or eyes visibly move (`rater.random_ideal`, targets in turn), for each rater model (`curves`: the RMS
 of the gaze curves; `terms`: onset/offset timing, how far the gaze turns, head vs eye share, chest;
 both add the same wrong-target penalty; `gazeiga.ga.rater`) and each error rate (0, 0.2). Every
 case plays three methods with the same rater (same ideal, same noise model):
@@ -14,7 +18,12 @@ case plays three methods with the same rater (same ideal, same noise model):
   was before this benchmark was rewritten (the before/after of that change);
 - assisted: the same with `--engine assisted`;
 - random search: 71 fresh random genomes (targets split equally, like generation 0) played king of
-  the hill: the first holds, each of the other 70 challenges the holder once (sides drawn at random).
+  the hill: the first holds, each of the other 70 challenges the holder once (sides drawn at random);
+- the limit: `true_model.TrueModelEngine`, which knows the rater's loss model, noise and "clearly"
+  threshold and the prior over ideals (importance sampling over `--prior-draws` draws of that prior
+  with the exact 4-level likelihood): 2 clips of lowest posterior expected loss and 6 Thompson samples
+  a generation, in the same knockout; its answer is the shown clip of lowest posterior expected loss.
+  The same true-model pick is also applied to the assisted engine's and random search's own votes.
 
 Measured per method (losses in degrees: the rater's true loss, which a person would not know):
 - search: the loss of the best clip the method SHOWED (an oracle's pick, oracle vs oracle);
@@ -25,6 +34,9 @@ Measured per method (losses in degrees: the rater's true loss, which a person wo
 - against random search: how often the engine's answer has the lower loss, the paired loss gap
   (random search minus engine: positive favours the engine; median, mean +- s.e.), and the
   probability that one fresh vote of the same rater prefers the engine's answer;
+- share of the limit's gain over random search (means): search `(random - engine) / (random - limit)`
+  of the best clip shown; answer: the same of the returned answer, random search with the assisted
+  model's pick; and the pick's own gap: its answer minus the true-model pick on the SAME votes;
 - the answer's loss after 14, 21, 35, 49 and 70 votes (generations 2, 3, 5, 7, 10; random search
   after as many challenges), as a table and a plot (`--plot`, a PNG; the path is printed).
 Standard errors are clustered by ideal (the seeds of one ideal are not independent), CR1.
@@ -65,7 +77,10 @@ from gazeiga.ga.config import IGAConfig  # noqa: E402
 from gazeiga.ga.rater import RATER_MODELS, SimulatedRater, error_probability, random_ideal  # noqa: E402
 from gazeiga.ga.simulate import simulate  # noqa: E402
 from gazeiga.ga.space import GenomeSpace  # noqa: E402
-from gazeiga.ga.votes import Vote, aggregate  # noqa: E402
+from gazeiga.ga.votes import Vote, aggregate, vote_result  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import true_model  # noqa: E402
 
 SCENE = ROOT / "scenes" / "crossing.toml"
 BENCH_SEED = 20240501
@@ -73,18 +88,23 @@ VOTES = 70
 CHECKPOINTS = (14, 21, 35, 49, 70)      # votes: after generations 2, 3, 5, 7, 10
 NOISE_LEVELS = (0.0, 0.2)
 REALISTIC = 0.2
-METHODS = ("paper", "paper_mean", "assisted", "random")
+METHODS = ("paper", "paper_mean", "assisted", "random", "limit")
+# Tuning and held-out cases: (first ideal, how many at most, run seed indices). Every variant in
+# bench_iga_variants.md was chosen on the tuning cases; `make bench-iga` reports held-out ones.
+CASE_SETS = {"tuning": (0, 60, (0,)), "held-out": (60, 120, (1, 2))}
+PRIOR_DRAWS = 20000   # the true-model engine's prior draws (the audit used 30,000)
 
-_scene = _space = None
+_scene = _space = _prior = _measure = None
 _acfg = assisted.AssistedConfig()
 _panel = 1
 
 
-def _init(acfg, panel) -> None:
-    global _scene, _space, _acfg, _panel
+def _init(acfg, panel, prior=None, measure=None) -> None:
+    global _scene, _space, _acfg, _panel, _prior, _measure
     _scene = load_scene(SCENE)
     _space = GenomeSpace.from_scene(_scene)
     _acfg, _panel = acfg, panel
+    _prior, _measure = prior, measure
 
 
 def _stream(*key: int) -> np.random.Generator:
@@ -122,6 +142,28 @@ def mean_reading(targets, fitness, n_targets):
     return lambda parents, rng: iga.draw_targets(probs, len(parents), rng)
 
 
+def run_variant(task: tuple) -> dict:
+    """The assisted engine alone on one case (`--variant-only`): its answer's and best shown clip's
+    loss after 70 votes, and the true-model pick's on the same votes."""
+    model_name, error_rate, ideal_index, seed_index = task
+    scene, space = _scene, _space
+    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    engine = _timed(evolution.AssistedEngine(scene, space, _acfg))
+    sim = simulate(scene, rater, IGAConfig(), 1000 * ideal_index + seed_index, engine=engine, raters=_panel)
+    return {"ideal": ideal_index, "pick": sim.records[-1].answer_loss_deg, "search": float(sim.best_true_loss_deg[-1]),
+            "true_pick": _true_pick_loss(rater, sim.records)[0], "seconds": engine.seconds}
+
+
+def report_variant(rows, model_name, error_rate) -> None:
+    pick, search, true = (np.array([r[k] for r in rows]) for k in ("pick", "search", "true_pick"))
+    ideals = [r["ideal"] for r in rows]
+    print(f"rater {model_name}, error_rate {error_rate:g}: {len(rows)} cases, assisted engine after 70 {_unit()}: "
+          f"pick mean {pick.mean():.2f} / median {np.median(pick):.2f}; search mean {search.mean():.2f} / median "
+          f"{np.median(search):.2f}; pick - true-model pick on the same votes {np.mean(pick - true):+.2f} +- "
+          f"{clustered_se(pick - true, ideals):.2f}")
+
+
 def run_case(task: tuple) -> dict:
     model_name, error_rate, ideal_index, seed_index = task
     scene, space, cfg = _scene, _space, IGAConfig()
@@ -136,9 +178,15 @@ def run_case(task: tuple) -> dict:
         sim = simulate(scene, rater, cfg, run_seed, engine=engine, raters=_panel)
         assert sim.comparisons == VOTES, sim.comparisons
         out[name] = _record(sim, gens, ideal)
+        out["scale"] = rater.scale_deg
         if name == "assisted":
             out["seconds"] = engine.seconds
-        out["scale"] = rater.scale_deg
+            out["assisted"]["true_pick"] = _true_pick_loss(rater, sim.records)
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    t = time.perf_counter()
+    limit = true_model.TrueModelEngine(true_model.TrueModel(rater, _prior, _measure), space)
+    out["limit"] = _record(simulate(scene, rater, cfg, run_seed, engine=limit, raters=_panel), gens, ideal)
+    out["limit_seconds"] = time.perf_counter() - t
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
     sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space, mean_reading), raters=_panel)
     out["paper_mean"] = _record(sim, gens, ideal)
@@ -146,17 +194,38 @@ def run_case(task: tuple) -> dict:
     targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
         space, rater, VOTES, _stream(ideal_index, seed_index, 1), _panel)
     losses = rater.losses(genomes)
-    features = assisted.Features(scene, space, _acfg.feature_fps)(targets, U)
+    features = assisted.Features.for_config(scene, space, _acfg)(targets, U)
     koth, model_pick, search = [], [], []
     for c in CHECKPOINTS:
         v = c * _panel  # every vote of the first c matches
         model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:v], losers[:v], clearly[:v], _acfg,
                                    space.n_targets)
         koth.append(float(losses[holders[c - 1]]))
-        model_pick.append(float(losses[assisted.pick(model)]))
+        model_pick.append(float(losses[assisted.pick(model, _acfg.pick_sd)]))
         search.append(float(losses[: c + 1].min()))
-    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search}
+    tm = true_model.TrueModel(rater, _prior, _measure)
+    true_pick = true_model.true_pick(tm, genomes, winners, losers, clearly)
+    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search, "true_pick": [float(losses[true_pick])]}
     return out
+
+
+def _true_pick_loss(rater, records) -> list:
+    """[true loss of the true-model pick] among the clips a simulated run showed, given its votes (every
+    rater's vote of a match, when a match had a panel's)."""
+    genomes, at = [], {}
+    for rec in records:
+        for i, g in zip(rec.ids.tolist(), rec.genomes):
+            if i not in at:
+                at[i] = len(genomes)
+                genomes.append(g)
+    winners, losers, clearly = [], [], []
+    for rec in records:
+        for k, result in enumerate(rec.results):
+            for code in rec.votes[k * _panel:(k + 1) * _panel]:
+                v = vote_result(result.match, code)
+                winners.append(at[v.winner]), losers.append(at[v.loser]), clearly.append(v.clearly)
+    row = true_model.true_pick(true_model.TrueModel(rater, _prior, _measure), genomes, winners, losers, clearly)
+    return [float(rater.loss(genomes[row]))]
 
 
 def _record(sim, gens, ideal) -> dict:
@@ -232,7 +301,10 @@ def report(rows, model_name, error_rate) -> dict:
              ("paper engine, mean reading (before)", ("paper_mean", "search"), ("paper_mean", "pick")),
              ("assisted engine (answer: model's best)", ("assisted", "search"), ("assisted", "pick")),
              ("random search, king of the hill", ("random", "search"), ("random", "pick")),
-             ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")))
+             ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")),
+             ("true-model engine (the limit; its own pick)", ("limit", "search"), ("limit", "pick")),
+             ("assisted's clips and votes, true-model pick", ("assisted", "search"), ("assisted", "true_pick")),
+             ("random search's votes, true-model pick", ("random", "search"), ("random", "true_pick")))
     for label, search, pick in lines:
         s = np.median([_get(r, search)[-1] for r in rows])
         q1, med, q3 = np.percentile([_get(r, pick)[-1] for r in rows], [25, 50, 75])
@@ -247,7 +319,11 @@ def report(rows, model_name, error_rate) -> dict:
              ("pick: paper, mean reading (before) vs random", ("paper_mean", "pick"), ("random", "pick"), "paper_mean"),
              ("pick: paper, sum vs mean reading", ("paper", "pick"), ("paper_mean", "pick"), "sum_vs_mean"),
              ("pick: assisted vs random, both the model's pick", ("assisted", "pick"), ("random", "model_pick"), "assisted"),
-             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"))
+             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"),
+             ("limit (own pick) vs random (model's pick)", ("limit", "pick"), ("random", "model_pick"), "limit"),
+             ("search: limit vs random (oracle vs oracle)", ("limit", "search"), ("random", "search"), "search_limit"),
+             ("same votes: true-model pick vs assisted pick", ("assisted", "true_pick"), ("assisted", "pick"), "pick_assisted"),
+             ("same votes: true-model vs model pick (random)", ("random", "true_pick"), ("random", "model_pick"), "pick_random"))
     print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
     for label, a, b, key in pairs:
         c = compare(rows, a, b)
@@ -255,16 +331,47 @@ def report(rows, model_name, error_rate) -> dict:
         print(f"  {label:<50}{100 * c['beats']:>6.0f}% +-{100 * c['beats_se']:<3.0f}{100 * c['ties']:>5.0f}%"
               f"{c['median_gap']:>+13.2f}{c['mean_gap']:>+9.2f} +-{c['gap_se']:<4.2f}"
               f"{100 * c['fresh']:>8.0f}% +-{100 * c['fresh_se']:.0f}")
+    out["shares"] = limit_shares(rows)
+    print(f"  {'share of the limit`s gain over random search (means)':<50}{'search':>10}{'answer':>10}"
+          f"{'pick: own - true-model pick, same votes':>42}")
+    for label, share in out["shares"].items():
+        pick = "" if share["pick_gap"] is None else f"{share['pick_gap']:+.2f} +- {share['pick_gap_se']:.2f}"
+        print(f"  {label:<50}{100 * share['search']:>9.0f}%{100 * share['answer']:>9.0f}%{pick:>42}")
     print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} {_unit()}:")
     curves = {}
     for label, key in (("paper", ("paper", "pick")), ("paper, mean reading", ("paper_mean", "pick")),
                        ("assisted", ("assisted", "pick")),
                        ("random, king of the hill", ("random", "pick")),
-                       ("random, model's pick", ("random", "model_pick"))):
+                       ("random, model's pick", ("random", "model_pick")),
+                       ("true-model engine", ("limit", "pick"))):
         med = np.median([_get(r, key) for r in rows], axis=0)
         curves[label] = med
         print(f"    {label:<28}" + "".join(f"{v:>8.2f}" for v in med))
     out["curves"] = curves
+    return out
+
+
+def limit_shares(rows) -> dict:
+    """Each engine's share of the true-model engine's gain over random search (mean final losses):
+    search (best clip shown, both oracles) and answer (its own pick against random search with the
+    assisted model's pick); and, where known, its pick minus the true-model pick on the same votes."""
+    def mean(key):
+        return float(np.mean([_get(r, key)[-1] for r in rows]))
+
+    ideals = [r["ideal"] for r in rows]
+    ref_search, ref_pick = mean(("random", "search")), mean(("random", "model_pick"))
+    lim_search, lim_pick = mean(("limit", "search")), mean(("limit", "pick"))
+    out = {}
+    for label, method in (("paper engine", "paper"), ("assisted engine", "assisted"), ("true-model engine", "limit"),
+                          ("random search, assisted model's pick", "random")):
+        pick = "model_pick" if method == "random" else "pick"
+        gap = None
+        if "true_pick" in rows[0][method]:
+            gaps = [_get(r, (method, pick))[-1] - _get(r, (method, "true_pick"))[-1] for r in rows]
+            gap, gap_se = float(np.mean(gaps)), clustered_se(gaps, ideals)
+        out[label] = {"search": true_model.shares(lim_search, mean((method, "search")), ref_search),
+                      "answer": true_model.shares(lim_pick, mean((method, pick)), ref_pick),
+                      "pick_gap": gap, "pick_gap_se": gap_se if gap is not None else None}
     return out
 
 
@@ -294,16 +401,17 @@ def plot(results: dict, path: Path) -> Path:
 
 
 def goals(results: dict) -> None:
-    print("\ngoals (error rate 0.2 unless noted, each rater model):")
+    print("\ngoals (issue 21; error rate 0.2 unless noted, each rater model):")
     for (model_name, e), r in results.items():
         a = r["assisted"]
         if e == REALISTIC:
-            paper70 = r["curves"]["paper"][-1]
-            assisted35 = r["curves"]["assisted"][CHECKPOINTS.index(35)]
-            checks = [(f"assisted beats random search (same pick) >= 65%: {100 * a['beats']:.0f}%", a["beats"] >= 0.65),
-                      (f"paired mean gap >= 1 deg: {a['mean_gap']:+.2f}", a["mean_gap"] >= 1.0),
-                      (f"fresh-vote preference >= 60%: {100 * a['fresh']:.0f}%", a["fresh"] >= 0.6),
-                      (f"assisted at 35 {_unit()} {assisted35:.2f} <= paper at 70: {paper70:.2f}", assisted35 <= paper70)]
+            share, pick_gap = r["shares"]["assisted engine"], r["shares"]["assisted engine"]["pick_gap"]
+            checks = [(f"pick: assisted within 0.3 deg of the true-model pick, same votes (mean): {pick_gap:+.2f}",
+                       pick_gap <= 0.3),
+                      (f"search: >= 75% of the limit's search gain over random search: {100 * share['search']:.0f}%",
+                       share["search"] >= 0.75),
+                      (f"assisted beats random search (model's pick) >= 65%: {100 * a['beats']:.0f}%", a["beats"] >= 0.65),
+                      (f"paired mean gap >= 1 deg: {a['mean_gap']:+.2f}", a["mean_gap"] >= 1.0)]
         else:
             checks = [(f"noiseless: assisted beats random search >= 85%: {100 * a['beats']:.0f}%", a["beats"] >= 0.85)]
         for text, ok in checks:
@@ -312,42 +420,109 @@ def goals(results: dict) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--ideals", type=int, default=60, help="hidden ideals (default 60, targets in turn)")
-    p.add_argument("--seeds", type=int, default=2, help="run seeds per ideal (default 2)")
-    p.add_argument("--quick", action="store_true", help="15 ideals x 2 seeds, for development")
+    p.add_argument("--cases", choices=list(CASE_SETS), default="held-out",
+                   help="tuning: ideals 0-59, run seed 0 (where variants are chosen); held-out (default): "
+                        "ideals 60-179, run seeds 1-2 (where they are reported)")
+    p.add_argument("--ideals", type=int, default=None, help="hidden ideals of the set (default all: 60 / 120)")
+    p.add_argument("--seeds", type=int, default=None, help="run seeds per ideal (default all of the set's: 1 / 2)")
+    p.add_argument("--quick", action="store_true", help="15 ideals of the set, for development")
     p.add_argument("--noise", type=float, nargs="+", default=list(NOISE_LEVELS), help="error rates")
     p.add_argument("--raters", nargs="+", default=list(RATER_MODELS), choices=RATER_MODELS)
     p.add_argument("--panel", type=int, default=1,
                    help="votes a match (raters of one taste, each with noise of its own; default 1)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--prior-draws", type=int, default=PRIOR_DRAWS, help="the true-model engine's prior draws")
     p.add_argument("--plot", type=Path, default=ROOT / "renders" / "bench-iga.png", help="PNG of loss vs votes")
+    p.add_argument("--readme", action="store_true",
+                   help=f"write this output into the marked section of {README.relative_to(ROOT)}")
     p.add_argument("--assisted", nargs="*", default=[], metavar="KEY=VALUE",
                    help="assisted engine settings to try (AssistedConfig fields), e.g. candidates=48")
+    p.add_argument("--variant-only", action="store_true",
+                   help="only the assisted engine (with --assisted): its pick, search and pick gap, quickly")
     args = p.parse_args(argv)
-    ideals = 15 if args.quick else args.ideals
+    first, most, seed_set = CASE_SETS[args.cases]
+    ideals = min(most, 15 if args.quick else args.ideals or most)
+    seeds = seed_set[: args.seeds or len(seed_set)]
     acfg = _parse_assisted(args.assisted)
-    votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
-    print(f"bench-iga: {ideals} ideals x {args.seeds} seeds = {ideals * args.seeds} cases per rater and error "
-          f"rate, {votes} per method, scene {SCENE.name}\nassisted engine: {acfg}")
-    t0 = time.perf_counter()
-    tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(ideals) for s in range(args.seeds)]
     if args.panel < 1:
         raise SystemExit("--panel: at least 1 vote a match")
-    _init(acfg, args.panel)  # this process's labels; the workers get the same from the pool's initializer
-    with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel)) as pool:
-        rows = pool.map(run_case, tasks, chunksize=4)
-    n = ideals * args.seeds
-    results = {}
-    for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
-        results[(m, e)] = report(rows[k * n:(k + 1) * n], m, e)
-    seconds = np.concatenate([r["seconds"] for r in rows])
-    for k, clock in enumerate(("wall clock", "CPU time of the process")):
-        print(f"{'' if k else chr(10)}assisted engine, model fit + breeding per generation ({clock}): median "
-              f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
-              f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
-    goals(results)
-    print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s")
+    captured = _Tee(sys.stdout)
+    sys.stdout = captured
+    try:
+        votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
+        print(f"bench-iga: {args.cases} cases, ideals {first}-{first + ideals - 1} x run seeds "
+              f"{', '.join(map(str, seeds))} = {ideals * len(seeds)} cases per rater and error rate, {votes} per "
+              f"method, scene {SCENE.name}\nassisted engine: {acfg}\ntrue-model engine: {args.prior_draws} prior draws; "
+              f"load average at the start {os.getloadavg()[0]:.1f}")
+        t0 = time.perf_counter()
+        tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(first, first + ideals) for s in seeds]
+        _init(acfg, args.panel)
+        measure = true_model.Measure(_scene)
+        prior = true_model.draw_prior(_scene, _space, args.prior_draws, _stream(999), measure)
+        with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel, prior, measure)) as pool:
+            rows = pool.map(run_variant if args.variant_only else run_case, tasks, chunksize=2)
+        n = ideals * len(seeds)
+        if args.variant_only:
+            for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
+                report_variant(rows[k * n:(k + 1) * n], m, e)
+            seconds = np.concatenate([r["seconds"] for r in rows])
+            print(f"fit + breed per generation: median {1000 * np.median(seconds[:, 0]):.0f} ms, max "
+                  f"{1000 * seconds[:, 0].max():.0f} ms; {time.perf_counter() - t0:.0f} s")
+            return 0
+        results = {}
+        for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
+            results[(m, e)] = report(rows[k * n:(k + 1) * n], m, e)
+        seconds = np.concatenate([r["seconds"] for r in rows])
+        for k, clock in enumerate(("wall clock", "CPU time of the process")):
+            print(f"{'' if k else chr(10)}assisted engine, model fit + breeding per generation ({clock}): median "
+                  f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
+                  f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
+        goals(results)
+        print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s, load average at the end "
+              f"{os.getloadavg()[0]:.1f}")
+    finally:
+        sys.stdout = captured.stream
+    if args.readme:
+        command = "make bench-iga" if argv is None and sys.argv[1:] == ["--readme"] else \
+            "python benchmarks/bench_iga.py " + " ".join(sys.argv[1:] if argv is None else argv)
+        write_readme_section(README, command, captured.text())
+        print(f"wrote the tables into {README}")
     return 0
+
+
+README = ROOT / "benchmarks" / "README.md"
+BEGIN, END = "<!-- bench-iga: begin (written by benchmarks/bench_iga.py --readme) -->", "<!-- bench-iga: end -->"
+
+
+class _Tee:
+    """Standard output that also keeps what was printed."""
+
+    def __init__(self, stream):
+        self.stream, self.parts = stream, []
+
+    def write(self, text):
+        self.parts.append(text)
+        return self.stream.write(text)
+
+    def flush(self):
+        self.stream.flush()
+
+    def text(self) -> str:
+        return "".join(self.parts)
+
+
+def write_readme_section(path: Path, command: str, output: str) -> None:
+    """Replace the marked section of `path` (appended if there is none) with this run's output."""
+    body = (f"{BEGIN}\nThe output of `{command}` ({time.strftime('%Y-%m-%d', time.gmtime())}); regenerated by that "
+            f"command, never edited by hand.\n\n```text\n{output.rstrip()}\n```\n{END}")
+    old = path.read_text() if path.exists() else ""
+    if BEGIN in old and END in old:
+        new = old[: old.index(BEGIN)] + body + old[old.index(END) + len(END):]
+    else:
+        new = (old.rstrip() + "\n\n" if old.strip() else "") + "## IGA benchmark: the latest figures\n\n" + body + "\n"
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text(new)
+    os.replace(tmp, path)
 
 
 def _parse_assisted(items) -> assisted.AssistedConfig:

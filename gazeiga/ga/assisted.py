@@ -31,6 +31,7 @@ from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
 from gazeiga.ga import operators, preference
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
+from gazeiga.ga.rater import look_terms
 from gazeiga.ga.space import GenomeSpace
 
 
@@ -61,16 +62,30 @@ class AssistedConfig:
     pressure: float = SELECTION_PRESSURE
     candidates: int = 64
     screen_consistency: float | None = 0.7
+    thresholds: tuple = ()
+    summary_weight: float = 0.0
+    pick_sd: float = 0.0
+
+
+# Summaries of a clip beside its curves (`summary_weight` > 0): onset and offset of the visible turn
+# (s), its peak (deg), the head's share of it and the chest's peak (deg), each in roughly degrees.
+SUMMARY_SCALES = {"onset_s": 1.0, "offset_s": 1.0, "turn_deg": 0.1, "head_share": 3.0, "chest_deg": 0.1}
 
 
 class Features:
     """Gaze-curve features of individuals `(targets (N,), U (N, 16))` in one scene; each distinct
-    individual is animated once (a run's archive is featurised again at every generation)."""
+    individual is animated once (a run's archive is featurised again at every generation). With
+    `summary_weight` > 0 the look summaries (`SUMMARY_SCALES`) times that weight follow the curves."""
 
-    def __init__(self, scene: Scene, space: GenomeSpace, fps: float):
+    def __init__(self, scene: Scene, space: GenomeSpace, fps: float, summary_weight: float = 0.0):
         self.scene, self.space, self.fps = scene, space, float(fps)
+        self.summary_weight = float(summary_weight)
         self.base = character_motion(scene, self.fps)
         self._cache: dict = {}
+
+    @classmethod
+    def for_config(cls, scene: Scene, space: GenomeSpace, acfg: "AssistedConfig") -> "Features":
+        return cls(scene, space, acfg.feature_fps, acfg.summary_weight)
 
     def __call__(self, targets: np.ndarray, U: np.ndarray) -> np.ndarray:
         """`(N, F)`: the angles in degrees over sqrt(F), so |x - x'| is their RMS difference."""
@@ -80,10 +95,14 @@ class Features:
             genomes = [self.space.decode(t, np.frombuffer(b)) for t, b in todo]
             angles = gaze_angles(self.scene, genomes, self.fps, self.base)
             rows = angles.reshape(len(todo), -1) / math.sqrt(angles[0].size)
+            if self.summary_weight > 0:
+                terms = look_terms(angles, self.base.times)
+                rows = np.concatenate([rows, self.summary_weight * np.stack(
+                    [SUMMARY_SCALES[k] * np.asarray(terms[k], float) for k in SUMMARY_SCALES], axis=1)], axis=1)
             if len(self._cache) > 20000:  # a long-lived process: start over rather than grow
                 self._cache.clear()
             self._cache.update(zip(todo, rows))
-        n = len(self.base.times) * 8
+        n = len(self.base.times) * 8 + (len(SUMMARY_SCALES) if self.summary_weight > 0 else 0)
         return np.array([self._cache[k] for k in keys]).reshape(len(keys), n)
 
 
@@ -153,19 +172,29 @@ def fit_model(X: np.ndarray, targets: np.ndarray, winners, losers, clearly, acfg
     the run; `clearly (m,) bool`."""
     Z = full_features(X, targets, n_targets, acfg.target_gap_deg)
     d2 = _sq_dist(Z, Z)
-    weights = np.where(np.asarray(clearly, bool), acfg.clearly_weight, 1.0)
+    clearly = np.asarray(clearly, bool)
+    weights = np.where(clearly, acfg.clearly_weight, 1.0)
     best = None
     for ell in acfg.lengthscales_deg:
         for amp in acfg.amplitudes:
-            post = preference.fit(preference.se_kernel(d2, amp, ell), winners, losers, weights)
-            if best is None or post.log_evidence > best[2].log_evidence:
-                best = (float(amp), float(ell), post)
+            K = preference.se_kernel(d2, amp, ell)
+            if acfg.thresholds:  # ordinal votes: the threshold too by evidence
+                posts = [preference.fit(K, winners, losers, clearly=clearly, threshold=tau) for tau in acfg.thresholds]
+            else:
+                posts = [preference.fit(K, winners, losers, weights)]
+            for post in posts:
+                if best is None or post.log_evidence > best[2].log_evidence:
+                    best = (float(amp), float(ell), post)
     return Model(Z, best[0], best[1], best[2], int(n_targets), float(acfg.target_gap_deg))
 
 
-def pick(model: Model) -> int:
-    """Archive row of the answer: the highest mean (the first on ties)."""
-    return int(np.argmax(model.mean))
+def pick(model: Model, sd_penalty: float = 0.0) -> int:
+    """Archive row of the answer: the highest mean (the first on ties); with `sd_penalty` k > 0 the
+    highest `mean - k sd` of the utility over the archive's average (a pick wary of a lucky record)."""
+    if sd_penalty <= 0:
+        return int(np.argmax(model.mean))
+    mean, sd = model.relative(np.arange(len(model.mean)))
+    return int(np.argmax(mean - sd_penalty * sd))
 
 
 def _ranked(scores: np.ndarray) -> np.ndarray:

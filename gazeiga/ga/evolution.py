@@ -202,7 +202,7 @@ class AssistedEngine:
     def __init__(self, scene: Scene, space: GenomeSpace, acfg: assisted.AssistedConfig | None = None):
         self.space = space
         self.acfg = acfg or assisted.AssistedConfig()
-        self.features = assisted.Features(scene, space, self.acfg.feature_fps)
+        self.features = assisted.Features.for_config(scene, space, self.acfg)
         self._models = {}  # history prefix -> (ids, targets, U, Model): each is fit once per process
 
     @classmethod
@@ -260,7 +260,7 @@ class AssistedEngine:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the
         average of generation 0 (vote-noise units: +1 is preferred in 73% of votes to that average)."""
         ids, _, _, model = self.model(history)
-        best = assisted.pick(model)
+        best = assisted.pick(model, self.acfg.pick_sd)
         mean, sd = model.relative(range(len(history[0].members)))
         return Answer(ids[best], float(mean[best]), float(sd[best]))
 

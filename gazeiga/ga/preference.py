@@ -16,6 +16,13 @@ items with the same features). The mode is found by Newton's method on `f = K a`
 line search (Rasmussen & Williams, Algorithm 3.1, with the m x m matrix B in place of n x n).
 A new item with kernel row `k*` has posterior mean `k* . a` and variance `k** - |L^-1 C k*|^2`.
 Votes fix differences of utility, never its level: ask for differences (`difference_variance`).
+
+With `threshold` tau the four answers are ordinal (`fit(..., clearly=, threshold=)`): the winner's
+perceived advantage is `z + eps` (logistic noise), "clearly" when it exceeds tau, so a clear vote has
+likelihood `sigmoid(z - tau)` and a narrow one `sigmoid(z) - sigmoid(z - tau) = sigmoid(z) sigmoid(tau - z)
+(1 - e^-tau)`: a narrow vote also says "not by much". Both are log-concave in z (negative second
+derivatives `s'(z - tau)`, and `s'(z) + s'(z - tau)` with `s' = sigmoid(z) sigmoid(-z)`), so the same
+Newton iteration and Laplace evidence hold with D = diag of those curvatures.
 """
 
 from __future__ import annotations
@@ -88,15 +95,42 @@ class Posterior:
         return np.asarray(K, float) - v.T @ v
 
 
-def _curvature(A: np.ndarray, f: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+class _Likelihood:
+    """Per vote, as functions of z = f_w - f_l: log-likelihood, its gradient and its negative second
+    derivative. Bradley-Terry with `weights`, or ordinal with `clearly` and `threshold` (module docstring)."""
+
+    def __init__(self, weights: np.ndarray, clearly: np.ndarray | None, threshold: float | None):
+        self.weights, self.clearly, self.tau = weights, clearly, threshold
+
+    def log(self, z: np.ndarray) -> float:
+        if self.tau is None:
+            return float(-np.sum(self.weights * np.logaddexp(0.0, -z)))
+        clear = -np.logaddexp(0.0, -(z - self.tau))
+        narrow = -np.logaddexp(0.0, -z) - np.logaddexp(0.0, z - self.tau) + np.log1p(-np.exp(-self.tau))
+        return float(np.sum(np.where(self.clearly, clear, narrow)))
+
+    def gradient(self, z: np.ndarray) -> np.ndarray:
+        if self.tau is None:
+            return self.weights * _sigmoid(-z)
+        return np.where(self.clearly, _sigmoid(self.tau - z), _sigmoid(-z) - _sigmoid(z - self.tau))
+
+    def curvature(self, z: np.ndarray) -> np.ndarray:
+        if self.tau is None:
+            return self.weights * _sigmoid(z) * _sigmoid(-z)
+        s_tau = _sigmoid(z - self.tau) * _sigmoid(self.tau - z)
+        return np.where(self.clearly, s_tau, _sigmoid(z) * _sigmoid(-z) + s_tau)
+
+
+def _curvature(A: np.ndarray, f: np.ndarray, lik: _Likelihood) -> tuple[np.ndarray, np.ndarray]:
     """(C (m, n), z (m,)) at utilities f: the vote differences z = A f and C = D^1/2 A."""
     z = A @ f
-    return np.sqrt(weights * _sigmoid(z) * _sigmoid(-z))[:, None] * A, z
+    return np.sqrt(lik.curvature(z))[:, None] * A, z
 
 
-def fit(K: np.ndarray, winners, losers, weights=None) -> Posterior:
+def fit(K: np.ndarray, winners, losers, weights=None, *, clearly=None, threshold: float | None = None) -> Posterior:
     """The Laplace posterior of the utilities of n items with prior covariance `K (n, n)` given m
-    votes: `winners (m,)`, `losers (m,)` item indices, `weights (m,) > 0` (default 1)."""
+    votes: `winners (m,)`, `losers (m,)` item indices, `weights (m,) > 0` (default 1). With a
+    `threshold` tau > 0 the votes are ordinal (`clearly (m,) bool`; weights must then be 1)."""
     K = np.asarray(K, float)
     n = K.shape[0]
     if K.shape != (n, n) or not np.all(np.isfinite(K)):
@@ -111,21 +145,24 @@ def fit(K: np.ndarray, winners, losers, weights=None) -> Posterior:
         raise ValueError(f"vote indices must be in [0, {n})")
     if np.any(w_idx == l_idx) or np.any(~(weights > 0)):
         raise ValueError("a vote needs two different items and a positive weight")
+    if threshold is not None and not (threshold > 0 and np.shape(clearly) == (m,) and np.all(weights == 1)):
+        raise ValueError("ordinal votes need a threshold > 0, clearly (m,) and unit weights")
+    lik = _Likelihood(weights, None if threshold is None else np.asarray(clearly, bool), threshold)
     A = np.zeros((m, n))
     A[np.arange(m), w_idx] += 1.0
     A[np.arange(m), l_idx] -= 1.0
 
     def log_posterior(a: np.ndarray) -> tuple[float, np.ndarray]:
         f = K @ a
-        return log_likelihood(f, w_idx, l_idx, weights) - 0.5 * float(a @ f), f
+        return lik.log(f[w_idx] - f[l_idx]) - 0.5 * float(a @ f), f
 
     a = np.zeros(n)
     psi, f = log_posterior(a)
     steps = 0
     for steps in range(1, MAX_NEWTON + 1):
-        C, z = _curvature(A, f, weights)
+        C, z = _curvature(A, f, lik)
         CK = C @ K
-        b = C.T @ (C @ f) + A.T @ (weights * _sigmoid(-z))                    # Lambda f + grad log lik
+        b = C.T @ (C @ f) + A.T @ lik.gradient(z)                             # Lambda f + grad log lik
         step = b - C.T @ np.linalg.solve(np.eye(m) + CK @ C.T, CK @ b) - a if m else b - a
         for _ in range(30):                                                   # halve until no worse
             psi_new, f_new = log_posterior(a + step)
@@ -135,7 +172,7 @@ def fit(K: np.ndarray, winners, losers, weights=None) -> Posterior:
         a, f, improvement, psi = a + step, f_new, psi_new - psi, psi_new
         if improvement < NEWTON_TOL:
             break
-    C, _ = _curvature(A, f, weights)
+    C, _ = _curvature(A, f, lik)
     L = np.linalg.cholesky(np.eye(m) + C @ K @ C.T)
     log_evidence = psi - float(np.sum(np.log(np.diag(L))))
     return Posterior(mean=f, alpha=a, C=C, L=L, log_evidence=log_evidence, newton_steps=steps)

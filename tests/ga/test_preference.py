@@ -22,13 +22,15 @@ def problem(seed: int, n: int = 6, m: int = 10):
     return rng, X, K, winners, losers, weights
 
 
-def dense_reference(K, winners, losers, weights):
-    """Mode by plain gradient ascent on log lik(f) - f K^-1 f / 2, then the Laplace pieces densely."""
+def dense_reference(K, winners, losers, weights, ll=None):
+    """Mode by plain gradient ascent on log lik(f) - f K^-1 f / 2, then the Laplace pieces densely
+    (`ll(f)`: the log-likelihood; default Bradley-Terry with weights)."""
     n = K.shape[0]
     Ki = np.linalg.inv(K)
 
-    def ll(f):
-        return preference.log_likelihood(f, winners, losers, weights)
+    if ll is None:
+        def ll(f):
+            return preference.log_likelihood(f, winners, losers, weights)
 
     def grad(f, eps=1e-6):
         return np.array([(ll(f + eps * e) - ll(f - eps * e)) / (2 * eps) for e in np.eye(n)])
@@ -42,6 +44,32 @@ def dense_reference(K, winners, losers, weights):
     cov = np.linalg.inv(Ki + H)
     evidence = ll(f) - 0.5 * f @ Ki @ f - 0.5 * np.linalg.slogdet(np.eye(n) + K @ H)[1]
     return f, cov, Ki, evidence
+
+
+@pytest.mark.parametrize("seed,tau", [(0, 1.0), (1, 2.5), (2, 4.0)])
+def test_ordinal_votes_match_a_dense_reference_of_the_four_level_likelihood(seed, tau):
+    """Ordinal votes: clearly = sigmoid(z - tau), narrowly = sigmoid(z) - sigmoid(z - tau), written
+    here directly (no factored form), with the same dense Laplace reference."""
+    rng, X, K, winners, losers, _ = problem(seed)
+    clearly = rng.random(len(winners)) < 0.4
+
+    def sig(z):
+        return 1.0 / (1.0 + np.exp(-z))
+
+    def ll(f):
+        z = f[winners] - f[losers]
+        return float(np.sum(np.where(clearly, np.log(sig(z - tau)), np.log(sig(z) - sig(z - tau)))))
+
+    post = preference.fit(K, winners, losers, clearly=clearly, threshold=tau)
+    f, cov, _, evidence = dense_reference(K, winners, losers, None, ll)
+    np.testing.assert_allclose(post.mean, f, atol=1e-6)
+    np.testing.assert_allclose(post.covariance(K), cov, atol=1e-5)
+    assert post.log_evidence == pytest.approx(evidence, abs=1e-6)
+    # a narrow vote says "not by much": the winner's lead is smaller than after a clear one
+    lead = [preference.fit(K[:2, :2], [0], [1], clearly=[c], threshold=tau).mean @ [1, -1] for c in (False, True)]
+    assert 0 < lead[0] < lead[1]
+    with pytest.raises(ValueError, match="ordinal"):
+        preference.fit(K, winners, losers, np.full(len(winners), 2.0), clearly=clearly, threshold=tau)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
