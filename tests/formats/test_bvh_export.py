@@ -1,0 +1,180 @@
+"""Export onto the user's skeleton: the take's own BVH, only the gaze joints' rotations rewritten, read
+back by an independent parser (PyPI `bvh`) and the tests' own forward kinematics: the head (and eyes,
+where the skeleton has them) point at the target."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from bvh import Bvh
+from synthetic_bvh import euler, make_take
+
+from gazeiga.anim.base import base_motion
+from gazeiga.anim.gaze import animate
+from gazeiga.formats.bvh import scene_bvh
+from gazeiga.formats.bvh_reader import parse_bvh
+from gazeiga.formats.genome_json import genome_from_dict
+from gazeiga.formats.scene_toml import load_scene
+from gazeiga.ga.space import GenomeSpace
+
+SCENE = """name = "take"
+duration_s = 1.5
+[camera]
+mode = "follow"
+offset = [1.8, 1.6, -1.5]
+look_offset = [-2.0, 0.4, 1.0]
+[character]
+motion = "take.bvh"
+start_s = 0.25
+position = [1.0, 0.0, -2.0]
+heading_deg = 30.0
+[[target]]
+name = "post"
+body = "marker"
+size = [0.3, 2.0, 0.3]
+offset_min = [-0.5, 0.0, -0.5]
+offset_max = [0.5, 2.0, 0.5]
+[[target.path]]
+t = 0.0
+position = [2.5, 0.0, 3.0]
+"""
+
+
+def scene_over(tmp_path, take):
+    (tmp_path / "take.bvh").write_bytes(take.text.encode())
+    (tmp_path / "scene.toml").write_text(SCENE)
+    return load_scene(tmp_path / "scene.toml")
+
+
+def genome(scene, *, eye=0.0, head=0.0, chest=0.0):
+    return genome_from_dict({"target": "post", "offset": [0.0, 1.6, 0.0], "t_start": 0.1, "t_in": 0.5,
+                             "t_out": 1.0, "t_end": 1.3, "blend": {"eye": eye, "head": head, "chest": chest},
+                             "threshold": {"eye": 0.0, "head": 0.0, "chest": 0.0},
+                             "max": {"eye": 45.0, "head": 75.0, "chest": 40.0}}, GenomeSpace.from_scene(scene))
+
+
+def fk(parsed: Bvh, joint: str, frame: int) -> np.ndarray:
+    """(4, 4) world transform of `joint` at `frame`, by the tests' own forward kinematics over what
+    the independent parser read: translation = position channels or OFFSET, rotation = product of the
+    rotation channels in their order."""
+    chain = []
+    j = joint
+    while j is not None:
+        chain.append(j)
+        parent = parsed.joint_parent(j)
+        j = None if parent is None else parent.name
+    world = np.eye(4)
+    for name in reversed(chain):
+        channels = parsed.joint_channels(name)
+        values = parsed.frame_joint_channels(frame, name, channels)
+        offset = np.array(parsed.joint_offset(name), float)
+        for c, v in zip(channels, values):
+            if c.endswith("position"):
+                offset["XYZ".index(c[0])] = v
+        order = "".join(c[0] for c in channels if c.endswith("rotation"))
+        angles = [v for c, v in zip(channels, values) if c.endswith("rotation")]
+        local = np.eye(4)
+        local[:3, :3] = euler(np.array(angles, float), order)
+        local[:3, 3] = offset
+        world = world @ local
+    return world
+
+
+@pytest.mark.parametrize("convention", ["cmu-3dsmax", "mixamo", "unreal"])
+def test_no_gaze_exports_the_input_unchanged(tmp_path, convention):
+    take = make_take(convention, newline="\r\n" if convention == "unreal" else "\n")
+    scene = scene_over(tmp_path, take)
+    text, _ = scene_bvh(scene, genome(scene), 30)
+    assert text == take.text
+
+
+@pytest.mark.parametrize("convention, eyes", [("cmu-3dsmax", False), ("cmu-daz", True), ("mixamo", True),
+                                              ("unreal", False), ("rigify", False)])
+def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(tmp_path, convention, eyes):
+    take = make_take(convention, side_lying=convention == "unreal", mixed_orders=convention == "mixamo",
+                     turn_deg_s=10.0)
+    scene = scene_over(tmp_path, take)
+    g = genome(scene, head=1.0, eye=1.0 if eyes else 0.0)
+    text, notes = scene_bvh(scene, g, 30)
+    assert bool(notes) == (not eyes)
+    source = scene.character.take
+    parsed, original = Bvh(text), Bvh(take.text)
+    assert parsed.nframes == original.nframes and text.split("MOTION")[0] == take.text.split("MOTION")[0]
+    rig, names = source.rig, source.skeleton.names
+    turned = {names[rig.index(r)] for r in ("chest", "head", "eye_l", "eye_r") if rig.index(r) < len(take.names)}
+    window = set(source.frames_of(source.native_times(scene.duration_s)))
+    ours, theirs = np.array(parsed.frames, float), np.array(original.frames, float)
+    changed = set()
+    for name in take.names:
+        start = parsed.get_joint_channels_index(name)
+        cols = slice(start, start + len(parsed.joint_channels(name)))
+        frames = set(np.flatnonzero(np.any(ours[:, cols] != theirs[:, cols], axis=1)))
+        if frames:
+            changed.add(name)
+            assert name in turned and frames <= window, name
+    assert changed == {names[rig.index("head")]} | ({names[rig.index("eye_l")], names[rig.index("eye_r")]} if eyes else set())
+    # during the keep phase the face points at the target (world -> the file's frame: the placement)
+    to_file = np.linalg.inv(source.placement)
+    keep = [k for k in sorted(window) if 0.55 <= (k - take_first(source)) * source.take.frame_time_s - 0.25 <= 0.95]
+    assert len(keep) > 20
+    target = scene.targets[0].gaze_point(np.zeros(1), g.offset)[0]
+    target_file = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale
+    looks = ["head"] + (["eye_l", "eye_r"] if eyes else [])
+    for k in keep[::5]:
+        for role in looks:
+            joint = fk(parsed, names[rig.index(role)], k)
+            face = joint[:3, :3] @ take.head_forward
+            to_target = target_file - joint[:3, 3]
+            angle = np.degrees(np.arccos(face @ to_target / np.linalg.norm(to_target)))
+            assert angle < 2.0, (role, k, angle)
+
+
+def take_first(source):
+    return source.take.first_frame
+
+
+def test_the_gaze_is_layered_on_the_take(tmp_path):
+    """The take's own motion stays: every joint but the turned ones keeps its local rotation, the turn is
+    a yaw and a pitch in the joint's look frame (no roll), the arms follow the turned chest."""
+    take = make_take("cmu-motionbuilder", turn_deg_s=10.0)
+    scene = scene_over(tmp_path, take)
+    result = animate(scene, genome(scene, head=0.7, chest=0.8), 30)
+    base, gazed, rig = result.base, result.motion, result.motion.gaze_rig
+    turned = [rig.index("chest"), rig.index("head")]
+    others = [j for j in range(base.skeleton.n_joints) if j not in turned]
+    np.testing.assert_array_equal(gazed.local[:, others], base.local[:, others])
+    for j in turned:
+        turn = rig.look[j].T @ np.swapaxes(base.local[:, j], 1, 2) @ gazed.local[:, j] @ rig.look[j]
+        np.testing.assert_allclose(turn[:, 1, 0], 0.0, atol=1e-9)          # no roll about his forward
+    assert np.abs(result.angles_deg[:, :2]).max() > 5.0
+    wrist = base.skeleton.index("LeftHand")
+    moved = np.linalg.norm(gazed.world()[:, wrist, :3, 3] - base.world()[:, wrist, :3, 3], axis=1)
+    assert moved.max() > 0.02 and moved[result.weight == 0].max() == 0.0
+
+
+def test_a_target_passing_behind_him_does_not_flip_the_turn(tmp_path):
+    take = make_take("smpl", n_frames=400)
+    (tmp_path / "take.bvh").write_bytes(take.text.encode())
+    behind = SCENE.replace('position = [2.5, 0.0, 3.0]', 'position = [-3.0, 0.0, -8.0]\n[[target.path]]\nt = 1.5\n'
+                           'position = [3.0, 0.0, -8.0]').replace('heading_deg = 30.0', 'heading_deg = 0.0')
+    (tmp_path / "scene.toml").write_text(behind.replace("position = [1.0, 0.0, -2.0]", "position = [0.0, 0.0, 0.0]"))
+    scene = load_scene(tmp_path / "scene.toml")
+    result = animate(scene, genome(scene, head=1.0), 60)
+    yaw = result.angles_deg[:, 1, 0]
+    assert np.abs(np.diff(yaw)).max() < 10.0           # no jump from +75 to -75 degrees
+    assert np.abs(yaw).max() > 60.0
+
+
+def test_base_motion_samples_the_window_of_the_take(tmp_path):
+    take = make_take("smpl")
+    scene = scene_over(tmp_path, take)
+    source = scene.character.take
+    native = base_motion(scene, times=source.native_times(scene.duration_s))
+    frames = source.frames_of(native.times)
+    bvh = parse_bvh(take.text)
+    first = int(np.ceil(0.25 / bvh.frame_time_s - 1e-9))       # the take's first frame in the window
+    assert frames[0] == first and frames[-1] == int(np.floor((0.25 + 1.5) / bvh.frame_time_s + 1e-9))
+    np.testing.assert_array_equal(np.diff(frames), 1)
+    head = bvh.names.index("head")
+    np.testing.assert_allclose(native.local[:, head], euler(bvh.values[frames][:, bvh.rotation_columns(head)],
+                                                            bvh.rotation_order(head)), atol=1e-12)
