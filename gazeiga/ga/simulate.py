@@ -27,6 +27,7 @@ from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Result, fitness_vector, tournament_fitness
 from gazeiga.ga.votes import Vote, aggregate, vote_result
 from gazeiga.seeding import rng_for
+from gazeiga.values import is_whole
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,7 +130,7 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
             singles.extend(vote_result(m, code) for code in answers)
             ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
                       for k, code in enumerate(answers)]
-            o = aggregate(ballot, rng_for(seed, generation, "tiebreak", m.round, m.number))  # one vote: no draw
+            o = aggregate(ballot, evolution.tiebreak_rng(seed, generation, m.round, m.number))  # one vote: no draw
             round_results.append(Result(m, o.winner, o.loser, o.clearly))
         results.extend(round_results)
         if len(round_results) == 1:
@@ -147,7 +148,7 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
     n_gen = cfg.generations if generations is None else int(generations)
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
-    if not (isinstance(raters, int) and raters >= 1):
+    if not is_whole(raters, minimum=1):
         raise ValueError(f"raters must be a whole number >= 1, got {raters!r}")
     space = GenomeSpace.from_scene(scene)
     engine = engine or evolution.PaperEngine(space)
@@ -171,5 +172,5 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
             loss_deg=np.array([rater.loss(genomes[i]) for i in ids]), champion=ids.index(results[-1].winner),
             answer=answer, answer_loss_deg=float(rater.loss(shown[answer.id]))))
         if g + 1 < n_gen:
-            members = engine.next_generation(cfg, seed, g + 1, history, 1 + max(max(r.ids) for r in records))
+            members = engine.next_generation(cfg, seed, g + 1, history)
     return SimulationResult(int(seed), tuple(records))
