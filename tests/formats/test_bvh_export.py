@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from bvh import Bvh
 from synthetic_bvh import euler, make_take
 
 from gazeiga.anim.base import base_motion
@@ -16,6 +15,9 @@ from gazeiga.formats.bvh_reader import parse_bvh
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
+
+# An independent parser (the test extra bvh) reads the exports back.
+Bvh = pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
 
 SCENE = """name = "take"
 duration_s = 1.5
