@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim.gaze import gaze_angles
 from gazeiga.anim.base import base_motion
+from gazeiga.anim.gaze import gaze_angles
 from gazeiga.ga import evolution
 from gazeiga.ga.rater import JOINT_WEIGHTS, TERM_WEIGHTS, SimulatedRater, look_terms
 from gazeiga.ga.space import GenomeSpace

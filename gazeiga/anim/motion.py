@@ -229,4 +229,3 @@ def pedestrian_motion(target, times, k: int) -> Motion:
     so people standing still do not breathe in step."""
     height_m = float(target.size[1])
     return procedural_walk(humanoid(height_m), target.path, times, height_m=height_m, idle_seed=1.7 * (k + 1))
-

@@ -36,6 +36,7 @@ _SIDE_WORD = re.compile(r"(left|right)", re.IGNORECASE)
 
 RigError = MotionError
 
+
 def words(name: str) -> tuple:
     """Lower-case words of a joint name, without namespace and DEF-/ORG-/MCH- prefix."""
     base = _PREFIX.sub("", re.split(r"[:|]", name)[-1])

@@ -106,7 +106,6 @@ class TakeSource:
     up_file: np.ndarray        # (3,) the take's up and forward at the window's start, in the file's axes
     forward_file: np.ndarray
 
-
     def native_times(self, duration_s: float) -> np.ndarray:
         """(K,) scene times of the take's own frames within [0, duration_s]."""
         dt, first = self.take.frame_time_s, self.take.first_frame

@@ -108,6 +108,7 @@ def test_resampling_slerps_between_frames():
     rotations, _ = take.at([10.5 * dt])
     a, b = take.rotations[10], take.rotations[11]
     # halfway: the same angle from both neighbours, about the axis between them
+
     def angle(x, y):
         return np.degrees(np.arccos(np.clip((np.einsum("jik,jik->j", x, y) - 1) / 2, -1, 1)))
     np.testing.assert_allclose(angle(a, rotations[0]), angle(rotations[0], b), atol=1e-6)
