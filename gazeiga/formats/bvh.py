@@ -1,4 +1,5 @@
-"""BVH export/import of a Motion, so a result can be taken into Blender, Maya or MotionBuilder.
+"""BVH export of a Motion, so a result can be taken into Blender, Maya or MotionBuilder (a take is read
+by `gazeiga.formats.bvh_reader`, which also reads these files back).
 
 Units are centimetres (the common BVH convention); rotation channels are Zrotation Xrotation Yrotation
 (R = Rz Rx Ry) for every joint; the root (pelvis) also has Xposition Yposition Zposition.
@@ -21,11 +22,6 @@ def euler_zxy(R: np.ndarray) -> np.ndarray:
     y = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
     z = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
     return np.degrees(np.stack([z, x, y], axis=-1))
-
-
-def from_euler_zxy(angles_deg: np.ndarray) -> np.ndarray:
-    a = np.radians(angles_deg)
-    return geometry.rot_z(a[..., 0]) @ geometry.rot_x(a[..., 1]) @ geometry.rot_y(a[..., 2])
 
 
 def _children(skeleton: Skeleton) -> dict:
@@ -64,24 +60,6 @@ def motion_to_bvh(motion: Motion, fps: float) -> str:
     hierarchy = _hierarchy(sk, 0, _children(sk), 0, np.zeros(3))
     return "\n".join(["HIERARCHY", *hierarchy, "MOTION", f"Frames: {len(frames)}",
                       f"Frame Time: {1.0 / fps:.6f}", body]) + "\n"
-
-
-def bvh_to_motion(text: str, skeleton: Skeleton) -> tuple:
-    """Read a BVH written by `motion_to_bvh` back onto `skeleton`: (Motion, fps). For round trips."""
-    head, _, motion_part = text.partition("MOTION")
-    names = [line.split()[1] for line in head.splitlines() if line.strip().split()[:1] in (["ROOT"], ["JOINT"])]
-    if tuple(names) != skeleton.names:
-        raise GazeigaError("the BVH hierarchy does not match the skeleton")
-    lines = motion_part.strip().splitlines()
-    fps = round(1.0 / float(lines[1].split(":")[1]), 3)
-    data = np.array([[float(v) for v in line.split()] for line in lines[2:]])
-    n = len(data)
-    pelvis_rot = from_euler_zxy(data[:, 3:6])
-    local = np.concatenate([pelvis_rot[:, None], from_euler_zxy(data[:, 6:].reshape(n, -1, 3))], axis=1)
-    # Put the whole pelvis transform in the root so that root @ T(offset) @ R(local[0]) is unchanged.
-    root = geometry.rigid(np.broadcast_to(np.eye(3), (n, 3, 3)), data[:, :3] / CM_PER_M - skeleton.offsets[0])
-    local[:, 0] = pelvis_rot
-    return Motion(skeleton, np.arange(n) / fps, root, local), fps
 
 
 # ------------------------------------------------------------------------------- a take's own BVH

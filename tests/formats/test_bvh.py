@@ -3,25 +3,33 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from gazeiga.anim import geometry
 from gazeiga.anim.gaze import animate
-from gazeiga.formats.bvh import bvh_to_motion, euler_zxy, from_euler_zxy, motion_to_bvh
+from gazeiga.anim.motion import forward_kinematics
+from gazeiga.formats.bvh import CM_PER_M, euler_zxy, motion_to_bvh
+from gazeiga.formats.bvh_reader import parse_bvh, take_of
 
 FPS = 15
 
 
 def test_round_trip_puts_every_joint_where_it_was_within_a_micrometre(scene, demo_genome):
     motion = animate(scene, demo_genome, FPS).motion
-    text = motion_to_bvh(motion, FPS)
-    back, fps = bvh_to_motion(text, motion.skeleton)
-    assert fps == FPS and len(back.times) == len(motion.times)
-    error = np.linalg.norm(back.world()[..., :3, 3] - motion.world()[..., :3, 3], axis=-1)
+    bvh = parse_bvh(motion_to_bvh(motion, FPS))      # read back as any take is read
+    take = take_of(bvh)
+    assert bvh.names == motion.skeleton.names and take.frame_time_s == pytest.approx(1 / FPS, abs=1e-6)
+    n = take.n_frames
+    assert n == len(motion.times)
+    world = forward_kinematics(bvh.skeleton(), np.broadcast_to(np.eye(4), (n, 4, 4)), take.rotations,
+                               take.translations)
+    error = np.linalg.norm(world[..., :3, 3] / CM_PER_M - motion.world()[..., :3, 3], axis=-1)
     assert error.max() < 1e-6
     # the gaze is in the file: the head turns away from the base walk somewhere
     head = motion.skeleton.index("head")
-    assert not np.allclose(back.local[:, head], animate(scene, demo_genome, FPS).base.local[:, head])
+    assert not np.allclose(take.rotations[:, head], animate(scene, demo_genome, FPS).base.local[:, head])
 
 
 def test_every_leaf_ends_in_a_bone_with_a_length(scene, demo_genome):
@@ -38,5 +46,5 @@ def test_every_leaf_ends_in_a_bone_with_a_length(scene, demo_genome):
 
 
 @given(st.tuples(*[st.floats(-170, 170)] * 3).filter(lambda a: abs(a[1]) < 85))
-def test_euler_zxy_inverts_from_euler_zxy(angles):
-    np.testing.assert_allclose(euler_zxy(from_euler_zxy(np.array(angles))), angles, atol=1e-9)
+def test_the_written_angles_are_the_zxy_euler_angles_a_reader_multiplies_back(angles):
+    np.testing.assert_allclose(euler_zxy(geometry.euler_matrix(np.array(angles), "ZXY")), angles, atol=1e-9)
