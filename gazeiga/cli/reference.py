@@ -19,7 +19,8 @@ from gazeiga.fsio import atomic_write_text
 WIDTH = 100  # the width the help texts are wrapped to, whatever the terminal that runs `make docs`
 # The groups of commands in the order a user meets them: one module of gazeiga/cli per group.
 GROUPS = (("gazeiga.cli.run", "Running a study"), ("gazeiga.cli.votes", "Rating"),
-          ("gazeiga.cli.clip", "Single clips"), ("gazeiga.cli.simulate", "Simulated raters"))
+          ("gazeiga.cli.clip", "Single clips"), ("gazeiga.cli.motion", "Motion takes (BVH)"),
+          ("gazeiga.cli.simulate", "Simulated raters"))
 BEGIN = "<!-- commands: made by `make docs` from the --help texts; change those, not this list -->"
 END = "<!-- end of commands -->"
 
