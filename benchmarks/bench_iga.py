@@ -93,6 +93,7 @@ METHODS = ("paper", "paper_mean", "assisted", "random", "limit")
 # bench_iga_variants.md was chosen on the tuning cases; `make bench-iga` reports held-out ones.
 CASE_SETS = {"tuning": (0, 60, (0,)), "held-out": (60, 120, (1, 2))}
 PRIOR_DRAWS = 20000   # the true-model engine's prior draws (the audit used 30,000)
+WARY_PICK_SD = 0.5    # the alternative pick reported beside the assisted answer: best mean - 0.5 sd
 
 _scene = _space = _prior = _measure = None
 _acfg = assisted.AssistedConfig()
@@ -182,6 +183,7 @@ def run_case(task: tuple) -> dict:
         if name == "assisted":
             out["seconds"] = engine.seconds
             out["assisted"]["true_pick"] = _true_pick_loss(rater, sim.records)
+            out["assisted"]["wary_pick"] = [_wary_pick_loss(engine.engine, sim, rater)]
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
     t = time.perf_counter()
     limit = true_model.TrueModelEngine(true_model.TrueModel(rater, _prior, _measure), space)
@@ -207,6 +209,13 @@ def run_case(task: tuple) -> dict:
     true_pick = true_model.true_pick(tm, genomes, winners, losers, clearly)
     out["random"] = {"pick": koth, "model_pick": model_pick, "search": search, "true_pick": [float(losses[true_pick])]}
     return out
+
+
+def _wary_pick_loss(engine, sim, rater) -> float:
+    """True loss of the assisted engine's final model's pick with `pick_sd = WARY_PICK_SD` (the same
+    clips and votes as its answer: only the pick differs)."""
+    ids, _, _, model = engine._models[max(engine._models, key=len)]  # the model of the whole run
+    return float(rater.loss(sim.genome(ids[assisted.pick(model, WARY_PICK_SD)])))
 
 
 def _true_pick_loss(rater, records) -> list:
@@ -304,6 +313,7 @@ def report(rows, model_name, error_rate) -> dict:
              ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")),
              ("true-model engine (the limit; its own pick)", ("limit", "search"), ("limit", "pick")),
              ("assisted's clips and votes, true-model pick", ("assisted", "search"), ("assisted", "true_pick")),
+             (f"assisted's clips and votes, mean - {WARY_PICK_SD:g} sd pick", ("assisted", "search"), ("assisted", "wary_pick")),
              ("random search's votes, true-model pick", ("random", "search"), ("random", "true_pick")))
     for label, search, pick in lines:
         s = np.median([_get(r, search)[-1] for r in rows])
@@ -323,6 +333,7 @@ def report(rows, model_name, error_rate) -> dict:
              ("limit (own pick) vs random (model's pick)", ("limit", "pick"), ("random", "model_pick"), "limit"),
              ("search: limit vs random (oracle vs oracle)", ("limit", "search"), ("random", "search"), "search_limit"),
              ("same votes: true-model pick vs assisted pick", ("assisted", "true_pick"), ("assisted", "pick"), "pick_assisted"),
+             (f"same votes: mean - {WARY_PICK_SD:g} sd pick vs assisted pick", ("assisted", "wary_pick"), ("assisted", "pick"), "pick_wary"),
              ("same votes: true-model vs model pick (random)", ("random", "true_pick"), ("random", "model_pick"), "pick_random"))
     print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
     for label, a, b, key in pairs:

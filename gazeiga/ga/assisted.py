@@ -65,6 +65,7 @@ class AssistedConfig:
     thresholds: tuple = ()
     summary_weight: float = 0.0
     pick_sd: float = 0.0
+    spread_pairs: bool = False
 
 
 # Summaries of a clip beside its curves (`summary_weight` > 0): onset and offset of the visible turn
@@ -240,6 +241,33 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
         kid_t, kids = offspring.targets[elites.size:], offspring.U[elites.size:]
         offspring = offspring.keep_children(screen_candidates(model, features(kid_t, kids), kid_t, k))
     return offspring
+
+
+def spread_order(Z: np.ndarray) -> np.ndarray:
+    """An order of the n rows of `Z (n, D)` whose round-1 pairs (rows 0-1, 2-3, ...) are as far apart
+    as can be: the perfect matching of the largest smallest pair distance (then the largest sum), so
+    that no first-round vote is spent on two near-identical clips. Ties keep the given order; more
+    than 8 rows (2 million matchings at 16) or an odd number are left as they are."""
+    n = len(Z)
+    if n > 8 or n % 2:
+        return np.arange(n)
+    d = np.sqrt(_sq_dist(Z, Z))
+    best = (None, None)
+
+    def search(left, pairs):
+        nonlocal best
+        if not left:
+            dist = [d[a, b] for a, b in pairs]
+            score = (min(dist), sum(dist))
+            if best[0] is None or score > best[0]:
+                best = (score, list(pairs))
+            return
+        a = left[0]
+        for b in left[1:]:
+            search([r for r in left[1:] if r != b], pairs + [(a, b)])
+
+    search(list(range(n)), [])
+    return np.array([r for pair in best[1] for r in pair], dtype=np.int64)
 
 
 def screen_candidates(model: Model, X: np.ndarray, targets: np.ndarray, k: int) -> np.ndarray:

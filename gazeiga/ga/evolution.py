@@ -244,7 +244,11 @@ class AssistedEngine:
         offspring = assisted.breed(targets, U, model, cfg, self.acfg, rng_for(seed, generation, "breed"),
                                    self.space.repair_unit, self.features, n_targets=self.space.n_targets,
                                    screen=screen)
-        return _individuals(offspring, ids, next_id(history), seed, generation)
+        members = _individuals(offspring, ids, next_id(history), seed, generation)
+        if self.acfg.spread_pairs:  # the model's features decide who meets whom in round 1
+            t = np.array([m.target for m in members], dtype=np.int64)
+            members = [members[k] for k in assisted.spread_order(model.z(self.features(t, np.array([m.u for m in members])), t))]
+        return members
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the

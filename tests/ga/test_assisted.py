@@ -244,3 +244,55 @@ def test_a_config_without_screening_never_screens(run, scene, space, ideal):
     off = assisted.breed(targets, U, model, IGAConfig(), engine.acfg, evolution.rng_for(5, 4, "breed"),
                          space.repair_unit, engine.features, n_targets=3, screen=False)
     assert sorted(tuple(m.u) for m in a) == sorted(tuple(map(float, u)) for u in off.U)
+
+
+def test_spread_order_pairs_no_two_near_identical_clips_in_round_one():
+    """Four clips at two places (two copies each): round 1 pairs every copy with a clip of the other
+    place, never with its twin; the order is a permutation and replays."""
+    Z = np.array([[0.0, 0.0], [0.0, 0.1], [5.0, 0.0], [5.0, 0.1], [0.1, 0.0], [5.1, 0.0], [0.0, 0.2], [5.0, 0.2]])
+    order = assisted.spread_order(Z)
+    assert sorted(order.tolist()) == list(range(8))
+    pairs = order.reshape(4, 2)
+    assert all(abs(Z[a, 0] - Z[b, 0]) >= 4.9 for a, b in pairs)
+    np.testing.assert_array_equal(assisted.spread_order(Z), order)
+    np.testing.assert_array_equal(assisted.spread_order(np.zeros((16, 2))), np.arange(16))  # too many to search
+
+
+def test_ordinal_votes_fit_the_threshold_by_evidence_too(run):
+    """With `thresholds`, every (amplitude, lengthscale, threshold) is fit on ordinal votes and the
+    point of highest evidence is kept."""
+    sim, engine = run
+    ids, targets, U, _ = engine.model(history_of(sim))
+    row = {i: k for k, i in enumerate(ids)}
+    results = [r for rec in sim.records for r in rec.results]
+    winners, losers = [row[r.winner] for r in results], [row[r.loser] for r in results]
+    clearly = [r.clearly for r in results]
+    acfg = dataclasses.replace(ACFG, thresholds=(1.0, 3.0), amplitudes=(1.0, 4.0))
+    X = engine.features(targets, U)
+    model = assisted.fit_model(X, targets, winners, losers, clearly, acfg, 3)
+    d2 = ((model.Z[:, None] - model.Z[None]) ** 2).sum(-1)
+    evidences = [preference.fit(preference.se_kernel(d2, a, ell), winners, losers, clearly=clearly,
+                                threshold=tau).log_evidence
+                 for a in acfg.amplitudes for ell in acfg.lengthscales_deg for tau in acfg.thresholds]
+    assert model.posterior.log_evidence == pytest.approx(max(evidences), abs=1e-9)
+    plain = assisted.fit_model(X, targets, winners, losers, clearly, dataclasses.replace(acfg, thresholds=()), 3)
+    assert not np.allclose(plain.mean, model.mean)
+
+
+def test_summary_features_follow_the_curves_and_the_pick_can_be_wary_of_uncertainty(run, scene, space):
+    from gazeiga.ga.rater import look_terms
+
+    sim, engine = run
+    rng = np.random.default_rng(4)
+    targets, U = np.array([0, 1, 2]), space.random_unit(3, rng)
+    plain = assisted.Features(scene, space, 10)(targets, U)
+    both = assisted.Features(scene, space, 10, summary_weight=2.0)(targets, U)
+    np.testing.assert_array_equal(both[:, :plain.shape[1]], plain)
+    angles = np.array([animate(scene, space.decode(t, u), 10).angles_deg for t, u in zip(targets, U)])
+    terms = look_terms(angles, engine.features.base.times)
+    np.testing.assert_allclose(both[:, plain.shape[1]:], np.stack(
+        [2.0 * assisted.SUMMARY_SCALES[k] * terms[k] for k in assisted.SUMMARY_SCALES], axis=1), atol=1e-9)
+    _, _, _, model = engine.model(history_of(sim))
+    assert assisted.pick(model, 0.0) == int(np.argmax(model.mean))
+    mean, sd = model.relative(np.arange(len(model.mean)))
+    assert assisted.pick(model, 1.5) == int(np.argmax(mean - 1.5 * sd))
