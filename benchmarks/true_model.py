@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
-from gazeiga.anim.motion import character_motion
 from gazeiga.ga import evolution
 from gazeiga.ga.rater import JOINT_WEIGHTS, TERM_WEIGHTS, SimulatedRater, look_terms
 from gazeiga.ga.space import GenomeSpace
@@ -52,7 +52,7 @@ class Measure:
 
     def __init__(self, scene, fps: float = 10.0):
         self.scene, self.fps = scene, fps
-        self.base = character_motion(scene, fps)
+        self.base = base_motion(scene, fps)
         w = np.array([JOINT_WEIGHTS[j] for j in ("chest", "head", "eye_l", "eye_r")], float)
         self.joint_scale = np.sqrt(w / w.sum() / (len(self.base.times) * 2))  # per joint, per sample
 

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
-from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
 from gazeiga.ga import operators, preference
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
@@ -81,7 +81,7 @@ class Features:
     def __init__(self, scene: Scene, space: GenomeSpace, fps: float, summary_weight: float = 0.0):
         self.scene, self.space, self.fps = scene, space, float(fps)
         self.summary_weight = float(summary_weight)
-        self.base = character_motion(scene, self.fps)
+        self.base = base_motion(scene, self.fps)
         self._cache: dict = {}
 
     @classmethod

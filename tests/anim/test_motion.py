@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from gazeiga.anim.motion import character_motion, forward_kinematics, humanoid, procedural_walk
+from gazeiga.anim.base import base_motion
+from gazeiga.anim.motion import forward_kinematics, humanoid, pedestrian_motion, procedural_walk
 
 
 def test_rest_skeleton_proportions():
@@ -16,7 +17,7 @@ def test_rest_skeleton_proportions():
 
 
 def test_walk_is_a_pure_function_of_time(scene):
-    a, b = character_motion(scene, 30), character_motion(scene, 30)
+    a, b = base_motion(scene, 30), base_motion(scene, 30)
     assert np.array_equal(a.local, b.local) and np.array_equal(a.root, b.root)
     sk = a.skeleton
     single = procedural_walk(sk, scene.character.path, a.times[[47]])
@@ -24,7 +25,7 @@ def test_walk_is_a_pure_function_of_time(scene):
 
 
 def test_legs_swing_while_walking_and_rest_while_waiting(scene):
-    m = character_motion(scene, 30)
+    m = base_motion(scene, 30)
     hip = m.skeleton.index("hip_l")
     swing = np.degrees(np.arctan2(m.local[:, hip, 2, 1], m.local[:, hip, 1, 1]))
     walking, waiting = (m.times > 0.5) & (m.times < 2.2), (m.times > 3.4) & (m.times < 3.6)
@@ -34,7 +35,7 @@ def test_legs_swing_while_walking_and_rest_while_waiting(scene):
 
 
 def test_feet_do_not_slide_much(scene):
-    m = character_motion(scene, 60)
+    m = base_motion(scene, 60)
     world = m.world()
     sk = m.skeleton
     for toe in ("toe_l", "toe_r"):
@@ -42,3 +43,14 @@ def test_feet_do_not_slide_much(scene):
         planted = p[:, 1] < np.percentile(p[:, 1], 15)  # the lowest frames: the foot carries the weight
         speed = np.linalg.norm(np.diff(p, axis=0), axis=1) * 60
         assert np.median(speed[planted[1:]]) < 0.6  # m/s, versus a walking speed of ~1.4
+
+
+def test_a_pedestrian_walks_its_path_at_its_height_out_of_step_with_the_others(scene):
+    person = next(t for t in scene.targets if t.body == "person")
+    times = scene.frame_times(30)
+    first, second = pedestrian_motion(person, times, 0), pedestrian_motion(person, times, 1)
+    np.testing.assert_allclose(first.root[:, [0, 2], 3], person.pose(times)[:, [0, 2], 3], atol=1e-9)   # on its path
+    head = first.world()[:, first.skeleton.index("head"), 1, 3]
+    assert 1.4 < head.max() < float(person.size[1])                              # a 1.7 m person's head
+    assert not np.allclose(first.local, second.local)                            # they breathe out of step
+    np.testing.assert_allclose(second.local, pedestrian_motion(person, times, 1).local)   # a pure function
