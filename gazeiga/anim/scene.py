@@ -22,6 +22,8 @@ HARD_CAPS_DEG = {"eye": 60.0, "head": 100.0, "chest": 70.0}
 
 
 CAMERA_MODES = ("static", "follow")
+CLOSEUP_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left", "off")
+GROUND_RGB = (0.46, 0.52, 0.40)
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,8 @@ class Camera:
     look_at: np.ndarray    # (3,) m: likewise
     yfov_deg: float
     mode: str = "static"
+    closeup: str = "bottom-right"   # the face close-up's corner of the frame, or "off"
+    closeup_size: float = 0.6       # its side as a share of the frame's height
 
     def poses(self, anchor: np.ndarray) -> np.ndarray:
         """(T, 4, 4) camera-to-world, OpenGL convention; anchor (T, 3): the character's ground position
@@ -101,6 +105,7 @@ class Scene:
     props: tuple
     source: str               # the file it was read from
     digest: str               # sha256 of the file bytes: part of every clip's content hash
+    ground: tuple | None = GROUND_RGB   # the ground plane's colour, None: no ground plane
 
     @property
     def target_names(self) -> tuple:

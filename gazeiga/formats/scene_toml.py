@@ -19,7 +19,9 @@ from gazeiga.anim.scene import (
     BODIES,
     CAMERA_MODES,
     CHARACTER_COLORS,
+    CLOSEUP_CORNERS,
     DEFAULT_LIMITS_DEG,
+    GROUND_RGB,
     HARD_CAPS_DEG,
     SHAPES,
     Camera,
@@ -220,11 +222,18 @@ def _read_take(r: _Reader, duration: float, folder: Path | None):
                             heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given.table or None,
                             scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
     except GazeigaError as e:
-        message = str(e)
-        key = next((k for k in ("joints", "scale", "start_s") if message.startswith(k) or f" {k} " in message[:60]),
-                   "motion")
-        r.child(key, {}).fail(f"{path}: {message}")
+        r.child(_take_key(str(e), r.table), {}).fail(f"{path}: {e}")
     return source, str(path)
+
+
+def _take_key(message: str, table: dict) -> str:
+    """The [character] key a take's error is about (its line is the one the error names)."""
+    for key in ("joints", "scale"):
+        if message.startswith(key):
+            return key
+    if message.startswith("the take is") and "start_s" in table:
+        return "start_s"
+    return "motion"
 
 
 def _limits_and_colors(r: _Reader) -> tuple[dict, dict]:
@@ -271,9 +280,10 @@ def _read_camera(r: _Reader) -> Camera:
         for k in keys:
             if other != mode and k in r.table:
                 r.child(k, {}).fail(f"is for mode = \"{other}\"; a {mode} camera takes {at} and {to}")
-    r.only("mode", at, to, "yfov_deg")
+    r.only("mode", at, to, "yfov_deg", "closeup", "closeup_size")
     camera = Camera(r.vector(at, lo=-WORLD_M, hi=WORLD_M), r.vector(to, lo=-WORLD_M, hi=WORLD_M),
-                    r.number("yfov_deg", 40.0, 5.0, 120.0), mode)
+                    r.number("yfov_deg", 40.0, 5.0, 120.0), mode,
+                    r.text("closeup", "bottom-right", CLOSEUP_CORNERS), r.number("closeup_size", 0.6, 0.2, 0.9))
     if np.allclose(camera.position, camera.look_at):
         r.child(to, {}).fail(f"must differ from {at} (the camera looks from {at} towards {to})")
     return camera
@@ -283,7 +293,7 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
     name the line of the offending key; `folder`: where a motion file's relative path starts."""
     r = _Reader(file, data, "", lines)
-    r.only("name", "duration_s", "camera", "character", "target", "prop")
+    r.only("name", "duration_s", "camera", "character", "target", "prop", "ground")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
     camera = _read_camera(r.child("camera", r.raw("camera")))
     targets = tuple(_read_target(t, duration) for t in r.tables("target"))
@@ -296,7 +306,17 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
         digest = hashlib.sha256(f"{digest}:{character.take.take.source_digest}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
-                 source=file, digest=digest)
+                 source=file, digest=digest, ground=_read_ground(r))
+
+
+def _read_ground(r: _Reader):
+    """ground = [r, g, b] (its colour) or "off" (no ground plane: a stage of props, or the sky)."""
+    value = r.raw("ground", list(GROUND_RGB))
+    if value == "off":
+        return None
+    if isinstance(value, str):
+        r.child("ground", {}).fail(f"{value!r}: give a colour [r, g, b] in 0-1, or \"off\"")
+    return tuple(r.vector("ground", list(GROUND_RGB), lo=0.0, hi=1.0))
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -45,7 +45,8 @@ class ClipRenderer:
         world = motion.world()
         dynamic = g.character_poses(motion, world)
         dynamic += g.target_poses(np.asarray(motion.times, float))
-        dynamic.append((g.static, np.broadcast_to(np.eye(4), (len(motion.times), 4, 4))))
+        if g.static is not None:
+            dynamic.append((g.static, np.broadcast_to(np.eye(4), (len(motion.times), 4, 4))))
         closeup = set(g.closeup.values())
         main_lod = np.array([n in g.main_only or n is g.static for n, _ in dynamic])   # main view only: his
         # light face, and the ground and props (the close-up shows his head against the sky, alone)
@@ -54,9 +55,9 @@ class ClipRenderer:
         whole = (0, 0, settings.width, settings.height)
         views = [(g.main_camera, main, in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod, None,
                   g.main_focal, (settings.width / 2, settings.height / 2), whole)]
-        if settings.inset:
+        if settings.inset and self.scene.camera.closeup != "off":
             inset = inset_camera_poses(motion, g.head_sphere, g.inset_distance, world)
-            left, top, w, h = rect = settings.inset_rect()
+            left, top, w, h = rect = g.inset_rect
             views.append((g.inset_camera, inset, in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod, rect,
                           g.inset_focal, (left + w / 2, top + h / 2), rect))
         for k in range(len(motion.times)):
@@ -100,7 +101,7 @@ class ClipRenderer:
             colour = r._renderer.read_color_buf()
         frame = np.ascontiguousarray(colour)
         if len(views) > 1:
-            _draw_border(frame, self.settings)
+            _draw_border(frame, self.settings, self._graph.inset_rect)
         return frame
 
     def _pass(self, r, g):
@@ -116,12 +117,19 @@ class ClipRenderer:
 
 
 
-def _draw_border(frame: np.ndarray, settings: RenderSettings) -> None:
-    """A light line along the close-up's inner edges (it sits in the bottom-right corner)."""
-    left, top, iw, ih = settings.inset_rect()
-    b = settings.border_px()
-    frame[max(top - b, 0):top, max(left - b, 0):] = INSET_BORDER
-    frame[max(top - b, 0):, max(left - b, 0):left] = INSET_BORDER
+def _draw_border(frame: np.ndarray, settings: RenderSettings, rect: tuple) -> None:
+    """A light line along the close-up's inner edges (those not on the frame's edge), outside it."""
+    left, top, iw, ih = rect
+    b, height, width = settings.border_px(), frame.shape[0], frame.shape[1]
+    y0, y1, x0, x1 = max(top - b, 0), min(top + ih + b, height), max(left - b, 0), min(left + iw + b, width)
+    if top > 0:
+        frame[top - b:top, x0:x1] = INSET_BORDER
+    if top + ih < height:
+        frame[top + ih:top + ih + b, x0:x1] = INSET_BORDER
+    if left > 0:
+        frame[y0:y1, left - b:left] = INSET_BORDER
+    if left + iw < width:
+        frame[y0:y1, left + iw:left + iw + b] = INSET_BORDER
 
 
 def _overlay_lines(settings: RenderSettings, motion: Motion, gaze: GazeResult | None):

@@ -52,7 +52,8 @@ class SceneGraph:
         s = scene.character.height_m / 1.75
         self.head_sphere = head_sphere(s)           # (centre in the head's frame, radius m)
         self.inset_distance = INSET_DISTANCE_M * s
-        left, top, iw, ih = settings.inset_rect()
+        self.inset_rect = settings.inset_rect("bottom-right" if cam.closeup == "off" else cam.closeup, cam.closeup_size)
+        left, top, iw, ih = self.inset_rect
         f = self.inset_focal = inset_focal_px(min(iw, ih), self.head_sphere[1], self.inset_distance)
         self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
         self.inset_camera = self.graph.add(
@@ -63,7 +64,8 @@ class SceneGraph:
         self.graph.main_camera_node = self.main_camera
         self.spheres = {}                   # node -> (centre (3,) in its frame, radius m)
         self.inset_tan = ((iw / 2) / f, (ih / 2) / f)
-        self.static = self._add(static_part(scene))  # ground, road, props: the main view's only
+        static = static_part(scene)
+        self.static = None if static is None else self._add(static)  # ground, road, props: the main view's only
         colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
         # His body: joint name -> node. His face (head, eye_l, eye_r -> node), posed by the rig's look
         # frames, in two levels of detail: a light one for the main view, a fine one for the close-up.

@@ -301,7 +301,8 @@ def marker_part(size, rgb) -> tuple:
 
 
 def static_part(scene) -> tuple:
-    """Every prop of the scene plus a large ground plane, in world coordinates, as one part.
+    """Every prop of the scene plus a large ground plane (unless the scene has none), in world coordinates,
+    as one part; None when there is nothing.
 
     Drawn in one call in index order, so the highest surfaces come first: the depth test then
     rejects the hidden fragments of the road and ground under them before they are shaded (software
@@ -311,5 +312,6 @@ def static_part(scene) -> tuple:
         m = trimesh.creation.box(extents=p.size)
         m.apply_transform(geometry.rigid(geometry.rot_y(np.radians(p.heading_deg)), p.position))
         parts.append(_part(m, p.color, False))
-    parts.append(box_part((400.0, 0.02, 400.0), (0, -0.035, 0), (0.46, 0.52, 0.40)))
-    return _merge(parts)
+    if scene.ground is not None:
+        parts.append(box_part((400.0, 0.02, 400.0), (0, -0.035, 0), scene.ground))
+    return _merge(parts) if parts else None

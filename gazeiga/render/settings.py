@@ -51,10 +51,13 @@ class RenderSettings:
         return (f"render-v{RENDER_VERSION}-{self.width}x{self.height}-{self.fps:g}fps-"
                 f"inset{int(self.inset)}-{self.gl}{overlay}")
 
-    def inset_rect(self) -> tuple[int, int, int, int]:
-        """(left, top, width, height) in image pixels of the face close-up (bottom-right corner)."""
-        side = min(2 * round(self.height * INSET_FRACTION / 2), 2 * (self.width // 4))
-        return self.width - side, self.height - side, side, side
+    def inset_rect(self, corner: str = "bottom-right", share: float = INSET_FRACTION) -> tuple[int, int, int, int]:
+        """(left, top, width, height) in image pixels of the face close-up: a square `share` of the
+        frame height (at most half its width) in `corner` (the scene's [camera] closeup)."""
+        side = min(2 * round(self.height * share / 2), 2 * (self.width // 4))
+        vertical, horizontal = corner.split("-")
+        return (self.width - side if horizontal == "right" else 0, self.height - side if vertical == "bottom" else 0,
+                side, side)
 
     def border_px(self) -> int:
         return max(1, round(self.width / 240))
