@@ -114,10 +114,14 @@ def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail:
 def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, colors: dict):
     """An ellipsoid around the bone from spine joint j to its child on the way up (or, for the chest,
     up to the shoulders), as wide as a torso, in the character's left/up/forward at that joint."""
-    up_child = [k for k in kids if k in _ancestors(skeleton, rig.index("head"))]
+    chain = _ancestors(skeleton, rig.index("head"))
+    up_child = [k for k in kids if k in chain]
     if not up_child:
         return None
-    end = skeleton.offsets[up_child[0]]
+    end, k = skeleton.offsets[up_child[0]].copy(), up_child[0]
+    while np.linalg.norm(end) < MIN_BONE_M * s and k != rig.index("head"):   # zero-length joints (CMU's
+        k = chain[chain.index(k) - 1]                                       # lowerneck): the next bone up
+        end = end + skeleton.offsets[k]
     if j == rig.index("chest"):
         end = end * 0.6
     length = float(np.linalg.norm(end))
