@@ -77,6 +77,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_render.py
 	$(PY) benchmarks/bench_farm.py
+	$(PY) benchmarks/bench_motion.py
 
 bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py

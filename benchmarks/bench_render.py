@@ -64,7 +64,7 @@ def rss_mb(field: str = "VmRSS") -> float:
 
 # ------------------------------------------------------------------------------------------ worker
 
-def worker(pipeline: str, gl: str) -> None:
+def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE) -> None:
     """Answer one JSON line per request on stdin: `frames N`, `rss N`, `quit`."""
     from gazeiga.anim.gaze import animate
     from gazeiga.formats.genome_json import load_genome
@@ -75,7 +75,7 @@ def worker(pipeline: str, gl: str) -> None:
     from gazeiga.render.settings import RenderSettings
 
     t0 = time.perf_counter()
-    scene = load_scene(SCENE)
+    scene = load_scene(scene_path)
     settings = RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl, overlay="gaze")
     gaze = animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps)
     clip = ClipRenderer(scene, settings, pipeline=pipeline)
@@ -114,11 +114,11 @@ def reply(obj: dict) -> None:
 # ------------------------------------------------------------------------------------------ parent
 
 class Worker:
-    def __init__(self, name: str):
+    def __init__(self, name: str, scene: Path = SCENE, label: str | None = None):
         pipeline, gl, self.share = WORKERS[name]
-        self.name, self.gl = name, gl
+        self.name, self.gl = label or name, gl
         env = {**os.environ, "PYOPENGL_PLATFORM": gl}
-        self.proc = subprocess.Popen([sys.executable, __file__, "--worker", pipeline, gl], cwd=ROOT,
+        self.proc = subprocess.Popen([sys.executable, __file__, "--worker", pipeline, gl, str(scene)], cwd=ROOT,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
         self.ready = self.receive()
         self.fps, self.cpu_ms = [], []
@@ -204,7 +204,7 @@ def report(workers: dict, memory: dict, args) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--worker":
-        worker(sys.argv[2], sys.argv[3])
+    if len(sys.argv) == 5 and sys.argv[1] == "--worker":
+        worker(sys.argv[2], sys.argv[3], sys.argv[4])
     else:
         sys.exit(main())
