@@ -158,13 +158,13 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
     if "chest" not in joints:
         chest = _chest_by_name(skeleton, joints.get("head"))
         if chest is not None:
-            joints["chest"], how["chest"] = chest, "by name (the spine joint nearest the neck)"
+            joints["chest"], how["chest"] = chest, "by name: the spine joint nearest the neck"
         elif (chest := _chest_by_structure(skeleton, pairs, joints.get("head"))) is not None:
-            joints["chest"], how["chest"] = chest, "by structure (the common ancestor of the shoulders)"
+            joints["chest"], how["chest"] = chest, "by structure: the common ancestor of the shoulders"
     if "head" not in joints and "chest" in joints:
         head = _chain_end(skeleton, joints["chest"], pairs)
         if head is not None:
-            joints["head"], how["head"] = head, "by structure (the end of the chain above the chest)"
+            joints["head"], how["head"] = head, "by structure: the end of the chain above the chest"
     for role in ("head", "chest"):
         if role not in joints:
             raise RigError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
@@ -201,7 +201,7 @@ def _neck(skeleton: Skeleton, chest: int, head: int) -> tuple:
         if any(w.startswith("neck") or w.endswith("neck") for w in words(skeleton.names[j])):
             return j, "by name"
     if between:
-        return between[-1], "by structure (the chest's child on the way to the head)"
+        return between[-1], "by structure: the chest's child on the way to the head"
     return None, "none: the head hangs from the chest"
 
 
