@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from synthetic_bvh import CONVENTIONS, make_take
 
-from gazeiga.anim.rig import map_joints, words
+from gazeiga.anim.rig import words
 from gazeiga.anim.take import place_take
 from gazeiga.errors import MotionError
 from gazeiga.formats.bvh_reader import parse_bvh, take_of
@@ -144,4 +144,3 @@ def test_words_of_a_joint_name():
     assert words("DEF-spine.003") == ("spine", "003")
     assert words("Bip01 L Clavicle") == ("bip", "01", "l", "clavicle")
     assert words("HeadTop_End") == ("head", "top", "end")
-    assert map_joints.__doc__

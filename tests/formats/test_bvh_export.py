@@ -180,3 +180,17 @@ def test_base_motion_samples_the_window_of_the_take(tmp_path):
     head = bvh.names.index("head")
     np.testing.assert_allclose(native.local[:, head], euler(bvh.values[frames][:, bvh.rotation_columns(head)],
                                                             bvh.rotation_order(head)), atol=1e-12)
+
+
+@pytest.mark.parametrize("convention", ["mixamo", "cmu-asf"])
+def test_the_gas_batched_angles_equal_animate_on_a_take(tmp_path, convention):
+    """The raters and the assisted engine measure many genomes at once (gaze_angles): on a take, with
+    real or virtual eyes, the same angles as the controller itself."""
+    from gazeiga.anim.gaze import gaze_angles
+
+    scene = scene_over(tmp_path, make_take(convention, turn_deg_s=10.0))
+    genomes = [genome(scene, head=0.6, chest=0.4, eye=1.0), genome(scene, head=1.0)]
+    batch = gaze_angles(scene, genomes, 20)
+    for k, g in enumerate(genomes):
+        np.testing.assert_allclose(batch[k], animate(scene, g, 20).angles_deg, atol=1e-9)
+    assert np.abs(batch[0, :, 2:]).max() > 1.0       # the eyes turned too
