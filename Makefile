@@ -80,7 +80,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_motion.py
 
 bench-iga: $(STAMP)
-	$(PY) benchmarks/bench_iga.py
+	$(PY) benchmarks/bench_iga.py --readme $(BENCH_IGA_ARGS)
 
 # README.md's command list and docs/commands.md, from the --help texts (a test fails when they drift).
 docs: $(STAMP)

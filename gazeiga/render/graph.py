@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import Motion, humanoid, procedural_walk
+from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.body import body_parts
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
@@ -128,8 +128,7 @@ class SceneGraph:
         if key != self._times_key:
             out = [(node, t.pose(times)) for node, t in self.rigid]
             for i, (t, skeleton, nodes) in enumerate(self.people):
-                world = procedural_walk(skeleton, t.path, times, height_m=float(t.size[1]),
-                                        idle_seed=1.7 * (i + 1)).world()
+                world = pedestrian_motion(t, times, i).world()
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses
@@ -177,4 +176,3 @@ def in_view(dynamic: list, spheres: dict, cameras: np.ndarray, tan_xy: tuple) ->
     for axis, tan in enumerate(tan_xy):
         ok &= np.abs(local[..., axis]) <= depth * tan + radii * np.hypot(1.0, tan)
     return ok
-

@@ -13,8 +13,8 @@ from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Character, Scene
 from gazeiga.errors import RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
-from gazeiga.render.overlay import View
 from gazeiga.render.settings import RenderSettings
+from gazeiga.render.view import View
 
 # Marks of the mapped joints on a take's sheet (RGB): chest, neck, head, eyes.
 MARKS = {"chest": (230, 40, 40), "neck": (250, 160, 0), "head": (30, 90, 250), "eye_l": (0, 200, 80),
@@ -38,12 +38,12 @@ def write_stills(scene: Scene, motion: Motion, settings: RenderSettings, times_s
     k = frame_indices(motion, times_s)
     frames = list(ClipRenderer(scene, settings).render_frames(motion.frames(k), _gaze_frames(gaze, k)))
     if marks:
-        view_poses = scene.camera_poses(motion.times[k])
         focal = (settings.height / 2) / np.tan(np.radians(scene.camera.yfov_deg) / 2)
+        view = View(scene.camera_poses(motion.times[k]), focal, (settings.width / 2, settings.height / 2),
+                    (0, 0, settings.width, settings.height))
         world = motion.frames(k).world()
-        for frame, pose, w in zip(frames, view_poses, world):
-            _mark_joints(frame, View(pose, focal, (settings.width / 2, settings.height / 2),
-                                     (0, 0, settings.width, settings.height)), motion, w)
+        for i, frame in enumerate(frames):
+            _mark_joints(frame, view, i, motion, world[i])
     return contact_sheet(frames, out_png, labels=[f"t={motion.times[i]:.2f}s" for i in k])
 
 
@@ -56,13 +56,13 @@ def _gaze_frames(gaze, k):
                                eye_position=gaze.eye_position[k], eye_forward=gaze.eye_forward[k])
 
 
-def _mark_joints(frame: np.ndarray, view: View, motion: Motion, world: np.ndarray) -> None:
-    """A square of MARKS' colour on each mapped joint (world (J, 4, 4) of one frame), in place."""
+def _mark_joints(frame: np.ndarray, view: View, k: int, motion: Motion, world: np.ndarray) -> None:
+    """A square of MARKS' colour on each mapped joint (world (J, 4, 4) of view's frame k), in place."""
     rig = motion.gaze_rig
     for role, rgb in MARKS.items():
         if role not in rig.joints:
             continue
-        (u, v), depth = (a[0] for a in view.project(world[None, rig.index(role), :3, 3]))
+        (u, v), depth = (a[0] for a in view.project(world[None, rig.index(role), :3, 3], k))
         if depth <= 0 or not (np.isfinite(u) and np.isfinite(v)):
             continue
         r = max(2, frame.shape[1] // 160)
