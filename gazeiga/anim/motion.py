@@ -65,6 +65,22 @@ class Skeleton:
     def n_joints(self) -> int:
         return len(self.names)
 
+    def ancestors(self, j: int) -> list:
+        """[j, its parent, grandparent, ..., the root]."""
+        out = []
+        while j >= 0:
+            out.append(j)
+            j = self.parents[j]
+        return out
+
+    def children(self) -> list:
+        """[the children of joint j, for each j]."""
+        kids = [[] for _ in self.names]
+        for j, p in enumerate(self.parents):
+            if p >= 0:
+                kids[p].append(j)
+        return kids
+
 
 def humanoid(height_m: float = REFERENCE_HEIGHT_M) -> Skeleton:
     """The default character: pelvis root, spine, chest, neck, head, two eyes, arms, legs."""

@@ -72,30 +72,13 @@ def side_pairs(skeleton: Skeleton) -> list:
     return sorted(pairs)
 
 
-def _ancestors(skeleton: Skeleton, j: int) -> list:
-    """[j, parent, grandparent, ..., root]."""
-    out = []
-    while j >= 0:
-        out.append(j)
-        j = skeleton.parents[j]
-    return out
-
-
 def _common_ancestor(skeleton: Skeleton, a: int, b: int) -> int:
-    above = set(_ancestors(skeleton, a))
-    return next(j for j in _ancestors(skeleton, b) if j in above)
-
-
-def _children(skeleton: Skeleton) -> list:
-    kids = [[] for _ in skeleton.names]
-    for j, p in enumerate(skeleton.parents):
-        if p >= 0:
-            kids[p].append(j)
-    return kids
+    above = set(skeleton.ancestors(a))
+    return next(j for j in skeleton.ancestors(b) if j in above)
 
 
 def _depth(skeleton: Skeleton, j: int) -> int:
-    return len(_ancestors(skeleton, j))
+    return len(skeleton.ancestors(j))
 
 
 def _head_by_name(skeleton: Skeleton) -> int | None:
@@ -107,12 +90,12 @@ def _chest_by_structure(skeleton: Skeleton, pairs: list, head: int | None) -> in
     """The nearest common ancestor of the shoulders: of the pairs whose common ancestor lies on the
     way to the head (or has a non-side child going on up), the one highest up the body."""
     sided = {j for p in pairs for j in p}
-    kids = _children(skeleton)
+    kids = skeleton.children()
     best = None
     for left, right in pairs:
         c = _common_ancestor(skeleton, left, right)
         if head is not None:
-            if c not in _ancestors(skeleton, head) or c == head:
+            if c not in skeleton.ancestors(head) or c == head:
                 continue
         elif not any(k not in sided and kids[k] for k in kids[c]):
             continue
@@ -125,7 +108,7 @@ def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
     """The end of the chain above the chest: follow its one child that is not a side joint; a last
     joint named like an end marker (`HeadTop_End`, `head_nub`) gives way to its parent."""
     sided = {j for p in pairs for j in p}
-    kids = _children(skeleton)
+    kids = skeleton.children()
     j, path = chest, []
     while len(up := [k for k in kids[j] if k not in sided]) == 1:
         j = up[0]
@@ -170,7 +153,7 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
         if role not in joints:
             raise RigError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
                            f"{{ {role} = \"...\" }}; this skeleton's joints are {_listing(skeleton)}")
-    if joints["chest"] not in _ancestors(skeleton, joints["head"]) or joints["chest"] == joints["head"]:
+    if joints["chest"] not in skeleton.ancestors(joints["head"]) or joints["chest"] == joints["head"]:
         raise RigError(f"the chest {skeleton.names[joints['chest']]!r} is not above the head "
                        f"{skeleton.names[joints['head']]!r}; name both in the scene's [character] joints")
     if "neck" not in joints:
@@ -188,7 +171,7 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
 def _chest_by_name(skeleton: Skeleton, head: int | None) -> int | None:
     if head is None:
         return None
-    for j in _ancestors(skeleton, head)[1:]:
+    for j in skeleton.ancestors(head)[1:]:
         w = words(skeleton.names[j])
         if w and any(w[0].startswith(s) for s in SPINE_WORDS):
             return j
@@ -196,7 +179,7 @@ def _chest_by_name(skeleton: Skeleton, head: int | None) -> int | None:
 
 
 def _neck(skeleton: Skeleton, chest: int, head: int) -> tuple:
-    between = _ancestors(skeleton, head)[1:]
+    between = skeleton.ancestors(head)[1:]
     between = between[:between.index(chest)]            # head's parent ... chest's child
     for j in between:
         if any(w.startswith("neck") or w.endswith("neck") for w in words(skeleton.names[j])):
@@ -208,7 +191,7 @@ def _neck(skeleton: Skeleton, chest: int, head: int) -> tuple:
 
 def _eyes(skeleton: Skeleton, head: int, pairs: list):
     for left, right in pairs:
-        if "eye" in words(skeleton.names[left]) and head in _ancestors(skeleton, left)[1:]:
+        if "eye" in words(skeleton.names[left]) and head in skeleton.ancestors(left)[1:]:
             return left, right
     return None
 
@@ -227,7 +210,7 @@ def trunk_pairs(world: np.ndarray, skeleton: Skeleton, pairs: list) -> list:
     apart = np.median(apart, axis=0)
     wide = {p for p, d in zip(pairs, apart) if d > 0.1 * apart.max()}
     sided = {j: p for p in wide for j in p}
-    return [p for p in wide if not any(a in sided for a in _ancestors(skeleton, p[0])[1:])]
+    return [p for p in wide if not any(a in sided for a in skeleton.ancestors(p[0])[1:])]
 
 
 def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: list) -> np.ndarray:
@@ -235,7 +218,7 @@ def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: l
     (T, J, 4, 4) of the animated take: up from the hips to the head, left from the left/right pairs where
     the limbs leave the trunk, forward = left x up."""
     positions = world[:, :, :3, 3]
-    below = [p for p in pairs if joints["chest"] not in _ancestors(skeleton, p[0])]
+    below = [p for p in pairs if joints["chest"] not in skeleton.ancestors(p[0])]
     hips = (positions[:, [p[0] for p in below[:1]]] + positions[:, [p[1] for p in below[:1]]]).mean(axis=1) / 2 \
         if below else positions[:, 0]
     up = _unit(positions[:, joints["head"]] - hips)

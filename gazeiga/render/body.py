@@ -16,31 +16,15 @@ from gazeiga.render.meshes import _ellipsoid, _limb, _merge
 MIN_BONE_M = 0.01            # shorter bones (CMU's zero-length joints, a hand's tiny ends) draw nothing
 
 
-def _children(skeleton: Skeleton) -> list:
-    kids = [[] for _ in skeleton.names]
-    for j, p in enumerate(skeleton.parents):
-        if p >= 0:
-            kids[p].append(j)
-    return kids
-
-
-def _ancestors(skeleton: Skeleton, j: int) -> list:
-    out = []
-    while j >= 0:
-        out.append(j)
-        j = skeleton.parents[j]
-    return out
-
-
 def regions(skeleton: Skeleton, rig: GazeRig) -> list:
     """Per joint: "spine" (root to chest), "neck" (chest to head), "head" (the head and below it),
     "arm" (hanging from the chest), "leg" (the rest: hanging from below the chest)."""
     chest, head = rig.index("chest"), rig.index("head")
-    spine = set(_ancestors(skeleton, chest))
-    neck = set(_ancestors(skeleton, head)) - spine - {head}
+    spine = set(skeleton.ancestors(chest))
+    neck = set(skeleton.ancestors(head)) - spine - {head}
     out = []
     for j in range(skeleton.n_joints):
-        up = _ancestors(skeleton, j)
+        up = skeleton.ancestors(j)
         if j in spine:
             out.append("spine")
         elif j in neck:
@@ -83,7 +67,7 @@ def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail:
     """joint name -> part (in that joint's frame) for every joint with a bone to draw; the head and
     everything below it are left to gazeiga's own head (`gazeiga.render.meshes.face_parts`).
     s = his height / 1.75 m."""
-    region, kids = regions(skeleton, rig), _children(skeleton)
+    region, kids = regions(skeleton, rig), skeleton.children()
     reach = _reach(skeleton, region)
     sections = 6 + 4 * detail
     parts = {}
@@ -114,7 +98,7 @@ def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail:
 def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, colors: dict):
     """An ellipsoid around the bone from spine joint j to its child on the way up (or, for the chest,
     up to the shoulders), as wide as a torso, in the character's left/up/forward at that joint."""
-    chain = _ancestors(skeleton, rig.index("head"))
+    chain = skeleton.ancestors(rig.index("head"))
     up_child = [k for k in kids if k in chain]
     if not up_child:
         return None
@@ -133,8 +117,3 @@ def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, color
     positions, normals, rgb, faces = part
     return positions @ axes.T + end / 2, normals @ axes.T, rgb, faces
 
-
-def in_look_frame(part: tuple, look: np.ndarray) -> tuple:
-    """A part made in a look frame (x left, y up, z forward) moved into its joint's frame (look (3, 3))."""
-    positions, normals, rgb, faces = part
-    return positions @ look.T, normals @ look.T, rgb, faces
