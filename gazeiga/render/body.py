@@ -116,4 +116,3 @@ def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, color
     part = _ellipsoid(radii, np.zeros(3), colors["shirt"] if j != 0 else colors["trousers"], 2)
     positions, normals, rgb, faces = part
     return positions @ axes.T + end / 2, normals @ axes.T, rgb, faces
-
