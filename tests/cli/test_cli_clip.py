@@ -3,20 +3,14 @@
 import csv
 
 import pytest
-from click.testing import CliRunner
 
-from conftest import CROSSING, DEMO_GENOME
-from gazeiga.cli import cli
+from conftest import CROSSING, DEMO_GENOME, invoke
 from gazeiga.formats.curves_csv import COLUMNS
-
-
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
 def test_preview_curves_needs_no_gl_and_matches_the_contract(tmp_path):
     out = tmp_path / "curves.csv"
-    result = run("preview", "--scene", CROSSING, "--genome", DEMO_GENOME, "--curves", out, "--fps", 30)
+    result = invoke("preview", "--scene", CROSSING, "--genome", DEMO_GENOME, "--curves", out, "--fps", 30)
     assert result.exit_code == 0, result.output
     rows = list(csv.reader(out.open()))
     assert tuple(rows[0]) == COLUMNS and len(rows) == 1 + 180
@@ -26,5 +20,5 @@ def test_preview_curves_needs_no_gl_and_matches_the_contract(tmp_path):
 
 
 def test_preview_without_an_output_is_a_usage_error():
-    result = run("preview", "--scene", CROSSING, "--genome", DEMO_GENOME)
+    result = invoke("preview", "--scene", CROSSING, "--genome", DEMO_GENOME, ok=False)
     assert result.exit_code == 2 and "nothing to do" in result.output
