@@ -138,9 +138,10 @@ def _layout(c: dict) -> list:
     return joints
 
 
-def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float):
+def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float, head_turn_deg=(0.0, 0.0)):
     """(root positions (N, 3) m, local rotations (N, J, 3, 3)) of an upright walk forward (+z) that
-    turns slowly, in the layout's canonical frame (y up)."""
+    turns slowly, in the layout's canonical frame (y up). head_turn_deg (yaw to his left, pitch down):
+    the head held turned from the chest the whole take, as an actor who keeps looking aside or down."""
     t = np.arange(n) / fps
     phase = 2 * np.pi * 0.9 * t
     local = np.broadcast_to(np.eye(3), (n, len(names), 3, 3)).copy()
@@ -156,14 +157,16 @@ def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float):
         local[:, thigh] = rot("X", -25 * sign * np.sin(phase))
         local[:, arm] = rot("X", 20 * sign * np.sin(phase)) @ rot("Z", 8 * sign)
     local[:, names.index(c["spine"][-1])] = rot("Y", -6 * np.sin(phase))
-    local[:, names.index(c["head"])] = rot("X", 3 * np.sin(2 * phase))     # the take's own head bob
+    local[:, names.index(c["head"])] = (rot("Y", head_turn_deg[0]) @ rot("X", head_turn_deg[1])
+                                        @ rot("X", 3 * np.sin(2 * phase)))     # the take's own head bob
     return position, local
 
 
 def make_take(convention: str, *, n_frames: int = 240, fps: float = 120.0, unit: float | None = None,
               up: str | None = None, side_lying: bool = False, mixed_orders: bool = False,
               positions_everywhere: bool | None = None, indent: str = "\t", newline: str = "\n",
-              turn_deg_s: float = 0.0, reference_frame: bool | None = None, decimals: int = 6) -> Take:
+              turn_deg_s: float = 0.0, reference_frame: bool | None = None, decimals: int = 6,
+              head_turn_deg=(0.0, 0.0)) -> Take:
     """A BVH take of `convention` (see CONVENTIONS) with the odd cases asked for."""
     c = CONVENTIONS[convention]
     unit = c["unit"] if unit is None else unit
@@ -172,7 +175,7 @@ def make_take(convention: str, *, n_frames: int = 240, fps: float = 120.0, unit:
     reference = c.get("reference_frame", False) if reference_frame is None else reference_frame
     layout = _layout(c)
     names = [j[0] for j in layout]
-    position, local = _animation(names, c, n_frames, fps, turn_deg_s)
+    position, local = _animation(names, c, n_frames, fps, turn_deg_s, head_turn_deg)
     S = rot("Z", 90.0) if side_lying else np.eye(3)       # the rest pose lies on its side
     Q = rot("X", -90.0) if up == "z" else np.eye(3)       # y up -> z up (Blender, Unreal)
     root = 0

@@ -222,10 +222,12 @@ def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: l
     hips = (positions[:, [p[0] for p in below[:1]]] + positions[:, [p[1] for p in below[:1]]]).mean(axis=1) / 2 \
         if below else positions[:, 0]
     up = _unit(positions[:, joints["head"]] - hips)
-    if not pairs:
+    # Not the head's own pairs (eyes, ears): they turn with the head, and the body's left must not.
+    body = [p for p in pairs if joints["head"] not in skeleton.ancestors(p[0])]
+    if not body:
         raise RigError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
                        "so its left cannot be told; name its joints with Left/Right")
-    across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, pairs))
+    across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, body))
     left = across - np.sum(across * up, axis=1, keepdims=True) * up
     if np.any(np.linalg.norm(left, axis=1) < 1e-6):
         raise RigError("the skeleton's left/right pairs do not point across its body; check their names")
@@ -245,6 +247,15 @@ def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict) ->
     renderer all) and the character's axes (T, 3, 3)."""
     axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
     look = np.stack([look_axes(world, axes, j) for j in range(skeleton.n_joints)])   # every joint: the body draws
+    # The head and eyes take the chest's look axes. A BVH joint's frame is the world's in the rest pose
+    # (it has no joint orient), where the face points where the trunk faces, so the chest's axes are the
+    # face's in the head's frame too. The head's own average would carry the actor's habit (an actor
+    # who keeps looking down: 20-30 degrees on CMU's 131_02 and 131_03) into where gazeiga thinks the
+    # face is, and aim the user's face that far off the target; the trunk's is fixed by the hips and
+    # shoulders at every frame.
+    for role in ("head", "eye_l", "eye_r"):
+        if joints.get(role) is not None:
+            look[joints[role]] = look[joints["chest"]]
     return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
 
 

@@ -59,6 +59,22 @@ def test_axes_come_from_the_motion_even_when_the_rest_pose_lies_on_its_side(conv
     assert abs(head[0, 2, 2] - 1.0) < 0.02                # heading_deg 0: he faces +z at the start
 
 
+@pytest.mark.parametrize("convention", ["cmu-motionbuilder", "mixamo", "unreal"])
+def test_the_heads_forward_is_the_face_even_when_he_keeps_looking_aside(convention):
+    """An actor who holds his head turned 20 degrees aside and 15 down the whole take (CMU 131_02 looks
+    down ~45 degrees for most of it): the head's look axis is still where his face points, not the
+    body's average forward seen from the head (that bias would aim the face 25 degrees off the target,
+    and the render, which draws the face on the look axis, would not show it). With eye joints (Mixamo)
+    the body's left is not taken from the eyes either: they turn with the head."""
+    take = make_take(convention, head_turn_deg=(20.0, 15.0), side_lying=convention == "unreal", mixed_orders=True)
+    source = placed(take.text)
+    times = np.linspace(0.0, 1.5, 7)
+    head = source.rig.look_frames(source.sample(times).world(), "head")
+    face = face_direction(source, take, times)
+    angle = np.degrees(np.arccos(np.clip(np.sum(head[:, :3, 2] * face, axis=1), -1, 1)))
+    assert angle.max() < 2.0, angle
+
+
 @pytest.mark.parametrize("unit, name", [(1.0, "metres"), (100.0, "centimetres"), (1 / 0.0254, "inches"),
                                         (1 / 0.056444, "CMU")])
 def test_units_from_his_standing_height(unit, name):
