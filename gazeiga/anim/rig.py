@@ -242,21 +242,37 @@ def look_axes(world: np.ndarray, axes: np.ndarray, j: int) -> np.ndarray:
     return geometry.nearest_rotation(per_frame.mean(axis=0))
 
 
-def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict) -> tuple[GazeRig, np.ndarray]:
+def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict,
+              rest: np.ndarray | None = None) -> tuple[GazeRig, np.ndarray]:
     """The rig (every joint's look axes from the animated take; the controller uses the mapped ones, the
-    renderer all) and the character's axes (T, 3, 3)."""
+    renderer all) and the character's axes (T, 3, 3). rest: (J, 4, 4) world transforms of the rest pose
+    (every rotation zero), for where the face points."""
     axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
     look = np.stack([look_axes(world, axes, j) for j in range(skeleton.n_joints)])   # every joint: the body draws
-    # The head and eyes take the chest's look axes. A BVH joint's frame is the world's in the rest pose
-    # (it has no joint orient), where the face points where the trunk faces, so the chest's axes are the
-    # face's in the head's frame too. The head's own average would carry the actor's habit (an actor
-    # who keeps looking down: 20-30 degrees on CMU's 131_02 and 131_03) into where gazeiga thinks the
-    # face is, and aim the user's face that far off the target; the trunk's is fixed by the hips and
-    # shoulders at every frame.
+    face = _face_axes(rest, skeleton, joints, look[joints["chest"]])
     for role in ("head", "eye_l", "eye_r"):
         if joints.get(role) is not None:
-            look[joints[role]] = look[joints["chest"]]
+            look[joints[role]] = face
     return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
+
+
+def _face_axes(rest: np.ndarray | None, skeleton: Skeleton, joints: dict, chest: np.ndarray) -> np.ndarray:
+    """(3, 3) the face's left, up and forward in the head's (and eyes') frame. A BVH joint's frame is the
+    world's in the rest pose (it has no joint orient), and there the face points where the body faces:
+    so the rest pose's axes (up from the hips to the head, left from the hips and shoulders), whichever
+    way it lies. Not the head's own average over the take, which carries the actor's habit (an actor
+    who keeps looking down: 20-30 degrees on CMU's 131_02 and 131_03) into where the face is. When the
+    rest pose tells nothing (zero offsets, position channels) or is no standing pose (over 45 degrees from
+    the animated trunk's), the chest's axes from the take."""
+    if rest is None:
+        return chest
+    try:
+        axes = character_axes(rest[None], skeleton, joints, side_pairs(skeleton))[0]
+    except (RigError, ValueError, FloatingPointError):
+        return chest
+    if not np.all(np.isfinite(axes)) or np.trace(axes.T @ chest) < 1.0 + 2.0 * np.cos(np.radians(45.0)):
+        return chest
+    return geometry.nearest_rotation(axes)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

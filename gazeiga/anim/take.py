@@ -149,7 +149,9 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     sk = take.skeleton
     world = take_world(take)[take.first_frame:]
     mapping, how = map_joints(sk, joints)
-    rig, axes = build_rig(world, sk, mapping, how)
+    rest = forward_kinematics(sk, np.eye(4)[None], np.eye(3)[None, None].repeat(sk.n_joints, 1),
+                              np.median(take.translations, axis=0)[None])[0]
+    rig, axes = build_rig(world, sk, mapping, how, rest)
     up = _unit(axes[:, :, 1].mean(axis=0))
     floor = _floor(world, sk, up)
     head_raw = float(np.median(world[:, rig.index("head"), :3, 3] @ up - floor))

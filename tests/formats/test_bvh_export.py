@@ -127,7 +127,7 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
             joint = fk(parsed, names[rig.index(role)], k)
             face = joint[:3, :3] @ take.head_forward
             to_target = target_file - joint[:3, 3]
-            angle = np.degrees(np.arccos(face @ to_target / np.linalg.norm(to_target)))
+            angle = np.degrees(np.arccos(np.clip(face @ to_target / np.linalg.norm(to_target), -1.0, 1.0)))
             assert angle < 2.0, (role, k, angle)
 
 
