@@ -176,7 +176,7 @@ def _record(sim, gens, ideal) -> dict:
     individuals (generations 2-10) that look at the ideal's target."""
     return {"pick": [sim.records[g - 1].answer_loss_deg for g in gens],
             "search": [float(sim.best_true_loss_deg[g - 1]) for g in gens],
-            "right_target": float(np.mean([[x.target == ideal.target for x in r.genomes] for r in sim.records[1:]]))}
+            "right_target": float(np.mean([[x.targets == ideal.targets for x in r.genomes] for r in sim.records[1:]]))}
 
 
 class _timed:

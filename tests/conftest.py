@@ -43,15 +43,19 @@ def demo_genome(space):
     return load_genome(DEMO_GENOME, space)
 
 
-def with_genes(genome, **changes):
-    """A copy of `genome` with some fields replaced (blend/threshold/max as dicts by joint group)."""
+def with_genes(genome, shift=0, **changes):
+    """A copy of `genome` with some fields replaced: blend/threshold/max (as dicts by joint group), and
+    target/offset/times of shift `shift` (the first by default)."""
     groups = ("eye", "head", "chest")
     for key in ("blend", "threshold", "max"):
         if isinstance(changes.get(key), dict):
             base = dict(zip(groups, getattr(genome, key)))
             base.update(changes[key])
             changes[key] = tuple(base[g] for g in groups)
-    return dataclasses.replace(genome, **changes)
+    where = {k: changes.pop(k) for k in ("target", "offset", "t_start", "t_in", "t_out", "t_end") if k in changes}
+    shifts = list(genome.shifts)
+    shifts[shift] = dataclasses.replace(shifts[shift], **where)
+    return dataclasses.replace(genome, shifts=tuple(shifts), **changes)
 
 
 # ------------------------------------------------------------------ the CLI, as a user drives it

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim import geometry
+from gazeiga.anim import geometry, sequence
 from gazeiga.anim.genome import JOINT_GROUPS, Genome
 from gazeiga.anim.motion import Motion, character_motion
 from gazeiga.anim.scene import Scene
@@ -90,12 +90,31 @@ def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome:
 
 
 def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
-    """The scene character's motion at `fps` with `genome`'s gaze layered on."""
+    """The scene character's motion at `fps` with `genome`'s gaze layered on (every shift in turn,
+    `gazeiga.anim.sequence`)."""
     base = character_motion(scene, fps) if base is None else base
-    target = scene.targets[scene.target_index(genome.target)]
-    gaze_point = target.gaze_point(base.times, genome.offset)
-    weight = timeline_weight(base.times, *genome.times)
+    points = np.stack([scene.targets[scene.target_index(s.target)].gaze_point(base.times, s.offset)
+                       for s in genome.shifts])
+    gaze_point, weight = sequence.track(base.times, shift_starts(genome), shift_weights(base.times, genome),
+                                        points, _swing_centre(base, genome.n_shifts))
     return apply_gaze(base, gaze_point, weight, genome)
+
+
+def shift_weights(times: np.ndarray, genome: Genome) -> np.ndarray:
+    """`(K, T)`: each shift's own timeline weight (`timeline_weight`)."""
+    return np.stack([timeline_weight(times, *s.times) for s in genome.shifts])
+
+
+def shift_starts(genome: Genome) -> np.ndarray:
+    return np.array([s.t_start for s in genome.shifts])
+
+
+def _swing_centre(base: Motion, n_shifts: int, world: np.ndarray | None = None) -> np.ndarray | None:
+    """`(T, 3)` the base motion's head position, about which a direct shift swings; None for one shift."""
+    if n_shifts == 1:
+        return None
+    world = base.world() if world is None else world
+    return world[:, base.skeleton.index("head"), :3, 3]
 
 
 def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -> np.ndarray:
@@ -113,14 +132,21 @@ def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -
     sk = base.skeleton
     chest, head = sk.index("chest"), sk.index("head")
     eyes = sk.indices("eye_l", "eye_r")
-    gaze_point = np.empty((n, len(times), 3))
+    n_shifts = max((g.n_shifts for g in genomes), default=1)
+    points = np.empty((n, n_shifts, len(times), 3))
     for j, target in enumerate(scene.targets):  # one path evaluation per target, offsets batched
-        rows = [k for k, g in enumerate(genomes) if g.target == target.name]
-        if rows:
-            poses = target.pose(times)
-            offsets = np.array([genomes[k].offset for k in rows], float)
-            gaze_point[rows] = np.einsum("tij,nj->nti", poses[:, :3, :3], offsets) + poses[None, :, :3, 3]
-    weight = np.stack([timeline_weight(times, *g.times) for g in genomes]) if n else np.zeros((0, len(times)))
+        poses = None
+        for k in range(n_shifts):
+            rows = [r for r, g in enumerate(genomes) if g.n_shifts > k and g.shifts[k].target == target.name]
+            if rows:
+                poses = target.pose(times) if poses is None else poses
+                offsets = np.array([genomes[r].shifts[k].offset for r in rows], float)
+                points[rows, k] = np.einsum("tij,nj->nti", poses[:, :3, :3], offsets) + poses[None, :, :3, 3]
+    gaze_point = np.empty((n, len(times), 3))
+    weight = np.empty((n, len(times)))
+    for r, g in enumerate(genomes):
+        gaze_point[r], weight[r] = sequence.track(times, shift_starts(g), shift_weights(times, g),
+                                                  points[r, :g.n_shifts], _swing_centre(base, g.n_shifts, world))
     params = {name: np.array([getattr(g, name) for g in genomes], float).reshape(n, 3)
               for name in ("blend", "threshold", "max")}
     inverse = np.linalg.inv(world)

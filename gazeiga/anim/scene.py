@@ -94,6 +94,7 @@ class Scene:
     props: tuple
     source: str               # the file it was read from
     digest: str               # sha256 of the file bytes: part of every clip's content hash
+    repeat_targets: bool = False  # may a gaze shift look at the same target as the one before it
 
     @property
     def target_names(self) -> tuple:

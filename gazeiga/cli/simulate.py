@@ -51,7 +51,7 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, rate
     click.echo("generation  answer loss (deg)  best shown so far (deg)  answer target")
     for rec, best in zip(result.records, result.best_true_loss_deg):
         answer = result.genome(rec.answer.id)
-        click.echo(f"{rec.generation + 1:10d}  {rec.answer_loss_deg:17.2f}  {best:23.2f}  {answer.target}")
+        click.echo(f"{rec.generation + 1:10d}  {rec.answer_loss_deg:17.2f}  {best:23.2f}  {' then '.join(answer.targets)}")
     if out:
         atomic_write_text(out, result.genome(result.records[-1].answer.id).to_json() + "\n")
         click.echo(f"wrote {out}")

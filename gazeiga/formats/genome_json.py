@@ -9,7 +9,7 @@ import json
 import re
 from pathlib import Path
 
-from gazeiga.anim.genome import JOINT_GROUPS, TIME_KEYS, Genome
+from gazeiga.anim.genome import HOW_KEYS, JOINT_GROUPS, MAX_SHIFTS, SHIFT_KEYS, TIME_KEYS, Genome, Shift
 from gazeiga.errors import GenomeError
 from gazeiga.formats import is_number, shown
 from gazeiga.fsio import read_input
@@ -17,17 +17,22 @@ from gazeiga.ga.space import GenomeSpace, genome_error
 
 
 def _json_key_line(text: str, key: str) -> int | None:
-    """Line of `key` ("blend.head", "offset[1]") in a JSON text: each dotted part is searched as a
-    quoted key after the previous one."""
-    position = 0
-    for part in re.sub(r"\[\d+\]$", "", key).split("."):
-        match = re.compile(rf'"{re.escape(part)}"\s*:').search(text, position)
-        if match is None:
-            return None
+    """Line of `key` ("blend.head", "offset[1]", "shifts[1].t_start") in a JSON text: each dotted part
+    is searched as a quoted key after the previous one; after a list of objects (`shifts[1]`) the next
+    part is the one of that object (its second occurrence after the list's key)."""
+    parts = key.split(".")
+    position, occurrence = 0, 1
+    for n, part in enumerate(parts):
+        name, _, index = part.partition("[")
+        pattern = re.compile(rf'"{re.escape(name)}"\s*:')
+        for _ in range(occurrence):
+            match = pattern.search(text, position)
+            if match is None:
+                return None
+            position = match.end()
         position = match.start()
+        occurrence = int(index.rstrip("]")) + 1 if index and n + 1 < len(parts) else 1
     return text.count("\n", 0, position) + 1
-
-
 
 
 def _number(where: str, key: str, value) -> float:
@@ -44,31 +49,73 @@ def _joints(where: str, data: dict, key: str) -> tuple:
     return tuple(_number(where, f"{key}.{g}", table[g]) for g in JOINT_GROUPS)
 
 
-def genome_from_dict(data, space: GenomeSpace, where: str = "genome") -> Genome:
-    """Build and validate a Genome from its JSON object."""
-    allowed = ("target", "offset", *TIME_KEYS, "blend", "threshold", "max")
-    if not isinstance(data, dict):
-        raise GenomeError(f"{where}: must be a JSON object with keys {', '.join(allowed)}")
+def _keys(where: str, data: dict, allowed: tuple, prefix: str = "") -> None:
+    """Every key of `allowed` and no other."""
     for key in data:
         if key not in allowed:
-            raise genome_error(where, key, f"unknown key {key!r}; allowed: {', '.join(allowed)}")
+            raise genome_error(where, f"{prefix}{key}", f"unknown key {prefix}{key!r}; allowed: {', '.join(allowed)}")
     for key in allowed:
         if key not in data:
-            raise GenomeError(f"{where}: missing key {key!r}")
+            raise GenomeError(f"{where}: missing key {prefix}{key!r}")
+
+
+def _shift(where: str, data: dict, prefix: str = "") -> Shift:
+    """One shift's where and when from its keys (`prefix`: "shifts[1]." in a sequence)."""
     offset = data["offset"]
     if not isinstance(offset, list) or len(offset) != 3:
-        raise genome_error(where, "offset", f"offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {shown(offset)}")
+        raise genome_error(where, f"{prefix}offset", f"{prefix}offset must be a list of 3 numbers [p_x, p_y, p_z] in "
+                           f"metres, got {shown(offset)}")
     if not isinstance(data["target"], str):
-        raise genome_error(where, "target", f"target must be a target name string, got {shown(data['target'])}")
-    genome = Genome(data["target"], tuple(_number(where, f"offset[{i}]", v) for i, v in enumerate(offset)),
-                    *(_number(where, k, data[k]) for k in TIME_KEYS),
-                    _joints(where, data, "blend"), _joints(where, data, "threshold"), _joints(where, data, "max"))
+        raise genome_error(where, f"{prefix}target", f"{prefix}target must be a target name string, got "
+                           f"{shown(data['target'])}")
+    return Shift(data["target"], tuple(_number(where, f"{prefix}offset[{i}]", v) for i, v in enumerate(offset)),
+                 *(_number(where, f"{prefix}{k}", data[k]) for k in TIME_KEYS))
+
+
+def _shifts(where: str, data: dict) -> tuple:
+    """The shifts of a sequence: `"shifts": [{target, offset, t_start, t_in, t_out, t_end}, ...]`."""
+    items = data["shifts"]
+    if not isinstance(items, list) or not 1 <= len(items) <= MAX_SHIFTS:
+        raise genome_error(where, "shifts", f"shifts must be a list of 1 to {MAX_SHIFTS} objects with the keys "
+                           f"{', '.join(SHIFT_KEYS)}, got {shown(items)}")
+    shifts = []
+    for k, item in enumerate(items):
+        prefix = f"shifts[{k}]."
+        if not isinstance(item, dict):
+            raise genome_error(where, "shifts", f"shifts[{k}] must be an object with the keys {', '.join(SHIFT_KEYS)}, "
+                               f"got {shown(item)}")
+        _keys(where, item, SHIFT_KEYS, prefix)
+        shifts.append(_shift(where, item, prefix))
+    return tuple(shifts)
+
+
+def genome_from_dict(data, space: GenomeSpace, where: str = "genome") -> Genome:
+    """Build and validate a Genome from its JSON object: the paper's flat form (one shift) or
+    `{"shifts": [...], "blend", "threshold", "max"}`."""
+    flat = (*SHIFT_KEYS, *HOW_KEYS)
+    if not isinstance(data, dict):
+        raise GenomeError(f"{where}: must be a JSON object with keys {', '.join(flat)} (one gaze shift), or "
+                          f"shifts, {', '.join(HOW_KEYS)} (a sequence)")
+    if "shifts" in data:
+        both = [k for k in SHIFT_KEYS if k in data]
+        if both:
+            raise genome_error(where, both[0], f"{both[0]!r} next to 'shifts': a genome is either the flat form of one "
+                               "gaze shift or a 'shifts' list; move the key into a shift of the list, or remove "
+                               "'shifts'")
+        _keys(where, data, ("shifts", *HOW_KEYS))
+        shifts = _shifts(where, data)
+    else:
+        _keys(where, data, flat)
+        shifts = (_shift(where, data),)
+    genome = Genome(shifts, _joints(where, data, "blend"), _joints(where, data, "threshold"),
+                    _joints(where, data, "max"))
     space.validate(genome, where)
     return genome
 
 
-def load_genome(path: str | Path, space: GenomeSpace) -> Genome:
-    """Read and validate a genome JSON file; errors name the file and the key."""
+def load_genome(path: str | Path, space: GenomeSpace, shifts: int | None = None) -> Genome:
+    """Read and validate a genome JSON file; errors name the file and the key. With `shifts`, the
+    genome must have that many gaze shifts (a run's or a simulation's)."""
     path = Path(path)
     try:
         text = read_input(path, "genome", error=GenomeError).decode("utf-8-sig")
@@ -82,9 +129,17 @@ def load_genome(path: str | Path, space: GenomeSpace) -> Genome:
         why = "arrays or objects nested too deeply" if isinstance(e, RecursionError) else "a number too long"
         raise GenomeError(f"{path}: invalid genome JSON ({why}); see scenes/demo-genome.json") from None
     try:
-        return genome_from_dict(data, space, where=str(path))
+        genome = genome_from_dict(data, space, where=str(path))
     except GenomeError as e:
         line = _json_key_line(text, getattr(e, "key", ""))
         if line is None:
             raise
         raise GenomeError(f"{path}:{line}:{str(e)[len(str(path)) + 1:]}") from None
+    if shifts is not None and genome.n_shifts != shifts:
+        raise GenomeError(f"{path}: the genome has {_count(genome.n_shifts)} but {_count(shifts)} were asked for "
+                          f"(--shifts {shifts}); give --shifts {genome.n_shifts}, or a genome of {_count(shifts)}")
+    return genome
+
+
+def _count(n: int) -> str:
+    return f"{n} gaze shift{'s' if n != 1 else ''}"

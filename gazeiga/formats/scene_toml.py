@@ -142,6 +142,12 @@ class _Reader:
             self.child(name, {}).fail(f"{v!r} is not allowed; choose one of {', '.join(choices)}")
         return v
 
+    def flag(self, name: str, default: bool) -> bool:
+        v = self.raw(name, default)
+        if not isinstance(v, bool):
+            self.child(name, {}).fail(f"must be true or false, got {shown(v)}")
+        return v
+
     def tables(self, name: str, required: bool = True) -> list:
         v = self.raw(name, ... if required else [])
         if not isinstance(v, list) or (required and not v):
@@ -229,7 +235,7 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
     name the line of the offending key."""
     r = _Reader(file, data, "", lines)
-    r.only("name", "duration_s", "camera", "character", "target", "prop")
+    r.only("name", "duration_s", "repeat_targets", "camera", "character", "target", "prop")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
     camera = _read_camera(r.child("camera", r.raw("camera")))
     targets = tuple(_read_target(t, duration) for t in r.tables("target"))
@@ -240,7 +246,7 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     return Scene(name=r.text("name"), duration_s=duration, camera=camera,
                  character=_read_character(r.child("character", r.raw("character")), duration),
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
-                 source=file, digest=digest)
+                 source=file, digest=digest, repeat_targets=r.flag("repeat_targets", False))
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -29,7 +29,7 @@ import numpy as np
 from gazeiga.anim.gaze import gaze_angles
 from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
-from gazeiga.ga import operators, preference
+from gazeiga.ga import operators, preference, sequences
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
 from gazeiga.ga.space import GenomeSpace
 
@@ -74,7 +74,7 @@ class Features:
 
     def __call__(self, targets: np.ndarray, U: np.ndarray) -> np.ndarray:
         """`(N, F)`: the angles in degrees over sqrt(F), so |x - x'| is their RMS difference."""
-        keys = [(int(t), np.asarray(u, float).tobytes()) for t, u in zip(targets, U)]
+        keys = [(sequences.target_gene(t), np.asarray(u, float).tobytes()) for t, u in zip(targets, U)]
         todo = list(dict.fromkeys(k for k in keys if k not in self._cache))
         if todo:
             genomes = [self.space.decode(t, np.frombuffer(b)) for t, b in todo]
@@ -88,11 +88,14 @@ class Features:
 
 
 def full_features(X: np.ndarray, targets: np.ndarray, n_targets: int, gap_deg: float) -> np.ndarray:
-    """`(N, F + n_targets)`: curve features and the target one-hot times gap / sqrt(2), so the squared
-    distance of two clips looking at different targets grows by gap^2."""
-    onehot = np.zeros((len(X), n_targets))
-    onehot[np.arange(len(X)), np.asarray(targets, dtype=np.int64)] = gap_deg / math.sqrt(2.0)
-    return np.concatenate([np.asarray(X, float).reshape(len(X), -1), onehot], axis=1)
+    """`(N, F + K n_targets)`: curve features and each shift's target one-hot times gap / sqrt(2 K),
+    so the squared distance of two clips grows by gap^2 when they look at different targets (by the
+    share of the K shifts that do, for sequences: `targets (N, K)`)."""
+    t = np.asarray(targets, dtype=np.int64).reshape(len(X), -1)
+    onehot = np.zeros((len(X), t.shape[1], n_targets))
+    for k in range(t.shape[1]):
+        onehot[np.arange(len(X)), k, t[:, k]] = gap_deg / math.sqrt(2.0 * t.shape[1])
+    return np.concatenate([np.asarray(X, float).reshape(len(X), -1), onehot.reshape(len(X), -1)], axis=1)
 
 
 def _sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -181,7 +184,7 @@ def _parents(targets: np.ndarray, order: np.ndarray, k: int, acfg: AssistedConfi
     parents = np.empty((k, 3), dtype=np.int64)
     for c in range(k):
         p1 = int(pool[rng.choice(pool.size, p=p)])
-        mates = [int(r) for r in order if targets[r] == targets[p1] and r != p1][: max(2, acfg.pool // 2)]
+        mates = [int(r) for r in order if np.array_equal(targets[r], targets[p1]) and r != p1][: max(2, acfg.pool // 2)]
         if len(mates) >= 2:
             a, b = rng.choice(len(mates), size=2, replace=False)
             parents[c] = (p1, mates[a], mates[b])
@@ -209,8 +212,9 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
     kids = operators.undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng, cfg.undx_alpha, cfg.undx_beta)
     gene_mut = operators.mutation_mask(kids.shape, cfg.mutation_rate, rng)
     kids = repair(np.where(gene_mut, rng.random(kids.shape), kids))
-    target_mut = operators.mutation_mask((n_bred,), cfg.mutation_rate, rng)
-    kid_t = np.where(target_mut, rng.integers(0, n_targets, size=n_bred), targets[parents[:, 0]]).astype(np.int64)
+    shape = (n_bred, *targets.shape[1:])  # (n_bred,), or (n_bred, K) for K gaze shifts
+    target_mut = operators.mutation_mask(shape, cfg.mutation_rate, rng)
+    kid_t = np.where(target_mut, rng.integers(0, n_targets, size=shape), targets[parents[:, 0]]).astype(np.int64)
     if n_bred > k:
         keep = screen_candidates(model, features(kid_t, kids), kid_t, k)
         kids, kid_t, parents, gene_mut, target_mut = kids[keep], kid_t[keep], parents[keep], gene_mut[keep], target_mut[keep]
@@ -220,7 +224,7 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
         U=np.concatenate([U[elites], np.asarray(kids, dtype=float)]),
         source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
         parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
-        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
+        target_mutated=np.concatenate([np.zeros((e, *targets.shape[1:]), dtype=bool), target_mut]),
         gene_mutated=np.concatenate([np.zeros((e, U.shape[1]), dtype=bool), gene_mut]))
 
 

@@ -2,11 +2,13 @@
 how ids are given, and the two engines. One place, used by a run (`gazeiga.review.run`) and by the
 in-memory simulation (`gazeiga.ga.simulate`), so a simulated run and a real one make the same decisions.
 
-- generation 0: `rng_for(seed, 0, "init")` draws the targets (equal shares), then the genes;
+- generation 0: `rng_for(seed, 0, "init")` draws the targets (equal shares; of target sequences for
+  several gaze shifts, `gazeiga.ga.sequences`), then the genes;
 - round r of generation g: left/right placement from `rng_for(seed, g, "placement", r)`;
 - generation g (g >= 1) is bred from the rated generations before it with `rng_for(seed, g, "breed")`;
   elites keep their id (and so their clip), children get new ids; the bracket order is then shuffled
-  with `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1.
+  with `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1;
+  a sequence's target repeats made by mutation are repaired with `rng_for(seed, g, "repeats")`.
 
 Engines (`engine_for(name, ...)`; a run stores the name):
 - `paper`: the paper's IGA (`operators.breed` on the last generation's tournament fitness); the
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gazeiga.anim.scene import Scene
-from gazeiga.ga import assisted, operators, tournament
+from gazeiga.ga import assisted, operators, sequences, tournament
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.seeding import rng_for
@@ -35,30 +37,33 @@ class Individual:
     """One individual of a generation: its target index and unit genes, and where it came from."""
 
     id: int
-    target: int
-    u: tuple                     # 16 floats in [0, 1] (gazeiga.anim.genome layout)
+    target: int | tuple          # the target index; for a sequence of K shifts, K indices in order
+    u: tuple                     # floats in [0, 1] (gazeiga.anim.genome.Layout: 16 for one shift)
     source: int | None = None    # id of the individual an elite copies
     parents: tuple | None = None  # ids of a child's UNDX parents (p1, p2, p3)
 
     def to_json(self) -> dict:
-        return {"id": self.id, "target": self.target, "u": list(self.u), "source": self.source,
+        target = list(self.target) if isinstance(self.target, tuple) else self.target
+        return {"id": self.id, "target": target, "u": list(self.u), "source": self.source,
                 "parents": None if self.parents is None else list(self.parents)}
 
     @classmethod
     def from_json(cls, data: dict) -> "Individual":
-        parents = data.get("parents")
-        return cls(int(data["id"]), int(data["target"]), tuple(float(x) for x in data["u"]),
-                   data.get("source"), None if parents is None else tuple(parents))
+        parents, target = data.get("parents"), data["target"]
+        return cls(int(data["id"]), tuple(int(j) for j in target) if isinstance(target, list) else int(target),
+                   tuple(float(x) for x in data["u"]), data.get("source"), None if parents is None else tuple(parents))
 
 
 def generation_zero(space: GenomeSpace, population: int, seed: int, seed_genomes=()) -> list:
-    """Individuals 0..P-1: equal shares of each target, uniform genes; hand-made genomes first."""
+    """Individuals 0..P-1: equal shares of each target (of each target sequence, for several gaze
+    shifts), uniform genes; hand-made genomes first."""
     rng = rng_for(seed, 0, "init")
-    targets = operators.initial_targets(space.n_targets, population, rng)
+    targets = sequences.initial_sequences(space.n_targets, space.n_shifts, population, rng, space.repeat_targets)
     U = space.random_unit(population, rng)
     for k, genome in enumerate(seed_genomes):
         targets[k], U[k] = space.encode(genome)
-    return [Individual(k, int(t), tuple(float(x) for x in u), None, None) for k, (t, u) in enumerate(zip(targets, U))]
+    return [Individual(k, sequences.target_gene(t), tuple(float(x) for x in u), None, None)
+            for k, (t, u) in enumerate(zip(targets, U))]
 
 
 def first_matches(seed: int, generation: int, members) -> list:
@@ -98,17 +103,24 @@ class Answer:
     sd: float | None = None
 
 
-def _individuals(offspring: operators.Offspring, ids: list, next_id: int, seed: int, generation: int) -> list:
+def _individuals(offspring: operators.Offspring, ids: list, next_id: int, seed: int, generation: int,
+                 space: GenomeSpace) -> list:
     """Individuals of a bred generation: elites keep the id of the row they copy (`ids[source]`),
-    children get ids from `next_id` on; then the bracket order is shuffled."""
+    children get ids from `next_id` on; then the bracket order is shuffled. A sequence whose target
+    mutation made a shift look at the same target as the one before, where the scene does not allow
+    it, is repaired first (`sequences.repair_repeats`, with its own stream `"repeats"`)."""
+    targets = offspring.targets
+    if space.n_shifts > 1 and not space.repeat_targets:
+        targets = sequences.repair_repeats(targets, offspring.target_mutated, space.n_targets,
+                                           rng_for(seed, generation, "repeats"))
     bred = []
-    for k, target in enumerate(offspring.targets):
+    for k, target in enumerate(targets):
         u = tuple(float(x) for x in offspring.U[k])
         if offspring.source[k] >= 0:
             elite = ids[offspring.source[k]]
-            bred.append(Individual(elite, int(target), u, elite, None))
+            bred.append(Individual(elite, sequences.target_gene(target), u, elite, None))
         else:
-            bred.append(Individual(next_id, int(target), u, None, tuple(ids[p] for p in offspring.parents[k])))
+            bred.append(Individual(next_id, sequences.target_gene(target), u, None, tuple(ids[p] for p in offspring.parents[k])))
             next_id += 1
     order = rng_for(seed, generation, "placement", 0).permutation(len(bred))
     return [bred[k] for k in order]
@@ -119,10 +131,11 @@ def next_generation(space: GenomeSpace, cfg: IGAConfig, seed: int, generation: i
     """The paper engine: individuals of `generation`, bred from the rated `members` of generation - 1
     (fitness by id). `breed` (signature of `operators.breed`) lets a benchmark try a variant."""
     ids = [m.id for m in members]
+    rule = {} if space.n_shifts == 1 else {"target_rule": sequences.shift_fitness_share(space.repeat_targets)}
     offspring = breed(np.array([m.target for m in members]), np.array([m.u for m in members]),
                       tournament.fitness_vector(fitness, ids), cfg, rng_for(seed, generation, "breed"),
-                      space.repair_unit, n_targets=space.n_targets)
-    return _individuals(offspring, ids, next_id, seed, generation)
+                      space.repair_unit, n_targets=space.n_targets, **rule)
+    return _individuals(offspring, ids, next_id, seed, generation, space)
 
 
 class PaperEngine:
@@ -198,7 +211,7 @@ class AssistedEngine:
         offspring = assisted.breed(targets, U, model, cfg, self.acfg, rng_for(seed, generation, "breed"),
                                    self.space.repair_unit, self.features, n_targets=self.space.n_targets,
                                    screen=screen)
-        return _individuals(offspring, ids, next_id, seed, generation)
+        return _individuals(offspring, ids, next_id, seed, generation, self.space)
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the

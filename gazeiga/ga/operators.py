@@ -228,21 +228,29 @@ class Offspring:
         return int(np.count_nonzero(self.source >= 0))
 
 
+def fitness_share(targets: np.ndarray, fitness: np.ndarray, n_targets: int):
+    """The paper's target rule: each child's target drawn by `target_probabilities` (Pr^j = g_j / sum g);
+    a factory `(targets, fitness, n_targets) -> rule(parents (k, 3), rng) -> (k,)`."""
+    probs = target_probabilities(targets, fitness, n_targets)
+    return lambda parents, rng: draw_targets(probs, len(parents), rng)
+
+
 def breed(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfig,
-          rng: np.random.Generator, repair: Repair, *, n_targets: int) -> Offspring:
+          rng: np.random.Generator, repair: Repair, *, n_targets: int, target_rule=fitness_share) -> Offspring:
     """The next generation of `cfg.population` individuals from the rated one.
 
-    `targets (n,) int`, `U (n, g) float`, `fitness (n,)` (rows aligned); `repair (k, g) -> (k, g)`
-    makes a bred child valid. Elites (`elite_indices`) are copied unchanged; each child gets parents
-    by ranking selection (`select_triplets`), real genes by `undx`, a target from
-    `target_probabilities`, then `mutate` / `mutate_targets` at `cfg.mutation_rate`, then `repair`.
-    Same inputs and the same rng state give bitwise identical output.
+    `targets (n,) int` (or `(n, K)`, one per gaze shift, with a rule for them), `U (n, g) float`,
+    `fitness (n,)` (rows aligned); `repair (k, g) -> (k, g)` makes a bred child valid. Elites
+    (`elite_indices`) are copied unchanged; each child gets parents by ranking selection
+    (`select_triplets`), real genes by `undx`, targets from `target_rule(targets, fitness, n_targets)`
+    (the paper's `fitness_share` by default), then `mutate` / `mutate_targets` at `cfg.mutation_rate`,
+    then `repair`. Same inputs and the same rng state give bitwise identical output.
     """
     cfg.validate()
     t = np.asarray(targets, dtype=np.int64)
     U = np.asarray(U, dtype=float)
     f = _fitness_array(fitness)
-    if U.ndim != 2 or U.shape[0] != f.size or t.shape != f.shape or U.shape[1] < 1:
+    if U.ndim != 2 or U.shape[0] != f.size or t.shape[:1] != f.shape or U.shape[1] < 1:
         raise ValueError(
             f"breed needs targets (n,), U (n, g), fitness (n,); got {t.shape}, {U.shape}, {f.shape}")
     if cfg.elites > f.size:
@@ -253,7 +261,7 @@ def breed(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfi
     parents = select_triplets(f, k, rng, cfg.selection_pressure)
     children = undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng,
                     cfg.undx_alpha, cfg.undx_beta)
-    child_targets = draw_targets(target_probabilities(t, f, n_targets), k, rng)
+    child_targets = np.asarray(target_rule(t, f, n_targets)(parents, rng), dtype=np.int64)
     children, gene_mut = _mutated(children, cfg.mutation_rate, rng)
     child_targets, target_mut = _mutated_targets(child_targets, n_targets, cfg.mutation_rate, rng)
 
@@ -269,7 +277,7 @@ def breed(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfi
         U=np.concatenate([U[elites], repaired]),
         source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
         parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
-        target_mutated=np.concatenate([np.zeros(e, dtype=bool), target_mut]),
+        target_mutated=np.concatenate([np.zeros((e, *t.shape[1:]), dtype=bool), target_mut]),
         gene_mutated=np.concatenate([np.zeros((e, g), dtype=bool), gene_mut]),
     )
 

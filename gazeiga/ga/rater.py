@@ -5,9 +5,10 @@ The rater has a hidden ideal genome and judges what a viewer SEES, not the genes
 models, so that no engine is tuned to a single definition of taste (`model=`):
 
 - `"curves"` (default): `loss(g) = curve_distance(animate(g), animate(ideal))
-  + wrong_target_penalty_deg * [g.target != ideal.target]`. The curves already differ when the target
-  is wrong; the explicit penalty makes "where to look" dominate "how to look", as it does for the
-  paper's viewers.
+  + wrong_target_penalty_deg * [g.target != ideal.target]` (for a sequence of shifts, times the
+  share of shifts looking at another target than the ideal's shift at the same place). The curves
+  already differ when the target is wrong; the explicit penalty makes "where to look" dominate "how
+  to look", as it does for the paper's viewers.
 - `"terms"`: a viewer who judges a few separate things (`look_terms`) and adds their differences
   from the ideal's: the target (same penalty), when the gaze visibly starts and ends (the times the
   head + eye turn crosses half its peak), how far the gaze turns (peak of the head + eye turn), the
@@ -211,9 +212,9 @@ class SimulatedRater:
                 distance = curve_distances(angles, self._ideal_angles[0], self.joint_weights)
             else:
                 distance = term_distances(look_terms(angles, self._base.times), self._ideal_terms)
-            wrong = np.array([g.target != self.ideal.target for g in todo])
+            wrong = [wrong_targets(g, self.ideal) for g in todo]
             for k, d, w in zip(missing, distance, wrong):
-                self._losses[k] = float(d) + (self.wrong_target_penalty_deg if w else 0.0)
+                self._losses[k] = float(d) + (self.wrong_target_penalty_deg * w if w else 0.0)
         return np.array([self._losses[k] for k in keys])
 
     def utility(self, genome: Genome) -> float:
@@ -229,6 +230,14 @@ class SimulatedRater:
         return answer(self.loss(genome_a), self.loss(genome_b), self.scale_deg, self.clear_gap_deg, rng)
 
 
+def wrong_targets(genome: Genome, ideal: Genome) -> float:
+    """The share of the ideal's shifts whose target the genome's shift at the same place does not look
+    at (0 or 1 for one shift); a genome of another number of shifts is a ValueError."""
+    if genome.n_shifts != ideal.n_shifts:
+        raise ValueError(f"a genome of {genome.n_shifts} shifts judged against an ideal of {ideal.n_shifts}")
+    return sum(a != b for a, b in zip(genome.targets, ideal.targets)) / ideal.n_shifts
+
+
 @dataclass(frozen=True)
 class IdealDraw:
     """A hidden ideal for benchmarks: `genome`, plus how many random draws were rejected as invisible."""
@@ -237,17 +246,27 @@ class IdealDraw:
     rejected: int
 
 
-def random_ideal(scene: Scene, target: int, rng: np.random.Generator, *, fps: float = RATER_FPS,
+def random_ideal(scene: Scene, target, rng: np.random.Generator, *, fps: float = RATER_FPS,
                  min_peak_deg: float = 5.0, max_tries: int = 1000) -> IdealDraw:
-    """A random valid genome looking at `target` whose behaviour a viewer can see: the head or an eye
-    turns at least `min_peak_deg` somewhere (a person's ideal is a gaze, not a character that ignores
-    every target). Genes from `GenomeSpace.random_unit`."""
-    space = GenomeSpace.from_scene(scene)
+    """A random valid genome looking at `target` (an index; or a sequence of K indices, one per shift)
+    whose behaviour a viewer can see: the head or an eye turns at least `min_peak_deg` somewhere
+    (in each shift's own time window, for a sequence): a person's ideal is a gaze, not a character that
+    ignores every target. Genes from `GenomeSpace.random_unit`."""
+    targets = tuple(int(j) for j in np.atleast_1d(target))
+    space = GenomeSpace.from_scene(scene, shifts=len(targets))
     base = character_motion(scene, fps)
     for tries in range(max_tries):
         genome = space.decode(target, space.random_unit(1, rng)[0])
-        peak = np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max()
-        if peak >= min_peak_deg:
+        turn = np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max(axis=(1, 2))  # (T,)
+        if _visible(turn, base.times, genome, min_peak_deg):
             return IdealDraw(genome, tries)
     raise ValueError(f"no random genome for target {target} turned head or eyes >= {min_peak_deg} deg "
                      f"in {max_tries} draws")
+
+
+def _visible(turn_deg: np.ndarray, times: np.ndarray, genome: Genome, min_peak_deg: float) -> bool:
+    """Whether the head or eye turn `(T,)` reaches `min_peak_deg` (in every shift's window for K >= 2)."""
+    if genome.n_shifts == 1:
+        return bool(turn_deg.max() >= min_peak_deg)
+    windows = [(times > s.t_start) & (times < s.t_end) for s in genome.shifts]
+    return all(w.any() and turn_deg[w].max() >= min_peak_deg for w in windows)

@@ -14,6 +14,7 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from gazeiga.anim.genome import MAX_SHIFTS
 from gazeiga.errors import FileError, RunError
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
@@ -44,6 +45,7 @@ class RunOptions:
     seed: int = 0
     quorum: int = 1
     engine: str = "paper"
+    shifts: int = 1          # gaze shifts a clip holds (1: the paper's chromosome)
     render: RenderSettings = field(default_factory=RenderSettings)
     ga: IGAConfig = field(default_factory=IGAConfig)
 
@@ -52,7 +54,7 @@ def run_config(name: str, scene_source: str, scene_digest: str, options: RunOpti
     """The `created` event's config: everything the run will ever need to know about its settings.
     run_id: drawn at random when the run is made, so ballots of two runs with one name are told apart."""
     return {"run": name, "run_id": run_id, "scene_source": scene_source, "scene_digest": scene_digest,
-            "seed": options.seed, "quorum": options.quorum, "engine": options.engine,
+            "seed": options.seed, "quorum": options.quorum, "engine": options.engine, "shifts": options.shifts,
             "render": options.render.to_dict(), "iga": asdict(options.ga)}
 
 
@@ -72,6 +74,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     target = _run_path(run_dir)
     scene = load_scene(scene_path)
     _check_options(options, seed_genomes)
+    _check_sequences(scene_path, scene, options.shifts)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
     config = run_config(target.name, str(scene_path), scene.digest, options, run_id=secrets.token_hex(4))
@@ -123,6 +126,19 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         raise RunError(f"unknown engine {options.engine!r}; choose one of {', '.join(evolution.ENGINES)}")
     if len(seed_genomes) > options.ga.population:
         raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.ga.population}")
+    if isinstance(options.shifts, bool) or not isinstance(options.shifts, int) or not 1 <= options.shifts <= MAX_SHIFTS:
+        raise RunError(f"--shifts {options.shifts!r}: a clip holds 1 to {MAX_SHIFTS} gaze shifts")
+    for k, genome in enumerate(seed_genomes):
+        if genome.n_shifts != options.shifts:
+            raise RunError(f"seed genome {k + 1} has {genome.n_shifts} gaze shift(s) but the run has --shifts "
+                           f"{options.shifts}; give --shifts {genome.n_shifts} or a genome of {options.shifts}")
+
+
+def _check_sequences(scene_path, scene, shifts: int) -> None:
+    """A sequence needs a second target to look at next, unless the scene lets a shift repeat one."""
+    if shifts > 1 and len(scene.targets) < 2 and not scene.repeat_targets:
+        raise RunError(f"{scene_path}: --shifts {shifts} needs two targets to look at one after the other, and "
+                       f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 
 
 def _build(folder: Path, scene_bytes: bytes, config: dict, scene, options: RunOptions, seed_genomes: tuple) -> None:
@@ -133,8 +149,8 @@ def _build(folder: Path, scene_bytes: bytes, config: dict, scene, options: RunOp
     os.chmod(layout.run_toml, 0o444)
     layout.journal.touch()
     append_event(folder, "created", {"config": config}, 1)
-    members = evolution.generation_zero(GenomeSpace.from_scene(scene), options.ga.population, options.seed,
-                                        seed_genomes)
+    members = evolution.generation_zero(GenomeSpace.from_scene(scene, shifts=options.shifts), options.ga.population,
+                                        options.seed, seed_genomes)
     append_event(folder, "generation", {"generation": 0, "individuals": [m.to_json() for m in members]}, 2)
     first = evolution.first_matches(options.seed, 0, members)
     append_event(folder, "round_opened", round_event(0, 1, first), 3)

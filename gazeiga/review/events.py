@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import fields
 
-from gazeiga.anim.genome import N_REALS
+from gazeiga.anim.genome import MAX_SHIFTS, Layout
 from gazeiga.errors import RenderError
 from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
@@ -79,6 +79,8 @@ def check_config(config) -> None:
         text(config, "run_id", "config.")
     whole(config, "seed", "config.")
     whole(config, "quorum", "config.", minimum=1)
+    if "shifts" in config and not 1 <= whole(config, "shifts", "config.", minimum=1) <= MAX_SHIFTS:
+        raise BadEvent("config.shifts", f"must be 1 to {MAX_SHIFTS} gaze shifts, got {config['shifts']}")
     if config.get("engine", "paper") not in ENGINES:  # a run made before engines were a choice has none
         raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {shown(config['engine'])}")
     try:
@@ -94,19 +96,31 @@ def check_config(config) -> None:
         raise BadEvent("config.iga", str(e)) from None
 
 
-def check_individuals(ev: dict) -> None:
-    """A `generation` event: individuals with distinct ids, a target index, 16 unit genes."""
-    seen = set()
+def run_shifts(config: dict) -> int:
+    """The gaze shifts of a run's genomes (1, the paper's, for runs made before sequences)."""
+    return config.get("shifts", 1)
+
+
+def check_individuals(ev: dict, shifts: int = 1) -> None:
+    """A `generation` event: individuals with distinct ids, a target index (a list of `shifts` of
+    them for a sequence), and the unit genes of their layout (16 for one shift)."""
+    seen, size = set(), Layout(shifts).size
     for k, ind in enumerate(rows(ev, "individuals")):
         where = f"individuals[{k}]."
         ident = whole(ind, "id", where)
         if ident in seen:
             raise BadEvent(f"{where}id", f"id {ident} appears twice")
         seen.add(ident)
-        whole(ind, "target", where)
+        if shifts == 1:
+            whole(ind, "target", where)
+        else:
+            targets = _get(ind, "target", where)
+            if not (isinstance(targets, list) and len(targets) == shifts and all(_id(j) for j in targets)):
+                raise BadEvent(f"{where}target", f"must be a list of {shifts} target indices (one per gaze shift), "
+                                                 f"got {shown(targets)}")
         u = _get(ind, "u", where)
-        if not (isinstance(u, list) and len(u) == N_REALS and all(_unit(x) for x in u)):
-            raise BadEvent(f"{where}u", f"must be a list of {N_REALS} numbers in [0, 1], got {shown(u)}")
+        if not (isinstance(u, list) and len(u) == size and all(_unit(x) for x in u)):
+            raise BadEvent(f"{where}u", f"must be a list of {size} numbers in [0, 1], got {shown(u)}")
         for key in ("source", "parents"):
             value = ind.get(key)
             ids = [value] if key == "source" else value

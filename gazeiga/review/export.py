@@ -12,7 +12,7 @@ import stat
 from pathlib import Path
 
 from gazeiga.anim.gaze import animate
-from gazeiga.anim.genome import GENE_NAMES
+from gazeiga.anim.genome import GENE_NAMES, gene_names
 from gazeiga.errors import RunError
 from gazeiga.formats.bvh import motion_to_bvh
 from gazeiga.formats.curves_csv import write_curves
@@ -26,8 +26,14 @@ MANIFEST = "export.json"   # which champion the folder shows; marks the folder a
 HISTORY_COLUMNS = ("generation", "id", "source", "parents", "target", "fitness", "champion", *GENE_NAMES)
 
 
+def history_columns(n_shifts: int) -> tuple:
+    """history.csv's header: HISTORY_COLUMNS, with each shift's genes numbered for a sequence."""
+    return (*HISTORY_COLUMNS[:7], *gene_names(n_shifts))
+
+
 def history_rows(run) -> list:
-    """One row per individual per generation: provenance, target, fitness and physical genes."""
+    """One row per individual per generation: provenance, target (the shifts' targets in order, space
+    separated, for a sequence), fitness and physical genes."""
     rows = []
     for gen in run.state.generations:
         fitness = run.fitness(gen.number)
@@ -35,7 +41,7 @@ def history_rows(run) -> list:
         for ident, ind in sorted(gen.individuals.items()):
             g = run.genome(ident)
             rows.append([gen.number, ident, "" if ind.source is None else ind.source,
-                         " ".join(map(str, ind.parents or [])), g.target, fitness.get(ident, ""),
+                         " ".join(map(str, ind.parents or [])), " ".join(g.targets), fitness.get(ident, ""),
                          int(ident == champion), *(f"{v:.6g}" for v in g.reals)])
     return rows
 
@@ -43,7 +49,7 @@ def history_rows(run) -> list:
 def write_history(run, path: Path) -> Path:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(HISTORY_COLUMNS)
+    writer.writerow(history_columns(run.space.n_shifts))
     writer.writerows(history_rows(run))
     atomic_write_text(path, out.getvalue())
     return path

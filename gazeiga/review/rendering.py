@@ -77,17 +77,19 @@ def sheet_content(run) -> str:
 
 
 def write_contact_sheet(run) -> Path:
-    """gen-NNN/contact.png: each individual at the middle of its keeping phase, labelled, for an
-    operator who would rather look than read population.json."""
+    """gen-NNN/contact.png: each individual at the middle of its (first shift's) keeping phase,
+    labelled with its targets in order, for an operator who would rather look than read
+    population.json."""
     fps = run.settings.fps
     last_frame = run.scene.n_frames(fps) - 1
     frames, labels = [], []
     for ident in run.state.current.individuals:
         genome = run.genome(ident)
-        wanted = min(int(0.5 * (genome.t_in + genome.t_out) * fps), last_frame)
+        first = genome.shifts[0]
+        wanted = min(int(0.5 * (first.t_in + first.t_out) * fps), last_frame)
         frame = next(f for k, f in enumerate(video.iter_frames(run.clip_path(ident))) if k == wanted)
         frames.append(frame.copy())
-        labels.append(f"#{ident} {genome.target} t={wanted / fps:.1f}s")
+        labels.append(f"#{ident} {'>'.join(genome.targets)} t={wanted / fps:.1f}s")
     return compose.contact_sheet(frames, run.layout.contact_sheet(run.state.current.number), labels=labels,
                                  text={SHEET_KEY: sheet_content(run)})
 

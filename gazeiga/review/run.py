@@ -29,6 +29,7 @@ from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Match, tournament_fitness
 from gazeiga.render.settings import RenderSettings
+from gazeiga.review.events import run_shifts
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
 from gazeiga.review.state import apply_event
@@ -57,7 +58,7 @@ class Run:
         if self.scene.digest != self.config["scene_digest"]:
             raise RunError(f"{self.layout.scene_copy}: the run's scene copy was changed after the run was "
                            f"created; restore it (sha256 {self.config['scene_digest'][:12]}...) or start a new run")
-        self.space = GenomeSpace.from_scene(self.scene)
+        self.space = GenomeSpace.from_scene(self.scene, shifts=run_shifts(self.config))
         self._check_targets()
         self.ga_config = ga_config(self.config).validate()
         self.settings = RenderSettings.from_dict(self.config["render"])
@@ -75,7 +76,7 @@ class Run:
         """Every individual's target is one of the scene's (the journal alone cannot tell)."""
         for gen in self.state.generations:
             for k, ind in enumerate(gen.individuals.values()):
-                if ind.target >= self.space.n_targets:
+                if max(np.atleast_1d(ind.target)) >= self.space.n_targets:
                     raise RunError(f"{self.layout.journal}:{gen.seq}: event 'generation' field individuals[{k}]."
                                    f"target: must be a target index 0..{self.space.n_targets - 1} of the run's "
                                    f"scene, got {ind.target}; restore the run from a backup")

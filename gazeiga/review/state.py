@@ -128,7 +128,7 @@ def _apply(state: RunState, ev: dict) -> None:
     kind = ev.get("event")
     if kind == "generation":
         number = whole(ev, "generation")
-        events.check_individuals(ev)
+        events.check_individuals(ev, events.run_shifts(state.config))
         if state.generations and not state.current.complete or state.finished:
             raise ValueError("a new generation before the previous one was rated")
         if number != len(state.generations):

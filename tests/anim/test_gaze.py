@@ -27,7 +27,7 @@ def test_eyes_point_at_the_gaze_point_while_keeping(scene, demo_genome, target, 
                         t_start=window[0] - 0.5, t_in=window[0], t_out=window[1], t_end=window[1] + 0.5,
                         blend={"eye": 1.0}, threshold={"eye": 0.0}, max={"eye": 45.0})
     result = animate(scene, genome, FPS)
-    keeping = (result.times >= genome.t_in) & (result.times <= genome.t_out)
+    keeping = (result.times >= genome.shifts[0].t_in) & (result.times <= genome.shifts[0].t_out)
     eye_angles = np.abs(result.angles_deg[keeping][:, 2:])
     assert eye_angles.max() < 44.0, "the test needs the eye limit not to bind"
     assert eye_aim_error_deg(result)[keeping].max() < 0.5
@@ -66,7 +66,7 @@ def scene_joint(result, name):
 
 def test_outside_the_behaviour_the_pose_is_the_base_pose_exactly(scene, demo_genome):
     result = animate(scene, demo_genome, FPS)
-    outside = (result.times <= demo_genome.t_start) | (result.times >= demo_genome.t_end)
+    outside = (result.times <= demo_genome.shifts[0].t_start) | (result.times >= demo_genome.shifts[0].t_end)
     assert outside.any() and (~outside).any()
     assert np.array_equal(result.motion.local[outside], result.base.local[outside])
     assert np.array_equal(result.motion.world()[outside], result.base.world()[outside])

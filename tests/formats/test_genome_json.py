@@ -5,24 +5,24 @@ import re
 import numpy as np
 import pytest
 
-from conftest import DEMO_GENOME
+from conftest import DEMO_GENOME, with_genes
 from gazeiga.anim.genome import MIN_MAX_DEG
 from gazeiga.errors import GenomeError
 from gazeiga.formats.genome_json import genome_from_dict, load_genome
 
 
 def test_demo_genome_loads_and_round_trips(space, demo_genome):
-    assert demo_genome.target == "car" and demo_genome.blend == (1.0, 0.6, 0.25)
+    assert demo_genome.targets == ("car",) and demo_genome.blend == (1.0, 0.6, 0.25)
     assert genome_from_dict(json.loads(demo_genome.to_json()), space) == demo_genome
     target, u = space.encode(demo_genome)
     assert target == 1 and u.shape == (16,) and np.all((u >= 0) & (u <= 1))
     back = space.decode(target, u)
-    for field in ("offset", "times", "blend", "threshold", "max"):
-        np.testing.assert_allclose(getattr(back, field), getattr(demo_genome, field), atol=1e-12)
+    assert back.targets == demo_genome.targets
+    np.testing.assert_allclose(back.reals, demo_genome.reals, atol=1e-12)
 
 
 def test_content_hash_depends_on_genes_and_settings(demo_genome):
-    nudged = dataclasses.replace(demo_genome, t_end=demo_genome.t_end - 1e-9)
+    nudged = with_genes(demo_genome, t_end=demo_genome.shifts[0].t_end - 1e-9)
     assert demo_genome.content_hash("a") == dataclasses.replace(demo_genome).content_hash("a")
     assert demo_genome.content_hash("a") != demo_genome.content_hash("b")
     assert demo_genome.content_hash("a") != nudged.content_hash("a")

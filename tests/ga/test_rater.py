@@ -113,7 +113,7 @@ def test_terms_loss_adds_weighted_term_differences_and_the_target_penalty(scene,
     for g in randoms[:6]:
         terms = look_terms(rater.curves(g).angles_deg[None], times)
         expected = sum(w * abs(terms[k][0] - ideal[k][0]) for k, w in TERM_WEIGHTS.items())
-        expected += 10.0 if g.target != demo_genome.target else 0.0
+        expected += 10.0 if g.targets != demo_genome.targets else 0.0
         assert rater.loss(g) == pytest.approx(expected)
     curves = SimulatedRater(scene, demo_genome, fps=FPS)
     assert [rater.loss(g) for g in randoms] != pytest.approx([curves.loss(g) for g in randoms])
@@ -231,7 +231,7 @@ def test_random_ideal_is_valid_and_visible(scene, space):
     for target in range(space.n_targets):
         draw = random_ideal(scene, target, np.random.default_rng(target))
         space.validate(draw.genome)
-        assert draw.genome.target == space.target_names[target]
+        assert draw.genome.targets == (space.target_names[target],)
         rater = SimulatedRater(scene, draw.genome, fps=FPS)
         assert np.abs(rater.curves(draw.genome).angles_deg[:, 1:]).max() >= 5.0
 

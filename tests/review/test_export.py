@@ -102,7 +102,7 @@ def test_history_csv_lists_every_individual_sorted_with_the_runs_genes_and_fitne
         generation, ident = int(r["generation"]), int(r["id"])
         ind, genome = run.state.generations[generation].individuals[ident], run.genome(ident)
         assert ident in run.state.generations[generation].individuals
-        assert r["target"] == genome.target
+        assert r["target"] == " ".join(genome.targets)
         assert float(r["fitness"]) == run.fitness(generation)[ident]
         assert int(r["champion"]) == (ident == run.state.generations[generation].champion)
         assert r["source"] == ("" if ind.source is None else str(ind.source))

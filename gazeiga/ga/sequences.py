@@ -1,0 +1,120 @@
+"""The target genes of a gaze sequence (K >= 2 shifts): one discrete gene per shift.
+
+Arrays: `targets (n, K) int in [0, n_targets)`, row i the targets of individual i's shifts in order;
+`fitness (n,)`. One shift keeps the paper's `(n,)` targets and `gazeiga.ga.operators`' rule; the
+functions here reduce to it for K = 1 (`shift_probabilities` of one column is `target_probabilities`).
+
+- A child's targets (`shift_fitness_share`, a target rule for `operators.breed`): the paper's
+  `Pr^j = g_j / sum g` per shift, `g_j^k` the sum of the fitness of the individuals whose shift k
+  looks at target j, drawn shift by shift. Unless the scene allows a shift to look at the same target
+  as the one before (`repeat_targets`), shift k is drawn from `Pr^j_k` without the target just drawn
+  for shift k - 1, renormalised (uniform among the others if that leaves nothing).
+- Generation 0 (`initial_sequences`): the valid target combinations in equal shares, as the paper
+  shares the targets: every combination `population // C` times and the rest on distinct ones.
+- After mutation (`repair_repeats`): a mutated target that repeats its neighbour is drawn again
+  uniformly among the targets its neighbours do not look at.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from gazeiga.ga import operators
+
+
+def target_gene(row) -> int | tuple:
+    """An individual's target gene from a row of a targets array: an int for one shift, a tuple of K."""
+    row = np.asarray(row)
+    return int(row) if row.ndim == 0 else tuple(int(j) for j in row)
+
+
+def combinations(n_targets: int, n_shifts: int, repeat: bool) -> np.ndarray:
+    """`(C, K) int`: every target sequence of K shifts, in lexicographic order; without `repeat`, only
+    those where no shift looks at the same target as the one before."""
+    rows = [c for c in itertools.product(range(n_targets), repeat=n_shifts)
+            if repeat or all(a != b for a, b in zip(c, c[1:]))]
+    return np.array(rows, dtype=np.int64).reshape(len(rows), n_shifts)
+
+
+def initial_sequences(n_targets: int, n_shifts: int, population: int, rng: np.random.Generator,
+                      repeat: bool = False) -> np.ndarray:
+    """Generation 0's targets: `(population,)` for one shift (`operators.initial_targets`, the same
+    draws), `(population, K)` for K: each valid combination an equal share (`population // C`), the
+    `population % C` remaining places on distinct combinations drawn without replacement, shuffled."""
+    if n_shifts == 1:
+        return operators.initial_targets(n_targets, population, rng)
+    combos = combinations(n_targets, n_shifts, repeat)
+    if len(combos) == 0:
+        raise ValueError(f"no sequence of {n_shifts} shifts over {n_targets} target(s) without looking at one "
+                         "target twice in a row")
+    return combos[operators.initial_targets(len(combos), population, rng)]
+
+
+def shift_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> np.ndarray:
+    """`(K, n_targets)`: row k is `operators.target_probabilities` of column k of `targets (n, K)`:
+    `Pr^j_k = g_j^k / sum_j g_j^k`, `g_j^k` the sum of the fitness of the individuals whose shift k
+    looks at target j."""
+    t = np.asarray(targets, dtype=np.int64)
+    return np.stack([operators.target_probabilities(t[:, k], fitness, n_targets) for k in range(t.shape[1])])
+
+
+def draw_sequences(probs: np.ndarray, k: int, rng: np.random.Generator, repeat: bool = False) -> np.ndarray:
+    """`(k, K) int`: k children's targets, shift by shift from `probs (K, n_targets)`. Without
+    `repeat`, shift s of a child is drawn from `probs[s]` with the target of its shift s - 1 left
+    out and the rest renormalised (uniform over the other targets when they all had probability 0).
+    The children of one previous target are drawn together, previous targets in ascending order."""
+    probs = np.asarray(probs, float)
+    n_shifts, n_targets = probs.shape
+    out = np.empty((int(k), n_shifts), dtype=np.int64)
+    out[:, 0] = operators.draw_targets(probs[0], k, rng)
+    for s in range(1, n_shifts):
+        if repeat:
+            out[:, s] = operators.draw_targets(probs[s], k, rng)
+            continue
+        for previous in np.unique(out[:, s - 1]):
+            rows = np.flatnonzero(out[:, s - 1] == previous)
+            out[rows, s] = operators.draw_targets(without(probs[s], [previous]), rows.size, rng)
+    return out
+
+
+def without(probs: np.ndarray, excluded) -> np.ndarray:
+    """`probs (n_targets,)` with the `excluded` targets at 0, renormalised; uniform over the others
+    when nothing is left."""
+    p = np.array(probs, float)
+    p[list(excluded)] = 0.0
+    if p.sum() <= 0.0:
+        p = np.ones_like(p)
+        p[list(excluded)] = 0.0
+    return p / p.sum()
+
+
+def shift_fitness_share(repeat: bool):
+    """The per-shift target rule, as a factory like `operators`' paper rule:
+    `(targets (n, K), fitness (n,), n_targets) -> rule(parents (k, 3), rng) -> (k, K)`; the children's
+    targets do not depend on their parents, as in the paper."""
+    def factory(targets: np.ndarray, fitness: np.ndarray, n_targets: int):
+        probs = shift_probabilities(targets, fitness, n_targets)
+        return lambda parents, rng: draw_sequences(probs, len(parents), rng, repeat)
+    return factory
+
+
+def repair_repeats(targets: np.ndarray, mutated: np.ndarray, n_targets: int, rng: np.random.Generator) -> np.ndarray:
+    """`(k, K)` targets in which no shift looks at the same target as the one before: left to right,
+    where shift s repeats shift s - 1, the mutated one of the two (shift s if both or neither) is drawn
+    again uniformly among the targets that neither of its neighbours looks at (or not its left one,
+    with two targets). Rows without a repeat are returned unchanged and draw nothing."""
+    t = np.array(targets, dtype=np.int64)
+    mutated = np.asarray(mutated, bool)
+    for row in range(t.shape[0]):
+        for s in range(1, t.shape[1]):
+            if t[row, s] != t[row, s - 1]:
+                continue
+            fix = s - 1 if mutated[row, s - 1] and not mutated[row, s] else s
+            neighbours = [t[row, c] for c in (fix - 1, fix + 1) if 0 <= c < t.shape[1]]
+            allowed = [j for j in range(n_targets) if j not in neighbours]
+            if not allowed:  # two targets: one neighbour's is enough
+                allowed = [j for j in range(n_targets) if j != t[row, fix - 1 if fix else fix + 1]]
+            t[row, fix] = allowed[int(rng.integers(len(allowed)))]
+    return t
