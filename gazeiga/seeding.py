@@ -15,6 +15,7 @@ PURPOSES = {
     "breed": 2,       # selection, UNDX, target draw, mutation
     "tiebreak": 3,    # a tied vote aggregate
     "rater": 4,       # simulated rater noise
+    "repeats": 5,     # a gaze sequence's target repeated by mutation, drawn again
 }
 
 

@@ -17,22 +17,45 @@ from gazeiga.ga.space import GenomeSpace, genome_error
 
 
 def _json_key_line(text: str, key: str) -> int | None:
-    """Line of `key` ("blend.head", "offset[1]", "shifts[1].t_start") in a JSON text: each dotted part
-    is searched as a quoted key after the previous one; after a list of objects (`shifts[1]`) the next
-    part is the one of that object (its second occurrence after the list's key)."""
+    """Line of `key` ("blend.head", "offset[1]", "shifts[1].t_start") in a JSON text: the first part is
+    a key of the top-level object, each further part is searched as a quoted key after the previous
+    one; after a list of objects (`shifts[1]`) the next part is the one of that object (its second
+    occurrence after the list's key, or the last there is: a key only that object has)."""
     parts = key.split(".")
-    position, occurrence = 0, 1
-    for n, part in enumerate(parts):
-        name, _, index = part.partition("[")
-        pattern = re.compile(rf'"{re.escape(name)}"\s*:')
-        for _ in range(occurrence):
-            match = pattern.search(text, position)
+    position = _top_level_key(text, parts[0].partition("[")[0])
+    if position is None:
+        return None
+    for previous, part in zip(parts, parts[1:]):
+        index = previous.partition("[")[2]
+        pattern = re.compile(rf'"{re.escape(part.partition("[")[0])}"\s*:')
+        found = []
+        for _ in range(int(index.rstrip("]")) + 1 if index else 1):
+            match = pattern.search(text, found[-1].end() if found else position)
             if match is None:
-                return None
-            position = match.end()
-        position = match.start()
-        occurrence = int(index.rstrip("]")) + 1 if index and n + 1 < len(parts) else 1
+                break
+            found.append(match)
+        if not found:
+            return None
+        position = found[-1].start()
     return text.count("\n", 0, position) + 1
+
+
+def _top_level_key(text: str, name: str) -> int | None:
+    """Offset of the key `name` of the outermost JSON object in `text` (strings skipped), or None."""
+    depth, k = 0, 0
+    while k < len(text):
+        c = text[k]
+        if c == '"':
+            end = k + 1
+            while end < len(text) and text[end] != '"':
+                end += 2 if text[end] == "\\" else 1
+            if depth == 1 and text[k + 1:end] == name and re.match(r"\s*:", text[end + 1:]):
+                return k
+            k = end + 1
+            continue
+        depth += c in "{[" and 1 or -(c in "}]")
+        k += 1
+    return None
 
 
 def _number(where: str, key: str, value) -> float:
@@ -53,10 +76,10 @@ def _keys(where: str, data: dict, allowed: tuple, prefix: str = "") -> None:
     """Every key of `allowed` and no other."""
     for key in data:
         if key not in allowed:
-            raise genome_error(where, f"{prefix}{key}", f"unknown key {prefix}{key!r}; allowed: {', '.join(allowed)}")
+            raise genome_error(where, f"{prefix}{key}", f"unknown key {prefix + key!r}; allowed: {', '.join(allowed)}")
     for key in allowed:
         if key not in data:
-            raise GenomeError(f"{where}: missing key {prefix}{key!r}")
+            raise GenomeError(f"{where}: missing key {prefix + key!r}")
 
 
 def _shift(where: str, data: dict, prefix: str = "") -> Shift:
