@@ -183,7 +183,7 @@ class _timed:
     """Wraps an engine: seconds spent in model fitting + breeding per generation."""
 
     def __init__(self, engine):
-        self.engine, self.seconds = engine, []
+        self.engine, self.seconds, self.space = engine, [], engine.space
 
     def next_generation(self, *args):
         t, cpu = time.perf_counter(), time.process_time()

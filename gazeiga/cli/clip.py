@@ -7,18 +7,19 @@ import os
 
 import click
 
-from gazeiga.cli.common import cli, render_options, user_errors
+from gazeiga.cli.common import cli, render_options, shifts_option, user_errors
 
 
 def scene_genome_options(fn):
+    fn = shifts_option("The genome must hold this many gaze shifts [default: as many as it has].", default=None)(fn)
     fn = click.option("--genome", "genome_path", required=True, type=click.Path(dir_okay=False),
-                      help="Genome JSON (see the README, 'Genome JSON').")(fn)
+                      help="Genome JSON (see the README, 'Genome JSON'): one gaze shift, or a 'shifts' list.")(fn)
     fn = click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False),
                       help="Scene TOML, e.g. scenes/crossing.toml.")(fn)
     return fn
 
 
-def _clip(scene_path, genome_path, out, curves, settings):
+def _clip(scene_path, genome_path, shifts, out, curves, settings):
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.space import GenomeSpace
@@ -31,7 +32,7 @@ def _clip(scene_path, genome_path, out, curves, settings):
     if out is not None and curves not in (None, "-") and os.path.realpath(out) == os.path.realpath(curves):
         raise click.UsageError(f"-o and --curves are the same file ({out}); give the curves CSV a name of its own")
     scene = load_scene(scene_path)
-    genome = load_genome(genome_path, GenomeSpace.from_scene(scene))
+    genome = load_genome(genome_path, GenomeSpace.from_scene(scene), shifts=shifts)
     to_stdout = curves == "-"
     if to_stdout:  # the CSV is the command's output; what it wrote is said on stderr
         from gazeiga.anim.gaze import animate
@@ -49,15 +50,17 @@ def _clip(scene_path, genome_path, out, curves, settings):
               help="Per-frame gaze curves CSV (no GL needed; - for standard output).")
 @render_options
 @user_errors
-def preview(scene_path, genome_path, out, curves, settings):
-    """Render one hand-set genome (the paper's HAND condition).
+def preview(scene_path, genome_path, shifts, out, curves, settings):
+    """Render one hand-set genome (the paper's HAND condition), one gaze shift or a sequence.
 
     \b
     Example:
       gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-genome.json \\
           -o renders/demo.mp4 --curves renders/demo.csv
+      gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-sequence.json \\
+          --shifts 2 -o renders/sequence.mp4
     """
-    _clip(scene_path, genome_path, out, curves, settings)
+    _clip(scene_path, genome_path, shifts, out, curves, settings)
 
 
 @cli.command("render-clip")
@@ -67,11 +70,11 @@ def preview(scene_path, genome_path, out, curves, settings):
               help="Also write the per-frame gaze curves CSV (- for standard output).")
 @render_options
 @user_errors
-def render_clip(scene_path, genome_path, out, curves, settings):
+def render_clip(scene_path, genome_path, shifts, out, curves, settings):
     """Render one clip: a single render-farm job (the file appears only when complete).
 
     \b
     Example:
       gazeiga render-clip --scene scenes/crossing.toml --genome g.json -o clips/abc.mp4
     """
-    _clip(scene_path, genome_path, out, curves, settings)
+    _clip(scene_path, genome_path, shifts, out, curves, settings)

@@ -122,6 +122,14 @@ def _one_farm(fn):
     return wrapper
 
 
+def shifts_option(text: str, default: int | None = 1):
+    """--shifts K: gaze shifts a clip holds (1 to MAX_SHIFTS; a number outside is a usage error)."""
+    from gazeiga.anim.genome import MAX_SHIFTS
+
+    return click.option("--shifts", type=click.IntRange(1, MAX_SHIFTS), default=default, show_default=default is not None,
+                        help=text)
+
+
 def run_argument(fn):
     return click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))(fn)
 

@@ -9,7 +9,17 @@ import sys
 
 import click
 
-from gazeiga.cli.common import Progress, cli, farm_options, open_run, plural, render_options, run_argument, user_errors
+from gazeiga.cli.common import (
+    Progress,
+    cli,
+    farm_options,
+    open_run,
+    plural,
+    render_options,
+    run_argument,
+    shifts_option,
+    user_errors,
+)
 
 
 def render_round(run, workers, dask, silent, quiet=False) -> None:
@@ -63,23 +73,27 @@ def _power_of_two(ctx, param, n: int) -> int:
 @click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
               help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
                    "fit on every vote of the run picks parents, elites and the answer.")
+@shifts_option("Gaze shifts a clip holds, tuned together (1: the paper's one gaze behaviour; 2-4: a sequence, "
+               "e.g. the car, then the pedestrian).")
 @render_options
 @click.option("--seed-genome", "seed_genomes", multiple=True, type=click.Path(dir_okay=False),
               help="A hand-made genome JSON for generation 0 (repeatable).")
 @click.option("--no-render", is_flag=True, help="Only create the run; render later with `gazeiga render`.")
 @farm_options
 @user_errors
-def new(run_dir, scene_path, seed, population, generations, quorum, engine, settings, seed_genomes, no_render,
-        workers, dask, silent):
-    """Create a run: generation 0 (equal shares of each target) with round 1 open.
+def new(run_dir, scene_path, seed, population, generations, quorum, engine, shifts, settings, seed_genomes,
+        no_render, workers, dask, silent):
+    """Create a run: generation 0 (equal shares of each target, or of each target sequence with
+    --shifts) with round 1 open.
 
-    The run keeps every render setting given here (--size, --fps, --no-inset, --gl) and its engine;
-    `render` and `advance` render with them.
+    The run keeps every render setting given here (--size, --fps, --no-inset, --gl), its engine and
+    its number of gaze shifts; `render` and `advance` render with them.
 
     \b
     Example:
       gazeiga new renders/demo --scene scenes/crossing.toml --seed 7
       gazeiga new renders/trial --scene scenes/crossing.toml --engine assisted
+      gazeiga new renders/glances --scene scenes/crossing.toml --shifts 2
     """
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
@@ -87,12 +101,13 @@ def new(run_dir, scene_path, seed, population, generations, quorum, engine, sett
     from gazeiga.ga.space import GenomeSpace
     from gazeiga.review.create import RunOptions, create_run
 
-    space = GenomeSpace.from_scene(load_scene(scene_path))
-    genomes = tuple(load_genome(g, space) for g in seed_genomes)
-    options = RunOptions(seed=seed, quorum=quorum, engine=engine, render=settings,
+    space = GenomeSpace.from_scene(load_scene(scene_path), shifts=shifts)
+    genomes = tuple(load_genome(g, space, shifts=shifts) for g in seed_genomes)
+    options = RunOptions(seed=seed, quorum=quorum, engine=engine, shifts=shifts, render=settings,
                          ga=IGAConfig.for_population(population, generations=generations))
     run = create_run(run_dir, scene_path, options, genomes)
-    click.echo(f"created {run.dir}: {population} individuals, seed {seed}, {engine} engine, clips "
+    sequence = "" if shifts == 1 else f", {shifts} gaze shifts a clip"
+    click.echo(f"created {run.dir}: {population} individuals, seed {seed}, {engine} engine{sequence}, clips "
                f"{settings.width}x{settings.height} at {settings.fps:g} fps ({settings.gl})")
     if not no_render:
         render_round(run, workers, dask, silent)
@@ -170,16 +185,18 @@ def status(run_dir, as_json):
         click.echo(f"  ballots back: {', '.join(_ballot_back(b, len(info['matches'])) for b in info['ballots']) or 'none yet'}")
     for ind in info["individuals"]:
         fit = "" if ind["fitness"] is None else f"  fitness {ind['fitness']}"
-        click.echo(f"  individual {ind['id']}: looks at {ind['target']}{fit}")
+        click.echo(f"  individual {ind['id']}: looks at {', then '.join(ind['targets'])}{fit}")
     if info["best_so_far"]:
         click.echo(f"  best so far: {best_line(info['best_so_far'])}")
 
 
 def best_line(best: dict) -> str:
-    """The run's answer for people: the paper engine's champion, or the model's best with its estimate."""
+    """The run's answer for people: the paper engine's champion, or the model's best with its estimate;
+    a sequence's shifts in order."""
+    shifts = "" if best["genome"].get("shifts") is None else f", {best['shifts']}"
     if best["estimate"] is None:
-        return f"individual {best['id']} (champion of generation {best['generation'] + 1})"
-    return (f"individual {best['id']}, the model's best after generation {best['generation'] + 1}: "
+        return f"individual {best['id']} (champion of generation {best['generation'] + 1}){shifts}"
+    return (f"individual {best['id']}, the model's best after generation {best['generation'] + 1}{shifts}: "
             f"{best['estimate']:+.2f} +- {best['sd']:.2f} over the average clip of generation 1 "
             f"(+1 = preferred in 73% of votes)")
 
@@ -225,7 +242,8 @@ def advance(run_dir, no_render, workers, dask, silent):
 
 
 def say_exported(done: dict) -> None:
-    click.echo(f"exported {done['answer']}: individual {done['id']} to {done['dir']}")
+    shifts = f" ({done['shifts']})" if done["n_shifts"] > 1 else ""
+    click.echo(f"exported {done['answer']}: individual {done['id']}{shifts} to {done['dir']}")
     for path in done["files"]:
         click.echo(f"wrote {path}")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from gazeiga.cli.common import cli, user_errors
+from gazeiga.cli.common import cli, shifts_option, user_errors
 
 
 @cli.command()
@@ -22,9 +22,10 @@ from gazeiga.cli.common import cli, user_errors
 @click.option("--raters", type=click.IntRange(1, 25), default=1, show_default=True,
               help="Votes a match, from raters of the same taste with noise of their own, merged as a "
                    "run with that quorum merges its raters' votes.")
+@shifts_option("Gaze shifts a clip holds; the ideal must hold as many [default: as many as it has].", default=None)
 @click.option("-o", "--out", type=click.Path(dir_okay=False), help="Write the final answer's genome JSON.")
 @user_errors
-def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, raters, out):
+def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, raters, shifts, out):
     """Play a whole IGA run with a simulated rater (no rendering): how close does it get?
 
     \b
@@ -32,6 +33,7 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, rate
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --seed 1
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --engine assisted
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --raters 3
+      gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-sequence.json --shifts 2
     """
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
@@ -43,9 +45,9 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, rate
     from gazeiga.ga.space import GenomeSpace
 
     scene = load_scene(scene_path)
-    ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene))
+    ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene), shifts=shifts)
     rater = SimulatedRater(scene, ideal, error_rate=error_rate)
-    space = GenomeSpace.from_scene(scene)
+    space = GenomeSpace.from_scene(scene, shifts=ideal.n_shifts)
     result = play(scene, rater, IGAConfig(generations=generations), seed, engine=engine_for(engine, scene, space),
                   raters=raters)
     click.echo("generation  answer loss (deg)  best shown so far (deg)  answer target")

@@ -159,8 +159,8 @@ def load_genome(path: str | Path, space: GenomeSpace, shifts: int | None = None)
             raise
         raise GenomeError(f"{path}:{line}:{str(e)[len(str(path)) + 1:]}") from None
     if shifts is not None and genome.n_shifts != shifts:
-        raise GenomeError(f"{path}: the genome has {_count(genome.n_shifts)} but {_count(shifts)} were asked for "
-                          f"(--shifts {shifts}); give --shifts {genome.n_shifts}, or a genome of {_count(shifts)}")
+        raise GenomeError(f"{path}: the genome has {_count(genome.n_shifts)} and --shifts asks for {shifts}; give "
+                          f"--shifts {genome.n_shifts}, or a genome of {_count(shifts)}")
     return genome
 
 

@@ -138,18 +138,19 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
 
 
 def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int | None = None,
-             engine=None, raters: int = 1) -> SimulationResult:
+             engine=None, raters: int = 1, shifts: int = 1) -> SimulationResult:
     """Play `generations` (default `cfg.generations`) rated generations of a run with `rater`
     (anything with `compare(genome_a, genome_b, rng) -> vote` and `loss(genome) -> float`) and
-    `engine` (default: the paper's, `evolution.PaperEngine`), `raters` answers a match (a panel of
-    raters of the same taste). Same arguments -> identical result."""
+    `engine` (default: the paper's, `evolution.PaperEngine`, for genomes of `shifts` gaze shifts; an
+    engine brings its own space), `raters` answers a match (a panel of raters of the same taste).
+    Same arguments -> identical result."""
     cfg = cfg.validate()
     n_gen = cfg.generations if generations is None else int(generations)
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
     if not (isinstance(raters, int) and raters >= 1):
         raise ValueError(f"raters must be a whole number >= 1, got {raters!r}")
-    space = GenomeSpace.from_scene(scene)
+    space = engine.space if engine is not None else GenomeSpace.from_scene(scene, shifts=shifts)
     engine = engine or evolution.PaperEngine(space)
     members = evolution.generation_zero(space, cfg.population, seed)
     records, history, shown = [], [], {}

@@ -78,7 +78,8 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
     The folder always shows one champion: it is built whole under a temp name from the run's state read
     under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
     running meanwhile can never mix two champions' files. A folder that is neither empty nor an export
-    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "dir", "files"}."""
+    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "shifts" (its gaze
+    shifts in order, in words), "n_shifts", "dir", "files"}."""
     out_dir = Path(out_dir)
     target = _export_target(run, out_dir)
     sweep_partials(target.parent)  # the temp folder of a killed export beside it
@@ -101,6 +102,7 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
             finally:
                 shutil.rmtree(tmp, ignore_errors=True)
         return {"generation": best[0], "id": best[1], "answer": run.answer_text(best[0]), "dir": out_dir,
+                "shifts": run.genome(best[1]).describe(), "n_shifts": run.space.n_shifts,
                 "files": [out_dir / n for n in names]}
 
 
@@ -160,6 +162,7 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
         compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
     manifest = {"run": run.state.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
-                "answer": f"individual {ident}, {run.answer_text(generation)}", "files": names}
+                "answer": f"individual {ident}, {run.answer_text(generation)}", "shifts": genome.describe(),
+                "files": names}
     atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return sorted([*names, MANIFEST])

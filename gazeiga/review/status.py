@@ -48,12 +48,14 @@ def status(run) -> dict:
         "render": run.settings.to_dict(),
         "matches": matches,
         "ballots": ballots_back(rnd) if rnd is not None else [],
-        "individuals": [{"id": i, "target": genome["target"], "genome": genome, "fitness": fitness.get(i),
-                         "source": ind.source}
-                        for i, ind in sorted(gen.individuals.items()) for genome in [run.genome(i).to_dict()]],
+        "shifts": run.space.n_shifts,
+        "individuals": [{"id": i, "target": " then ".join(genome.targets), "targets": list(genome.targets),
+                         "genome": genome.to_dict(), "fitness": fitness.get(i), "source": ind.source}
+                        for i, ind in sorted(gen.individuals.items()) for genome in [run.genome(i)]],
         "engine": run.engine.name,
         "best_so_far": None if best is None else {"generation": best[0], "id": best[1],
                                                   "genome": run.genome(best[1]).to_dict(),
+                                                  "shifts": run.genome(best[1]).describe(),
                                                   "estimate": answer.estimate, "sd": answer.sd},
         "summary": summary(state),
     }
