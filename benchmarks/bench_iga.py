@@ -4,7 +4,9 @@ Two simulated raters of different taste. Run: `make bench-iga` (2 minutes on a q
 --quick` while developing (a quarter of the cases). Not a test: it prints tables and writes a plot.
 
 Cases: `--ideals` hidden ideals (random valid genomes whose head or eyes visibly move,
-`rater.random_ideal`, targets in turn) x `--seeds` run seeds, for each rater model (`curves`: the RMS
+`rater.random_ideal`, targets in turn) x `--seeds` run seeds, for each number of gaze shifts
+(`--shifts`, default 1 and 2: a two-shift ideal is a sequence whose head or eyes visibly move in each
+shift, its target orders in turn) and each rater model (`curves`: the RMS
 of the gaze curves; `terms`: onset/offset timing, how far the gaze turns, head vs eye share, chest;
 both add the same wrong-target penalty; `gazeiga.ga.rater`) and each error rate (0, 0.2). Every
 case plays three methods with the same rater (same ideal, same noise model):
@@ -26,7 +28,8 @@ Measured per method (losses in degrees: the rater's true loss, which a person wo
   (random search minus engine: positive favours the engine; median, mean +- s.e.), and the
   probability that one fresh vote of the same rater prefers the engine's answer;
 - the answer's loss after 14, 21, 35, 49 and 70 votes (generations 2, 3, 5, 7, 10; random search
-  after as many challenges), as a table and a plot (`--plot`, a PNG; the path is printed).
+  after as many challenges), as a table and a plot (`--plot`, a PNG; the path is printed);
+- for sequences, how often the answer has the ideal's targets in the ideal's order.
 Standard errors are clustered by ideal (the seeds of one ideal are not independent), CR1.
 
 Timing: the assisted engine's model fit plus breeding per generation, in the benchmark's own runs
@@ -59,8 +62,9 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from gazeiga.anim.genome import MAX_SHIFTS  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
-from gazeiga.ga import assisted, evolution  # noqa: E402
+from gazeiga.ga import assisted, evolution, sequences  # noqa: E402
 from gazeiga.ga import operators as iga  # noqa: E402
 from gazeiga.ga.config import IGAConfig  # noqa: E402
 from gazeiga.ga.rater import RATER_MODELS, SimulatedRater, error_probability, random_ideal  # noqa: E402
@@ -76,15 +80,16 @@ NOISE_LEVELS = (0.0, 0.2)
 REALISTIC = 0.2
 METHODS = ("paper", "paper_mean", "assisted", "random")
 
-_scene = _space = None
+_scene = None
+_spaces: dict = {}
 _acfg = assisted.AssistedConfig()
 _panel = 1
 
 
 def _init(acfg, panel) -> None:
-    global _scene, _space, _acfg, _panel
+    global _scene, _spaces, _acfg, _panel
     _scene = load_scene(SCENE)
-    _space = GenomeSpace.from_scene(_scene)
+    _spaces = {k: GenomeSpace.from_scene(_scene, shifts=k) for k in range(1, MAX_SHIFTS + 1)}
     _acfg, _panel = acfg, panel
 
 
@@ -95,11 +100,12 @@ def _stream(*key: int) -> np.random.Generator:
 def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel: int = 1):
     """`matches + 1` random genomes and `matches` challenges of the holder, each decided by `panel`
     votes merged as a run merges its raters' (`votes.aggregate`): (targets, U, genomes, winners, losers,
-    clearly (rows and flags of every vote), holders after each match)."""
+    clearly (rows and flags of every vote), holders after each match). Targets split equally, like
+    generation 0 (target sequences for several shifts)."""
     n = matches + 1
-    targets = iga.initial_targets(space.n_targets, n, rng)
+    targets = sequences.initial_sequences(space.n_targets, space.n_shifts, n, rng, space.repeat_targets)
     U = space.random_unit(n, rng)
-    genomes = [space.decode(int(t), u) for t, u in zip(targets, U)]
+    genomes = [space.decode(t, u) for t, u in zip(targets, U)]
     rater.losses(genomes)
     holder, winners, losers, clearly, holders = 0, [], [], [], []
     for challenger in range(1, n):
@@ -133,10 +139,19 @@ def target_draw(probabilities):
         iga.target_probabilities = saved
 
 
+def ideal_targets(space, ideal_index: int):
+    """The targets of ideal `ideal_index`: the scene's targets in turn; for K shifts, its valid target
+    sequences in turn (the crossing's 6 orders of two of its 3 targets)."""
+    if space.n_shifts == 1:
+        return ideal_index % space.n_targets
+    combos = sequences.combinations(space.n_targets, space.n_shifts, space.repeat_targets)
+    return tuple(combos[ideal_index % len(combos)])
+
+
 def run_case(task: tuple) -> dict:
-    model_name, error_rate, ideal_index, seed_index = task
-    scene, space, cfg = _scene, _space, IGAConfig()
-    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
+    model_name, error_rate, ideal_index, seed_index, shifts = task
+    scene, space, cfg = _scene, _spaces[shifts], IGAConfig()
+    ideal = random_ideal(scene, ideal_targets(space, ideal_index), _stream(ideal_index, *([shifts] * (shifts > 1)))).genome
     run_seed = 1000 * ideal_index + seed_index
     out = {"ideal": ideal_index, "scale": None}
     gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
@@ -167,16 +182,20 @@ def run_case(task: tuple) -> dict:
         koth.append(float(losses[holders[c - 1]]))
         model_pick.append(float(losses[assisted.pick(model)]))
         search.append(float(losses[: c + 1].min()))
-    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search}
+    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search,
+                     "in_order": genomes[holders[-1]].targets == ideal.targets,
+                     "model_in_order": genomes[assisted.pick(model)].targets == ideal.targets}
     return out
 
 
 def _record(sim, gens, ideal) -> dict:
-    """The answer's and the best shown clip's loss at each checkpoint, and the share of bred
-    individuals (generations 2-10) that look at the ideal's target."""
+    """The answer's and the best shown clip's loss at each checkpoint, the share of bred individuals
+    (generations 2-10) that look at the ideal's target (its targets in order, for a sequence), and
+    whether the final answer does."""
     return {"pick": [sim.records[g - 1].answer_loss_deg for g in gens],
             "search": [float(sim.best_true_loss_deg[g - 1]) for g in gens],
-            "right_target": float(np.mean([[x.targets == ideal.targets for x in r.genomes] for r in sim.records[1:]]))}
+            "right_target": float(np.mean([[x.targets == ideal.targets for x in r.genomes] for r in sim.records[1:]])),
+            "in_order": sim.genome(sim.records[-1].answer.id).targets == ideal.targets}
 
 
 class _timed:
@@ -235,10 +254,11 @@ def _get(row, key):
     return row[method][field]
 
 
-def report(rows, model_name, error_rate) -> dict:
-    """Print one (rater model, error rate) block; return the figures the goals need."""
+def report(rows, model_name, error_rate, shifts: int = 1) -> dict:
+    """Print one (rater model, error rate, shifts) block; return the figures the goals need."""
     tag = "  (realistic)" if error_rate == REALISTIC else ""
-    print(f"\nrater {model_name}, error_rate {error_rate:g}{tag}: {len(rows)} cases")
+    sequence = "" if shifts == 1 else f", {shifts} gaze shifts"
+    print(f"\nrater {model_name}, error_rate {error_rate:g}{tag}{sequence}: {len(rows)} cases")
     print(f"  {'method':<44}{'search: median best shown':>27}{'pick: q1':>10}{'median':>8}{'q3':>7}")
     lines = (("paper engine (answer: last champion)", ("paper", "search"), ("paper", "pick")),
              ("paper engine, mean reading (before)", ("paper_mean", "search"), ("paper_mean", "pick")),
@@ -251,7 +271,12 @@ def report(rows, model_name, error_rate) -> dict:
         print(f"  {label:<44}{s:>27.2f}{q1:>10.2f}{med:>8.2f}{q3:>7.2f}")
     share = "; ".join(f"{m} {100 * np.mean([r[m]['right_target'] for r in rows]):.0f}%"
                       for m in ("paper", "paper_mean", "assisted"))
-    print(f"  bred individuals (generations 2-10) looking at the ideal's target: {share}")
+    print(f"  bred individuals (generations 2-10) looking at the ideal's target{'s in order' * (shifts > 1)}: {share}")
+    if shifts > 1:
+        order = "; ".join(f"{label} {100 * np.mean([_get(r, key) for r in rows]):.0f}%" for label, key in (
+            ("paper", ("paper", "in_order")), ("assisted", ("assisted", "in_order")),
+            ("random, king of the hill", ("random", "in_order")), ("random, model's pick", ("random", "model_in_order"))))
+        print(f"  answers with the ideal's targets in order: {order}")
     out = {}
     pairs = (("search: paper vs random (oracle vs oracle)", ("paper", "search"), ("random", "search"), "search_paper"),
              ("search: assisted vs random (oracle vs oracle)", ("assisted", "search"), ("random", "search"), "search_assisted"),
@@ -281,18 +306,18 @@ def report(rows, model_name, error_rate) -> dict:
 
 
 def plot(results: dict, path: Path) -> Path:
-    """Median loss of the answer against votes spent: one panel per (rater model, error rate)."""
+    """Median loss of the answer against votes spent: one panel per (rater model, shifts, error rate)."""
     from matplotlib.figure import Figure
 
-    raters = list(dict.fromkeys(m for m, _ in results))
-    noises = list(dict.fromkeys(e for _, e in results))
+    raters = list(dict.fromkeys((m, k) for m, _, k in results))
+    noises = list(dict.fromkeys(e for _, e, _ in results))
     fig = Figure(figsize=(3.6 * len(noises), 2.9 * len(raters)), dpi=72)
     axes = fig.subplots(len(raters), len(noises), squeeze=False)
-    for (m, e), r in results.items():
-        ax = axes[raters.index(m)][noises.index(e)]
+    for (m, e, k), r in results.items():
+        ax = axes[raters.index((m, k))][noises.index(e)]
         for label, med in r["curves"].items():
             ax.plot(CHECKPOINTS, med, "-o", ms=3, label=label)
-        ax.set(title=f"rater {m}, error rate {e:g}", xticks=CHECKPOINTS)
+        ax.set(title=f"rater {m}, error rate {e:g}{f', {k} shifts' if k > 1 else ''}", xticks=CHECKPOINTS)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel(_unit())
@@ -307,8 +332,13 @@ def plot(results: dict, path: Path) -> Path:
 
 def goals(results: dict) -> None:
     print("\ngoals (error rate 0.2 unless noted, each rater model):")
-    for (model_name, e), r in results.items():
+    for (model_name, e, shifts), r in results.items():
         a = r["assisted"]
+        if shifts > 1:  # gaze sequences: a noiseless goal; at 0.2 the figures are reported, not judged
+            if e == 0:
+                print(f"  rater {model_name:<7} {'MET    ' if a['beats'] >= 0.8 else 'NOT MET'} noiseless, {shifts} shifts: "
+                      f"assisted beats random search (same pick) >= 80%: {100 * a['beats']:.0f}%")
+            continue
         if e == REALISTIC:
             paper70 = r["curves"]["paper"][-1]
             assisted35 = r["curves"]["assisted"][CHECKPOINTS.index(35)]
@@ -335,14 +365,19 @@ def main(argv=None) -> int:
     p.add_argument("--plot", type=Path, default=ROOT / "renders" / "bench-iga.png", help="PNG of loss vs votes")
     p.add_argument("--assisted", nargs="*", default=[], metavar="KEY=VALUE",
                    help="assisted engine settings to try (AssistedConfig fields), e.g. candidates=48")
+    p.add_argument("--shifts", type=int, nargs="+", default=[1, 2], choices=range(1, MAX_SHIFTS + 1),
+                   help="gaze shifts a clip (ideals are sequences of as many; default 1 2)")
     args = p.parse_args(argv)
     ideals = 15 if args.quick else args.ideals
     acfg = _parse_assisted(args.assisted)
     votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
     print(f"bench-iga: {ideals} ideals x {args.seeds} seeds = {ideals * args.seeds} cases per rater and error "
           f"rate, {votes} per method, scene {SCENE.name}\nassisted engine: {acfg}")
+    if args.shifts != [1]:
+        print(f"gaze shifts a clip: {' and '.join(map(str, args.shifts))} (each its own cases)")
     t0 = time.perf_counter()
-    tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(ideals) for s in range(args.seeds)]
+    blocks = [(m, e, k) for k in args.shifts for m in args.raters for e in args.noise]
+    tasks = [(m, e, i, s, k) for m, e, k in blocks for i in range(ideals) for s in range(args.seeds)]
     if args.panel < 1:
         raise SystemExit("--panel: at least 1 vote a match")
     _init(acfg, args.panel)  # this process's labels; the workers get the same from the pool's initializer
@@ -350,13 +385,15 @@ def main(argv=None) -> int:
         rows = pool.map(run_case, tasks, chunksize=4)
     n = ideals * args.seeds
     results = {}
-    for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
-        results[(m, e)] = report(rows[k * n:(k + 1) * n], m, e)
-    seconds = np.concatenate([r["seconds"] for r in rows])
-    for k, clock in enumerate(("wall clock", "CPU time of the process")):
-        print(f"{'' if k else chr(10)}assisted engine, model fit + breeding per generation ({clock}): median "
-              f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
-              f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
+    for b, (m, e, k) in enumerate(blocks):
+        results[(m, e, k)] = report(rows[b * n:(b + 1) * n], m, e, k)
+    for shifts in args.shifts:
+        seconds = np.concatenate([r["seconds"] for r, t in zip(rows, tasks) if t[4] == shifts])
+        for k, clock in enumerate(("wall clock", "CPU time of the process")):
+            print(f"{'' if k else chr(10)}assisted engine{f', {shifts} shifts' if shifts > 1 else ''}, model fit + "
+                  f"breeding per generation ({clock}): median "
+                  f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
+                  f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
     goals(results)
     print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s")
     return 0
