@@ -1,12 +1,14 @@
-"""How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes each.
+"""How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes
+each, against the information limit (an engine that knows the simulated rater, `true_model.py`).
 
-Two simulated raters of different taste. Run: `make bench-iga` (2 minutes on a quiet 2-core machine), or `.venv/bin/python benchmarks/bench_iga.py
---quick` while developing (a quarter of the cases). Not a test: it prints tables and writes a plot.
+Two simulated raters of different taste. Run: `make bench-iga` (the held-out cases; it writes its output
+into the marked section of benchmarks/README.md), or `.venv/bin/python benchmarks/bench_iga.py --quick`
+while developing (15 ideals). Not a test: it prints tables and writes a plot.
 
-Cases: `--ideals` hidden ideals (random valid genomes whose head or eyes visibly move,
-`rater.random_ideal`, targets in turn) x `--seeds` run seeds, for each number of gaze shifts
-(`--shifts`, default 1 and 2: a two-shift ideal is a sequence whose head or eyes visibly move in each
-shift, its target orders in turn) and each rater model (`curves`: the RMS
+Cases (`--cases`): `tuning` is ideals 0-59 with run seed 0, where every variant of
+`bench_iga_variants.md` is chosen; `held-out` (the default) is ideals 60-179 with run seeds 1-2, where
+the figures are reported. `--ideals` / `--seeds` take the first so many of the set. An ideal is a random
+valid genome whose head or eyes visibly move (`rater.random_ideal`, targets in turn), for each rater model (`curves`: the RMS
 of the gaze curves; `terms`: onset/offset timing, how far the gaze turns, head vs eye share, chest;
 both add the same wrong-target penalty; `gazeiga.ga.rater`) and each error rate (0, 0.2). Every
 case plays three methods with the same rater (same ideal, same noise model):
@@ -16,7 +18,12 @@ case plays three methods with the same rater (same ideal, same noise model):
   was before this benchmark was rewritten (the before/after of that change);
 - assisted: the same with `--engine assisted`;
 - random search: 71 fresh random genomes (targets split equally, like generation 0) played king of
-  the hill: the first holds, each of the other 70 challenges the holder once (sides drawn at random).
+  the hill: the first holds, each of the other 70 challenges the holder once (sides drawn at random);
+- the limit: `true_model.TrueModelEngine`, which knows the rater's loss model, noise and "clearly"
+  threshold and the prior over ideals (importance sampling over `--prior-draws` draws of that prior
+  with the exact 4-level likelihood): 2 clips of lowest posterior expected loss and 6 Thompson samples
+  a generation, in the same knockout; its answer is the shown clip of lowest posterior expected loss.
+  The same true-model pick is also applied to the assisted engine's and random search's own votes.
 
 Measured per method (losses in degrees: the rater's true loss, which a person would not know):
 - search: the loss of the best clip the method SHOWED (an oracle's pick, oracle vs oracle);
@@ -27,9 +34,11 @@ Measured per method (losses in degrees: the rater's true loss, which a person wo
 - against random search: how often the engine's answer has the lower loss, the paired loss gap
   (random search minus engine: positive favours the engine; median, mean +- s.e.), and the
   probability that one fresh vote of the same rater prefers the engine's answer;
+- share of the limit's gain over random search (means): search `(random - engine) / (random - limit)`
+  of the best clip shown; answer: the same of the returned answer, random search with the assisted
+  model's pick; and the pick's own gap: its answer minus the true-model pick on the SAME votes;
 - the answer's loss after 14, 21, 35, 49 and 70 votes (generations 2, 3, 5, 7, 10; random search
-  after as many challenges), as a table and a plot (`--plot`, a PNG; the path is printed);
-- for sequences, how often the answer has the ideal's targets in the ideal's order.
+  after as many challenges), as a table and a plot (`--plot`, a PNG; the path is printed).
 Standard errors are clustered by ideal (the seeds of one ideal are not independent), CR1.
 
 Timing: the assisted engine's model fit plus breeding per generation, in the benchmark's own runs
@@ -50,7 +59,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one BLAS thread per worker process
 
 import argparse  # noqa: E402
-import contextlib  # noqa: E402
 import dataclasses  # noqa: E402
 import multiprocessing  # noqa: E402
 import sys  # noqa: E402
@@ -70,7 +78,10 @@ from gazeiga.ga.config import IGAConfig  # noqa: E402
 from gazeiga.ga.rater import RATER_MODELS, SimulatedRater, error_probability, random_ideal  # noqa: E402
 from gazeiga.ga.simulate import simulate  # noqa: E402
 from gazeiga.ga.space import GenomeSpace  # noqa: E402
-from gazeiga.ga.votes import Vote, aggregate  # noqa: E402
+from gazeiga.ga.votes import Vote, aggregate, vote_result  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import true_model  # noqa: E402
 
 SCENE = ROOT / "scenes" / "crossing.toml"
 BENCH_SEED = 20240501
@@ -78,19 +89,23 @@ VOTES = 70
 CHECKPOINTS = (14, 21, 35, 49, 70)      # votes: after generations 2, 3, 5, 7, 10
 NOISE_LEVELS = (0.0, 0.2)
 REALISTIC = 0.2
-METHODS = ("paper", "paper_mean", "assisted", "random")
+METHODS = ("paper", "paper_mean", "assisted", "random", "limit")
+# Tuning and held-out cases: (first ideal, how many at most, run seed indices). Every variant in
+# bench_iga_variants.md was chosen on the tuning cases; `make bench-iga` reports held-out ones.
+CASE_SETS = {"tuning": (0, 60, (0,)), "held-out": (60, 120, (1, 2))}
+PRIOR_DRAWS = 20000   # the true-model engine's prior draws (the audit used 30,000)
 
-_scene = None
-_spaces: dict = {}
+_scene = _space = _prior = _measure = None
 _acfg = assisted.AssistedConfig()
 _panel = 1
 
 
-def _init(acfg, panel) -> None:
-    global _scene, _spaces, _acfg, _panel
+def _init(acfg, panel, prior=None, measure=None) -> None:
+    global _scene, _space, _acfg, _panel, _prior, _measure
     _scene = load_scene(SCENE)
-    _spaces = {k: GenomeSpace.from_scene(_scene, shifts=k) for k in range(1, MAX_SHIFTS + 1)}
+    _space = GenomeSpace.from_scene(_scene)
     _acfg, _panel = acfg, panel
+    _prior, _measure = prior, measure
 
 
 def _stream(*key: int) -> np.random.Generator:
@@ -101,7 +116,7 @@ def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel
     """`matches + 1` random genomes and `matches` challenges of the holder, each decided by `panel`
     votes merged as a run merges its raters' (`votes.aggregate`): (targets, U, genomes, winners, losers,
     clearly (rows and flags of every vote), holders after each match). Targets split equally, like
-    generation 0 (target sequences for several shifts)."""
+    generation 0 (target sequences, for several gaze shifts)."""
     n = matches + 1
     targets = sequences.initial_sequences(space.n_targets, space.n_shifts, n, rng, space.repeat_targets)
     U = space.random_unit(n, rng)
@@ -121,37 +136,40 @@ def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel
 
 
 def mean_reading(targets, fitness, n_targets):
-    """The target draw as it was before: g_j the MEAN fitness of the individuals with target j."""
+    """The target rule as it was before: Pr^j from g_j the MEAN fitness of the individuals with target j."""
     t, f = np.asarray(targets, dtype=np.int64), np.asarray(fitness, float)
     counts = np.bincount(t, minlength=n_targets)
     g = np.divide(np.bincount(t, weights=f, minlength=n_targets), counts, out=np.zeros(n_targets), where=counts > 0)
-    return g / g.sum()
+    probs = g / g.sum()
+    return lambda parents, rng: iga.draw_targets(probs, len(parents), rng)
 
 
-@contextlib.contextmanager
-def target_draw(probabilities):
-    """Run the paper engine with another target-draw reading (this process only)."""
-    saved = iga.target_probabilities
-    iga.target_probabilities = probabilities
-    try:
-        yield
-    finally:
-        iga.target_probabilities = saved
+def run_variant(task: tuple) -> dict:
+    """The assisted engine alone on one case (`--variant-only`): its answer's and best shown clip's
+    loss after 70 votes, and the true-model pick's on the same votes."""
+    model_name, error_rate, ideal_index, seed_index = task
+    scene, space = _scene, _space
+    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    engine = _timed(evolution.AssistedEngine(scene, space, _acfg))
+    sim = simulate(scene, rater, IGAConfig(), 1000 * ideal_index + seed_index, engine=engine, raters=_panel)
+    return {"ideal": ideal_index, "pick": sim.records[-1].answer_loss_deg, "search": float(sim.best_true_loss_deg[-1]),
+            "true_pick": _true_pick_loss(rater, sim.records)[0], "seconds": engine.seconds}
 
 
-def ideal_targets(space, ideal_index: int):
-    """The targets of ideal `ideal_index`: the scene's targets in turn; for K shifts, its valid target
-    sequences in turn (the crossing's 6 orders of two of its 3 targets)."""
-    if space.n_shifts == 1:
-        return ideal_index % space.n_targets
-    combos = sequences.combinations(space.n_targets, space.n_shifts, space.repeat_targets)
-    return tuple(combos[ideal_index % len(combos)])
+def report_variant(rows, model_name, error_rate) -> None:
+    pick, search, true = (np.array([r[k] for r in rows]) for k in ("pick", "search", "true_pick"))
+    ideals = [r["ideal"] for r in rows]
+    print(f"rater {model_name}, error_rate {error_rate:g}: {len(rows)} cases, assisted engine after 70 {_unit()}: "
+          f"pick mean {pick.mean():.2f} / median {np.median(pick):.2f}; search mean {search.mean():.2f} / median "
+          f"{np.median(search):.2f}; pick - true-model pick on the same votes {np.mean(pick - true):+.2f} +- "
+          f"{clustered_se(pick - true, ideals):.2f}")
 
 
 def run_case(task: tuple) -> dict:
-    model_name, error_rate, ideal_index, seed_index, shifts = task
-    scene, space, cfg = _scene, _spaces[shifts], IGAConfig()
-    ideal = random_ideal(scene, ideal_targets(space, ideal_index), _stream(ideal_index, *([shifts] * (shifts > 1)))).genome
+    model_name, error_rate, ideal_index, seed_index = task
+    scene, space, cfg = _scene, _space, IGAConfig()
+    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
     run_seed = 1000 * ideal_index + seed_index
     out = {"ideal": ideal_index, "scale": None}
     gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
@@ -162,30 +180,54 @@ def run_case(task: tuple) -> dict:
         sim = simulate(scene, rater, cfg, run_seed, engine=engine, raters=_panel)
         assert sim.comparisons == VOTES, sim.comparisons
         out[name] = _record(sim, gens, ideal)
+        out["scale"] = rater.scale_deg
         if name == "assisted":
             out["seconds"] = engine.seconds
-        out["scale"] = rater.scale_deg
-    with target_draw(mean_reading):
-        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-        sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space), raters=_panel)
-        out["paper_mean"] = _record(sim, gens, ideal)
+            out["assisted"]["true_pick"] = _true_pick_loss(rater, sim.records)
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    t = time.perf_counter()
+    limit = true_model.TrueModelEngine(true_model.TrueModel(rater, _prior, _measure), space)
+    out["limit"] = _record(simulate(scene, rater, cfg, run_seed, engine=limit, raters=_panel), gens, ideal)
+    out["limit_seconds"] = time.perf_counter() - t
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space, mean_reading), raters=_panel)
+    out["paper_mean"] = _record(sim, gens, ideal)
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
     targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
         space, rater, VOTES, _stream(ideal_index, seed_index, 1), _panel)
     losses = rater.losses(genomes)
-    features = assisted.Features(scene, space, _acfg.feature_fps)(targets, U)
+    features = assisted.Features.for_config(scene, space, _acfg)(targets, U)
     koth, model_pick, search = [], [], []
     for c in CHECKPOINTS:
         v = c * _panel  # every vote of the first c matches
         model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:v], losers[:v], clearly[:v], _acfg,
                                    space.n_targets)
         koth.append(float(losses[holders[c - 1]]))
-        model_pick.append(float(losses[assisted.pick(model)]))
+        model_pick.append(float(losses[assisted.pick(model, _acfg.pick_sd)]))
         search.append(float(losses[: c + 1].min()))
-    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search,
-                     "in_order": genomes[holders[-1]].targets == ideal.targets,
-                     "model_in_order": genomes[assisted.pick(model)].targets == ideal.targets}
+    tm = true_model.TrueModel(rater, _prior, _measure)
+    true_pick = true_model.true_pick(tm, genomes, winners, losers, clearly)
+    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search, "true_pick": [float(losses[true_pick])]}
     return out
+
+
+def _true_pick_loss(rater, records) -> list:
+    """[true loss of the true-model pick] among the clips a simulated run showed, given its votes (every
+    rater's vote of a match, when a match had a panel's)."""
+    genomes, at = [], {}
+    for rec in records:
+        for i, g in zip(rec.ids.tolist(), rec.genomes):
+            if i not in at:
+                at[i] = len(genomes)
+                genomes.append(g)
+    winners, losers, clearly = [], [], []
+    for rec in records:
+        for k, result in enumerate(rec.results):
+            for code in rec.votes[k * _panel:(k + 1) * _panel]:
+                v = vote_result(result.match, code)
+                winners.append(at[v.winner]), losers.append(at[v.loser]), clearly.append(v.clearly)
+    row = true_model.true_pick(true_model.TrueModel(rater, _prior, _measure), genomes, winners, losers, clearly)
+    return [float(rater.loss(genomes[row]))]
 
 
 def _record(sim, gens, ideal) -> dict:
@@ -254,29 +296,26 @@ def _get(row, key):
     return row[method][field]
 
 
-def report(rows, model_name, error_rate, shifts: int = 1) -> dict:
-    """Print one (rater model, error rate, shifts) block; return the figures the goals need."""
+def report(rows, model_name, error_rate) -> dict:
+    """Print one (rater model, error rate) block; return the figures the goals need."""
     tag = "  (realistic)" if error_rate == REALISTIC else ""
-    sequence = "" if shifts == 1 else f", {shifts} gaze shifts"
-    print(f"\nrater {model_name}, error_rate {error_rate:g}{tag}{sequence}: {len(rows)} cases")
+    print(f"\nrater {model_name}, error_rate {error_rate:g}{tag}: {len(rows)} cases")
     print(f"  {'method':<44}{'search: median best shown':>27}{'pick: q1':>10}{'median':>8}{'q3':>7}")
     lines = (("paper engine (answer: last champion)", ("paper", "search"), ("paper", "pick")),
              ("paper engine, mean reading (before)", ("paper_mean", "search"), ("paper_mean", "pick")),
              ("assisted engine (answer: model's best)", ("assisted", "search"), ("assisted", "pick")),
              ("random search, king of the hill", ("random", "search"), ("random", "pick")),
-             ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")))
+             ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")),
+             ("true-model engine (the limit; its own pick)", ("limit", "search"), ("limit", "pick")),
+             ("assisted's clips and votes, true-model pick", ("assisted", "search"), ("assisted", "true_pick")),
+             ("random search's votes, true-model pick", ("random", "search"), ("random", "true_pick")))
     for label, search, pick in lines:
         s = np.median([_get(r, search)[-1] for r in rows])
         q1, med, q3 = np.percentile([_get(r, pick)[-1] for r in rows], [25, 50, 75])
         print(f"  {label:<44}{s:>27.2f}{q1:>10.2f}{med:>8.2f}{q3:>7.2f}")
     share = "; ".join(f"{m} {100 * np.mean([r[m]['right_target'] for r in rows]):.0f}%"
                       for m in ("paper", "paper_mean", "assisted"))
-    print(f"  bred individuals (generations 2-10) looking at the ideal's target{'s in order' * (shifts > 1)}: {share}")
-    if shifts > 1:
-        order = "; ".join(f"{label} {100 * np.mean([_get(r, key) for r in rows]):.0f}%" for label, key in (
-            ("paper", ("paper", "in_order")), ("assisted", ("assisted", "in_order")),
-            ("random, king of the hill", ("random", "in_order")), ("random, model's pick", ("random", "model_in_order"))))
-        print(f"  answers with the ideal's targets in order: {order}")
+    print(f"  bred individuals (generations 2-10) looking at the ideal's target: {share}")
     out = {}
     pairs = (("search: paper vs random (oracle vs oracle)", ("paper", "search"), ("random", "search"), "search_paper"),
              ("search: assisted vs random (oracle vs oracle)", ("assisted", "search"), ("random", "search"), "search_assisted"),
@@ -284,7 +323,11 @@ def report(rows, model_name, error_rate, shifts: int = 1) -> dict:
              ("pick: paper, mean reading (before) vs random", ("paper_mean", "pick"), ("random", "pick"), "paper_mean"),
              ("pick: paper, sum vs mean reading", ("paper", "pick"), ("paper_mean", "pick"), "sum_vs_mean"),
              ("pick: assisted vs random, both the model's pick", ("assisted", "pick"), ("random", "model_pick"), "assisted"),
-             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"))
+             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"),
+             ("limit (own pick) vs random (model's pick)", ("limit", "pick"), ("random", "model_pick"), "limit"),
+             ("search: limit vs random (oracle vs oracle)", ("limit", "search"), ("random", "search"), "search_limit"),
+             ("same votes: true-model pick vs assisted pick", ("assisted", "true_pick"), ("assisted", "pick"), "pick_assisted"),
+             ("same votes: true-model vs model pick (random)", ("random", "true_pick"), ("random", "model_pick"), "pick_random"))
     print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
     for label, a, b, key in pairs:
         c = compare(rows, a, b)
@@ -292,12 +335,19 @@ def report(rows, model_name, error_rate, shifts: int = 1) -> dict:
         print(f"  {label:<50}{100 * c['beats']:>6.0f}% +-{100 * c['beats_se']:<3.0f}{100 * c['ties']:>5.0f}%"
               f"{c['median_gap']:>+13.2f}{c['mean_gap']:>+9.2f} +-{c['gap_se']:<4.2f}"
               f"{100 * c['fresh']:>8.0f}% +-{100 * c['fresh_se']:.0f}")
+    out["shares"] = limit_shares(rows)
+    print(f"  {'share of the limit`s gain over random search (means)':<50}{'search':>10}{'answer':>10}"
+          f"{'pick: own - true-model pick, same votes':>42}")
+    for label, share in out["shares"].items():
+        pick = "" if share["pick_gap"] is None else f"{share['pick_gap']:+.2f} +- {share['pick_gap_se']:.2f}"
+        print(f"  {label:<50}{100 * share['search']:>9.0f}%{100 * share['answer']:>9.0f}%{pick:>42}")
     print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} {_unit()}:")
     curves = {}
     for label, key in (("paper", ("paper", "pick")), ("paper, mean reading", ("paper_mean", "pick")),
                        ("assisted", ("assisted", "pick")),
                        ("random, king of the hill", ("random", "pick")),
-                       ("random, model's pick", ("random", "model_pick"))):
+                       ("random, model's pick", ("random", "model_pick")),
+                       ("true-model engine", ("limit", "pick"))):
         med = np.median([_get(r, key) for r in rows], axis=0)
         curves[label] = med
         print(f"    {label:<28}" + "".join(f"{v:>8.2f}" for v in med))
@@ -305,19 +355,43 @@ def report(rows, model_name, error_rate, shifts: int = 1) -> dict:
     return out
 
 
+def limit_shares(rows) -> dict:
+    """Each engine's share of the true-model engine's gain over random search (mean final losses):
+    search (best clip shown, both oracles) and answer (its own pick against random search with the
+    assisted model's pick); and, where known, its pick minus the true-model pick on the same votes."""
+    def mean(key):
+        return float(np.mean([_get(r, key)[-1] for r in rows]))
+
+    ideals = [r["ideal"] for r in rows]
+    ref_search, ref_pick = mean(("random", "search")), mean(("random", "model_pick"))
+    lim_search, lim_pick = mean(("limit", "search")), mean(("limit", "pick"))
+    out = {}
+    for label, method in (("paper engine", "paper"), ("assisted engine", "assisted"), ("true-model engine", "limit"),
+                          ("random search, assisted model's pick", "random")):
+        pick = "model_pick" if method == "random" else "pick"
+        gap = None
+        if "true_pick" in rows[0][method]:
+            gaps = [_get(r, (method, pick))[-1] - _get(r, (method, "true_pick"))[-1] for r in rows]
+            gap, gap_se = float(np.mean(gaps)), clustered_se(gaps, ideals)
+        out[label] = {"search": true_model.shares(lim_search, mean((method, "search")), ref_search),
+                      "answer": true_model.shares(lim_pick, mean((method, pick)), ref_pick),
+                      "pick_gap": gap, "pick_gap_se": gap_se if gap is not None else None}
+    return out
+
+
 def plot(results: dict, path: Path) -> Path:
-    """Median loss of the answer against votes spent: one panel per (rater model, shifts, error rate)."""
+    """Median loss of the answer against votes spent: one panel per (rater model, error rate)."""
     from matplotlib.figure import Figure
 
-    raters = list(dict.fromkeys((m, k) for m, _, k in results))
-    noises = list(dict.fromkeys(e for _, e, _ in results))
+    raters = list(dict.fromkeys(m for m, _ in results))
+    noises = list(dict.fromkeys(e for _, e in results))
     fig = Figure(figsize=(3.6 * len(noises), 2.9 * len(raters)), dpi=72)
     axes = fig.subplots(len(raters), len(noises), squeeze=False)
-    for (m, e, k), r in results.items():
-        ax = axes[raters.index((m, k))][noises.index(e)]
+    for (m, e), r in results.items():
+        ax = axes[raters.index(m)][noises.index(e)]
         for label, med in r["curves"].items():
             ax.plot(CHECKPOINTS, med, "-o", ms=3, label=label)
-        ax.set(title=f"rater {m}, error rate {e:g}{f', {k} shifts' if k > 1 else ''}", xticks=CHECKPOINTS)
+        ax.set(title=f"rater {m}, error rate {e:g}", xticks=CHECKPOINTS)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel(_unit())
@@ -331,72 +405,246 @@ def plot(results: dict, path: Path) -> Path:
 
 
 def goals(results: dict) -> None:
-    print("\ngoals (error rate 0.2 unless noted, each rater model):")
-    for (model_name, e, shifts), r in results.items():
+    print("\ngoals (issue 21; error rate 0.2 unless noted, each rater model):")
+    for (model_name, e), r in results.items():
         a = r["assisted"]
-        if shifts > 1:  # gaze sequences: a noiseless goal; at 0.2 the figures are reported, not judged
-            if e == 0:
-                print(f"  rater {model_name:<7} {'MET    ' if a['beats'] >= 0.8 else 'NOT MET'} noiseless, {shifts} shifts: "
-                      f"assisted beats random search (same pick) >= 80%: {100 * a['beats']:.0f}%")
-            continue
         if e == REALISTIC:
-            paper70 = r["curves"]["paper"][-1]
-            assisted35 = r["curves"]["assisted"][CHECKPOINTS.index(35)]
-            checks = [(f"assisted beats random search (same pick) >= 65%: {100 * a['beats']:.0f}%", a["beats"] >= 0.65),
-                      (f"paired mean gap >= 1 deg: {a['mean_gap']:+.2f}", a["mean_gap"] >= 1.0),
-                      (f"fresh-vote preference >= 60%: {100 * a['fresh']:.0f}%", a["fresh"] >= 0.6),
-                      (f"assisted at 35 {_unit()} {assisted35:.2f} <= paper at 70: {paper70:.2f}", assisted35 <= paper70)]
+            share, pick_gap = r["shares"]["assisted engine"], r["shares"]["assisted engine"]["pick_gap"]
+            checks = [(f"pick: assisted within 0.3 deg of the true-model pick, same votes (mean): {pick_gap:+.2f}",
+                       pick_gap <= 0.3),
+                      (f"search: >= 75% of the limit's search gain over random search: {100 * share['search']:.0f}%",
+                       share["search"] >= 0.75),
+                      (f"assisted beats random search (model's pick) >= 65%: {100 * a['beats']:.0f}%", a["beats"] >= 0.65),
+                      (f"paired mean gap >= 1 deg: {a['mean_gap']:+.2f}", a["mean_gap"] >= 1.0)]
         else:
             checks = [(f"noiseless: assisted beats random search >= 85%: {100 * a['beats']:.0f}%", a["beats"] >= 0.85)]
         for text, ok in checks:
             print(f"  rater {model_name:<7} {'MET    ' if ok else 'NOT MET'} {text}")
 
 
+# ------------------------------------------------------------------ gaze sequences (--shifts K >= 2)
+
+def ideal_targets(space, ideal_index: int) -> tuple:
+    """The targets of ideal `ideal_index` of K shifts: the scene's valid target sequences in turn (the
+    crossing's 6 orders of two of its 3 targets)."""
+    combos = sequences.combinations(space.n_targets, space.n_shifts, space.repeat_targets)
+    return tuple(int(j) for j in combos[ideal_index % len(combos)])
+
+
+def run_sequence_case(task: tuple) -> dict:
+    """One case of K-shift ideals (a sequence whose head or eyes visibly move in every shift): the paper
+    and assisted engines and random search with both picks, as `run_case` plays them for one shift (the
+    true-model limit has no prior over sequences and is left out), and whether each answer has the
+    ideal's targets in order."""
+    model_name, error_rate, ideal_index, seed_index, shifts = task
+    scene, cfg = _scene, IGAConfig()
+    space = GenomeSpace.from_scene(scene, shifts=shifts)
+    ideal = random_ideal(scene, ideal_targets(space, ideal_index), _stream(ideal_index, shifts)).genome
+    run_seed = 1000 * ideal_index + seed_index
+    out = {"ideal": ideal_index, "scale": None}
+    gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
+    for name in ("paper", "assisted"):
+        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+        engine = (_timed(evolution.AssistedEngine(scene, space, _acfg)) if name == "assisted"
+                  else evolution.PaperEngine(space))
+        sim = simulate(scene, rater, cfg, run_seed, engine=engine, raters=_panel)
+        out[name] = _record(sim, gens, ideal)
+        out["scale"] = rater.scale_deg
+        if name == "assisted":
+            out["seconds"] = engine.seconds
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
+        space, rater, VOTES, _stream(ideal_index, seed_index, 1, shifts), _panel)
+    losses = rater.losses(genomes)
+    features = assisted.Features.for_config(scene, space, _acfg)(targets, U)
+    koth, model_pick, search = [], [], []
+    for c in CHECKPOINTS:
+        v = c * _panel
+        model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:v], losers[:v], clearly[:v], _acfg,
+                                   space.n_targets)
+        koth.append(float(losses[holders[c - 1]]))
+        model_pick.append(float(losses[assisted.pick(model, _acfg.pick_sd)]))
+        search.append(float(losses[: c + 1].min()))
+    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search,
+                     "in_order": genomes[holders[-1]].targets == ideal.targets,
+                     "model_in_order": genomes[assisted.pick(model, _acfg.pick_sd)].targets == ideal.targets}
+    return out
+
+
+def report_sequences(rows, model_name, error_rate, shifts) -> dict:
+    """Print one (rater model, error rate) block of K-shift cases; return the figures the goals need."""
+    tag = "  (realistic)" if error_rate == REALISTIC else ""
+    print(f"\n{shifts} gaze shifts, rater {model_name}, error_rate {error_rate:g}{tag}: {len(rows)} cases")
+    print(f"  {'method':<44}{'search: median best shown':>27}{'pick: q1':>10}{'median':>8}{'q3':>7}{'in order':>10}")
+    lines = (("paper engine (answer: last champion)", "paper", "pick", "in_order"),
+             ("assisted engine (answer: model's best)", "assisted", "pick", "in_order"),
+             ("random search, king of the hill", "random", "pick", "in_order"),
+             ("random search, assisted model's pick", "random", "model_pick", "model_in_order"))
+    for label, method, pick, order in lines:
+        s = np.median([r[method]["search"][-1] for r in rows])
+        q1, med, q3 = np.percentile([r[method][pick][-1] for r in rows], [25, 50, 75])
+        share = 100 * np.mean([r[method][order] for r in rows])
+        print(f"  {label:<44}{s:>27.2f}{q1:>10.2f}{med:>8.2f}{q3:>7.2f}{share:>9.0f}%")
+    share = "; ".join(f"{m} {100 * np.mean([r[m]['right_target'] for r in rows]):.0f}%" for m in ("paper", "assisted"))
+    print(f"  bred individuals (generations 2-10) with the ideal's targets in order: {share}")
+    out = {}
+    pairs = (("pick: paper vs random, both king of the hill", ("paper", "pick"), ("random", "pick"), "paper"),
+             ("pick: assisted vs random, both the model's pick", ("assisted", "pick"), ("random", "model_pick"), "assisted"),
+             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"),
+             ("search: assisted vs random (oracle vs oracle)", ("assisted", "search"), ("random", "search"), "search"))
+    print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
+    for label, a, b, key in pairs:
+        c = compare(rows, a, b)
+        out[key] = c
+        print(f"  {label:<50}{100 * c['beats']:>6.0f}% +-{100 * c['beats_se']:<3.0f}{100 * c['ties']:>5.0f}%"
+              f"{c['median_gap']:>+13.2f}{c['mean_gap']:>+9.2f} +-{c['gap_se']:<4.2f}"
+              f"{100 * c['fresh']:>8.0f}% +-{100 * c['fresh_se']:.0f}")
+    print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} {_unit()}:")
+    for label, key in (("paper", ("paper", "pick")), ("assisted", ("assisted", "pick")),
+                       ("random, king of the hill", ("random", "pick")), ("random, model's pick", ("random", "model_pick"))):
+        print(f"    {label:<28}" + "".join(f"{v:>8.2f}" for v in np.median([_get(r, key) for r in rows], axis=0)))
+    return out
+
+
+def sequence_goals(results: dict) -> None:
+    print("\ngoals of gaze sequences (issue 20; noiseless; at error rate 0.2 the figures above are reported):")
+    for (model_name, e, shifts), r in results.items():
+        if e == 0:
+            a = r["assisted"]["beats"]
+            print(f"  rater {model_name:<7} {'MET    ' if a >= 0.8 else 'NOT MET'} {shifts} shifts: assisted beats "
+                  f"random search (same pick) >= 80%: {100 * a:.0f}%")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--ideals", type=int, default=60, help="hidden ideals (default 60, targets in turn)")
-    p.add_argument("--seeds", type=int, default=2, help="run seeds per ideal (default 2)")
-    p.add_argument("--quick", action="store_true", help="15 ideals x 2 seeds, for development")
+    p.add_argument("--cases", choices=list(CASE_SETS), default="held-out",
+                   help="tuning: ideals 0-59, run seed 0 (where variants are chosen); held-out (default): "
+                        "ideals 60-179, run seeds 1-2 (where they are reported)")
+    p.add_argument("--ideals", type=int, default=None, help="hidden ideals of the set (default all: 60 / 120)")
+    p.add_argument("--seeds", type=int, default=None, help="run seeds per ideal (default all of the set's: 1 / 2)")
+    p.add_argument("--quick", action="store_true", help="15 ideals of the set, for development")
     p.add_argument("--noise", type=float, nargs="+", default=list(NOISE_LEVELS), help="error rates")
     p.add_argument("--raters", nargs="+", default=list(RATER_MODELS), choices=RATER_MODELS)
     p.add_argument("--panel", type=int, default=1,
                    help="votes a match (raters of one taste, each with noise of its own; default 1)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--prior-draws", type=int, default=PRIOR_DRAWS, help="the true-model engine's prior draws")
     p.add_argument("--plot", type=Path, default=ROOT / "renders" / "bench-iga.png", help="PNG of loss vs votes")
+    p.add_argument("--readme", action="store_true",
+                   help=f"write this output into the marked section of {README.relative_to(ROOT)}")
     p.add_argument("--assisted", nargs="*", default=[], metavar="KEY=VALUE",
                    help="assisted engine settings to try (AssistedConfig fields), e.g. candidates=48")
+    p.add_argument("--variant-only", action="store_true",
+                   help="only the assisted engine (with --assisted): its pick, search and pick gap, quickly")
     p.add_argument("--shifts", type=int, nargs="+", default=[1, 2], choices=range(1, MAX_SHIFTS + 1),
-                   help="gaze shifts a clip (ideals are sequences of as many; default 1 2)")
+                   help="gaze shifts a clip: 1 (the paper's) and/or sequences, whose ideals are sequences of as "
+                        "many shifts, their target orders in turn (default 1 2)")
     args = p.parse_args(argv)
-    ideals = 15 if args.quick else args.ideals
+    first, most, seed_set = CASE_SETS[args.cases]
+    ideals = min(most, 15 if args.quick else args.ideals or most)
+    seeds = seed_set[: args.seeds or len(seed_set)]
     acfg = _parse_assisted(args.assisted)
-    votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
-    print(f"bench-iga: {ideals} ideals x {args.seeds} seeds = {ideals * args.seeds} cases per rater and error "
-          f"rate, {votes} per method, scene {SCENE.name}\nassisted engine: {acfg}")
-    if args.shifts != [1]:
-        print(f"gaze shifts a clip: {' and '.join(map(str, args.shifts))} (each its own cases)")
-    t0 = time.perf_counter()
-    blocks = [(m, e, k) for k in args.shifts for m in args.raters for e in args.noise]
-    tasks = [(m, e, i, s, k) for m, e, k in blocks for i in range(ideals) for s in range(args.seeds)]
     if args.panel < 1:
         raise SystemExit("--panel: at least 1 vote a match")
-    _init(acfg, args.panel)  # this process's labels; the workers get the same from the pool's initializer
-    with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel)) as pool:
-        rows = pool.map(run_case, tasks, chunksize=4)
-    n = ideals * args.seeds
-    results = {}
-    for b, (m, e, k) in enumerate(blocks):
-        results[(m, e, k)] = report(rows[b * n:(b + 1) * n], m, e, k)
-    for shifts in args.shifts:
-        seconds = np.concatenate([r["seconds"] for r, t in zip(rows, tasks) if t[4] == shifts])
+    captured = _Tee(sys.stdout)
+    sys.stdout = captured
+    try:
+        votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
+        print(f"bench-iga: {args.cases} cases, ideals {first}-{first + ideals - 1} x run seeds "
+              f"{', '.join(map(str, seeds))} = {ideals * len(seeds)} cases per rater and error rate, {votes} per "
+              f"method, scene {SCENE.name}\nassisted engine: {acfg}\ntrue-model engine: {args.prior_draws} prior draws; "
+              f"load average at the start {os.getloadavg()[0]:.1f}")
+        t0 = time.perf_counter()
+        tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(first, first + ideals) for s in seeds]
+        _init(acfg, args.panel)
+        if args.shifts != [1] and not args.variant_only:
+            sequence_blocks = [(m, e, k) for k in args.shifts if k > 1 for m in args.raters for e in args.noise]
+            sequence_tasks = [(m, e, i, s, k) for m, e, k in sequence_blocks for i in range(first, first + ideals)
+                              for s in seeds]
+            with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel)) as pool:
+                sequence_rows = pool.map(run_sequence_case, sequence_tasks, chunksize=2)
+            if 1 not in args.shifts:
+                _report_sequences(sequence_blocks, sequence_rows, ideals * len(seeds), t0)
+                return 0
+        measure = true_model.Measure(_scene)
+        prior = true_model.draw_prior(_scene, _space, args.prior_draws, _stream(999), measure)
+        with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel, prior, measure)) as pool:
+            rows = pool.map(run_variant if args.variant_only else run_case, tasks, chunksize=2)
+        n = ideals * len(seeds)
+        if args.variant_only:
+            for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
+                report_variant(rows[k * n:(k + 1) * n], m, e)
+            seconds = np.concatenate([r["seconds"] for r in rows])
+            print(f"fit + breed per generation: median {1000 * np.median(seconds[:, 0]):.0f} ms, max "
+                  f"{1000 * seconds[:, 0].max():.0f} ms; {time.perf_counter() - t0:.0f} s")
+            return 0
+        results = {}
+        for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
+            results[(m, e)] = report(rows[k * n:(k + 1) * n], m, e)
+        seconds = np.concatenate([r["seconds"] for r in rows])
         for k, clock in enumerate(("wall clock", "CPU time of the process")):
-            print(f"{'' if k else chr(10)}assisted engine{f', {shifts} shifts' if shifts > 1 else ''}, model fit + "
-                  f"breeding per generation ({clock}): median "
+            print(f"{'' if k else chr(10)}assisted engine, model fit + breeding per generation ({clock}): median "
                   f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
                   f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
-    goals(results)
-    print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s")
+        goals(results)
+        if args.shifts != [1]:
+            _report_sequences(sequence_blocks, sequence_rows, n, None)
+        print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s, load average at the end "
+              f"{os.getloadavg()[0]:.1f}")
+    finally:
+        sys.stdout = captured.stream
+    if args.readme:
+        command = "make bench-iga" if argv is None and sys.argv[1:] == ["--readme"] else \
+            "python benchmarks/bench_iga.py " + " ".join(sys.argv[1:] if argv is None else argv)
+        write_readme_section(README, command, captured.text())
+        print(f"wrote the tables into {README}")
     return 0
+
+
+def _report_sequences(blocks, rows, n, t0) -> None:
+    """The K-shift blocks, the assisted engine's time per generation on them, their goals."""
+    results = {(m, e, k): report_sequences(rows[b * n:(b + 1) * n], m, e, k) for b, (m, e, k) in enumerate(blocks)}
+    seconds = np.concatenate([r["seconds"] for r in rows])
+    print(f"\nassisted engine on gaze sequences, model fit + breeding per generation (wall clock): median "
+          f"{1000 * np.median(seconds[:, 0]):.0f} ms, max {1000 * seconds[:, 0].max():.0f} ms")
+    sequence_goals(results)
+    if t0 is not None:
+        print(f"\n{time.perf_counter() - t0:.0f} s, load average at the end {os.getloadavg()[0]:.1f}")
+
+
+README = ROOT / "benchmarks" / "README.md"
+BEGIN, END = "<!-- bench-iga: begin (written by benchmarks/bench_iga.py --readme) -->", "<!-- bench-iga: end -->"
+
+
+class _Tee:
+    """Standard output that also keeps what was printed."""
+
+    def __init__(self, stream):
+        self.stream, self.parts = stream, []
+
+    def write(self, text):
+        self.parts.append(text)
+        return self.stream.write(text)
+
+    def flush(self):
+        self.stream.flush()
+
+    def text(self) -> str:
+        return "".join(self.parts)
+
+
+def write_readme_section(path: Path, command: str, output: str) -> None:
+    """Replace the marked section of `path` (appended if there is none) with this run's output."""
+    body = (f"{BEGIN}\nThe output of `{command}` ({time.strftime('%Y-%m-%d', time.gmtime())}); regenerated by that "
+            f"command, never edited by hand.\n\n```text\n{output.rstrip()}\n```\n{END}")
+    old = path.read_text() if path.exists() else ""
+    if BEGIN in old and END in old:
+        new = old[: old.index(BEGIN)] + body + old[old.index(END) + len(END):]
+    else:
+        new = (old.rstrip() + "\n\n" if old.strip() else "") + "## IGA benchmark: the latest figures\n\n" + body + "\n"
+    tmp = path.with_suffix(".md.tmp")
+    tmp.write_text(new)
+    os.replace(tmp, path)
 
 
 def _parse_assisted(items) -> assisted.AssistedConfig:

@@ -6,6 +6,7 @@ import json
 import os
 import shlex
 import sys
+import time
 
 import click
 
@@ -20,6 +21,7 @@ from gazeiga.cli.common import (
     shifts_option,
     user_errors,
 )
+from gazeiga.ga.evolution import ENGINES
 
 
 def render_round(run, workers, dask, silent, quiet=False) -> None:
@@ -27,12 +29,14 @@ def render_round(run, workers, dask, silent, quiet=False) -> None:
     from gazeiga.review.rendering import render_round as render
 
     progress = Progress("rendering clips", silent)
+    start = time.perf_counter()
     try:
         done = render(run, workers=workers, dask=dask, progress=progress)
     finally:
         progress.close()
     if done["clips"] or done["pairs"]:
-        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')}")
+        click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')} "
+                   f"in {time.perf_counter() - start:.1f} s")
     elif not quiet:
         click.echo("nothing to render: the run is finished" if run.state.finished
                    else "nothing to render: every clip and pair of the open round exists")
@@ -70,7 +74,7 @@ def _power_of_two(ctx, param, n: int) -> int:
               help="Generations to rate before the run finishes (the paper's 10).")
 @click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Raters whose votes close a match.")
-@click.option("--engine", type=click.Choice(["paper", "assisted"]), default="paper", show_default=True,
+@click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
               help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
                    "fit on every vote of the run picks parents, elites and the answer.")
 @shifts_option("Gaze shifts a clip holds, tuned together (1: the paper's one gaze behaviour; 2-4: a sequence, "
@@ -220,22 +224,15 @@ def advance(run_dir, no_render, workers, dask, silent):
     Example:
       gazeiga advance renders/demo
     """
-    from gazeiga.review.export import export_run, shows_the_answer
-
     run = open_run(run_dir)
-    finished_before = bool(run.state.finished)
-    steps = run.advance()
-    if finished_before and shows_the_answer(run, run.layout.export):
-        click.echo(f"the run is finished: nothing to do (its export is in {run.layout.export})")
-        return
-    if finished_before:  # the advance that finished it was stopped before its export was written
-        steps.append("the run is finished, but its export is missing: writing it")
-    # The export is written before anything is printed: a closed standard output cannot stop it.
-    done = export_run(run, run.layout.export, render_missing=not no_render) if run.state.finished else None
-    for step in steps:
+    # advance writes the export before anything is printed: a closed standard output cannot stop it.
+    done = run.advance(render_missing=not no_render)
+    for step in done.steps:
         click.echo(step)
-    if done:
-        say_exported(done)
+    if done.exported:
+        say_exported(done.exported)
+    elif run.state.finished:
+        return  # nothing was due, and its export shows the answer
     elif not no_render and run.state.open_round is not None:
         render_round(run, workers, dask, silent, quiet=True)
     next_steps(run)
@@ -246,6 +243,8 @@ def say_exported(done: dict) -> None:
     click.echo(f"exported {done['answer']}: individual {done['id']}{shifts} to {done['dir']}")
     for path in done["files"]:
         click.echo(f"wrote {path}")
+    for note in done.get("notes", []):
+        click.echo(f"note: {note}")
 
 
 @cli.command()

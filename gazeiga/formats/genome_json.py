@@ -11,9 +11,10 @@ from pathlib import Path
 
 from gazeiga.anim.genome import HOW_KEYS, JOINT_GROUPS, MAX_SHIFTS, SHIFT_KEYS, TIME_KEYS, Genome, Shift
 from gazeiga.errors import GenomeError
-from gazeiga.formats import is_number, shown
+from gazeiga.formats import shown
 from gazeiga.fsio import read_input
-from gazeiga.ga.space import GenomeSpace, genome_error
+from gazeiga.ga.space import GenomeSpace
+from gazeiga.values import is_number
 
 
 def _json_key_line(text: str, key: str) -> int | None:
@@ -60,15 +61,15 @@ def _top_level_key(text: str, name: str) -> int | None:
 
 def _number(where: str, key: str, value) -> float:
     if not is_number(value):
-        raise genome_error(where, key, f"{key} must be a number, got {shown(value)}")
+        raise GenomeError(f"{key} must be a number, got {shown(value)}", where=where, key=key)
     return float(value)
 
 
 def _joints(where: str, data: dict, key: str) -> tuple:
     table = data.get(key)
     if not isinstance(table, dict) or set(table) != set(JOINT_GROUPS):
-        raise genome_error(where, key, f"{key} must be an object with exactly the keys eye, head, chest, "
-                          f"like {{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {shown(table)}")
+        raise GenomeError(f"{key} must be an object with exactly the keys eye, head, chest, like "
+                          f"{{\"eye\": 1.0, \"head\": 0.5, \"chest\": 0.2}}; got {shown(table)}", where=where, key=key)
     return tuple(_number(where, f"{key}.{g}", table[g]) for g in JOINT_GROUPS)
 
 
@@ -76,21 +77,22 @@ def _keys(where: str, data: dict, allowed: tuple, prefix: str = "") -> None:
     """Every key of `allowed` and no other."""
     for key in data:
         if key not in allowed:
-            raise genome_error(where, f"{prefix}{key}", f"unknown key {prefix + key!r}; allowed: {', '.join(allowed)}")
+            raise GenomeError(f"unknown key {prefix + key!r}; allowed: {', '.join(allowed)}", where=where,
+                              key=prefix + key)
     for key in allowed:
         if key not in data:
-            raise GenomeError(f"{where}: missing key {prefix + key!r}")
+            raise GenomeError(f"missing key {prefix + key!r}", where=where)
 
 
 def _shift(where: str, data: dict, prefix: str = "") -> Shift:
     """One shift's where and when from its keys (`prefix`: "shifts[1]." in a sequence)."""
     offset = data["offset"]
     if not isinstance(offset, list) or len(offset) != 3:
-        raise genome_error(where, f"{prefix}offset", f"{prefix}offset must be a list of 3 numbers [p_x, p_y, p_z] in "
-                           f"metres, got {shown(offset)}")
+        raise GenomeError(f"{prefix}offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {shown(offset)}",
+                          where=where, key=f"{prefix}offset")
     if not isinstance(data["target"], str):
-        raise genome_error(where, f"{prefix}target", f"{prefix}target must be a target name string, got "
-                           f"{shown(data['target'])}")
+        raise GenomeError(f"{prefix}target must be a target name string, got {shown(data['target'])}", where=where,
+                          key=f"{prefix}target")
     return Shift(data["target"], tuple(_number(where, f"{prefix}offset[{i}]", v) for i, v in enumerate(offset)),
                  *(_number(where, f"{prefix}{k}", data[k]) for k in TIME_KEYS))
 
@@ -99,14 +101,14 @@ def _shifts(where: str, data: dict) -> tuple:
     """The shifts of a sequence: `"shifts": [{target, offset, t_start, t_in, t_out, t_end}, ...]`."""
     items = data["shifts"]
     if not isinstance(items, list) or not 1 <= len(items) <= MAX_SHIFTS:
-        raise genome_error(where, "shifts", f"shifts must be a list of 1 to {MAX_SHIFTS} objects with the keys "
-                           f"{', '.join(SHIFT_KEYS)}, got {shown(items)}")
+        raise GenomeError(f"shifts must be a list of 1 to {MAX_SHIFTS} objects with the keys {', '.join(SHIFT_KEYS)}, "
+                          f"got {shown(items)}", where=where, key="shifts")
     shifts = []
     for k, item in enumerate(items):
         prefix = f"shifts[{k}]."
         if not isinstance(item, dict):
-            raise genome_error(where, "shifts", f"shifts[{k}] must be an object with the keys {', '.join(SHIFT_KEYS)}, "
-                               f"got {shown(item)}")
+            raise GenomeError(f"shifts[{k}] must be an object with the keys {', '.join(SHIFT_KEYS)}, got {shown(item)}",
+                              where=where, key="shifts")
         _keys(where, item, SHIFT_KEYS, prefix)
         shifts.append(_shift(where, item, prefix))
     return tuple(shifts)
@@ -117,14 +119,14 @@ def genome_from_dict(data, space: GenomeSpace, where: str = "genome") -> Genome:
     `{"shifts": [...], "blend", "threshold", "max"}`."""
     flat = (*SHIFT_KEYS, *HOW_KEYS)
     if not isinstance(data, dict):
-        raise GenomeError(f"{where}: must be a JSON object with keys {', '.join(flat)} (one gaze shift), or "
-                          f"shifts, {', '.join(HOW_KEYS)} (a sequence)")
+        raise GenomeError(f"must be a JSON object with keys {', '.join(flat)} (one gaze shift), or shifts, "
+                          f"{', '.join(HOW_KEYS)} (a sequence)", where=where)
     if "shifts" in data:
         both = [k for k in SHIFT_KEYS if k in data]
         if both:
-            raise genome_error(where, both[0], f"{both[0]!r} next to 'shifts': a genome is either the flat form of one "
-                               "gaze shift or a 'shifts' list; move the key into a shift of the list, or remove "
-                               "'shifts'")
+            raise GenomeError(f"{both[0]!r} next to 'shifts': a genome is either the flat form of one gaze shift or a "
+                              "'shifts' list; move the key into a shift of the list, or remove 'shifts'", where=where,
+                              key=both[0])
         _keys(where, data, ("shifts", *HOW_KEYS))
         shifts = _shifts(where, data)
     else:
@@ -154,13 +156,13 @@ def load_genome(path: str | Path, space: GenomeSpace, shifts: int | None = None)
     try:
         genome = genome_from_dict(data, space, where=str(path))
     except GenomeError as e:
-        line = _json_key_line(text, getattr(e, "key", ""))
+        line = _json_key_line(text, e.key) if e.key else None
         if line is None:
             raise
-        raise GenomeError(f"{path}:{line}:{str(e)[len(str(path)) + 1:]}") from None
+        raise GenomeError(e.reason, where=f"{path}:{line}", key=e.key) from None
     if shifts is not None and genome.n_shifts != shifts:
-        raise GenomeError(f"{path}: the genome has {_count(genome.n_shifts)} and --shifts asks for {shifts}; give "
-                          f"--shifts {genome.n_shifts}, or a genome of {_count(shifts)}")
+        raise GenomeError(f"the genome has {_count(genome.n_shifts)} and --shifts asks for {shifts}; give --shifts "
+                          f"{genome.n_shifts}, or a genome of {_count(shifts)}", where=str(path))
     return genome
 
 

@@ -26,11 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
-from gazeiga.anim.motion import character_motion
 from gazeiga.anim.scene import Scene
 from gazeiga.ga import operators, preference, sequences
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
+from gazeiga.ga.rater import look_terms
 from gazeiga.ga.space import GenomeSpace
 
 
@@ -61,16 +62,30 @@ class AssistedConfig:
     pressure: float = SELECTION_PRESSURE
     candidates: int = 64
     screen_consistency: float | None = 0.7
+    thresholds: tuple = ()
+    summary_weight: float = 0.0
+    pick_sd: float = 0.0
+
+
+# Summaries of a clip beside its curves (`summary_weight` > 0): onset and offset of the visible turn
+# (s), its peak (deg), the head's share of it and the chest's peak (deg), each in roughly degrees.
+SUMMARY_SCALES = {"onset_s": 1.0, "offset_s": 1.0, "turn_deg": 0.1, "head_share": 3.0, "chest_deg": 0.1}
 
 
 class Features:
     """Gaze-curve features of individuals `(targets (N,), U (N, 16))` in one scene; each distinct
-    individual is animated once (a run's archive is featurised again at every generation)."""
+    individual is animated once (a run's archive is featurised again at every generation). With
+    `summary_weight` > 0 the look summaries (`SUMMARY_SCALES`) times that weight follow the curves."""
 
-    def __init__(self, scene: Scene, space: GenomeSpace, fps: float):
+    def __init__(self, scene: Scene, space: GenomeSpace, fps: float, summary_weight: float = 0.0):
         self.scene, self.space, self.fps = scene, space, float(fps)
-        self.base = character_motion(scene, self.fps)
+        self.summary_weight = float(summary_weight)
+        self.base = base_motion(scene, self.fps)
         self._cache: dict = {}
+
+    @classmethod
+    def for_config(cls, scene: Scene, space: GenomeSpace, acfg: "AssistedConfig") -> "Features":
+        return cls(scene, space, acfg.feature_fps, acfg.summary_weight)
 
     def __call__(self, targets: np.ndarray, U: np.ndarray) -> np.ndarray:
         """`(N, F)`: the angles in degrees over sqrt(F), so |x - x'| is their RMS difference."""
@@ -80,10 +95,14 @@ class Features:
             genomes = [self.space.decode(t, np.frombuffer(b)) for t, b in todo]
             angles = gaze_angles(self.scene, genomes, self.fps, self.base)
             rows = angles.reshape(len(todo), -1) / math.sqrt(angles[0].size)
+            if self.summary_weight > 0:
+                terms = look_terms(angles, self.base.times)
+                rows = np.concatenate([rows, self.summary_weight * np.stack(
+                    [SUMMARY_SCALES[k] * np.asarray(terms[k], float) for k in SUMMARY_SCALES], axis=1)], axis=1)
             if len(self._cache) > 20000:  # a long-lived process: start over rather than grow
                 self._cache.clear()
             self._cache.update(zip(todo, rows))
-        n = len(self.base.times) * 8
+        n = len(self.base.times) * 8 + (len(SUMMARY_SCALES) if self.summary_weight > 0 else 0)
         return np.array([self._cache[k] for k in keys]).reshape(len(keys), n)
 
 
@@ -156,19 +175,29 @@ def fit_model(X: np.ndarray, targets: np.ndarray, winners, losers, clearly, acfg
     the run; `clearly (m,) bool`."""
     Z = full_features(X, targets, n_targets, acfg.target_gap_deg)
     d2 = _sq_dist(Z, Z)
-    weights = np.where(np.asarray(clearly, bool), acfg.clearly_weight, 1.0)
+    clearly = np.asarray(clearly, bool)
+    weights = np.where(clearly, acfg.clearly_weight, 1.0)
     best = None
     for ell in acfg.lengthscales_deg:
         for amp in acfg.amplitudes:
-            post = preference.fit(preference.se_kernel(d2, amp, ell), winners, losers, weights)
-            if best is None or post.log_evidence > best[2].log_evidence:
-                best = (float(amp), float(ell), post)
+            K = preference.se_kernel(d2, amp, ell)
+            if acfg.thresholds:  # ordinal votes: the threshold too by evidence
+                posts = [preference.fit(K, winners, losers, clearly=clearly, threshold=tau) for tau in acfg.thresholds]
+            else:
+                posts = [preference.fit(K, winners, losers, weights)]
+            for post in posts:
+                if best is None or post.log_evidence > best[2].log_evidence:
+                    best = (float(amp), float(ell), post)
     return Model(Z, best[0], best[1], best[2], int(n_targets), float(acfg.target_gap_deg))
 
 
-def pick(model: Model) -> int:
-    """Archive row of the answer: the highest mean (the first on ties)."""
-    return int(np.argmax(model.mean))
+def pick(model: Model, sd_penalty: float = 0.0) -> int:
+    """Archive row of the answer: the highest mean (the first on ties); with `sd_penalty` k > 0 the
+    highest `mean - k sd` of the utility over the archive's average (a pick wary of a lucky record)."""
+    if sd_penalty <= 0:
+        return int(np.argmax(model.mean))
+    mean, sd = model.relative(np.arange(len(model.mean)))
+    return int(np.argmax(mean - sd_penalty * sd))
 
 
 def _ranked(scores: np.ndarray) -> np.ndarray:
@@ -200,32 +229,20 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
     """The next generation of `cfg.population` from the archive (`targets (N,)`, `U (N, g)`, rows as
     the model's): elites first (`source` = archive row), then children (`parents` = archive rows).
 
-    Children: UNDX of `_parents`, the target of p1, then gene and target mutation at
-    `cfg.mutation_rate` and `repair`. With `screen`, `acfg.candidates` children are bred and the
-    `population - elites` of highest expected improvement over the best mean are kept.
+    `operators.breed` with the model's order: the archive's best by mean as elites, `_parents` as the
+    selection and the target of p1 as the child's. With `screen`, `acfg.candidates` children are bred
+    and the `population - elites` of highest expected improvement over the best mean are kept.
     `features(targets, U) -> (N, F)` gives the model's features of the candidates."""
     order = _ranked(model.mean)
     elites = order[: min(acfg.elites, order.size, cfg.population - 1)]
     k = cfg.population - elites.size
-    n_bred = max(k, acfg.candidates) if screen else k
-    parents = _parents(targets, order, n_bred, acfg, rng)
-    kids = operators.undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng, cfg.undx_alpha, cfg.undx_beta)
-    gene_mut = operators.mutation_mask(kids.shape, cfg.mutation_rate, rng)
-    kids = repair(np.where(gene_mut, rng.random(kids.shape), kids))
-    shape = (n_bred, *targets.shape[1:])  # (n_bred,), or (n_bred, K) for K gaze shifts
-    target_mut = operators.mutation_mask(shape, cfg.mutation_rate, rng)
-    kid_t = np.where(target_mut, rng.integers(0, n_targets, size=shape), targets[parents[:, 0]]).astype(np.int64)
-    if n_bred > k:
-        keep = screen_candidates(model, features(kid_t, kids), kid_t, k)
-        kids, kid_t, parents, gene_mut, target_mut = kids[keep], kid_t[keep], parents[keep], gene_mut[keep], target_mut[keep]
-    e = elites.size
-    return operators.Offspring(
-        targets=np.concatenate([targets[elites], kid_t]).astype(np.int64),
-        U=np.concatenate([U[elites], np.asarray(kids, dtype=float)]),
-        source=np.concatenate([elites, np.full(k, -1, dtype=np.int64)]),
-        parents=np.concatenate([np.full((e, 3), -1, dtype=np.int64), parents]),
-        target_mutated=np.concatenate([np.zeros((e, *targets.shape[1:]), dtype=bool), target_mut]),
-        gene_mutated=np.concatenate([np.zeros((e, U.shape[1]), dtype=bool), gene_mut]))
+    offspring = operators.breed(targets, U, elites, lambda n, r: _parents(targets, order, n, acfg, r),
+                                operators.first_parents_target(targets), cfg, rng, repair, n_targets=n_targets,
+                                children=max(k, acfg.candidates) if screen else k)
+    if len(offspring.targets) - elites.size > k:
+        kid_t, kids = offspring.targets[elites.size:], offspring.U[elites.size:]
+        offspring = offspring.keep_children(screen_candidates(model, features(kid_t, kids), kid_t, k))
+    return offspring
 
 
 def screen_candidates(model: Model, X: np.ndarray, targets: np.ndarray, k: int) -> np.ndarray:

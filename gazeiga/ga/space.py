@@ -163,12 +163,11 @@ class GenomeSpace:
         """Raise GenomeError naming the key and the allowed range (no clamping). Any number of shifts
         from 1 to MAX_SHIFTS is valid here (a run checks that it is its own)."""
         if not 1 <= genome.n_shifts <= MAX_SHIFTS:
-            raise genome_error(where, "shifts", f"a genome has 1 to {MAX_SHIFTS} gaze shifts, got {genome.n_shifts}; "
-                               f"remove {genome.n_shifts - MAX_SHIFTS} of them" if genome.n_shifts else
-                               "shifts is empty; give at least one shift")
+            why = (f"remove {genome.n_shifts - MAX_SHIFTS} of them" if genome.n_shifts else "give at least one")
+            raise GenomeError(f"a genome has 1 to {MAX_SHIFTS} gaze shifts, got {genome.n_shifts}; {why}",
+                              where=where, key="shifts")
         for k, shift in enumerate(genome.shifts):
-            key = "" if genome.n_shifts == 1 else f"shifts[{k}]."
-            self._validate_shift(where, key, shift)
+            self._validate_shift(where, "" if genome.n_shifts == 1 else f"shifts[{k}].", shift)
             if k:
                 self._validate_order(where, k, genome.shifts[k - 1], shift)
         for i, g in enumerate(JOINT_GROUPS):
@@ -176,13 +175,15 @@ class GenomeSpace:
             _check(where, f"blend.{g}", genome.blend[i], 0.0, 1.0, "")
             _check(where, f"max.{g}", genome.max[i], MIN_MAX_DEG, cap, f"(degrees; the scene's {g} limit is {cap:g})")
             if not 0.0 <= genome.threshold[i] < genome.max[i]:
-                raise genome_error(where, f"threshold.{g}", f"threshold.{g} = {genome.threshold[i]:g} is out of range; "
-                                  f"allowed: 0 <= threshold.{g} < max.{g} ({genome.max[i]:g})")
+                raise GenomeError(f"threshold.{g} = {genome.threshold[i]:g} is out of range; allowed: "
+                                  f"0 <= threshold.{g} < max.{g} ({genome.max[i]:g})",
+                                  where=where, key=f"threshold.{g}")
 
     def _validate_shift(self, where: str, key: str, shift: Shift) -> None:
+        """One shift's where and when (`key`: "" for the paper's flat form, else "shifts[k].")."""
         if shift.target not in self.target_names:
-            raise genome_error(where, f"{key}target", f"{key}target {shift.target!r} is not in the scene; "
-                              f"choose one of {', '.join(self.target_names)}")
+            raise GenomeError(f"{key}target {shift.target!r} is not in the scene; "
+                              f"choose one of {', '.join(self.target_names)}", where=where, key=f"{key}target")
         j = self.target_names.index(shift.target)
         for axis, v, lo, hi in zip("xyz", shift.offset, self.offset_min[j], self.offset_max[j]):
             _check(where, f"{key}offset[{'xyz'.index(axis)}]", v, lo, hi, f"({axis} inside {shift.target}'s offset box)")
@@ -198,17 +199,19 @@ class GenomeSpace:
         once the previous removal is (`gazeiga.anim.sequence`); no target twice in a row unless allowed."""
         this, prev = f"shifts[{k}]", f"shifts[{k - 1}]"
         if shift.t_start < before.t_out:
-            raise genome_error(where, f"{this}.t_start", f"{this}.t_start = {shift.t_start:g} is before {prev}.t_out = "
-                               f"{before.t_out:g}: shifts must be in time order, each starting once the previous keep "
-                               f"is over; make {this}.t_start >= {before.t_out:g} or list the shifts in time order")
+            raise GenomeError(f"{this}.t_start = {shift.t_start:g} is before {prev}.t_out = {before.t_out:g}: shifts "
+                              f"must be in time order, each starting once the previous keep is over; make "
+                              f"{this}.t_start >= {before.t_out:g} or list the shifts in time order",
+                              where=where, key=f"{this}.t_start")
         if shift.t_in < before.t_end:
-            raise genome_error(where, f"{this}.t_in", f"{this}.t_in = {shift.t_in:g} is before {prev}.t_end = "
-                               f"{before.t_end:g}: a shift's switch may overlap the previous removal but must not end "
-                               f"before it; make {this}.t_in >= {before.t_end:g} or {prev}.t_end <= {shift.t_in:g}")
+            raise GenomeError(f"{this}.t_in = {shift.t_in:g} is before {prev}.t_end = {before.t_end:g}: a shift's "
+                              f"switch may overlap the previous removal but must not end before it; make "
+                              f"{this}.t_in >= {before.t_end:g} or {prev}.t_end <= {shift.t_in:g}",
+                              where=where, key=f"{this}.t_in")
         if shift.target == before.target and not self.repeat_targets:
-            raise genome_error(where, f"{this}.target", f"{this}.target {shift.target!r} is the target of {prev} too; "
-                               "the scene does not let a shift look at the same target as the one before: choose "
-                               "another target, merge the two shifts, or set repeat_targets = true in the scene")
+            raise GenomeError(f"{this}.target {shift.target!r} is the target of {prev} too; the scene does not let "
+                              "a shift look at the same target as the one before: choose another target, merge the "
+                              "two shifts, or set repeat_targets = true in the scene", where=where, key=f"{this}.target")
 
 
 def timeline(gaps: np.ndarray, n_shifts: int, duration_s: float) -> np.ndarray:
@@ -258,14 +261,7 @@ def _unit(value: np.ndarray, lo, hi) -> np.ndarray:
         return np.where(span > 0, (value - lo) / np.where(span > 0, span, 1.0), 0.5)
 
 
-def genome_error(where: str, key: str, message: str) -> GenomeError:
-    """A GenomeError that remembers its key, so `load_genome` can add the key's line."""
-    error = GenomeError(f"{where}: {message}")
-    error.key = key
-    return error
-
-
-
 def _check(where: str, key: str, value: float, lo: float, hi: float, why: str) -> None:
     if not lo <= value <= hi:
-        raise genome_error(where, key, f"{key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip())
+        raise GenomeError(f"{key} = {value:g} is out of range; allowed: [{lo:g}, {hi:g}] {why}".rstrip(), where=where,
+                          key=key)

@@ -14,7 +14,7 @@ from pathlib import Path
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.genome import GENE_NAMES, gene_names
 from gazeiga.errors import RunError
-from gazeiga.formats.bvh import motion_to_bvh
+from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output, atomic_write_text, make_folder, partial_path, replace_folder, sweep_partials
 from gazeiga.render import compose, video
@@ -79,7 +79,8 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
     under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
     running meanwhile can never mix two champions' files. A folder that is neither empty nor an export
     is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "shifts" (its gaze
-    shifts in order, in words), "n_shifts", "dir", "files"}."""
+    shifts in order, in words), "n_shifts", "dir", "files", "notes" (what the BVH could not hold, e.g. the
+    eyes of a skeleton without eye joints)}."""
     out_dir = Path(out_dir)
     target = _export_target(run, out_dir)
     sweep_partials(target.parent)  # the temp folder of a killed export beside it
@@ -103,14 +104,14 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
                 shutil.rmtree(tmp, ignore_errors=True)
         return {"generation": best[0], "id": best[1], "answer": run.answer_text(best[0]), "dir": out_dir,
                 "shifts": run.genome(best[1]).describe(), "n_shifts": run.space.n_shifts,
-                "files": [out_dir / n for n in names]}
+                "files": [out_dir / n for n in names], "notes": _manifest(target).get("notes", [])}
 
 
 def shows_the_answer(run, out_dir: Path) -> bool:
     """Whether `out_dir` is an export of this run's current answer (a killed final `advance` can leave a
     finished run without one)."""
     manifest, best = _manifest(out_dir), run.best()
-    return (best is not None and manifest.get("run") == run.state.label
+    return (best is not None and manifest.get("run") == run.config.label
             and (manifest.get("generation"), manifest.get("id")) == best)
 
 
@@ -129,7 +130,7 @@ def _export_target(run, out_dir: Path) -> Path:
         raise RunError(f"{out_dir}: is not an export folder (it has no {MANIFEST}) and is not empty; export into a "
                        "new or empty folder: an export replaces the whole folder")
     other = _manifest(target).get("run")
-    if other != run.state.label:
+    if other != run.config.label:
         raise RunError(f"{out_dir}: is the export of another run ({other!r}); export into a new or empty folder "
                        "(an export replaces the whole folder)")
     return target
@@ -151,7 +152,8 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
     write_history(run, folder / "history.csv")
     write_fitness_plot(run, folder / "fitness.png")
     atomic_write_text(folder / f"{stem}.json", genome.to_json() + "\n")
-    atomic_write_text(folder / f"{stem}.bvh", motion_to_bvh(result.motion, run.settings.fps))
+    bvh, notes = scene_bvh(run.scene, genome, run.settings.fps)
+    atomic_write_text(folder / f"{stem}.bvh", bvh)
     write_curves(folder / f"{stem}-curves.csv", result)
     clip = run.clip_path(ident)
     if clip.exists():
@@ -161,8 +163,8 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
         labels = [f"#{ident} t={result.times[i]:.1f}s" for i in indices]
         compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
-    manifest = {"run": run.state.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
+    manifest = {"run": run.config.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
                 "answer": f"individual {ident}, {run.answer_text(generation)}", "shifts": genome.describe(),
-                "files": names}
+                "files": names, **({"notes": notes} if notes else {})}
     atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return sorted([*names, MANIFEST])

@@ -228,7 +228,7 @@ def test_a_ballot_from_another_run_with_the_same_name(tmp_path):
     error_line(invoke("ingest", ours, foreign, ok=False), "theirs.csv:2: ", "another run also named 'trial'")
     assert (ours / JOURNAL).read_bytes() == before
     cell = next(csv.DictReader(io.StringIO(invoke("ballot", ours).output)))["run"]
-    assert cell.startswith("trial#") and cell == f"trial#{Run(ours).config['run_id']}"
+    assert cell.startswith("trial#") and cell == f"trial#{Run(ours).config.run_id}"
 
 
 @pytest.mark.parametrize("video", ["pairs/g000-r1-m2.mp4", "", "../other/pairs/g000-r1-m1.mp4"])
@@ -296,6 +296,7 @@ def test_a_full_disk_loses_nothing_and_says_so(small_disk, tmp_path):
     reference = new_run(tmp_path, "--generations", 1)
     while not Run(reference).state.finished:
         _vote_and_advance(reference, tmp_path)
+
     def events(run):   # a ballot names its run (name and id), so only the files' hashes differ
         return [{k: v for k, v in e.items() if k != "sha256"} for e in read_journal(run)[1:]]
 

@@ -66,11 +66,11 @@ def test_rank_probabilities_properties(values, s):
         assert np.ptp(p[f == v]) < 1e-15                    # ties equal
 
 
-def test_select_parents_follows_rank_probabilities():
+def test_the_first_parent_follows_rank_probabilities():
     f = np.array([10, 7, 7, 4, 4, 4, 1, 7])
-    idx = iga.select_parents(f, 40000, rng(11))
+    idx = iga.select_triplets(f, 20000, rng(11))[:, 0]
     obs = np.bincount(idx, minlength=8)
-    exp = 40000 * iga.rank_probabilities(f)
+    exp = 20000 * iga.rank_probabilities(f)
     assert ((obs - exp) ** 2 / exp).sum() < 24.322          # chi-square 99.9%, 7 dof
 
 
@@ -211,7 +211,8 @@ def test_extinct_target_has_probability_zero():
 
 def test_mutation_brings_extinct_target_back():
     rate, n = 1 / 16, 30000
-    t = iga.mutate_targets(np.zeros(n, dtype=int), 3, rate, rng(4))
+    t, redrawn = iga.mutate_targets(np.zeros(n, dtype=int), 3, rate, rng(4))
+    assert np.all(redrawn[t != 0])
     frac = np.mean(t == 2)
     assert frac == pytest.approx(rate / 3, abs=4 * np.sqrt(rate / 3 / n))
     assert np.mean(t != 0) == pytest.approx(2 * rate / 3, abs=4 * np.sqrt(2 * rate / 3 / n))
@@ -222,7 +223,7 @@ def test_mutation_brings_extinct_target_back():
     fitness = np.array([10, 7, 7, 4, 9, 8, 8, 7])
     back = children = 0
     for seed in range(600):
-        off = iga.breed(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
+        off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
         kids = off.targets[off.source < 0]
         back += np.sum(kids == 2)
         children += kids.size
@@ -235,13 +236,15 @@ def test_mutation_brings_extinct_target_back():
 
 def test_mutate():
     u = rng(0).random((2000, 16))
-    assert np.array_equal(iga.mutate(u, 0.0, rng(1)), u)
-    m1 = iga.mutate(u, 1.0, rng(1))
+    assert np.array_equal(iga.mutate(u, 0.0, rng(1))[0], u)
+    m1, redrawn = iga.mutate(u, 1.0, rng(1))
+    assert redrawn.all()
     assert np.all(m1 != u) and np.all((m1 >= 0) & (m1 < 1))
     before = u.copy()
-    m = iga.mutate(u, 0.25, rng(2))
+    m, redrawn = iga.mutate(u, 0.25, rng(2))
     assert np.array_equal(u, before)                      # input untouched
     changed = m != u
+    assert np.array_equal(changed, redrawn)
     assert changed.mean() == pytest.approx(0.25, abs=4 * np.sqrt(0.25 * 0.75 / u.size))
     assert m[changed].mean() == pytest.approx(0.5, abs=4 * np.sqrt(1 / 12 / changed.sum()))
     with pytest.raises(ValueError):
@@ -260,7 +263,7 @@ def population(seed: int, n: int = 8, n_targets: int = 3):
 def test_breed_size_validity_and_elites(pop, elites):
     cfg = IGAConfig(population=pop, elites=elites, e_champion=20)
     targets, U, fitness = population(1, pop)
-    off = iga.breed(targets, U, fitness, cfg, rng_for(1, 1, "breed"), repair, n_targets=3)
+    off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(1, 1, "breed"), repair, n_targets=3)
     assert off.U.shape == (pop, 16) and off.targets.shape == (pop,)
     assert off.n_elites == elites
     assert_valid(off.U)
@@ -282,7 +285,7 @@ def test_breed_deterministic():
     targets, U, fitness = population(2)
 
     def run(seed):
-        return iga.breed(targets, U, fitness, cfg, rng_for(seed, 3, "breed"), repair, n_targets=3)
+        return iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 3, "breed"), repair, n_targets=3)
 
     a, b, c = run(7), run(7), run(8)
     for field in ("targets", "U", "source", "parents", "target_mutated", "gene_mutated"):
@@ -296,7 +299,7 @@ def test_breed_selection_pressure():
     fitness = np.array([4, 10, 7, 1, 7, 4, 9, 6])        # champion row 1, last-ranked row 3
     counts = np.zeros(8, dtype=int)
     for seed in range(300):
-        off = iga.breed(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
+        off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=3)
         counts += np.bincount(off.parents[off.source < 0].ravel(), minlength=8)
     assert counts[1] > 2 * counts[3]
     assert counts[1] == counts.max() and counts[3] == counts.min()
@@ -306,13 +309,41 @@ def test_breed_rejects_bad_input():
     cfg = IGAConfig()
     targets, U, fitness = population(4)
     with pytest.raises(ValueError, match="breed needs"):
-        iga.breed(targets, U[:7], fitness, cfg, rng(0), repair, n_targets=3)
+        iga.breed_by_fitness(targets, U[:7], fitness, cfg, rng(0), repair, n_targets=3)
     with pytest.raises(ValueError, match="repair returned shape"):
-        iga.breed(targets, U, fitness, cfg, rng(0), lambda x: x[:1], n_targets=3)
+        iga.breed_by_fitness(targets, U, fitness, cfg, rng(0), lambda x: x[:1], n_targets=3)
     with pytest.raises(ValueError, match="outside"):
-        iga.breed(targets, U, fitness, cfg, rng(0), lambda x: x + 5.0, n_targets=3)
+        iga.breed_by_fitness(targets, U, fitness, cfg, rng(0), lambda x: x + 5.0, n_targets=3)
     with pytest.raises(ValueError):
-        iga.breed(targets, U, fitness, IGAConfig(e_narrow=5), rng(0), repair, n_targets=3)
+        iga.breed_by_fitness(targets, U, fitness, IGAConfig(e_narrow=5), rng(0), repair, n_targets=3)
+
+
+def test_breed_takes_the_parent_selection_and_the_childs_target_rule():
+    """The one breed composes what it is given: these parents and these targets, in the rng order
+    select -> UNDX -> target rule -> mutation (an engine's variant plugs in here)."""
+    targets, U, fitness = population(5)
+    seen = []
+
+    def select(k, r):
+        return np.tile([4, 5, 6], (k, 1))
+
+    def last_target(parents, r):
+        seen.append(parents.copy())
+        return np.full(len(parents), 2)
+
+    cfg = IGAConfig(mutation_rate=0.0)
+    off = iga.breed(targets, U, np.array([7, 1]), select, last_target, cfg, rng(3), repair, n_targets=3)
+    assert off.source.tolist() == [7, 1, -1, -1, -1, -1, -1, -1] and off.n_elites == 2
+    assert np.all(off.parents[2:] == [4, 5, 6]) and np.all(off.targets[2:] == 2) and len(seen[0]) == 6
+    assert np.array_equal(off.U[:2], U[[7, 1]]) and np.array_equal(off.targets[:2], targets[[7, 1]])
+    paper = iga.breed(targets, U, iga.elite_indices(fitness, 2), iga.ranking_selection(fitness),
+                      iga.fitness_share(targets, fitness, 3), IGAConfig(), rng(3), repair, n_targets=3)
+    same = iga.breed_by_fitness(targets, U, fitness, IGAConfig(), rng(3), repair, n_targets=3)
+    assert paper.U.tobytes() == same.U.tobytes() and paper.targets.tobytes() == same.targets.tobytes()
+    more = iga.breed(targets, U, np.array([0]), select, last_target, cfg, rng(3), repair, n_targets=3, children=20)
+    kept = more.keep_children([19, 3])
+    assert len(more.U) == 21 and kept.source.tolist() == [0, -1, -1]
+    assert np.array_equal(kept.U[1:], more.U[[20, 4]]) and np.array_equal(kept.parents, more.parents[[0, 20, 4]])
 
 
 @settings(max_examples=40, deadline=None)
@@ -322,7 +353,7 @@ def test_breed_property_always_valid(fitness, seed, n_targets):
     r = rng(seed)
     targets = r.integers(0, n_targets, size=8)
     U = repair(r.random((8, 16)))
-    off = iga.breed(targets, U, np.array(fitness), IGAConfig(), r, repair, n_targets=n_targets)
+    off = iga.breed_by_fitness(targets, U, np.array(fitness), IGAConfig(), r, repair, n_targets=n_targets)
     assert off.U.shape == (8, 16)
     assert_valid(off.U)
     assert np.all((off.targets >= 0) & (off.targets < n_targets))

@@ -2,6 +2,7 @@
 sequence), the per-shift target draw (the paper's Pr^j per shift), generation 0 over target
 combinations, and the repair of target repeats."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -61,7 +62,7 @@ def test_random_and_bred_vectors_decode_to_valid_sequences(spaces, k, seed, data
     targets = sequences.initial_sequences(space.n_targets, k, 1, rng(seed))[0]
     space.validate(space.decode(targets, space.repair_unit(u)))
     parents = space.random_unit(3, rng(seed))
-    child = operators.mutate(operators.undx(*parents, rng(seed + 1)), 0.3, rng(seed + 2))
+    child, _ = operators.mutate(operators.undx(*parents, rng(seed + 1)), 0.3, rng(seed + 2))
     space.validate(space.decode(targets, space.repair_unit(child)))
 
 
@@ -156,27 +157,26 @@ def test_a_shift_with_only_the_previous_target_left_is_drawn_uniformly_among_the
 
 
 def test_breed_draws_each_childs_targets_by_the_shift_rule(spaces):
-    """Through `operators.breed` with the per-shift rule: every child's shift k follows Pr^j_k."""
+    """Through `operators.breed_by_fitness` with the per-shift rule: every child's shift k follows Pr^j_k."""
     space = spaces[2]
     U = space.random_unit(8, rng(0))
     targets = np.array([[0, 1], [1, 2], [2, 0], [0, 2], [0, 1], [1, 0], [2, 1], [1, 2]])
     fitness = np.array([10, 7, 7, 4, 4, 4, 1, 7])
     cfg = IGAConfig(mutation_rate=0.0)
     rule = sequences.shift_fitness_share(repeat=True)
-    kids = np.concatenate([operators.breed(targets, U, fitness, cfg, rng_for(s, 1, "breed"), space.repair_unit,
-                                           n_targets=3, target_rule=rule).targets[cfg.elites:] for s in range(2000)])
+    kids = np.concatenate([operators.breed_by_fitness(targets, U, fitness, cfg, rng_for(s, 1, "breed"),
+                                                      space.repair_unit, n_targets=3, target_rule=rule).targets[2:]
+                           for s in range(2000)])
     p = sequences.shift_probabilities(targets, fitness, 3)
     for k in range(2):
         assert chi_square(np.bincount(kids[:, k], minlength=3), len(kids) * p[k]) < CHI2_999[2]
 
 
-def test_one_shift_rule_through_breed_is_the_papers_exactly(space):
-    U = space.random_unit(8, rng(0))
-    targets, fitness, cfg = np.array([0, 1, 2, 0, 1, 2, 0, 1]), np.array([10, 7, 7, 4, 9, 8, 8, 7]), IGAConfig()
-    a = operators.breed(targets, U, fitness, cfg, rng(5), space.repair_unit, n_targets=3)
-    b = operators.breed(targets, U, fitness, cfg, rng(5), space.repair_unit, n_targets=3,
-                        target_rule=operators.fitness_share)
-    assert np.array_equal(a.targets, b.targets) and np.array_equal(a.U, b.U)
+def test_the_paper_engine_of_one_shift_breeds_with_the_papers_rule(spaces):
+    from gazeiga.ga import evolution
+
+    assert evolution.PaperEngine(spaces[1]).target_rule is operators.fitness_share
+    assert evolution.PaperEngine(spaces[2]).target_rule is not operators.fitness_share
 
 
 # ---------------------------------------------------------------------------------- generation 0
@@ -223,15 +223,19 @@ def test_repair_redraws_the_mutated_target_of_a_repeat():
     assert np.array_equal(sequences.repair_repeats(targets[2:3], mutated[2:3], 3, rng(0)), targets[2:3])
 
 
-def test_a_run_never_breeds_a_repeat_unless_the_scene_allows_it(spaces):
-    """Through the engines' own path (`evolution.next_generation`): mutation at rate 1/2 makes many
-    repeats, none survives."""
+def test_a_run_never_breeds_a_repeat_unless_the_scene_allows_it(scene, spaces):
+    """Through a whole simulated run of both engines (their own path, `evolution`): mutation at rate 1/2
+    makes many repeats, none survives; with repeats allowed some are shown."""
     from gazeiga.ga import evolution
+    from gazeiga.ga.rater import SimulatedRater, random_ideal
+    from gazeiga.ga.simulate import simulate
 
-    space = spaces[3]
-    members = evolution.generation_zero(space, 8, seed=3)
-    fitness = {m.id: 10 - k for k, m in enumerate(members)}
-    for g in range(1, 40):
-        bred = evolution.next_generation(space, IGAConfig(mutation_rate=0.5), 3, g, members, fitness, 100)
-        assert all(a != b for m in bred for a, b in zip(m.target, m.target[1:]))
-        members, fitness = bred, {m.id: 10 - k for k, m in enumerate(bred)}
+    cfg = IGAConfig(mutation_rate=0.5, generations=6)
+    ideal = random_ideal(scene, (0, 1, 2), rng(4)).genome
+    for space in (spaces[3], dataclasses.replace(spaces[3], repeat_targets=True)):
+        shown = []
+        for engine in (evolution.PaperEngine(space), evolution.AssistedEngine(scene, space)):
+            sim = simulate(scene, SimulatedRater(scene, ideal, error_rate=0.0), cfg, 3, engine=engine)
+            shown += [t for r in sim.records[1:] for t in r.targets.tolist()]
+        repeats = sum(any(a == b for a, b in zip(t, t[1:])) for t in shown)
+        assert (repeats > 0) if space.repeat_targets else (repeats == 0), repeats

@@ -11,8 +11,9 @@ import pytest
 
 from conftest import ROOT
 from gazeiga.anim import geometry
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import animate
-from gazeiga.anim.motion import Motion, character_motion
+from gazeiga.anim.motion import Motion
 from gazeiga.errors import RenderError
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
@@ -33,7 +34,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def base(scene):
-    return character_motion(scene, SMALL.fps)
+    return base_motion(scene, SMALL.fps)
 
 
 def _gaze_motion(scene, fps, base):
@@ -159,24 +160,44 @@ def _count_calls(monkeypatch, cls, name):
     return calls
 
 
-@pytest.mark.gl
-@pytest.mark.parametrize("pipeline", ["ours", "stock"])
-def test_shader_programs_are_compiled_once_not_every_frame(scene, base, monkeypatch, pipeline):
-    backend.load(SMALL.gl)
+def _programs_compiled_per_frame(scene, base, monkeypatch, cache=None) -> list:
+    """How many shader programs each of frames 2-4 compiles; `cache` replaces the renderer's program cache."""
     from pyrender.shader_program import ShaderProgram
     settings = dataclasses.replace(SMALL, inset=False)
-    frames = render.ClipRenderer(scene, settings, pipeline=pipeline).render_frames(base)
-    compiled = _count_calls(monkeypatch, ShaderProgram, "_add_to_context")
-    counts = []
-    for _ in range(4):
-        next(frames)
-        counts.append(len(compiled))
-    frames.close()
-    new_per_frame = np.diff(counts)
-    if pipeline == "ours":
-        assert new_per_frame.tolist() == [0, 0, 0]       # constant after the first frame
-    else:                                                # pyrender as installed under OSMesa: it grows,
-        assert new_per_frame.min() > 0                   # which shows this test can fail
+    clip = render.ClipRenderer(scene, settings)
+    ours = None if cache is None else clip._offscreen.swap_program_cache(cache)
+    try:
+        frames = clip.render_frames(base)
+        compiled = _count_calls(monkeypatch, ShaderProgram, "_add_to_context")
+        counts = []
+        for _ in range(4):
+            next(frames)
+            counts.append(len(compiled))
+        frames.close()
+    finally:
+        if ours is not None:
+            clip._offscreen.swap_program_cache(ours)
+    return np.diff(counts).tolist()
+
+
+@pytest.mark.gl
+def test_shader_programs_are_compiled_once_not_every_frame(scene, base, monkeypatch):
+    assert _programs_compiled_per_frame(scene, base, monkeypatch) == [0, 0, 0]
+
+
+@pytest.mark.gl
+def test_a_program_cache_that_misses_is_seen_by_the_compile_count(scene, base, monkeypatch):
+    """The negative control of the test above, built here rather than found in a library's bug: a cache
+    that never hits compiles programs on every frame, and the count shows it."""
+    b = backend.load(SMALL.gl)
+
+    class MissingCache(b.caches["ours"]):
+        def get_program(self, *args, **kwargs):
+            self._program_cache.clear()          # forget every program: each call compiles anew
+            return super().get_program(*args, **kwargs)
+
+    per_frame = _programs_compiled_per_frame(scene, base, monkeypatch, MissingCache())
+    assert min(per_frame) > 0
 
 
 @pytest.mark.gl
@@ -224,7 +245,6 @@ def test_render_clip_writes_an_mp4_with_every_frame(scene, base, tmp_path):
     assert np.abs(decoded.astype(int) - _frames(scene, base)).mean() < 8    # H.264 is lossy, not wrong
 
 
-
 # ------------------------------------------------------------------------ the face close-up (GL)
 
 FULL = RenderSettings()            # the default 480x360: what the visibility goals are about
@@ -248,7 +268,7 @@ def _close_up(frames: np.ndarray, settings=FULL) -> np.ndarray:
 
 @pytest.mark.gl
 def test_a_20_degree_eye_turn_is_plain_in_the_close_up(scene):
-    base = character_motion(scene, 10)
+    base = base_motion(scene, 10)
     k = int(np.argmin(np.abs(base.times - 3.0)))                        # waiting at the kerb
     eyes = lambda yaw, pitch: {"eye_l": (yaw, pitch), "eye_r": (yaw, pitch)}   # noqa: E731
     frames = _close_up(_frames(scene, _posed(base, k, [{}, eyes(20, 0), eyes(-20, 0), eyes(0, 20)]), FULL))
@@ -261,7 +281,7 @@ def test_the_close_up_eyes_show_pupil_iris_and_white_apart(scene):
     """Around each eye at rest: black pupil, brown iris and white sclera, each clearly apart."""
     from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
     from gazeiga.render.meshes import EYE_RADIUS_M, HEAD_SCALE, head_sphere
-    base = character_motion(scene, 10)
+    base = base_motion(scene, 10)
     one = _posed(base, 0, [{}])
     frame = _frames(scene, one, FULL)[0].astype(int)
     sphere = head_sphere(1.0)
@@ -286,7 +306,7 @@ def test_the_whole_head_stays_in_the_close_up_at_the_scenes_limits(scene):
     """At the corners of the head and chest limits, no hair or skin touches the close-up's top or the upper
     half of its sides (below, his neck may; test_meshes checks every head vertex exactly)."""
     lim = scene.character.limits_deg
-    base = character_motion(scene, 10)
+    base = base_motion(scene, 10)
     turns = [{"chest": (c * lim["chest"], 0), "head": (yaw, pitch)} for c in (-1, 1)
              for yaw, pitch in ((lim["head"], 0), (0, lim["head"]), (0, -lim["head"]), (-lim["head"], -lim["head"]))]
     frames = _close_up(_frames(scene, _posed(base, 30, turns), FULL))

@@ -14,6 +14,7 @@ from conftest import CROSSING, DEMO_GENOME, TINY, fill_ballot, invoke, play_to_t
 from gazeiga.formats.curves_csv import COLUMNS
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.ga import sequences
+from gazeiga.review.events import encode_individual
 from gazeiga.review.export import export_run
 from gazeiga.review.journal import read_journal
 from gazeiga.review.run import Run
@@ -40,7 +41,7 @@ def test_a_two_shift_run_through_csv_ballots_to_an_export(tmp_path):
                  "--no-render", *TINY).output
     assert "2 gaze shifts a clip" in out
     run = Run(run_dir)
-    assert run.config["shifts"] == 2 and run.space.n_shifts == 2
+    assert run.config.shifts == 2 and run.space.n_shifts == 2
     gen0 = list(run.state.generations[0].individuals.values())
     combos = {tuple(m.target) for m in gen0}
     assert len(combos) == 6 and all(len(m.u) == 24 for m in gen0)   # all 6 orders of 3 targets, 8 clips
@@ -131,7 +132,8 @@ DECISIONS = ("generation", "round_opened", "round_closed", "finished")
 def test_a_run_made_before_sequences_replays_to_the_same_decisions(tmp_path, engine):
     old_dir = shutil.copytree(BEFORE / engine, tmp_path / "old")
     run = Run(old_dir)
-    assert run.state.finished and run.space.n_shifts == 1 and "shifts" not in run.config
+    assert run.state.finished and run.space.n_shifts == 1 and run.config.shifts == 1
+    assert "shifts" not in read_journal(old_dir)[0]["config"]
     new = replay_votes(old_dir, tmp_path / "new")
     strip = lambda events: [{k: v for k, v in e.items() if k not in ("crc", "seq")}  # noqa: E731
                             for e in events if e["event"] in DECISIONS]
@@ -152,7 +154,7 @@ def test_generation_zero_of_a_one_shift_run_is_drawn_as_before(tmp_path):
     old = read_journal(BEFORE / "paper")
     run = Run(invoke("new", tmp_path / "r", "--scene", CROSSING, "--seed", old[0]["config"]["seed"], "--no-render")
               and tmp_path / "r")
-    assert [m.to_json() for m in run.state.generations[0].individuals.values()] == old[1]["individuals"]
+    assert [encode_individual(m) for m in run.state.generations[0].individuals.values()] == old[1]["individuals"]
     assert sequences.target_gene(np.array(3)) == 3
 
 

@@ -20,8 +20,10 @@ def invoke(*args):
     assert r.exit_code == 0, r.output
     return r.output
 
+
 def choose(a, b, rnd):  # a deterministic scripted rater with every answer kind
     return ("A-1", "A-2", "B-2", "B-1")[(3 * a + 5 * b + rnd) % 4]
+
 
 out = Path(sys.argv[1])
 for engine, gens in (("paper", 4), ("assisted", 4)):
