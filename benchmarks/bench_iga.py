@@ -552,8 +552,10 @@ def main(argv=None) -> int:
         votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
         print(f"bench-iga: {args.cases} cases, ideals {first}-{first + ideals - 1} x run seeds "
               f"{', '.join(map(str, seeds))} = {ideals * len(seeds)} cases per rater and error rate, {votes} per "
-              f"method, scene {SCENE.name}\nassisted engine: {acfg}\ntrue-model engine: {args.prior_draws} prior draws; "
-              f"load average at the start {os.getloadavg()[0]:.1f}")
+              f"method, scene {SCENE.name}\nassisted engine: {acfg}\n"
+              + (f"true-model engine: {args.prior_draws} prior draws; " if 1 in args.shifts else "")
+              + (f"gaze shifts a clip: {', '.join(map(str, args.shifts))}; " if args.shifts != [1] else "")
+              + f"load average at the start {os.getloadavg()[0]:.1f}")
         t0 = time.perf_counter()
         tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(first, first + ideals) for s in seeds]
         _init(acfg, args.panel)
