@@ -106,6 +106,7 @@ class Scene:
     source: str               # the file it was read from
     digest: str               # sha256 of the file bytes: part of every clip's content hash
     ground: tuple | None = GROUND_RGB   # the ground plane's colour, None: no ground plane
+    repeat_targets: bool = False  # may a gaze shift look at the same target as the one before it
 
     @property
     def target_names(self) -> tuple:

@@ -2,12 +2,14 @@
 how ids are given, and the two engines. One place, used by a run (`gazeiga.review.run`) and by the
 in-memory simulation (`gazeiga.ga.simulate`), so a simulated run and a real one make the same decisions.
 
-- generation 0: `rng_for(seed, 0, "init")` draws the targets (equal shares), then the genes;
+- generation 0: `rng_for(seed, 0, "init")` draws the targets (equal shares; of target sequences for
+  several gaze shifts, `gazeiga.ga.sequences`), then the genes;
 - round r of generation g: left/right placement from `rng_for(seed, g, "placement", r)`;
 - generation g (g >= 1) is bred from the rated generations before it with `rng_for(seed, g, "breed")`;
   elites keep their id (and so their clip), children get new ids; the bracket order is then shuffled
   with `rng_for(seed, g, "placement", 0)` so the elites do not always meet each other in round 1;
-  children's ids start one past every id shown (`next_id`);
+  children's ids start one past every id shown (`next_id`); a sequence's target repeats made by
+  mutation are drawn again with `rng_for(seed, g, "repeats")`;
 - a tied vote of match m of round r is broken by `tiebreak_rng(seed, g, r, m)`.
 
 Engines (`Engine`; `ENGINES` by name, `engine_for(name, ...)`; a run stores the name):
@@ -25,7 +27,7 @@ from typing import ClassVar, Protocol
 import numpy as np
 
 from gazeiga.anim.scene import Scene
-from gazeiga.ga import assisted, operators, tournament
+from gazeiga.ga import assisted, operators, sequences, tournament
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.seeding import rng_for
@@ -33,23 +35,25 @@ from gazeiga.seeding import rng_for
 
 @dataclass(frozen=True)
 class Individual:
-    """One individual of a generation: its target index and unit genes, and where it came from."""
+    """One individual of a generation: its target gene and unit genes, and where it came from."""
 
     id: int
-    target: int
-    u: tuple                     # 16 floats in [0, 1] (gazeiga.anim.genome layout)
+    target: int | tuple          # the target index; for a sequence of K shifts, K indices in order
+    u: tuple                     # floats in [0, 1] (gazeiga.anim.genome.Layout: 16 for one shift)
     source: int | None = None    # id of the individual an elite copies
     parents: tuple | None = None  # ids of a child's UNDX parents (p1, p2, p3)
 
 
 def generation_zero(space: GenomeSpace, population: int, seed: int, seed_genomes=()) -> list:
-    """Individuals 0..P-1: equal shares of each target, uniform genes; hand-made genomes first."""
+    """Individuals 0..P-1: equal shares of each target (of each target sequence, for several gaze
+    shifts), uniform genes; hand-made genomes first."""
     rng = rng_for(seed, 0, "init")
-    targets = operators.initial_targets(space.n_targets, population, rng)
+    targets = sequences.initial_sequences(space.n_targets, space.n_shifts, population, rng, space.repeat_targets)
     U = space.random_unit(population, rng)
     for k, genome in enumerate(seed_genomes):
         targets[k], U[k] = space.encode(genome)
-    return [Individual(k, int(t), tuple(float(x) for x in u), None, None) for k, (t, u) in enumerate(zip(targets, U))]
+    return [Individual(k, sequences.target_gene(t), tuple(float(x) for x in u), None, None)
+            for k, (t, u) in enumerate(zip(targets, U))]
 
 
 def first_matches(seed: int, generation: int, members) -> list:
@@ -100,17 +104,25 @@ def tiebreak_rng(seed: int, generation: int, rnd: int, match: int) -> np.random.
     return rng_for(seed, generation, "tiebreak", rnd, match)
 
 
-def _individuals(offspring: operators.Offspring, ids: list, first_id: int, seed: int, generation: int) -> list:
+def _individuals(offspring: operators.Offspring, ids: list, first_id: int, seed: int, generation: int,
+                 space: GenomeSpace) -> list:
     """Individuals of a bred generation: elites keep the id of the row they copy (`ids[source]`),
-    children get ids from `first_id` on; then the bracket order is shuffled."""
+    children get ids from `first_id` on; then the bracket order is shuffled. A sequence whose target
+    mutation made a shift look at the same target as the one before, where the scene does not allow
+    it, is repaired first (`sequences.repair_repeats`, with its own stream `"repeats"`)."""
+    targets = offspring.targets
+    if space.n_shifts > 1 and not space.repeat_targets:
+        targets = sequences.repair_repeats(targets, offspring.target_mutated, space.n_targets,
+                                           rng_for(seed, generation, "repeats"))
     bred, new_id = [], first_id
-    for k, target in enumerate(offspring.targets):
+    for k, target in enumerate(targets):
         u = tuple(float(x) for x in offspring.U[k])
+        gene = sequences.target_gene(target)
         if offspring.source[k] >= 0:
             elite = ids[offspring.source[k]]
-            bred.append(Individual(elite, int(target), u, elite, None))
+            bred.append(Individual(elite, gene, u, elite, None))
         else:
-            bred.append(Individual(new_id, int(target), u, None, tuple(ids[p] for p in offspring.parents[k])))
+            bred.append(Individual(new_id, gene, u, None, tuple(ids[p] for p in offspring.parents[k])))
             new_id += 1
     order = rng_for(seed, generation, "placement", 0).permutation(len(bred))
     return [bred[k] for k in order]
@@ -148,14 +160,17 @@ class Engine(Protocol):
 class PaperEngine:
     """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion.
     `target_rule(targets, fitness, n_targets) -> operators.TargetRule` lets a benchmark try another
-    reading of the child's target draw (default the paper's `operators.fitness_share`)."""
+    reading of the child's target draw (default the paper's `operators.fitness_share`; per shift,
+    `sequences.shift_fitness_share`, for a sequence of gaze shifts)."""
 
     name = "paper"
     answer_is_champion = True
     estimates = False
 
-    def __init__(self, space: GenomeSpace, target_rule=operators.fitness_share):
-        self.space, self.target_rule = space, target_rule
+    def __init__(self, space: GenomeSpace, target_rule=None):
+        self.space = space
+        self.target_rule = target_rule or (operators.fitness_share if space.n_shifts == 1
+                                           else sequences.shift_fitness_share(space.repeat_targets))
 
     @classmethod
     def for_scene(cls, scene: Scene, space: GenomeSpace) -> "PaperEngine":
@@ -169,7 +184,7 @@ class PaperEngine:
             np.array([m.target for m in members]), np.array([m.u for m in members]), fitness, cfg,
             rng_for(seed, generation, "breed"), self.space.repair_unit, n_targets=self.space.n_targets,
             target_rule=self.target_rule)
-        return _individuals(offspring, ids, next_id(history), seed, generation)
+        return _individuals(offspring, ids, next_id(history), seed, generation, self.space)
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         return Answer(history[-1].results[-1].winner)
@@ -200,7 +215,7 @@ class AssistedEngine:
         return cls(scene, space)
 
     def archive(self, history) -> tuple:
-        """(ids, targets (N,), U (N, 16)) of every individual shown, in order of first showing."""
+        """(ids, targets (N,) or (N, K), U (N, genes)) of every individual shown, in order of first showing."""
         seen = {}
         for rated in history:
             for m in rated.members:
@@ -243,7 +258,7 @@ class AssistedEngine:
         offspring = assisted.breed(targets, U, model, cfg, self.acfg, rng_for(seed, generation, "breed"),
                                    self.space.repair_unit, self.features, n_targets=self.space.n_targets,
                                    screen=screen)
-        members = _individuals(offspring, ids, next_id(history), seed, generation)
+        members = _individuals(offspring, ids, next_id(history), seed, generation, self.space)
         if self.acfg.spread_pairs:  # the model's features decide who meets whom in round 1
             t = np.array([m.target for m in members], dtype=np.int64)
             members = [members[k] for k in assisted.spread_order(model.z(self.features(t, np.array([m.u for m in members])), t))]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from gazeiga.anim.genome import N_REALS
+from gazeiga.anim.genome import MAX_SHIFTS, Layout
 from gazeiga.errors import RenderError
 from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
@@ -103,6 +103,7 @@ class RunConfig:
     engine: str
     render: RenderSettings
     iga: IGAConfig
+    shifts: int = 1          # gaze shifts a clip holds (1, the paper's, for runs made before sequences)
 
     @property
     def label(self) -> str:
@@ -112,7 +113,7 @@ class RunConfig:
     def encode(self) -> dict:
         return {"run": self.run, "run_id": self.run_id, "scene_source": self.scene_source,
                 "scene_digest": self.scene_digest, "seed": self.seed, "quorum": self.quorum, "engine": self.engine,
-                "render": self.render.to_dict(), "iga": asdict(self.iga)}
+                "render": self.render.to_dict(), "iga": asdict(self.iga), "shifts": self.shifts}
 
     @classmethod
     def decode(cls, config) -> RunConfig:
@@ -124,8 +125,12 @@ class RunConfig:
         engine = text(config, "engine", where)
         if engine not in ENGINES:
             raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {shown(engine)}")
+        shifts = whole(config, "shifts", where, minimum=1) if "shifts" in config else 1
+        if shifts > MAX_SHIFTS:
+            raise BadEvent("config.shifts", f"must be 1 to {MAX_SHIFTS} gaze shifts, got {shifts}")
         return cls(**names, seed=whole(config, "seed", where), quorum=whole(config, "quorum", where, minimum=1),
-                   engine=engine, render=_render(table(config, "render", where)), iga=_iga(table(config, "iga", where)))
+                   engine=engine, render=_render(table(config, "render", where)), iga=_iga(table(config, "iga", where)),
+                   shifts=shifts)
 
 
 def _render(data: dict) -> RenderSettings:
@@ -159,28 +164,40 @@ def encode_generation(number: int, members: list) -> dict:
 
 
 def encode_individual(m: Individual) -> dict:
-    return {"id": m.id, "target": m.target, "u": list(m.u), "source": m.source,
+    """A target index (a list of them, one per gaze shift, for a sequence) and the unit genes."""
+    target = list(m.target) if isinstance(m.target, tuple) else m.target
+    return {"id": m.id, "target": target, "u": list(m.u), "source": m.source,
             "parents": None if m.parents is None else list(m.parents)}
 
 
-def decode_generation(ev: dict) -> tuple:
-    """(generation number, [Individual]): distinct ids, a target index, 16 unit genes each."""
+def decode_generation(ev: dict, shifts: int = 1) -> tuple:
+    """(generation number, [Individual]): distinct ids, a target index (a list of `shifts` of them for
+    a sequence) and the unit genes of their layout (16 for one shift) each."""
     number = whole(ev, "generation")
-    members, seen = [], set()
+    members, seen, size = [], set(), Layout(shifts).size
     for k, ind in enumerate(rows(ev, "individuals")):
         where = f"individuals[{k}]."
         ident = whole(ind, "id", where)
         if ident in seen:
             raise BadEvent(f"{where}id", f"id {ident} appears twice")
         seen.add(ident)
-        target = whole(ind, "target", where)
+        target = whole(ind, "target", where) if shifts == 1 else _targets(ind, shifts, where)
         u = _get(ind, "u", where)
-        if not (isinstance(u, list) and len(u) == N_REALS and all(is_unit(x) for x in u)):
-            raise BadEvent(f"{where}u", f"must be a list of {N_REALS} numbers in [0, 1], got {shown(u)}")
+        if not (isinstance(u, list) and len(u) == size and all(is_unit(x) for x in u)):
+            raise BadEvent(f"{where}u", f"must be a list of {size} numbers in [0, 1], got {shown(u)}")
         source, parents = _ids(ind, "source", where), _ids(ind, "parents", where)
         members.append(Individual(ident, target, tuple(float(x) for x in u), None if source is None else source[0],
                                   None if parents is None else tuple(parents)))
     return number, members
+
+
+def _targets(ind: dict, shifts: int, where: str) -> tuple:
+    """A sequence's target gene: `shifts` target indices."""
+    targets = _get(ind, "target", where)
+    if not (isinstance(targets, list) and len(targets) == shifts and all(is_whole(j, 0) for j in targets)):
+        raise BadEvent(f"{where}target", f"must be a list of {shifts} target indices (one per gaze shift), got "
+                                         f"{shown(targets)}")
+    return tuple(targets)
 
 
 def _ids(ind: dict, key: str, where: str) -> list | None:
