@@ -93,7 +93,7 @@ def test_a_real_take_exports_its_own_values_and_the_face_turns_to_the_target(tmp
     assert all(lines[k] == before[k] for k in range(len(before)) if k not in window)
     assert sum(lines[k] != before[k] for k in window) > 30          # the gaze did turn him
     to_file = np.linalg.inv(source.placement)
-    target = scene.targets[0].gaze_point(np.zeros(1), g.offset)[0]
+    target = scene.targets[0].gaze_point(np.zeros(1), g.shifts[0].offset)[0]
     target = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale
     times = source.native_times(scene.duration_s)
     keep = [int(k) for t, k in zip(times, source.frames_of(times)) if 0.75 <= t <= 1.45]
