@@ -239,3 +239,26 @@ def _write(layout, names, offsets, ends, orders, angles, position, everywhere, i
             values += list(angles[name][f])
         lines.append(" ".join(f"{v:.{decimals}f}" for v in values))
     return newline.join(lines) + newline
+
+
+def without_rotations(text: str, joint: str) -> str:
+    """The BVH text with `joint`'s three rotation channels taken out (CHANNELS 0) and their columns
+    dropped from every frame: a rig whose chest cannot be turned in the file."""
+    lines, names, first = text.split("\n"), [], None
+    columns, k, column = None, 0, 0
+    for i, line in enumerate(lines):
+        words = line.split()
+        if words[:1] in (["ROOT"], ["JOINT"]):
+            names.append(words[1])
+        elif words[:1] == ["CHANNELS"]:
+            if names[-1] == joint:
+                columns = [column + c for c, w in enumerate(words[2:]) if w.endswith("rotation")]
+                lines[i] = line[:line.index("CHANNELS")] + "CHANNELS 0"
+            column += int(words[1])
+        elif words[:2] == ["Frame", "Time:"]:
+            first = i + 1
+            break
+    for i in range(first, len(lines)):
+        if lines[i].strip():
+            lines[i] = " ".join(w for c, w in enumerate(lines[i].split()) if c not in columns)
+    return "\n".join(lines)

@@ -95,10 +95,28 @@ def take_to_bvh(bvh, base, gazed, frames: np.ndarray) -> tuple[str, list]:
     rig = gazed.gaze_rig
     roles = [r for r in ("chest", "head", "eye_l", "eye_r") if rig.index(r) < len(bvh.names)]
     joints = [rig.index(r) for r in roles]
-    changed = np.any(gazed.local[:, joints] != base.local[:, joints], axis=(2, 3))
+    local = _writable_locals(bvh, base, gazed, joints)
+    changed = np.any(local[:, joints] != base.local[:, joints], axis=(2, 3))
     notes = [] if not rig.virtual_eyes else ["the skeleton has no eye joints: the eyes' gaze is not in the BVH "
                                              "(only the chest and head turns are)"]
-    return rewrite_rotations(bvh, frames, joints, gazed.local[:, joints], changed), notes
+    notes += [f"joint {bvh.names[j]} ({r}) has no rotation channels: its turn is not in the BVH (the joints "
+              "above it are written to look where they did)" for r, j in zip(roles, joints) if not bvh.rotation_order(j)]
+    return rewrite_rotations(bvh, frames, joints, local[:, joints], changed), notes
+
+
+def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
+    """(T, J, 3, 3) the local rotations to write: the gazed ones; where a gaze joint has no rotation
+    channels (CHANNELS 0: its turn cannot be written), each joint after it in the chain gets the local
+    rotation that gives it its gazed world rotation on the unturned parent, so the head still looks
+    where it did in the render instead of missing the target by the chest's turn."""
+    if all(bvh.rotation_order(j) for j in joints):
+        return gazed.local
+    local, target = base.local.copy(), gazed.world()[..., :3, :3]
+    for j in joints:
+        if bvh.rotation_order(j):
+            parent = base.with_local(local).world()[:, base.skeleton.parents[j], :3, :3]
+            local[:, j] = np.swapaxes(parent, 1, 2) @ target[:, j]
+    return local
 
 
 def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from synthetic_bvh import euler, make_take
+from synthetic_bvh import euler, make_take, without_rotations
 
 from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import animate
@@ -76,7 +76,7 @@ def fk(parsed: Bvh, joint: str, frame: int) -> np.ndarray:
         order = "".join(c[0] for c in channels if c.endswith("rotation"))
         angles = [v for c, v in zip(channels, values) if c.endswith("rotation")]
         local = np.eye(4)
-        local[:3, :3] = euler(np.array(angles, float), order)
+        local[:3, :3] = euler(np.array(angles, float), order) if order else np.eye(3)
         local[:3, 3] = offset
         world = world @ local
     return world
@@ -129,6 +129,30 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
             to_target = target_file - joint[:3, 3]
             angle = np.degrees(np.arccos(np.clip(face @ to_target / np.linalg.norm(to_target), -1.0, 1.0)))
             assert angle < 2.0, (role, k, angle)
+
+
+def test_a_chest_without_rotation_channels_still_leaves_the_head_on_the_target(tmp_path):
+    """A rig whose chest has CHANNELS 0: its turn cannot be written, so the head is written to look where
+    it did in the render (it missed the target by the chest's turn, 19-22 degrees, before), and a note
+    says so."""
+    take = make_take("cmu-3dsmax", turn_deg_s=10.0)
+    (tmp_path / "take.bvh").write_text(without_rotations(take.text, "Chest2"))
+    (tmp_path / "scene.toml").write_text(SCENE)
+    scene = load_scene(tmp_path / "scene.toml")
+    g = genome(scene, head=1.0, chest=0.8)
+    text, notes = scene_bvh(scene, g, 30)
+    assert any("Chest2" in n for n in notes)
+    source, parsed = scene.character.take, Bvh(text)
+    to_file = np.linalg.inv(source.placement)
+    target = scene.targets[0].gaze_point(np.zeros(1), g.shifts[0].offset)[0]
+    target = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale
+    times = source.native_times(scene.duration_s)
+    keep = [int(k) for t, k in zip(times, source.frames_of(times)) if 0.55 <= t <= 0.95]
+    for k in keep[::5]:
+        head = fk(parsed, "Head", k)
+        to_target = target - head[:3, 3]
+        cosine = head[:3, :3] @ take.head_forward @ to_target / np.linalg.norm(to_target)
+        assert np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))) < 2.0, k
 
 
 def take_first(source):
