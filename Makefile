@@ -11,7 +11,7 @@ UV := .venv-lock/bin/uv
 UV_VERSION := 0.13.15
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps browser-deps test test-latest lock demo bench bench-iga docs clean
+.PHONY: setup system-deps browser-deps blender-deps test-blender test test-latest lock demo bench bench-iga docs clean
 
 setup: $(STAMP)
 
@@ -63,6 +63,16 @@ test-latest: browser-deps
 TEST_WORKERS ?= 2
 test: $(STAMP) browser-deps
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+
+# The export onto a take's skeleton read back by Debian's Blender (its own target: Blender is 180 packages).
+blender-deps:
+	@if [ -x /usr/bin/blender ]; then :; else \
+	  echo "gazeiga: installing the system package blender for the BVH round trip (apt-get)"; \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq blender >/dev/null; fi
+
+test-blender: $(STAMP) blender-deps
+	$(PY) -m pytest -q -n 0 -m blender tests/blender
 
 # The main job: a real run in renders/demo with round 1 rendered (kept if it exists already).
 demo: $(STAMP)

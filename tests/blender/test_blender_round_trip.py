@@ -1,0 +1,62 @@
+"""The export onto a take's skeleton, imported by Blender's own BVH importer (Debian's `blender -b`): the
+head bone points where our forward kinematics says, within 2 degrees, at frames in the gaze's keep phase.
+`make test-blender` installs Blender and runs this; without /usr/bin/blender it is skipped."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "formats"))
+from synthetic_bvh import make_take  # noqa: E402
+from test_bvh_export import fk, genome, scene_over  # noqa: E402
+
+from gazeiga.formats.bvh import scene_bvh  # noqa: E402
+
+BLENDER = shutil.which("blender")
+pytestmark = [pytest.mark.blender, pytest.mark.skipif(BLENDER is None, reason="no blender (make test-blender installs it)")]
+Bvh = pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
+
+
+def bone_direction(parsed, name: str, frame: int) -> np.ndarray:
+    """Where Blender's bone for joint `name` points (head to tail), by our FK: the joint's world rotation
+    applied to its rest tail, the mean of its children's offsets (or its End Site)."""
+    children = [c.name for c in parsed.joint_direct_children(name)]
+    if children:
+        tail = np.mean([parsed.joint_offset(c) for c in children], axis=0)
+    else:
+        end = next(item for item in parsed.get_joint(name).children if item.value and item.value[0] == "End")
+        tail = np.array(end["OFFSET"], float)
+    d = fk(parsed, name, frame)[:3, :3] @ tail
+    return d / np.linalg.norm(d)
+
+
+@pytest.mark.parametrize("convention", ["cmu-3dsmax", "mixamo"])
+def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
+    take = make_take(convention, mixed_orders=convention == "mixamo", turn_deg_s=10.0)
+    scene = scene_over(tmp_path, take)
+    text, _ = scene_bvh(scene, genome(scene, head=1.0, chest=0.5), 30)
+    exported = tmp_path / "export.bvh"
+    exported.write_text(text)
+    head = scene.character.take.skeleton.names[scene.character.take.rig.index("head")]
+    frames = [60, 90, 120, 150]
+    out = tmp_path / "blender.json"
+    done = subprocess.run([BLENDER, "-b", "--factory-startup", "--python-exit-code", "1", "--python",
+                           str(HERE / "blender_heads.py"), "--", str(exported), head, str(out), *map(str, frames)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    blender = json.loads(out.read_text())
+    world = np.array(blender["world"])
+    parsed = Bvh(text)
+    for f in frames:
+        ours = world @ bone_direction(parsed, head, f)
+        theirs = np.array(blender["directions"][str(f)])
+        angle = np.degrees(np.arccos(np.clip(ours @ theirs / np.linalg.norm(theirs), -1, 1)))
+        assert angle < 2.0, (f, angle)
