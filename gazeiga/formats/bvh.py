@@ -1,17 +1,24 @@
-"""BVH export of a Motion, so a result can be taken into Blender, Maya or MotionBuilder (a take is read
-by `gazeiga.formats.bvh_reader`, which also reads these files back).
+"""BVH out, so a result can be taken into Blender, Maya or MotionBuilder.
 
-Units are centimetres (the common BVH convention); rotation channels are Zrotation Xrotation Yrotation
-(R = Rz Rx Ry) for every joint; the root (pelvis) also has Xposition Yposition Zposition.
+- The procedural man (`motion_to_bvh`): centimetres, Zrotation Xrotation Yrotation (R = Rz Rx Ry) for
+  every joint, the root (pelvis) with Xposition Yposition Zposition too; `bvh_to_motion` reads it back.
+- A take (`take_to_bvh`, `scene_bvh`): the user's own file, HIERARCHY and every value as written, with
+  only the mapped gaze joints' rotation values rewritten, each in its own Euler order.
+- `resampled_bvh`: a take's window at another frame rate (how the bundled CMU take was trimmed).
 """
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from gazeiga.anim import geometry
+from gazeiga.anim.base import base_motion
+from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import Motion, Skeleton
 from gazeiga.errors import GazeigaError
+from gazeiga.formats.bvh_reader import load_bvh, take_of
 
 CM_PER_M = 100.0
 
@@ -105,10 +112,6 @@ def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
     with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
     procedural man, his skeleton (`motion_to_bvh`)."""
-    from gazeiga.anim.base import base_motion
-    from gazeiga.anim.gaze import animate
-    from gazeiga.formats.bvh_reader import load_bvh
-
     source = scene.character.take
     if source is None:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
@@ -124,10 +127,6 @@ def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
 def resampled_bvh(bvh, start_s: float, duration_s: float, fps: float) -> str:
     """The BVH's window [start_s, start_s + duration_s] resampled to `fps` (rotations slerped), with its
     HIERARCHY text as it is: to trim a long take to what a scene needs."""
-    import re
-
-    from gazeiga.formats.bvh_reader import take_of
-
     take = take_of(bvh)
     times = start_s + np.arange(int(round(duration_s * fps)) + 1) / fps
     rotations, translations = take.at(times)

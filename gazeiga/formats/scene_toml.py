@@ -30,9 +30,11 @@ from gazeiga.anim.scene import (
     Scene,
     Target,
 )
+from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import shown
+from gazeiga.formats.bvh_reader import load_bvh, take_of
 from gazeiga.fsio import read_input
 from gazeiga.values import is_number
 
@@ -200,9 +202,6 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
 
 def _read_take(r: _Reader, duration: float, folder: Path | None):
     """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
-    from gazeiga.anim.take import place_take
-    from gazeiga.formats.bvh_reader import load_bvh, take_of
-
     name = r.text("motion")
     if not name.lower().endswith(".bvh"):
         r.child("motion", {}).fail(f"{name!r}: a motion file is a BVH (.bvh); export the take as BVH")
