@@ -28,19 +28,20 @@ Bvh = pytest.importorskip("bvh", reason="the test extra bvh is not installed (ma
 def bone_direction(parsed, name: str, frame: int) -> np.ndarray:
     """Where Blender's bone for joint `name` points (head to tail), by our FK: the joint's world rotation
     applied to its rest tail, the mean of its children's offsets (or its End Site)."""
-    children = [c.name for c in parsed.joint_direct_children(name)]
+    children = [j for j in parsed.get_joints_names() if (p := parsed.joint_parent(j)) is not None and p.name == name]
     if children:
         tail = np.mean([parsed.joint_offset(c) for c in children], axis=0)
     else:
-        end = next(item for item in parsed.get_joint(name).children if item.value and item.value[0] == "End")
-        tail = np.array(end["OFFSET"], float)
+        end = next(parsed.get_joint(name).filter("End"))
+        tail = np.array(next(end.filter("OFFSET")).value[1:], float)
     d = fk(parsed, name, frame)[:3, :3] @ tail
     return d / np.linalg.norm(d)
 
 
 @pytest.mark.parametrize("convention", ["cmu-3dsmax", "mixamo"])
 def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
-    take = make_take(convention, mixed_orders=convention == "mixamo", turn_deg_s=10.0)
+    # OFFSETs as the rest pose (Blender builds its bones from them, so not the decoy OFFSETs of 6 channels)
+    take = make_take(convention, mixed_orders=convention == "mixamo", turn_deg_s=10.0, positions_everywhere=False)
     scene = scene_over(tmp_path, take)
     text, _ = scene_bvh(scene, genome(scene, head=1.0, chest=0.5), 30)
     exported = tmp_path / "export.bvh"
@@ -54,9 +55,12 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     blender = json.loads(out.read_text())
     world = np.array(blender["world"])
-    parsed = Bvh(text)
+    parsed, original = Bvh(text), Bvh(take.text)
+    turned = []
     for f in frames:
-        ours = world @ bone_direction(parsed, head, f)
         theirs = np.array(blender["directions"][str(f)])
-        angle = np.degrees(np.arccos(np.clip(ours @ theirs / np.linalg.norm(theirs), -1, 1)))
+        theirs /= np.linalg.norm(theirs)
+        angle = np.degrees(np.arccos(np.clip(world @ bone_direction(parsed, head, f) @ theirs, -1, 1)))
         assert angle < 2.0, (f, angle)
+        turned.append(np.degrees(np.arccos(np.clip(world @ bone_direction(original, head, f) @ theirs, -1, 1))))
+    assert max(turned) > 5.0          # and in Blender too the head turned away from the take's own
