@@ -43,7 +43,8 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
     # OFFSETs as the rest pose (Blender builds its bones from them, so not the decoy OFFSETs of 6 channels)
     take = make_take(convention, mixed_orders=convention == "mixamo", turn_deg_s=10.0, positions_everywhere=False)
     scene = scene_over(tmp_path, take)
-    text, _ = scene_bvh(scene, genome(scene, head=1.0, chest=0.5), 30)
+    # he looks down at the post's foot: a pitch tilts the head bone (a yaw turns it about its own length)
+    text, _ = scene_bvh(scene, genome(scene, head=1.0, chest=0.5, height=0.1), 30)
     exported = tmp_path / "export.bvh"
     exported.write_text(text)
     head = scene.character.take.skeleton.names[scene.character.take.rig.index("head")]
@@ -63,4 +64,4 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
         angle = np.degrees(np.arccos(np.clip(world @ bone_direction(parsed, head, f) @ theirs, -1, 1)))
         assert angle < 2.0, (f, angle)
         turned.append(np.degrees(np.arccos(np.clip(world @ bone_direction(original, head, f) @ theirs, -1, 1))))
-    assert max(turned) > 5.0          # and in Blender too the head turned away from the take's own
+    assert max(turned) > 10.0         # and in Blender too the head turned away from the take's own

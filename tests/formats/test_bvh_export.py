@@ -48,8 +48,8 @@ def scene_over(tmp_path, take):
     return load_scene(tmp_path / "scene.toml")
 
 
-def genome(scene, *, eye=0.0, head=0.0, chest=0.0):
-    return genome_from_dict({"target": "post", "offset": [0.0, 1.6, 0.0], "t_start": 0.1, "t_in": 0.5,
+def genome(scene, *, eye=0.0, head=0.0, chest=0.0, height=1.6):
+    return genome_from_dict({"target": "post", "offset": [0.0, height, 0.0], "t_start": 0.1, "t_in": 0.5,
                              "t_out": 1.0, "t_end": 1.3, "blend": {"eye": eye, "head": head, "chest": chest},
                              "threshold": {"eye": 0.0, "head": 0.0, "chest": 0.0},
                              "max": {"eye": 45.0, "head": 75.0, "chest": 40.0}}, GenomeSpace.from_scene(scene))
