@@ -16,13 +16,12 @@ import pytest
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "formats"))
 from synthetic_bvh import make_take  # noqa: E402
-from test_bvh_export import fk, genome, scene_over  # noqa: E402
+from test_bvh_export import fk, genome, independent_parser, scene_over  # noqa: E402
 
 from gazeiga.formats.bvh import scene_bvh  # noqa: E402
 
 BLENDER = shutil.which("blender")
 pytestmark = [pytest.mark.blender, pytest.mark.skipif(BLENDER is None, reason="no blender (make test-blender installs it)")]
-Bvh = pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
 
 
 def bone_direction(parsed, name: str, frame: int) -> np.ndarray:
@@ -56,6 +55,7 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     blender = json.loads(out.read_text())
     world = np.array(blender["world"])
+    Bvh = independent_parser()
     parsed, original = Bvh(text), Bvh(take.text)
     turned = []
     for f in frames:

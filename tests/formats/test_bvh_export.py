@@ -16,8 +16,11 @@ from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
-# An independent parser (the test extra bvh) reads the exports back.
-Bvh = pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
+
+def independent_parser():
+    """PyPI's bvh (a test extra), which reads the exports back; the test is skipped, saying so, without it."""
+    return pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
+
 
 SCENE = """name = "take"
 duration_s = 1.5
@@ -55,7 +58,7 @@ def genome(scene, *, eye=0.0, head=0.0, chest=0.0, height=1.6):
                              "max": {"eye": 45.0, "head": 75.0, "chest": 40.0}}, GenomeSpace.from_scene(scene))
 
 
-def fk(parsed: Bvh, joint: str, frame: int) -> np.ndarray:
+def fk(parsed, joint: str, frame: int) -> np.ndarray:
     """(4, 4) world transform of `joint` at `frame`, by the tests' own forward kinematics over what
     the independent parser read: translation = position channels or OFFSET, rotation = product of the
     rotation channels in their order."""
@@ -100,6 +103,7 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
     text, notes = scene_bvh(scene, g, 30)
     assert bool(notes) == (not eyes)
     source = scene.character.take
+    Bvh = independent_parser()
     parsed, original = Bvh(text), Bvh(take.text)
     assert parsed.nframes == original.nframes and text.split("MOTION")[0] == take.text.split("MOTION")[0]
     rig, names = source.rig, source.skeleton.names
