@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim import geometry
+from gazeiga.anim import geometry, sequence
 from gazeiga.anim.base import base_motion
 from gazeiga.anim.genome import JOINT_GROUPS, Genome
 from gazeiga.anim.motion import Motion
@@ -100,12 +100,24 @@ def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome:
 
 
 def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
-    """The scene character's motion at `fps` with `genome`'s gaze layered on."""
+    """The scene character's motion at `fps` with `genome`'s gaze layered on (every shift in turn,
+    `gazeiga.anim.sequence`)."""
     base = base_motion(scene, fps) if base is None else base
-    target = scene.targets[scene.target_index(genome.target)]
-    gaze_point = target.gaze_point(base.times, genome.offset)
-    weight = timeline_weight(base.times, *genome.times)
+    points = np.stack([scene.targets[scene.target_index(s.target)].gaze_point(base.times, s.offset)
+                       for s in genome.shifts])
+    centre = None if genome.n_shifts == 1 else base.gaze_rig.look_frames(base.world(), "head")[:, :3, 3]
+    gaze_point, weight = sequence.track(base.times, shift_starts(genome), shift_weights(base.times, genome),
+                                        points, centre)
     return apply_gaze(base, gaze_point, weight, genome)
+
+
+def shift_weights(times: np.ndarray, genome: Genome) -> np.ndarray:
+    """`(K, T)`: each shift's own timeline weight (`timeline_weight`)."""
+    return np.stack([timeline_weight(times, *s.times) for s in genome.shifts])
+
+
+def shift_starts(genome: Genome) -> np.ndarray:
+    return np.array([s.t_start for s in genome.shifts])
 
 
 def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -> np.ndarray:
@@ -122,14 +134,20 @@ def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -
     world, rig = base.world(), base.gaze_rig
     chest, head = rig.look_frames(world, "chest"), rig.look_frames(world, "head")
     eyes = np.stack([rig.look_frames(world, eye) for eye in ("eye_l", "eye_r")], axis=1)
-    gaze_point = np.empty((n, len(times), 3))
-    for j, target in enumerate(scene.targets):  # one path evaluation per target, offsets batched
-        rows = [k for k, g in enumerate(genomes) if g.target == target.name]
-        if rows:
-            poses = target.pose(times)
-            offsets = np.array([genomes[k].offset for k in rows], float)
-            gaze_point[rows] = np.einsum("tij,nj->nti", poses[:, :3, :3], offsets) + poses[None, :, :3, 3]
-    weight = np.stack([timeline_weight(times, *g.times) for g in genomes]) if n else np.zeros((0, len(times)))
+    n_shifts = max((g.n_shifts for g in genomes), default=1)
+    points = np.empty((n, n_shifts, len(times), 3))
+    for target in scene.targets:  # one path evaluation per target, offsets batched
+        poses = None
+        for k in range(n_shifts):
+            rows = [r for r, g in enumerate(genomes) if g.n_shifts > k and g.shifts[k].target == target.name]
+            if rows:
+                poses = target.pose(times) if poses is None else poses
+                offsets = np.array([genomes[r].shifts[k].offset for r in rows], float)
+                points[rows, k] = np.einsum("tij,nj->nti", poses[:, :3, :3], offsets) + poses[None, :, :3, 3]
+    gaze_point, weight = np.empty((n, len(times), 3)), np.empty((n, len(times)))
+    for r, g in enumerate(genomes):  # the head's position: where a direct shift swings about
+        gaze_point[r], weight[r] = sequence.track(times, shift_starts(g), shift_weights(times, g),
+                                                  points[r, :g.n_shifts], head[:, :3, 3])
     params = {name: np.array([getattr(g, name) for g in genomes], float).reshape(n, 3)
               for name in ("blend", "threshold", "max")}
     relative = {"head": np.linalg.inv(chest) @ head, "eye": np.linalg.inv(head)[:, None] @ eyes}

@@ -147,6 +147,12 @@ class _Reader:
             self.child(name, {}).fail(f"{v!r} is not allowed; choose one of {', '.join(choices)}")
         return v
 
+    def flag(self, name: str, default: bool) -> bool:
+        v = self.raw(name, default)
+        if not isinstance(v, bool):
+            self.child(name, {}).fail(f"must be true or false, got {shown(v)}")
+        return v
+
     def tables(self, name: str, required: bool = True) -> list:
         v = self.raw(name, ... if required else [])
         if not isinstance(v, list) or (required and not v):
@@ -292,7 +298,7 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
     name the line of the offending key; `folder`: where a motion file's relative path starts."""
     r = _Reader(file, data, "", lines)
-    r.only("name", "duration_s", "camera", "character", "target", "prop", "ground")
+    r.only("name", "duration_s", "repeat_targets", "camera", "character", "target", "prop", "ground")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
     camera = _read_camera(r.child("camera", r.raw("camera")))
     targets = tuple(_read_target(t, duration) for t in r.tables("target"))
@@ -305,7 +311,8 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
         digest = hashlib.sha256(f"{digest}:{character.take.take.source_digest}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
-                 source=file, digest=digest, ground=_read_ground(r))
+                 source=file, digest=digest, ground=_read_ground(r),
+                 repeat_targets=r.flag("repeat_targets", False))
 
 
 def _read_ground(r: _Reader):
