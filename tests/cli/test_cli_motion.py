@@ -140,3 +140,14 @@ def test_new_refuses_a_motion_file_outside_the_scenes_folder(tmp_path):
     result = invoke("new", tmp_path / "run", "--scene", tmp_path / "scenes" / "s.toml", "--no-render", ok=False)
     assert result.exit_code == 1 and "must be in the scene's folder or below it" in result.output
     assert not (tmp_path / "run").exists()
+
+
+def test_the_scenes_digest_covers_the_takes_bytes(tmp_path):
+    """A clip's content hash has the scene's digest in it: another take under the same name is another scene."""
+    shutil.copy(TAKE, tmp_path / "walk.bvh")
+    (tmp_path / "s.toml").write_text(scene_text())
+    before = load_scene(tmp_path / "s.toml").digest
+    text = TAKE.read_text().splitlines(keepends=True)
+    text[-1] = text[-1].replace(text[-1].split()[-1], "0.0000", 1)     # one value of the last frame
+    (tmp_path / "walk.bvh").write_text("".join(text))
+    assert load_scene(tmp_path / "s.toml").digest != before
