@@ -148,6 +148,7 @@ def test_the_scenes_digest_covers_the_takes_bytes(tmp_path):
     (tmp_path / "s.toml").write_text(scene_text())
     before = load_scene(tmp_path / "s.toml").digest
     text = TAKE.read_text().splitlines(keepends=True)
-    text[-1] = text[-1].replace(text[-1].split()[-1], "0.0000", 1)     # one value of the last frame
+    words = text[-1].split()
+    text[-1] = " ".join(words[:-1] + ["12.3456" if words[-1] != "12.3456" else "0.0"]) + "\n"   # its last value
     (tmp_path / "walk.bvh").write_text("".join(text))
     assert load_scene(tmp_path / "s.toml").digest != before
