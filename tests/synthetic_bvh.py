@@ -138,7 +138,7 @@ def _layout(c: dict) -> list:
     return joints
 
 
-def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float):
+def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float, bend: bool = False):
     """(root positions (N, 3) m, local rotations (N, J, 3, 3)) of an upright walk forward (+z) that
     turns slowly, in the layout's canonical frame (y up)."""
     t = np.arange(n) / fps
@@ -157,13 +157,17 @@ def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float):
         local[:, arm] = rot("X", 20 * sign * np.sin(phase)) @ rot("Z", 8 * sign)
     local[:, names.index(c["spine"][-1])] = rot("Y", -6 * np.sin(phase))
     local[:, names.index(c["head"])] = rot("X", 3 * np.sin(2 * phase))     # the take's own head bob
+    if bend:   # he bends over (to pick something up) for the middle half of the take
+        down = np.clip(np.minimum(t - 0.25 * t[-1], 0.75 * t[-1] - t) / (0.1 * t[-1]), 0.0, 1.0)
+        local[:, names.index(c["spine"][0])] = rot("X", 75.0 * down)
     return position, local
 
 
 def make_take(convention: str, *, n_frames: int = 240, fps: float = 120.0, unit: float | None = None,
               up: str | None = None, side_lying: bool = False, mixed_orders: bool = False,
               positions_everywhere: bool | None = None, indent: str = "\t", newline: str = "\n",
-              turn_deg_s: float = 0.0, reference_frame: bool | None = None, decimals: int = 6) -> Take:
+              turn_deg_s: float = 0.0, reference_frame: bool | None = None, decimals: int = 6,
+              bend_over: bool = False) -> Take:
     """A BVH take of `convention` (see CONVENTIONS) with the odd cases asked for."""
     c = CONVENTIONS[convention]
     unit = c["unit"] if unit is None else unit
@@ -172,9 +176,9 @@ def make_take(convention: str, *, n_frames: int = 240, fps: float = 120.0, unit:
     reference = c.get("reference_frame", False) if reference_frame is None else reference_frame
     layout = _layout(c)
     names = [j[0] for j in layout]
-    position, local = _animation(names, c, n_frames, fps, turn_deg_s)
+    position, local = _animation(names, c, n_frames, fps, turn_deg_s, bend_over)
     S = rot("Z", 90.0) if side_lying else np.eye(3)       # the rest pose lies on its side
-    Q = rot("X", -90.0) if up == "z" else np.eye(3)       # y up -> z up (Blender, Unreal)
+    Q = rot("X", 90.0) if up == "z" else np.eye(3)        # y up -> z up, forward -> -y (Blender, Unreal)
     root = 0
     offsets = np.array([Q @ S @ j[2] for j in layout]) * unit
     ends = [None if j[3] is None else Q @ S @ j[3] * unit for j in layout]

@@ -26,6 +26,8 @@ STANDING_M = (1.4, 2.1)
 SCALED_M = (0.5, 2.5)            # a `scale` the scene gives must leave him this tall
 # The head joint's height as a share of the standing height: the procedural man's (neck top).
 HEAD_SHARE = float(humanoid().offsets[:5, 1].sum() / REFERENCE_HEIGHT_M)
+SNAP_UP_DEG = 45.0              # see file_up
+STANDING_QUANTILE = 0.9         # his head this high or lower 90% of the time: standing (a take may crouch)
 GROUND_SMOOTHING_S = 1.0         # the ground path (follow camera, close-up) averages out the gait's sway
 VIRTUAL_EYES = ("gazeiga:eye_l", "gazeiga:eye_r")
 
@@ -150,9 +152,9 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     world = take_world(take)[take.first_frame:]
     mapping, how = map_joints(sk, joints)
     rig, axes = build_rig(world, sk, mapping, how)
-    up = _unit(axes[:, :, 1].mean(axis=0))
+    up = file_up(axes[:, :, 1])
     floor = _floor(world, sk, up)
-    head_raw = float(np.median(world[:, rig.index("head"), :3, 3] @ up - floor))
+    head_raw = float(np.quantile(world[:, rig.index("head"), :3, 3] @ up - floor, STANDING_QUANTILE))
     scale, scale_how = _scale(head_raw / HEAD_SHARE, scale)
     height = head_raw / HEAD_SHARE * scale
     k0 = int(round(start_s / take.frame_time_s))
@@ -164,6 +166,17 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     ground = _ground(world, axes, placement, scale, take.frame_time_s, start_s)
     skeleton, rig = _in_metres(sk, rig, scale, height)
     return TakeSource(take, skeleton, rig, scale, scale_how, height, placement, float(start_s), ground, up, forward)
+
+
+def file_up(ups: np.ndarray) -> np.ndarray:
+    """His up in the file's axes from the hips-to-head directions of every frame (T, 3): their mean,
+    snapped to the nearest of the file's six axis directions when within SNAP_UP_DEG of it. A take that
+    bends over for half its length (picking something up) tilts the mean; files are written with an
+    axis up (y, or z from Blender and Unreal), whatever the rest pose."""
+    mean = _unit(ups.mean(axis=0))
+    axis = np.zeros(3)
+    axis[np.argmax(np.abs(mean))] = np.sign(mean[np.argmax(np.abs(mean))])
+    return axis if np.degrees(np.arccos(np.clip(mean @ axis, -1.0, 1.0))) <= SNAP_UP_DEG else mean
 
 
 def _floor(world: np.ndarray, skeleton: Skeleton, up: np.ndarray) -> float:

@@ -68,11 +68,22 @@ def test_units_from_his_standing_height(unit, name):
     assert source.height_m == pytest.approx(placed(make_take("smpl", unit=1.0).text).height_m, rel=1e-6)
 
 
+def test_a_take_that_bends_over_for_half_its_length_still_stands_up_straight():
+    """The mean hips-to-head direction of a take that bends over tilts; the file's axis nearest it is up,
+    and his height is his standing height, not his bent one."""
+    straight, bent = (placed(make_take("cmu-3dsmax", up="z", n_frames=480, bend_over=b).text, duration_s=3.0)
+                      for b in (False, True))
+    np.testing.assert_allclose(bent.up_file, [0.0, 0.0, 1.0], atol=1e-12)
+    assert bent.height_m == pytest.approx(straight.height_m, rel=0.02)
+    head = bent.rig.look_frames(bent.sample(np.array([0.1])).world(), "head")
+    assert head[0, 1, 1] > 0.98                           # upright where he stands
+
+
 def test_a_scale_that_makes_him_too_small_or_too_large_is_refused():
     text = make_take("smpl").text
     assert placed(text, scale=1.1).height_m == pytest.approx(1.1 * placed(text).height_m)
     for scale in (0.01, 100.0):
-        with pytest.raises(MotionError, match=r"^scale = .* makes him .* m tall.*about 1\.0"):
+        with pytest.raises(MotionError, match=r"^scale = .* makes him .* m tall.*about (0\.99|1\.0)"):
             placed(text, scale=scale)
 
 
