@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/bench_motion.py [--repeats 5] [--frames 90]
 
 1. Reading: a 1,000-frame, 31-joint BVH (the bundled CMU take resampled to 1000 frames, written to a
-   temp folder) read and turned into a Take (`load_bvh` + `take_of`): median of the repeats.
+   temp folder) read and turned into a Take (`load_bvh` + `take_of`): median wall-clock and CPU time of
+   the repeats (CPU time is steadier on a shared machine).
 2. Rendering: scenes/mocap-walk.toml and scenes/crossing.toml at 480x360 with the face close-up and the
    gaze overlay, the demo genome's gaze, each in its own process (bench_render.py's worker), warmed up
    once, repeats interleaved; median fps and CPU ms a frame. The goal is a ratio: the mocap scene
@@ -37,12 +38,13 @@ def read_times(repeats: int) -> tuple[list, int, int]:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "take-1000.bvh"
         path.write_text(text)
-        times = []
+        times, cpu = [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             take = take_of(load_bvh(path))
             times.append(time.perf_counter() - t0)
-    return times, take.n_frames, take.skeleton.n_joints
+            cpu.append(time.process_time() - c0)
+    return times, cpu, take.n_frames, take.skeleton.n_joints
 
 
 def main() -> int:
@@ -50,7 +52,7 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--frames", type=int, default=90)
     args = ap.parse_args()
-    times, frames, joints = read_times(max(args.repeats, 5))
+    times, cpu_read, frames, joints = read_times(max(args.repeats, 5))
     workers = {}
     try:
         for name, scene in SCENES.items():
@@ -67,7 +69,7 @@ def main() -> int:
     cpu = {n: statistics.median(w.cpu_ms) for n, w in workers.items()}
     print(f"gazeiga motion benchmark; load average {load:.1f} on {os.cpu_count()} CPUs; medians of {args.repeats}")
     print(f"read a {frames}-frame {joints}-joint BVH (load_bvh + take_of): {1000 * read:.0f} ms "
-          f"(min {1000 * min(times):.0f}, max {1000 * max(times):.0f})")
+          f"(min {1000 * min(times):.0f}, max {1000 * max(times):.0f}), {1000 * statistics.median(cpu_read):.0f} ms CPU")
     for n in SCENES:
         print(f"render {n:<11} 480x360 + close-up + overlay: {fps[n]:6.1f} fps, {cpu[n]:5.1f} CPU ms a frame")
     ratio = fps["mocap-walk"] / fps["crossing"]
