@@ -8,8 +8,8 @@ changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`OR
 `mixamorig:LeftEye` -> (left, eye), `spine_03` -> (spine, 03), `Bip01 L Clavicle` -> (bip01, l, clavicle).
 - head: the joint whose last word is "head" (not `HeadTop_End`); nearest the root if several.
 - neck: the joint above the chest with a word starting "neck" nearest the head (`Neck1`, `upperneck`).
-- chest: the spine-like joint (spine, chest, thorax, torso, back) nearest below the neck or head
-  (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`).
+- chest: the spine-like joint (a word starting spine, chest, thorax, torso, back, abdomen) nearest below
+  the neck or head (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`, `Bip01 Spine2`).
 - eyes: a left/right pair below the head with the word "eye" (`LeftEye`, `eye.L`, `lEye`, `FACIAL_L_Eye`).
 Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
 highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
@@ -172,8 +172,7 @@ def _chest_by_name(skeleton: Skeleton, head: int | None) -> int | None:
     if head is None:
         return None
     for j in skeleton.ancestors(head)[1:]:
-        w = words(skeleton.names[j])
-        if w and any(w[0].startswith(s) for s in SPINE_WORDS):
+        if any(w.startswith(s) for w in words(skeleton.names[j]) for s in SPINE_WORDS):
             return j
     return None
 

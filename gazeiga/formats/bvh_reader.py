@@ -1,6 +1,6 @@
 """BVH reader: any skeleton a mocap or DCC tool writes, handed to `gazeiga.anim.take` as a `Take`.
 
-Handles any joint names; a rotation order per joint (mixed within a file); 3, 6 or any subset of the
+Handles any joint names (with spaces too: the rest of the ROOT/JOINT line); a rotation order per joint (mixed within a file); 3, 6 or any subset of the
 six channels on any joint (position channels give that joint's translation instead of its OFFSET, axis
 by axis); zero-length joints; End Sites; any indentation or none; CRLF; tokens split across lines any
 way. Frame 0 is taken as a reference pose and skipped when it is one (see
@@ -138,6 +138,8 @@ def _read_hierarchy(tokens: _Tokens) -> dict:
             name = tokens.next("a joint name")
             if name == "{":
                 tokens.fail(f"{kind} has no name; write {kind} <name>")
+            while tokens.pending and tokens.pending[-1] != "{":   # a name with spaces (3ds Max's
+                name += " " + tokens.pending.pop()                # "Bip01 L Thigh"): the rest of its line
             _joint(tokens, h, name, stack[-1] if stack else -1)
             stack.append(len(h["names"]) - 1)
             if len(stack) > MAX_JOINTS or len(h["names"]) > MAX_JOINTS:
