@@ -34,9 +34,6 @@ _SIDE_TOKEN = re.compile(r"(?<![A-Za-z])([LlRr])(?![a-z])")
 _SIDE_WORD = re.compile(r"(left|right)", re.IGNORECASE)
 
 
-RigError = MotionError
-
-
 def words(name: str) -> tuple:
     """Lower-case words of a joint name, without namespace and DEF-/ORG-/MCH- prefix."""
     base = _PREFIX.sub("", re.split(r"[:|]", name)[-1])
@@ -120,20 +117,20 @@ def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
 
 def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dict]:
     """({role: joint index or None (eyes)}, {role: how it was decided}) for chest, neck, head, eye_l,
-    eye_r. `given`: role -> joint name, from the scene (it wins). RigError when it cannot decide."""
+    eye_r. `given`: role -> joint name, from the scene (it wins). MotionError when it cannot decide."""
     given = dict(given or {})
     index = {n: i for i, n in enumerate(skeleton.names)}
     joints, how = {}, {}
     for role, name in given.items():
         if role not in GAZE_ROLES:
-            raise RigError(f"joints: unknown role {role!r}; the roles are {', '.join(GAZE_ROLES)}")
+            raise MotionError(f"joints: unknown role {role!r}; the roles are {', '.join(GAZE_ROLES)}")
         if name not in index:
-            raise RigError(f"joints: {role} = {name!r} is not a joint of this skeleton; its joints are "
+            raise MotionError(f"joints: {role} = {name!r} is not a joint of this skeleton; its joints are "
                            f"{_listing(skeleton)}")
         joints[role], how[role] = index[name], "given in the scene"
     twice = [n for n in set(given.values()) if list(given.values()).count(n) > 1]
     if twice:
-        raise RigError(f"joints: {twice[0]!r} is given for two roles; each role needs a joint of its own")
+        raise MotionError(f"joints: {twice[0]!r} is given for two roles; each role needs a joint of its own")
     pairs = side_pairs(skeleton)
     if "head" not in joints:
         head = _head_by_name(skeleton)
@@ -151,10 +148,10 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
             joints["head"], how["head"] = head, "by structure: the end of the chain above the chest"
     for role in ("head", "chest"):
         if role not in joints:
-            raise RigError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
+            raise MotionError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
                            f"{{ {role} = \"...\" }}; this skeleton's joints are {_listing(skeleton)}")
     if joints["chest"] not in skeleton.ancestors(joints["head"]) or joints["chest"] == joints["head"]:
-        raise RigError(f"the chest {skeleton.names[joints['chest']]!r} is not above the head "
+        raise MotionError(f"the chest {skeleton.names[joints['chest']]!r} is not above the head "
                        f"{skeleton.names[joints['head']]!r}; name both in the scene's [character] joints")
     if "neck" not in joints:
         joints["neck"], how["neck"] = _neck(skeleton, joints["chest"], joints["head"])
@@ -164,7 +161,7 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
             joints["eye_l"], joints["eye_r"] = eyes
             how["eye_l"] = how["eye_r"] = "by name"
     if ("eye_l" in joints) != ("eye_r" in joints):
-        raise RigError("joints: give both eye_l and eye_r, or neither (then gazeiga adds virtual eyes)")
+        raise MotionError("joints: give both eye_l and eye_r, or neither (then gazeiga adds virtual eyes)")
     return joints, how
 
 
@@ -222,12 +219,12 @@ def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: l
         if below else positions[:, 0]
     up = _unit(positions[:, joints["head"]] - hips)
     if not pairs:
-        raise RigError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
+        raise MotionError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
                        "so its left cannot be told; name its joints with Left/Right")
     across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, pairs))
     left = across - np.sum(across * up, axis=1, keepdims=True) * up
     if np.any(np.linalg.norm(left, axis=1) < 1e-6):
-        raise RigError("the skeleton's left/right pairs do not point across its body; check their names")
+        raise MotionError("the skeleton's left/right pairs do not point across its body; check their names")
     left = _unit(left)
     return np.stack([left, up, np.cross(left, up)], axis=-1)
 
