@@ -119,7 +119,7 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
     to_file = np.linalg.inv(source.placement)
     keep = [k for k in sorted(window) if 0.55 <= (k - take_first(source)) * source.take.frame_time_s - 0.25 <= 0.95]
     assert len(keep) > 20
-    target = scene.targets[0].gaze_point(np.zeros(1), g.offset)[0]
+    target = scene.targets[0].gaze_point(np.zeros(1), g.shifts[0].offset)[0]
     target_file = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale
     looks = ["head"] + (["eye_l", "eye_r"] if eyes else [])
     for k in keep[::5]:
