@@ -169,3 +169,18 @@ def test_fill_ballot_of_a_sequence_run_is_the_same_csv(tmp_path):
     rows = ballot_rows(fill_ballot(run_dir, "ann", lambda a, b: "A-1", tmp_path / "v.csv").read_text())
     assert rows[0] == ["run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment"]
     assert len(rows) == 5
+
+
+def test_preview_and_simulate_read_k_from_the_genome_and_check_shifts(tmp_path):
+    out = invoke("preview", "--scene", CROSSING, "--genome", DEMO_SEQUENCE, "--curves", tmp_path / "c.csv").output
+    with open(tmp_path / "c.csv") as f:
+        rows = list(csv.reader(f))
+    assert "wrote" in out and tuple(rows[0]) == COLUMNS and len(rows) == 1 + 180
+    weight = np.array([float(r[1]) for r in rows[1:]])
+    assert weight.max() == pytest.approx(1.0) and weight[0] == 0.0  # 0 before the first switch, up to 1 after
+    bad = invoke("preview", "--scene", CROSSING, "--genome", DEMO_SEQUENCE, "--shifts", 1, "--curves", "-", ok=False)
+    assert bad.exit_code == 1 and "the genome has 2 gaze shifts and --shifts asks for 1" in bad.output
+    out = invoke("simulate", "--scene", CROSSING, "--ideal", DEMO_SEQUENCE, "--generations", 2, "--seed", 3).output
+    assert out.count(" then ") == 2          # each generation's answer: its two targets in order
+    bad = invoke("simulate", "--scene", CROSSING, "--ideal", DEMO_GENOME, "--shifts", 2, ok=False)
+    assert bad.exit_code == 1 and "the genome has 1 gaze shift and --shifts asks for 2" in bad.output
