@@ -1,15 +1,18 @@
-"""Benchmark the render farm on generation 0 of scenes/crossing.toml (8 random valid genomes).
+"""Benchmark the render farm and the pairs on generation 0 of scenes/crossing.toml (8 random valid genomes).
 
 Wall time of `farm.render_jobs` at the default 480x360, 30 fps, with inset:
   - local process pool, 1 worker and 2 workers      (goal: 2 workers >= 1.7x faster on 2 cores)
   - Dask LocalCluster, 2 single-threaded workers   (goal: within 10% of the 2-worker pool)
+each with the llvmpipe threads the product chooses (farm.pool.llvmpipe_threads); `--lp-sweep` first
+renders with every worker count 1..cores and LP_NUM_THREADS 0..cores, the measurement behind that rule.
 Each repeat renders into a fresh temp dir with a fresh pool / cluster (cluster start-up not timed),
 so every run pays process start-up, imports and GL context creation, like one `gazeiga render`.
-Then composing the pairs of round 2 (2 pairs) and the final (1 pair) from the cached clips with
-`video.compose_pair` (goal: each round's pairs ready within 3 s of the vote that closes the round
-before it), and the whole `gazeiga advance` command that does it after the closing vote.
+Then composing the pairs of round 2 (2 pairs) and the final (1 pair) from the cached clips, and the
+whole `gazeiga advance` command that does it after the closing vote, each side by side with the
+reference path (benchmarks/compose_reference.py: the old composition, frames through Python, one
+pair at a time; goal: `advance` in at most a third of the reference's time). It ends with one table.
 
-    .venv/bin/python benchmarks/bench_farm.py [--repeats 3] [--lp-sweep]
+    .venv/bin/python benchmarks/bench_farm.py [--repeats 3] [--lp-sweep] [--pairs-only]
 """
 
 from __future__ import annotations
