@@ -70,8 +70,9 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from gazeiga.anim.genome import MAX_SHIFTS  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
-from gazeiga.ga import assisted, evolution  # noqa: E402
+from gazeiga.ga import assisted, evolution, sequences  # noqa: E402
 from gazeiga.ga import operators as iga  # noqa: E402
 from gazeiga.ga.config import IGAConfig  # noqa: E402
 from gazeiga.ga.rater import RATER_MODELS, SimulatedRater, error_probability, random_ideal  # noqa: E402
@@ -93,6 +94,7 @@ METHODS = ("paper", "paper_mean", "assisted", "random", "limit")
 # bench_iga_variants.md was chosen on the tuning cases; `make bench-iga` reports held-out ones.
 CASE_SETS = {"tuning": (0, 60, (0,)), "held-out": (60, 120, (1, 2))}
 PRIOR_DRAWS = 20000   # the true-model engine's prior draws (the audit used 30,000)
+WARY_PICK_SD = 0.5    # the alternative pick reported beside the assisted answer: best mean - 0.5 sd
 
 _scene = _space = _prior = _measure = None
 _acfg = assisted.AssistedConfig()
@@ -114,11 +116,12 @@ def _stream(*key: int) -> np.random.Generator:
 def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel: int = 1):
     """`matches + 1` random genomes and `matches` challenges of the holder, each decided by `panel`
     votes merged as a run merges its raters' (`votes.aggregate`): (targets, U, genomes, winners, losers,
-    clearly (rows and flags of every vote), holders after each match)."""
+    clearly (rows and flags of every vote), holders after each match). Targets split equally, like
+    generation 0 (target sequences, for several gaze shifts)."""
     n = matches + 1
-    targets = iga.initial_targets(space.n_targets, n, rng)
+    targets = sequences.initial_sequences(space.n_targets, space.n_shifts, n, rng, space.repeat_targets)
     U = space.random_unit(n, rng)
-    genomes = [space.decode(int(t), u) for t, u in zip(targets, U)]
+    genomes = [space.decode(t, u) for t, u in zip(targets, U)]
     rater.losses(genomes)
     holder, winners, losers, clearly, holders = 0, [], [], [], []
     for challenger in range(1, n):
@@ -182,6 +185,7 @@ def run_case(task: tuple) -> dict:
         if name == "assisted":
             out["seconds"] = engine.seconds
             out["assisted"]["true_pick"] = _true_pick_loss(rater, sim.records)
+            out["assisted"]["wary_pick"] = [_wary_pick_loss(engine.engine, sim, rater)]
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
     t = time.perf_counter()
     limit = true_model.TrueModelEngine(true_model.TrueModel(rater, _prior, _measure), space)
@@ -209,6 +213,13 @@ def run_case(task: tuple) -> dict:
     return out
 
 
+def _wary_pick_loss(engine, sim, rater) -> float:
+    """True loss of the assisted engine's final model's pick with `pick_sd = WARY_PICK_SD` (the same
+    clips and votes as its answer: only the pick differs)."""
+    ids, _, _, model = engine._models[max(engine._models, key=len)]  # the model of the whole run
+    return float(rater.loss(sim.genome(ids[assisted.pick(model, WARY_PICK_SD)])))
+
+
 def _true_pick_loss(rater, records) -> list:
     """[true loss of the true-model pick] among the clips a simulated run showed, given its votes (every
     rater's vote of a match, when a match had a panel's)."""
@@ -229,18 +240,20 @@ def _true_pick_loss(rater, records) -> list:
 
 
 def _record(sim, gens, ideal) -> dict:
-    """The answer's and the best shown clip's loss at each checkpoint, and the share of bred
-    individuals (generations 2-10) that look at the ideal's target."""
+    """The answer's and the best shown clip's loss at each checkpoint, the share of bred individuals
+    (generations 2-10) that look at the ideal's target (its targets in order, for a sequence), and
+    whether the final answer does."""
     return {"pick": [sim.records[g - 1].answer_loss_deg for g in gens],
             "search": [float(sim.best_true_loss_deg[g - 1]) for g in gens],
-            "right_target": float(np.mean([[x.target == ideal.target for x in r.genomes] for r in sim.records[1:]]))}
+            "right_target": float(np.mean([[x.targets == ideal.targets for x in r.genomes] for r in sim.records[1:]])),
+            "in_order": sim.genome(sim.records[-1].answer.id).targets == ideal.targets}
 
 
 class _timed:
     """Wraps an engine: seconds spent in model fitting + breeding per generation."""
 
     def __init__(self, engine):
-        self.engine, self.seconds = engine, []
+        self.engine, self.seconds, self.space = engine, [], engine.space
 
     def next_generation(self, *args):
         t, cpu = time.perf_counter(), time.process_time()
@@ -304,6 +317,7 @@ def report(rows, model_name, error_rate) -> dict:
              ("random search, assisted model's pick", ("random", "search"), ("random", "model_pick")),
              ("true-model engine (the limit; its own pick)", ("limit", "search"), ("limit", "pick")),
              ("assisted's clips and votes, true-model pick", ("assisted", "search"), ("assisted", "true_pick")),
+             (f"assisted's clips and votes, mean - {WARY_PICK_SD:g} sd pick", ("assisted", "search"), ("assisted", "wary_pick")),
              ("random search's votes, true-model pick", ("random", "search"), ("random", "true_pick")))
     for label, search, pick in lines:
         s = np.median([_get(r, search)[-1] for r in rows])
@@ -323,6 +337,7 @@ def report(rows, model_name, error_rate) -> dict:
              ("limit (own pick) vs random (model's pick)", ("limit", "pick"), ("random", "model_pick"), "limit"),
              ("search: limit vs random (oracle vs oracle)", ("limit", "search"), ("random", "search"), "search_limit"),
              ("same votes: true-model pick vs assisted pick", ("assisted", "true_pick"), ("assisted", "pick"), "pick_assisted"),
+             (f"same votes: mean - {WARY_PICK_SD:g} sd pick vs assisted pick", ("assisted", "wary_pick"), ("assisted", "pick"), "pick_wary"),
              ("same votes: true-model vs model pick (random)", ("random", "true_pick"), ("random", "model_pick"), "pick_random"))
     print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
     for label, a, b, key in pairs:
@@ -418,6 +433,99 @@ def goals(results: dict) -> None:
             print(f"  rater {model_name:<7} {'MET    ' if ok else 'NOT MET'} {text}")
 
 
+# ------------------------------------------------------------------ gaze sequences (--shifts K >= 2)
+
+def ideal_targets(space, ideal_index: int) -> tuple:
+    """The targets of ideal `ideal_index` of K shifts: the scene's valid target sequences in turn (the
+    crossing's 6 orders of two of its 3 targets)."""
+    combos = sequences.combinations(space.n_targets, space.n_shifts, space.repeat_targets)
+    return tuple(int(j) for j in combos[ideal_index % len(combos)])
+
+
+def run_sequence_case(task: tuple) -> dict:
+    """One case of K-shift ideals (a sequence whose head or eyes visibly move in every shift): the paper
+    and assisted engines and random search with both picks, as `run_case` plays them for one shift (the
+    true-model limit has no prior over sequences and is left out), and whether each answer has the
+    ideal's targets in order."""
+    model_name, error_rate, ideal_index, seed_index, shifts = task
+    scene, cfg = _scene, IGAConfig()
+    space = GenomeSpace.from_scene(scene, shifts=shifts)
+    ideal = random_ideal(scene, ideal_targets(space, ideal_index), _stream(ideal_index, shifts)).genome
+    run_seed = 1000 * ideal_index + seed_index
+    out = {"ideal": ideal_index, "scale": None}
+    gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
+    for name in ("paper", "assisted"):
+        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+        engine = (_timed(evolution.AssistedEngine(scene, space, _acfg)) if name == "assisted"
+                  else evolution.PaperEngine(space))
+        sim = simulate(scene, rater, cfg, run_seed, engine=engine, raters=_panel)
+        out[name] = _record(sim, gens, ideal)
+        out["scale"] = rater.scale_deg
+        if name == "assisted":
+            out["seconds"] = engine.seconds
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
+        space, rater, VOTES, _stream(ideal_index, seed_index, 1, shifts), _panel)
+    losses = rater.losses(genomes)
+    features = assisted.Features.for_config(scene, space, _acfg)(targets, U)
+    koth, model_pick, search = [], [], []
+    for c in CHECKPOINTS:
+        v = c * _panel
+        model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:v], losers[:v], clearly[:v], _acfg,
+                                   space.n_targets)
+        koth.append(float(losses[holders[c - 1]]))
+        model_pick.append(float(losses[assisted.pick(model, _acfg.pick_sd)]))
+        search.append(float(losses[: c + 1].min()))
+    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search,
+                     "in_order": genomes[holders[-1]].targets == ideal.targets,
+                     "model_in_order": genomes[assisted.pick(model, _acfg.pick_sd)].targets == ideal.targets}
+    return out
+
+
+def report_sequences(rows, model_name, error_rate, shifts) -> dict:
+    """Print one (rater model, error rate) block of K-shift cases; return the figures the goals need."""
+    tag = "  (realistic)" if error_rate == REALISTIC else ""
+    print(f"\n{shifts} gaze shifts, rater {model_name}, error_rate {error_rate:g}{tag}: {len(rows)} cases")
+    print(f"  {'method':<44}{'search: median best shown':>27}{'pick: q1':>10}{'median':>8}{'q3':>7}{'in order':>10}")
+    lines = (("paper engine (answer: last champion)", "paper", "pick", "in_order"),
+             ("assisted engine (answer: model's best)", "assisted", "pick", "in_order"),
+             ("random search, king of the hill", "random", "pick", "in_order"),
+             ("random search, assisted model's pick", "random", "model_pick", "model_in_order"))
+    for label, method, pick, order in lines:
+        s = np.median([r[method]["search"][-1] for r in rows])
+        q1, med, q3 = np.percentile([r[method][pick][-1] for r in rows], [25, 50, 75])
+        share = 100 * np.mean([r[method][order] for r in rows])
+        print(f"  {label:<44}{s:>27.2f}{q1:>10.2f}{med:>8.2f}{q3:>7.2f}{share:>9.0f}%")
+    share = "; ".join(f"{m} {100 * np.mean([r[m]['right_target'] for r in rows]):.0f}%" for m in ("paper", "assisted"))
+    print(f"  bred individuals (generations 2-10) with the ideal's targets in order: {share}")
+    out = {}
+    pairs = (("pick: paper vs random, both king of the hill", ("paper", "pick"), ("random", "pick"), "paper"),
+             ("pick: assisted vs random, both the model's pick", ("assisted", "pick"), ("random", "model_pick"), "assisted"),
+             ("pick: assisted vs paper", ("assisted", "pick"), ("paper", "pick"), "assisted_vs_paper"),
+             ("search: assisted vs random (oracle vs oracle)", ("assisted", "search"), ("random", "search"), "search"))
+    print(f"  {'paired, 70 ' + _unit():<50}{'beats':>12}{'ties':>6}{'gap: median':>13}{'mean +- s.e.':>15}{'fresh vote':>14}")
+    for label, a, b, key in pairs:
+        c = compare(rows, a, b)
+        out[key] = c
+        print(f"  {label:<50}{100 * c['beats']:>6.0f}% +-{100 * c['beats_se']:<3.0f}{100 * c['ties']:>5.0f}%"
+              f"{c['median_gap']:>+13.2f}{c['mean_gap']:>+9.2f} +-{c['gap_se']:<4.2f}"
+              f"{100 * c['fresh']:>8.0f}% +-{100 * c['fresh_se']:.0f}")
+    print(f"  answer's median loss after {', '.join(map(str, CHECKPOINTS))} {_unit()}:")
+    for label, key in (("paper", ("paper", "pick")), ("assisted", ("assisted", "pick")),
+                       ("random, king of the hill", ("random", "pick")), ("random, model's pick", ("random", "model_pick"))):
+        print(f"    {label:<28}" + "".join(f"{v:>8.2f}" for v in np.median([_get(r, key) for r in rows], axis=0)))
+    return out
+
+
+def sequence_goals(results: dict) -> None:
+    print("\ngoals of gaze sequences (issue 20; noiseless; at error rate 0.2 the figures above are reported):")
+    for (model_name, e, shifts), r in results.items():
+        if e == 0:
+            a = r["assisted"]["beats"]
+            print(f"  rater {model_name:<7} {'MET    ' if a >= 0.8 else 'NOT MET'} {shifts} shifts: assisted beats "
+                  f"random search (same pick) >= 80%: {100 * a:.0f}%")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cases", choices=list(CASE_SETS), default="held-out",
@@ -439,6 +547,9 @@ def main(argv=None) -> int:
                    help="assisted engine settings to try (AssistedConfig fields), e.g. candidates=48")
     p.add_argument("--variant-only", action="store_true",
                    help="only the assisted engine (with --assisted): its pick, search and pick gap, quickly")
+    p.add_argument("--shifts", type=int, nargs="+", default=[1, 2], choices=range(1, MAX_SHIFTS + 1),
+                   help="gaze shifts a clip: 1 (the paper's) and/or sequences, whose ideals are sequences of as "
+                        "many shifts, their target orders in turn (default 1 2)")
     args = p.parse_args(argv)
     first, most, seed_set = CASE_SETS[args.cases]
     ideals = min(most, 15 if args.quick else args.ideals or most)
@@ -452,11 +563,22 @@ def main(argv=None) -> int:
         votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
         print(f"bench-iga: {args.cases} cases, ideals {first}-{first + ideals - 1} x run seeds "
               f"{', '.join(map(str, seeds))} = {ideals * len(seeds)} cases per rater and error rate, {votes} per "
-              f"method, scene {SCENE.name}\nassisted engine: {acfg}\ntrue-model engine: {args.prior_draws} prior draws; "
-              f"load average at the start {os.getloadavg()[0]:.1f}")
+              f"method, scene {SCENE.name}\nassisted engine: {acfg}\n"
+              + (f"true-model engine: {args.prior_draws} prior draws; " if 1 in args.shifts else "")
+              + (f"gaze shifts a clip: {', '.join(map(str, args.shifts))}; " if args.shifts != [1] else "")
+              + f"load average at the start {os.getloadavg()[0]:.1f}")
         t0 = time.perf_counter()
         tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(first, first + ideals) for s in seeds]
         _init(acfg, args.panel)
+        if args.shifts != [1] and not args.variant_only:
+            sequence_blocks = [(m, e, k) for k in args.shifts if k > 1 for m in args.raters for e in args.noise]
+            sequence_tasks = [(m, e, i, s, k) for m, e, k in sequence_blocks for i in range(first, first + ideals)
+                              for s in seeds]
+            with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel)) as pool:
+                sequence_rows = pool.map(run_sequence_case, sequence_tasks, chunksize=2)
+            if 1 not in args.shifts:
+                _report_sequences(sequence_blocks, sequence_rows, ideals * len(seeds), t0)
+                return 0
         measure = true_model.Measure(_scene)
         prior = true_model.draw_prior(_scene, _space, args.prior_draws, _stream(999), measure)
         with multiprocessing.Pool(args.workers, initializer=_init, initargs=(acfg, args.panel, prior, measure)) as pool:
@@ -478,6 +600,8 @@ def main(argv=None) -> int:
                   f"{1000 * np.median(seconds[:, k]):.0f} ms, 95th percentile {1000 * np.percentile(seconds[:, k], 95):.0f} ms, "
                   f"max {1000 * seconds[:, k].max():.0f} ms (goal < 1 s)")
         goals(results)
+        if args.shifts != [1]:
+            _report_sequences(sequence_blocks, sequence_rows, n, None)
         print(f"\nplot: {plot(results, args.plot)}; {time.perf_counter() - t0:.0f} s, load average at the end "
               f"{os.getloadavg()[0]:.1f}")
     finally:
@@ -488,6 +612,17 @@ def main(argv=None) -> int:
         write_readme_section(README, command, captured.text())
         print(f"wrote the tables into {README}")
     return 0
+
+
+def _report_sequences(blocks, rows, n, t0) -> None:
+    """The K-shift blocks, the assisted engine's time per generation on them, their goals."""
+    results = {(m, e, k): report_sequences(rows[b * n:(b + 1) * n], m, e, k) for b, (m, e, k) in enumerate(blocks)}
+    seconds = np.concatenate([r["seconds"] for r in rows])
+    print(f"\nassisted engine on gaze sequences, model fit + breeding per generation (wall clock): median "
+          f"{1000 * np.median(seconds[:, 0]):.0f} ms, max {1000 * seconds[:, 0].max():.0f} ms")
+    sequence_goals(results)
+    if t0 is not None:
+        print(f"\n{time.perf_counter() - t0:.0f} s, load average at the end {os.getloadavg()[0]:.1f}")
 
 
 README = ROOT / "benchmarks" / "README.md"

@@ -98,7 +98,7 @@ class TrueModel:
         """(what the rater measures of `genomes` (N, D), their targets (N,))."""
         _, curves, terms = self.measure(genomes)
         names = self.rater.scene.target_names
-        return (curves if self.rater.model == "curves" else terms), np.array([names.index(g.target) for g in genomes])
+        return (curves if self.rater.model == "curves" else terms), np.array([names.index(g.targets[0]) for g in genomes])
 
     def losses(self, rows: np.ndarray, targets: np.ndarray, ideals=slice(None)) -> np.ndarray:
         """`(N, m')` loss of N clips under the prior ideals `ideals` (the rater's formula exactly)."""

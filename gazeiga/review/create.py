@@ -14,6 +14,7 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gazeiga.anim.genome import MAX_SHIFTS
 from gazeiga.errors import FileError, RunError
 from gazeiga.formats.bvh_reader import MAX_BVH_BYTES
 from gazeiga.formats.scene_toml import load_scene
@@ -48,6 +49,7 @@ class RunOptions:
     seed: int = 0
     quorum: int = 1
     engine: str = "paper"
+    shifts: int = 1          # gaze shifts a clip holds (1: the paper's chromosome)
     render: RenderSettings = field(default_factory=RenderSettings)
     ga: IGAConfig = field(default_factory=IGAConfig)
 
@@ -69,6 +71,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     target = _run_path(run_dir)
     scene = load_scene(scene_path)
     _check_options(options, seed_genomes)
+    _check_sequences(scene_path, scene, options.shifts)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
     motion = scene.character.motion_file
@@ -76,7 +79,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
         raise RunError(f"{scene_path}: motion = {motion!r}: a run keeps a copy of the take beside its scene, so the "
                        "motion file must be in the scene's folder or below it (e.g. motions/walk.bvh)")
     config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, options.quorum,
-                       options.engine, options.render, options.ga)
+                       options.engine, options.render, options.ga, options.shifts)
     make_folder(target.parent, run_dir)
     sweep_partials(target.parent)  # what killed `new`s left
     tmp = partial_path(target)
@@ -125,6 +128,19 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         raise RunError(f"unknown engine {options.engine!r}; choose one of {', '.join(evolution.ENGINES)}")
     if len(seed_genomes) > options.ga.population:
         raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.ga.population}")
+    if not is_whole(options.shifts, minimum=1) or options.shifts > MAX_SHIFTS:
+        raise RunError(f"--shifts {options.shifts!r}: a clip holds 1 to {MAX_SHIFTS} gaze shifts")
+    for k, genome in enumerate(seed_genomes):
+        if genome.n_shifts != options.shifts:
+            raise RunError(f"seed genome {k + 1} has {genome.n_shifts} gaze shift(s) but the run has --shifts "
+                           f"{options.shifts}; give --shifts {genome.n_shifts} or a genome of {options.shifts}")
+
+
+def _check_sequences(scene_path, scene, shifts: int) -> None:
+    """A sequence needs a second target to look at next, unless the scene lets a shift repeat one."""
+    if shifts > 1 and len(scene.targets) < 2 and not scene.repeat_targets:
+        raise RunError(f"{scene_path}: --shifts {shifts} needs two targets to look at one after the other, and "
+                       f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 
 
 def _build(folder: Path, scene_bytes: bytes, config: RunConfig, scene, seed_genomes: tuple) -> None:
@@ -139,7 +155,8 @@ def _build(folder: Path, scene_bytes: bytes, config: RunConfig, scene, seed_geno
     os.chmod(layout.run_toml, 0o444)
     layout.journal.touch()
     append_event(folder, events.CREATED, events.encode_created(config), 1)
-    members = evolution.generation_zero(GenomeSpace.from_scene(scene), config.iga.population, config.seed, seed_genomes)
+    members = evolution.generation_zero(GenomeSpace.from_scene(scene, shifts=config.shifts), config.iga.population,
+                                        config.seed, seed_genomes)
     append_event(folder, events.GENERATION, events.encode_generation(0, members), 2)
     first = evolution.first_matches(config.seed, 0, members)
     append_event(folder, events.ROUND_OPENED, events.encode_round_opened(0, 1, first), 3)

@@ -12,7 +12,7 @@ import stat
 from pathlib import Path
 
 from gazeiga.anim.gaze import animate
-from gazeiga.anim.genome import GENE_NAMES
+from gazeiga.anim.genome import GENE_NAMES, gene_names
 from gazeiga.errors import RunError
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.curves_csv import write_curves
@@ -26,8 +26,14 @@ MANIFEST = "export.json"   # which champion the folder shows; marks the folder a
 HISTORY_COLUMNS = ("generation", "id", "source", "parents", "target", "fitness", "champion", *GENE_NAMES)
 
 
+def history_columns(n_shifts: int) -> tuple:
+    """history.csv's header: HISTORY_COLUMNS, with each shift's genes numbered for a sequence."""
+    return (*HISTORY_COLUMNS[:7], *gene_names(n_shifts))
+
+
 def history_rows(run) -> list:
-    """One row per individual per generation: provenance, target, fitness and physical genes."""
+    """One row per individual per generation: provenance, target (the shifts' targets in order, space
+    separated, for a sequence), fitness and physical genes."""
     rows = []
     for gen in run.state.generations:
         fitness = run.fitness(gen.number)
@@ -35,7 +41,7 @@ def history_rows(run) -> list:
         for ident, ind in sorted(gen.individuals.items()):
             g = run.genome(ident)
             rows.append([gen.number, ident, "" if ind.source is None else ind.source,
-                         " ".join(map(str, ind.parents or [])), g.target, fitness.get(ident, ""),
+                         " ".join(map(str, ind.parents or [])), " ".join(g.targets), fitness.get(ident, ""),
                          int(ident == champion), *(f"{v:.6g}" for v in g.reals)])
     return rows
 
@@ -43,7 +49,7 @@ def history_rows(run) -> list:
 def write_history(run, path: Path) -> Path:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(HISTORY_COLUMNS)
+    writer.writerow(history_columns(run.space.n_shifts))
     writer.writerows(history_rows(run))
     atomic_write_text(path, out.getvalue())
     return path
@@ -72,8 +78,9 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
     The folder always shows one champion: it is built whole under a temp name from the run's state read
     under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
     running meanwhile can never mix two champions' files. A folder that is neither empty nor an export
-    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "dir", "files", "notes"
-    (what the BVH could not hold, e.g. the eyes of a skeleton without eye joints)}."""
+    is never replaced. Returns {"generation", "id", "answer" (what it is, in words), "shifts" (its gaze
+    shifts in order, in words), "n_shifts", "dir", "files", "notes" (what the BVH could not hold, e.g. the
+    eyes of a skeleton without eye joints)}."""
     out_dir = Path(out_dir)
     target = _export_target(run, out_dir)
     sweep_partials(target.parent)  # the temp folder of a killed export beside it
@@ -96,6 +103,7 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
             finally:
                 shutil.rmtree(tmp, ignore_errors=True)
         return {"generation": best[0], "id": best[1], "answer": run.answer_text(best[0]), "dir": out_dir,
+                "shifts": run.genome(best[1]).describe(), "n_shifts": run.space.n_shifts,
                 "files": [out_dir / n for n in names], "notes": _manifest(target).get("notes", [])}
 
 
@@ -156,7 +164,7 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
         compose.contact_sheet(frames, folder / f"{stem}-sheet.png", labels=labels)
     names = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
     manifest = {"run": run.config.label, "generation": generation, "id": ident, "journal_events": run.state.n_events,
-                "answer": f"individual {ident}, {run.answer_text(generation)}", "files": names,
-                **({"notes": notes} if notes else {})}
+                "answer": f"individual {ident}, {run.answer_text(generation)}", "shifts": genome.describe(),
+                "files": names, **({"notes": notes} if notes else {})}
     atomic_write_text(folder / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return sorted([*names, MANIFEST])
