@@ -43,7 +43,8 @@ Standard errors are clustered by ideal (the seeds of one ideal are not independe
 
 Timing: the assisted engine's model fit plus breeding per generation, in the benchmark's own runs
 (one BLAS thread per worker process; the goal is < 1 s). `--assisted KEY=VALUE ...` tries other
-`AssistedConfig` settings; the variants tried for issue 13 are in `bench_iga_variants.md`. `--panel K`
+`AssistedConfig` settings (with `--variant-only`, the assisted engine alone: its pick, search and
+pick gap, quickly); the variants tried are in `bench_iga_variants.md`, with the case set of each figure. `--panel K`
 gives every match K votes (raters of one taste, each with noise of its own), merged as a run of
 quorum K merges them; every method then spends 70 x K votes (the checkpoints count matches).
 
