@@ -117,7 +117,7 @@ def apply_event(state: RunState, ev: dict) -> None:
 
 
 def _generation(state: RunState, ev: dict) -> None:
-    number, members = events.decode_generation(ev)
+    number, members = events.decode_generation(ev, state.config.shifts)
     if state.generations and not state.current.complete or state.finished:
         raise ValueError("a new generation before the previous one was rated")
     if number != len(state.generations):
