@@ -46,6 +46,12 @@ CONVENTIONS = {
                    head="head", eyes=None, arm=["clavicle_{s}", "upperarm_{s}", "lowerarm_{s}", "hand_{s}"],
                    leg=["thigh_{s}", "calf_{s}", "foot_{s}", "ball_{s}"], sides=("l", "r"), order="XYZ",
                    unit=100.0, up="z", expect=("spine_03", "neck_01", "head", None)),
+    "3dsmax-biped": dict(root="Bip01", hips="Bip01 Pelvis", spine=["Bip01 Spine", "Bip01 Spine1", "Bip01 Spine2"],
+                         neck=["Bip01 Neck"], head="Bip01 Head", eyes=None,
+                         arm=["Bip01 {S} Clavicle", "Bip01 {S} UpperArm", "Bip01 {S} Forearm", "Bip01 {S} Hand"],
+                         leg=["Bip01 {S} Thigh", "Bip01 {S} Calf", "Bip01 {S} Foot", "Bip01 {S} Toe0"],
+                         sides=("L", "R"), order="ZXY", unit=1 / 0.0254, up="z",
+                         expect=("Bip01 Spine2", "Bip01 Neck", "Bip01 Head", None)),
     "smpl": dict(root=None, hips="pelvis", spine=["spine1", "spine2", "spine3"], neck=["neck"], head="head",
                  eyes=None, arm=["{s}_collar", "{s}_shoulder", "{s}_elbow", "{s}_wrist"],
                  leg=["{s}_hip", "{s}_knee", "{s}_ankle", "{s}_foot"], sides=("left", "right"), order="XYZ",
@@ -138,7 +144,8 @@ def _layout(c: dict) -> list:
     return joints
 
 
-def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float, head_turn_deg=(0.0, 0.0)):
+def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float, bend: bool = False,
+               head_turn_deg=(0.0, 0.0)):
     """(root positions (N, 3) m, local rotations (N, J, 3, 3)) of an upright walk forward (+z) that
     turns slowly, in the layout's canonical frame (y up). head_turn_deg (yaw to his left, pitch down):
     the head held turned from the chest the whole take, as an actor who keeps looking aside or down."""
@@ -159,6 +166,9 @@ def _animation(names: list, c: dict, n: int, fps: float, turn_deg_s: float, head
     local[:, names.index(c["spine"][-1])] = rot("Y", -6 * np.sin(phase))
     local[:, names.index(c["head"])] = (rot("Y", head_turn_deg[0]) @ rot("X", head_turn_deg[1])
                                         @ rot("X", 3 * np.sin(2 * phase)))     # the take's own head bob
+    if bend:   # he bends over (to pick something up) for the middle half of the take
+        down = np.clip(np.minimum(t - 0.25 * t[-1], 0.75 * t[-1] - t) / (0.1 * t[-1]), 0.0, 1.0)
+        local[:, names.index(c["spine"][0])] = rot("X", 75.0 * down)
     return position, local
 
 
@@ -166,7 +176,7 @@ def make_take(convention: str, *, n_frames: int = 240, fps: float = 120.0, unit:
               up: str | None = None, side_lying: bool = False, mixed_orders: bool = False,
               positions_everywhere: bool | None = None, indent: str = "\t", newline: str = "\n",
               turn_deg_s: float = 0.0, reference_frame: bool | None = None, decimals: int = 6,
-              head_turn_deg=(0.0, 0.0)) -> Take:
+              bend_over: bool = False, head_turn_deg=(0.0, 0.0)) -> Take:
     """A BVH take of `convention` (see CONVENTIONS) with the odd cases asked for."""
     c = CONVENTIONS[convention]
     unit = c["unit"] if unit is None else unit
@@ -175,9 +185,9 @@ def make_take(convention: str, *, n_frames: int = 240, fps: float = 120.0, unit:
     reference = c.get("reference_frame", False) if reference_frame is None else reference_frame
     layout = _layout(c)
     names = [j[0] for j in layout]
-    position, local = _animation(names, c, n_frames, fps, turn_deg_s, head_turn_deg)
+    position, local = _animation(names, c, n_frames, fps, turn_deg_s, bend_over, head_turn_deg)
     S = rot("Z", 90.0) if side_lying else np.eye(3)       # the rest pose lies on its side
-    Q = rot("X", -90.0) if up == "z" else np.eye(3)       # y up -> z up (Blender, Unreal)
+    Q = rot("X", 90.0) if up == "z" else np.eye(3)        # y up -> z up, forward -> -y (Blender, Unreal)
     root = 0
     offsets = np.array([Q @ S @ j[2] for j in layout]) * unit
     ends = [None if j[3] is None else Q @ S @ j[3] * unit for j in layout]
