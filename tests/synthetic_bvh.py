@@ -255,7 +255,7 @@ def without_rotations(text: str, joint: str) -> str:
     """The BVH text with `joint`'s three rotation channels taken out (CHANNELS 0) and their columns
     dropped from every frame: a rig whose chest cannot be turned in the file."""
     lines, names, first = text.split("\n"), [], None
-    columns, k, column = None, 0, 0
+    columns, column = None, 0
     for i, line in enumerate(lines):
         words = line.split()
         if words[:1] in (["ROOT"], ["JOINT"]):
