@@ -8,8 +8,8 @@ changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`OR
 `mixamorig:LeftEye` -> (left, eye), `spine_03` -> (spine, 03), `Bip01 L Clavicle` -> (bip01, l, clavicle).
 - head: the joint whose last word is "head" (not `HeadTop_End`); nearest the root if several.
 - neck: the joint above the chest with a word starting "neck" nearest the head (`Neck1`, `upperneck`).
-- chest: the spine-like joint (spine, chest, thorax, torso, back) nearest below the neck or head
-  (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`).
+- chest: the spine-like joint (a word starting spine, chest, thorax, torso, back, abdomen) nearest below
+  the neck or head (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`, `Bip01 Spine2`).
 - eyes: a left/right pair below the head with the word "eye" (`LeftEye`, `eye.L`, `lEye`, `FACIAL_L_Eye`).
 Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
 highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
@@ -32,9 +32,6 @@ _PREFIX = re.compile(r"^(def|org|mch)[-_.]", re.IGNORECASE)
 _WORDS = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+")
 _SIDE_TOKEN = re.compile(r"(?<![A-Za-z])([LlRr])(?![a-z])")
 _SIDE_WORD = re.compile(r"(left|right)", re.IGNORECASE)
-
-
-RigError = MotionError
 
 
 def words(name: str) -> tuple:
@@ -120,20 +117,20 @@ def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
 
 def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dict]:
     """({role: joint index or None (eyes)}, {role: how it was decided}) for chest, neck, head, eye_l,
-    eye_r. `given`: role -> joint name, from the scene (it wins). RigError when it cannot decide."""
+    eye_r. `given`: role -> joint name, from the scene (it wins). MotionError when it cannot decide."""
     given = dict(given or {})
     index = {n: i for i, n in enumerate(skeleton.names)}
     joints, how = {}, {}
     for role, name in given.items():
         if role not in GAZE_ROLES:
-            raise RigError(f"joints: unknown role {role!r}; the roles are {', '.join(GAZE_ROLES)}")
+            raise MotionError(f"joints: unknown role {role!r}; the roles are {', '.join(GAZE_ROLES)}")
         if name not in index:
-            raise RigError(f"joints: {role} = {name!r} is not a joint of this skeleton; its joints are "
+            raise MotionError(f"joints: {role} = {name!r} is not a joint of this skeleton; its joints are "
                            f"{_listing(skeleton)}")
         joints[role], how[role] = index[name], "given in the scene"
     twice = [n for n in set(given.values()) if list(given.values()).count(n) > 1]
     if twice:
-        raise RigError(f"joints: {twice[0]!r} is given for two roles; each role needs a joint of its own")
+        raise MotionError(f"joints: {twice[0]!r} is given for two roles; each role needs a joint of its own")
     pairs = side_pairs(skeleton)
     if "head" not in joints:
         head = _head_by_name(skeleton)
@@ -151,10 +148,10 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
             joints["head"], how["head"] = head, "by structure: the end of the chain above the chest"
     for role in ("head", "chest"):
         if role not in joints:
-            raise RigError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
+            raise MotionError(f"cannot tell which joint is the {role}; name it in the scene's [character] joints = "
                            f"{{ {role} = \"...\" }}; this skeleton's joints are {_listing(skeleton)}")
     if joints["chest"] not in skeleton.ancestors(joints["head"]) or joints["chest"] == joints["head"]:
-        raise RigError(f"the chest {skeleton.names[joints['chest']]!r} is not above the head "
+        raise MotionError(f"the chest {skeleton.names[joints['chest']]!r} is not above the head "
                        f"{skeleton.names[joints['head']]!r}; name both in the scene's [character] joints")
     if "neck" not in joints:
         joints["neck"], how["neck"] = _neck(skeleton, joints["chest"], joints["head"])
@@ -164,7 +161,7 @@ def map_joints(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dic
             joints["eye_l"], joints["eye_r"] = eyes
             how["eye_l"] = how["eye_r"] = "by name"
     if ("eye_l" in joints) != ("eye_r" in joints):
-        raise RigError("joints: give both eye_l and eye_r, or neither (then gazeiga adds virtual eyes)")
+        raise MotionError("joints: give both eye_l and eye_r, or neither (then gazeiga adds virtual eyes)")
     return joints, how
 
 
@@ -172,8 +169,7 @@ def _chest_by_name(skeleton: Skeleton, head: int | None) -> int | None:
     if head is None:
         return None
     for j in skeleton.ancestors(head)[1:]:
-        w = words(skeleton.names[j])
-        if w and any(w[0].startswith(s) for s in SPINE_WORDS):
+        if any(w.startswith(s) for w in words(skeleton.names[j]) for s in SPINE_WORDS):
             return j
     return None
 
@@ -223,12 +219,12 @@ def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: l
         if below else positions[:, 0]
     up = _unit(positions[:, joints["head"]] - hips)
     if not pairs:
-        raise RigError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
+        raise MotionError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
                        "so its left cannot be told; name its joints with Left/Right")
     across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, pairs))
     left = across - np.sum(across * up, axis=1, keepdims=True) * up
     if np.any(np.linalg.norm(left, axis=1) < 1e-6):
-        raise RigError("the skeleton's left/right pairs do not point across its body; check their names")
+        raise MotionError("the skeleton's left/right pairs do not point across its body; check their names")
     left = _unit(left)
     return np.stack([left, up, np.cross(left, up)], axis=-1)
 
