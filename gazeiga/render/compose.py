@@ -65,7 +65,7 @@ def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *
         if report.sizes == ((w, h),) * 2 and report.decoded == (n, n) and report.encoded == n:
             return
         _find_mismatch(clip_a, clip_b, clips, out_path)     # which clip is wrong, and how: decodes both
-        if not report.error:
+        if not report.error and None not in report.decoded + report.sizes:  # (else write_filtered says why)
             raise VideoError(f"{out_path}: ffmpeg wrote {report.encoded} frames from clips of "
                              f"{report.decoded} frames, expected {n}; nothing was written")
 
