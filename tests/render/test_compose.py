@@ -202,3 +202,20 @@ def test_a_pair_written_on_a_full_disk_says_the_disk_is_full(tmp_path, small_dis
     with pytest.raises(FileError, match=r"pair.mp4: the disk is full; free some space and run the command again"):
         compose_pair(*clips, small_disk / "pair.mp4", match_id="g000-r1-m1", fps=FPS)
     assert sorted(p.name for p in small_disk.iterdir()) == ["filler"]
+
+
+def test_an_ffmpeg_whose_report_lacks_the_frame_counts_writes_nothing_and_says_which_to_use(tmp_path, two_clips,
+                                                                                           monkeypatch):
+    """Another ffmpeg (IMAGEIO_FFMPEG_EXE) that reports less than the bundled one: here the bundled one
+    made quiet, so the frames it decoded cannot be checked."""
+    import imageio_ffmpeg
+
+    quiet = tmp_path / "quiet-ffmpeg"
+    quiet.write_text(f'#!/bin/sh\nfor a in "$@"; do [ "$a" = verbose ] && a=error; set -- "$@" "$a"; shift; done\n'
+                     f'exec {imageio_ffmpeg.get_ffmpeg_exe()} "$@"\n')
+    quiet.chmod(0o755)
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", lambda: str(quiet))
+    with pytest.raises(VideoError, match="use imageio-ffmpeg's bundled ffmpeg"):
+        compose_pair(*two_clips, tmp_path / "pairs" / "p.mp4", match_id="m", fps=FPS,
+                     clips=VideoInfo(n_frames=10, width=96, height=72, fps=10.0))
+    assert files_in(tmp_path / "pairs") == []
