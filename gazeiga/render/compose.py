@@ -22,6 +22,9 @@ from gazeiga.fsio import atomic_output
 from gazeiga.render.video import FilterReport, VideoInfo, iter_frames, probe, write_filtered
 
 BAR_PX = 4  # height of the timeline bar at the bottom of a pair's header
+# A pair is encoded once, then only watched: x264's superfast takes 0.89 s of CPU for a 960-wide 6 s pair against
+# veryfast's 1.34 s, and keeps more of the clips (41.6 against 39.0 dB PSNR), for 2.2x the bytes (1.7 against 0.76 MB)
+PAIR_PRESET = "superfast"
 HEADER_BG = (24, 24, 24)
 LABEL_FG = (240, 240, 240)
 MATCH_FG = (170, 170, 170)
@@ -70,7 +73,8 @@ def compose_pair(clip_a: Path | str, clip_b: Path | str, out_path: Path | str, *
                              f"{report.decoded} frames, expected {n}; nothing was written")
 
     header = pair_header(w, header_height(h), match_id, label_a, label_b)
-    write_filtered(out_path, [clip_a, clip_b], _pair_graph(w, h, n, fps), fps, still=header, check=check)
+    write_filtered(out_path, [clip_a, clip_b], _pair_graph(w, h, n, fps), fps, still=header, check=check,
+                   preset=PAIR_PRESET)
     return Path(out_path)
 
 
