@@ -79,6 +79,9 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_farm.py
 	$(PY) benchmarks/bench_motion.py
 
+# The held-out cases: the first 20 ideals (40 cases a rater and error rate; 31 minutes for one gaze shift on a busy
+# 2-core machine); BENCH_IGA_ARGS= for all 120.
+BENCH_IGA_ARGS ?= --ideals 20
 bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py --readme $(BENCH_IGA_ARGS)
 
