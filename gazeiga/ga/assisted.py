@@ -50,6 +50,15 @@ class AssistedConfig:
     - `candidates`, `screen_consistency`: once the share of votes the model predicted before they
       were cast reaches `screen_consistency`, breed `candidates` children and show those of highest
       expected improvement; `None` never screens.
+
+    Tried for issue 21 and left off, as measured worse or not confirmed on held-out cases
+    (`benchmarks/bench_iga_variants.md`; `bench_iga.py --assisted KEY=VALUE` replays them):
+    - `thresholds`: ordinal votes (`preference.fit(threshold=)`), the threshold chosen by evidence
+      among these; `()` is Bradley-Terry with `clearly_weight`.
+    - `summary_weight`: look summaries (`SUMMARY_SCALES`) times this beside the curves.
+    - `pick_sd`: the answer is the best `mean - pick_sd sd` instead of the best mean.
+    - `spread_pairs`: round 1 pairs the bred generation's clips as far apart as can be (`spread_order`).
+    - `thompson`: always screen, by one joint posterior draw (`thompson_candidates`) instead of EI.
     """
 
     feature_fps: float = 10.0
@@ -66,6 +75,7 @@ class AssistedConfig:
     summary_weight: float = 0.0
     pick_sd: float = 0.0
     spread_pairs: bool = False
+    thompson: bool = False
 
 
 # Summaries of a clip beside its curves (`summary_weight` > 0): onset and offset of the visible turn
@@ -237,13 +247,28 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
     order = _ranked(model.mean)
     elites = order[: min(acfg.elites, order.size, cfg.population - 1)]
     k = cfg.population - elites.size
+    screen = screen or acfg.thompson
     offspring = operators.breed(targets, U, elites, lambda n, r: _parents(targets, order, n, acfg, r),
                                 operators.first_parents_target(targets), cfg, rng, repair, n_targets=n_targets,
                                 children=max(k, acfg.candidates) if screen else k)
     if len(offspring.targets) - elites.size > k:
         kid_t, kids = offspring.targets[elites.size:], offspring.U[elites.size:]
-        offspring = offspring.keep_children(screen_candidates(model, features(kid_t, kids), kid_t, k))
+        X = features(kid_t, kids)
+        keep = thompson_candidates(model, X, kid_t, k, rng) if acfg.thompson else screen_candidates(model, X, kid_t, k)
+        offspring = offspring.keep_children(keep)
     return offspring
+
+
+def thompson_candidates(model: Model, X: np.ndarray, targets: np.ndarray, k: int, rng) -> np.ndarray:
+    """Rows (ascending) of the `k` candidates `X (q, F)` highest in one joint draw of the posterior
+    utility (Thompson sampling: each is shown as often as the model thinks it may be the best)."""
+    Z = model.z(X, targets)
+    Kq = model.kernel(Z, model.Z)
+    v = model.posterior._v(Kq)
+    cov = model.kernel(Z, Z) - v.T @ v
+    w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+    draw = Kq @ model.posterior.alpha + V @ (np.sqrt(np.maximum(w, 0.0)) * rng.standard_normal(len(w)))
+    return np.sort(_ranked(draw)[:k])
 
 
 def spread_order(Z: np.ndarray) -> np.ndarray:

@@ -296,3 +296,23 @@ def test_summary_features_follow_the_curves_and_the_pick_can_be_wary_of_uncertai
     assert assisted.pick(model, 0.0) == int(np.argmax(model.mean))
     mean, sd = model.relative(np.arange(len(model.mean)))
     assert assisted.pick(model, 1.5) == int(np.argmax(mean - 1.5 * sd))
+
+
+def test_thompson_screening_shows_each_candidate_as_often_as_it_may_be_best(run, space):
+    """One joint posterior draw a call: k ascending rows, the same for the same stream; over many
+    draws a candidate of higher posterior mean is kept more often, and a sure loser almost never."""
+    sim, engine = run
+    _, _, _, model = engine.model(history_of(sim))
+    rng = np.random.default_rng(5)
+    targets, U = rng.integers(0, 3, 20), space.random_unit(20, rng)
+    X = engine.features(targets, U)
+    keep = assisted.thompson_candidates(model, X, targets, 6, np.random.default_rng(1))
+    assert len(keep) == 6 and np.all(np.diff(keep) > 0)
+    np.testing.assert_array_equal(assisted.thompson_candidates(model, X, targets, 6, np.random.default_rng(1)), keep)
+    counts = np.zeros(20)
+    for seed in range(300):
+        counts[assisted.thompson_candidates(model, X, targets, 6, np.random.default_rng(seed))] += 1
+    mean = model.predict(X, targets)
+    rank = lambda x: np.argsort(np.argsort(x))  # noqa: E731
+    assert np.corrcoef(rank(counts), rank(mean))[0, 1] > 0.6
+    assert counts[np.argmax(mean)] > counts[np.argmin(mean)]
