@@ -23,7 +23,8 @@ case plays three methods with the same rater (same ideal, same noise model):
   threshold and the prior over ideals (importance sampling over `--prior-draws` draws of that prior
   with the exact 4-level likelihood): 2 clips of lowest posterior expected loss and 6 Thompson samples
   a generation, in the same knockout; its answer is the shown clip of lowest posterior expected loss.
-  The same true-model pick is also applied to the assisted engine's and random search's own votes.
+  The same true-model pick is also applied to the assisted engine's and random search's own votes,
+  and so is the assisted model's best `mean - 0.5 sd` (`WARY_PICK_SD`), an alternative pick.
 
 Measured per method (losses in degrees: the rater's true loss, which a person would not know):
 - search: the loss of the best clip the method SHOWED (an oracle's pick, oracle vs oracle);
