@@ -1,7 +1,7 @@
 """How well do the engines use the votes: the paper's IGA, the assisted engine and random search, 70 votes
 each, against the information limit (an engine that knows the simulated rater, `true_model.py`).
 
-Two simulated raters of different taste. Run: `make bench-iga` (the held-out cases; it writes its output
+Two simulated raters of different taste. Run: `make bench-iga` (the first 20 held-out ideals; it writes its output
 into the marked section of benchmarks/README.md), or `.venv/bin/python benchmarks/bench_iga.py --quick`
 while developing (15 ideals). Not a test: it prints tables and writes a plot.
 
@@ -11,7 +11,7 @@ the figures are reported. `--ideals` / `--seeds` take the first so many of the s
 valid genome whose head or eyes visibly move (`rater.random_ideal`, targets in turn), for each rater model (`curves`: the RMS
 of the gaze curves; `terms`: onset/offset timing, how far the gaze turns, head vs eye share, chest;
 both add the same wrong-target penalty; `gazeiga.ga.rater`) and each error rate (0, 0.2). Every
-case plays three methods with the same rater (same ideal, same noise model):
+case plays these methods with the same rater (same ideal, same noise model):
 
 - paper: `gazeiga.ga.simulate` with the paper engine for 10 generations (10 x 7 = 70 votes);
 - paper, mean reading: the same engine with the target draw's g_j the MEAN fitness per target, as it
