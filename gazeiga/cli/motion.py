@@ -26,6 +26,9 @@ def _joint_option(ctx, param, value):
 @click.argument("bvh_file", type=click.Path(dir_okay=False))
 @click.option("--start", "start_s", type=click.FloatRange(0.0), default=0.0, show_default=True,
               help="Seconds into the take where the scene's window would start (as [character] start_s).")
+@click.option("--duration", "duration_s", type=click.FloatRange(0.0, min_open=True), default=None,
+              help="The scene's duration_s: the ground path is his window [start, start + duration] only, with "
+                   "where he is each second (to place targets); default the rest of the take.")
 @click.option("--heading", "heading_deg", type=float, default=0.0, show_default=True,
               help="Which way he faces at the start in the scene, degrees (0 = +z; as [character] heading_deg).")
 @click.option("--scale", type=click.FloatRange(0.0, min_open=True), default=None,
@@ -35,7 +38,7 @@ def _joint_option(ctx, param, value):
 @click.option("--sheet", type=click.Path(dir_okay=False), help="Also write a contact sheet PNG of the take "
                                                                 "with the mapped joints marked.")
 @user_errors
-def motion(bvh_file, start_s, heading_deg, scale, joints, sheet):
+def motion(bvh_file, start_s, duration_s, heading_deg, scale, joints, sheet):
     """Print what gazeiga finds in a BVH take: joints, frames, units and height, up and forward, the gaze
     mapping (chest, neck, head, eyes) and how each was decided, and his path on the ground as the scene
     would place it (position [0, 0, 0]), so you can place targets along it.
@@ -44,15 +47,16 @@ def motion(bvh_file, start_s, heading_deg, scale, joints, sheet):
     Examples:
       gazeiga motion scenes/motions/cmu-131_01-walk.bvh
       gazeiga motion walk.bvh --joint head=Head --scale 0.01 --sheet walk.png
+      gazeiga motion walk.bvh --start 1.0 --duration 4 --heading 90
     """
     from gazeiga.anim.take import place_take
     from gazeiga.formats.bvh_reader import load_bvh, take_of
 
     bvh = load_bvh(bvh_file)
     take = take_of(bvh)
-    source = place_take(take, duration_s=max(0.0, take.duration_s - start_s), start_s=start_s,
-                        heading_deg=heading_deg, joints=joints, scale=scale)
-    for line in describe(bvh, take, source, heading_deg):
+    window = max(0.0, take.duration_s - start_s) if duration_s is None else duration_s
+    source = place_take(take, duration_s=window, start_s=start_s, heading_deg=heading_deg, joints=joints, scale=scale)
+    for line in describe(bvh, take, source, heading_deg, duration_s):
         click.echo(line)
     if sheet:
         from gazeiga.render.stills import take_sheet
@@ -60,7 +64,7 @@ def motion(bvh_file, start_s, heading_deg, scale, joints, sheet):
         click.echo(f"wrote {take_sheet(source, sheet)}")
 
 
-def describe(bvh, take, source, heading_deg: float = 0.0) -> list:
+def describe(bvh, take, source, heading_deg: float = 0.0, duration_s: float | None = None) -> list:
     """The lines `gazeiga motion` prints."""
     from gazeiga.anim.take import GROUND_SMOOTHING_S
 
@@ -85,14 +89,20 @@ def describe(bvh, take, source, heading_deg: float = 0.0) -> list:
             lines.append(f"  {role:6s} none: virtual eyes in {names[rig.index('head')]}")
         else:
             lines.append(f"  {role:6s} {names[j]} ({how})")
-    times = np.linspace(0.0, take.duration_s - source.start_s, 200)
+    window = take.duration_s - source.start_s if duration_s is None else duration_s
+    times = np.linspace(0.0, window, 200)
     ground = source.ground.position(times)[:, [0, 2]]
     lo, hi = ground.min(axis=0), ground.max(axis=0)
     lines += [f"ground path (scene metres, x z, smoothed over {GROUND_SMOOTHING_S:g} s; position [0, 0, 0], "
-              f"heading_deg {heading_deg:g}):",
+              f"heading_deg {heading_deg:g}; scene time 0-{window:.2f} s):",
               f"  start {_vector(ground[0], 2)}  end {_vector(ground[-1], 2)}  "
               f"heading {source.ground.heading_deg(times[:1])[0]:.0f} -> {source.ground.heading_deg(times[-1:])[0]:.0f} deg",
               f"  box x {lo[0]:.2f}..{hi[0]:.2f}  z {lo[1]:.2f}..{hi[1]:.2f}"]
+    if duration_s is not None:       # where he is each second of the scene, facing which way
+        seconds = np.arange(0.0, duration_s + 1e-9, 1.0)
+        at = source.ground.position(seconds)[:, [0, 2]]
+        lines.append("  " + "  ".join(f"{t:g}s {_vector(p, 2)} {h:.0f}deg"
+                                      for t, p, h in zip(seconds, at, source.ground.heading_deg(seconds))))
     return lines
 
 

@@ -31,6 +31,19 @@ def test_motion_says_what_it_found_in_the_bundled_take():
     assert "ground path" in out and "box x" in out
 
 
+def test_motion_shows_the_scenes_window_to_place_targets_along():
+    """--duration: the path of the scene's window only (a long take's whole path does not say where he is
+    while the scene runs), with where he is each second, as the scene will place him."""
+    whole = invoke("motion", TAKE, "--start", "1.0").output
+    out = invoke("motion", TAKE, "--start", "1.0", "--duration", "2", "--heading", "90").output
+    assert "scene time 0-2.00 s" in out and "scene time 0-5.20 s" in whole
+    seconds = [line for line in out.splitlines() if line.startswith("  0s ")]
+    assert len(seconds) == 1 and " 1s [" in seconds[0] and " 2s [" in seconds[0] and " 3s [" not in seconds[0]
+    end = [line for line in out.splitlines() if "  end [" in line][0].split("end ")[1].split("  heading")[0]
+    assert seconds[0].split(" 2s ")[1].startswith(end)        # the window's end is where he is at 2 s
+    assert end not in whole
+
+
 def test_motion_with_a_mapping_and_a_sheet(tmp_path):
     take = make_take("mixamo")
     bvh = tmp_path / "walk.bvh"
