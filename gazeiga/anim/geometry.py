@@ -55,6 +55,12 @@ def yaw_pitch_of(v_local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.arctan2(x, z), np.arctan2(y, np.hypot(x, z))
 
 
+def unit(v: np.ndarray) -> np.ndarray:
+    """(..., 3) vectors scaled to length 1 (a zero vector stays zero)."""
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
 def rigid(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     """(..., 4, 4) transforms from (..., 3, 3) rotations and (..., 3) translations."""
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)

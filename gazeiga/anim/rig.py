@@ -217,17 +217,17 @@ def character_axes(world: np.ndarray, skeleton: Skeleton, joints: dict, pairs: l
     below = [p for p in pairs if joints["chest"] not in skeleton.ancestors(p[0])]
     hips = (positions[:, [p[0] for p in below[:1]]] + positions[:, [p[1] for p in below[:1]]]).mean(axis=1) / 2 \
         if below else positions[:, 0]
-    up = _unit(positions[:, joints["head"]] - hips)
+    up = geometry.unit(positions[:, joints["head"]] - hips)
     # Not the head's own pairs (eyes, ears): they turn with the head, and the body's left must not.
     body = [p for p in pairs if joints["head"] not in skeleton.ancestors(p[0])]
     if not body:
         raise MotionError("the skeleton has no left/right pairs of joints (LeftArm/RightArm, thigh_l/thigh_r, ...), "
                        "so its left cannot be told; name its joints with Left/Right")
-    across = sum(_unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, body))
+    across = sum(geometry.unit(positions[:, left] - positions[:, right]) for left, right in trunk_pairs(world, skeleton, body))
     left = across - np.sum(across * up, axis=1, keepdims=True) * up
     if np.any(np.linalg.norm(left, axis=1) < 1e-6):
         raise MotionError("the skeleton's left/right pairs do not point across its body; check their names")
-    left = _unit(left)
+    left = geometry.unit(left)
     return np.stack([left, up, np.cross(left, up)], axis=-1)
 
 
@@ -269,8 +269,3 @@ def _face_axes(rest: np.ndarray | None, skeleton: Skeleton, joints: dict, chest:
     if not np.all(np.isfinite(axes)) or np.trace(axes.T @ chest) < 1.0 + 2.0 * np.cos(np.radians(45.0)):
         return chest
     return geometry.nearest_rotation(axes)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)

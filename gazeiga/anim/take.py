@@ -175,7 +175,7 @@ def file_up(ups: np.ndarray) -> np.ndarray:
     snapped to the nearest of the file's six axis directions when within SNAP_UP_DEG of it. A take that
     bends over for half its length (picking something up) tilts the mean; files are written with an
     axis up (y, or z from Blender and Unreal), whatever the rest pose."""
-    mean = _unit(ups.mean(axis=0))
+    mean = geometry.unit(ups.mean(axis=0))
     axis = np.zeros(3)
     axis[np.argmax(np.abs(mean))] = np.sign(mean[np.argmax(np.abs(mean))])
     return axis if np.degrees(np.arccos(np.clip(mean @ axis, -1.0, 1.0))) <= SNAP_UP_DEG else mean
@@ -212,7 +212,7 @@ def _start_forward(axes: np.ndarray, up: np.ndarray, k0: int, dt: float) -> np.n
     f = f - (f @ up) * up
     if np.linalg.norm(f) < 1e-6:
         raise MotionError("the take's forward is straight up or down at the scene's start; check start_s")
-    return _unit(f)
+    return geometry.unit(f)
 
 
 def _ground(world, axes, placement, scale, dt, start_s) -> Trajectory:
@@ -253,7 +253,3 @@ def _in_metres(sk: Skeleton, rig: GazeRig, scale: float, height_m: float) -> tup
     joints = {**rig.joints, "eye_l": sk.n_joints, "eye_r": sk.n_joints + 1}
     how = {**(rig.how or {}), "eye_l": "none: virtual eyes", "eye_r": "none: virtual eyes"}
     return skeleton, GazeRig(joints, look, virtual_eyes=True, how=how)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)

@@ -23,23 +23,7 @@ from gazeiga.formats.bvh_reader import load_bvh, take_of
 CM_PER_M = 100.0
 
 
-def euler_zxy(R: np.ndarray) -> np.ndarray:
-    """(..., 3) angles (z, x, y) in degrees with R = Rz(z) Rx(x) Ry(y) for rotations (..., 3, 3)."""
-    x = np.arcsin(np.clip(R[..., 2, 1], -1.0, 1.0))
-    y = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
-    z = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
-    return np.degrees(np.stack([z, x, y], axis=-1))
-
-
-def _children(skeleton: Skeleton) -> dict:
-    kids = {j: [] for j in range(skeleton.n_joints)}
-    for j, p in enumerate(skeleton.parents):
-        if p >= 0:
-            kids[p].append(j)
-    return kids
-
-
-def _hierarchy(skeleton: Skeleton, j: int, kids: dict, depth: int, root_offset) -> list:
+def _hierarchy(skeleton: Skeleton, j: int, kids: list, depth: int, root_offset) -> list:
     pad = "  " * depth
     offset = (root_offset if j == 0 else skeleton.offsets[j]) * CM_PER_M
     head = "ROOT" if j == 0 else "JOINT"
@@ -60,11 +44,11 @@ def motion_to_bvh(motion: Motion, fps: float) -> str:
     if sk.parents[0] != -1 or any(p < 0 for p in sk.parents[1:]):
         raise GazeigaError("BVH export needs a single root joint first in the skeleton")
     pelvis = motion.root @ geometry.rigid(motion.local[:, 0], np.broadcast_to(sk.offsets[0], (len(motion.times), 3)))
-    columns = [pelvis[:, :3, 3] * CM_PER_M, euler_zxy(pelvis[:, :3, :3])]
-    columns += [euler_zxy(motion.local[:, j]) for j in range(1, sk.n_joints)]
+    columns = [pelvis[:, :3, 3] * CM_PER_M, geometry.euler_angles(pelvis[:, :3, :3], "ZXY")]
+    columns += [geometry.euler_angles(motion.local[:, j], "ZXY") for j in range(1, sk.n_joints)]
     frames = np.concatenate(columns, axis=1)
     body = "\n".join(" ".join(f"{v:.5f}" for v in row) for row in frames)
-    hierarchy = _hierarchy(sk, 0, _children(sk), 0, np.zeros(3))
+    hierarchy = _hierarchy(sk, 0, sk.children(), 0, np.zeros(3))
     return "\n".join(["HIERARCHY", *hierarchy, "MOTION", f"Frames: {len(frames)}",
                       f"Frame Time: {1.0 / fps:.6f}", body]) + "\n"
 

@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
-from gazeiga.anim import geometry
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import forward_kinematics
-from gazeiga.formats.bvh import CM_PER_M, euler_zxy, motion_to_bvh
+from gazeiga.formats.bvh import CM_PER_M, motion_to_bvh
 from gazeiga.formats.bvh_reader import parse_bvh, take_of
 
 FPS = 15
@@ -43,8 +40,3 @@ def test_every_leaf_ends_in_a_bone_with_a_length(scene, demo_genome):
     assert all(length > 1.0 for length in lengths)  # centimetres
     assert lines[0] == "HIERARCHY" and "ROOT pelvis" in lines[1]
     assert sum(line.strip().startswith(("ROOT", "JOINT")) for line in lines) == sk.n_joints
-
-
-@given(st.tuples(*[st.floats(-170, 170)] * 3).filter(lambda a: abs(a[1]) < 85))
-def test_the_written_angles_are_the_zxy_euler_angles_a_reader_multiplies_back(angles):
-    np.testing.assert_allclose(euler_zxy(geometry.euler_matrix(np.array(angles), "ZXY")), angles, atol=1e-9)
