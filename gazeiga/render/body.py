@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim.motion import GazeRig, Skeleton
-from gazeiga.render.meshes import _ellipsoid, _limb, _merge
+from gazeiga.render.meshes import ellipsoid_part, limb_part, merge_parts
 
 MIN_BONE_M = 0.01            # shorter bones (CMU's zero-length joints, a hand's tiny ends) draw nothing
 
@@ -85,13 +85,13 @@ def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail:
             radius = float(np.clip(0.16 * length, 0.028 * s, 0.065 * s))
             if region[j] in ("spine", "neck"):
                 radius = 0.045 * s if region[j] == "neck" else radius
-            pieces.append(_limb(np.zeros(3), end, min(radius, 0.45 * length), _colour(region[j], reach[j], colors),
+            pieces.append(limb_part(np.zeros(3), end, min(radius, 0.45 * length), _colour(region[j], reach[j], colors),
                                 sections))
         if region[j] == "spine":
             pieces.append(_torso(skeleton, rig, j, kids[j], s, colors))
         pieces = [p for p in pieces if p is not None]
         if pieces:
-            parts[name] = _merge(pieces)
+            parts[name] = merge_parts(pieces)
     return parts
 
 
@@ -113,6 +113,6 @@ def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, color
         return None
     axes = rig.look[j]                                   # columns: left, up, forward in j's frame
     radii = np.array([0.17 * s, max(length * 0.75, 0.06 * s), 0.105 * s])
-    part = _ellipsoid(radii, np.zeros(3), colors["shirt"] if j != 0 else colors["trousers"], 2)
+    part = ellipsoid_part(radii, np.zeros(3), colors["shirt"] if j != 0 else colors["trousers"], 2)
     positions, normals, rgb, faces = part
     return positions @ axes.T + end / 2, normals @ axes.T, rgb, faces

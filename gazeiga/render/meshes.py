@@ -41,13 +41,13 @@ def box_part(size, centre, rgb) -> tuple:
     return _part(trimesh.creation.box(extents=size, transform=geometry.rigid(np.eye(3), centre)), rgb, False)
 
 
-def _ellipsoid(radii, centre, rgb, subdivisions: int = 2) -> tuple:
+def ellipsoid_part(radii, centre, rgb, subdivisions: int = 2) -> tuple:
     m = trimesh.creation.icosphere(subdivisions=subdivisions)
     m.apply_transform(geometry.rigid(np.diag(radii), centre))
     return _part(m, rgb, True)
 
 
-def _limb(p0, p1, radius: float, rgb, sections: int = 8) -> tuple:
+def limb_part(p0, p1, radius: float, rgb, sections: int = 8) -> tuple:
     """A capsule from p0 to p1 (its axis is trimesh's z)."""
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     axis = p1 - p0
@@ -68,7 +68,7 @@ def _wheel(centre, radius: float, width: float, rgb) -> tuple:
     return _part(m, rgb, False)
 
 
-def _merge(parts: list) -> tuple:
+def merge_parts(parts: list) -> tuple:
     starts = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
     return (*(np.concatenate([p[i] for p in parts]) for i in range(3)),
             np.concatenate([p[3] + start for p, start in zip(parts, starts)]))
@@ -128,7 +128,7 @@ def _eyeball(r: float, colors: dict, centre, detail: int) -> tuple:
         q = unit[faces]
         faces = faces[np.linalg.norm(np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]), axis=1) > 1e-12]  # no pole slivers
         parts.append((c + r * unit, unit, np.broadcast_to(np.asarray(rgb, float), unit.shape), _orient(unit, faces, unit)))
-    return _merge(parts)
+    return merge_parts(parts)
 
 
 def _cut_skin(s: float, eyes: np.ndarray, detail: int) -> tuple:
@@ -159,7 +159,7 @@ def _skin_with_sockets(s: float, rgb, eyes: np.ndarray, r_eye: float, detail: in
     nearest = np.argmin(np.linalg.norm(rim.mean(axis=1)[:, None] - eyes, axis=2), axis=1)
     for i, (eye, axis) in enumerate(zip(eyes, axes)):
         parts.append(_socket(rim[nearest == i], eye, axis, r_eye, np.asarray(rgb, float) * 0.6))
-    return _merge(parts)
+    return merge_parts(parts)
 
 
 def _boundary_edges(faces) -> np.ndarray:
@@ -205,11 +205,11 @@ def head_parts(s: float, colors: dict, eyes: np.ndarray, *, eyes_in_head: bool, 
     s = s * HEAD_SCALE
     c, n, r = colors, 1 + detail, EYE_RADIUS_M * s
     parts = [_skin_with_sockets(s, c["skin"], eyes, r, detail),
-             _ellipsoid(np.asarray(HAIR[1]) * s, np.asarray(HAIR[0]) * s, c["hair"], n + 1),
-             _ellipsoid(np.asarray(HAIR_BACK[1]) * s, np.asarray(HAIR_BACK[0]) * s, c["hair"], n),
-             _ellipsoid((0.015 * s, 0.026 * s, 0.022 * s), (0, 0.058 * s, 0.097 * s), np.asarray(c["skin"]) * 0.92, n),
+             ellipsoid_part(np.asarray(HAIR[1]) * s, np.asarray(HAIR[0]) * s, c["hair"], n + 1),
+             ellipsoid_part(np.asarray(HAIR_BACK[1]) * s, np.asarray(HAIR_BACK[0]) * s, c["hair"], n),
+             ellipsoid_part((0.015 * s, 0.026 * s, 0.022 * s), (0, 0.058 * s, 0.097 * s), np.asarray(c["skin"]) * 0.92, n),
              box_part((0.040 * s, 0.009 * s, 0.012 * s), (0, 0.026 * s, 0.087 * s), c["lips"]),
-             *(_ellipsoid((0.017 * s, 0.038 * s, 0.027 * s), (side * 0.092 * s, 0.080 * s, 0.0),
+             *(ellipsoid_part((0.017 * s, 0.038 * s, 0.027 * s), (side * 0.092 * s, 0.080 * s, 0.0),
                           np.asarray(c["skin"]) * 0.8, n) for side in (1, -1)),
              _brow(s, c["hair"], 1, detail), _brow(s, c["hair"], -1, detail)]
     if eyes_in_head:
@@ -222,7 +222,7 @@ def face_parts(s: float, colors: dict, detail: int) -> dict:
     sk = humanoid(1.75 * s)
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
     eye = _eyeball(EYE_RADIUS_M * s * HEAD_SCALE, colors, (0.0, 0.0, 0.0), detail)
-    return {"head": _merge(head_parts(s, colors, eyes, eyes_in_head=False, detail=detail)), "eye_l": eye, "eye_r": eye}
+    return {"head": merge_parts(head_parts(s, colors, eyes, eyes_in_head=False, detail=detail)), "eye_l": eye, "eye_r": eye}
 
 
 def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail: int = 1) -> dict:
@@ -235,21 +235,21 @@ def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail
         "pelvis": [box_part((0.33 * s, 0.18 * s, 0.20 * s), (0, -0.02 * s, 0), c["trousers"])],
         "spine": [box_part((0.30 * s, 0.24 * s, 0.185 * s), (0, 0.10 * s, 0), c["shirt"])],
         "chest": [box_part((0.37 * s, 0.22 * s, 0.21 * s), (0, 0.09 * s, 0), c["shirt"]),
-                  _ellipsoid((0.065 * s, 0.06 * s, 0.075 * s), (0.17 * s, 0.15 * s, 0), c["shirt"], n),
-                  _ellipsoid((0.065 * s, 0.06 * s, 0.075 * s), (-0.17 * s, 0.15 * s, 0), c["shirt"], n),
-                  _limb((0, 0.17 * s, 0), (0, 0.31 * s, 0.01 * s), 0.045 * s, c["skin"], sections)],
+                  ellipsoid_part((0.065 * s, 0.06 * s, 0.075 * s), (0.17 * s, 0.15 * s, 0), c["shirt"], n),
+                  ellipsoid_part((0.065 * s, 0.06 * s, 0.075 * s), (-0.17 * s, 0.15 * s, 0), c["shirt"], n),
+                  limb_part((0, 0.17 * s, 0), (0, 0.31 * s, 0.01 * s), 0.045 * s, c["skin"], sections)],
     }
     for side in ("l", "r"):
-        parts[f"shoulder_{side}"] = [_limb((0, 0, 0), (0, -0.28 * s, 0), 0.052 * s, c["shirt"], sections)]
-        parts[f"elbow_{side}"] = [_limb((0, 0, 0), (0, -0.25 * s, 0), 0.042 * s, c["skin"], sections),
-                                  _ellipsoid((0.025 * s, 0.055 * s, 0.045 * s), (0, -0.31 * s, 0), c["skin"], n)]
-        parts[f"hip_{side}"] = [_limb((0, 0.02 * s, 0), (0, -0.43 * s, 0), 0.072 * s, c["trousers"], sections)]
-        parts[f"knee_{side}"] = [_limb((0, 0, 0), (0, -0.42 * s, 0), 0.056 * s, c["trousers"], sections)]
+        parts[f"shoulder_{side}"] = [limb_part((0, 0, 0), (0, -0.28 * s, 0), 0.052 * s, c["shirt"], sections)]
+        parts[f"elbow_{side}"] = [limb_part((0, 0, 0), (0, -0.25 * s, 0), 0.042 * s, c["skin"], sections),
+                                  ellipsoid_part((0.025 * s, 0.055 * s, 0.045 * s), (0, -0.31 * s, 0), c["skin"], n)]
+        parts[f"hip_{side}"] = [limb_part((0, 0.02 * s, 0), (0, -0.43 * s, 0), 0.072 * s, c["trousers"], sections)]
+        parts[f"knee_{side}"] = [limb_part((0, 0, 0), (0, -0.42 * s, 0), 0.056 * s, c["trousers"], sections)]
         parts[f"ankle_{side}"] = [box_part((0.10 * s, 0.07 * s, 0.25 * s), (0, -0.025 * s, 0.05 * s), c["shoes"])]
-    out = {joint: _merge(p) for joint, p in parts.items()}
+    out = {joint: merge_parts(p) for joint, p in parts.items()}
     if eyes_in_head:
         sk = humanoid(1.75 * s)
-        return {**out, "head": _merge(head_parts(s, c, sk.offsets[sk.indices("eye_l", "eye_r")], eyes_in_head=True,
+        return {**out, "head": merge_parts(head_parts(s, c, sk.offsets[sk.indices("eye_l", "eye_r")], eyes_in_head=True,
                                                  detail=detail))}
     return {**out, **face_parts(s, c, detail)}
 
@@ -259,7 +259,7 @@ def head_sphere(s: float) -> tuple:
     face close-up keeps it in view, so the whole head stays in frame however the head turns."""
     sk = humanoid(1.75 * s)
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
-    part = _merge(head_parts(s, DEFAULT_COLORS, eyes, eyes_in_head=True, detail=0))
+    part = merge_parts(head_parts(s, DEFAULT_COLORS, eyes, eyes_in_head=True, detail=0))
     points = part[0]
     centre = points.mean(axis=0)
     for i in range(1, 400):   # Badoiu-Clarkson: step towards the farthest point; converges to the smallest sphere
@@ -286,7 +286,7 @@ def car_part(size, rgb) -> tuple:
     for x in (-1, 1):
         for z in (-1, 1):
             parts.append(_wheel((x * (w / 2 - 0.09), r, z * 0.32 * l), r, 0.2, (0.05, 0.05, 0.05)))
-    return _merge(parts)
+    return merge_parts(parts)
 
 
 def marker_part(size, rgb) -> tuple:
@@ -294,7 +294,7 @@ def marker_part(size, rgb) -> tuple:
     w, h, d = (float(v) for v in size)
     rgb = np.asarray(rgb, float)
     board_h = 0.25 * h
-    return _merge([box_part((0.35 * w, h - board_h / 2, 0.35 * d), (0, (h - board_h / 2) / 2, 0), rgb * 0.8),
+    return merge_parts([box_part((0.35 * w, h - board_h / 2, 0.35 * d), (0, (h - board_h / 2) / 2, 0), rgb * 0.8),
                    box_part((1.8 * w, board_h, 0.15 * d), (0, h - board_h / 2, 0), rgb),
                    box_part((1.8 * w + 0.01, 0.18 * board_h, 0.15 * d + 0.01), (0, h - board_h / 2, 0), (0.1, 0.1, 0.1)),
                    box_part((1.2 * w, 0.06 * h, 1.2 * d), (0, 0.03 * h, 0), (0.35, 0.35, 0.35))])
@@ -314,4 +314,4 @@ def static_part(scene) -> tuple:
         parts.append(_part(m, p.color, False))
     if scene.ground is not None:
         parts.append(box_part((400.0, 0.02, 400.0), (0, -0.035, 0), scene.ground))
-    return _merge(parts) if parts else None
+    return merge_parts(parts) if parts else None
