@@ -169,13 +169,9 @@ def report_variant(rows, model_name, error_rate) -> None:
           f"{clustered_se(pick - true, ideals):.2f}")
 
 
-def run_case(task: tuple) -> dict:
-    model_name, error_rate, ideal_index, seed_index = task
-    scene, space, cfg = _scene, _space, IGAConfig()
-    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
-    run_seed = 1000 * ideal_index + seed_index
-    out = {"ideal": ideal_index, "scale": None}
-    gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
+def _play_engines(out: dict, scene, space, ideal, model_name: str, error_rate: float, run_seed: int, gens: list):
+    """The paper and assisted engines on one case, into `out`; returns the assisted engine, its run and rater."""
+    cfg = IGAConfig()
     for name in ("paper", "assisted"):
         rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
         engine = (_timed(evolution.AssistedEngine(scene, space, _acfg)) if name == "assisted"
@@ -184,21 +180,14 @@ def run_case(task: tuple) -> dict:
         assert sim.comparisons == VOTES, sim.comparisons
         out[name] = _record(sim, gens, ideal)
         out["scale"] = rater.scale_deg
-        if name == "assisted":
-            out["seconds"] = engine.seconds
-            out["assisted"]["true_pick"] = _true_pick_loss(rater, sim.records)
-            out["assisted"]["wary_pick"] = [_wary_pick_loss(engine.engine, sim, rater)]
-    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-    t = time.perf_counter()
-    limit = true_model.TrueModelEngine(true_model.TrueModel(rater, _prior, _measure), space)
-    out["limit"] = _record(simulate(scene, rater, cfg, run_seed, engine=limit, raters=_panel), gens, ideal)
-    out["limit_seconds"] = time.perf_counter() - t
-    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-    sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space, mean_reading), raters=_panel)
-    out["paper_mean"] = _record(sim, gens, ideal)
-    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-    targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
-        space, rater, VOTES, _stream(ideal_index, seed_index, 1), _panel)
+    out["seconds"] = engine.seconds
+    return engine, sim, rater
+
+
+def _random_search(scene, space, rater, stream) -> tuple:
+    """Random search's king of the hill over VOTES matches: (its record {"pick", "model_pick", "search"} at
+    the CHECKPOINTS, the genomes shown, the votes (winners, losers, clearly), the holders, the last model)."""
+    targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(space, rater, VOTES, stream, _panel)
     losses = rater.losses(genomes)
     features = assisted.Features.for_config(scene, space, _acfg)(targets, U)
     koth, model_pick, search = [], [], []
@@ -209,9 +198,32 @@ def run_case(task: tuple) -> dict:
         koth.append(float(losses[holders[c - 1]]))
         model_pick.append(float(losses[assisted.pick(model, _acfg.pick_sd)]))
         search.append(float(losses[: c + 1].min()))
-    tm = true_model.TrueModel(rater, _prior, _measure)
-    true_pick = true_model.true_pick(tm, genomes, winners, losers, clearly)
-    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search, "true_pick": [float(losses[true_pick])]}
+    record = {"pick": koth, "model_pick": model_pick, "search": search}
+    return record, genomes, (winners, losers, clearly), holders, model
+
+
+def run_case(task: tuple) -> dict:
+    model_name, error_rate, ideal_index, seed_index = task
+    scene, space, cfg = _scene, _space, IGAConfig()
+    ideal = random_ideal(scene, ideal_index % space.n_targets, _stream(ideal_index)).genome
+    run_seed = 1000 * ideal_index + seed_index
+    out = {"ideal": ideal_index, "scale": None}
+    gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
+    engine, sim, rater = _play_engines(out, scene, space, ideal, model_name, error_rate, run_seed, gens)
+    out["assisted"]["true_pick"] = _true_pick_loss(rater, sim.records)
+    out["assisted"]["wary_pick"] = [_wary_pick_loss(engine.engine, sim, rater)]
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    t = time.perf_counter()
+    limit = true_model.TrueModelEngine(true_model.TrueModel(rater, _prior, _measure), space)
+    out["limit"] = _record(simulate(scene, rater, cfg, run_seed, engine=limit, raters=_panel), gens, ideal)
+    out["limit_seconds"] = time.perf_counter() - t
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    sim = simulate(scene, rater, cfg, run_seed, engine=evolution.PaperEngine(space, mean_reading), raters=_panel)
+    out["paper_mean"] = _record(sim, gens, ideal)
+    rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
+    out["random"], genomes, votes, _, _ = _random_search(scene, space, rater, _stream(ideal_index, seed_index, 1))
+    true_pick = true_model.true_pick(true_model.TrueModel(rater, _prior, _measure), genomes, *votes)
+    out["random"]["true_pick"] = [float(rater.losses(genomes)[true_pick])]
     return out
 
 
@@ -456,31 +468,12 @@ def run_sequence_case(task: tuple) -> dict:
     run_seed = 1000 * ideal_index + seed_index
     out = {"ideal": ideal_index, "scale": None}
     gens = [c // (cfg.population - 1) for c in CHECKPOINTS]
-    for name in ("paper", "assisted"):
-        rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-        engine = (_timed(evolution.AssistedEngine(scene, space, _acfg)) if name == "assisted"
-                  else evolution.PaperEngine(space))
-        sim = simulate(scene, rater, cfg, run_seed, engine=engine, raters=_panel)
-        out[name] = _record(sim, gens, ideal)
-        out["scale"] = rater.scale_deg
-        if name == "assisted":
-            out["seconds"] = engine.seconds
+    _play_engines(out, scene, space, ideal, model_name, error_rate, run_seed, gens)
     rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
-    targets, U, genomes, winners, losers, clearly, holders = king_of_the_hill(
-        space, rater, VOTES, _stream(ideal_index, seed_index, 1, shifts), _panel)
-    losses = rater.losses(genomes)
-    features = assisted.Features.for_config(scene, space, _acfg)(targets, U)
-    koth, model_pick, search = [], [], []
-    for c in CHECKPOINTS:
-        v = c * _panel
-        model = assisted.fit_model(features[: c + 1], targets[: c + 1], winners[:v], losers[:v], clearly[:v], _acfg,
-                                   space.n_targets)
-        koth.append(float(losses[holders[c - 1]]))
-        model_pick.append(float(losses[assisted.pick(model, _acfg.pick_sd)]))
-        search.append(float(losses[: c + 1].min()))
-    out["random"] = {"pick": koth, "model_pick": model_pick, "search": search,
-                     "in_order": genomes[holders[-1]].targets == ideal.targets,
-                     "model_in_order": genomes[assisted.pick(model, _acfg.pick_sd)].targets == ideal.targets}
+    out["random"], genomes, _, holders, model = _random_search(scene, space, rater,
+                                                               _stream(ideal_index, seed_index, 1, shifts))
+    out["random"]["in_order"] = genomes[holders[-1]].targets == ideal.targets
+    out["random"]["model_in_order"] = genomes[assisted.pick(model, _acfg.pick_sd)].targets == ideal.targets
     return out
 
 
