@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "formats"))
 from synthetic_bvh import make_take  # noqa: E402
-from test_bvh_export import fk, genome, independent_parser, scene_over  # noqa: E402
+from test_bvh_export import fk, genome, scene_over  # noqa: E402
 
 from gazeiga.formats.bvh import scene_bvh  # noqa: E402
 
@@ -55,7 +56,6 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     blender = json.loads(out.read_text())
     world = np.array(blender["world"])
-    Bvh = independent_parser()
     parsed, original = Bvh(text), Bvh(take.text)
     turned = []
     for f in frames:

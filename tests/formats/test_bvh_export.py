@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 from synthetic_bvh import euler, make_take, without_rotations
 
 from gazeiga.anim.base import base_motion
@@ -15,12 +16,6 @@ from gazeiga.formats.bvh_reader import parse_bvh
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
-
-
-def independent_parser():
-    """PyPI's bvh (a test extra), which reads the exports back; the test is skipped, saying so, without it."""
-    return pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
-
 
 SCENE = """name = "take"
 duration_s = 1.5
@@ -103,7 +98,6 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
     text, notes = scene_bvh(scene, g, 30)
     assert bool(notes) == (not eyes)
     source = scene.character.take
-    Bvh = independent_parser()
     parsed, original = Bvh(text), Bvh(take.text)
     assert parsed.nframes == original.nframes and text.split("MOTION")[0] == take.text.split("MOTION")[0]
     rig, names = source.rig, source.skeleton.names
@@ -146,7 +140,7 @@ def test_a_chest_without_rotation_channels_still_leaves_the_head_on_the_target(t
     g = genome(scene, head=1.0, chest=0.8)
     text, notes = scene_bvh(scene, g, 30)
     assert any("Chest2" in n for n in notes)
-    source, parsed = scene.character.take, independent_parser()(text)
+    source, parsed = scene.character.take, Bvh(text)
     to_file = np.linalg.inv(source.placement)
     target = scene.targets[0].gaze_point(np.zeros(1), g.shifts[0].offset)[0]
     target = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale

@@ -10,14 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 from synthetic_bvh import euler
 
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
-
-Bvh = pytest.importorskip("bvh", reason="the test extra bvh is not installed (make lock takes it in)").Bvh
 
 TAKES = Path(__file__).parent.parent / "data" / "takes"
 # take -> (chest, head, eyes or (), start_s, heading_deg)
