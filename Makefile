@@ -64,12 +64,13 @@ TEST_WORKERS ?= 2
 test: $(STAMP) browser-deps
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
-# The export onto a take's skeleton read back by Debian's Blender (its own target: Blender is 180 packages).
+# The exports (BVH onto a take's skeleton, GLB of a character) read back by Debian's Blender (its own target:
+# Blender is 180 packages; its glTF importer needs Debian's python3-numpy).
 blender-deps:
-	@if [ -x /usr/bin/blender ]; then :; else \
-	  echo "gazeiga: installing the system package blender for the BVH round trip (apt-get)"; \
+	@if [ -x /usr/bin/blender ] && dpkg -s python3-numpy >/dev/null 2>&1; then :; else \
+	  echo "gazeiga: installing the system packages blender python3-numpy for the BVH and glTF round trips (apt-get)"; \
 	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
-	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq blender >/dev/null; fi
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq blender python3-numpy >/dev/null; fi
 
 test-blender: $(STAMP) blender-deps
 	$(PY) -m pytest -q -n 0 -m blender tests/blender

@@ -1,0 +1,73 @@
+"""A character's own surface as plain arrays: skinned parts that follow several joints (linear blend
+skinning) and rigid parts that hang off one joint (a helmet, a prop). The glTF reader
+(`gazeiga.formats`) fills these; the renderer's skinned body draws them; pure numpy here.
+
+Joints are indices into the `Skeleton` of the character's `Motion`, so the per-frame world
+transforms the gaze controller poses (`Motion.world()`, (T, J, 4, 4), scene metres) drive the surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SkinnedPart:
+    """One skinned primitive in its bind pose.
+
+    positions, normals (V, 3) float32 in the bind space (the space `inverse_bind` maps into a joint's
+    frame); colors (V, 4) uint8 (material and baked texture colours); faces (F, 3) uint32;
+    joints (V, 4) int indices into `joint_index`; weights (V, 4) float32 summing to 1 per vertex;
+    joint_index (S,) int: the skeleton joint of each skin joint; inverse_bind (S, 4, 4) float (the
+    file's). The skeleton's world transforms carry the placement (scale, heading, position), so
+    world @ inverse_bind takes a bind-space vertex to scene metres."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    colors: np.ndarray
+    faces: np.ndarray
+    joints: np.ndarray
+    weights: np.ndarray
+    joint_index: np.ndarray
+    inverse_bind: np.ndarray
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class RigidPart:
+    """A primitive that moves with one joint: positions, normals (V, 3) in that joint's frame
+    (scene metres), colors (V, 4) uint8, faces (F, 3) uint32."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    colors: np.ndarray
+    faces: np.ndarray
+    joint: int
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class CharacterMesh:
+    """Everything drawn for a user's character: its skinned and rigid parts."""
+
+    skinned: tuple = ()
+    rigid: tuple = ()
+
+    @property
+    def n_triangles(self) -> int:
+        return int(sum(len(p.faces) for p in (*self.skinned, *self.rigid)))
+
+
+def skin_matrices(part: SkinnedPart, world: np.ndarray) -> np.ndarray:
+    """(S, 4, 4) per skin joint: world (J, 4, 4) of the skeleton joint @ its inverse bind matrix."""
+    return world[part.joint_index] @ part.inverse_bind
+
+
+def skin_positions(part: SkinnedPart, world: np.ndarray) -> np.ndarray:
+    """(V, 3) the part's vertices posed by one frame's joint world transforms (J, 4, 4): the
+    reference linear blend skinning, sum_k w_k M_{j_k} v (the renderer may do it faster)."""
+    m = skin_matrices(part, world)                                   # (S, 4, 4)
+    blended = np.einsum("vk,vkab->vab", part.weights, m[part.joints])  # (V, 4, 4)
+    return np.einsum("vab,vb->va", blended[:, :3, :3], part.positions) + blended[:, :3, 3]
