@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gazeiga.anim import geometry
+from gazeiga.anim.base import motion_source
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
 
@@ -52,15 +53,17 @@ CHARACTER_COLORS = ("skin", "shirt", "trousers", "hair", "shoes", "sclera", "iri
 
 @dataclass(frozen=True)
 class Character:
-    """The gazing character. Its base motion is the procedural walk along `path`, or a take (`take`, a
-    `gazeiga.anim.take.TakeSource`: a BVH placed in the scene); then `path` is the take's ground path
-    (his position under the hips and heading, smoothed) and `height_m` its standing height."""
+    """The gazing character as the scene file describes him (plain data): the procedural walk along
+    `path`, `height_m` tall, or a take (`take`: a `gazeiga.anim.take.Take` as read from its file) that
+    `placement` puts in the scene (then path and height_m are None: they come from the take once it is
+    placed). `gazeiga.anim.base.motion_source` builds his base motion from this on demand."""
 
-    path: Trajectory
-    height_m: float
+    path: Trajectory | None
+    height_m: float | None
     limits_deg: dict          # MA cap per joint group: eye, head, chest
     colors: dict              # name -> (3,) RGB in [0, 1]
-    take: object = None       # TakeSource | None
+    take: object = None       # gazeiga.anim.take.Take | None
+    placement: object = None  # gazeiga.anim.take.Placement | None (with a take)
     motion_file: str = ""     # the take's file as the scene names it (relative to the scene file)
     motion_path: str = ""     # ... and where it was read from
 
@@ -120,7 +123,7 @@ class Scene:
 
     def camera_poses(self, times) -> np.ndarray:
         """(T, 4, 4) main camera poses at times (T,) s: a follow camera moves with the character's path."""
-        return self.camera.poses(self.character.path.position(times))
+        return self.camera.poses(motion_source(self).ground.position(times))
 
     def n_frames(self, fps: float) -> int:
         """Frame count of a clip: duration x fps."""
@@ -137,3 +140,17 @@ class Scene:
     def frame_times(self, fps: float) -> np.ndarray:
         """(T,) times of the frames, k / fps."""
         return np.arange(self.n_frames(fps)) / float(fps)
+
+
+# The take's contact sheet and a scene around a bare take: in front of him, on his left.
+SHEET_CAMERA = Camera(np.array([2.0, 1.5, 2.8]), np.array([0.0, 1.0, 0.0]), 45.0, "follow")
+
+
+def take_scene(take, placement, duration_s: float | None = None, name: str = "take") -> Scene:
+    """A bare scene around a take (`gazeiga.anim.take.Take`) placed by `placement`: no targets, no
+    props, SHEET_CAMERA; its window is the rest of the take after placement.start_s unless given."""
+    duration = take.duration_s - placement.start_s if duration_s is None else duration_s
+    character = Character(path=None, height_m=None, limits_deg=dict(DEFAULT_LIMITS_DEG), colors={}, take=take,
+                          placement=placement)
+    return Scene(name=name, duration_s=duration, camera=SHEET_CAMERA, character=character, targets=(), props=(),
+                 source=name, digest="")

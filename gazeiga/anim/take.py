@@ -93,6 +93,19 @@ def _step_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class Placement:
+    """Where a scene puts its take (its [character] keys, plain data): the window's start in the take
+    (s), his ground position (m) and heading (deg) there, the gaze joints the scene names (role -> joint
+    name, None: found), and file units -> metres (None: found from his height)."""
+
+    start_s: float = 0.0
+    position: tuple = (0.0, 0.0, 0.0)
+    heading_deg: float = 0.0
+    joints: dict | None = None
+    scale: float | None = None
+
+
+@dataclass(frozen=True)
 class TakeSource:
     """A take placed in a scene: sample(times) gives the base Motion (metres, scene axes)."""
 
@@ -168,6 +181,12 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     ground = _ground(world, axes, placement, scale, take.frame_time_s, start_s)
     skeleton, rig = _in_metres(sk, rig, scale, height)
     return TakeSource(take, skeleton, rig, scale, scale_how, height, placement, float(start_s), ground, up, forward)
+
+
+def placed(take: Take, placement: Placement, duration_s: float) -> TakeSource:
+    """`place_take` with a scene's `Placement`."""
+    return place_take(take, duration_s=duration_s, start_s=placement.start_s, position=placement.position,
+                      heading_deg=placement.heading_deg, joints=placement.joints, scale=placement.scale)
 
 
 def file_up(ups: np.ndarray) -> np.ndarray:

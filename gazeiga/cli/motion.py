@@ -49,19 +49,22 @@ def motion(bvh_file, start_s, duration_s, heading_deg, scale, joints, sheet):
       gazeiga motion walk.bvh --joint head=Head --scale 0.01 --sheet walk.png
       gazeiga motion walk.bvh --start 1.0 --duration 4 --heading 90
     """
-    from gazeiga.anim.take import place_take
+    from gazeiga.anim.base import motion_source
+    from gazeiga.anim.scene import take_scene
+    from gazeiga.anim.take import Placement
     from gazeiga.formats.bvh_reader import load_bvh, take_of
 
     bvh = load_bvh(bvh_file)
     take = take_of(bvh)
     window = max(0.0, take.duration_s - start_s) if duration_s is None else duration_s
-    source = place_take(take, duration_s=window, start_s=start_s, heading_deg=heading_deg, joints=joints, scale=scale)
+    scene = take_scene(take, Placement(start_s=start_s, heading_deg=heading_deg, joints=joints, scale=scale), window)
+    source = motion_source(scene)
     for line in describe(bvh, take, source, heading_deg, duration_s):
         click.echo(line)
     if sheet:
         from gazeiga.render.stills import take_sheet
 
-        click.echo(f"wrote {take_sheet(source, sheet)}")
+        click.echo(f"wrote {take_sheet(scene, sheet)}")
 
 
 def describe(bvh, take, source, heading_deg: float = 0.0, duration_s: float | None = None) -> list:

@@ -14,7 +14,7 @@ import re
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion
+from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import Motion, Skeleton
 from gazeiga.errors import GazeigaError
@@ -114,11 +114,11 @@ def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
     with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
     procedural man, his skeleton (`motion_to_bvh`)."""
-    source = scene.character.take
-    if source is None:
+    if scene.character.take is None:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
+    source = motion_source(scene)
     bvh = load_bvh(scene.character.motion_path)
-    if bvh.digest != source.take.source_digest:
+    if bvh.digest != scene.character.take.source_digest:
         raise GazeigaError(f"{bvh.path}: the motion file changed since the scene was read; run the command again")
     times = source.native_times(scene.duration_s)
     base = base_motion(scene, times=times)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from gazeiga.anim.base import character_source
 from gazeiga.anim.genome import JOINT_GROUPS, MIN_MAX_DEG
 from gazeiga.anim.scene import (
     BODIES,
@@ -30,7 +31,7 @@ from gazeiga.anim.scene import (
     Scene,
     Target,
 )
-from gazeiga.anim.take import place_take
+from gazeiga.anim.take import Placement, Take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import shown
@@ -197,17 +198,23 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
         r.only(*WALK_KEYS, "limits_deg", "colors")
     limits, colors = _limits_and_colors(r)
     if "motion" in r.table:
-        take, file = _read_take(r, duration, folder)
-        return Character(path=take.ground, height_m=take.height_m, limits_deg=limits, colors=colors, take=take,
-                         motion_file=r.table["motion"], motion_path=file)
+        take, placement, file = _read_take(r, folder)
+        character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, take=take,
+                              placement=placement, motion_file=r.table["motion"], motion_path=file)
+        try:    # placed here once to check it fits (cached for whoever asks next)
+            character_source(character, duration)
+        except GazeigaError as e:
+            r.child(_take_key(str(e), r.table), {}).fail(f"{file}: {e}")
+        return character
     smoothing = r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0)
     return Character(path=_read_path(r, "path", duration, smoothing),
                      height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
                      colors=colors)
 
 
-def _read_take(r: _Reader, duration: float, folder: Path | None):
-    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
+def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
+    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys: (the take
+    as read, where the scene puts it, the file it was read from)."""
     name = r.text("motion")
     if not name.lower().endswith(".bvh"):
         r.child("motion", {}).fail(f"{name!r}: a motion file is a BVH (.bvh); export the take as BVH")
@@ -221,14 +228,11 @@ def _read_take(r: _Reader, duration: float, folder: Path | None):
         take = take_of(bvh)
     except GazeigaError as e:
         r.child("motion", {}).fail(str(e))
-    try:
-        source = place_take(take, duration_s=duration, start_s=r.number("start_s", 0.0, 0.0, 3600.0),
-                            position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
-                            heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given.table or None,
-                            scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
-    except GazeigaError as e:
-        r.child(_take_key(str(e), r.table), {}).fail(f"{path}: {e}")
-    return source, str(path)
+    placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0),
+                          position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
+                          heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given.table or None,
+                          scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
+    return take, placement, str(path)
 
 
 def _take_key(message: str, table: dict) -> str:
@@ -308,7 +312,7 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
     if character.take is not None:  # a clip's content hash covers the take's bytes too
-        digest = hashlib.sha256(f"{digest}:{character.take.take.source_digest}".encode()).hexdigest()
+        digest = hashlib.sha256(f"{digest}:{character.take.source_digest}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
                  source=file, digest=digest, ground=_read_ground(r),

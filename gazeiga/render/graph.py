@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
+from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.body import body_parts
 from gazeiga.render.meshes import (
@@ -49,7 +50,8 @@ class SceneGraph:
         self.main_camera = self.graph.add(
             pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0),
             pose=scene.camera_poses([0.0])[0])
-        s = scene.character.height_m / 1.75
+        source = motion_source(scene)
+        s = source.height_m / 1.75
         self.head_sphere = head_sphere(s)           # (centre in the head's frame, radius m)
         self.inset_distance = INSET_DISTANCE_M * s
         self.inset_rect = settings.inset_rect("bottom-right" if cam.closeup == "off" else cam.closeup, cam.closeup_size)
@@ -69,16 +71,15 @@ class SceneGraph:
         colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
         # His body: joint name -> node. His face (head, eye_l, eye_r -> node), posed by the rig's look
         # frames, in two levels of detail: a light one for the main view, a fine one for the close-up.
-        take = scene.character.take
-        if take is None:
+        if scene.character.take is None:
             body = {j: p for j, p in humanoid_parts(s, colors).items() if j not in FACE}
         else:
-            body = body_parts(take.skeleton, take.rig, s, colors)
+            body = body_parts(source.skeleton, source.rig, s, colors)
         self.body = {j: self._add(p) for j, p in body.items()}
         self.face = {j: self._add(p) for j, p in face_parts(s, colors, detail=0).items()}
         self.closeup = {j: self._add(p) for j, p in face_parts(s, colors, detail=1).items()}
         self.main_only = set(self.face.values())
-        man = humanoid(scene.character.height_m)
+        man = humanoid(source.height_m)
         self.sockets = man.offsets[man.indices("eye_l", "eye_r")]   # his eyes' centres in the head's look frame
         self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * settings.width / settings.height,
                          np.tan(np.radians(cam.yfov_deg) / 2))

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from gazeiga.anim.base import base_motion
 from gazeiga.anim.motion import Motion
-from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Character, Scene
+from gazeiga.anim.scene import Scene
 from gazeiga.errors import RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
@@ -19,7 +20,6 @@ from gazeiga.render.view import View
 # Marks of the mapped joints on a take's sheet (RGB): chest, neck, head, eyes.
 MARKS = {"chest": (230, 40, 40), "neck": (250, 160, 0), "head": (30, 90, 250), "eye_l": (0, 200, 80),
          "eye_r": (0, 200, 80)}
-SHEET_CAMERA = Camera(np.array([2.0, 1.5, 2.8]), np.array([0.0, 1.0, 0.0]), 45.0, "follow")  # in front, on his left
 
 
 def frame_indices(motion: Motion, times_s) -> np.ndarray:
@@ -70,19 +70,11 @@ def _mark_joints(frame: np.ndarray, view: View, k: int, motion: Motion, world: n
         frame[max(0, y0 - r):max(0, y0 + r + 1), max(0, x0 - r):max(0, x0 + r + 1)] = rgb
 
 
-def take_scene(source, name: str = "take") -> Scene:
-    """A bare scene around a placed take (no targets, no props), seen from in front on his left."""
-    duration = source.take.duration_s - source.start_s
-    character = Character(path=source.ground, height_m=source.height_m, limits_deg=dict(DEFAULT_LIMITS_DEG),
-                          colors={}, take=source)
-    return Scene(name=name, duration_s=duration, camera=SHEET_CAMERA, character=character, targets=(), props=(),
-                 source=name, digest="")
-
-
-def take_sheet(source, out_png, *, count: int = 8, size=(320, 240)) -> Path:
-    """`count` frames spread over the take, its mapped gaze joints marked (MARKS), as one PNG."""
-    scene = take_scene(source)
-    times = np.linspace(0.0, scene.duration_s, count)
-    motion = source.sample(times)
+def take_sheet(scene: Scene, out_png, *, count: int = 8, size=(320, 240)) -> Path:
+    """`count` frames spread over the rest of the take after the window's start (a bare take's scene,
+    `gazeiga.anim.scene.take_scene`), its mapped gaze joints marked (MARKS), as one PNG."""
+    take, placement = scene.character.take, scene.character.placement
+    times = np.linspace(0.0, take.duration_s - placement.start_s, count)
+    motion = base_motion(scene, times=times)
     settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
     return write_stills(scene, motion, settings, times, out_png, marks=True)

@@ -9,7 +9,7 @@ import pytest
 from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 from synthetic_bvh import euler, make_take, without_rotations
 
-from gazeiga.anim.base import base_motion
+from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.bvh_reader import parse_bvh
@@ -97,7 +97,7 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
     g = genome(scene, head=1.0, eye=1.0 if eyes else 0.0)
     text, notes = scene_bvh(scene, g, 30)
     assert bool(notes) == (not eyes)
-    source = scene.character.take
+    source = motion_source(scene)
     parsed, original = Bvh(text), Bvh(take.text)
     assert parsed.nframes == original.nframes and text.split("MOTION")[0] == take.text.split("MOTION")[0]
     rig, names = source.rig, source.skeleton.names
@@ -140,7 +140,7 @@ def test_a_chest_without_rotation_channels_still_leaves_the_head_on_the_target(t
     g = genome(scene, head=1.0, chest=0.8)
     text, notes = scene_bvh(scene, g, 30)
     assert any("Chest2" in n for n in notes)
-    source, parsed = scene.character.take, Bvh(text)
+    source, parsed = motion_source(scene), Bvh(text)
     to_file = np.linalg.inv(source.placement)
     target = scene.targets[0].gaze_point(np.zeros(1), g.shifts[0].offset)[0]
     target = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale
@@ -192,7 +192,7 @@ def test_a_target_passing_behind_him_does_not_flip_the_turn(tmp_path):
 def test_base_motion_samples_the_window_of_the_take(tmp_path):
     take = make_take("smpl")
     scene = scene_over(tmp_path, take)
-    source = scene.character.take
+    source = motion_source(scene)
     native = base_motion(scene, times=source.native_times(scene.duration_s))
     frames = source.frames_of(native.times)
     bvh = parse_bvh(take.text)

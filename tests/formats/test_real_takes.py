@@ -13,6 +13,7 @@ import pytest
 from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 from synthetic_bvh import euler
 
+from gazeiga.anim.base import motion_source
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
@@ -79,7 +80,7 @@ def test_a_real_take_exports_its_own_values_and_the_face_turns_to_the_target(tmp
     assert text.split("MOTION")[0] == original.split("MOTION")[0]
     ours, theirs = Bvh(text), Bvh(original)
     assert ours.nframes == theirs.nframes and ours.frame_time == theirs.frame_time
-    source = scene.character.take
+    source = motion_source(scene)
     window = set(int(k) for k in source.frames_of(source.native_times(scene.duration_s)))
     turned = set()
     for name in [chest, head, *eyes]:

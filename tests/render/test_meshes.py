@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion
+from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.motion import Motion, humanoid
 from gazeiga.render import meshes
 from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
@@ -105,7 +105,7 @@ def test_no_eye_is_outside_the_head_outline_at_any_allowed_turn(scene):
     every eyeball vertex meets the skin: no eye sticks out past the head's outline."""
     motion = turned_motions(scene)
     world = motion.world()
-    s = scene.character.height_m / 1.75
+    s = motion_source(scene).height_m / 1.75
     cams = inset_camera_poses(motion, meshes.head_sphere(s), INSET_DISTANCE_M * s, world)
     head = world[:, motion.skeleton.index("head")]
     eye = meshes.face_parts(s, meshes.DEFAULT_COLORS, 1)["eye_l"][0]
@@ -123,7 +123,7 @@ def test_no_eye_is_outside_the_head_outline_at_any_allowed_turn(scene):
 def test_the_close_up_keeps_the_whole_head_in_frame_at_every_allowed_turn(scene):
     motion = turned_motions(scene)
     world = motion.world()
-    s = scene.character.height_m / 1.75
+    s = motion_source(scene).height_m / 1.75
     sphere = meshes.head_sphere(s)
     cams = inset_camera_poses(motion, sphere, INSET_DISTANCE_M * s, world)
     rect = SETTINGS.inset_rect()
@@ -142,7 +142,7 @@ def test_the_close_up_keeps_the_whole_head_in_frame_at_every_allowed_turn(scene)
 def test_eyes_are_big_enough_that_a_20_degree_turn_moves_the_iris_several_pixels(scene):
     """In the default 480x360 close-up, the iris (a ring of IRIS_DEG on the eyeball) moves by more than
     a third of its own radius for a 20 degree eye turn, and is several pixels across."""
-    s = scene.character.height_m / 1.75
+    s = motion_source(scene).height_m / 1.75
     sphere = meshes.head_sphere(s)
     px_per_m = inset_focal_px(SETTINGS.inset_rect()[2], sphere[1], INSET_DISTANCE_M * s) / (INSET_DISTANCE_M * s)
     r_px = meshes.EYE_RADIUS_M * meshes.HEAD_SCALE * s * px_per_m

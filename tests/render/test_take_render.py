@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gazeiga.anim.base import base_motion
+from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render.body import body_parts, regions
 from gazeiga.render.clip import ClipRenderer
@@ -33,7 +33,7 @@ def frame(scene, settings=SMALL, k=10):
 
 
 def test_every_bone_of_the_take_is_a_part_in_the_scenes_colours(mocap):
-    source = mocap.character.take
+    source = motion_source(mocap)
     parts = body_parts(source.skeleton, source.rig, source.height_m / 1.75, DEFAULT_COLORS)
     region = dict(zip(source.skeleton.names, regions(source.skeleton, source.rig)))
     assert {"LeftKnee", "RightElbow", "Chest2", "Neck"} <= set(parts)
