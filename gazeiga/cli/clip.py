@@ -32,24 +32,31 @@ def _stills_option(ctx, param, value):
     return times
 
 
-def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stills=None):
+def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stills=None, gltf=None):
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.space import GenomeSpace
     from gazeiga.render.clip import preview
 
-    if out is None and curves is None and bvh is None:
-        raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, --bvh OUT.bvh, or several")
+    if out is None and curves is None and bvh is None and gltf is None:
+        raise click.UsageError("nothing to do: give -o OUT.mp4, --curves CURVES.csv, --bvh OUT.bvh, --gltf OUT.glb, "
+                               "or several")
     if stills is not None and (out is None or not str(out).lower().endswith(".png")):
         raise click.UsageError("--stills writes one PNG: give -o FRAMES.png with it")
     if bvh is not None and not str(bvh).lower().endswith(".bvh"):
         raise click.UsageError(f"--bvh {bvh}: give a file name ending in .bvh")
+    if gltf is not None and not str(gltf).lower().endswith(".glb"):
+        raise click.UsageError(f"--gltf {gltf}: give a file name ending in .glb")
     if stills is None and out is not None and not str(out).lower().endswith(".mp4"):
         raise click.UsageError(f"-o {out}: the clip is an H.264 MP4; give a file name ending in .mp4 "
                                "(or --stills T1,T2 -o frames.png for stills)")
     if out is not None and curves not in (None, "-") and os.path.realpath(out) == os.path.realpath(curves):
         raise click.UsageError(f"-o and --curves are the same file ({out}); give the curves CSV a name of its own")
+    from gazeiga.formats.registry import result_format
+
     scene = load_scene(scene_path)
+    for path in (p for p in (bvh, gltf) if p is not None):
+        result_format(path, scene)   # before anything is written: a man without a mesh has no .glb
     genome = load_genome(genome_path, GenomeSpace.from_scene(scene), shifts=shifts)
     to_stdout = curves == "-"
     if to_stdout:  # the CSV is the command's output; what it wrote is said on stderr
@@ -62,8 +69,8 @@ def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stil
         written.append(_write_stills(scene, genome, settings, stills, out))
     for path in written:
         click.echo(f"wrote {path}", err=to_stdout)
-    if bvh is not None:
-        _write_bvh(scene, genome, settings.fps, bvh, to_stdout)
+    for path in (p for p in (bvh, gltf) if p is not None):
+        _write_result(scene, genome, settings.fps, path, to_stdout)
 
 
 def _write_stills(scene, genome, settings, times, out):
@@ -74,12 +81,12 @@ def _write_stills(scene, genome, settings, times, out):
     return write_stills(scene, result.motion, settings, times, out, gaze=result)
 
 
-def _write_bvh(scene, genome, fps, path, to_stderr: bool):
-    from gazeiga.formats.bvh import scene_bvh
-    from gazeiga.fsio import atomic_write_text
+def _write_result(scene, genome, fps, path, to_stderr: bool):
+    from gazeiga.formats.registry import result_format
+    from gazeiga.fsio import atomic_write_bytes, atomic_write_text
 
-    text, notes = scene_bvh(scene, genome, fps)
-    atomic_write_text(path, text)
+    data, notes = result_format(path, scene).result(scene, genome, fps)
+    (atomic_write_text if isinstance(data, str) else atomic_write_bytes)(path, data)
     click.echo(f"wrote {path}", err=to_stderr)
     for note in notes:
         click.echo(f"note: {note}", err=to_stderr)
@@ -93,11 +100,13 @@ def _write_bvh(scene, genome, fps, path, to_stderr: bool):
 @click.option("--bvh", type=click.Path(dir_okay=False),
               help="Also export the result as BVH: a take's own skeleton with the gaze on its mapped joints "
                    "(or gazeiga's man for the procedural walk).")
+@click.option("--gltf", type=click.Path(dir_okay=False),
+              help="Also export a mesh character's own GLB with the gaze added as one animation.")
 @click.option("--stills", callback=_stills_option, metavar="T1,T2,...",
               help="Write the frames at these times (s) as one PNG to -o, instead of a clip: to check a framing.")
 @render_options
 @user_errors
-def preview(scene_path, genome_path, shifts, out, curves, bvh, stills, settings):
+def preview(scene_path, genome_path, shifts, out, curves, bvh, gltf, stills, settings):
     """Render one hand-set genome (the paper's HAND condition), one gaze shift or a sequence.
 
     \b
@@ -108,8 +117,10 @@ def preview(scene_path, genome_path, shifts, out, curves, bvh, stills, settings)
           --stills 1.0,3.0 -o frames.png --bvh renders/hand.bvh
       gazeiga preview --scene scenes/crossing.toml --genome scenes/demo-sequence.json \\
           --shifts 2 -o renders/sequence.mp4
+      gazeiga preview --scene scenes/character.toml --genome scenes/demo-genome.json \\
+          --curves renders/hand.csv --gltf renders/hand.glb
     """
-    _clip(scene_path, genome_path, shifts, out, curves, settings, bvh, stills)
+    _clip(scene_path, genome_path, shifts, out, curves, settings, bvh, stills, gltf)
 
 
 @cli.command("render-clip")

@@ -34,7 +34,8 @@ from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import shown
-from gazeiga.formats.bvh_reader import load_bvh, take_of
+from gazeiga.formats.bvh_reader import take_of
+from gazeiga.formats.registry import input_format
 from gazeiga.fsio import read_input
 from gazeiga.values import is_number
 
@@ -209,10 +210,12 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
 def _read_take(r: _Reader, duration: float, folder: Path | None):
     """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
     name = r.text("motion")
-    if not name.lower().endswith(".bvh"):
-        r.child("motion", {}).fail(f"{name!r}: a motion file is a BVH (.bvh); export the take as BVH")
+    try:
+        reader = input_format(name, "take")
+    except GazeigaError as e:
+        r.child("motion", {}).fail(str(e))
     path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
-    bvh = load_bvh(path)
+    bvh = reader.load(path)
     given = r.child("joints", r.raw("joints", {}))
     for role, joint in given.table.items():
         if not isinstance(joint, str):

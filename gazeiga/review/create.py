@@ -16,7 +16,7 @@ from pathlib import Path
 
 from gazeiga.anim.genome import MAX_SHIFTS
 from gazeiga.errors import FileError, RunError
-from gazeiga.formats.bvh_reader import MAX_BVH_BYTES
+from gazeiga.formats.registry import input_format
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
     atomic_write_bytes,
@@ -74,10 +74,10 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     _check_sequences(scene_path, scene, options.shifts)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
-    motion = scene.character.motion_file
-    if motion and (Path(motion).is_absolute() or ".." in Path(motion).parts):
-        raise RunError(f"{scene_path}: motion = {motion!r}: a run keeps a copy of the take beside its scene, so the "
-                       "motion file must be in the scene's folder or below it (e.g. motions/walk.bvh)")
+    for key, name, _, _ in _character_files(scene):
+        if Path(name).is_absolute() or ".." in Path(name).parts:
+            raise RunError(f"{scene_path}: {key} = {name!r}: a run keeps a copy of the file beside its scene, so "
+                           f"it must be in the scene's folder or below it (e.g. motions/walk.bvh)")
     config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, options.quorum,
                        options.engine, options.render, options.ga, options.shifts)
     make_folder(target.parent, run_dir)
@@ -143,14 +143,25 @@ def _check_sequences(scene_path, scene, shifts: int) -> None:
                        f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 
 
+def _character_files(scene) -> list:
+    """[(scene key, file name as the scene gives it, where it was read, kind)] of the character's motion and
+    mesh files."""
+    c = scene.character
+    files = [("motion", c.motion_file, c.motion_path, "take")] if c.motion_file else []
+    mesh = getattr(c, "mesh_file", "")
+    return files + ([("mesh", mesh, c.mesh_path, "character")] if mesh else [])
+
+
 def _build(folder: Path, scene_bytes: bytes, config: RunConfig, scene, seed_genomes: tuple) -> None:
     """Fill `folder` with a new run: scene copy, run.toml, and the journal up to round 1 opened."""
     layout = RunLayout(folder)
     atomic_write_bytes(layout.scene_copy, scene_bytes)
-    if scene.character.take is not None:   # the take beside the scene copy, where its motion key finds it
-        copy = folder / scene.character.motion_file
-        copy.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(copy, read_input(scene.character.motion_path, "motion", max_bytes=MAX_BVH_BYTES))
+    for _, name, path, kind in _character_files(scene):   # beside the scene copy, where its key finds them
+        reader = input_format(path, kind)
+        for source in reader.companions(path):
+            copy = folder / Path(name).parent / Path(source).relative_to(Path(path).parent)
+            copy.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(copy, read_input(source, kind, max_bytes=reader.max_bytes))
     atomic_write_text(layout.run_toml, run_toml(config))
     os.chmod(layout.run_toml, 0o444)
     layout.journal.touch()

@@ -14,9 +14,17 @@ from pathlib import Path
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.genome import GENE_NAMES, gene_names
 from gazeiga.errors import RunError
-from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.curves_csv import write_curves
-from gazeiga.fsio import atomic_output, atomic_write_text, make_folder, partial_path, replace_folder, sweep_partials
+from gazeiga.formats.registry import result_formats
+from gazeiga.fsio import (
+    atomic_output,
+    atomic_write_bytes,
+    atomic_write_text,
+    make_folder,
+    partial_path,
+    replace_folder,
+    sweep_partials,
+)
 from gazeiga.render import compose, video
 from gazeiga.review import rendering
 from gazeiga.review.journal import locked
@@ -73,7 +81,7 @@ def champion_stem(generation: int, ident: int) -> str:
 def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
     """Export the run's answer (the paper engine's champion of the latest fully rated generation, or the
     assisted model's best of every generation shown) to `out_dir`:
-    best-gNNN-idI.json, .mp4, .bvh, -curves.csv, -sheet.png, and history.csv, fitness.png, export.json.
+    best-gNNN-idI.json, .mp4, .bvh (and .glb for a character with a mesh), -curves.csv, -sheet.png, and history.csv, fitness.png, export.json.
 
     The folder always shows one champion: it is built whole under a temp name from the run's state read
     under the run lock, then swapped in (`gazeiga.fsio.replace_folder`), so an advance or another export
@@ -152,8 +160,11 @@ def _write_folder(run, folder: Path, generation: int, ident: int) -> list:
     write_history(run, folder / "history.csv")
     write_fitness_plot(run, folder / "fitness.png")
     atomic_write_text(folder / f"{stem}.json", genome.to_json() + "\n")
-    bvh, notes = scene_bvh(run.scene, genome, run.settings.fps)
-    atomic_write_text(folder / f"{stem}.bvh", bvh)
+    notes = []
+    for fmt in result_formats(run.scene):   # the BVH, and the character's own glTF when it has a mesh
+        data, said = fmt.result(run.scene, genome, run.settings.fps)
+        (atomic_write_text if isinstance(data, str) else atomic_write_bytes)(folder / f"{stem}{fmt.suffix}", data)
+        notes += said
     write_curves(folder / f"{stem}-curves.csv", result)
     clip = run.clip_path(ident)
     if clip.exists():

@@ -1,0 +1,117 @@
+"""The table of character and motion files gazeiga reads, and of the result files it writes, chosen by
+suffix and by what the character is (as trimesh's `exchange/` loader and exporter tables). The scene,
+`preview`, `new` and the run's export ask this table; a new format is a module plus one entry here.
+
+Readers (`INPUTS`): a scene's `motion = "..."` is a take (kind "take"), its `mesh = "..."` a character
+with its own surface (kind "character"). Each reader says which files a run must copy beside its scene
+(a .gltf's .bin and images too). Writers (`RESULTS`): every scene exports a BVH; a mesh character also
+its own glTF binary with the gaze added as one animation.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from gazeiga.errors import GazeigaError, MotionError
+
+
+@dataclass(frozen=True)
+class InputFormat:
+    """One readable file format: `read` and `files` are "module:function" names, imported when used.
+    read(path) -> the format's object; files(path) -> [Path] the file and what it needs beside it."""
+
+    name: str
+    suffixes: tuple
+    kind: str                # "take" (a motion for a skeleton) | "character" (a mesh with its skeleton)
+    max_bytes: int
+    read: str
+    files: str
+
+    def load(self, path):
+        return _function(self.read)(Path(path))
+
+    def companions(self, path) -> list:
+        return _function(self.files)(Path(path))
+
+
+@dataclass(frozen=True)
+class ResultFormat:
+    """One result file a scene's character can be exported to: `applies(scene)` says whether this
+    character has it; write(scene, genome, fps) -> (bytes or str, notes)."""
+
+    name: str
+    suffix: str
+    applies: str
+    write: str
+
+    def applies_to(self, scene) -> bool:
+        return bool(_function(self.applies)(scene))
+
+    def result(self, scene, genome, fps: float):
+        return _function(self.write)(scene, genome, fps)
+
+
+MAX_CHARACTER_BYTES = 64 << 20
+
+INPUTS = (
+    InputFormat("BVH", (".bvh",), "take", 64 << 20, "gazeiga.formats.bvh_reader:load_bvh",
+                "gazeiga.formats.registry:single_file"),
+)
+
+RESULTS = (
+    ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:always", "gazeiga.formats.bvh:scene_bvh"),
+)
+
+
+def _function(name: str):
+    module, _, attr = name.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def single_file(path: Path) -> list:
+    return [path]
+
+
+def always(scene) -> bool:
+    return True
+
+
+def has_mesh(scene) -> bool:
+    return getattr(scene.character, "mesh_file", "") != ""
+
+
+def suffixes(kind: str) -> list:
+    return [s for f in INPUTS if f.kind == kind for s in f.suffixes]
+
+
+def input_format(path, kind: str) -> InputFormat:
+    """The reader of `path` (by its suffix) for a file of `kind`; MotionError naming what is read."""
+    suffix = Path(path).suffix.lower()
+    for f in INPUTS:
+        if suffix in f.suffixes and f.kind == kind:
+            return f
+    allowed = ", ".join(suffixes(kind))
+    other = next((f for f in INPUTS if suffix in f.suffixes), None)
+    if other is not None:
+        key = "mesh" if other.kind == "character" else "motion"
+        raise MotionError(f"{path}: a {other.name} file is a {'character' if key == 'mesh' else 'take'}; give it as "
+                          f"{key} = \"{Path(path).name}\" (a {kind} is {allowed})")
+    raise MotionError(f"{path}: gazeiga reads a {kind} from {allowed}; export it in one of those")
+
+
+def result_formats(scene) -> tuple:
+    """The result files this scene's character exports to, in the table's order."""
+    return tuple(f for f in RESULTS if f.applies_to(scene))
+
+
+def result_format(path, scene) -> ResultFormat:
+    """The writer for an output file `path` (by suffix) of this scene; GazeigaError if it has none."""
+    suffix = Path(path).suffix.lower()
+    formats = result_formats(scene)
+    for f in formats:
+        if f.suffix == suffix:
+            return f
+    raise GazeigaError(f"{path}: this scene's character exports to {', '.join(f.suffix for f in formats)} "
+                       f"(a {suffix or 'name without a suffix'} needs a character with a mesh file)")

@@ -1,0 +1,34 @@
+"""The table of readers and writers: every entry resolves, suffixes choose, and a wrong kind of file
+says which key it belongs to."""
+
+from pathlib import Path
+
+import pytest
+
+from gazeiga.errors import GazeigaError, MotionError
+from gazeiga.formats import registry
+from gazeiga.formats.scene_toml import load_scene
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_every_entry_resolves():
+    for f in registry.INPUTS:
+        assert callable(registry._function(f.read)) and callable(registry._function(f.files))
+        assert all(s.startswith(".") and s == s.lower() for s in f.suffixes)
+    for f in registry.RESULTS:
+        assert callable(registry._function(f.applies)) and callable(registry._function(f.write))
+
+
+def test_suffix_chooses_the_reader():
+    assert registry.input_format("walk.BVH", "take").name == "BVH"
+    with pytest.raises(MotionError, match=r"walk\.fbx: gazeiga reads a take from \.bvh"):
+        registry.input_format("walk.fbx", "take")
+
+
+def test_writers_by_what_the_character_is():
+    scene = load_scene(ROOT / "scenes" / "crossing.toml")
+    assert [f.suffix for f in registry.result_formats(scene)][0] == ".bvh"
+    assert registry.result_format("out.bvh", scene).suffix == ".bvh"
+    with pytest.raises(GazeigaError, match="out.glb: this scene's character exports to .bvh"):
+        registry.result_format("out.glb", scene)
