@@ -14,7 +14,8 @@ changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`OR
 Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
 highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
 above it (Rigify's `DEF-spine.006`). Left/right pairs: two joints whose names differ only by
-left/right, a separate L/R, or a leading l/r (`lfemur`/`rfemur`).
+left/right, a separate L/R, a leading l/r (`lfemur`/`rfemur`) or a capital L/R glued at the end
+(`ShoulderL`/`ShoulderR`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ _PREFIX = re.compile(r"^(def|org|mch)[-_.]", re.IGNORECASE)
 _WORDS = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+")
 _SIDE_TOKEN = re.compile(r"(?<![A-Za-z])([LlRr])(?![a-z])")
 _SIDE_WORD = re.compile(r"(left|right)", re.IGNORECASE)
+_SIDE_GLUED = re.compile(r"(?<=[a-z])([LR])$")     # a side letter glued at the end: ShoulderL, UpperArmR
 
 
 def words(name: str) -> tuple:
@@ -52,6 +54,8 @@ def _swapped(name: str) -> list:
     for m in _SIDE_TOKEN.finditer(name):
         c = m.group(1)
         out.append((name[:m.start()] + flip[c] + name[m.end():], 1 if c in "lL" else -1))
+    for m in _SIDE_GLUED.finditer(name):
+        out.append((name[:m.start()] + flip[m.group(1)], 1 if m.group(1) == "L" else -1))
     if name[:1] in flip:   # a leading l/r glued to the word: CMU's ASF names (lfemur), Daz (lThigh)
         out.append((flip[name[0]] + name[1:], 1 if name[0] in "lL" else -1))
     return out

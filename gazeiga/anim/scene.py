@@ -54,7 +54,9 @@ CHARACTER_COLORS = ("skin", "shirt", "trousers", "hair", "shoes", "sclera", "iri
 class Character:
     """The gazing character. Its base motion is the procedural walk along `path`, or a take (`take`, a
     `gazeiga.anim.take.TakeSource`: a BVH placed in the scene); then `path` is the take's ground path
-    (his position under the hips and heading, smoothed) and `height_m` its standing height."""
+    (his position under the hips and heading, smoothed) and `height_m` its standing height. A character
+    with its own mesh (`mesh_file`): `take` is a `gazeiga.anim.character.CharacterSource` (the same
+    sample(times), skeleton and rig), `path` where it stands."""
 
     path: Trajectory
     height_m: float
@@ -63,6 +65,8 @@ class Character:
     take: object = None       # TakeSource | None
     motion_file: str = ""     # the take's file as the scene names it (relative to the scene file)
     motion_path: str = ""     # ... and where it was read from
+    mesh_file: str = ""       # a glTF character's file as the scene names it (then `take` is its CharacterSource)
+    mesh_path: str = ""       # ... and where it was read from
 
 
 @dataclass(frozen=True)

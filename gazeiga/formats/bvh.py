@@ -113,9 +113,9 @@ def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
 def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
     with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
-    procedural man, his skeleton (`motion_to_bvh`)."""
+    procedural man or a mesh character, its skeleton (`motion_to_bvh`)."""
     source = scene.character.take
-    if source is None:
+    if source is None or scene.character.mesh_file:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
     bvh = load_bvh(scene.character.motion_path)
     if bvh.digest != source.take.source_digest:

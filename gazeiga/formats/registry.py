@@ -4,8 +4,8 @@ suffix and by what the character is (as trimesh's `exchange/` loader and exporte
 
 Readers (`INPUTS`): a scene's `motion = "..."` is a take (kind "take"), its `mesh = "..."` a character
 with its own surface (kind "character"). Each reader says which files a run must copy beside its scene
-(a .gltf's .bin and images too). Writers (`RESULTS`): every scene exports a BVH; a mesh character also
-its own glTF binary with the gaze added as one animation.
+(a .gltf's .bin and images too). Writers (`RESULTS`): every scene exports a BVH (a mesh character with one root node too:
+its node tree); a mesh character also its own glTF binary with the gaze added as one animation.
 """
 
 from __future__ import annotations
@@ -58,10 +58,13 @@ MAX_CHARACTER_BYTES = 64 << 20
 INPUTS = (
     InputFormat("BVH", (".bvh",), "take", 64 << 20, "gazeiga.formats.bvh_reader:load_bvh",
                 "gazeiga.formats.registry:single_file"),
+    InputFormat("glTF 2.0", (".glb", ".gltf", ".vrm"), "character", MAX_CHARACTER_BYTES,
+                "gazeiga.formats.gltf_reader:load_gltf", "gazeiga.formats.gltf_reader:gltf_files"),
 )
 
 RESULTS = (
-    ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:always", "gazeiga.formats.bvh:scene_bvh"),
+    ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:has_bvh", "gazeiga.formats.bvh:scene_bvh"),
+    ResultFormat("glTF binary", ".glb", "gazeiga.formats.registry:has_mesh", "gazeiga.formats.gltf_writer:scene_glb"),
 )
 
 
@@ -74,8 +77,9 @@ def single_file(path: Path) -> list:
     return [path]
 
 
-def always(scene) -> bool:
-    return True
+def has_bvh(scene) -> bool:
+    """Every character but a mesh whose node tree has several roots (a BVH has one)."""
+    return not has_mesh(scene) or scene.character.take.skeleton.parents.count(-1) == 1
 
 
 def has_mesh(scene) -> bool:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from gazeiga.anim.character import EYES, place_character
 from gazeiga.anim.genome import JOINT_GROUPS, MIN_MAX_DEG
 from gazeiga.anim.scene import (
     BODIES,
@@ -181,10 +182,16 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
 
 
 TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
+MESH_KEYS = ("mesh", "clip", "eyes", "position", "heading_deg", "joints", "scale")
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
 def _read_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+    if "mesh" in r.table:
+        return _read_mesh_character(r, duration, folder)
+    for k in ("clip", "eyes"):
+        if k in r.table:
+            r.child(k, {}).fail("is for a character with a mesh file; add mesh = \"file.glb\" or remove it")
     if "motion" in r.table:
         for k in WALK_KEYS:
             if k in r.table:
@@ -207,6 +214,55 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
                      colors=colors)
 
 
+def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+    """[character] mesh = "file.glb" (.gltf, .vrm; relative to the scene file), its clip and placement."""
+    if "motion" in r.table:
+        r.child("motion", {}).fail("a BVH take onto a mesh character is not read yet; give the character's own "
+                                   "clip = \"...\" (see gazeiga's character command for its clips), or remove mesh")
+    for k in WALK_KEYS + ("start_s",):
+        if k in r.table:
+            r.child(k, {}).fail(f"is not for a character with a mesh file; it takes {', '.join(MESH_KEYS)}")
+    r.only(*MESH_KEYS, "limits_deg", "colors")
+    limits, colors = _limits_and_colors(r)
+    name = r.text("mesh")
+    try:
+        reader = input_format(name, "character")
+    except GazeigaError as e:
+        r.child("mesh", {}).fail(str(e))
+    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    given = _given_joints(r)
+    clip = r.text("clip") if "clip" in r.table else None
+    eyes = r.text("eyes", choices=EYES) if "eyes" in r.table else None
+    position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
+    heading = r.number("heading_deg", 0.0, -360.0, 360.0)
+    scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
+    file = reader.load(path)
+    try:
+        source = place_character(file, clip=clip, position=position, heading_deg=heading, scale=scale,
+                                 joints=given or None, eyes=eyes)
+    except GazeigaError as e:
+        r.child(_mesh_key(str(e), r.table), {}).fail(str(e))
+    return Character(path=source.ground, height_m=source.height_m, limits_deg=limits, colors=colors, take=source,
+                     mesh_file=name, mesh_path=str(path))
+
+
+def _mesh_key(message: str, table: dict) -> str:
+    """The [character] key a mesh character's error is about."""
+    for key, marks in (("clip", ("clip ",)), ("joints", ("joints",)), ("eyes", ("eyes =",)),
+                       ("scale", ("tall",))):
+        if any(m in message for m in marks) and (key in table or key == "scale"):
+            return key
+    return "mesh"
+
+
+def _given_joints(r: _Reader) -> dict:
+    given = r.child("joints", r.raw("joints", {}))
+    for role, joint in given.table.items():
+        if not isinstance(joint, str):
+            given.child(role, {}).fail(f"must be a joint name (a string), got {shown(joint)}")
+    return given.table
+
+
 def _read_take(r: _Reader, duration: float, folder: Path | None):
     """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
     name = r.text("motion")
@@ -216,10 +272,7 @@ def _read_take(r: _Reader, duration: float, folder: Path | None):
         r.child("motion", {}).fail(str(e))
     path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
     bvh = reader.load(path)
-    given = r.child("joints", r.raw("joints", {}))
-    for role, joint in given.table.items():
-        if not isinstance(joint, str):
-            given.child(role, {}).fail(f"must be a joint name (a string), got {shown(joint)}")
+    given = _given_joints(r)
     try:
         take = take_of(bvh)
     except GazeigaError as e:
@@ -227,7 +280,7 @@ def _read_take(r: _Reader, duration: float, folder: Path | None):
     try:
         source = place_take(take, duration_s=duration, start_s=r.number("start_s", 0.0, 0.0, 3600.0),
                             position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
-                            heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given.table or None,
+                            heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given or None,
                             scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
     except GazeigaError as e:
         r.child(_take_key(str(e), r.table), {}).fail(f"{path}: {e}")
@@ -310,8 +363,9 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
         if n in names[:i]:
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
-    if character.take is not None:  # a clip's content hash covers the take's bytes too
-        digest = hashlib.sha256(f"{digest}:{character.take.take.source_digest}".encode()).hexdigest()
+    if character.take is not None:  # a clip's content hash covers the take's (or mesh's) bytes too
+        source = character.take.file.digest if character.mesh_file else character.take.take.source_digest
+        digest = hashlib.sha256(f"{digest}:{source}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
                  source=file, digest=digest, ground=_read_ground(r),

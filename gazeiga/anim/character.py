@@ -1,0 +1,311 @@
+"""A user's own character (a glTF/VRM file) as a source of base motion: its node tree as a skeleton in
+metres, its clips sampled (looped) at any times, its gaze rig and its surface. Pure numpy; the reader
+(`gazeiga.formats.gltf_reader`) hands this module a `CharacterFile`.
+
+Axes: glTF's character faces +Z with +Y up (VRM 0.x faces -Z), so the face's axes come from the rest
+pose in the file's root frame, not from the motion (a glTF joint's rest rotation is not the world's,
+unlike BVH's). Units: metres by the spec; node scales (an armature scaled 100 over centimetre bones)
+are baked into the skeleton's offsets, so the character lives in metres; the scene's `scale` multiplies.
+Placement: the file's origin stands at the scene's `position`, its lowest rest vertex on the ground,
+facing `heading_deg`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.motion import GazeRig, Motion, Skeleton, forward_kinematics, humanoid
+from gazeiga.anim.rig import map_joints
+from gazeiga.anim.skin import CharacterMesh, skin_positions
+from gazeiga.anim.trajectory import Trajectory
+from gazeiga.errors import MotionError
+
+HEIGHT_RANGE_M = (0.5, 2.5)
+EYES = ("bones", "add", "none")
+VIRTUAL_EYES = ("gazeiga:eye_l", "gazeiga:eye_r")
+
+
+@dataclass(frozen=True)
+class Node:
+    """A node's rest pose: translation (3,) in its parent's frame, rotation (4,) (w, x, y, z), scale (3,)."""
+
+    name: str
+    translation: np.ndarray
+    rotation: np.ndarray
+    scale: np.ndarray
+
+
+@dataclass(frozen=True)
+class Clip:
+    """One animation: channels of (node position, "translation" | "rotation" | "scale", interpolation,
+    key times (K,) s, values (K, W) or (K, 3, W) for CUBICSPLINE (in-tangent, value, out-tangent));
+    rotations as (w, x, y, z)."""
+
+    name: str
+    channels: tuple
+
+    @property
+    def duration_s(self) -> float:
+        return max((float(c[3][-1]) for c in self.channels), default=0.0)
+
+    def sample(self, times, rest: tuple) -> tuple:
+        """(translations (T, N, 3), rotations (T, N, 4), scales (T, N, 3)) at times (T,) s, looped over
+        the clip's length; rest: the nodes' (translations, rotations, scales) where no channel is."""
+        times = np.asarray(times, float)
+        d = self.duration_s
+        t = np.mod(times, d) if d > 0 else np.zeros_like(times)
+        out = [np.broadcast_to(r, (len(times),) + r.shape).copy() for r in rest]
+        slot = {"translation": 0, "rotation": 1, "scale": 2}
+        for node, path, kind, keys, values in self.channels:
+            out[slot[path]][:, node] = sample_channel(keys, values, kind, t, path == "rotation")
+        return tuple(out)
+
+
+def sample_channel(keys: np.ndarray, values: np.ndarray, kind: str, t: np.ndarray, rotation: bool) -> np.ndarray:
+    """(T, W) one channel at times t: STEP holds, LINEAR lerps (slerps a rotation), CUBICSPLINE is
+    glTF's Hermite spline; before the first key and after the last, the end values."""
+    v = values[:, 1] if kind == "CUBICSPLINE" else values
+    if len(keys) == 1:
+        return np.broadcast_to(v[0], (len(t), v.shape[-1])).copy()
+    i = np.clip(np.searchsorted(keys, t, side="right") - 1, 0, len(keys) - 2)
+    dt = keys[i + 1] - keys[i]
+    s = np.clip((t - keys[i]) / np.where(dt > 0, dt, 1.0), 0.0, 1.0)[:, None]
+    if kind == "STEP":
+        out = np.where(s >= 1.0, v[i + 1], v[i])
+    elif kind == "CUBICSPLINE":
+        s2, s3, h = s * s, s * s * s, dt[:, None]
+        out = ((2 * s3 - 3 * s2 + 1) * v[i] + (s3 - 2 * s2 + s) * h * values[i, 2]
+               + (-2 * s3 + 3 * s2) * v[i + 1] + (s3 - s2) * h * values[i + 1, 0])
+    elif rotation:
+        out = _slerp(v[i], v[i + 1], s)
+    else:
+        out = v[i] + s * (v[i + 1] - v[i])
+    if rotation:
+        out = out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-12)
+    return out
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    dot = np.sum(q0 * q1, axis=1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.abs(dot)
+    angle = np.arccos(np.clip(dot, -1.0, 1.0))
+    small = angle < 1e-6
+    sin = np.where(small, 1.0, np.sin(angle))
+    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / sin)
+    w1 = np.where(small, s, np.sin(s * angle) / sin)
+    return w0 * q0 + w1 * q1
+
+
+@dataclass(frozen=True)
+class CharacterFile:
+    """A glTF character as read: nodes in depth-first order (parents first), their rest poses, the
+    surface (joints index these nodes; in the file's units), clips, the VRM humanoid map (role -> node
+    name) and what the reader noticed. node_index: each node's index in the file's nodes[]."""
+
+    path: str
+    names: tuple
+    parents: tuple
+    nodes: tuple
+    mesh: CharacterMesh
+    clips: tuple
+    vrm: dict
+    warnings: tuple = ()
+    digest: str = ""
+    n_materials: int = 0
+    n_skins: int = 0
+    node_index: tuple = ()
+    vrm_version: str = ""
+
+    def clip(self, name: str | None) -> Clip | None:
+        if name is None:
+            return None
+        for c in self.clips:
+            if c.name == name:
+                return c
+        have = ", ".join(repr(c.name) for c in self.clips) or "none"
+        raise MotionError(f"clip {name!r} is not in {self.path}; its clips are {have}")
+
+    def rest(self) -> tuple:
+        """The nodes' rest (translations (N, 3), rotations (N, 4), scales (N, 3))."""
+        return (np.array([n.translation for n in self.nodes], float), np.array([n.rotation for n in self.nodes], float),
+                np.array([n.scale for n in self.nodes], float))
+
+    def cumulative_scale(self) -> np.ndarray:
+        """(N,) each node's world scale at rest (its own and its ancestors', each the mean of its axes)."""
+        out = np.ones(len(self.nodes))
+        for j, (node, p) in enumerate(zip(self.nodes, self.parents)):
+            out[j] = (out[p] if p >= 0 else 1.0) * float(np.mean(node.scale))
+        return out
+
+
+@dataclass(frozen=True)
+class CharacterSource:
+    """A glTF character placed in a scene: sample(times) gives its base Motion (metres, scene axes)."""
+
+    file: CharacterFile
+    clip: Clip | None
+    skeleton: Skeleton            # every node, in metres (scene scale and node scales baked), + virtual eyes
+    rig: GazeRig
+    mesh: CharacterMesh           # in metres: joints index `skeleton`
+    scale: float                  # the scene's scale (1 unless given)
+    scale_how: str
+    height_m: float
+    placement: np.ndarray         # (4, 4) the file's root frame (metres) -> scene world
+    ground: Trajectory
+    eyes: str                     # "bones" | "add" | "none"
+    translation_scale: np.ndarray  # (N,) metres per file unit of each node's translation (parent's scale)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.file.nodes)
+
+    def pose_arrays(self, times) -> tuple:
+        """The clip's (translations, rotations (w, x, y, z), scales) of every node at scene times (T,)."""
+        rest = self.file.rest()
+        if self.clip is None:
+            return tuple(np.broadcast_to(r, (len(times),) + r.shape).copy() for r in rest)
+        return self.clip.sample(times, rest)
+
+    def sample(self, times) -> Motion:
+        times = np.asarray(times, float)
+        trans, quats, _ = self.pose_arrays(times)
+        rot = geometry.quaternion_matrix(quats)
+        trans = trans * self.translation_scale[None, :, None]
+        n, extra = len(times), self.skeleton.n_joints - self.n_nodes
+        if extra:   # the virtual eyes: fixed in the head, unturned
+            rot = np.concatenate([rot, np.broadcast_to(np.eye(3), (n, extra, 3, 3))], axis=1)
+            trans = np.concatenate([trans, np.broadcast_to(self.skeleton.offsets[-extra:], (n, extra, 3))], axis=1)
+        root = np.broadcast_to(self.placement, (n, 4, 4)).copy()
+        return Motion(self.skeleton, times, root, rot, trans, self.rig)
+
+
+def place_character(char: CharacterFile, *, clip: str | None = None, position=(0.0, 0.0, 0.0),
+                    heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
+                    eyes: str | None = None) -> CharacterSource:
+    """Map the character's gaze joints, find its axes and size, and place it in the scene. MotionError
+    (one line) when it cannot be used."""
+    if not char.mesh.skinned and not char.mesh.rigid:
+        raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
+                          "with its mesh")
+    if not char.mesh.skinned and all(char.parents[p.joint] < 0 for p in char.mesh.rigid):
+        raise MotionError(f"{char.path}: no skin and no mesh on a bone: the character cannot move; export it with its "
+                          "armature (a skinned mesh)")
+    chosen = char.clip(clip)
+    c = char.cumulative_scale()
+    parent_scale = np.array([c[p] if p >= 0 else 1.0 for p in char.parents])
+    k = 1.0 if scale is None else float(scale)
+    rest_t, rest_q, _ = char.rest()
+    skeleton = Skeleton(char.names, char.parents, rest_t * (k * parent_scale)[:, None])
+    rest_world = forward_kinematics(skeleton, np.eye(4)[None], geometry.quaternion_matrix(rest_q)[None])[0]
+    mesh = _in_metres(char.mesh, k * c)
+    floor, top = _vertical_extent(mesh, rest_world)
+    height = top - floor
+    how = "given in the scene" if scale is not None else "metres (glTF's unit)"
+    if not HEIGHT_RANGE_M[0] <= height <= HEIGHT_RANGE_M[1]:
+        hint = f"give [character] scale = {1.75 / (height / k):.4g} to make it 1.75 m tall"
+        raise MotionError(f"{char.path}: the character is {height:.3g} m tall {'with scale = %g' % k if scale else 'in metres'}"
+                          f", outside {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m; {hint}")
+    given = {**char.vrm, **(joints or {})}
+    mapping, why = map_joints(skeleton, given)
+    for role in char.vrm:
+        if role not in (joints or {}):
+            why[role] = "VRM humanoid map"
+    axes = _file_axes(char)
+    look = np.swapaxes(rest_world[:, :3, :3], 1, 2) @ axes
+    rig = GazeRig({r: j for r, j in mapping.items() if j is not None}, look, how=why)
+    eyes = _eyes_mode(eyes, rig, char)
+    if eyes != "bones":
+        skeleton, rig = _virtual_eyes(skeleton, rig, mesh, rest_world, height, eyes)
+    align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
+    placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
+    ground = Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
+    return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
+                           k * parent_scale)
+
+
+def _file_axes(char: CharacterFile) -> np.ndarray:
+    """(3, 3) columns (left, up, forward) of the character in its file's root frame: +X, +Y, +Z by glTF's
+    spec; VRM 0.x faces -Z (Unity's convention, kept by its exporters)."""
+    if char.vrm_version == "0":
+        return np.diag([-1.0, 1.0, -1.0])
+    return np.eye(3)
+
+
+def _in_metres(mesh: CharacterMesh, scale: np.ndarray) -> CharacterMesh:
+    """The surface with each node's world scale (N,) baked in: a skin joint's inverse bind gets its
+    joint's scale, a rigid part's vertices its node's, so rigid world transforms pose them in metres."""
+    skinned = []
+    for p in mesh.skinned:
+        s = np.broadcast_to(np.eye(4), p.inverse_bind.shape).copy()
+        s[:, :3, :3] *= scale[p.joint_index][:, None, None]
+        skinned.append(replace(p, inverse_bind=s @ p.inverse_bind))
+    rigid = [replace(p, positions=(p.positions * scale[p.joint]).astype(np.float32)) for p in mesh.rigid]
+    return CharacterMesh(tuple(skinned), tuple(rigid))
+
+
+def rest_points(mesh: CharacterMesh, world: np.ndarray) -> list:
+    """[(V, 3) each part's vertices posed by world transforms (J, 4, 4)], skinned then rigid."""
+    out = [skin_positions(p, world) for p in mesh.skinned]
+    return out + [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid]
+
+
+def _vertical_extent(mesh: CharacterMesh, world: np.ndarray) -> tuple[float, float]:
+    ys = np.concatenate([pts[:, 1] for pts in rest_points(mesh, world) if len(pts)])
+    return float(ys.min()), float(ys.max())
+
+
+def _eyes_mode(eyes: str | None, rig: GazeRig, char: CharacterFile) -> str:
+    has = "eye_l" in rig.joints
+    if eyes is None:
+        return "bones" if has else "add"
+    if eyes == "bones" and not has:
+        raise MotionError(f"{char.path}: eyes = \"bones\" but the character has no eye bones; give eyes = \"add\" "
+                          "(gazeiga's eyeballs in its head), \"none\", or name them in joints = { eye_l = ..., eye_r = ... }")
+    return eyes
+
+
+def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: np.ndarray, height: float,
+                  eyes: str) -> tuple[Skeleton, GazeRig]:
+    """Eye joints added in the head (where from the head's own vertices, in the face's axes; else where
+    the procedural man's eyes are for this height), looking where the head looks."""
+    head = rig.index("head")
+    face = world[head, :3, :3] @ rig.look[head]            # (3, 3) the face's axes in the root frame
+    pts = _head_points(mesh, world, skeleton, head)
+    if len(pts) >= 8:
+        local = (pts - world[head, :3, 3]) @ face            # in the face's axes: left, up, forward
+        lo, hi = local.min(axis=0), local.max(axis=0)
+        size = hi - lo
+        centre = np.array([(lo[0] + hi[0]) / 2, lo[1] + 0.6 * size[1], hi[2] - 0.25 * size[2]])
+        sockets = np.array([centre + [0.2 * size[0], 0, 0], centre - [0.2 * size[0], 0, 0]])
+    else:
+        man = humanoid(height)
+        sockets = man.offsets[man.indices("eye_l", "eye_r")]
+    offsets = sockets @ rig.look[head].T                     # the face's axes -> the head's own frame
+    n = skeleton.n_joints
+    sk = Skeleton(skeleton.names + VIRTUAL_EYES, skeleton.parents + (head, head),
+                  np.concatenate([skeleton.offsets, offsets]))
+    look = np.concatenate([rig.look, rig.look[[head, head]]])
+    how = {**(rig.how or {}), "eye_l": f"{eyes}: gazeiga's eyes in the head", "eye_r": f"{eyes}: gazeiga's eyes in the head"}
+    return sk, GazeRig({**rig.joints, "eye_l": n, "eye_r": n + 1}, look, virtual_eyes=True, how=how)
+
+
+def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, head: int) -> np.ndarray:
+    """(P, 3) rest vertices that follow the head or a joint below it (mostly)."""
+    below = {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)}
+    out = []
+    for p in mesh.skinned:
+        main = p.joint_index[p.joints[np.arange(len(p.joints)), np.argmax(p.weights, axis=1)]]
+        keep = np.isin(main, list(below))
+        if keep.any():
+            out.append(skin_positions(p, world)[keep])
+    out += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid if p.joint in below]
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
+
+def posed_mesh(source: CharacterSource, motion: Motion, frame: int) -> list:
+    """[(V, 3)] the surface's vertices at one frame of a motion of this character, scene metres."""
+    return rest_points(source.mesh, motion.world()[frame])

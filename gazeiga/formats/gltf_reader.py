@@ -1,0 +1,302 @@
+"""glTF 2.0 reader: a character's node tree, skins, meshes, materials and clips as plain arrays, handed
+to `gazeiga.anim.character` as a `CharacterFile`. The JSON is read by the glTF schema's field names; accessors
+are decoded with numpy (trimesh's loader keeps no skins, weights or animations).
+
+Reads .gltf (JSON + .bin and images beside it, or data URIs), .glb and .vrm (a GLB with VRM 0.x or 1.0's
+humanoid map); nodes with TRS or a matrix; JOINTS_0/WEIGHTS_0 in every allowed component type
+(weights renormalised); meshes with a skin, and meshes hanging rigidly off a node; LINEAR, STEP and
+CUBICSPLINE samplers. Base colour textures are baked into vertex colours (`gltf_images`). Every error
+is one line naming the file (and the JSON's line or the glTF object) and what to do; nothing outside
+the file's folder is ever read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.character import CharacterFile, Clip, Node
+from gazeiga.anim.skin import CharacterMesh, RigidPart, SkinnedPart
+from gazeiga.errors import MotionError
+from gazeiga.formats.gltf_data import Buffers, accessor, load_document, resolve_uri
+from gazeiga.formats.gltf_images import vertex_colors
+
+# VRM bone names of the gaze roles, in preference order.
+VRM_ROLES = {"chest": ("upperChest", "chest", "spine"), "neck": ("neck",), "head": ("head",),
+             "eye_l": ("leftEye",), "eye_r": ("rightEye",)}
+
+
+def load_gltf(path: str | Path) -> CharacterFile:
+    """Read a .glb, .gltf or .vrm character. MotionError (one line) when it cannot be used."""
+    path = Path(path)
+    doc, raw, buffers = load_document(path)
+    try:
+        return _character(doc, raw, buffers, path)
+    except (TypeError, ValueError, AttributeError, KeyError, IndexError) as e:   # a field of the wrong type
+        raise MotionError(f"{path}: its JSON does not follow the glTF schema ({type(e).__name__}: {str(e)[:80]}); "
+                          "export it again") from None
+
+
+def _character(doc, raw: bytes, buffers: Buffers, path: Path) -> CharacterFile:
+    scene_nodes = _scene_roots(doc, path)
+    order, parents = _tree(doc, scene_nodes, path)
+    position = {n: i for i, n in enumerate(order)}
+    nodes = tuple(_node(doc.nodes[n], n, path) for n in order)
+    warnings = []
+    mesh = _mesh(doc, buffers, order, position, nodes, path, warnings)
+    clips = tuple(_clip(doc, a, k, buffers, position, path, warnings) for k, a in enumerate(doc.animations or []))
+    names = _unique([n.name for n in nodes])
+    return CharacterFile(path=str(path), names=names, parents=tuple(parents), nodes=nodes, mesh=mesh, clips=clips,
+                         vrm=_vrm(doc, position, names), warnings=tuple(warnings),
+                         digest=hashlib.sha256(raw).hexdigest(), n_materials=len(doc.materials or []),
+                         n_skins=len(doc.skins or []), node_index=tuple(order), vrm_version=_vrm_version(doc))
+
+
+def gltf_files(path: Path) -> list:
+    """[the file, then every .bin and image it names beside it] (what a run copies with its scene)."""
+    doc, _, _ = load_document(path)
+    uris = [b.uri for b in doc.buffers or []] + [i.uri for i in doc.images or []]
+    files = [path]
+    for uri in uris:
+        if uri and not uri.startswith("data:"):
+            files.append(resolve_uri(path, uri))
+    return list(dict.fromkeys(files))
+
+
+def _scene_roots(doc, path: Path) -> list:
+    if not doc.nodes:
+        raise MotionError(f"{path}: the glTF has no nodes, so no character; export the character with its armature")
+    if doc.scenes:
+        k = doc.scene if doc.scene is not None else 0
+        if not 0 <= k < len(doc.scenes):
+            raise MotionError(f"{path}: scene {k} does not exist (the file has {len(doc.scenes)}); export it again")
+        return list(doc.scenes[k].nodes or [])
+    children = {c for n in doc.nodes for c in (n.children or [])}
+    return [i for i in range(len(doc.nodes)) if i not in children]
+
+
+def _tree(doc, roots: list, path: Path) -> tuple[list, list]:
+    """Node indices in depth-first order from the scene's roots, and each one's parent position (-1)."""
+    order, parents, seen = [], [], set()
+    stack = [(r, -1) for r in reversed(roots)]
+    while stack:
+        n, parent = stack.pop()
+        if not isinstance(n, int) or not 0 <= n < len(doc.nodes) or n in seen:
+            raise MotionError(f"{path}: node {n} is missing or has two parents (nodes[] is not a tree); export it again")
+        seen.add(n)
+        order.append(n)
+        parents.append(parent)
+        me = len(order) - 1
+        stack.extend((c, me) for c in reversed(doc.nodes[n].children or []))
+    return order, parents
+
+
+def _node(node, n: int, path: Path) -> Node:
+    """A node's rest TRS (a matrix node decomposed: translation, rotation, scale per axis)."""
+    name = node.name or f"node{n}"
+    if node.matrix is not None:
+        m = np.asarray(node.matrix, float)
+        if m.shape != (16,) or not np.all(np.isfinite(m)):
+            raise MotionError(f"{path}: nodes[{n}] ({name}): matrix must be 16 finite numbers; export it again")
+        m = m.reshape(4, 4).T                    # column-major
+        scale = np.linalg.norm(m[:3, :3], axis=0)
+        if np.any(scale < 1e-12):
+            raise MotionError(f"{path}: nodes[{n}] ({name}): its matrix has a zero scale; export it again")
+        rotation = geometry.nearest_rotation(m[:3, :3] / scale)
+        return Node(name, m[:3, 3].copy(), geometry.quaternions(rotation), scale)
+    t = np.asarray(node.translation if node.translation is not None else (0, 0, 0), float)
+    q = np.asarray(node.rotation if node.rotation is not None else (0, 0, 0, 1), float)
+    s = np.asarray(node.scale if node.scale is not None else (1, 1, 1), float)
+    if t.shape != (3,) or q.shape != (4,) or s.shape != (3,) or not all(np.all(np.isfinite(v)) for v in (t, q, s)):
+        raise MotionError(f"{path}: nodes[{n}] ({name}): translation, rotation or scale is not finite numbers of the "
+                          "right length; export it again")
+    if np.linalg.norm(q) < 1e-9:
+        raise MotionError(f"{path}: nodes[{n}] ({name}): rotation is a zero quaternion; export it again")
+    return Node(name, t, np.array([q[3], q[0], q[1], q[2]]) / np.linalg.norm(q), s)
+
+
+def _unique(names: list) -> tuple:
+    """Node names made unique (a mesh node is often named as its bone): the later ones get `#k`."""
+    seen, out = {}, []
+    for k, n in enumerate(names):
+        out.append(n if n not in seen else f"{n}#{k}")
+        seen[n] = True
+    return tuple(out)
+
+
+def _mesh(doc, buffers: Buffers, order, position, nodes, path: Path, warnings: list) -> CharacterMesh:
+    skinned, rigid = [], []
+    morphs = textured = False
+    for n in order:
+        node = doc.nodes[n]
+        if node.mesh is None:
+            continue
+        if not 0 <= node.mesh < len(doc.meshes or []):
+            raise MotionError(f"{path}: nodes[{n}] names mesh {node.mesh}, which does not exist; export it again")
+        skin = None
+        if node.skin is not None:
+            skin = _skin(doc, node.skin, buffers, position, path)
+        for k, prim in enumerate(doc.meshes[node.mesh].primitives):
+            where = f"meshes[{node.mesh}].primitives[{k}]"
+            if prim.mode not in (None, 4):
+                warnings.append(f"{where}: mode {prim.mode} (points or lines) is not drawn")
+                continue
+            morphs |= bool(prim.targets)
+            arrays, baked = _primitive(doc, prim, buffers, path, where)
+            textured |= baked
+            if skin is not None and "joints" in arrays:
+                joint_index, inverse_bind = skin
+                if arrays["joints"].max(initial=0) >= len(joint_index):
+                    raise MotionError(f"{path}: {where}: JOINTS_0 names joint {int(arrays['joints'].max())} but the "
+                                      f"skin has {len(joint_index)}; export it again")
+                skinned.append(SkinnedPart(arrays["positions"], arrays["normals"], arrays["colors"], arrays["faces"],
+                                           arrays["joints"], arrays["weights"], joint_index, inverse_bind,
+                                           name=doc.meshes[node.mesh].name or where))
+            else:
+                rigid.append(RigidPart(arrays["positions"], arrays["normals"], arrays["colors"], arrays["faces"],
+                                       position[n], name=doc.meshes[node.mesh].name or where))
+    if morphs:
+        warnings.append("morph targets (blend shapes) are ignored: the face keeps its base shape")
+    if textured:
+        warnings.append("base colour textures are baked into vertex colours")
+    return CharacterMesh(tuple(skinned), tuple(rigid))
+
+
+def _skin(doc, k: int, buffers: Buffers, position: dict, path: Path):
+    """(joint_index (S,) skeleton positions, inverse_bind (S, 4, 4)) of skins[k]."""
+    if not 0 <= k < len(doc.skins or []):
+        raise MotionError(f"{path}: skin {k} does not exist; export it again")
+    skin = doc.skins[k]
+    joints = list(skin.joints or [])
+    missing = [j for j in joints if j not in position]
+    if not joints or missing:
+        raise MotionError(f"{path}: skins[{k}] has joints outside the scene's node tree ({missing[:3]}); export it again")
+    if skin.inverseBindMatrices is None:
+        ibm = np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
+    else:
+        ibm = accessor(doc, buffers, skin.inverseBindMatrices, path, f"skins[{k}].inverseBindMatrices")
+        if ibm.shape != (len(joints), 16):
+            raise MotionError(f"{path}: skins[{k}].inverseBindMatrices holds {len(ibm)} matrices for {len(joints)} "
+                              "joints; export it again")
+        ibm = ibm.reshape(-1, 4, 4).transpose(0, 2, 1)
+    return np.array([position[j] for j in joints]), ibm.astype(float)
+
+
+def _primitive(doc, prim, buffers: Buffers, path: Path, where: str) -> tuple[dict, bool]:
+    """Positions, normals, colours (baked), faces, joints, weights of one triangle primitive."""
+    attrs = prim.attributes
+    if attrs.POSITION is None:
+        raise MotionError(f"{path}: {where} has no POSITION; export the mesh again")
+    pos = accessor(doc, buffers, attrs.POSITION, path, f"{where}.POSITION").astype(np.float32)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise MotionError(f"{path}: {where}.POSITION must be VEC3; export the mesh again")
+    v = len(pos)
+    if prim.indices is not None:
+        idx = accessor(doc, buffers, prim.indices, path, f"{where}.indices").astype(np.int64).ravel()
+    else:
+        idx = np.arange(v)
+    if len(idx) % 3 or (len(idx) and (idx.min() < 0 or idx.max() >= v)):
+        raise MotionError(f"{path}: {where}.indices must be triangles of vertices 0-{v - 1}; export the mesh again")
+    faces = idx.reshape(-1, 3).astype(np.uint32)
+    normals = _normals(doc, buffers, attrs, pos, faces, path, where)
+    colors, baked = vertex_colors(doc, buffers, prim, v, path, where)
+    out = {"positions": pos, "normals": normals, "colors": colors, "faces": faces}
+    if attrs.JOINTS_0 is not None and attrs.WEIGHTS_0 is not None:
+        joints = accessor(doc, buffers, attrs.JOINTS_0, path, f"{where}.JOINTS_0", normalize=False)
+        weights = accessor(doc, buffers, attrs.WEIGHTS_0, path, f"{where}.WEIGHTS_0")
+        if joints.shape != (v, 4) or weights.shape != (v, 4):
+            raise MotionError(f"{path}: {where}: JOINTS_0 and WEIGHTS_0 must be VEC4 for each of {v} vertices")
+        out["joints"], out["weights"] = joints.astype(np.int64), _renormalised(weights)
+    return out, baked
+
+
+def _normals(doc, buffers, attrs, pos, faces, path, where) -> np.ndarray:
+    if attrs.NORMAL is not None:
+        n = accessor(doc, buffers, attrs.NORMAL, path, f"{where}.NORMAL").astype(np.float32)
+        if n.shape == pos.shape:
+            return n
+    n = np.zeros_like(pos)
+    tri = pos[faces.astype(np.int64)]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    for k in range(3):
+        np.add.at(n, faces[:, k].astype(np.int64), fn)
+    return (n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)).astype(np.float32)
+
+
+def _renormalised(weights: np.ndarray) -> np.ndarray:
+    """(V, 4) float32 weights summing to 1 (a vertex with none follows its first joint fully)."""
+    w = np.clip(weights.astype(np.float64), 0.0, None)
+    total = w.sum(axis=1, keepdims=True)
+    none = total[:, 0] <= 1e-12
+    w[none] = (1.0, 0.0, 0.0, 0.0)
+    total[none] = 1.0
+    return (w / total).astype(np.float32)
+
+
+_PATHS = {"translation": 3, "rotation": 4, "scale": 3}
+
+
+def _clip(doc, anim, k: int, buffers: Buffers, position: dict, path: Path, warnings: list) -> Clip:
+    """One animation: per channel (node position, "translation" | "rotation" | "scale", interpolation,
+    key times (K,), values (K, 3 | 4) or (K, 3, 3 | 4) for CUBICSPLINE's in-tangent, value, out-tangent)."""
+    name = anim.name or f"animation{k}"
+    channels = []
+    for c, ch in enumerate(anim.channels or []):
+        target = ch.target
+        if target.path not in _PATHS or target.node is None or target.node not in position:
+            continue                              # morph weights, pointers, nodes outside the scene
+        if not 0 <= ch.sampler < len(anim.samplers or []):
+            raise MotionError(f"{path}: animations[{k}] ({name}).channels[{c}] names sampler {ch.sampler}, which "
+                              "does not exist; export it again")
+        sampler = anim.samplers[ch.sampler]
+        where = f"animations[{k}] ({name}).samplers[{ch.sampler}]"
+        times = accessor(doc, buffers, sampler.input, path, f"{where}.input").astype(float).ravel()
+        values = accessor(doc, buffers, sampler.output, path, f"{where}.output").astype(float)
+        kind = sampler.interpolation or "LINEAR"
+        width = _PATHS[target.path]
+        per_key = 3 if kind == "CUBICSPLINE" else 1
+        if kind not in ("LINEAR", "STEP", "CUBICSPLINE"):
+            raise MotionError(f"{path}: {where}: interpolation {kind!r} is not glTF's LINEAR, STEP or CUBICSPLINE")
+        if not len(times) or values.shape != (len(times) * per_key, width) or np.any(np.diff(times) < 0):
+            raise MotionError(f"{path}: {where}: {len(times)} key times (increasing) need {len(times) * per_key} "
+                              f"values of {width}; export the animation again")
+        if not np.all(np.isfinite(times)) or not np.all(np.isfinite(values)):
+            raise MotionError(f"{path}: {where}: key times and values must be finite; export the animation again")
+        if per_key == 3:
+            values = values.reshape(len(times), 3, width)
+        if target.path == "rotation":             # glTF's (x, y, z, w) -> (w, x, y, z)
+            values = values[..., [3, 0, 1, 2]]
+        channels.append((position[target.node], target.path, kind, times, values))
+    if any(c[1] == "scale" for c in channels):
+        warnings.append(f"clip {name!r}: scale keys are kept in the export but not shown (the body keeps its rest "
+                        "scale)")
+    return Clip(name, tuple(channels))
+
+
+def _vrm(doc, position: dict, names: tuple) -> dict:
+    """{gaze role: node name} from VRM 0.x (`VRM`) or 1.0 (`VRMC_vrm`) humanoid bones, {} if none."""
+    ext = doc.raw.get("extensions") or {}
+    bones = {}
+    if isinstance(ext.get("VRMC_vrm"), dict):
+        human = ext["VRMC_vrm"].get("humanoid", {}).get("humanBones", {})
+        if isinstance(human, dict):
+            bones = {b: v.get("node") for b, v in human.items() if isinstance(v, dict)}
+    elif isinstance(ext.get("VRM"), dict):
+        human = ext["VRM"].get("humanoid", {}).get("humanBones", [])
+        if isinstance(human, list):
+            bones = {b.get("bone"): b.get("node") for b in human if isinstance(b, dict)}
+    out = {}
+    for role, choices in VRM_ROLES.items():
+        node = next((bones[c] for c in choices if isinstance(bones.get(c), int) and bones[c] in position), None)
+        if node is not None:
+            out[role] = names[position[node]]
+    return out
+
+
+def _vrm_version(doc) -> str:
+    """"1" (VRMC_vrm), "0" (VRM 0.x) or ""."""
+    ext = doc.raw.get("extensions") or {}
+    return "1" if "VRMC_vrm" in ext else "0" if "VRM" in ext else ""

@@ -1,0 +1,180 @@
+"""Synthetic glTF characters for the tests, written byte by byte (no exporter): a few bones (hips, spine,
+chest, neck, head, shoulders, legs), a skinned box body, a rigid hat on the head, an optional matrix node,
+an armature with odd axes and units (rotated -90 degrees about x, scaled 0.01 over centimetre bones), and
+joints/weights in every accessor component type glTF allows."""
+
+from __future__ import annotations
+
+import base64
+import json
+import struct
+
+import numpy as np
+
+from gazeiga.anim import geometry
+
+# (name, parent, translation in metres in the parent's frame, +x the character's left)
+BONES = (("Hips", None, (0.0, 0.95, 0.0)), ("Spine", "Hips", (0.0, 0.15, 0.0)), ("Chest", "Spine", (0.0, 0.2, 0.0)),
+         ("Neck", "Chest", (0.0, 0.2, 0.0)), ("Head", "Neck", (0.0, 0.1, 0.0)),
+         ("ShoulderL", "Chest", (0.18, 0.15, 0.0)), ("ShoulderR", "Chest", (-0.18, 0.15, 0.0)),
+         ("UpperLegL", "Hips", (0.1, -0.05, 0.0)), ("UpperLegR", "Hips", (-0.1, -0.05, 0.0)))
+WEIGHTS = {"float": (5126, np.float32, False), "u8": (5121, np.uint8, True), "u16": (5123, np.uint16, True)}
+JOINTS = {"u8": (5121, np.uint8), "u16": (5123, np.uint16)}
+
+
+class _Blob:
+    def __init__(self):
+        self.data, self.views, self.accessors = bytearray(), [], []
+
+    def add(self, array: np.ndarray, kind: str, component: int, normalized: bool = False, minmax: bool = False) -> int:
+        self.data += b"\0" * (-len(self.data) % 4)
+        raw = np.ascontiguousarray(array).tobytes()
+        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": len(raw)})
+        self.data += raw
+        acc = {"bufferView": len(self.views) - 1, "componentType": component, "count": len(array), "type": kind}
+        if normalized:
+            acc["normalized"] = True
+        if minmax:
+            flat = np.asarray(array, float).reshape(len(array), -1)
+            acc["min"], acc["max"] = flat.min(0).tolist(), flat.max(0).tolist()
+        self.accessors.append(acc)
+        return len(self.accessors) - 1
+
+
+def _box(lo, hi):
+    """(8, 3) corners and (12, 3) triangles of an axis box."""
+    c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], np.float32)
+    f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],
+                  [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], np.uint16)
+    return c, f
+
+
+def make_character(*, odd_axes: bool = False, weights: str = "float", joints: str = "u8", matrix_node: bool = False,
+                   interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
+                   extra: dict | None = None) -> tuple[dict, bytes]:
+    """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: facing -z, as VRM
+    0.x), standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y."""
+    blob = _Blob()
+    names = [b[0] for b in BONES]
+    unit = 100.0 if odd_axes else 1.0             # bones in centimetres under an armature scaled 0.01
+    nodes = []
+    for name, parent, t in BONES:
+        nodes.append({"name": name, "translation": [v * unit for v in t]})
+    for name, parent, _ in BONES:
+        if parent is not None:
+            nodes[names.index(parent)].setdefault("children", []).append(names.index(name))
+    hips = names.index("Hips")
+    if odd_axes:   # the armature turns the file's z-up bones into y-up: bones' +y is along -z ... rotated back
+        q = geometry.quaternions(geometry.rot_x(np.radians(90.0)))  # the bones' frame is rotated +90 about x
+        nodes[hips]["rotation"] = [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
+        for k, (name, parent, t) in enumerate(BONES):   # children in the rotated frame: y -> -z, z -> y
+            if parent is not None:
+                nodes[k]["translation"] = [t[0] * unit, t[2] * unit, -t[1] * unit]
+    world = _rest_world(nodes, hips, odd_axes, unit)
+    # The body: one box from the feet to the neck, its top on the chest; the head a box on the head.
+    corners, faces = _box((-0.15, 0.0, -0.1), (0.15, 1.5, 0.1))
+    hcorners, hfaces = _box((-0.1, 1.5, -0.1), (0.1, 1.75, 0.12 if nose_z > 0 else 0.1))
+    if nose_z < 0:
+        hcorners[:, 2] *= -1.0
+    positions = np.concatenate([corners, hcorners]).astype(np.float32)
+    all_faces = np.concatenate([faces, hfaces + 8]).astype(np.uint16)
+    skin_joints = [names.index(n) for n in ("Hips", "Chest", "Head", "Neck", "Spine")]
+    j = np.zeros((16, 4), int)
+    w = np.zeros((16, 4))
+    top = positions[:, 1] > 1.05
+    j[:8, 0] = np.where(top[:8], 1, 0)
+    j[:8, 1] = 4
+    w[:8, 0], w[:8, 1] = 0.7, 0.2                      # sums to 0.9: renormalised on reading
+    j[8:, 0] = 2
+    w[8:, 0] = 1.0
+    attrs = {"POSITION": blob.add(positions, "VEC3", 5126, minmax=True),
+             "JOINTS_0": blob.add(j.astype(JOINTS[joints][1]), "VEC4", JOINTS[joints][0])}
+    comp, dtype, normalized = WEIGHTS[weights]
+    wv = np.round(w * np.iinfo(dtype).max).astype(dtype) if normalized else w.astype(np.float32)
+    attrs["WEIGHTS_0"] = blob.add(wv, "VEC4", comp, normalized=normalized)
+    ibm = np.stack([np.linalg.inv(world[k]).T for k in skin_joints]).astype(np.float32)   # column-major
+    skin = {"joints": skin_joints, "inverseBindMatrices": blob.add(ibm.reshape(-1, 16), "MAT4", 5126),
+            "skeleton": hips}
+    prims = [{"attributes": attrs, "indices": blob.add(all_faces.ravel(), "SCALAR", 5123), "material": 0}]
+    # A hat hanging rigidly off the head: a box in the head's frame (the file's units there).
+    hat, hat_faces = _box((-0.12, 0.1, -0.12), (0.12, 0.15, 0.12))
+    hat = hat * unit if odd_axes else hat
+    if odd_axes:
+        hat = hat[:, [0, 2, 1]] * np.array([1, 1, -1], np.float32)
+    hat_prim = {"attributes": {"POSITION": blob.add(hat.astype(np.float32), "VEC3", 5126, minmax=True)},
+                "indices": blob.add(hat_faces.astype(np.uint8).ravel(), "SCALAR", 5121), "material": 1}
+    n = len(nodes)
+    nodes.append({"name": "Body", "mesh": 0, "skin": 0})
+    nodes.append({"name": "Hat", "mesh": 1})
+    nodes[names.index("Head")].setdefault("children", []).append(n + 1)
+    roots = [hips, n]
+    if odd_axes:
+        nodes.append({"name": "Armature", "children": [hips], "scale": [0.01, 0.01, 0.01]})
+        roots = [n + 2, n]
+    if matrix_node:   # the whole character under a matrix node (a pure translation of 0)
+        nodes.append({"name": "Root", "children": roots, "matrix": np.eye(4).ravel().tolist()})
+        roots = [len(nodes) - 1]
+    times = np.linspace(0.0, clip_s, 5).astype(np.float32)
+    yaw = np.radians([0.0, 20.0, 0.0, -20.0, 0.0])
+    turn = geometry.rot_x(np.radians(90.0)) if odd_axes else np.eye(3)   # the head's frame in the world's
+    q = geometry.quaternions(turn.T @ geometry.rot_y(yaw) @ turn)[:, [1, 2, 3, 0]].astype(np.float32)
+    if interpolation == "CUBICSPLINE":
+        q = np.stack([np.zeros_like(q), q, np.zeros_like(q)], axis=1).reshape(-1, 4)
+    sampler = {"input": blob.add(times, "SCALAR", 5126, minmax=True), "output": blob.add(q, "VEC4", 5126),
+               "interpolation": interpolation}
+    doc = {"asset": {"version": "2.0", "generator": "gazeiga tests"}, "scene": 0, "scenes": [{"nodes": roots}],
+           "nodes": nodes, "meshes": [{"name": "body", "primitives": prims}, {"name": "hat", "primitives": [hat_prim]}],
+           "skins": [skin], "materials": [{"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.6, 0.5, 1]}},
+                                          {"name": "hat", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.2, 0.7, 1]}}],
+           "animations": [{"name": "Idle", "samplers": [sampler],
+                           "channels": [{"sampler": 0, "target": {"node": names.index("Head"), "path": "rotation"}}]}],
+           "accessors": blob.accessors, "bufferViews": blob.views}
+    data = bytes(blob.data) + b"\0" * (-len(blob.data) % 4)
+    doc["buffers"] = [{"byteLength": len(data)}]
+    if data_uri:
+        doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
+    doc.update(extra or {})
+    return doc, data
+
+
+def _rest_world(nodes, hips, odd_axes, unit) -> list:
+    """World rest transforms (in the skinned mesh's space: metres, y up) of the bones, by index."""
+    names = [b[0] for b in BONES]
+    world = {}
+    top = np.eye(4)
+    if odd_axes:
+        top = np.diag([0.01, 0.01, 0.01, 1.0])
+    for k, (name, parent, _) in enumerate(BONES):
+        node = nodes[k]
+        m = np.eye(4)
+        if "rotation" in node:
+            x, y, z, w_ = node["rotation"]
+            m[:3, :3] = geometry.quaternion_matrix(np.array([w_, x, y, z]))
+        m[:3, 3] = node["translation"]
+        world[k] = (top if parent is None else world[names.index(parent)]) @ m
+    return world
+
+
+def glb(doc: dict, data: bytes) -> bytes:
+    """A GLB of the JSON and its buffer."""
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    chunks = struct.pack("<II", len(text), 0x4E4F534A) + text
+    if data and not doc["buffers"][0].get("uri"):
+        chunks += struct.pack("<II", len(data), 0x004E4942) + data
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(chunks)) + chunks
+
+
+def write_glb(path, **kwargs) -> bytes:
+    raw = glb(*make_character(**kwargs))
+    path.write_bytes(raw)
+    return raw
+
+
+def write_gltf(folder, name: str = "hero", **kwargs):
+    """hero.gltf + hero.bin beside it."""
+    doc, data = make_character(**kwargs)
+    doc["buffers"][0]["uri"] = f"{name}.bin"
+    (folder / f"{name}.bin").write_bytes(data)
+    (folder / f"{name}.gltf").write_text(json.dumps(doc, indent=1))
+    return folder / f"{name}.gltf"
