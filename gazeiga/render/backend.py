@@ -150,6 +150,7 @@ class Offscreen:
     def __init__(self, renderer, pipeline: str, width: int, height: int):
         self._r, self.pipeline, self.width, self.height = renderer, pipeline, width, height
         self.pyrender = _BACKEND.pyrender     # the module, to build scene graphs with (graph.py)
+        self._vertex_data = {}                # id(primitive) -> (primitive, (V, 10) float32 interleaved vertices)
 
     def make_current(self) -> None:
         self._r._platform.make_current()
@@ -187,6 +188,29 @@ class Offscreen:
     def read_colour(self) -> np.ndarray:
         """(H, W, 3) uint8: the colour buffer as drawn so far (top row first)."""
         return self._r._renderer.read_color_buf()
+
+    def write_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray) -> None:
+        """New vertex positions and normals (V, 3) for a pyrender Primitive, written in place into its GL
+        vertex buffer (glBufferSubData: the buffer, the colours and the indices stay); before its first
+        draw, into its arrays (pyrender uploads them then). pyrender interleaves position, normal and
+        colour per vertex; we keep that layout in one host array per primitive."""
+        if primitive._vaid is None:
+            primitive.positions, primitive.normals = positions, normals
+            return
+        data = self._vertex_data.get(id(primitive))
+        if data is None or data[0] is not primitive:
+            if primitive.color_0 is None or any(getattr(primitive, a) is not None for a in
+                                                ("tangents", "texcoord_0", "texcoord_1")):
+                raise RenderError("only primitives of positions, normals and colours take new vertices")
+            data = self._vertex_data[id(primitive)] = (primitive, np.hstack(
+                [primitive.positions, primitive.normals, primitive.color_0]).astype(np.float32))
+        host = data[1]
+        host[:, 0:3], host[:, 3:6] = positions, normals
+        GL = _BACKEND.GL
+        self.make_current()
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, primitive._buffers[0])
+        GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, host.nbytes, host)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
 
     def swap_program_cache(self, cache):
         """Compile and keep shader programs in `cache` from now on; returns the cache it replaces."""

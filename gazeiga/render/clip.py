@@ -17,7 +17,8 @@ from gazeiga.errors import RenderError
 from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output
 from gazeiga.render import backend, video
-from gazeiga.render.graph import in_view, inset_camera_poses, scene_graph
+from gazeiga.render.bodies import Body
+from gazeiga.render.graph import in_view, inset_camera_poses, rigid_node_spheres, scene_graph
 from gazeiga.render.overlay import draw_gaze, gaze_lines
 from gazeiga.render.settings import RenderSettings
 from gazeiga.render.view import View
@@ -28,40 +29,44 @@ INSET_BORDER = (250, 250, 250)
 class ClipRenderer:
     """Renders frames of `scene` with a posed character. Cheap to create: the GL context and the scene
     graph are cached per process. `pipeline` other than "ours" is for the benchmark (see PIPELINES);
-    their pixels differ from ours, and RenderSettings.key() describes "ours" only."""
+    their pixels differ from ours, and RenderSettings.key() describes "ours" only. body: what to draw
+    for the character (a `gazeiga.render.bodies.Body`); None: the scene's own (`body_for(scene)`)."""
 
-    def __init__(self, scene, settings: RenderSettings = RenderSettings(), *, pipeline: str = "ours"):
+    def __init__(self, scene, settings: RenderSettings = RenderSettings(), *, pipeline: str = "ours",
+                 body: Body | None = None):
         if pipeline not in backend.PIPELINES:
             raise RenderError(f"unknown render pipeline {pipeline!r}; choose one of {', '.join(backend.PIPELINES)}")
         self.scene, self.settings, self.pipeline = scene, settings, pipeline
         self._offscreen = backend.renderer(settings, pipeline)
-        self._graph = scene_graph(scene, settings, pipeline, self._offscreen.pyrender)
+        self._graph = scene_graph(scene, settings, pipeline, self._offscreen.pyrender, body)
 
     def render_frames(self, motion: Motion, gaze: GazeResult | None = None) -> Iterator[np.ndarray]:
         """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion).
         `gaze` (the GazeResult that made the motion) is needed by the gaze overlay only."""
         g, settings = self._graph, self.settings
-        _check_motion(motion, g.body)
+        g.body.check(motion)
         lines = _overlay_lines(settings, motion, gaze)
-        world = motion.world()
-        dynamic = g.character_poses(motion, world)
-        dynamic += g.target_poses(np.asarray(motion.times, float))
+        body = g.body.pose(motion, motion.world())
+        others = g.target_poses(np.asarray(motion.times, float))
         if g.static is not None:
-            dynamic.append((g.static, np.broadcast_to(np.eye(4), (len(motion.times), 4, 4))))
-        closeup = set(g.closeup.values())
+            others = [*others, (g.static, np.broadcast_to(np.eye(4), (len(motion.times), 4, 4)))]
+        dynamic = [(node, body.poses[:, m]) for m, node in enumerate(g.body_nodes)] + others
+        spheres = body.spheres if not others else np.concatenate([body.spheres, rigid_node_spheres(others, g.spheres)], axis=1)
         main_lod = np.array([n in g.main_only or n is g.static for n, _ in dynamic])   # main view only: his
         # light face, and the ground and props (the close-up shows his head against the sky, alone)
-        closeup_lod = np.array([n in closeup for n, _ in dynamic])        # his fine face: close-up only
+        closeup_lod = np.array([n in g.closeup_only for n, _ in dynamic])   # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
         views = [View(main, g.main_focal, (settings.width / 2, settings.height / 2),
                       (0, 0, settings.width, settings.height), g.main_camera,
-                      in_view(dynamic, g.spheres, main, g.main_tan) & ~closeup_lod)]
+                      in_view(spheres, main, g.main_tan) & ~closeup_lod)]
         if settings.inset and self.scene.camera.closeup != "off":
-            inset = inset_camera_poses(motion, g.head_sphere, g.inset_distance, world)
+            inset = inset_camera_poses(motion, body.head, g.inset_distance)
             left, top, w, h = rect = g.inset_rect
             views.append(View(inset, g.inset_focal, (left + w / 2, top + h / 2), rect, g.inset_camera,
-                              in_view(dynamic, g.spheres, inset, g.inset_tan) & ~main_lod))
+                              in_view(spheres, inset, g.inset_tan) & ~main_lod))
         for k in range(len(motion.times)):
+            for m, positions, normals in body.vertices(k):
+                self._offscreen.write_vertices(g.dynamic_primitives[m], positions, normals)
             frame = self._frame(k, dynamic, views)
             if lines is not None and lines[1][k]:
                 for view in views:
@@ -115,15 +120,6 @@ def _overlay_lines(settings: RenderSettings, motion: Motion, gaze: GazeResult | 
         raise RenderError("the gaze overlay needs the gaze of the motion (render_clip(..., gaze=result) with the "
                           "GazeResult of gazeiga.anim.gaze.animate)")
     return gaze_lines(gaze.eye_position, gaze.gaze_point, gaze.weight)
-
-
-def _check_motion(motion: Motion, joints: dict) -> None:
-    missing = [j for j in joints if j not in motion.skeleton.names]
-    if missing:
-        raise RenderError(f"the motion's skeleton has no joint(s) {', '.join(missing)}; "
-                          "render the scene's own base motion (gazeiga.anim.base.base_motion)")
-    if len(motion.times) == 0:
-        raise RenderError("the motion has no frames to render")
 
 
 def render_clip(scene, motion: Motion, settings: RenderSettings, out_path, *, gaze: GazeResult | None = None) -> Path:

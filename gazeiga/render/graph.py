@@ -10,20 +10,9 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
-from gazeiga.render.body import body_parts
-from gazeiga.render.meshes import (
-    DEFAULT_COLORS,
-    box_part,
-    car_part,
-    face_parts,
-    head_sphere,
-    humanoid_parts,
-    marker_part,
-    static_part,
-)
+from gazeiga.render.bodies import Body, body_for, local_sphere, rigid_spheres
+from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
 from gazeiga.render.settings import RenderSettings
-
-FACE = ("head", "eye_l", "eye_r")
 
 SKY = (0.72, 0.82, 0.93)
 AMBIENT = (0.36, 0.36, 0.39)
@@ -39,8 +28,9 @@ _MAX_GRAPHS = 4
 class SceneGraph:
     """The pyrender scene for one Scene at one frame size: nodes made once, posed per frame."""
 
-    def __init__(self, scene, settings: RenderSettings, pyrender):
+    def __init__(self, scene, settings: RenderSettings, pyrender, body: Body | None = None):
         self.scene = scene
+        self.body = body_for(scene) if body is None else body     # what is drawn for the character
         self.pr = pyrender
         self.graph = pyrender.Scene(bg_color=(*SKY, 1.0), ambient_light=AMBIENT)
         self.material = pyrender.MetallicRoughnessMaterial(
@@ -50,11 +40,10 @@ class SceneGraph:
             pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0),
             pose=scene.camera_poses([0.0])[0])
         s = scene.character.height_m / 1.75
-        self.head_sphere = head_sphere(s)           # (centre in the head's frame, radius m)
         self.inset_distance = INSET_DISTANCE_M * s
         self.inset_rect = settings.inset_rect("bottom-right" if cam.closeup == "off" else cam.closeup, cam.closeup_size)
         left, top, iw, ih = self.inset_rect
-        f = self.inset_focal = inset_focal_px(min(iw, ih), self.head_sphere[1], self.inset_distance)
+        f = self.inset_focal = inset_focal_px(min(iw, ih), self.body.head_radius_m, self.inset_distance)
         self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
         self.inset_camera = self.graph.add(
             pyrender.IntrinsicsCamera(fx=f, fy=f, cx=left + iw / 2, cy=top + ih / 2, znear=0.05, zfar=300.0),
@@ -66,20 +55,12 @@ class SceneGraph:
         self.inset_tan = ((iw / 2) / f, (ih / 2) / f)
         static = static_part(scene)
         self.static = None if static is None else self._add(static)  # ground, road, props: the main view's only
-        colors = {**DEFAULT_COLORS, **{k: tuple(v) for k, v in scene.character.colors.items()}}
-        # His body: joint name -> node. His face (head, eye_l, eye_r -> node), posed by the rig's look
-        # frames, in two levels of detail: a light one for the main view, a fine one for the close-up.
-        take = scene.character.take
-        if take is None:
-            body = {j: p for j, p in humanoid_parts(s, colors).items() if j not in FACE}
-        else:
-            body = body_parts(take.skeleton, take.rig, s, colors)
-        self.body = {j: self._add(p) for j, p in body.items()}
-        self.face = {j: self._add(p) for j, p in face_parts(s, colors, detail=0).items()}
-        self.closeup = {j: self._add(p) for j, p in face_parts(s, colors, detail=1).items()}
-        self.main_only = set(self.face.values())
-        man = humanoid(scene.character.height_m)
-        self.sockets = man.offsets[man.indices("eye_l", "eye_r")]   # his eyes' centres in the head's look frame
+        # The character's meshes, a node each, in the body's order; dynamic ones take new vertices per frame.
+        self.body_nodes = [self._add(m.part) for m in self.body.meshes]
+        self.dynamic_primitives = {i: node.mesh.primitives[0] for i, (node, m) in
+                                   enumerate(zip(self.body_nodes, self.body.meshes)) if m.dynamic}
+        self.main_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "main"}
+        self.closeup_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "closeup"}
         self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * settings.width / settings.height,
                          np.tan(np.radians(cam.yfov_deg) / 2))
         self.rigid = []                     # (node, target)
@@ -96,30 +77,13 @@ class SceneGraph:
                 self.rigid.append((self._add(part), t))
         self._times_key, self._target_poses = None, []
 
-    def character_poses(self, motion: Motion, world: np.ndarray) -> list:
-        """[(node, (T, 4, 4) world poses)] of his body and both levels of his face. The head and eyes
-        ride on the rig's look frames: our eyeballs sit in our head's sockets and turn as his eye
-        joints do (virtual ones when the skeleton has none)."""
-        rig, sk = motion.gaze_rig, motion.skeleton
-        out = [(node, world[:, sk.index(j)]) for j, node in self.body.items()]
-        head = rig.look_frames(world, "head")
-        face = {"head": head}
-        for k, eye in enumerate(("eye_l", "eye_r")):
-            pose = rig.look_frames(world, eye)
-            pose[:, :3, 3] = geometry.apply(head, np.broadcast_to(self.sockets[k], (len(head), 3)))
-            face[eye] = pose
-        out += [(node, face[j]) for j, node in self.face.items()]
-        out += [(node, face[j]) for j, node in self.closeup.items()]
-        return out
-
     def _add(self, part):
         positions, normals, rgb, faces = part
-        colors = np.concatenate([rgb, np.ones((len(rgb), 1))], axis=1)
+        colors = rgb if rgb.shape[1] == 4 else np.concatenate([rgb, np.ones((len(rgb), 1))], axis=1)
         primitive = self.pr.Primitive(positions=positions, normals=normals, color_0=colors,
                                       indices=faces, material=self.material, mode=4)
         node = self.graph.add(self.pr.Mesh([primitive]))
-        centre = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
-        self.spheres[node] = (centre, float(np.linalg.norm(positions - centre, axis=1).max()))
+        self.spheres[node] = local_sphere(part)
         return node
 
     def target_poses(self, times: np.ndarray) -> list:
@@ -134,14 +98,16 @@ class SceneGraph:
         return self._target_poses
 
 
-def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender) -> SceneGraph:
+def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:
+    """The cached graph of `scene` at this size and pipeline; body: draw this one instead of the scene's
+    own (`body_for(scene)`), cached as long as the same object is passed."""
     scene_key = scene.digest or f"id{id(scene)}"
-    key = (scene_key, settings.width, settings.height, pipeline)
+    key = (scene_key, settings.width, settings.height, pipeline, None if body is None else id(body))
     g = _GRAPHS.get(key)
-    if g is None or (not scene.digest and g.scene is not scene):
+    if g is None or (not scene.digest and g.scene is not scene) or (body is not None and g.body is not body):
         while len(_GRAPHS) >= _MAX_GRAPHS:
             _GRAPHS.pop(next(iter(_GRAPHS)))
-        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender)
+        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body)
     return g
 
 
@@ -150,25 +116,25 @@ def inset_focal_px(side_px: int, radius_m: float, distance_m: float) -> float:
     return (side_px / 2 - INSET_MARGIN_PX) / np.tan(np.arcsin(radius_m / distance_m))
 
 
-def inset_camera_poses(motion: Motion, sphere: tuple, distance_m: float, world: np.ndarray | None = None) -> np.ndarray:
-    """(T, 4, 4) face close-up camera: distance_m in front of the head's bounding sphere (sphere = (centre in
-    the head's frame (3,), radius)) along the body's (root's) horizontal forward, looking back at it. It
-    follows the head wherever the chest and neck carry it, but not its turns, so turns show.
-    world: motion.world() if already computed."""
-    world = motion.world() if world is None else world
-    head = motion.gaze_rig.look_frames(world, "head")
-    centre = geometry.apply(head, np.broadcast_to(sphere[0], (len(world), 3)))
+def inset_camera_poses(motion: Motion, head: np.ndarray, distance_m: float) -> np.ndarray:
+    """(T, 4, 4) face close-up camera: distance_m in front of the head's world bounding sphere (head (T, 4):
+    centre, radius; a body's `BodyPose.head`) along the body's (root's) horizontal forward, looking back at
+    it. It follows the head wherever the chest and neck carry it, but not its turns, so turns show."""
     forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
     forward /= np.linalg.norm(forward, axis=1, keepdims=True)
-    return np.stack([geometry.look_at(c + distance_m * f, c) for c, f in zip(centre, forward)])
+    return np.stack([geometry.look_at(c + distance_m * f, c) for c, f in zip(head[:, :3], forward)])
 
 
-def in_view(dynamic: list, spheres: dict, cameras: np.ndarray, tan_xy: tuple) -> np.ndarray:
-    """(T, N) bool: does camera pose cameras[t] (T, 4, 4) see node n's bounding sphere at frame t?
-    A conservative sphere-frustum test (no far plane); skipping unseen nodes saves their draw calls."""
-    centres = np.stack([geometry.apply(poses, np.broadcast_to(spheres[n][0], (len(poses), 3)))
-                        for n, poses in dynamic], axis=1)                                  # (T, N, 3)
-    radii = np.array([spheres[n][1] for n, _ in dynamic])
+def rigid_node_spheres(dynamic: list, spheres: dict) -> np.ndarray:
+    """(T, N, 4) world spheres of rigid nodes: dynamic [(node, (T, 4, 4) poses)], spheres {node: (centre in
+    its frame, radius)}."""
+    return rigid_spheres([spheres[n] for n, _ in dynamic], np.stack([poses for _, poses in dynamic], axis=1))
+
+
+def in_view(spheres: np.ndarray, cameras: np.ndarray, tan_xy: tuple) -> np.ndarray:
+    """(T, N) bool: does camera pose cameras[t] (T, 4, 4) see world sphere spheres[t, n] (T, N, 4: centre,
+    radius)? A conservative sphere-frustum test (no far plane); skipping unseen nodes saves their draw calls."""
+    centres, radii = spheres[..., :3], spheres[..., 3]
     view = np.linalg.inv(cameras)
     local = np.einsum("tij,tnj->tni", view[:, :3, :3], centres) + view[:, None, :3, 3]
     depth = -local[..., 2]

@@ -279,13 +279,14 @@ def test_a_20_degree_eye_turn_is_plain_in_the_close_up(scene):
 @pytest.mark.gl
 def test_the_close_up_eyes_show_pupil_iris_and_white_apart(scene):
     """Around each eye at rest: black pupil, brown iris and white sclera, each clearly apart."""
+    from gazeiga.render.bodies import GazeigaFace
     from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
-    from gazeiga.render.meshes import EYE_RADIUS_M, HEAD_SCALE, head_sphere
+    from gazeiga.render.meshes import DEFAULT_COLORS, EYE_RADIUS_M, HEAD_SCALE, head_sphere
     base = base_motion(scene, 10)
     one = _posed(base, 0, [{}])
     frame = _frames(scene, one, FULL)[0].astype(int)
     sphere = head_sphere(1.0)
-    camera = inset_camera_poses(one, sphere, INSET_DISTANCE_M)[0]
+    camera = inset_camera_poses(one, GazeigaFace(1.0, DEFAULT_COLORS).head_spheres(one, one.world()), INSET_DISTANCE_M)[0]
     left, top, w, h = FULL.inset_rect()
     f = inset_focal_px(w, sphere[1], INSET_DISTANCE_M)
     world = one.world()[0]

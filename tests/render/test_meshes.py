@@ -15,6 +15,7 @@ from gazeiga.anim import geometry
 from gazeiga.anim.base import base_motion
 from gazeiga.anim.motion import Motion, humanoid
 from gazeiga.render import meshes
+from gazeiga.render.bodies import GazeigaFace
 from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
 from gazeiga.render.settings import RenderSettings
 
@@ -106,7 +107,7 @@ def test_no_eye_is_outside_the_head_outline_at_any_allowed_turn(scene):
     motion = turned_motions(scene)
     world = motion.world()
     s = scene.character.height_m / 1.75
-    cams = inset_camera_poses(motion, meshes.head_sphere(s), INSET_DISTANCE_M * s, world)
+    cams = inset_camera_poses(motion, GazeigaFace(s, meshes.DEFAULT_COLORS).head_spheres(motion, world), INSET_DISTANCE_M * s)
     head = world[:, motion.skeleton.index("head")]
     eye = meshes.face_parts(s, meshes.DEFAULT_COLORS, 1)["eye_l"][0]
     for joint in ("eye_l", "eye_r"):
@@ -125,7 +126,7 @@ def test_the_close_up_keeps_the_whole_head_in_frame_at_every_allowed_turn(scene)
     world = motion.world()
     s = scene.character.height_m / 1.75
     sphere = meshes.head_sphere(s)
-    cams = inset_camera_poses(motion, sphere, INSET_DISTANCE_M * s, world)
+    cams = inset_camera_poses(motion, GazeigaFace(s, meshes.DEFAULT_COLORS).head_spheres(motion, world), INSET_DISTANCE_M * s)
     rect = SETTINGS.inset_rect()
     f = inset_focal_px(rect[2], sphere[1], INSET_DISTANCE_M * s)
     face = meshes.face_parts(s, meshes.DEFAULT_COLORS, 1)
