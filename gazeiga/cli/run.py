@@ -34,9 +34,13 @@ def render_round(run, workers, dask, silent, quiet=False) -> None:
         done = render(run, workers=workers, dask=dask, progress=progress)
     finally:
         progress.close()
+    say_rendered(run, done, time.perf_counter() - start, quiet)
+
+
+def say_rendered(run, done: dict, seconds: float, quiet: bool = False) -> None:
     if done["clips"] or done["pairs"]:
         click.echo(f"rendered {plural(done['clips'], 'clip')} and {plural(done['pairs'], 'pair')} "
-                   f"in {time.perf_counter() - start:.1f} s")
+                   f"in {seconds:.1f} s")
     elif not quiet:
         click.echo("nothing to render: the run is finished" if run.state.finished
                    else "nothing to render: every clip and pair of the open round exists")
@@ -206,8 +210,10 @@ def best_line(best: dict) -> str:
 
 
 def _ballot_back(ballot: dict, n_matches: int) -> str:
-    """`ann (4 of 4 matches: ann.csv)`; votes typed in `gazeiga vote` show as `terminal`."""
-    files = ", ".join(f or "terminal" for f in ballot["files"])
+    """`ann (4 of 4 matches: ann.csv)`; votes typed in `gazeiga vote` show as `terminal`, votes given on
+    the served page (`gazeiga serve`) as `served page`."""
+    served = ["served page"] if "page" in ballot.get("sources", []) else []
+    files = ", ".join([f or "terminal" for f in ballot["files"]] + served)
     return f"{ballot['rater']} ({len(ballot['matches'])} of {n_matches} matches: {files})"
 
 
@@ -224,17 +230,27 @@ def advance(run_dir, no_render, workers, dask, silent):
     Example:
       gazeiga advance renders/demo
     """
+    from gazeiga.review.workflow import advance_and_render
+
     run = open_run(run_dir)
-    # advance writes the export before anything is printed: a closed standard output cannot stop it.
-    done = run.advance(render_missing=not no_render)
-    for step in done.steps:
-        click.echo(step)
-    if done.exported:
-        say_exported(done.exported)
+
+    def say_steps(done) -> None:  # before the render starts
+        for step in done.steps:
+            click.echo(step)
+
+    progress = Progress("rendering clips", silent)
+    try:
+        # advance writes the export before anything is printed: a closed standard output cannot stop it.
+        done = advance_and_render(run, render=not no_render, workers=workers, dask=dask, progress=progress,
+                                  advanced=say_steps)
+    finally:
+        progress.close()
+    if done.advanced.exported:
+        say_exported(done.advanced.exported)
     elif run.state.finished:
         return  # nothing was due, and its export shows the answer
-    elif not no_render and run.state.open_round is not None:
-        render_round(run, workers, dask, silent, quiet=True)
+    elif done.rendered is not None:
+        say_rendered(run, done.rendered, done.render_s, quiet=True)
     next_steps(run)
 
 

@@ -241,15 +241,24 @@ def decode_round_opened(ev: dict, members: set, entrants: list) -> list:
 
 # ---------------------------------------------------------------------------------------------- votes
 
-def encode_votes(generation: int, rnd: int, votes: list, file: str = "", sha256: str = "") -> dict:
-    """Votes of one round, as one ballot file (its name and digest) or the terminal (both "") gave them."""
-    return {"generation": generation, "round": rnd, "file": file, "sha256": sha256,
+SOURCES = ("file", "terminal", "page")  # where votes came from: a ballot CSV, `vote` in a terminal, the served page
+
+
+def encode_votes(generation: int, rnd: int, votes: list, file: str = "", sha256: str = "", *,
+                 source: str | None = None) -> dict:
+    """Votes of one round, as one ballot file (its name and digest), the terminal or the served page gave
+    them (`source`, one of SOURCES: by default "file" when a file is named, else "terminal")."""
+    source = source or ("file" if file else "terminal")
+    if source not in SOURCES:
+        raise ValueError(f"vote source {source!r} is not one of {', '.join(SOURCES)}")
+    return {"generation": generation, "round": rnd, "file": file, "sha256": sha256, "source": source,
             "votes": [{"match": v.match, "rater": v.rater, "vote": v.vote, "comment": v.comment} for v in votes]}
 
 
 def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
-    """(file name, [Vote]) for the open round's `matches` (number -> Match) of the run labelled `run`:
-    each vote for an open match, by a named rater, one of the four answers."""
+    """(file name, source, [Vote]) for the open round's `matches` (number -> Match) of the run labelled
+    `run`: each vote for an open match, by a named rater, one of the four answers. `source` is one of
+    SOURCES; journals written before it was recorded give "file" when a file is named, else "terminal"."""
     generation, rnd = round_key(ev)
     votes = []
     for k, v in enumerate(rows(ev, "votes")):
@@ -264,7 +273,10 @@ def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
         m = matches[number]
         votes.append(Vote(run, generation, rnd, number, m.a, m.b, rater, v["vote"], comment))
     names = [text(ev, key) if key in ev else "" for key in ("file", "sha256")]
-    return names[0], votes
+    source = text(ev, "source") if "source" in ev else "file" if names[0] else "terminal"
+    if source not in SOURCES:
+        raise BadEvent("source", f"must be one of {', '.join(SOURCES)}, got {shown(source)}")
+    return names[0], source, votes
 
 
 # ---------------------------------------------------------------------------------------------- round_closed

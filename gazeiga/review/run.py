@@ -207,8 +207,10 @@ class Run:
                                                                     name, digest))
         return {"added": sum(len(b[2]) for b in batches), "unchanged": unchanged, "notices": notices}
 
-    def record_vote(self, rater: str, match: int, answer: str, comment: str = "", *, shown=None) -> None:
-        """One interactive vote (`gazeiga vote`); a changed answer replaces the rater's earlier one.
+    def record_vote(self, rater: str, match: int, answer: str, comment: str = "", *, shown=None,
+                    source: str = "terminal") -> None:
+        """One interactive vote (`gazeiga vote`, or the served page: `source` "page"); a changed answer
+        replaces the rater's earlier one.
         `shown`: (generation, `Match`) the rater was shown; the vote is refused if that is no longer open
         (the round closed meanwhile), so an answer never lands on another round's clips."""
         if answer not in votes.VOTES:
@@ -225,7 +227,7 @@ class Run:
                                f"{rnd.matches[match].b}); nothing was recorded: run `gazeiga vote` again")
             m = rnd.matches[match]
             vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, rater, answer, comment)
-            self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote]))
+            self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote], source=source))
 
     # ------------------------------------------------------------------ the state machine
     def advance(self, *, render_missing: bool = True) -> Advanced:

@@ -25,6 +25,7 @@ class Round:
     matches: dict                                   # match number (from 1) -> Match
     votes: list = field(default_factory=list)       # Vote
     ballots: dict = field(default_factory=dict)     # rater -> names of the files their votes came in ("" = terminal)
+    sources: dict = field(default_factory=dict)     # rater -> where their votes came from (events.SOURCES), in order
     outcomes: dict | None = None                    # match number -> MatchOutcome, once closed
 
     def results(self) -> list:
@@ -147,13 +148,15 @@ def _open_round_of(state: RunState, ev: dict, doing: str) -> Round:
 
 def _votes(state: RunState, ev: dict) -> None:
     rnd = _open_round_of(state, ev, "votes for")
-    file, votes = events.decode_votes(ev, state.config.label, rnd.matches)
+    file, source, votes = events.decode_votes(ev, state.config.label, rnd.matches)
     superseded = {(v.match, v.rater) for v in votes}
     rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded] + votes
     for v in votes:
-        files = rnd.ballots.setdefault(v.rater, [])
-        if file not in files:
+        files, sources = rnd.ballots.setdefault(v.rater, []), rnd.sources.setdefault(v.rater, [])
+        if source != "page" and file not in files:   # the served page's votes come in no file
             files.append(file)
+        if source not in sources:
+            sources.append(source)
 
 
 def _round_closed(state: RunState, ev: dict) -> None:

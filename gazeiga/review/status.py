@@ -17,11 +17,12 @@ def summary(state) -> str:
 
 def ballots_back(rnd) -> list:
     """Whose votes on the open round came back: per rater (by name), the matches they voted on and the
-    files their votes came in (`""`: typed in `gazeiga vote`)."""
+    files their votes came in (`""`: typed in `gazeiga vote`) and their sources (`events.SOURCES`)."""
     voted = {}
     for v in rnd.votes:
         voted.setdefault(v.rater, set()).add(v.match)
-    return [{"rater": rater, "matches": sorted(voted[rater]), "files": rnd.ballots.get(rater, [])}
+    return [{"rater": rater, "matches": sorted(voted[rater]), "files": rnd.ballots.get(rater, []),
+             "sources": rnd.sources.get(rater, [])}
             for rater in sorted(voted)]
 
 

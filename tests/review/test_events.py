@@ -44,8 +44,24 @@ def test_a_round_round_trips_votes_outcomes_and_the_end():
     votes = [Vote("trial#5e0f2a91", 0, 2, 2, 1, 3, "ann", "B-1", "his eyes"), Vote("trial#5e0f2a91", 0, 2, 1, 4, 6,
                                                                                  "bob", "A-2")]
     cast = events.encode_votes(0, 2, votes, "ann.csv", "cd" * 32)
-    assert events.decode_votes(cast, CONFIG.label, by_number) == ("ann.csv", votes)
+    assert events.decode_votes(cast, CONFIG.label, by_number) == ("ann.csv", "file", votes)
+    served = events.encode_votes(0, 2, votes[:1], source="page")
+    assert events.decode_votes(served, CONFIG.label, by_number) == ("", "page", votes[:1])
+    assert events.decode_votes(events.encode_votes(0, 2, votes), CONFIG.label, by_number)[1] == "terminal"
     outcomes = {1: MatchOutcome(4, 6, False, 1.0, 1, False), 2: MatchOutcome(3, 1, True, -2.0, 1, False)}
     assert events.decode_round_closed(events.encode_round_closed(0, 2, outcomes), by_number) == outcomes
     end = events.Finished(2, 9)
     assert events.decode_finished(events.encode_finished(end)) == end
+
+
+def test_a_vote_event_written_before_sources_replays_with_the_source_its_file_tells():
+    """Journals written before votes carried their source: a named file is "file", none the terminal."""
+    matches = {1: Match(1, 1, 4, 6)}
+    vote = Vote(CONFIG.label, 0, 1, 1, 4, 6, "ann", "A-2")
+    for file, source in (("ann.csv", "file"), ("", "terminal")):
+        old = events.encode_votes(0, 1, [vote], file)
+        del old["source"]
+        assert events.decode_votes(old, CONFIG.label, matches) == (file, source, [vote])
+    bad = {**events.encode_votes(0, 1, [vote]), "source": "fax"}
+    with pytest.raises(events.BadEvent, match="field source: must be one of file, terminal, page"):
+        events.decode_votes(bad, CONFIG.label, matches)
