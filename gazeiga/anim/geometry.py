@@ -171,3 +171,17 @@ def nearest_rotation(M: np.ndarray) -> np.ndarray:
     u, _, vt = np.linalg.svd(M)
     d = np.sign(np.linalg.det(u @ vt))
     return u @ np.diag([1.0, 1.0, d]) @ vt
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3, 3) the smallest rotation turning direction a (3,) to direction b (3,) (half a turn about
+    an axis across a when they are opposite)."""
+    a, b = unit(np.asarray(a, float)), unit(np.asarray(b, float))
+    axis, cos = np.cross(a, b), float(a @ b)
+    if np.linalg.norm(axis) < 1e-12:
+        if cos > 0:
+            return np.eye(3)
+        across = unit(np.cross(a, np.eye(3)[np.argmin(np.abs(a))]))
+        return 2.0 * np.outer(across, across) - np.eye(3)
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + k + k @ k / (1.0 + cos)

@@ -14,7 +14,14 @@ changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`OR
 Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
 highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
 above it (Rigify's `DEF-spine.006`). Left/right pairs: two joints whose names differ only by
-left/right, a separate L/R, or a leading l/r (`lfemur`/`rfemur`).
+left/right, a separate L/R, a leading l/r (`lfemur`/`rfemur`) or a capital L/R glued at the end
+(`ShoulderL`).
+
+Humanoid roles, for retargeting (`map_humanoid`): chest, neck and head as above; each hand and foot the
+side joint nearest the root with a word containing hand/wrist (below the chest) or foot/ankle (not below
+it); up each limb by structure, passing twist/roll joints: forearm, upper arm and a shoulder (clavicle)
+when the upper arm's parent is a side joint; shin and thigh; the hips the common ancestor of the thighs
+and the chest, the spine the hips' child on the way to the chest.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ _PREFIX = re.compile(r"^(def|org|mch)[-_.]", re.IGNORECASE)
 _WORDS = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+")
 _SIDE_TOKEN = re.compile(r"(?<![A-Za-z])([LlRr])(?![a-z])")
 _SIDE_WORD = re.compile(r"(left|right)", re.IGNORECASE)
+_SIDE_GLUED = re.compile(r"(?<=[a-z])([LR])$")     # a capital side letter glued at the end: ShoulderL, UpperArmR
 
 
 def words(name: str) -> tuple:
@@ -49,7 +57,7 @@ def _swapped(name: str) -> list:
         other = {"left": "right", "right": "left"}[word.lower()]
         other = other.upper() if word.isupper() else other.capitalize() if word[0].isupper() else other
         out.append((name[:m.start()] + other + name[m.end():], 1 if word.lower() == "left" else -1))
-    for m in _SIDE_TOKEN.finditer(name):
+    for m in (*_SIDE_TOKEN.finditer(name), *_SIDE_GLUED.finditer(name)):
         c = m.group(1)
         out.append((name[:m.start()] + flip[c] + name[m.end():], 1 if c in "lL" else -1))
     if name[:1] in flip:   # a leading l/r glued to the word: CMU's ASF names (lfemur), Daz (lThigh)
@@ -242,30 +250,106 @@ def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict,
               rest: np.ndarray | None = None) -> tuple[GazeRig, np.ndarray]:
     """The rig (every joint's look axes from the animated take; the controller uses the mapped ones, the
     renderer all) and the character's axes (T, 3, 3). rest: (J, 4, 4) world transforms of the rest pose
-    (every rotation zero), for where the face points."""
+    (a BVH's: every rotation zero; a character's: its rest rotations), for where the face points."""
     axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
     look = np.stack([look_axes(world, axes, j) for j in range(skeleton.n_joints)])   # every joint: the body draws
     face = _face_axes(rest, skeleton, joints, look[joints["chest"]])
     for role in ("head", "eye_l", "eye_r"):
         if joints.get(role) is not None:
-            look[joints[role]] = face
+            j = joints[role]
+            look[j] = look[joints["chest"]] if face is None else geometry.nearest_rotation(rest[j, :3, :3].T @ face)
     return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
 
 
-def _face_axes(rest: np.ndarray | None, skeleton: Skeleton, joints: dict, chest: np.ndarray) -> np.ndarray:
-    """(3, 3) the face's left, up and forward in the head's (and eyes') frame. A BVH joint's frame is the
-    world's in the rest pose (it has no joint orient), and there the face points where the body faces:
+def _face_axes(rest: np.ndarray | None, skeleton: Skeleton, joints: dict, chest: np.ndarray) -> np.ndarray | None:
+    """(3, 3) the face's left, up and forward in the world of the rest pose, or None: use the chest's
+    look axes. A BVH joint's frame is the world's in the rest pose (it has no joint orient), and a
+    character's rest pose stands as its file's axes say; there the face points where the body faces:
     so the rest pose's axes (up from the hips to the head, left from the hips and shoulders), whichever
     way it lies. Not the head's own average over the take, which carries the actor's habit (an actor
     who keeps looking down: 20-30 degrees on CMU's 131_02 and 131_03) into where the face is. When the
     rest pose tells nothing (zero offsets, position channels) or is no standing pose (over 45 degrees from
-    the animated trunk's), the chest's axes from the take."""
+    the animated trunk's, `chest`: the chest's look axes in its own frame), None."""
     if rest is None:
-        return chest
+        return None
     try:
         axes = character_axes(rest[None], skeleton, joints, side_pairs(skeleton))[0]
     except (MotionError, ValueError, FloatingPointError):
-        return chest
-    if not np.all(np.isfinite(axes)) or np.trace(axes.T @ chest) < 1.0 + 2.0 * np.cos(np.radians(45.0)):
-        return chest
-    return geometry.nearest_rotation(axes)
+        return None
+    in_chest = rest[joints["chest"], :3, :3].T @ axes
+    if not np.all(np.isfinite(axes)) or np.trace(in_chest.T @ chest) < 1.0 + 2.0 * np.cos(np.radians(45.0)):
+        return None
+    return axes
+
+
+LIMB_ROLES = ("shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot")
+HUMANOID_ROLES = ("hips", "spine", "chest", "neck", "head") + tuple(f"{r}_{s}" for s in "lr" for r in LIMB_ROLES)
+OPTIONAL_ROLES = ("spine", "neck", "shoulder_l", "shoulder_r")
+_LIMB_ENDS = {"hand": (("hand", "wrist"), True), "foot": (("foot", "ankle"), False)}   # words, below the chest
+_LIMB_CHAINS = {"hand": ("forearm", "upper_arm", "shoulder"), "foot": ("shin", "thigh")}
+_PASSED = ("twist", "roll")
+
+
+def map_humanoid(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, dict]:
+    """({role: joint index}, {role: how it was decided}) for the HUMANOID_ROLES this skeleton has (see
+    the module's docstring). `given`: role -> joint name (any humanoid or gaze role; it wins). MotionError
+    naming the role, the roles found and the joints when a role outside OPTIONAL_ROLES is missing."""
+    given = dict(given or {})
+    index = {n: i for i, n in enumerate(skeleton.names)}
+    for role, name in given.items():
+        if role not in HUMANOID_ROLES and role not in GAZE_ROLES:
+            raise MotionError(f"joints: unknown role {role!r}; the roles are {', '.join(HUMANOID_ROLES)}")
+        if name not in index:
+            raise MotionError(f"joints: {role} = {name!r} is not a joint of this skeleton; its joints are "
+                              f"{_listing(skeleton)}")
+    gaze, gaze_how = map_joints(skeleton, {r: n for r, n in given.items() if r in GAZE_ROLES})
+    joints = {r: gaze[r] for r in ("chest", "neck", "head") if gaze.get(r) is not None}
+    how = {r: gaze_how[r] for r in joints}
+    for role, name in given.items():
+        if role in HUMANOID_ROLES:
+            joints[role], how[role] = index[name], "given in the scene"
+    pairs = side_pairs(skeleton)
+    sided = {j for p in pairs for j in p}
+    for end, (names, below_chest) in _LIMB_ENDS.items():
+        for k, side in enumerate("lr"):
+            role = f"{end}_{side}"
+            found = [p[k] for p in pairs if any(w in "".join(words(skeleton.names[p[k]])) for w in names)
+                     and (joints["chest"] in skeleton.ancestors(p[k])[1:]) == below_chest
+                     and joints["head"] not in skeleton.ancestors(p[k])]
+            if role not in joints and found:
+                joints[role], how[role] = min(found, key=lambda j: _depth(skeleton, j)), "by name"
+            j = joints.get(role)
+            for up in _LIMB_CHAINS[end]:
+                if j is None:
+                    break
+                parent = _limb_parent(skeleton, j)
+                if up == "shoulder" and (parent not in sided or f"{up}_{side}" in given):
+                    break
+                if f"{up}_{side}" not in joints and parent >= 0:
+                    joints[f"{up}_{side}"], how[f"{up}_{side}"] = parent, "by structure: up the limb"
+                j = joints.get(f"{up}_{side}")
+    if "hips" not in joints and "thigh_l" in joints and "thigh_r" in joints:
+        legs = _common_ancestor(skeleton, joints["thigh_l"], joints["thigh_r"])
+        joints["hips"] = _common_ancestor(skeleton, legs, joints["chest"])
+        how["hips"] = "by structure: the common ancestor of the thighs and the chest"
+    if "spine" not in joints and "hips" in joints and joints["hips"] in skeleton.ancestors(joints["chest"])[1:]:
+        path = skeleton.ancestors(joints["chest"])
+        spine = path[path.index(joints["hips"]) - 1]
+        if spine != joints["chest"]:
+            joints["spine"], how["spine"] = spine, "by structure: the hips' child on the way to the chest"
+    missing = sorted((r for r in HUMANOID_ROLES if r not in joints and r not in OPTIONAL_ROLES),
+                     key=lambda r: not r.startswith(tuple(_LIMB_ENDS)))     # a limb is found from its end
+    if missing:
+        found = ", ".join(f"{r} {skeleton.names[j]!r}" for r, j in joints.items())
+        more = f" (nor {', '.join(missing[1:])})" if missing[1:] else ""
+        raise MotionError(f"cannot tell which joint is the {missing[0]}{more}; found: {found}; name it in "
+                          f"joints = {{ {missing[0]} = \"...\" }}; this skeleton's joints are {_listing(skeleton)}")
+    return joints, how
+
+
+def _limb_parent(skeleton: Skeleton, j: int) -> int:
+    """j's parent, passing twist and roll joints (`UpperArmTwist`, `LeftForeArmRoll`)."""
+    j = skeleton.parents[j]
+    while j >= 0 and any(p in "".join(words(skeleton.names[j])) for p in _PASSED):
+        j = skeleton.parents[j]
+    return j

@@ -141,9 +141,12 @@ def take_world(take: Take) -> np.ndarray:
 
 
 def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=(0.0, 0.0, 0.0),
-               heading_deg: float = 0.0, joints: dict | None = None, scale: float | None = None) -> TakeSource:
+               heading_deg: float = 0.0, joints: dict | None = None, scale: float | None = None,
+               rest_rotations: np.ndarray | None = None) -> TakeSource:
     """Map the take's skeleton, find its units and axes, and place its window [start_s, start_s +
-    duration_s] in the scene. MotionError (one line) when the take is too short or cannot be mapped."""
+    duration_s] in the scene. rest_rotations: (J, 3, 3) the joints' rest local rotations when they are
+    not the identity (a character's, as `gazeiga.anim.retarget` gives; a BVH's are), for where the face
+    points. MotionError (one line) when the take is too short or cannot be mapped."""
     if start_s + duration_s > take.duration_s + 1e-6:
         raise MotionError(f"the take is {take.duration_s:.2f} s long ({take.n_frames - take.first_frame} frames at "
                           f"{1 / take.frame_time_s:g} fps) but the scene needs {start_s:g} + {duration_s:g} s; "
@@ -151,7 +154,8 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     sk = take.skeleton
     world = take_world(take)[take.first_frame:]
     mapping, how = map_joints(sk, joints)
-    rest = forward_kinematics(sk, np.eye(4)[None], np.eye(3)[None, None].repeat(sk.n_joints, 1),
+    rest_rotations = np.eye(3)[None].repeat(sk.n_joints, 0) if rest_rotations is None else rest_rotations
+    rest = forward_kinematics(sk, np.eye(4)[None], np.asarray(rest_rotations, float)[None],
                               np.median(take.translations, axis=0)[None])[0]
     rig, axes = build_rig(world, sk, mapping, how, rest)
     up = file_up(axes[:, :, 1])

@@ -171,3 +171,48 @@ def test_words_of_a_joint_name():
     assert words("DEF-spine.003") == ("spine", "003")
     assert words("Bip01 L Clavicle") == ("bip", "01", "l", "clavicle")
     assert words("HeadTop_End") == ("head", "top", "end")
+
+
+def skeleton_named(names: dict, twist: bool = False):
+    """The procedural man's skeleton with its joints renamed (role name -> the rig's name); twist: a
+    twist joint inserted in each upper arm, as many game rigs have."""
+    from gazeiga.anim.motion import Skeleton, humanoid
+
+    man = humanoid()
+    rows = [(names.get(n, n), -1 if p < 0 else names.get(man.names[p], man.names[p]), man.offsets[j])
+            for j, (n, p) in enumerate(zip(man.names, man.parents))]
+    if twist:
+        for side in ("l", "r"):
+            upper, fore = names[f"shoulder_{side}"], names[f"elbow_{side}"]
+            k = next(i for i, r in enumerate(rows) if r[0] == fore)
+            twist_name = upper.replace("UpperArm", "UpperArmTwist").replace("upperarm", "upperarm_twist")
+            rows.insert(k, (twist_name, upper, rows[k][2] / 2))
+            rows[k + 1] = (fore, twist_name, rows[k + 1][2] / 2)
+    order = [r[0] for r in rows]
+    return Skeleton(tuple(order), tuple(-1 if p == -1 else order.index(p) for _, p, _ in rows),
+                    np.array([r[2] for r in rows]))
+
+
+GLUED = {"pelvis": "Hips", "spine": "Spine", "chest": "Chest", "neck": "Neck", "head": "Head",
+         **{f"{a}_{s}": f"{b}{s.upper()}" for s in "lr" for a, b in
+            (("eye", "Eye"), ("shoulder", "UpperArm"), ("elbow", "LowerArm"), ("wrist", "Hand"), ("hip", "UpperLeg"),
+             ("knee", "LowerLeg"), ("ankle", "Foot"), ("toe", "Toes"))}}
+VRM = {"pelvis": "hips", "spine": "spine", "chest": "upperChest", "neck": "neck", "head": "head",
+       **{f"{a}_{s}": f"{side}{b}" for s, side in (("l", "left"), ("r", "right")) for a, b in
+          (("eye", "Eye"), ("shoulder", "UpperArm"), ("elbow", "LowerArm"), ("wrist", "Hand"), ("hip", "UpperLeg"),
+           ("knee", "LowerLeg"), ("ankle", "Foot"), ("toe", "Toes"))}}
+
+
+@pytest.mark.parametrize("names, twist", [(GLUED, False), (GLUED, True), (VRM, False)], ids=["glued", "twist", "vrm"])
+def test_humanoid_roles_with_side_letters_glued_at_the_end_and_vrm_names(names, twist):
+    from gazeiga.anim.rig import map_humanoid
+
+    sk = skeleton_named(names, twist)
+    roles, how = map_humanoid(sk)
+    got = {r: sk.names[j] for r, j in roles.items()}
+    man = {"hips": "pelvis", "spine": "spine", "chest": "chest", "neck": "neck", "head": "head",
+           **{f"{r}_{s}": f"{m}_{s}" for s in "lr" for r, m in
+              (("upper_arm", "shoulder"), ("forearm", "elbow"), ("hand", "wrist"), ("thigh", "hip"), ("shin", "knee"),
+               ("foot", "ankle"))}}
+    assert got == {r: names[m] for r, m in man.items()}
+    assert how["hand_l"] == "by name" and how["forearm_l"] == "by structure: up the limb"
