@@ -1,0 +1,144 @@
+"""The skinned body: a user's character (`gazeiga.anim.skin.CharacterMesh`) drawn with linear blend
+skinning every frame.
+
+Each skinned part is one dynamic mesh: per frame, one BLAS product blends the skin joints' matrices
+per vertex, (V, S) weights @ (S, 12) top rows of world @ inverse_bind, and the blended 3x4 per vertex
+moves its bind position and turns its normal (renormalised); the renderer writes both in place into
+the part's GL vertex buffer. Measured here (20k vertices, 60 joints) that costs less than a new
+primitive a frame or a skinning vertex shader under llvmpipe. Rigid parts hang off their joint as
+rigid meshes. gazeiga's eyeballs (or whole face) may be worn as well (`GazeigaFace`).
+
+Bounds without skinning every frame: a vertex is a convex blend of its skin joints' images
+M_s v = W_j (B_s v), each within |L_j| |B_s v| of joint j's origin (B_s its inverse bind, L_j the
+linear part of j's world transform, |L_j| its largest singular value), so each part lies in the union
+of one ball per skin joint; the head's sphere is fitted at the rest pose, in the head joint's frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.motion import Motion
+from gazeiga.anim.skin import CharacterMesh, SkinnedPart, skin_positions
+from gazeiga.errors import RenderError
+from gazeiga.render.bodies import Body, BodyMesh, BodyPose, GazeigaFace, enclosing_sphere, local_sphere, rigid_spheres
+
+HEAD_WEIGHT = 0.5            # a vertex belongs to the head when this share of its weight is on the head's joints
+
+
+class SkinnedPose:
+    """Per-vertex blending of one skinned part: dense weights (V, S) float32 and its bind vertices."""
+
+    def __init__(self, part: SkinnedPart):
+        V, S = len(part.positions), len(part.joint_index)
+        weights = np.zeros((V, S), np.float32)
+        np.add.at(weights, (np.repeat(np.arange(V), part.joints.shape[1]), part.joints.ravel()),
+                  part.weights.ravel().astype(np.float32))
+        self.weights, self.part = weights, part
+        self.positions = np.ascontiguousarray(part.positions, np.float32)
+        self.normals = np.ascontiguousarray(part.normals, np.float32)
+        bound = np.einsum("sab,vb->sva", part.inverse_bind[:, :3, :3], part.positions) + part.inverse_bind[:, None, :3, 3]
+        reach = np.where(weights.T > 0, np.linalg.norm(bound, axis=2), 0.0)               # (S, V)
+        self.used = weights.any(axis=0)      # (S,) skin joints that move a vertex
+        self.reach = reach.max(axis=1)[self.used]   # their farthest vertex, in their joint's frame before scale
+
+    def matrices(self, world: np.ndarray) -> np.ndarray:
+        """(T, S, 12) float32: the top 3x4 of world (T, J, 4, 4) of each skin joint @ its inverse bind."""
+        m = world[:, self.part.joint_index] @ self.part.inverse_bind
+        return np.ascontiguousarray(m[:, :, :3, :].reshape(len(world), -1, 12), np.float32)
+
+    def vertices(self, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and unit normals (V, 3) float32 posed by one frame's matrices (S, 12)."""
+        blended = (self.weights @ matrices).reshape(-1, 3, 4)                                 # (V, 3, 4)
+        linear = blended[:, :, :3]
+        positions = np.einsum("vab,vb->va", linear, self.positions) + blended[:, :, 3]
+        normals = np.einsum("vab,vb->va", linear, self.normals)
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        return positions, normals
+
+    def spheres(self, world: np.ndarray) -> np.ndarray:
+        """(T, S, 4) one world ball per skin joint that holds every vertex it moves (see the module)."""
+        joint = world[:, self.part.joint_index[self.used]]
+        scale = np.linalg.norm(joint[..., :3, :3], ord=2, axis=(-2, -1))                       # (T, S)
+        return np.concatenate([joint[..., :3, 3], (scale * self.reach)[..., None]], axis=2)
+
+
+def _colours(rgba: np.ndarray) -> np.ndarray:
+    return np.asarray(rgba, float) / (255.0 if np.asarray(rgba).dtype == np.uint8 else 1.0)
+
+
+class SkinnedBody(Body):
+    """A user's character: its skinned parts skinned every frame, its rigid parts on their joints, and
+    optionally gazeiga's face (`face`, e.g. GazeigaFace(s, colors, head=False): eyeballs only).
+
+    mesh: the character's surface; joints index `skeleton` (the Motion's); head: the skeleton joint
+    of its head; rest_world (J, 4, 4): the joints' world transforms at a rest frame (the base motion's
+    first), where the head's sphere is fitted."""
+
+    def __init__(self, mesh: CharacterMesh, skeleton, head: int, rest_world: np.ndarray,
+                 face: GazeigaFace | None = None):
+        if not mesh.skinned and not mesh.rigid:
+            raise RenderError("the character mesh has no parts to draw")
+        self.skeleton, self.mesh, self.face = skeleton, mesh, face
+        self._skins = [SkinnedPose(p) for p in mesh.skinned]
+        self._rigid_spheres = [local_sphere((p.positions,)) for p in mesh.rigid]
+        self.meshes = (tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), dynamic=True, name=p.name)
+                             for p in mesh.skinned)
+                       + tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), name=p.name)
+                               for p in mesh.rigid)
+                       + (face.meshes if face is not None else ()))
+        self._face_spheres = [] if face is None else [local_sphere(m.part) for m in face.meshes]
+        self.head = head
+        self._head_centre, self.head_radius_m = self._fit_head(np.asarray(rest_world, float))
+
+    def _fit_head(self, rest: np.ndarray) -> tuple:
+        """(centre (3,) in the head joint's frame, radius m) around every vertex the head carries."""
+        below = {j for j in range(self.skeleton.n_joints) if self.head in self.skeleton.ancestors(j)}
+        points = []
+        for skin in self._skins:
+            on_head = np.isin(skin.part.joint_index, sorted(below))
+            mine = skin.weights[:, on_head].sum(axis=1) >= HEAD_WEIGHT
+            if mine.any():
+                points.append(skin_positions(skin.part, rest)[mine])
+        points += [geometry.apply(rest[p.joint], p.positions) for p in self.mesh.rigid if p.joint in below]
+        if not points:
+            if self.face is None or "head" not in self.face.roles:
+                raise RenderError("no vertex of the character mesh hangs on its head joint: nothing for the "
+                                  "face close-up to frame")
+            return None, self.face.head_sphere[1]        # gazeiga's head is the head: its sphere
+        points = np.concatenate(points)
+        centre, radius = local_sphere((points,))
+        inverse = np.linalg.inv(rest[self.head])
+        return geometry.apply(inverse, centre), radius
+
+    def check(self, motion: Motion) -> None:
+        used = max([int(p.joint_index.max()) for p in self.mesh.skinned] + [p.joint for p in self.mesh.rigid])
+        if motion.skeleton.n_joints <= max(used, self.head):
+            raise RenderError(f"the character mesh moves joint {max(used, self.head)} but the motion's skeleton has "
+                              f"{motion.skeleton.n_joints} joints; render the character's own motion")
+        super().check(motion)
+
+    def pose(self, motion: Motion, world: np.ndarray) -> BodyPose:
+        T = len(world)
+        eye = np.broadcast_to(np.eye(4), (T, len(self._skins), 4, 4))
+        rigid = world[:, [p.joint for p in self.mesh.rigid]]
+        parts = [eye, rigid]
+        skins = [enclosing_sphere(s.spheres(world)) for s in self._skins]
+        spheres = [np.stack(skins, axis=1) if skins else np.empty((T, 0, 4)), rigid_spheres(self._rigid_spheres, rigid)]
+        if self.face is not None:
+            face = self.face.poses(motion, world)
+            parts.append(face)
+            spheres.append(rigid_spheres(self._face_spheres, face))
+        poses, spheres = np.concatenate(parts, axis=1), np.concatenate(spheres, axis=1)
+        if self._head_centre is None:
+            head = self.face.head_spheres(motion, world)
+        else:
+            centre = geometry.apply(world[:, self.head], np.broadcast_to(self._head_centre, (T, 3)))
+            head = np.concatenate([centre, np.full((T, 1), self.head_radius_m)], axis=1)
+        matrices = [s.matrices(world) for s in self._skins]
+
+        def vertices(k: int) -> list:
+            return [(m, *s.vertices(matrices[m][k])) for m, s in enumerate(self._skins)]
+
+        return BodyPose(poses, spheres, enclosing_sphere(spheres), head, vertices)
