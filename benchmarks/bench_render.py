@@ -1,6 +1,9 @@
 """Render throughput and memory of gazeiga.render, side by side with pyrender as installed and EGL.
 
-    .venv/bin/python benchmarks/bench_render.py [--repeats 5] [--frames 180] [--rss-frames 2000]
+    .venv/bin/python benchmarks/bench_render.py [--repeats 5] [--frames 180] [--rss-frames 2000] [--bodies-only]
+
+First the bodies: a synthetic skinned character of 20k triangles (benchmarks/skin_character.py, linear
+blend skinning every frame) against the capsule body, on the same take (scenes/mocap-walk.toml).
 
 scenes/crossing.toml at 480x360 with everything on: the follow camera, the face close-up and the gaze
 overlay, the demo genome's gaze. Each pipeline runs in its
@@ -37,7 +40,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "crossing.toml"
 GENOME = ROOT / "scenes" / "demo-genome.json"
+TAKE_SCENE = ROOT / "scenes" / "mocap-walk.toml"
 GOAL_STOCK, GOAL_PART, GOAL_RSS_MB = 3.0, 1.1, 50.0   # CPU-per-frame ratios; MB
+SKIN_TRIANGLES, GOAL_SKINNED = 20000, 1.5              # the skinned body's character; its CPU-per-frame ratio
 WORKERS = {  # name: (pipeline, gl, share of --frames per repeat: the slow references render fewer)
     "ours": ("ours", "osmesa", 1.0),
     "pbr": ("pbr", "osmesa", 1 / 3),
@@ -64,8 +69,9 @@ def rss_mb(field: str = "VmRSS") -> float:
 
 # ------------------------------------------------------------------------------------------ worker
 
-def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE) -> None:
-    """Answer one JSON line per request on stdin: `frames N`, `rss N`, `quit`."""
+def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE, body: str = "scene") -> None:
+    """Answer one JSON line per request on stdin: `frames N`, `rss N`, `quit`. body "skinned": a synthetic
+    skinned character (SKIN_TRIANGLES) on the scene's take, bound at its first frame, instead of the scene's."""
     from gazeiga.anim.gaze import animate
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
@@ -78,7 +84,16 @@ def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE) -> None:
     scene = load_scene(scene_path)
     settings = RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl, overlay="gaze")
     gaze = animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps)
-    clip = ClipRenderer(scene, settings, pipeline=pipeline)
+    drawn = None
+    if body == "skinned":
+        from skin_character import skin_character
+
+        from gazeiga.render.skinned import SkinnedBody
+        motion, rig = gaze.motion, gaze.motion.gaze_rig
+        rest = motion.frames(slice(0, 1)).world()[0]
+        mesh = skin_character(motion.skeleton, rig.index("head"), rest, scene.character.height_m, SKIN_TRIANGLES)
+        drawn = SkinnedBody(mesh, motion.skeleton, rig.index("head"), rest)
+    clip = ClipRenderer(scene, settings, pipeline=pipeline, body=drawn)
 
     def frames():
         while True:
@@ -87,7 +102,8 @@ def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE) -> None:
     stream = frames()
     next(stream)
     info = backend.gl_info(settings) if pipeline == "ours" else {}
-    reply({"ready": True, "setup_s": time.perf_counter() - t0, "gl": info})
+    triangles = sum(len(m.part[3]) for m in clip._graph.body.meshes)
+    reply({"ready": True, "setup_s": time.perf_counter() - t0, "gl": info, "triangles": triangles})
     for line in sys.stdin:
         cmd, *arg = line.split()
         if cmd == "frames":
@@ -114,11 +130,11 @@ def reply(obj: dict) -> None:
 # ------------------------------------------------------------------------------------------ parent
 
 class Worker:
-    def __init__(self, name: str, scene: Path = SCENE, label: str | None = None):
+    def __init__(self, name: str, scene: Path = SCENE, label: str | None = None, body: str = "scene"):
         pipeline, gl, self.share = WORKERS[name]
         self.name, self.gl = label or name, gl
         env = {**os.environ, "PYOPENGL_PLATFORM": gl}
-        self.proc = subprocess.Popen([sys.executable, __file__, "--worker", pipeline, gl, str(scene)], cwd=ROOT,
+        self.proc = subprocess.Popen([sys.executable, __file__, "--worker", pipeline, gl, str(scene), body], cwd=ROOT,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
         self.ready = self.receive()
         self.fps, self.cpu_ms = [], []
@@ -152,8 +168,12 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--frames", type=int, default=180, help="frames per repeat for ours (one clip)")
     ap.add_argument("--rss-frames", type=int, default=2000)
+    ap.add_argument("--bodies-only", action="store_true", help="only the skinned body against the capsule body")
     args = ap.parse_args()
 
+    bodies(args)
+    if args.bodies_only:
+        return 0
     workers = {}
     try:
         for name in WORKERS:
@@ -167,6 +187,30 @@ def main() -> int:
             w.close()
     report(workers, memory, args)
     return 0
+
+
+def bodies(args) -> None:
+    """The skinned body (a synthetic character of SKIN_TRIANGLES on the take's bones) against the capsule
+    body on the same take, scenes/mocap-walk.toml, interleaved repeats: median CPU per frame and its ratio."""
+    workers = {}
+    try:
+        for name, body in (("capsule", "scene"), ("skinned", "skinned")):
+            workers[name] = Worker("ours", scene=TAKE_SCENE, label=name, body=body)
+        for _ in range(args.repeats):
+            for w in workers.values():
+                w.run(args.frames)
+    finally:
+        for w in workers.values():
+            w.close()
+    cpu = {n: statistics.median(w.cpu_ms) for n, w in workers.items()}
+    print(f"bodies: {TAKE_SCENE.relative_to(ROOT)}, 480x360 + face close-up + gaze overlay, demo genome, "
+          f"median of {args.repeats} interleaved repeats of {args.frames} frames")
+    for n, w in workers.items():
+        print(f"  {n:<8} {w.ready['triangles']:>6} triangles  {statistics.median(w.fps):6.1f} fps  {cpu[n]:6.1f} CPU ms/f "
+              f"(min..max {min(w.cpu_ms):.1f}..{max(w.cpu_ms):.1f})")
+    ratio = cpu["skinned"] / cpu["capsule"]
+    print(f"  skinned / capsule: {ratio:.2f}x CPU per frame  [{'ok' if ratio <= GOAL_SKINNED else 'MISSED'}] "
+          f"goal <= {GOAL_SKINNED}x\n")
 
 
 def report(workers: dict, memory: dict, args) -> None:
@@ -204,7 +248,7 @@ def report(workers: dict, memory: dict, args) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 5 and sys.argv[1] == "--worker":
-        worker(sys.argv[2], sys.argv[3], sys.argv[4])
+    if len(sys.argv) == 6 and sys.argv[1] == "--worker":
+        worker(*sys.argv[2:])
     else:
         sys.exit(main())

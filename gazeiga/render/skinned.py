@@ -1,7 +1,7 @@
 """The skinned body: a user's character (`gazeiga.anim.skin.CharacterMesh`) drawn with linear blend
 skinning every frame.
 
-Each skinned part is one dynamic mesh: per frame, one BLAS product blends the skin joints' matrices
+Each skinned part is one dynamic mesh: per frame, one BLAS product (in row blocks) blends the skin joints' matrices
 per vertex, (V, S) weights @ (S, 12) top rows of world @ inverse_bind, and the blended 3x4 per vertex
 moves its bind position and turns its normal (renormalised); the renderer writes both in place into
 the part's GL vertex buffer. Measured here (20k vertices, 60 joints) that costs less than a new
@@ -24,6 +24,10 @@ from gazeiga.anim.skin import CharacterMesh, SkinnedPart, skin_positions
 from gazeiga.errors import RenderError
 from gazeiga.render.bodies import Body, BodyMesh, BodyPose, GazeigaFace, enclosing_sphere, local_sphere, rigid_spheres
 
+# OpenBLAS splits a product over threads above M*N*K = 4 * 65536; on 2 shared cores, next to llvmpipe's
+# threads, that made the (V, S) @ (S, 12) product 18 ms a frame for 10k vertices instead of 0.6 ms on one
+# thread, so the product runs in row blocks under that size.
+BLAS_ONE_THREAD = 4 * 65536 - 1
 HEAD_WEIGHT = 0.5            # a vertex belongs to the head when this share of its weight is on the head's joints
 
 
@@ -36,6 +40,9 @@ class SkinnedPose:
         np.add.at(weights, (np.repeat(np.arange(V), part.joints.shape[1]), part.joints.ravel()),
                   part.weights.ravel().astype(np.float32))
         self.weights, self.part = weights, part
+        self._blended = np.empty((V, 12), np.float32)
+        step = max(64, BLAS_ONE_THREAD // (12 * S))
+        self._blocks = [slice(a, a + step) for a in range(0, V, step)]
         self.positions = np.ascontiguousarray(part.positions, np.float32)
         self.normals = np.ascontiguousarray(part.normals, np.float32)
         bound = np.einsum("sab,vb->sva", part.inverse_bind[:, :3, :3], part.positions) + part.inverse_bind[:, None, :3, 3]
@@ -50,7 +57,9 @@ class SkinnedPose:
 
     def vertices(self, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and unit normals (V, 3) float32 posed by one frame's matrices (S, 12)."""
-        blended = (self.weights @ matrices).reshape(-1, 3, 4)                                 # (V, 3, 4)
+        for rows in self._blocks:               # small enough that OpenBLAS runs each on one thread
+            np.matmul(self.weights[rows], matrices, out=self._blended[rows])
+        blended = self._blended.reshape(-1, 3, 4)                                             # (V, 3, 4)
         linear = blended[:, :, :3]
         positions = np.einsum("vab,vb->va", linear, self.positions) + blended[:, :, 3]
         normals = np.einsum("vab,vb->va", linear, self.normals)
