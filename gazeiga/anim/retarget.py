@@ -23,12 +23,14 @@ lowest joint over the take is where its rest pose's lowest joint is (the floor k
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import Skeleton, forward_kinematics
+from gazeiga.anim.motion import GAZE_ROLES, Skeleton, forward_kinematics
 from gazeiga.anim.rig import HUMANOID_ROLES, character_axes, map_humanoid, side_pairs
-from gazeiga.anim.take import Take, file_up, take_world
+from gazeiga.anim.take import Take, TakeSource, file_up, place_take, take_world
 from gazeiga.errors import MotionError
 
 # Each limb role's bone runs from its joint to the next role down the limb; a hand and a foot to their
@@ -78,6 +80,26 @@ def retarget(take: Take, skeleton: Skeleton, rest_rotations: np.ndarray, *, join
     rotations, translations, _ = _locals(skeleton, rest_rotations, turns, hips, path)
     return Take(skeleton, take.frame_time_s, rotations, translations, take.source, take.first_frame,
                 take.source_digest)
+
+
+def place_retargeted(take: Take, skeleton: Skeleton, rest_rotations: np.ndarray, *, sole_m: float,
+                     joints: dict | None = None, take_joints: dict | None = None, **placement) -> TakeSource:
+    """The take retargeted onto a character (skeleton in metres, +Y up, +Z forward; `retarget`) and placed
+    in the scene by `place_take` (its keys in `placement`: duration_s, start_s, position, heading_deg),
+    with the character's soles on the ground: place_take grounds the lowest joint over the take, which
+    `retarget` keeps at the rest pose's lowest joint, so the placement is lifted by that joint's height
+    above the character's lowest rest vertex, `sole_m` (along its up, metres). joints: role -> joint
+    name for the character (gaze roles also go to the rig). No virtual eyes are appended when it has
+    eye joints; else place_take's (the caller may put its own in their place)."""
+    out = retarget(take, skeleton, rest_rotations, joints=joints, take_joints=take_joints)
+    gaze = {r: n for r, n in (joints or {}).items() if r in GAZE_ROLES}
+    source = place_take(out, scale=1.0, rest_rotations=rest_rotations, joints=gaze or None, **placement)
+    rest = rest_world(skeleton, rest_rotations, skeleton.offsets)
+    roles = map_humanoid(skeleton, joints)[0]
+    hips, up = roles["hips"], rest_frame(rest, skeleton, roles)[:, 1]
+    below = [j for j in range(skeleton.n_joints) if hips in skeleton.ancestors(j)]
+    lift = geometry.rigid(np.eye(3), np.array([0.0, _lowest(rest[None], skeleton, below, up) - sole_m, 0.0]))
+    return dataclasses.replace(source, placement=lift @ source.placement)
 
 
 def _roles(skeleton: Skeleton, given: dict | None, whose: str) -> dict:

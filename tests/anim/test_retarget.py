@@ -15,7 +15,7 @@ from conftest import with_genes
 from gazeiga.anim import geometry
 from gazeiga.anim.gaze import apply_gaze
 from gazeiga.anim.motion import Skeleton, forward_kinematics, humanoid
-from gazeiga.anim.retarget import rest_frame, retarget, take_frame
+from gazeiga.anim.retarget import place_retargeted, rest_frame, retarget, take_frame
 from gazeiga.anim.rig import map_humanoid
 from gazeiga.anim.take import place_take, take_world
 from gazeiga.errors import MotionError
@@ -237,3 +237,18 @@ def test_given_joints_win_and_bad_ones_are_refused():
         retarget(take, man, identity(man.n_joints), joints={"hand_l": "claw"})
     with pytest.raises(MotionError, match="unknown role 'tail'"):
         retarget(take, man, identity(man.n_joints), joints={"tail": "paw_l"})
+
+
+def test_placed_on_a_character_its_soles_are_on_the_ground():
+    """The man as a character whose surface reaches 4 cm below his lowest rest joint: placed, his lowest
+    joint over the take is 4 cm above the ground; the window starts at `position`."""
+    take = take_of(load_bvh(REAL_TAKES[-1]))
+    man, rest = with_odd_rest(humanoid(1.7), seed=4)
+    lowest_joint = forward_kinematics(man, np.eye(4)[None], rest[None])[0, :, 1, 3].min()
+    source = place_retargeted(take, man, rest, sole_m=lowest_joint - 0.04, duration_s=take.duration_s,
+                              position=(1.0, 0.0, 2.0), heading_deg=90.0)
+    world = source.sample(source.native_times(take.duration_s)).world()
+    ends = geometry.apply(world, np.broadcast_to(source.skeleton.ends, world.shape[:2] + (3,)))
+    assert min(world[:, :, 1, 3].min(), ends[..., 1].min()) == pytest.approx(0.04, abs=1e-6)
+    assert source.ground.transforms(np.array([0.0]))[0, :3, 3] == pytest.approx([1.0, 0.0, 2.0], abs=0.05)
+    assert source.rig.joints["head"] == man.index("head") and not source.rig.virtual_eyes
