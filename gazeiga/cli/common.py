@@ -130,6 +130,23 @@ def shifts_option(text: str, default: int | None = 1):
                         help=text)
 
 
+def seed_option(text: str):
+    """--seed N: the seed of every random draw (a whole number >= 0)."""
+    return click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True, help=text)
+
+
+def generations_option(text: str):
+    """--generations G: rated generations (1 to 100; the paper's 10)."""
+    return click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True, help=text)
+
+
+def engine_option(text: str):
+    """--engine NAME: one of the engines listed in `ga.evolution.ENGINES` (default the paper's)."""
+    from gazeiga.ga.evolution import ENGINES
+
+    return click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True, help=text)
+
+
 def run_argument(fn):
     return click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))(fn)
 

@@ -13,15 +13,17 @@ import click
 from gazeiga.cli.common import (
     Progress,
     cli,
+    engine_option,
     farm_options,
+    generations_option,
     open_run,
     plural,
     render_options,
     run_argument,
+    seed_option,
     shifts_option,
     user_errors,
 )
-from gazeiga.ga.evolution import ENGINES
 
 
 def render_round(run, workers, dask, silent, quiet=False) -> None:
@@ -66,17 +68,14 @@ def _power_of_two(ctx, param, n: int) -> int:
 @cli.command()
 @run_argument
 @click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
-@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
-              help="Seed of every random draw of the run (a whole number >= 0).")
+@seed_option("Seed of every random draw of the run (a whole number >= 0).")
 @click.option("--population", type=int, default=8, show_default=True, callback=_power_of_two,
               help="Individuals per generation: 2, 4, 8 (the paper's), 16, ... (a knockout bracket).")
-@click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
-              help="Generations to rate before the run finishes (the paper's 10).")
+@generations_option("Generations to rate before the run finishes (the paper's 10).")
 @click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="Raters whose votes close a match.")
-@click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
-              help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
-                   "fit on every vote of the run picks parents, elites and the answer.")
+@engine_option("paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
+               "fit on every vote of the run picks parents, elites and the answer.")
 @shifts_option("Gaze shifts a clip holds, tuned together (1: the paper's one gaze behaviour; 2-4: a sequence, "
                "e.g. the car, then the pedestrian).")
 @render_options

@@ -4,22 +4,18 @@ from __future__ import annotations
 
 import click
 
-from gazeiga.cli.common import cli, shifts_option, user_errors
-from gazeiga.ga.evolution import ENGINES
+from gazeiga.cli.common import cli, engine_option, generations_option, seed_option, shifts_option, user_errors
 
 
 @cli.command()
 @click.option("--scene", "scene_path", required=True, type=click.Path(dir_okay=False), help="Scene TOML.")
 @click.option("--ideal", "ideal_path", required=True, type=click.Path(dir_okay=False),
               help="The hidden ideal genome JSON the simulated rater prefers.")
-@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True,
-              help="Seed of every random draw (the engine's and the rater's).")
-@click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
-              help="Generations to play.")
+@seed_option("Seed of every random draw (the engine's and the rater's).")
+@generations_option("Generations to play.")
 @click.option("--error-rate", type=click.FloatRange(0.0, 0.49), default=0.2, show_default=True,
               help="Chance of preferring the worse clip when the clips differ by 5 degrees RMS.")
-@click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
-              help="The engine that breeds and answers (see `gazeiga new --help`).")
+@engine_option("The engine that breeds and answers (see `gazeiga new --help`).")
 @click.option("--raters", type=click.IntRange(1, 25), default=1, show_default=True,
               help="Votes a match, from raters of the same taste with noise of their own, merged as a "
                    "run with that quorum merges its raters' votes.")

@@ -24,7 +24,7 @@ from gazeiga.anim.scene import Scene
 from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.space import GenomeSpace
-from gazeiga.ga.tournament import Result, fitness_vector, tournament_fitness
+from gazeiga.ga.tournament import fitness_vector, tournament_fitness
 from gazeiga.ga.votes import Vote, aggregate, vote_result
 from gazeiga.seeding import rng_for
 from gazeiga.values import is_whole
@@ -131,7 +131,7 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
             ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
                       for k, code in enumerate(answers)]
             o = aggregate(ballot, evolution.tiebreak_rng(seed, generation, m.round, m.number))  # one vote: no draw
-            round_results.append(Result(m, o.winner, o.loser, o.clearly))
+            round_results.append(o)
         results.extend(round_results)
         if len(round_results) == 1:
             return tuple(results), tuple(codes), tuple(singles)

@@ -1,6 +1,7 @@
 """The paired-comparison tournament (paper Fig. 4, eq. 2-3): knockout bracket and fitness. Pure.
 
-The engine proposes matches (`first_round`, `next_round`); votes come back as `Result` values. A match
+The engine proposes matches (`first_round`, `next_round`); votes come back as `Result` values (one
+rater's vote, or several raters' votes merged by `votes.aggregate`: the one winner/loser/clearly type). A match
 is numbered from 1 within its round, as people and files see it; `a` is shown on the left (A) and
 `b` on the right (B). Ids are any hashable value (the caller's individual ids).
 """
@@ -42,12 +43,18 @@ class Match:
 
 @dataclass(frozen=True)
 class Result:
-    """The outcome of `match`: which individual won (not which side) and whether clearly (A-1/B-1)."""
+    """The outcome of `match`: which individual won (not which side) and whether clearly (A-1/B-1).
+
+    How the votes decided it: `mean` score from a's side (+2 +1 -1 -2 a vote; 0.0 when not from votes),
+    `n_votes` votes, `tie_broken` when a mean of 0 was decided by a draw."""
 
     match: Match
     winner: Hashable
     loser: Hashable
     clearly: bool
+    mean: float = 0.0
+    n_votes: int = 1
+    tie_broken: bool = False
 
     def __post_init__(self) -> None:
         m = self.match

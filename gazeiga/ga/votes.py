@@ -1,5 +1,5 @@
 """The paper's four answers and what they decide: vote codes, one rater's vote, the merging of a
-rater's later votes, and the aggregation of several raters' votes into a match outcome. Pure.
+rater's later votes, and the aggregation of several raters' votes into a match's `tournament.Result`. Pure.
 
 A vote is one of A-1 (A clearly more suitable), A-2 (A more suitable), B-2 (B more suitable),
 B-1 (B clearly more suitable); A is the clip on the left. Several raters per match: each vote scores
@@ -45,7 +45,7 @@ def vote_result(match: Match, vote: str) -> Result:
     (score > 0: A wins; |score| >= CLEARLY_MEAN: clearly)."""
     score = VOTE_SCORE[vote]
     winner, loser = (match.a, match.b) if score > 0 else (match.b, match.a)
-    return Result(match, winner, loser, clearly=abs(score) >= CLEARLY_MEAN)
+    return Result(match, winner, loser, clearly=abs(score) >= CLEARLY_MEAN, mean=float(score))
 
 
 def vote_code(a_wins: bool, clearly: bool) -> str:
@@ -83,18 +83,6 @@ class Vote:
     def where(self) -> str:
         """`file:line` of the row this vote came from (for messages)."""
         return f"{self.source or '<votes>'}:{self.line}"
-
-
-@dataclass(frozen=True)
-class MatchOutcome:
-    """Result of one match: ids of `winner` and `loser`, `mean` score from a's point of view."""
-
-    winner: int
-    loser: int
-    clearly: bool
-    mean: float
-    n_votes: int
-    tie_broken: bool
 
 
 class VoteConflict(ValueError):
@@ -136,7 +124,7 @@ def merge_votes(existing: Sequence[Vote], new: Iterable[Vote], *,
     return merged, len(fresh), unchanged
 
 
-def aggregate(votes: Sequence[Vote], rng: np.random.Generator) -> MatchOutcome:
+def aggregate(votes: Sequence[Vote], rng: np.random.Generator) -> Result:
     """Outcome of one match from its raters' votes (at least one, one per rater).
 
     The mean score (+2 +1 -1 -2 from a's side) decides: > 0 a wins, < 0 b wins; `|mean| >= 1.5` is
@@ -168,5 +156,5 @@ def aggregate(votes: Sequence[Vote], rng: np.random.Generator) -> MatchOutcome:
     a_wins = total > 0 if not tie else bool(rng.integers(0, 2) == 0)
     winner, loser = (first.a, first.b) if a_wins else (first.b, first.a)
     clearly = abs(total) >= CLEARLY_MEAN * n  # |mean| >= 1.5 without rounding the mean
-    return MatchOutcome(winner=winner, loser=loser, clearly=clearly, mean=total / n, n_votes=n,
-                        tie_broken=tie)
+    return Result(Match(first.round, first.match, first.a, first.b), winner, loser, clearly,
+                  mean=total / n, n_votes=n, tie_broken=tie)

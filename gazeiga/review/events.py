@@ -19,8 +19,8 @@ from gazeiga.errors import RenderError
 from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.evolution import ENGINES, Individual
-from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import VOTES, MatchOutcome, Vote
+from gazeiga.ga.tournament import Match, Result
+from gazeiga.ga.votes import VOTES, Vote
 from gazeiga.render.settings import RenderSettings
 from gazeiga.values import is_number, is_unit, is_whole
 
@@ -270,14 +270,14 @@ def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
 # ---------------------------------------------------------------------------------------------- round_closed
 
 def encode_round_closed(generation: int, rnd: int, outcomes: dict) -> dict:
-    """`outcomes`: match number -> MatchOutcome, for every match of the round."""
+    """`outcomes`: match number -> its `Result` (from `votes.aggregate`), for every match of the round."""
     return {"generation": generation, "round": rnd, "outcomes": [
         {"match": n, "winner": o.winner, "loser": o.loser, "clearly": o.clearly, "mean": o.mean,
          "n_votes": o.n_votes, "tie_broken": o.tie_broken} for n, o in sorted(outcomes.items())]}
 
 
 def decode_round_closed(ev: dict, matches: dict) -> dict:
-    """Match number -> MatchOutcome: one outcome per match of the round, between its two individuals."""
+    """Match number -> `Result`: one outcome per match of the round, between its two individuals."""
     round_key(ev)
     outcomes = rows(ev, "outcomes")
     if sorted(o.get("match") for o in outcomes) != sorted(matches):
@@ -295,7 +295,7 @@ def decode_round_closed(ev: dict, matches: dict) -> dict:
         mean = _get(o, "mean", where)
         if not is_number(mean):
             raise BadEvent(f"{where}mean", f"must be a number, got {shown(mean)}")
-        decoded[o["match"]] = MatchOutcome(winner, loser, clearly, mean, whole(o, "n_votes", where), tie_broken)
+        decoded[o["match"]] = Result(match, winner, loser, clearly, mean, whole(o, "n_votes", where), tie_broken)
     return decoded
 
 

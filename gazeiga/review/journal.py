@@ -30,9 +30,9 @@ from gazeiga.fsio import (
     os_error_message,
     sweep_tree,
 )
+from gazeiga.review.layout import JOURNAL
 from gazeiga.review.state import RunState, replay
 
-JOURNAL = "journal.jsonl"
 LOCK = "run.lock"
 LOCK_TIMEOUT_S = 120.0
 

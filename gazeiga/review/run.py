@@ -30,7 +30,7 @@ from gazeiga.ga.tournament import Match, tournament_fitness
 from gazeiga.review import events
 from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event, load_state, locked
-from gazeiga.review.layout import RunLayout, clip_name
+from gazeiga.review.layout import RunLayout
 from gazeiga.review.state import apply_event
 
 
@@ -83,7 +83,7 @@ class Run:
         return self.space.decode(ind.target, np.array(ind.u))
 
     def clip_path(self, ident: int) -> Path:
-        return self.layout.clips / clip_name(self.scene, self.genome(ident), self.settings)
+        return self.layout.clip(self.scene, self.genome(ident), self.settings)
 
     def pair_path(self, generation: int, match: Match) -> Path:
         """The pair video of `match`, named by what it shows (`gazeiga.review.layout.pair_name`)."""

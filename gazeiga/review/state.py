@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 
 from gazeiga.errors import RunError
 from gazeiga.ga.evolution import ENGINES, Individual
-from gazeiga.ga.tournament import Result
 from gazeiga.ga.votes import vote_result
 from gazeiga.review import events
 from gazeiga.review.events import BadEvent, Finished, RunConfig
@@ -25,11 +24,11 @@ class Round:
     matches: dict                                   # match number (from 1) -> Match
     votes: list = field(default_factory=list)       # Vote
     ballots: dict = field(default_factory=dict)     # rater -> names of the files their votes came in ("" = terminal)
-    outcomes: dict | None = None                    # match number -> MatchOutcome, once closed
+    outcomes: dict | None = None                    # match number -> tournament.Result, once closed
 
     def results(self) -> list:
         """The closed round's outcomes as tournament results, in match order."""
-        return [Result(self.matches[n], o.winner, o.loser, bool(o.clearly)) for n, o in sorted(self.outcomes.items())]
+        return [o for _, o in sorted(self.outcomes.items())]
 
     def vote_results(self) -> list:
         """Every vote of the closed round read as a result of its own, by match then rater (so the order

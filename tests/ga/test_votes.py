@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import VOTE_SCORE, VOTES, MatchOutcome, Vote, VoteConflict, aggregate, merge_votes
+from gazeiga.ga.tournament import Match, Result
+from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote, VoteConflict, aggregate, merge_votes
 
 RUN = "crossing-01"
 MATCHES = {1: Match(2, 1, 3, 6), 2: Match(2, 2, 7, 0)}  # generation 1, round 2
@@ -22,19 +22,19 @@ def vote(match=1, rater="ann", v="A-2", comment="", line=0, source="", round_=2)
 # Aggregation
 
 
-def outcome(votes: list[str], seed: int = 0) -> MatchOutcome:
+def outcome(votes: list[str], seed: int = 0) -> Result:
     ballots = [vote(1, rater=f"r{i}", v=v) for i, v in enumerate(votes)]
     return aggregate(ballots, np.random.default_rng(seed))
 
 
 def test_aggregate_unanimous():
-    assert outcome(["A-1"] * 3) == MatchOutcome(3, 6, True, 2.0, 3, False)
-    assert outcome(["B-2"] * 2) == MatchOutcome(6, 3, False, -1.0, 2, False)
+    assert outcome(["A-1"] * 3) == Result(MATCHES[1], 3, 6, True, 2.0, 3, False)
+    assert outcome(["B-2"] * 2) == Result(MATCHES[1], 6, 3, False, -1.0, 2, False)
 
 
 def test_aggregate_mixed():
-    assert outcome(["A-1", "A-2", "B-1"]) == MatchOutcome(3, 6, False, 1 / 3, 3, False)
-    assert outcome(["B-1", "B-1", "A-2"]) == MatchOutcome(6, 3, False, -1.0, 3, False)
+    assert outcome(["A-1", "A-2", "B-1"]) == Result(MATCHES[1], 3, 6, False, 1 / 3, 3, False)
+    assert outcome(["B-1", "B-1", "A-2"]) == Result(MATCHES[1], 6, 3, False, -1.0, 3, False)
 
 
 @pytest.mark.parametrize("votes, clearly", [
