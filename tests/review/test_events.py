@@ -7,8 +7,8 @@ import pytest
 
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.evolution import Individual
-from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import MatchOutcome, Vote
+from gazeiga.ga.tournament import Match, Result
+from gazeiga.ga.votes import Vote
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review import events
 
@@ -48,7 +48,7 @@ def test_a_round_round_trips_votes_outcomes_and_the_end():
     served = events.encode_votes(0, 2, votes[:1], source="page")
     assert events.decode_votes(served, CONFIG.label, by_number) == ("", "page", votes[:1])
     assert events.decode_votes(events.encode_votes(0, 2, votes), CONFIG.label, by_number)[1] == "terminal"
-    outcomes = {1: MatchOutcome(4, 6, False, 1.0, 1, False), 2: MatchOutcome(3, 1, True, -2.0, 1, False)}
+    outcomes = {1: Result(by_number[1], 4, 6, False, 1.0, 1, False), 2: Result(by_number[2], 3, 1, True, -2.0, 1, False)}
     assert events.decode_round_closed(events.encode_round_closed(0, 2, outcomes), by_number) == outcomes
     end = events.Finished(2, 9)
     assert events.decode_finished(events.encode_finished(end)) == end
