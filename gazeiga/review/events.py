@@ -19,8 +19,8 @@ from gazeiga.errors import RenderError
 from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.evolution import ENGINES, Individual
-from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import VOTES, MatchOutcome, Vote
+from gazeiga.ga.tournament import Match, Result
+from gazeiga.ga.votes import VOTES, Vote
 from gazeiga.render.settings import RenderSettings
 from gazeiga.values import is_number, is_unit, is_whole
 
@@ -241,15 +241,24 @@ def decode_round_opened(ev: dict, members: set, entrants: list) -> list:
 
 # ---------------------------------------------------------------------------------------------- votes
 
-def encode_votes(generation: int, rnd: int, votes: list, file: str = "", sha256: str = "") -> dict:
-    """Votes of one round, as one ballot file (its name and digest) or the terminal (both "") gave them."""
-    return {"generation": generation, "round": rnd, "file": file, "sha256": sha256,
+SOURCES = ("file", "terminal", "page")  # where votes came from: a ballot CSV, `vote` in a terminal, the served page
+
+
+def encode_votes(generation: int, rnd: int, votes: list, file: str = "", sha256: str = "", *,
+                 source: str | None = None) -> dict:
+    """Votes of one round, as one ballot file (its name and digest), the terminal or the served page gave
+    them (`source`, one of SOURCES: by default "file" when a file is named, else "terminal")."""
+    source = source or ("file" if file else "terminal")
+    if source not in SOURCES:
+        raise ValueError(f"vote source {source!r} is not one of {', '.join(SOURCES)}")
+    return {"generation": generation, "round": rnd, "file": file, "sha256": sha256, "source": source,
             "votes": [{"match": v.match, "rater": v.rater, "vote": v.vote, "comment": v.comment} for v in votes]}
 
 
 def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
-    """(file name, [Vote]) for the open round's `matches` (number -> Match) of the run labelled `run`:
-    each vote for an open match, by a named rater, one of the four answers."""
+    """(file name, source, [Vote]) for the open round's `matches` (number -> Match) of the run labelled
+    `run`: each vote for an open match, by a named rater, one of the four answers. `source` is one of
+    SOURCES; journals written before it was recorded give "file" when a file is named, else "terminal"."""
     generation, rnd = round_key(ev)
     votes = []
     for k, v in enumerate(rows(ev, "votes")):
@@ -264,20 +273,23 @@ def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
         m = matches[number]
         votes.append(Vote(run, generation, rnd, number, m.a, m.b, rater, v["vote"], comment))
     names = [text(ev, key) if key in ev else "" for key in ("file", "sha256")]
-    return names[0], votes
+    source = text(ev, "source") if "source" in ev else "file" if names[0] else "terminal"
+    if source not in SOURCES:
+        raise BadEvent("source", f"must be one of {', '.join(SOURCES)}, got {shown(source)}")
+    return names[0], source, votes
 
 
 # ---------------------------------------------------------------------------------------------- round_closed
 
 def encode_round_closed(generation: int, rnd: int, outcomes: dict) -> dict:
-    """`outcomes`: match number -> MatchOutcome, for every match of the round."""
+    """`outcomes`: match number -> its `Result` (from `votes.aggregate`), for every match of the round."""
     return {"generation": generation, "round": rnd, "outcomes": [
         {"match": n, "winner": o.winner, "loser": o.loser, "clearly": o.clearly, "mean": o.mean,
          "n_votes": o.n_votes, "tie_broken": o.tie_broken} for n, o in sorted(outcomes.items())]}
 
 
 def decode_round_closed(ev: dict, matches: dict) -> dict:
-    """Match number -> MatchOutcome: one outcome per match of the round, between its two individuals."""
+    """Match number -> `Result`: one outcome per match of the round, between its two individuals."""
     round_key(ev)
     outcomes = rows(ev, "outcomes")
     if sorted(o.get("match") for o in outcomes) != sorted(matches):
@@ -295,7 +307,7 @@ def decode_round_closed(ev: dict, matches: dict) -> dict:
         mean = _get(o, "mean", where)
         if not is_number(mean):
             raise BadEvent(f"{where}mean", f"must be a number, got {shown(mean)}")
-        decoded[o["match"]] = MatchOutcome(winner, loser, clearly, mean, whole(o, "n_votes", where), tie_broken)
+        decoded[o["match"]] = Result(match, winner, loser, clearly, mean, whole(o, "n_votes", where), tie_broken)
     return decoded
 
 
