@@ -185,7 +185,7 @@ def character_colors(scene) -> dict:
 
 def body_for(scene) -> Body:
     """The body drawn for the scene's character: capsules on its take's bones, else the procedural man.
-    (A user's skinned character: `gazeiga.render.skinned.SkinnedBody`.)"""
+    (A character with its own mesh: `gazeiga.render.skinned.scene_body`, which the renderer asks.)"""
     character, colors = scene.character, character_colors(scene)
     take = character.take
     if take is None:

@@ -10,9 +10,10 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
-from gazeiga.render.bodies import Body, body_for, local_sphere, rigid_spheres
+from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
 from gazeiga.render.settings import RenderSettings
+from gazeiga.render.skinned import scene_body
 
 SKY = (0.72, 0.82, 0.93)
 AMBIENT = (0.36, 0.36, 0.39)
@@ -30,7 +31,7 @@ class SceneGraph:
 
     def __init__(self, scene, settings: RenderSettings, pyrender, body: Body | None = None):
         self.scene = scene
-        self.body = body_for(scene) if body is None else body     # what is drawn for the character
+        self.body = scene_body(scene) if body is None else body     # what is drawn for the character
         self.pr = pyrender
         self.graph = pyrender.Scene(bg_color=(*SKY, 1.0), ambient_light=AMBIENT)
         self.material = pyrender.MetallicRoughnessMaterial(
@@ -100,7 +101,7 @@ class SceneGraph:
 
 def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:
     """The cached graph of `scene` at this size and pipeline; body: draw this one instead of the scene's
-    own (`body_for(scene)`), cached as long as the same object is passed."""
+    own (`gazeiga.render.skinned.scene_body`), cached as long as the same object is passed."""
     scene_key = scene.digest or f"id{id(scene)}"
     key = (scene_key, settings.width, settings.height, pipeline, None if body is None else id(body))
     g = _GRAPHS.get(key)

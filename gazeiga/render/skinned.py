@@ -22,7 +22,17 @@ from gazeiga.anim import geometry
 from gazeiga.anim.motion import Motion
 from gazeiga.anim.skin import CharacterMesh, SkinnedPart, skin_positions
 from gazeiga.errors import RenderError
-from gazeiga.render.bodies import Body, BodyMesh, BodyPose, GazeigaFace, enclosing_sphere, local_sphere, rigid_spheres
+from gazeiga.render.bodies import (
+    Body,
+    BodyMesh,
+    BodyPose,
+    GazeigaFace,
+    body_for,
+    character_colors,
+    enclosing_sphere,
+    local_sphere,
+    rigid_spheres,
+)
 
 # OpenBLAS splits a product over threads above M*N*K = 4 * 65536; on 2 shared cores, next to llvmpipe's
 # threads, that made the (V, S) @ (S, 12) product 18 ms a frame for 10k vertices instead of 0.6 ms on one
@@ -151,3 +161,19 @@ class SkinnedBody(Body):
             return [(m, *s.vertices(matrices[m][k])) for m, s in enumerate(self._skins)]
 
         return BodyPose(poses, spheres, enclosing_sphere(spheres), head, vertices)
+
+
+def scene_body(scene) -> Body:
+    """The body drawn for the scene's character: its own mesh when it has one (a glTF character, its
+    `gazeiga.anim.character.CharacterSource`; gazeiga's eyeballs in the sockets its virtual eyes were
+    placed in when eyes = "add"), else `gazeiga.render.bodies.body_for`."""
+    character = scene.character
+    if not getattr(character, "mesh_file", ""):
+        return body_for(scene)
+    source, face = character.take, None
+    rig = source.rig
+    if source.eyes == "add":
+        head = rig.index("head")
+        face = GazeigaFace(character.height_m / 1.75, character_colors(scene), head=False)
+        face.sockets = source.skeleton.offsets[[rig.index("eye_l"), rig.index("eye_r")]] @ rig.look[head]
+    return SkinnedBody(source.mesh, source.skeleton, rig.index("head"), source.sample([0.0]).world()[0], face=face)
