@@ -116,6 +116,47 @@ def play_to_the_end(run_dir, tmp_path, choose=prefers_higher_id) -> str:
     return out
 
 
+# ------------------------------------------------------------------ a real Chromium for pages
+
+CHROMIUM = Path("/usr/bin/chromium")
+# Debian's chromium, run as root on a machine with no network: no sandbox, no GPU, nothing phoning home.
+FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync"]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: `make test` installs Debian's chromium (apt-get install chromium)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)  # a fresh profile each launch
+        yield browser
+        browser.close()
+
+
+@pytest.fixture
+def open_page(browser):
+    """open_page(url, viewport) -> a page in a fresh browser context (its own localStorage); script
+    errors and dialogs (an injected alert) are collected in page.problems."""
+    contexts = []
+
+    def open_(url, viewport=(1280, 720)):
+        context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]}, accept_downloads=True)
+        contexts.append(context)
+        page = context.new_page()
+        page.problems = []
+        page.on("pageerror", lambda e: page.problems.append(f"script error: {e}"))
+        page.on("dialog", lambda d: (page.problems.append(f"dialog: {d.message}"), d.dismiss()))
+        page.goto(url)
+        return page
+
+    yield open_
+    for context in contexts:
+        context.close()
+
+
 # ------------------------------------------------------------------ synthetic video frames
 
 def synth(n: int, w: int, h: int, phase: int = 0) -> np.ndarray:

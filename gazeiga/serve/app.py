@@ -31,7 +31,7 @@ from gazeiga.serve.study import Refused, Study, check_vote_body
 from gazeiga.serve.tokens import links_path, read_links
 
 MAX_BODY = 4096                 # bytes of a vote request
-RATE = (60, 20.0)               # a token's bucket: 60 requests at once, refilled at 20 a second
+RATE = (40, 5.0)                # a token's bucket: 40 requests at once, refilled at 5 a second
 HEADERS = {"X-Content-Type-Options": "nosniff", "Referrer-Policy": "same-origin", "Cache-Control": "no-store",
            "X-Frame-Options": "DENY",
            "Content-Security-Policy": "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; "
