@@ -138,5 +138,5 @@ def test_status_lists_whose_ballots_came_back(rendered_round, tmp_path):
     assert "ballots back: ann (2 of 4 matches: run-g000-r1-ann.csv), bob (1 of 4 matches: terminal)" in \
         invoke("status", run_dir).output
     info = json.loads(invoke("status", run_dir, "--json").output)
-    assert info["ballots"] == [{"rater": "ann", "matches": [1, 2], "files": ["run-g000-r1-ann.csv"]},
-                               {"rater": "bob", "matches": [2], "files": [""]}]
+    assert info["ballots"] == [{"rater": "ann", "matches": [1, 2], "files": ["run-g000-r1-ann.csv"], "sources": ["file"]},
+                               {"rater": "bob", "matches": [2], "files": [""], "sources": ["terminal"]}]

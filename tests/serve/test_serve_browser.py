@@ -7,10 +7,9 @@ says thanks; the operator's page shows the panel."""
 import re
 
 import pytest
-
-from conftest import copy_run
-from gazeiga.review.run import Run
 from serve_harness import Server, tiny_run
+
+from gazeiga.review.run import Run
 
 pytestmark = [pytest.mark.gl, pytest.mark.browser, pytest.mark.timeout(600)]
 
