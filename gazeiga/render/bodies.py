@@ -107,15 +107,17 @@ class GazeigaFace:
     """gazeiga's own head and eyeballs (scaled by s = height / 1.75 m), in two levels of detail: a light
     one for the main view, a fine one for the close-up. Both ride on the rig's look frames: the head on
     the head's, each eyeball in its socket of our head, turning as the eye joint does (a virtual one when
-    the skeleton has none). head=False: the eyeballs alone (for a character with a head of its own)."""
+    the skeleton has none). head=False: the eyeballs alone (for a character with a head of its own);
+    sockets (2, 3): then where their centres sit in the head's look frame (m; default: our head's)."""
 
-    def __init__(self, s: float, colors: dict, *, head: bool = True):
+    def __init__(self, s: float, colors: dict, *, head: bool = True, sockets: np.ndarray | None = None):
         roles = FACE if head else FACE[1:]
         self.roles = roles
         self.meshes = tuple(BodyMesh(p, lod, name=role) for detail, lod in ((0, "main"), (1, "closeup"))
                             for role, p in face_parts(s, colors, detail=detail).items() if role in roles)
         man = humanoid(1.75 * s)
-        self.sockets = man.offsets[man.indices("eye_l", "eye_r")]   # our eyes' centres in the head's look frame
+        ours = man.offsets[man.indices("eye_l", "eye_r")]            # our eyes' centres in the head's look frame
+        self.sockets = ours if sockets is None else np.asarray(sockets, float).reshape(2, 3)
         self.head_sphere = head_sphere(s)                           # (centre in the head's look frame, radius)
 
     def poses(self, motion: Motion, world: np.ndarray) -> np.ndarray:

@@ -222,3 +222,29 @@ def test_the_skinned_body_may_wear_gazeigas_eyes_and_refuses_a_motion_too_small(
                    np.eye(3)[None, None].repeat(3, axis=1))
     with pytest.raises(RenderError, match="joint 4 but the motion's skeleton has 3 joints"):
         b.check(small)
+
+
+@pytest.mark.gl
+def test_the_close_up_frames_the_skinned_characters_head():
+    """With the close-up on, every vertex of its head box projects into the close-up's rectangle, and the
+    head fills most of its height, bent arm or not."""
+    import dataclasses
+
+    from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
+    settings = dataclasses.replace(SETTINGS, inset=True)
+    mesh, m = character(), motion([0.0, 90.0])
+    sc = dataclasses.replace(scene(), camera=dataclasses.replace(CAMERA, closeup="bottom-right"))
+    b = body(mesh)
+    frames = np.stack(list(ClipRenderer(sc, settings, body=b).render_frames(m)))
+    pose = b.pose(m, m.world())
+    left, top, w, h = rect = settings.inset_rect()
+    cams = inset_camera_poses(m, pose.head, INSET_DISTANCE_M)
+    view = View(cams, inset_focal_px(min(w, h), b.head_radius_m, INSET_DISTANCE_M), (left + w / 2, top + h / 2), rect)
+    skin = mesh.skinned[0]
+    head = (skin.joints[:, 0] == 2) & (skin.weights[:, 0] == 1)
+    for k in range(2):
+        uv, depth = view.project(skin_positions(skin, m.world()[k])[head], k)
+        assert (depth > 0).all() and (uv[:, 0] >= left).all() and (uv[:, 0] <= left + w).all()
+        assert (uv[:, 1] >= top).all() and (uv[:, 1] <= top + h).all() and np.ptp(uv[:, 1]) > 0.6 * h
+        inset = _drawn(frames[k, top:top + h, left:left + w])
+        assert inset.mean() > 0.3                                # the head is drawn there, large
