@@ -54,18 +54,22 @@ CHARACTER_COLORS = ("skin", "shirt", "trousers", "hair", "shoes", "sclera", "iri
 @dataclass(frozen=True)
 class Character:
     """The gazing character as the scene file describes him (plain data): the procedural walk along
-    `path`, `height_m` tall, or a take (`take`: a `gazeiga.anim.take.Take` as read from its file) that
-    `placement` puts in the scene (then path and height_m are None: they come from the take once it is
-    placed). `gazeiga.anim.base.motion_source` builds his base motion from this on demand."""
+    `path`, `height_m` tall; or a take (`take`: a `gazeiga.anim.take.Take` as read from its file), or a
+    character with its own mesh (`mesh`: a `gazeiga.anim.character.CharacterFile` as read), that
+    `placement` puts in the scene (then path and height_m are None: they come from the take or the
+    mesh once placed). `gazeiga.anim.base.motion_source` builds his base motion from this on demand."""
 
     path: Trajectory | None
     height_m: float | None
     limits_deg: dict          # MA cap per joint group: eye, head, chest
     colors: dict              # name -> (3,) RGB in [0, 1]
     take: object = None       # gazeiga.anim.take.Take | None
-    placement: object = None  # gazeiga.anim.take.Placement | None (with a take)
+    placement: object = None  # gazeiga.anim.take.Placement | None (with a take or a mesh)
+    mesh: object = None       # gazeiga.anim.character.CharacterFile | None
     motion_file: str = ""     # the take's file as the scene names it (relative to the scene file)
     motion_path: str = ""     # ... and where it was read from
+    mesh_file: str = ""       # a glTF character's file as the scene names it
+    mesh_path: str = ""       # ... and where it was read from
 
 
 @dataclass(frozen=True)

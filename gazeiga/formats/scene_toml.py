@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from gazeiga.anim.base import character_source
+from gazeiga.anim.character import EYES
 from gazeiga.anim.genome import JOINT_GROUPS, MIN_MAX_DEG
 from gazeiga.anim.scene import (
     BODIES,
@@ -35,7 +36,8 @@ from gazeiga.anim.take import Placement, Take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import shown
-from gazeiga.formats.bvh_reader import load_bvh, take_of
+from gazeiga.formats.bvh_reader import take_of
+from gazeiga.formats.registry import input_format
 from gazeiga.fsio import read_input
 from gazeiga.values import is_number
 
@@ -181,10 +183,16 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
 
 
 TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
+MESH_KEYS = ("mesh", "clip", "eyes", "position", "heading_deg", "joints", "scale")
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
 def _read_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+    if "mesh" in r.table:
+        return _read_mesh_character(r, duration, folder)
+    for k in ("clip", "eyes"):
+        if k in r.table:
+            r.child(k, {}).fail("is for a character with a mesh file; add mesh = \"file.glb\" or remove it")
     if "motion" in r.table:
         for k in WALK_KEYS:
             if k in r.table:
@@ -212,25 +220,74 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
                      colors=colors)
 
 
-def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
-    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys: (the take
-    as read, where the scene puts it, the file it was read from)."""
-    name = r.text("motion")
-    if not name.lower().endswith(".bvh"):
-        r.child("motion", {}).fail(f"{name!r}: a motion file is a BVH (.bvh); export the take as BVH")
+def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+    """[character] mesh = "file.glb" (.gltf, .vrm; relative to the scene file), its clip and placement."""
+    if "motion" in r.table:
+        r.child("motion", {}).fail("a BVH take onto a mesh character is not read yet; give the character's own "
+                                   "clip = \"...\" (see gazeiga's character command for its clips), or remove mesh")
+    for k in WALK_KEYS + ("start_s",):
+        if k in r.table:
+            r.child(k, {}).fail(f"is not for a character with a mesh file; it takes {', '.join(MESH_KEYS)}")
+    r.only(*MESH_KEYS, "limits_deg", "colors")
+    limits, colors = _limits_and_colors(r)
+    name = r.text("mesh")
+    try:
+        reader = input_format(name, "character")
+    except GazeigaError as e:
+        r.child("mesh", {}).fail(str(e))
     path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
-    bvh = load_bvh(path)
+    given = _given_joints(r)
+    clip = r.text("clip") if "clip" in r.table else None
+    eyes = r.text("eyes", choices=EYES) if "eyes" in r.table else None
+    position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
+    heading = r.number("heading_deg", 0.0, -360.0, 360.0)
+    scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
+    placement = Placement(position=position, heading_deg=heading, joints=given or None, scale=scale, clip=clip,
+                          eyes=eyes)
+    character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, mesh=reader.load(path),
+                          placement=placement, mesh_file=name, mesh_path=str(path))
+    try:    # placed here once to check it can be used (cached for whoever asks next)
+        character_source(character, duration)
+    except GazeigaError as e:
+        r.child(_mesh_key(str(e), r.table), {}).fail(str(e))
+    return character
+
+
+def _mesh_key(message: str, table: dict) -> str:
+    """The [character] key a mesh character's error is about."""
+    for key, marks in (("clip", ("clip ",)), ("joints", ("joints",)), ("eyes", ("eyes =",)),
+                       ("scale", ("tall",))):
+        if any(m in message for m in marks) and (key in table or key == "scale"):
+            return key
+    return "mesh"
+
+
+def _given_joints(r: _Reader) -> dict:
     given = r.child("joints", r.raw("joints", {}))
     for role, joint in given.table.items():
         if not isinstance(joint, str):
             given.child(role, {}).fail(f"must be a joint name (a string), got {shown(joint)}")
+    return given.table
+
+
+def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
+    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys: (the take
+    as read, where the scene puts it, the file it was read from)."""
+    name = r.text("motion")
+    try:
+        reader = input_format(name, "take")
+    except GazeigaError as e:
+        r.child("motion", {}).fail(str(e))
+    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    bvh = reader.load(path)
+    given = _given_joints(r)
     try:
         take = take_of(bvh)
     except GazeigaError as e:
         r.child("motion", {}).fail(str(e))
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0),
                           position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
-                          heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given.table or None,
+                          heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given or None,
                           scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
     return take, placement, str(path)
 
@@ -311,8 +368,9 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
         if n in names[:i]:
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
-    if character.take is not None:  # a clip's content hash covers the take's bytes too
-        digest = hashlib.sha256(f"{digest}:{character.take.source_digest}".encode()).hexdigest()
+    if character.take is not None or character.mesh is not None:  # a clip's hash covers the take's (mesh's) bytes
+        source = character.mesh.digest if character.mesh is not None else character.take.source_digest
+        digest = hashlib.sha256(f"{digest}:{source}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
                  source=file, digest=digest, ground=_read_ground(r),
