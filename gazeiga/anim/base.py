@@ -2,14 +2,14 @@
 builds the character's base-motion source from it on demand and caches it per character, so parsing a
 scene places nothing, and every caller of one scene shares one placement:
 
-- `motion_source(scene)`: a `WalkSource` (the procedural walk along the scene's path) or a
-  `gazeiga.anim.take.TakeSource` (a take placed in the scene). Each has `sample(times) -> Motion`,
+- `motion_source(scene)`: a `WalkSource` (the procedural walk along the scene's path), a
+  `gazeiga.anim.take.TakeSource` (a take placed in the scene) or a
+  `gazeiga.anim.character.CharacterSource` (a character with its own mesh, placed). Each has `sample(times) -> Motion`,
   `ground` (a Trajectory: his ground position and heading), `height_m`, `skeleton` and `rig`.
 - `base_motion(scene, fps | times)`: the base Motion at the clip's frame times (cached per scene
   and fps, its arrays read-only) or at any times.
 
-A new kind of character (a glTF mesh) is a source class with those members and a branch in
-`_build_source`. Everything that animates, renders, rates or exports a scene calls these two."""
+A new kind of character is a source class with those members and a branch in `_build_source`. Everything that animates, renders, rates or exports a scene calls these two."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim.character import place_character
 from gazeiga.anim.motion import GazeRig, Motion, Skeleton, humanoid, named_rig, procedural_walk
 from gazeiga.anim.take import placed
 from gazeiga.anim.trajectory import Trajectory
@@ -64,8 +65,12 @@ def character_source(character, duration_s: float):
 
 
 def _build_source(character, duration_s: float):
+    p = character.placement
+    if character.mesh is not None:
+        return place_character(character.mesh, clip=p.clip, position=p.position, heading_deg=p.heading_deg,
+                               scale=p.scale, joints=p.joints, eyes=p.eyes)
     if character.take is not None:
-        return placed(character.take, character.placement, duration_s)
+        return placed(character.take, p, duration_s)
     return WalkSource(character.path, character.height_m)
 
 

@@ -94,15 +94,18 @@ def _step_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Placement:
-    """Where a scene puts its take (its [character] keys, plain data): the window's start in the take
-    (s), his ground position (m) and heading (deg) there, the gaze joints the scene names (role -> joint
-    name, None: found), and file units -> metres (None: found from his height)."""
+    """Where a scene puts its take or mesh character (its [character] keys, plain data): the window's
+    start in the take (s), his ground position (m) and heading (deg) there, the gaze joints the scene
+    names (role -> joint name, None: found), file units -> metres (None: found from his height); for a
+    mesh character its clip and eyes (None: the defaults of `gazeiga.anim.character.place_character`)."""
 
     start_s: float = 0.0
     position: tuple = (0.0, 0.0, 0.0)
     heading_deg: float = 0.0
     joints: dict | None = None
     scale: float | None = None
+    clip: str | None = None
+    eyes: str | None = None
 
 
 @dataclass(frozen=True)
