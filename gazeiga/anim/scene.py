@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.camera import main_poses
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
 
@@ -22,8 +22,11 @@ DEFAULT_LIMITS_DEG = {"eye": 45.0, "head": 75.0, "chest": 40.0}
 HARD_CAPS_DEG = {"eye": 60.0, "head": 100.0, "chest": 70.0}
 
 
-CAMERA_MODES = ("static", "follow")
-CLOSEUP_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left", "off")
+CAMERA_MODES = ("static", "follow", "auto")
+CLOSEUP_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left", "off", "auto")
+CAMERA_SIDES = ("auto", "left", "right")
+CAMERA_HEIGHTS = ("low", "medium", "high")
+FOLLOW_AXES = ("world", "heading")
 GROUND_RGB = (0.46, 0.52, 0.40)
 
 
@@ -31,20 +34,33 @@ GROUND_RGB = (0.46, 0.52, 0.40)
 class Camera:
     """The main view. "static": at `position`, looking at `look_at` (world, m). "follow": at the
     character's ground position + `position`, looking at his ground position + `look_at` (offsets in
-    world axes, m), so he stays framed, at the same size, wherever he walks."""
+    world axes, or with axes = "heading" in his heading's: x his left, y up, z his forward), so he stays
+    framed, at the same size, wherever he walks. "auto": computed from the scene (`gazeiga.anim.camera`):
+    position and look_at unused; side, distance and height bias it."""
 
     position: np.ndarray   # (3,) m: world point (static) or offset from the character (follow)
     look_at: np.ndarray    # (3,) m: likewise
     yfov_deg: float
     mode: str = "static"
-    closeup: str = "bottom-right"   # the face close-up's corner of the frame, or "off"
+    closeup: str = "bottom-right"   # the face close-up's corner of the frame, "auto" (chosen per scene) or "off"
     closeup_size: float = 0.6       # its side as a share of the frame's height
+    axes: str = "world"             # follow: the offsets' axes, "world" or "heading" (his)
+    side: str = "auto"              # auto: behind his "left" or "right" shoulder, or whichever sees more
+    distance: float = 1.0           # auto: x the distance that just fits the group (> 1: farther)
+    height: str = "medium"          # auto: how far down the view looks (low, medium, high)
 
-    def poses(self, anchor: np.ndarray) -> np.ndarray:
+    def poses(self, anchor: np.ndarray, heading_deg=None) -> np.ndarray:
         """(T, 4, 4) camera-to-world, OpenGL convention; anchor (T, 3): the character's ground position
-        at each frame (ignored by a static camera)."""
-        anchor = np.asarray(anchor, float) if self.mode == "follow" else np.zeros((len(anchor), 3))
-        return np.stack([geometry.look_at(a + self.position, a + self.look_at) for a in anchor])
+        at each frame, heading_deg (T,): his heading (both ignored by a static camera)."""
+        anchor = np.asarray(anchor, float)
+        if self.mode != "follow":
+            return np.stack([geometry.look_at(self.position, self.look_at) for _ in anchor])
+        if self.axes == "world" or heading_deg is None:
+            turn = np.broadcast_to(np.eye(3), (len(anchor), 3, 3))
+        else:
+            turn = geometry.rot_y(np.radians(np.asarray(heading_deg, float)))
+        return np.stack([geometry.look_at(a + r @ self.position, a + r @ self.look_at)
+                         for a, r in zip(anchor, turn)])
 
 
 # The character's colours a scene may set ([character.colors]); the renderer has a default for each.
@@ -126,8 +142,9 @@ class Scene:
             raise SceneError(f"unknown target {name!r}; this scene has {', '.join(self.target_names)}") from None
 
     def camera_poses(self, times) -> np.ndarray:
-        """(T, 4, 4) main camera poses at times (T,) s: a follow camera moves with the character's path."""
-        return self.camera.poses(motion_source(self).ground.position(times))
+        """(T, 4, 4) main camera poses at times (T,) s (`gazeiga.anim.camera.main_poses`): a follow
+        camera moves with the character's path; an auto camera frames him and the targets."""
+        return main_poses(self, times)
 
     def n_frames(self, fps: float) -> int:
         """Frame count of a clip: duration x fps."""

@@ -69,6 +69,11 @@ def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stil
         written.append(_write_stills(scene, genome, settings, stills, out))
     for path in written:
         click.echo(f"wrote {path}", err=to_stdout)
+    if stills is not None:       # the scene's framing over the whole clip, to see a bad one before a run
+        from gazeiga.render.stills import framing_lines
+
+        for line in framing_lines(scene, settings):
+            click.echo(line, err=to_stdout)
     for path in (p for p in (bvh, gltf) if p is not None):
         _write_result(scene, genome, settings.fps, path, to_stdout)
 

@@ -62,9 +62,12 @@ def motion(bvh_file, start_s, duration_s, heading_deg, scale, joints, sheet):
     for line in describe(bvh, take, source, heading_deg, duration_s):
         click.echo(line)
     if sheet:
-        from gazeiga.render.stills import take_sheet
+        from gazeiga.render.settings import RenderSettings
+        from gazeiga.render.stills import framing_lines, take_sheet
 
         click.echo(f"wrote {take_sheet(scene, sheet)}")
+        for line in framing_lines(scene, RenderSettings(320, 240, inset=False)):
+            click.echo(line)
 
 
 def describe(bvh, take, source, heading_deg: float = 0.0, duration_s: float | None = None) -> list:

@@ -19,10 +19,13 @@ from gazeiga.anim.character import EYES
 from gazeiga.anim.genome import JOINT_GROUPS, MIN_MAX_DEG
 from gazeiga.anim.scene import (
     BODIES,
+    CAMERA_HEIGHTS,
     CAMERA_MODES,
+    CAMERA_SIDES,
     CHARACTER_COLORS,
     CLOSEUP_CORNERS,
     DEFAULT_LIMITS_DEG,
+    FOLLOW_AXES,
     GROUND_RGB,
     HARD_CAPS_DEG,
     SHAPES,
@@ -333,35 +336,60 @@ def _read_prop(r: _Reader) -> Prop:
                 heading_deg=r.number("heading_deg", default=0.0), color=r.vector("color", lo=0.0, hi=1.0))
 
 
-# The keys of each camera mode: (where the camera is, what it looks at).
-_CAMERA_KEYS = {"static": ("position", "look_at"), "follow": ("offset", "look_offset")}
+# The keys of each camera mode: (where the camera is, what it looks at); auto's bias keys.
+_CAMERA_KEYS = {"static": ("position", "look_at"), "follow": ("offset", "look_offset"), "auto": ()}
+_AUTO_KEYS = ("side", "distance", "height")
+VERSIONS = (1, 2)   # 2: follow offsets in his heading's axes by default (1: world axes, as written before)
 
 
-def _read_camera(r: _Reader) -> Camera:
-    """[camera]: mode "static" (position, look_at: world points) or "follow" (offset, look_offset: from
-    the character's ground position, world axes); yfov_deg for both."""
-    mode = r.text("mode", default="static", choices=CAMERA_MODES)
-    at, to = _CAMERA_KEYS[mode]
-    for other, keys in _CAMERA_KEYS.items():
-        for k in keys:
-            if other != mode and k in r.table:
-                r.child(k, {}).fail(f"is for mode = \"{other}\"; a {mode} camera takes {at} and {to}")
-    r.only("mode", at, to, "yfov_deg", "closeup", "closeup_size")
-    camera = Camera(r.vector(at, lo=-WORLD_M, hi=WORLD_M), r.vector(to, lo=-WORLD_M, hi=WORLD_M),
-                    r.number("yfov_deg", 40.0, 5.0, 120.0), mode,
-                    r.text("closeup", "bottom-right", CLOSEUP_CORNERS), r.number("closeup_size", 0.6, 0.2, 0.9))
-    if np.allclose(camera.position, camera.look_at):
-        r.child(to, {}).fail(f"must differ from {at} (the camera looks from {at} towards {to})")
+def _read_camera(r: _Reader, moving: bool, version: int) -> Camera:
+    """[camera]: mode "static" (position, look_at: world points), "follow" (offset, look_offset: from
+    the character's ground position, in world axes or his heading's: `axes`, default by the format's
+    version) or "auto" (side, distance, height); yfov_deg, closeup, closeup_size for all. The default
+    mode: "auto" for a take or a mesh character (`moving`) with no placed camera, else "static"."""
+    placed = any(k in r.table for keys in _CAMERA_KEYS.values() for k in keys)
+    mode = r.text("mode", default="auto" if moving and not placed else "static", choices=CAMERA_MODES)
+    keys = _CAMERA_KEYS[mode]
+    takes = " and ".join(keys) if keys else ", ".join(_AUTO_KEYS)
+    for other, other_keys in _CAMERA_KEYS.items():
+        for k in other_keys + (_AUTO_KEYS if other == "auto" else ()) + (("axes",) if other == "follow" else ()):
+            if other != mode and k in r.table and k not in keys:
+                r.child(k, {}).fail(f"is for mode = \"{other}\"; a {mode} camera takes {takes}")
+    extra = _AUTO_KEYS if mode == "auto" else ("axes",) if mode == "follow" else ()
+    r.only("mode", *keys, *extra, "yfov_deg", "closeup", "closeup_size")
+    if mode == "auto":
+        at = to = np.zeros(3)
+    else:
+        at, to = (r.vector(k, lo=-WORLD_M, hi=WORLD_M) for k in keys)
+    camera = Camera(at, to, r.number("yfov_deg", 40.0, 5.0, 120.0), mode,
+                    r.text("closeup", "auto" if mode == "auto" else "bottom-right", CLOSEUP_CORNERS),
+                    r.number("closeup_size", 0.6, 0.2, 0.9),
+                    axes=r.text("axes", "world" if version == 1 else "heading", FOLLOW_AXES),
+                    side=r.text("side", "auto", CAMERA_SIDES), distance=r.number("distance", 1.0, 0.5, 4.0),
+                    height=r.text("height", "medium", CAMERA_HEIGHTS))
+    if mode != "auto" and np.allclose(camera.position, camera.look_at):
+        r.child(keys[1], {}).fail(f"must differ from {keys[0]} (the camera looks from {keys[0]} towards {keys[1]})")
     return camera
+
+
+def _version(r: _Reader) -> int:
+    """version = 1 (the default: scenes written before it) or 2."""
+    v = r.raw("version", 1)
+    if not isinstance(v, int) or isinstance(v, bool) or v not in VERSIONS:
+        r.child("version", {}).fail(f"{shown(v)} is not a scene format version; use one of "
+                                    f"{', '.join(map(str, VERSIONS))} (2: follow offsets in his heading's axes)")
+    return v
 
 
 def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None, folder: Path | None = None) -> Scene:
     """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
     name the line of the offending key; `folder`: where a motion file's relative path starts."""
     r = _Reader(file, data, "", lines)
-    r.only("name", "duration_s", "repeat_targets", "camera", "character", "target", "prop", "ground")
+    r.only("name", "version", "duration_s", "repeat_targets", "camera", "character", "target", "prop", "ground")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
-    camera = _read_camera(r.child("camera", r.raw("camera")))
+    raw_character = r.raw("character", {})
+    moving = isinstance(raw_character, dict) and ("motion" in raw_character or "mesh" in raw_character)
+    camera = _read_camera(r.child("camera", r.raw("camera", ... if not moving else {})), moving, _version(r))
     targets = tuple(_read_target(t, duration) for t in r.tables("target"))
     names = [t.name for t in targets]
     for i, n in enumerate(names):

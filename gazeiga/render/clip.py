@@ -11,6 +11,7 @@ from typing import Iterator
 
 import numpy as np
 
+from gazeiga.anim.camera import face_forward
 from gazeiga.anim.gaze import GazeResult, animate
 from gazeiga.anim.motion import Motion
 from gazeiga.errors import RenderError
@@ -60,7 +61,7 @@ class ClipRenderer:
                       (0, 0, settings.width, settings.height), g.main_camera,
                       in_view(spheres, main, g.main_tan) & ~closeup_lod)]
         if settings.inset and self.scene.camera.closeup != "off":
-            inset = inset_camera_poses(motion, body.head, g.inset_distance)
+            inset = inset_camera_poses(motion, body.head, g.inset_distance, face_forward(self.scene, motion.times))
             left, top, w, h = rect = g.inset_rect
             views.append(View(inset, g.inset_focal, (left + w / 2, top + h / 2), rect, g.inset_camera,
                               in_view(spheres, inset, g.inset_tan) & ~main_lod))

@@ -10,6 +10,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
+from gazeiga.anim.camera import screen_points
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
@@ -23,6 +24,8 @@ SUN_INTENSITY = 0.90          # Lambert: a face lit head-on gets AMBIENT + this 
 INSET_DISTANCE_M = 1.2        # face close-up camera: this far in front of the head (1.75 m man), along the
                               # body's forward, so a head turn shows as a turn (not a lens distortion)
 INSET_MARGIN_PX = 2           # between the head's bounding sphere and the close-up's edge
+CORNER_HZ = 5.0               # closeup = "auto": the corner is chosen from the main view at this many frames a second
+AUTO_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left")
 _GRAPHS: dict = {}            # (scene key, width, height, pipeline) -> SceneGraph
 _MAX_GRAPHS = 4
 
@@ -43,7 +46,7 @@ class SceneGraph:
             pose=scene.camera_poses([0.0])[0])
         s = motion_source(scene).height_m / 1.75
         self.inset_distance = INSET_DISTANCE_M * s
-        self.inset_rect = settings.inset_rect("bottom-right" if cam.closeup == "off" else cam.closeup, cam.closeup_size)
+        self.inset_rect = settings.inset_rect(closeup_corner(scene, settings), cam.closeup_size)
         left, top, iw, ih = self.inset_rect
         f = self.inset_focal = inset_focal_px(min(iw, ih), self.body.head_radius_m, self.inset_distance)
         self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
@@ -113,17 +116,43 @@ def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: 
     return g
 
 
+def closeup_corner(scene, settings: RenderSettings) -> str:
+    """The close-up's corner: the scene's, or for closeup = "auto" the one (chosen once for the scene,
+    every clip alike) that hides the least of him and the targets in the main view over the clip
+    (his points weigh as much as all the targets together; "off": bottom-right, unused)."""
+    corner = scene.camera.closeup
+    if corner == "off":
+        return "bottom-right"
+    if corner != "auto":
+        return corner
+    times = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * CORNER_HZ)) + 1))
+    uv, _, inside = screen_points(scene, times, settings.width / settings.height)
+    n_his = 4
+    weight = np.ones(uv.shape[1])
+    if uv.shape[1] > n_his:
+        weight[n_his:] = n_his / (uv.shape[1] - n_his)
+    hidden = {}
+    for name in AUTO_CORNERS:
+        left, top, w, h = settings.inset_rect(name, scene.camera.closeup_size)
+        u, v = uv[..., 0] * settings.width, uv[..., 1] * settings.height
+        covered = inside & (u >= left) & (u <= left + w) & (v >= top) & (v <= top + h)
+        hidden[name] = float((covered * weight).sum())
+    return min(AUTO_CORNERS, key=lambda name: hidden[name])   # ties: the first (bottom-right)
+
+
 def inset_focal_px(side_px: int, radius_m: float, distance_m: float) -> float:
     """Focal length (px) that fits a sphere of radius_m seen from distance_m into side_px, with a margin."""
     return (side_px / 2 - INSET_MARGIN_PX) / np.tan(np.arcsin(radius_m / distance_m))
 
 
-def inset_camera_poses(motion: Motion, head: np.ndarray, distance_m: float) -> np.ndarray:
+def inset_camera_poses(motion: Motion, head: np.ndarray, distance_m: float, forward: np.ndarray | None = None) -> np.ndarray:
     """(T, 4, 4) face close-up camera: distance_m in front of the head's world bounding sphere (head (T, 4):
-    centre, radius; a body's `BodyPose.head`) along the body's (root's) horizontal forward, looking back at
+    centre, radius; a body's `BodyPose.head`) along `forward` (T, 3) (the scene's
+    `gazeiga.anim.camera.face_forward`; default the body's (root's) horizontal forward), looking back at
     it. It follows the head wherever the chest and neck carry it, but not its turns, so turns show."""
-    forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
-    forward /= np.linalg.norm(forward, axis=1, keepdims=True)
+    if forward is None:
+        forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
+        forward /= np.linalg.norm(forward, axis=1, keepdims=True)
     return np.stack([geometry.look_at(c + distance_m * f, c) for c, f in zip(head[:, :3], forward)])
 
 

@@ -9,11 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim.base import base_motion
+from gazeiga.anim.camera import screen_points
 from gazeiga.anim.motion import Motion
 from gazeiga.anim.scene import Scene
 from gazeiga.errors import RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
+from gazeiga.render.graph import closeup_corner
 from gazeiga.render.settings import RenderSettings
 from gazeiga.render.view import View
 
@@ -78,3 +80,27 @@ def take_sheet(scene: Scene, out_png, *, count: int = 8, size=(320, 240)) -> Pat
     motion = base_motion(scene, times=times)
     settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
     return write_stills(scene, motion, settings, times, out_png, marks=True)
+
+
+def framing(scene: Scene, settings: RenderSettings, fps: float = 10.0) -> dict:
+    """How the scene's main view frames him and the targets over the clip (from the scene alone):
+    {"him": share of frames with his head and chest in view, "size": his median height as a share of
+    the frame's, "targets": {name: share of frames in view}}. In view: inside the frame and, when the
+    close-up is drawn, not under it."""
+    times = scene.frame_times(fps) if scene.n_frames(fps) >= 2 else np.array([0.0, scene.duration_s])
+    uv, size, inside = screen_points(scene, times, settings.width / settings.height)
+    if settings.inset and scene.camera.closeup != "off":
+        left, top, w, h = settings.inset_rect(closeup_corner(scene, settings), scene.camera.closeup_size)
+        u, v = uv[..., 0] * settings.width, uv[..., 1] * settings.height
+        inside = inside & ~((u >= left) & (u <= left + w) & (v >= top) & (v <= top + h))
+    return {"him": float((inside[:, 1] & inside[:, 2]).mean()), "size": float(np.median(size)),
+            "targets": {t.name: float(inside[:, 4 + i].mean()) for i, t in enumerate(scene.targets)}}
+
+
+def framing_lines(scene: Scene, settings: RenderSettings) -> list:
+    """The framing report as printed: him in view, his size, each target in view."""
+    f = framing(scene, settings)
+    targets = ", ".join(f"{name} {share:.0%}" for name, share in f["targets"].items())
+    return [f"framing ({scene.camera.mode} camera{', close-up ' + closeup_corner(scene, settings) if settings.inset and scene.camera.closeup != 'off' else ''}): "
+            f"him in view {f['him']:.0%} of frames, {f['size']:.0%} of the frame's height (median)"
+            + (f"; targets in view: {targets}" if targets else "")]

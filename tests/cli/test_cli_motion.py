@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -53,6 +54,7 @@ def test_motion_with_a_mapping_and_a_sheet(tmp_path):
                  "--sheet", sheet).output
     assert "chest  mixamorig:Spine1 (given in the scene)" in out and "eye_l  mixamorig:LeftEye (by name)" in out
     assert "centimetres" in out
+    assert re.search(r"framing \(follow camera\): him in view \d+% of frames, \d+% of the frame's height", out), out
     image = np.asarray(Image.open(sheet))
     assert image.shape[1] == 4 * 320 + 3 * 2
     assert (np.abs(image.astype(int) - (30, 90, 250)).sum(axis=2) < 10).sum() > 8     # the head's marks
@@ -106,6 +108,9 @@ def test_preview_writes_stills_and_the_bvh_on_the_takes_skeleton(tmp_path):
     out = invoke("preview", "--scene", MOCAP, "--genome", GENOME, "--stills", "1.0,3.0", "-o", stills,
                  "--bvh", bvh, "--size", "160x120").output
     assert "note: the skeleton has no eye joints" in out
+    # the framing report: the friend (behind his left shoulder) is never in this follow camera's view
+    assert re.search(r"framing \(follow camera, close-up bottom-right\): him in view 100% of frames, \d+% of the "
+                     r"frame's height \(median\); targets in view: sign \d+%, car \d+%, friend 0%", out), out
     assert Image.open(stills).size == (2 * 160 + 2, 120)
     exported, original = load_bvh(bvh), load_bvh(TAKE)
     assert exported.header == original.header and len(exported.lines) == len(original.lines)
