@@ -26,11 +26,12 @@ from gazeiga.anim.base import base_motion, motion_source
 SOLVE_HZ = 10.0              # the auto camera is solved on this grid (s^-1), then interpolated: any fps alike
 SMOOTH_S = 0.6               # Gaussian sigma (s) of the auto camera's damping, and of the face's direction
 ASPECT = 4.0 / 3.0           # the frame's width / height the auto camera frames for (gazeiga's sizes)
-FILL = 0.9                   # the group fills at most this share of its region (a margin at the edges)
+FILL = 0.85                  # the group fills at most this share of its region (a margin at the edges)
 REGION = 0.6                 # ... the top REGION of the frame's height, the whole width: the close-up's
                              # corner below it sees the ground near the camera, as in the crossing
-SHOULDER_DEG = 22.0          # the view looks this far across him, so he does not hide what is ahead
+SHOULDER_DEG = 28.0          # the view looks this far across him, so he does not hide what is ahead
 TURN_LIMIT_DEG = 65.0        # ... and at most this far from his heading towards the targets (stays behind him)
+APART = 0.15                 # a target this far from him across the frame (a share of its width) is clear of him
 TILTS_DEG = {"low": 2.0, "medium": 8.0, "high": 20.0}   # [camera] height: how far down the view looks
 _SOLVED: dict = {}           # id(scene) -> (grid times, poses): one solve per scene
 
@@ -167,11 +168,11 @@ def _score(scene, poses: np.ndarray, times) -> float:
     """How well a camera sees the group: per frame and target, how far apart he and the target are on
     screen against their sizes (1: apart, 0: overlapping), plus his height share (up to a third)."""
     uv, size, inside = screen_points(scene, times, ASPECT, poses)
-    his = uv[:, 1]
+    his = uv[:, :4, 0].mean(axis=1)                               # his middle, across the frame (0..1)
     score = np.clip(size / (1.0 / 3.0), 0.0, 1.0).mean() + inside.mean()
-    if uv.shape[1] > 4:
-        gap = np.linalg.norm(uv[:, 4:] - his[:, None], axis=-1) / (size[:, None] / 2 + 0.1)
-        score += np.clip(gap - 1.0, 0.0, 1.0).mean()
+    if uv.shape[1] > 4:     # a target within APART of him across the frame may be behind him
+        gap = np.abs(uv[:, 4:, 0] - his[:, None]) / APART
+        score += 2.0 * np.clip(gap, 0.0, 1.0).mean()
     return float(score)
 
 
