@@ -83,6 +83,7 @@ from gazeiga.ga.space import GenomeSpace  # noqa: E402
 from gazeiga.ga.votes import Vote, aggregate, vote_result  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
+import quorum_policies  # noqa: E402
 import true_model  # noqa: E402
 
 SCENE = ROOT / "scenes" / "crossing.toml"
@@ -101,14 +102,32 @@ WARY_PICK_SD = 0.5    # the alternative pick reported beside the assisted answer
 _scene = _space = _prior = _measure = None
 _acfg = assisted.AssistedConfig()
 _panel = 1
+_rules = {}
 
 
-def _init(acfg, panel, prior=None, measure=None) -> None:
-    global _scene, _space, _acfg, _panel, _prior, _measure
+def _init(acfg, panel, prior=None, measure=None, rules=None) -> None:
+    global _scene, _space, _acfg, _panel, _prior, _measure, _rules
     _scene = load_scene(SCENE)
     _space = GenomeSpace.from_scene(_scene)
     _acfg, _panel = acfg, panel
-    _prior, _measure = prior, measure
+    _prior, _measure, _rules = prior, measure, rules or {}
+
+
+def run_quorums(task: tuple) -> dict:
+    """One case of `--quorums` (`quorum_policies`): both engines with every quorum policy."""
+    return quorum_policies.run_quorum_case(task, _scene, _space, _stream, _acfg, _rules)
+
+
+def main_quorums(args, tasks, n, t0) -> None:
+    """`--quorums`: the quorum policies' tables and issue 29's goals."""
+    rules = quorum_policies.parse_rules(args.quorum_rules)
+    with multiprocessing.Pool(args.workers, initializer=_init, initargs=(_acfg, 1, None, None, rules)) as pool:
+        rows = pool.map(run_quorums, tasks, chunksize=1)
+    results = {}
+    for k, (m, e) in enumerate((m, e) for m in args.raters for e in args.noise):
+        results[(m, e)] = quorum_policies.report_quorums(rows[k * n:(k + 1) * n], m, e, clustered_se)
+    quorum_policies.quorum_goals(results)
+    print(f"\n{time.perf_counter() - t0:.0f} s, load average at the end {os.getloadavg()[0]:.1f}")
 
 
 def _stream(*key: int) -> np.random.Generator:
@@ -540,6 +559,11 @@ def main(argv=None) -> int:
                    help=f"write this output into the marked section of {README.relative_to(ROOT)}")
     p.add_argument("--assisted", nargs="*", default=[], metavar="KEY=VALUE",
                    help="assisted engine settings to try (AssistedConfig fields), e.g. candidates=48")
+    p.add_argument("--quorums", action="store_true",
+                   help="quorum policies as methods (fixed 1, 2, 3 votes a match and auto), both engines; its "
+                        "own README section")
+    p.add_argument("--quorum-rules", nargs="*", default=[], metavar="KEY=VALUE,...",
+                   help="with --quorums: auto rules to try beside the default, e.g. boundary=3,exponent=0.5")
     p.add_argument("--variant-only", action="store_true",
                    help="only the assisted engine (with --assisted): its pick, search and pick gap, quickly")
     p.add_argument("--shifts", type=int, nargs="+", default=[1, 2], choices=range(1, MAX_SHIFTS + 1),
@@ -565,6 +589,9 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(first, first + ideals) for s in seeds]
         _init(acfg, args.panel)
+        if args.quorums:
+            main_quorums(args, tasks, ideals * len(seeds), t0)
+            return _finish(args, argv, captured)
         if args.shifts != [1] and not args.variant_only:
             sequence_blocks = [(m, e, k) for k in args.shifts if k > 1 for m in args.raters for e in args.noise]
             sequence_tasks = [(m, e, i, s, k) for m, e, k in sequence_blocks for i in range(first, first + ideals)
@@ -601,10 +628,17 @@ def main(argv=None) -> int:
               f"{os.getloadavg()[0]:.1f}")
     finally:
         sys.stdout = captured.stream
+    return _finish(args, argv, captured)
+
+
+def _finish(args, argv, captured) -> int:
+    """Write the captured output into its README section (`--readme`)."""
+    sys.stdout = captured.stream
     if args.readme:
         command = "make bench-iga" if argv is None and sys.argv[1:] == ["--readme"] else \
             "python benchmarks/bench_iga.py " + " ".join(sys.argv[1:] if argv is None else argv)
-        write_readme_section(README, command, captured.text())
+        section = "bench-iga quorums" if args.quorums else "bench-iga"
+        write_readme_section(README, command, captured.text(), section)
         print(f"wrote the tables into {README}")
     return 0
 
@@ -621,7 +655,6 @@ def _report_sequences(blocks, rows, n, t0) -> None:
 
 
 README = ROOT / "benchmarks" / "README.md"
-BEGIN, END = "<!-- bench-iga: begin (written by benchmarks/bench_iga.py --readme) -->", "<!-- bench-iga: end -->"
 
 
 class _Tee:
@@ -641,15 +674,17 @@ class _Tee:
         return "".join(self.parts)
 
 
-def write_readme_section(path: Path, command: str, output: str) -> None:
-    """Replace the marked section of `path` (appended if there is none) with this run's output."""
-    body = (f"{BEGIN}\nThe output of `{command}` ({time.strftime('%Y-%m-%d', time.gmtime())}); regenerated by that "
-            f"command, never edited by hand.\n\n```text\n{output.rstrip()}\n```\n{END}")
+def write_readme_section(path: Path, command: str, output: str, section: str = "bench-iga") -> None:
+    """Replace the marked section `section` of `path` (appended if there is none) with this run's output."""
+    begin, end = f"<!-- {section}: begin (written by benchmarks/bench_iga.py --readme) -->", f"<!-- {section}: end -->"
+    body = (f"{begin}\nThe output of `{command}` ({time.strftime('%Y-%m-%d', time.gmtime())}); regenerated by that "
+            f"command, never edited by hand.\n\n```text\n{output.rstrip()}\n```\n{end}")
     old = path.read_text() if path.exists() else ""
-    if BEGIN in old and END in old:
-        new = old[: old.index(BEGIN)] + body + old[old.index(END) + len(END):]
+    if begin in old and end in old:
+        new = old[: old.index(begin)] + body + old[old.index(end) + len(end):]
     else:
-        new = (old.rstrip() + "\n\n" if old.strip() else "") + "## IGA benchmark: the latest figures\n\n" + body + "\n"
+        title = "quorum policies" if section != "bench-iga" else "the latest figures"
+        new = (old.rstrip() + "\n\n" if old.strip() else "") + f"## IGA benchmark: {title}\n\n" + body + "\n"
     tmp = path.with_suffix(".md.tmp")
     tmp.write_text(new)
     os.replace(tmp, path)

@@ -72,8 +72,11 @@ def _power_of_two(ctx, param, n: int) -> int:
               help="Individuals per generation: 2, 4, 8 (the paper's), 16, ... (a knockout bracket).")
 @click.option("--generations", type=click.IntRange(1, 100), default=10, show_default=True,
               help="Generations to rate before the run finishes (the paper's 10).")
-@click.option("--quorum", type=click.IntRange(1, 1000), default=1, show_default=True,
-              help="Raters whose votes close a match.")
+@click.option("--quorum", default="1", show_default=True,
+              help="Votes that close a match: a number of raters, or auto: another vote only where the answers "
+                   "so far are narrow or split (a clear first vote closes it; see README, choosing a quorum).")
+@click.option("--max-votes", type=int, default=None,
+              help="With --quorum auto: the most votes a match takes [default: 3].")
 @click.option("--engine", type=click.Choice(list(ENGINES)), default="paper", show_default=True,
               help="paper: the paper's IGA exactly. assisted: the same votes and files, but a preference model "
                    "fit on every vote of the run picks parents, elites and the answer.")
@@ -85,8 +88,8 @@ def _power_of_two(ctx, param, n: int) -> int:
 @click.option("--no-render", is_flag=True, help="Only create the run; render later with `gazeiga render`.")
 @farm_options
 @user_errors
-def new(run_dir, scene_path, seed, population, generations, quorum, engine, shifts, settings, seed_genomes,
-        no_render, workers, dask, silent):
+def new(run_dir, scene_path, seed, population, generations, quorum, max_votes, engine, shifts, settings,
+        seed_genomes, no_render, workers, dask, silent):
     """Create a run: generation 0 (equal shares of each target, or of each target sequence with
     --shifts) with round 1 open.
 
@@ -97,6 +100,7 @@ def new(run_dir, scene_path, seed, population, generations, quorum, engine, shif
     Example:
       gazeiga new renders/demo --scene scenes/crossing.toml --seed 7
       gazeiga new renders/trial --scene scenes/crossing.toml --engine assisted
+      gazeiga new renders/panel --scene scenes/crossing.toml --quorum auto --max-votes 3
       gazeiga new renders/glances --scene scenes/crossing.toml --shifts 2
     """
     from gazeiga.formats.genome_json import load_genome
@@ -107,7 +111,7 @@ def new(run_dir, scene_path, seed, population, generations, quorum, engine, shif
 
     space = GenomeSpace.from_scene(load_scene(scene_path), shifts=shifts)
     genomes = tuple(load_genome(g, space, shifts=shifts) for g in seed_genomes)
-    options = RunOptions(seed=seed, quorum=quorum, engine=engine, shifts=shifts, render=settings,
+    options = RunOptions(seed=seed, quorum=quorum, max_votes=max_votes, engine=engine, shifts=shifts, render=settings,
                          ga=IGAConfig.for_population(population, generations=generations))
     run = create_run(run_dir, scene_path, options, genomes)
     sequence = "" if shifts == 1 else f", {shifts} gaze shifts a clip"
@@ -167,7 +171,7 @@ def jobs(run_dir, exe):
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 @user_errors
 def status(run_dir, as_json):
-    """Generation, round, matches, votes vs quorum, and the best individual so far.
+    """Generation, round, matches, their votes and why each waits, and the best individual so far.
 
     \b
     Example:
@@ -183,8 +187,8 @@ def status(run_dir, as_json):
     click.echo(f"{info['run']}: {info['summary']}")
     for m in info["matches"]:
         ready = "ready" if m["video_ready"] else "not rendered"
-        click.echo(f"  match {m['match']}: A={m['a']} B={m['b']}  {m['votes']}/{info['quorum']} votes  "
-                   f"{m['video']} ({ready})")
+        count = f"{m['votes']}/{info['quorum']}" if info["quorum"] != "auto" else f"{m['votes']} of 1-{info['max_votes']}"
+        click.echo(f"  match {m['match']}: A={m['a']} B={m['b']}  {count} votes, {m['why']}  {m['video']} ({ready})")
     if info["round"] is not None:
         click.echo(f"  ballots back: {', '.join(_ballot_back(b, len(info['matches'])) for b in info['ballots']) or 'none yet'}")
     for ind in info["individuals"]:
@@ -217,7 +221,7 @@ def _ballot_back(ballot: dict, n_matches: int) -> str:
 @farm_options
 @user_errors
 def advance(run_dir, no_render, workers, dask, silent):
-    """Close the round once every match has its quorum; open the next round, breed the next
+    """Close the round once every match is decided by its quorum; open the next round, breed the next
     generation, or (after the last) finish and export. Safe to re-run after a crash.
 
     \b

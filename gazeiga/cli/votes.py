@@ -8,6 +8,7 @@ import shlex
 import click
 
 from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
+from gazeiga.errors import BallotError
 from gazeiga.ga.votes import VOTE_KEYS, rater_name  # 1 = A-1 ... 4 = B-1, shared with the review page
 
 
@@ -18,7 +19,8 @@ from gazeiga.ga.votes import VOTE_KEYS, rater_name  # 1 = A-1 ... 4 = B-1, share
 @click.option("--rater", default="", help="Prefill the rater column.")
 @user_errors
 def ballot_command(run_dir, out, rater):
-    """Write the open round as a ballot CSV with an empty vote column.
+    """Write the open round as a ballot CSV with an empty vote column: only the matches that still need a
+    vote (from --rater, if given: never one that rater answered).
 
     \b
     Raters fill `vote` with A-1 (A clearly better), A-2, B-2 or B-1 (B clearly better).
@@ -27,7 +29,7 @@ def ballot_command(run_dir, out, rater):
     """
     from gazeiga.formats import ballot_csv
 
-    open_round = open_run(run_dir).open_round()
+    open_round = open_run(run_dir).ballot_round(rater)
     if out and out != "-":
         ballot_csv.write_ballot(out, open_round, rater)
         click.echo(f"wrote {out}: {plural(len(open_round.matches), 'match')}")
@@ -43,7 +45,8 @@ def ballot_command(run_dir, out, rater):
 @user_errors
 def review(run_dir, rater, out):
     """Write a review folder for one rater: a page to open in any browser (no network, nothing to
-    install) with the open round's pair videos, that saves a ballot CSV for `gazeiga ingest`.
+    install) with the pair videos of the open round's matches that still need that rater's vote, that
+    saves a ballot CSV for `gazeiga ingest`.
 
     \b
     Zip it, mail it, or put it on a shared drive or web server. Writing it again for the same
@@ -66,7 +69,8 @@ def review(run_dir, rater, out):
 def _quorum_line(run) -> str:
     missing = run.missing_quorum()
     if missing:
-        return f"still short of the quorum: {plural(len(missing), 'match')} ({', '.join(map(str, missing))})"
+        return (f"still short of the quorum {run.config.policy.label}: {plural(len(missing), 'match')} "
+                f"({', '.join(map(str, missing))}); see `gazeiga status {shlex.quote(str(run.dir))}`")
     return f"every match has its quorum: gazeiga advance {shlex.quote(str(run.dir))}"
 
 
@@ -144,8 +148,7 @@ def vote(run_dir, rater, play):
     open_round = run.open_round()
     player = player_command() if play else None
     run.check_writable()   # a read-only run says so before the rater watches anything
-    mine = {v.match for vs in run.votes_by_match().values() for v in vs if v.rater == rater}
-    todo = [m for m in sorted(open_round.matches) if m not in mine]
+    todo = run.matches_to_vote(rater)  # what still needs this rater's vote, the most needed first
     click.echo(f"generation {open_round.generation + 1} round {open_round.round}: "
                f"{plural(len(todo), 'match')} to rate")
     recorded = 0
@@ -164,7 +167,11 @@ def vote(run_dir, rater, play):
         if key == "q":
             break
         if key != "s":
-            run.record_vote(rater, m, VOTE_KEYS[key], shown=(open_round.generation, match))
+            try:
+                run.record_vote(rater, m, VOTE_KEYS[key], shown=(open_round.generation, match))
+            except BallotError as e:  # other raters decided it while this one watched
+                click.echo(f"  not recorded: {e}")
+                continue
             recorded += 1
             click.echo(f"  recorded {VOTE_KEYS[key]}")
     click.echo(f"\n{plural(recorded, 'vote')} recorded; " + _quorum_line(run))

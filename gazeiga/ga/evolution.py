@@ -137,6 +137,8 @@ class Engine(Protocol):
     - `for_scene(scene, space)`: the engine with its defaults for runs in `scene`.
     - `next_generation(cfg, seed, generation, history)`: the Individuals of `generation`, bred from the
       rated generations `history` (ids from `next_id(history)` on).
+    - `match_prior(history, members)`: None, or `prior(a, b)`: the engine's belief that a vote prefers
+      `a` to `b` (log-odds), which an auto quorum may count (`quorum.Quorum.model_weight`).
     - `answer(cfg, history)`; `answer_text(generation)`, `final_text(generation)`: what the answer
       after `generation` is, and what a finished run's is, in words for people.
     """
@@ -149,6 +151,8 @@ class Engine(Protocol):
     def for_scene(cls, scene: Scene, space: GenomeSpace) -> "Engine": ...
 
     def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history) -> list: ...
+
+    def match_prior(self, history, members): ...
 
     def answer(self, cfg: IGAConfig, history) -> Answer: ...
 
@@ -188,6 +192,10 @@ class PaperEngine:
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         return Answer(history[-1].results[-1].winner)
+
+    def match_prior(self, history, members):
+        """The paper engine holds no belief about a match before its votes: None."""
+        return None
 
     def answer_text(self, generation: int) -> str:
         return f"the champion of generation {generation + 1}"
@@ -263,6 +271,16 @@ class AssistedEngine:
             t = np.array([m.target for m in members], dtype=np.int64)
             members = [members[k] for k in assisted.spread_order(model.z(self.features(t, np.array([m.u for m in members])), t))]
         return members
+
+    def match_prior(self, history, members):
+        """`prior(a, b)`: the model's (fit on `history`) predicted log-odds that a vote prefers individual
+        `a` to `b` of `members`, in vote-noise units; None before any generation was rated."""
+        if not history:
+            return None
+        model = self.model(history)[3]
+        t = np.array([m.target for m in members], dtype=np.int64)
+        utility = dict(zip((m.id for m in members), model.predict(self.features(t, np.array([m.u for m in members])), t)))
+        return lambda a, b: float(utility[a] - utility[b])
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the

@@ -23,9 +23,10 @@ from gazeiga.anim.genome import Genome
 from gazeiga.anim.scene import Scene
 from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.quorum import Quorum
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Result, fitness_vector, tournament_fitness
-from gazeiga.ga.votes import Vote, aggregate, vote_result
+from gazeiga.ga.votes import VOTE_SCORE, Vote, aggregate, vote_result
 from gazeiga.seeding import rng_for
 from gazeiga.values import is_whole
 
@@ -76,8 +77,13 @@ class SimulationResult:
 
     @property
     def comparisons(self) -> int:
-        """Matches played (each took `raters` votes)."""
+        """Matches played (each took one vote or more: `votes`)."""
         return sum(len(r.results) for r in self.records)
+
+    @property
+    def votes(self) -> int:
+        """Votes the run used (every rater's answer of every match)."""
+        return sum(len(r.votes) for r in self.records)
 
     @property
     def champion_loss_deg(self) -> np.ndarray:
@@ -115,27 +121,44 @@ class SimulationResult:
         return g, row, self.records[g].genomes[row]
 
 
-def play_tournament(seed: int, generation: int, members, genomes: dict, rater, raters: int = 1) -> tuple:
+def play_tournament(seed: int, generation: int, members, genomes: dict, rater, raters=1, priors=None) -> tuple:
     """(results, votes, vote results) of a full knockout over `members` (genomes by id): each match gets
-    `raters` answers of `rater` (independent noise), merged as a run merges several raters' votes
-    (`votes.aggregate`, a tie broken by the run's own tiebreak stream)."""
+    answers of `rater` (independent noise) until `raters` (a number of votes, or a `quorum.Quorum`) calls
+    it decided, merged as a run merges several raters' votes (`votes.aggregate`, a tie broken by the
+    run's own tiebreak stream). `priors(a, b)`: an engine's belief about a match for a quorum that uses
+    one (`Quorum.model_weight`). With an auto quorum a panel split evenly is a draw (`Result.draw`); a
+    fixed quorum keeps the paper's reading (the seeded draw's winner won, narrowly), so its runs replay
+    as they always have."""
+    quorum = as_quorum(raters)
     votes_rng = rng_for(seed, generation, "rater")
     results, codes, singles = [], [], []
     matches = evolution.first_matches(seed, generation, members)
     while True:
         round_results = []
         for m in matches:
-            answers = [rater.compare(genomes[m.a], genomes[m.b], votes_rng) for _ in range(raters)]
+            prior = priors(m.a, m.b) if priors is not None and quorum.model_weight else 0.0
+            answers = []
+            while not quorum.decided([VOTE_SCORE[c] for c in answers], prior):
+                answers.append(rater.compare(genomes[m.a], genomes[m.b], votes_rng))
             codes.extend(answers)
             singles.extend(vote_result(m, code) for code in answers)
             ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
                       for k, code in enumerate(answers)]
             o = aggregate(ballot, evolution.tiebreak_rng(seed, generation, m.round, m.number))  # one vote: no draw
-            round_results.append(Result(m, o.winner, o.loser, o.clearly))
+            round_results.append(Result(m, o.winner, o.loser, o.clearly, quorum.auto and o.tie_broken))
         results.extend(round_results)
         if len(round_results) == 1:
             return tuple(results), tuple(codes), tuple(singles)
         matches = evolution.next_matches(seed, generation, round_results)
+
+
+def as_quorum(raters) -> Quorum:
+    """`raters` votes a match (a whole number >= 1) as a fixed `Quorum`; a `Quorum` as it is."""
+    if isinstance(raters, Quorum):
+        return raters
+    if not is_whole(raters, minimum=1):
+        raise ValueError(f"raters must be a whole number >= 1 or a Quorum, got {raters!r}")
+    return Quorum(int(raters))
 
 
 def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int | None = None,
@@ -143,14 +166,14 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
     """Play `generations` (default `cfg.generations`) rated generations of a run with `rater`
     (anything with `compare(genome_a, genome_b, rng) -> vote` and `loss(genome) -> float`) and
     `engine` (default: the paper's, `evolution.PaperEngine`, for genomes of `shifts` gaze shifts; an
-    engine brings its own space), `raters` answers a match (a panel of raters of the same taste).
+    engine brings its own space), `raters` answers a match (a panel of raters of the same taste), or a
+    `quorum.Quorum` (auto: votes until the match is decided; `SimulationResult.votes` counts them).
     Same arguments -> identical result."""
     cfg = cfg.validate()
     n_gen = cfg.generations if generations is None else int(generations)
     if n_gen < 1:
         raise ValueError(f"generations must be >= 1, got {generations!r}")
-    if not is_whole(raters, minimum=1):
-        raise ValueError(f"raters must be a whole number >= 1, got {raters!r}")
+    raters = as_quorum(raters)
     space = engine.space if engine is not None else GenomeSpace.from_scene(scene, shifts=shifts)
     engine = engine or evolution.PaperEngine(space)
     members = evolution.generation_zero(space, cfg.population, seed)
@@ -160,7 +183,8 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
         shown.update(genomes)
         if hasattr(rater, "losses"):
             rater.losses(list(genomes.values()))  # animate the generation's clips in one batch
-        results, votes, singles = play_tournament(seed, g, members, genomes, rater, raters)
+        priors = engine.match_prior(history, members) if raters.model_weight else None
+        results, votes, singles = play_tournament(seed, g, members, genomes, rater, raters, priors)
         history.append(evolution.Rated(tuple(members), results, singles))
         answer = engine.answer(cfg, history)
         fitness = tournament_fitness(results, cfg)

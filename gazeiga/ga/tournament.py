@@ -42,12 +42,15 @@ class Match:
 
 @dataclass(frozen=True)
 class Result:
-    """The outcome of `match`: which individual won (not which side) and whether clearly (A-1/B-1)."""
+    """The outcome of `match`: which individual won (not which side) and whether clearly (A-1/B-1).
+    `draw`: the votes were evenly split (a mean score of 0), so the winner goes on by the run's seeded
+    draw and the loser loses no fitness to it (`tournament_fitness`)."""
 
     match: Match
     winner: Hashable
     loser: Hashable
     clearly: bool
+    draw: bool = False
 
     def __post_init__(self) -> None:
         m = self.match
@@ -57,6 +60,8 @@ class Result:
                 f"must be the match's two individuals {m.a!r} and {m.b!r}")
         if not isinstance(self.clearly, (bool, np.bool_)):
             raise ValueError(f"result 'clearly' must be a bool, got {self.clearly!r}")
+        if not isinstance(self.draw, (bool, np.bool_)) or self.draw and self.clearly:
+            raise ValueError(f"result 'draw' must be a bool and a draw is never clear, got {self.draw!r}")
 
 
 def _paired(pairs: list[tuple[Hashable, Hashable]], round_: int,
@@ -147,7 +152,8 @@ def tournament_fitness(results: Iterable[Result], cfg: IGAConfig) -> dict[Hashab
 
     The champion gets `e_champion`; every other individual k gets `e_victor - e_result`, where
     `e_victor` is the final fitness of the individual that beat it and `e_result` is `e_wide` for a
-    clear win and `e_narrow` otherwise. Keys are in round-1 match order (a, b). ValueError if
+    clear win, `e_narrow` for a narrow one and 0 for a draw (a panel split evenly: the votes say the two
+    are equally suitable, so the seeded draw that sent one on takes no fitness from the other). Keys are in round-1 match order (a, b). ValueError if
     the results are not one complete bracket of `cfg.population` individuals.
     """
     cfg.validate()
@@ -158,7 +164,7 @@ def tournament_fitness(results: Iterable[Result], cfg: IGAConfig) -> dict[Hashab
     fitness: dict[Hashable, int] = {rounds[-1][0].winner: int(cfg.e_champion)}
     for round_results in reversed(rounds):
         for r in round_results:
-            penalty = cfg.e_wide if r.clearly else cfg.e_narrow
+            penalty = 0 if r.draw else cfg.e_wide if r.clearly else cfg.e_narrow
             fitness[r.loser] = fitness[r.winner] - int(penalty)
     return {i: fitness[i] for r in rounds[0] for i in (r.match.a, r.match.b)}
 

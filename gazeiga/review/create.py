@@ -29,6 +29,7 @@ from gazeiga.fsio import (
 )
 from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.quorum import MAX_VOTES, Quorum
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review import events
@@ -47,7 +48,8 @@ class RunOptions:
     """How `gazeiga new` sets up a run."""
 
     seed: int = 0
-    quorum: int = 1
+    quorum: int | str = 1    # votes a match, or "auto" (at most `max_votes`, default 3)
+    max_votes: int | None = None
     engine: str = "paper"
     shifts: int = 1          # gaze shifts a clip holds (1: the paper's chromosome)
     render: RenderSettings = field(default_factory=RenderSettings)
@@ -71,6 +73,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     target = _run_path(run_dir)
     scene = load_scene(scene_path)
     _check_options(options, seed_genomes)
+    policy = quorum_policy(options)
     _check_sequences(scene_path, scene, options.shifts)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
@@ -78,8 +81,10 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     if motion and (Path(motion).is_absolute() or ".." in Path(motion).parts):
         raise RunError(f"{scene_path}: motion = {motion!r}: a run keeps a copy of the take beside its scene, so the "
                        "motion file must be in the scene's folder or below it (e.g. motions/walk.bvh)")
-    config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, options.quorum,
-                       options.engine, options.render, options.ga, options.shifts)
+    rule = None if not policy.auto else {"max_votes": policy.max_votes, "boundary": policy.boundary,
+                                         "exponent": policy.exponent, "model_weight": policy.model_weight}
+    config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, policy.encode(),
+                       options.engine, options.render, options.ga, options.shifts, rule)
     make_folder(target.parent, run_dir)
     sweep_partials(target.parent)  # what killed `new`s left
     tmp = partial_path(target)
@@ -122,8 +127,7 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         options.ga.validate()
     except ValueError as e:
         raise RunError(f"invalid run settings: {e}") from None
-    if not is_whole(options.quorum, minimum=1):
-        raise RunError("--quorum must be at least 1")
+    quorum_policy(options)
     if options.engine not in evolution.ENGINES:
         raise RunError(f"unknown engine {options.engine!r}; choose one of {', '.join(evolution.ENGINES)}")
     if len(seed_genomes) > options.ga.population:
@@ -134,6 +138,25 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         if genome.n_shifts != options.shifts:
             raise RunError(f"seed genome {k + 1} has {genome.n_shifts} gaze shift(s) but the run has --shifts "
                            f"{options.shifts}; give --shifts {genome.n_shifts} or a genome of {options.shifts}")
+
+
+def quorum_policy(options: RunOptions, option: str = "--quorum") -> Quorum:
+    """The run's quorum from `options.quorum` (a number, or "auto") and `options.max_votes` (auto's cap);
+    RunError says what to give instead."""
+    try:
+        policy = Quorum.parse(options.quorum)
+    except ValueError:
+        raise RunError(f"{option} {options.quorum}: give a whole number of votes a match (1 or more), or auto "
+                       "(another vote only where the answers so far are narrow or split)") from None
+    if options.max_votes is None:
+        return policy
+    if not policy.auto:
+        raise RunError(f"--max-votes {options.max_votes}: a cap applies to {option} auto only; with {option} "
+                       f"{policy.votes} every match takes {policy.votes} votes (leave out --max-votes)")
+    if not is_whole(options.max_votes, minimum=1):
+        raise RunError(f"--max-votes {options.max_votes}: an auto quorum closes a match after 1 to --max-votes "
+                       f"votes, so the cap must be 1 or more (default {MAX_VOTES})")
+    return Quorum.parse(options.quorum, options.max_votes)
 
 
 def _check_sequences(scene_path, scene, shifts: int) -> None:

@@ -19,6 +19,7 @@ from gazeiga.errors import RenderError
 from gazeiga.formats import shown
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.evolution import ENGINES, Individual
+from gazeiga.ga.quorum import AUTO, Quorum
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTES, MatchOutcome, Vote
 from gazeiga.render.settings import RenderSettings
@@ -99,11 +100,17 @@ class RunConfig:
     scene_source: str
     scene_digest: str
     seed: int
-    quorum: int
+    quorum: int | str        # votes a match, or "auto" (`gazeiga.ga.quorum`)
     engine: str
     render: RenderSettings
     iga: IGAConfig
     shifts: int = 1          # gaze shifts a clip holds (1, the paper's, for runs made before sequences)
+    quorum_rule: dict | None = None  # "auto": {"max_votes", "boundary", "exponent", "model_weight"}
+
+    @property
+    def policy(self) -> Quorum:
+        """The quorum as the rule that decides a match (`gazeiga.ga.quorum.Quorum`)."""
+        return Quorum(self.quorum) if self.quorum != AUTO else Quorum(None, **self.quorum_rule)
 
     @property
     def label(self) -> str:
@@ -113,7 +120,8 @@ class RunConfig:
     def encode(self) -> dict:
         return {"run": self.run, "run_id": self.run_id, "scene_source": self.scene_source,
                 "scene_digest": self.scene_digest, "seed": self.seed, "quorum": self.quorum, "engine": self.engine,
-                "render": self.render.to_dict(), "iga": asdict(self.iga), "shifts": self.shifts}
+                "render": self.render.to_dict(), "iga": asdict(self.iga), "shifts": self.shifts,
+                **({"quorum_rule": dict(self.quorum_rule)} if self.quorum == AUTO else {})}
 
     @classmethod
     def decode(cls, config) -> RunConfig:
@@ -128,9 +136,25 @@ class RunConfig:
         shifts = whole(config, "shifts", where, minimum=1) if "shifts" in config else 1
         if shifts > MAX_SHIFTS:
             raise BadEvent("config.shifts", f"must be 1 to {MAX_SHIFTS} gaze shifts, got {shifts}")
-        return cls(**names, seed=whole(config, "seed", where), quorum=whole(config, "quorum", where, minimum=1),
+        quorum, rule = _quorum(config)
+        return cls(**names, seed=whole(config, "seed", where), quorum=quorum,
                    engine=engine, render=_render(table(config, "render", where)), iga=_iga(table(config, "iga", where)),
-                   shifts=shifts)
+                   shifts=shifts, quorum_rule=rule)
+
+
+def _quorum(config: dict) -> tuple:
+    """(quorum, quorum_rule) of a `created` event: a whole number >= 1 and no rule, or "auto" and its rule."""
+    if config.get("quorum") != AUTO:
+        return whole(config, "quorum", "config.", minimum=1), None
+    rule = table(config, "quorum_rule", "config.")
+    names = ("max_votes", "boundary", "exponent", "model_weight")
+    if sorted(rule) != sorted(names):
+        raise BadEvent("config.quorum_rule", f"must hold exactly {', '.join(names)}, got {shown(sorted(rule))}")
+    try:
+        Quorum(None, **rule)
+    except ValueError as e:
+        raise BadEvent("config.quorum_rule", str(e)) from None
+    return AUTO, dict(rule)
 
 
 def _render(data: dict) -> RenderSettings:

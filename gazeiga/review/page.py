@@ -120,11 +120,12 @@ def embedded_data(index: Path) -> dict | None:
 
 
 def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder:
-    """Write the review folder of `rater` for `run`'s open round to `out` (default
+    """Write the review folder of `rater` for the matches of `run`'s open round that still need that rater's
+    vote (`Run.ballot_round`) to `out` (default
     RUN/review/gNNN-rR-NAME) and return what was written. An earlier review folder of the same rater
     there is replaced; anything else in the way is an error, and nothing is changed."""
     rater = check_rater(rater)
-    open_round = run.open_round()  # RunError when no round is open
+    open_round = run.ballot_round(rater)  # only what still needs this rater's vote; RunError if nothing does
     sources = {n: run.dir / open_round.videos[n] for n in sorted(open_round.matches)}
     missing = [n for n, path in sources.items() if not path.is_file()]
     if missing:

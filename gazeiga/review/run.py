@@ -31,7 +31,7 @@ from gazeiga.review import events
 from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout, clip_name
-from gazeiga.review.state import apply_event
+from gazeiga.review.state import apply_event, matches_to_vote
 
 
 @dataclass(frozen=True)
@@ -89,13 +89,40 @@ class Run:
         """The pair video of `match`, named by what it shows (`gazeiga.review.layout.pair_name`)."""
         return self.layout.pair(generation, match, self.clip_path(match.a).name, self.clip_path(match.b).name)
 
-    def open_round(self) -> ballot_csv.OpenRound:
-        """The open round as ballots show it: the run as `name#id`, its matches and their pair videos."""
+    def open_round(self, only=None) -> ballot_csv.OpenRound:
+        """The open round as ballots show it: the run as `name#id`, its matches and their pair videos
+        (`only`: just these match numbers, in match order)."""
         rnd = self.state.open_round
         if rnd is None:
             raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
-        return ballot_csv.OpenRound(self.config.label, rnd.generation, rnd.number, dict(rnd.matches), {
-            n: self.layout.relative(self.pair_path(rnd.generation, m)) for n, m in rnd.matches.items()})
+        numbers = sorted(rnd.matches if only is None else only)
+        return ballot_csv.OpenRound(self.config.label, rnd.generation, rnd.number, {n: rnd.matches[n] for n in numbers},
+                                    {n: self.layout.relative(self.pair_path(rnd.generation, rnd.matches[n]))
+                                     for n in numbers})
+
+    def ballot_round(self, rater: str | None = None) -> ballot_csv.OpenRound:
+        """The open round as a ballot for `rater` shows it: only the matches that still need that rater's vote
+        (`state.matches_to_vote`), or with no rater every match that is not decided yet. RunError if none."""
+        if self.state.open_round is None:
+            raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
+        rater = rater.strip() if rater else None
+        numbers = self.matches_to_vote(rater) if rater else self.missing_quorum()
+        if not numbers:
+            rnd = self.state.open_round
+            who = f"from {rater!r}" if rater else "from anyone"
+            raise RunError(f"{self.dir}: generation {rnd.generation + 1} round {rnd.number} needs no vote {who}: "
+                           f"{self._nothing_to_vote()}")
+        return self.open_round(numbers)
+
+    def matches_to_vote(self, rater: str) -> list:
+        """The open matches `rater` should vote on next, the most needed first (`state.matches_to_vote`)."""
+        return matches_to_vote(self.state, rater)
+
+    def _nothing_to_vote(self) -> str:
+        if self.missing_quorum():
+            return (f"they answered every match that still waits ({', '.join(map(str, self.missing_quorum()))}); "
+                    "another rater's vote closes the round")
+        return "every match is decided; run `gazeiga advance`"
 
     def _no_open_round_reason(self) -> str:
         if self.state.finished:
@@ -105,11 +132,12 @@ class Run:
     def fitness(self, generation: int) -> dict:
         """id -> fitness of a fully rated generation (paper eq. 2-3), else {}."""
         gen = self.state.generations[generation]
-        return tournament_fitness(gen.results(), self.ga_config) if gen.complete else {}
+        return tournament_fitness(gen.results(self.config.policy.auto), self.ga_config) if gen.complete else {}
 
     def history(self) -> list:
         """Every fully rated generation as the engine sees it (members in bracket order, results, votes)."""
-        return [evolution.Rated(tuple(gen.individuals.values()), tuple(gen.results()), tuple(gen.vote_results()))
+        draws = self.config.policy.auto  # an auto quorum reads an evenly split panel as a draw
+        return [evolution.Rated(tuple(gen.individuals.values()), tuple(gen.results(draws)), tuple(gen.vote_results()))
                 for gen in self.state.generations if gen.complete]
 
     def answer(self) -> tuple | None:
@@ -133,26 +161,26 @@ class Run:
         return self.engine.answer_text(generation)
 
     def votes_by_match(self) -> dict:
+        """Match number -> its votes, for the open round ({} when none is open)."""
         rnd = self.state.open_round
-        out = {m: [] for m in (rnd.matches if rnd else {})}
-        for v in (rnd.votes if rnd else []):
-            out[v.match].append(v)
-        return out
+        return rnd.votes_by_match() if rnd else {}
 
     def waiting_for(self) -> str:
-        """What the open round still needs, for people: each short match with its vote count."""
-        rnd, q = self.state.open_round, self.config.quorum
-        raters = {m: len({v.rater for v in vs}) for m, vs in self.votes_by_match().items()}
-        short = [f"match {m} ({raters[m]} of {q})" for m in self.missing_quorum()]
+        """What the open round still needs, for people: each undecided match and why it waits."""
+        rnd, policy = self.state.open_round, self.config.policy
+        by_match = self.votes_by_match()
+        short = [f"match {m} {policy.why([v.vote for v in by_match[m]])}" for m in self.missing_quorum()]
         if not short:
             return f"generation {rnd.generation + 1} round {rnd.number} has every vote it needs"
-        return (f"waiting for votes: generation {rnd.generation + 1} round {rnd.number} needs {q} "
-                f"rater{'s' if q > 1 else ''} per match; short: {', '.join(short)}; hand out "
-                f"`gazeiga ballot {shlex.quote(str(self.dir))}`")
+        need = (f"needs {policy.votes} rater{'s' if policy.votes > 1 else ''} per match" if not policy.auto
+                else f"closes each match once its votes decide it (quorum {policy.label})")
+        return (f"waiting for votes: generation {rnd.generation + 1} round {rnd.number} {need}; short: "
+                f"{'; '.join(short)}; hand out `gazeiga ballot {shlex.quote(str(self.dir))} --rater NAME`")
 
     def missing_quorum(self) -> list:
-        q = self.config.quorum
-        return [m for m, vs in self.votes_by_match().items() if len({v.rater for v in vs}) < q]
+        """The open round's matches that are not decided yet (they wait for more votes), in match order."""
+        rnd = self.state.open_round
+        return rnd.undecided(self.config.policy) if rnd else []
 
     # ------------------------------------------------------------------ derived files
     def write_derived(self) -> list:
@@ -195,10 +223,12 @@ class Run:
                     raise BallotError(f"{path}: the file held no votes; fill the vote column of at least one "
                                       f"match with {', '.join(votes.VOTES)}")
                 try:
+                    before = existing
                     existing, added, same = votes.merge_votes(existing, new, replace=replace)
                 except votes.VoteConflict as e:
                     raise BallotError(f"{e}; ingest with `--replace` to let the new vote replace the old one, "
                                       "or fix the row") from None
+                self._refuse_decided(before, existing[len(existing) - added:])
                 unchanged += same
                 if added:
                     batches.append((path.name, hashlib.sha256(data).hexdigest(), existing[len(existing) - added:]))
@@ -224,8 +254,27 @@ class Run:
                                f"is now A = individual {rnd.matches[match].a}, B = individual "
                                f"{rnd.matches[match].b}); nothing was recorded: run `gazeiga vote` again")
             m = rnd.matches[match]
+            self._refuse_decided(rnd.votes, [votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b,
+                                                        rater, answer)])
             vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, rater, answer, comment)
             self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote]))
+
+    def _refuse_decided(self, recorded, added) -> None:
+        """BallotError if one of the `added` votes is a first vote of its rater on a match the votes before it
+        (`recorded`, then the added ones in order) already decide: an auto quorum asks no more of it. (A fixed
+        quorum is "at least that many raters": a vote beyond it counts, as it always has.)"""
+        policy, seen = self.config.policy, list(recorded)
+        if not policy.auto:
+            return
+        for v in added:
+            on_match = [w for w in seen if w.match == v.match and w.rater != v.rater]
+            if all(w.rater != v.rater for w in seen if w.match == v.match) and \
+                    policy.decided([votes.VOTE_SCORE[w.vote] for w in on_match]):
+                raise BallotError(f"{v.where + ': ' if v.source else ''}match {v.match} is decided already ({policy.why([w.vote for w in on_match])}"
+                                  f", quorum {policy.label}) and takes no more votes; nothing was recorded: leave that "
+                                  f"row's vote empty, or get a fresh ballot with only the matches that still need "
+                                  f"{v.rater}'s vote (`gazeiga ballot --rater`)")
+            seen.append(v)
 
     # ------------------------------------------------------------------ the state machine
     def advance(self, *, render_missing: bool = True) -> Advanced:

@@ -11,9 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gazeiga.errors import RunError
+from gazeiga.ga import quorum
 from gazeiga.ga.evolution import ENGINES, Individual
 from gazeiga.ga.tournament import Result
-from gazeiga.ga.votes import vote_result
+from gazeiga.ga.votes import VOTE_SCORE, rater_name, vote_result
 from gazeiga.review import events
 from gazeiga.review.events import BadEvent, Finished, RunConfig
 
@@ -27,9 +28,22 @@ class Round:
     ballots: dict = field(default_factory=dict)     # rater -> names of the files their votes came in ("" = terminal)
     outcomes: dict | None = None                    # match number -> MatchOutcome, once closed
 
-    def results(self) -> list:
-        """The closed round's outcomes as tournament results, in match order."""
-        return [Result(self.matches[n], o.winner, o.loser, bool(o.clearly)) for n, o in sorted(self.outcomes.items())]
+    def results(self, draws: bool = False) -> list:
+        """The closed round's outcomes as tournament results, in match order; `draws`: an evenly split
+        panel is a draw (`Result.draw`, an auto quorum's reading), else only the seeded draw's winner."""
+        return [Result(self.matches[n], o.winner, o.loser, bool(o.clearly), draws and bool(o.tie_broken))
+                for n, o in sorted(self.outcomes.items())]
+
+    def votes_by_match(self) -> dict:
+        """Match number -> its votes (one per rater), every match of the round."""
+        out = {m: [] for m in self.matches}
+        for v in self.votes:
+            out[v.match].append(v)
+        return out
+
+    def undecided(self, policy: quorum.Quorum) -> list:
+        """The match numbers whose votes so far leave them undecided by `policy` (they wait for more)."""
+        return [m for m, vs in self.votes_by_match().items() if not policy.decided([VOTE_SCORE[v.vote] for v in vs])]
 
     def vote_results(self) -> list:
         """Every vote of the closed round read as a result of its own, by match then rater (so the order
@@ -54,9 +68,9 @@ class Generation:
         """Id of the winner of the final, once the generation is complete."""
         return self.rounds[-1].outcomes[1].winner if self.complete else None
 
-    def results(self) -> list:
-        """Every result of the closed rounds, round by round."""
-        return [r for rnd in self.rounds if rnd.outcomes is not None for r in rnd.results()]
+    def results(self, draws: bool = False) -> list:
+        """Every result of the closed rounds, round by round (`draws`: see `Round.results`)."""
+        return [r for rnd in self.rounds if rnd.outcomes is not None for r in rnd.results(draws)]
 
     def vote_results(self) -> list:
         """Every vote of the closed rounds as a result of its own (`Round.vote_results`), round by round."""
@@ -86,6 +100,18 @@ class RunState:
             if ident in gen.individuals:
                 return gen.individuals[ident]
         raise KeyError(ident)
+
+
+def matches_to_vote(state: RunState, rater: str) -> list:
+    """The open round's match numbers that `rater` should vote on next, the most needed first: every
+    match the run's quorum does not call decided yet and that `rater` has not answered (fewest votes
+    first, then the most split; `gazeiga.ga.quorum.to_vote`). [] when no round is open or nothing is
+    left for `rater`. BallotError if `rater` is not a usable name. Pure: every front end (ballot,
+    review page, terminal, served review) asks this."""
+    rnd = state.open_round
+    if rnd is None:
+        return []
+    return quorum.to_vote(rnd.votes_by_match(), rater_name(rater), state.config.policy)
 
 
 def replay(journal: list, where: str = "journal.jsonl") -> RunState:

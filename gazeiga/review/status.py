@@ -34,17 +34,22 @@ def status(run) -> dict:
     best = run.best()
     answer = run.answer()[1] if best is not None else None
     matches = []
+    policy = run.config.policy
     if rnd is not None:
         open_round = run.open_round()
+        waiting = set(run.missing_quorum())
         for number, match in sorted(open_round.matches.items()):
             video = open_round.videos[number]
+            codes = [v.vote for v in sorted(votes[number], key=lambda v: v.rater)]
             matches.append({"match": number, "a": match.a, "b": match.b, "video": video,
                             "video_ready": (run.dir / video).exists(), "votes": len(votes[number]),
-                            "raters": sorted({v.rater for v in votes[number]})})
+                            "raters": sorted({v.rater for v in votes[number]}), "decided": number not in waiting,
+                            "why": policy.why(codes)})
     return {
         "run": run.config.run, "dir": str(run.dir), "finished": bool(state.finished),
         "generation": gen.number, "generations": run.ga_config.generations,
         "round": rnd.number if rnd else None, "quorum": run.config.quorum,
+        "max_votes": policy.cap, "quorum_label": policy.label,
         "render": run.settings.to_dict(),
         "matches": matches,
         "ballots": ballots_back(rnd) if rnd is not None else [],

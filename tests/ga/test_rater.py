@@ -260,19 +260,27 @@ def test_simulate_is_deterministic_per_seed(scene, ideal):
     assert not np.array_equal(a.records[0].U, other.records[0].U)
 
 
-@pytest.mark.parametrize("engine,raters", [("paper", 1), ("assisted", 1), ("paper", 2), ("assisted", 2)])
+@pytest.mark.parametrize("engine,raters", [("paper", 1), ("assisted", 1), ("paper", 2), ("assisted", 2),
+                                           ("paper", "auto"), ("assisted", "auto")])
 def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, ideal, space, engine, raters):
     """A real run directory fed the simulated rater's votes as ballots breeds the same generations; with
     two raters a match, their split votes are tie-broken alike and the assisted model sees every vote
-    (the raters' votes go in in the other order than the simulation cast them)."""
+    (the raters' votes go in in the other order than the simulation cast them); with an auto quorum the
+    run asks for another vote of exactly the matches the simulation gave one more (and the run is
+    reopened from its journal after every vote: resuming decides as an uninterrupted run)."""
     from conftest import CROSSING
+    from gazeiga.ga.quorum import Quorum
     from gazeiga.review.create import RunOptions, create_run
     from gazeiga.review.run import Run
 
     rater = SimulatedRater(scene, ideal, fps=FPS)
     cfg = IGAConfig(generations=3)
-    sim = simulate(scene, rater, cfg, 9, engine=evolution.engine_for(engine, scene, space), raters=raters)
-    assert all(len(r.votes) == raters * len(r.results) for r in sim.records)
+    quorum = Quorum.parse(raters)
+    sim = simulate(scene, rater, cfg, 9, engine=evolution.engine_for(engine, scene, space), raters=quorum)
+    if raters != "auto":
+        assert all(len(r.votes) == raters * len(r.results) for r in sim.records)
+    else:
+        assert len(sim.records) * 7 < sim.votes < len(sim.records) * 7 * 3  # some matches took more than one
     run = create_run(tmp_path / "run", CROSSING, RunOptions(seed=9, engine=engine, quorum=raters,
                                                             ga=IGAConfig(generations=3)))
     for rec in sim.records:
@@ -282,15 +290,22 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
             if run.state.finished or run.state.current.number != rec.generation:
                 break
             for m in sorted(run.state.open_round.matches):
+                if raters == "auto":
+                    k = 0
+                    while m in Run(run.dir).missing_quorum():
+                        k += 1
+                        Run(run.dir).record_vote(f"sim-{k}", m, next(votes))
+                    continue
                 for k, vote in reversed(list(enumerate([next(votes) for _ in range(raters)]))):
                     run.record_vote(f"sim-{k + 1}", m, vote)
             run.advance(render_missing=False)
+        assert next(votes, None) is None  # the run asked for every vote the simulation cast, and no more
         gen = Run(run.dir).state.generations[rec.generation]
         assert list(gen.individuals) == rec.ids.tolist()
         assert np.array_equal([i.u for i in gen.individuals.values()], rec.U)
         assert Run(run.dir).fitness(rec.generation) == dict(zip(rec.ids.tolist(), rec.fitness.tolist()))
     assert Run(run.dir).state.finished and sim.comparisons == 21
-    if raters > 1:  # a split vote happened, and was decided by the same tiebreak draw in both
+    if raters == 2:  # a split vote happened, and was decided by the same tiebreak draw in both
         assert any(o.tie_broken for g in Run(run.dir).state.generations for r in g.rounds for o in r.outcomes.values())
     assert Run(run.dir).best() == (2, sim.records[-1].answer.id)  # the same answer
     if engine == "paper":

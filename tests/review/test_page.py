@@ -134,9 +134,9 @@ def test_status_lists_whose_ballots_came_back(rendered_round, tmp_path):
     ann = tmp_path / "run-g000-r1-ann.csv"
     ann.write_text(ballot_csv.ballot_text(blank, "ann", {1: ("A-1", ""), 2: ("B-2", "")}))
     invoke("ingest", run_dir, ann)
-    invoke("vote", run_dir, "--rater", "bob", input="s\n3\nq\n")
+    invoke("vote", run_dir, "--rater", "bob", input="s\n3\nq\n")  # offered 3 and 4 only (quorum 1: 1, 2 are decided)
     assert "ballots back: ann (2 of 4 matches: run-g000-r1-ann.csv), bob (1 of 4 matches: terminal)" in \
         invoke("status", run_dir).output
     info = json.loads(invoke("status", run_dir, "--json").output)
     assert info["ballots"] == [{"rater": "ann", "matches": [1, 2], "files": ["run-g000-r1-ann.csv"]},
-                               {"rater": "bob", "matches": [2], "files": [""]}]
+                               {"rater": "bob", "matches": [4], "files": [""]}]
