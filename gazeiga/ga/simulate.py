@@ -15,7 +15,7 @@ or `AssistedEngine`) breeds, and gives its answer after every generation (`Simul
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from gazeiga.ga import evolution
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.quorum import Quorum
 from gazeiga.ga.space import GenomeSpace
-from gazeiga.ga.tournament import Result, fitness_vector, tournament_fitness
+from gazeiga.ga.tournament import fitness_vector, tournament_fitness
 from gazeiga.ga.votes import VOTE_SCORE, Vote, aggregate, vote_result
 from gazeiga.seeding import rng_for
 from gazeiga.values import is_whole
@@ -145,7 +145,7 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
             ballot = [Vote("simulated", generation, m.round, m.number, m.a, m.b, f"rater-{k + 1}", code)
                       for k, code in enumerate(answers)]
             o = aggregate(ballot, evolution.tiebreak_rng(seed, generation, m.round, m.number))  # one vote: no draw
-            round_results.append(Result(m, o.winner, o.loser, o.clearly, quorum.auto and o.tie_broken))
+            round_results.append(replace(o, draw=True) if quorum.auto and o.tie_broken else o)
         results.extend(round_results)
         if len(round_results) == 1:
             return tuple(results), tuple(codes), tuple(singles)

@@ -8,12 +8,11 @@ The events, in the order the run's state machine allows them:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from gazeiga.errors import RunError
 from gazeiga.ga import quorum
 from gazeiga.ga.evolution import ENGINES, Individual
-from gazeiga.ga.tournament import Result
 from gazeiga.ga.votes import VOTE_SCORE, rater_name, vote_result
 from gazeiga.review import events
 from gazeiga.review.events import BadEvent, Finished, RunConfig
@@ -26,13 +25,13 @@ class Round:
     matches: dict                                   # match number (from 1) -> Match
     votes: list = field(default_factory=list)       # Vote
     ballots: dict = field(default_factory=dict)     # rater -> names of the files their votes came in ("" = terminal)
-    outcomes: dict | None = None                    # match number -> MatchOutcome, once closed
+    sources: dict = field(default_factory=dict)     # rater -> where their votes came from (events.SOURCES), in order
+    outcomes: dict | None = None                    # match number -> tournament.Result, once closed
 
     def results(self, draws: bool = False) -> list:
         """The closed round's outcomes as tournament results, in match order; `draws`: an evenly split
         panel is a draw (`Result.draw`, an auto quorum's reading), else only the seeded draw's winner."""
-        return [Result(self.matches[n], o.winner, o.loser, bool(o.clearly), draws and bool(o.tie_broken))
-                for n, o in sorted(self.outcomes.items())]
+        return [replace(o, draw=True) if draws and o.tie_broken else o for _, o in sorted(self.outcomes.items())]
 
     def votes_by_match(self) -> dict:
         """Match number -> its votes (one per rater), every match of the round."""
@@ -173,13 +172,15 @@ def _open_round_of(state: RunState, ev: dict, doing: str) -> Round:
 
 def _votes(state: RunState, ev: dict) -> None:
     rnd = _open_round_of(state, ev, "votes for")
-    file, votes = events.decode_votes(ev, state.config.label, rnd.matches)
+    file, source, votes = events.decode_votes(ev, state.config.label, rnd.matches)
     superseded = {(v.match, v.rater) for v in votes}
     rnd.votes = [v for v in rnd.votes if (v.match, v.rater) not in superseded] + votes
     for v in votes:
-        files = rnd.ballots.setdefault(v.rater, [])
-        if file not in files:
+        files, sources = rnd.ballots.setdefault(v.rater, []), rnd.sources.setdefault(v.rater, [])
+        if source != "page" and file not in files:   # the served page's votes come in no file
             files.append(file)
+        if source not in sources:
+            sources.append(source)
 
 
 def _round_closed(state: RunState, ev: dict) -> None:
