@@ -18,10 +18,20 @@ from gazeiga.anim.genome import JOINT_GROUPS, Genome
 from gazeiga.anim.motion import Motion
 from gazeiga.anim.scene import Scene
 
-# Stages in chain order: (joint group of the genome, joints it turns). Joints of one stage measure
-# after the same parent pose: both eyes aim at the same point from their own positions (vergence).
-STAGES = (("chest", ("chest",)), ("head", ("head",)), ("eye", ("eye_l", "eye_r")))
-CURVE_JOINTS = tuple(joint for _, joints in STAGES for joint in joints)
+
+@dataclass(frozen=True)
+class Stage:
+    """One link of the gaze chain: the genome's joint `group` (its blend, threshold and max) and the rig
+    roles it turns. Joints of one stage measure after the same parent pose: both eyes aim at the same
+    point from their own positions (vergence). The next stage hangs from the stage's first joint."""
+
+    group: str
+    joints: tuple
+
+
+# The chain, parents first: a new stage (a neck between chest and head) is one entry here.
+STAGES = (Stage("chest", ("chest",)), Stage("head", ("head",)), Stage("eye", ("eye_l", "eye_r")))
+CURVE_JOINTS = tuple(joint for stage in STAGES for joint in stage.joints)
 
 
 def min_jerk(s: np.ndarray) -> np.ndarray:
@@ -72,31 +82,23 @@ def steady_yaw(yaw: np.ndarray, axis: int = 0) -> np.ndarray:
 
 
 def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome: Genome) -> GazeResult:
-    """Layer the gaze of `genome` on `base` (T frames), aiming at gaze_point (T, 3) with weight (T,).
-    Each joint measures in its look frame (`base.gaze_rig`: the character's left, up and forward carried
-    by that joint's animated pose) and turns in it, on top of its animated local rotation."""
+    """Layer the gaze of `genome` on `base` (T frames), aiming at gaze_point (T, 3) with weight (T,):
+    the controller's angles (`chain_angles`), each joint turned by its own in its look frame (`base.gaze_rig`:
+    the character's left, up and forward carried by that joint's animated pose), on top of its animated
+    local rotation."""
     rig = base.gaze_rig
+    applied = chain_angles(base, gaze_point[None], weight[None], [genome])[0]  # (T, joints, 2) rad
     local = base.local.copy()
-    angles = np.zeros((len(base.times), len(CURVE_JOINTS), 2))
-    for group, joints in STAGES:
-        world = base.with_local(local).world()
-        g = JOINT_GROUPS.index(group)
-        threshold, limit = np.radians([genome.threshold[g], genome.max[g]])
-        for joint in joints:
-            j, frame = rig.index(joint), rig.look_frames(world, joint)
-            rotation, position = frame[:, :3, :3], frame[:, :3, 3]
-            to_target = np.einsum("tji,tj->ti", rotation, gaze_point - position)  # into the joint's look frame
-            yaw, pitch = geometry.yaw_pitch_of(to_target)
-            applied = weight[:, None] * np.stack(
-                [joint_response(a, threshold, genome.blend[g], limit) for a in (steady_yaw(yaw), pitch)], axis=1)
-            moving = np.any(applied != 0.0, axis=1)  # dead zone or w = 0: the joint keeps its base pose
-            turn = rig.look[j] @ geometry.yaw_pitch_rotation(applied[moving, 0], applied[moving, 1]) @ rig.look[j].T
-            local[moving, j] = local[moving, j] @ turn
-            angles[:, CURVE_JOINTS.index(joint)] = np.degrees(applied)
+    for c, joint in enumerate(CURVE_JOINTS):
+        j = rig.index(joint)
+        moving = np.any(applied[:, c] != 0.0, axis=1)  # dead zone or w = 0: the joint keeps its base pose
+        turn = rig.look[j] @ geometry.yaw_pitch_rotation(applied[moving, c, 0], applied[moving, c, 1]) @ rig.look[j].T
+        local[moving, j] = local[moving, j] @ turn
     motion = base.with_local(local)
     world = motion.world()
     eyes = np.stack([rig.look_frames(world, eye) for eye in ("eye_l", "eye_r")], axis=1)
-    return GazeResult(base.times, weight, angles, gaze_point, eyes[..., :3, 3], eyes[..., :3, 2], motion, base)
+    return GazeResult(base.times, weight, np.degrees(applied), gaze_point, eyes[..., :3, 3], eyes[..., :3, 2],
+                      motion, base)
 
 
 def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
@@ -122,18 +124,11 @@ def shift_starts(genome: Genome) -> np.ndarray:
 
 def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -> np.ndarray:
     """`(N, T, 4, 2)` applied (yaw, pitch) in degrees of chest, head, eye_l, eye_r for N genomes at
-    once: `animate(scene, g, fps).angles_deg` for each genome, without the full-body motion.
-
-    Only the gaze chain matters for the angles, so each stage's world transforms come from the
-    previous stage's rotated joint times a fixed base-pose relative transform (chest -> head,
-    head -> eye), instead of forward kinematics of the whole skeleton for every stage and genome.
-    """
+    once: `animate(scene, g, fps).angles_deg` for each genome, without the full-body motion."""
     base = base_motion(scene, fps) if base is None else base
     genomes = list(genomes)
     n, times = len(genomes), base.times
-    world, rig = base.world(), base.gaze_rig
-    chest, head = rig.look_frames(world, "chest"), rig.look_frames(world, "head")
-    eyes = np.stack([rig.look_frames(world, eye) for eye in ("eye_l", "eye_r")], axis=1)
+    head = base.gaze_rig.look_frames(base.world(), "head")
     n_shifts = max((g.n_shifts for g in genomes), default=1)
     points = np.empty((n, n_shifts, len(times), 3))
     for target in scene.targets:  # one path evaluation per target, offsets batched
@@ -148,33 +143,45 @@ def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -
     for r, g in enumerate(genomes):  # the head's position: where a direct shift swings about
         gaze_point[r], weight[r] = sequence.track(times, shift_starts(g), shift_weights(times, g),
                                                   points[r, :g.n_shifts], head[:, :3, 3])
-    params = {name: np.array([getattr(g, name) for g in genomes], float).reshape(n, 3)
-              for name in ("blend", "threshold", "max")}
-    relative = {"head": np.linalg.inv(chest) @ head, "eye": np.linalg.inv(head)[:, None] @ eyes}
-    angles = np.zeros((n, len(times), len(CURVE_JOINTS), 2))
-    parent = np.broadcast_to(chest, (n, len(times), 4, 4))  # the chest's own look frame (unturned)
-    for group, joints in STAGES:
-        g = JOINT_GROUPS.index(group)
-        if group == "chest":
-            frames = parent[:, :, None]                                       # (N, T, 1, 4, 4)
-        elif group == "head":
-            frames = (parent @ relative["head"])[:, :, None]
+    return np.degrees(chain_angles(base, gaze_point, weight, genomes))
+
+
+def chain_angles(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genomes) -> np.ndarray:
+    """The controller (eq. 1 down the chain `STAGES`): `(N, T, len(CURVE_JOINTS), 2)` applied (yaw, pitch)
+    in radians of each curve joint, for N genomes aiming at `gaze_point (N, T, 3)` with `weight (N, T)`.
+
+    Each joint measures the target in its look frame after its parents' turns, so it turns only by what
+    is left over. Turning a joint turns everything below it rigidly, so a stage's look frames are the
+    turned parent's frame times the base pose's parent-to-joint transform (exactly what forward
+    kinematics of the whole turned skeleton would give, at the cost of a few 4x4 products)."""
+    genomes = list(genomes)
+    n, n_frames = len(genomes), len(base.times)
+    world, rig = base.world(), base.gaze_rig
+    angles = np.zeros((n, n_frames, len(CURVE_JOINTS), 2))
+    if n == 0:
+        return angles
+    parent = parent_base = None
+    for stage in STAGES:
+        g = JOINT_GROUPS.index(stage.group)
+        own = np.stack([rig.look_frames(world, joint) for joint in stage.joints], axis=1)  # (T, k, 4, 4)
+        if parent is None:
+            frames = np.broadcast_to(own, (n,) + own.shape)                            # (N, T, k, 4, 4)
         else:
-            frames = parent[:, :, None] @ relative["eye"][None]               # (N, T, 2, 4, 4)
+            frames = parent[:, :, None] @ (np.linalg.inv(parent_base)[:, None] @ own)[None]
         rotation, position = frames[..., :3, :3], frames[..., :3, 3]
-        to_target = np.einsum("ntkji,ntkj->ntki", rotation, gaze_point[:, :, None] - position)
+        to_target = np.einsum("ntkji,ntkj->ntki", rotation, gaze_point[:, :, None] - position)  # into the look frames
         yaw, pitch = geometry.yaw_pitch_of(to_target)
         yaw = steady_yaw(yaw, axis=1)
         shape = (n, 1, 1)
-        threshold, limit = np.radians(params["threshold"][:, g]).reshape(shape), np.radians(params["max"][:, g]).reshape(shape)
-        blend = params["blend"][:, g].reshape(shape)
+        blend, threshold, limit = (np.array([getattr(genome, name)[g] for genome in genomes], float).reshape(shape)
+                                   for name in ("blend", "threshold", "max"))
+        threshold, limit = np.radians(threshold), np.radians(limit)
         applied = weight[:, :, None, None] * np.stack(
             [joint_response(a, threshold, blend, limit) for a in (yaw, pitch)], axis=-1)  # (N, T, k, 2)
-        for k, joint in enumerate(joints):
-            angles[:, :, CURVE_JOINTS.index(joint)] = np.degrees(applied[:, :, k])
-        if group != "eye":  # the turned joint is the next stage's parent frame
-            turn = np.zeros((n, len(times), 4, 4))
-            turn[..., :3, :3] = geometry.yaw_pitch_rotation(applied[:, :, 0, 0], applied[:, :, 0, 1])
-            turn[..., 3, 3] = 1.0
-            parent = frames[:, :, 0] @ turn
+        for k, joint in enumerate(stage.joints):
+            angles[:, :, CURVE_JOINTS.index(joint)] = applied[:, :, k]
+        turn = np.zeros((n, n_frames, 4, 4))  # the turned first joint is the next stage's parent frame
+        turn[..., :3, :3] = geometry.yaw_pitch_rotation(applied[:, :, 0, 0], applied[:, :, 0, 1])
+        turn[..., 3, 3] = 1.0
+        parent, parent_base = frames[:, :, 0] @ turn, own[:, 0]
     return angles

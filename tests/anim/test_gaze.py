@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -6,8 +7,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import with_genes
+from gazeiga.anim import geometry
 from gazeiga.anim.base import base_motion
-from gazeiga.anim.gaze import CURVE_JOINTS, animate, gaze_angles, joint_response, min_jerk, timeline_weight
+from gazeiga.anim.gaze import (
+    CURVE_JOINTS,
+    STAGES,
+    animate,
+    gaze_angles,
+    joint_response,
+    min_jerk,
+    steady_yaw,
+    timeline_weight,
+)
+from gazeiga.anim.genome import JOINT_GROUPS
 from gazeiga.formats.genome_json import genome_from_dict
 
 FPS = 30
@@ -142,3 +154,41 @@ def test_gaze_angles_of_many_genomes_at_once_equal_animate(scene, space, demo_ge
     for g, angles in zip(genomes, batch):
         np.testing.assert_allclose(angles, animate(scene, g, 10, base=base).angles_deg, atol=1e-9)
     assert gaze_angles(scene, [], 10, base).shape == (0, len(base.times), 4, 2)
+
+
+def forward_kinematics_angles(base, gaze_point, weight, genome):
+    """The controller measured the slow, obvious way: forward kinematics of the whole skeleton after each
+    stage's turns, each joint measuring in its look frame. (T, 4, 2) degrees."""
+    rig, local = base.gaze_rig, base.local.copy()
+    angles = np.zeros((len(base.times), len(CURVE_JOINTS), 2))
+    for stage in STAGES:
+        world = base.with_local(local).world()
+        g = JOINT_GROUPS.index(stage.group)
+        threshold, limit = np.radians([genome.threshold[g], genome.max[g]])
+        for joint in stage.joints:
+            j, frame = rig.index(joint), rig.look_frames(world, joint)
+            to_target = np.einsum("tji,tj->ti", frame[:, :3, :3], gaze_point - frame[:, :3, 3])
+            yaw, pitch = geometry.yaw_pitch_of(to_target)
+            applied = weight[:, None] * np.stack(
+                [joint_response(a, threshold, genome.blend[g], limit) for a in (steady_yaw(yaw), pitch)], axis=1)
+            local[:, j] = local[:, j] @ rig.look[j] @ geometry.yaw_pitch_rotation(*applied.T) @ rig.look[j].T
+            angles[:, CURVE_JOINTS.index(joint)] = np.degrees(applied)
+    return angles
+
+
+@pytest.mark.parametrize("scene_name", ["crossing", "mocap-walk"])
+def test_the_chain_controller_equals_forward_kinematics_of_the_whole_turned_skeleton(scene_name):
+    """`chain_angles` turns each stage's frames from the turned parent's; whole-skeleton forward kinematics
+    after each stage (on the procedural man and on a real take's rig) measures the same angles."""
+    from gazeiga.formats.scene_toml import load_scene
+    from gazeiga.ga.space import GenomeSpace
+
+    scene = load_scene(Path(__file__).resolve().parents[2] / "scenes" / f"{scene_name}.toml")
+    space = GenomeSpace.from_scene(scene)
+    base = base_motion(scene, 10)
+    for k, u in enumerate(space.random_unit(6, np.random.default_rng(3))):
+        genome = space.decode(k % space.n_targets, u)
+        result = animate(scene, genome, 10, base=base)
+        reference = forward_kinematics_angles(base, result.gaze_point, result.weight, genome)
+        assert np.abs(result.angles_deg).max() > 1.0
+        np.testing.assert_allclose(result.angles_deg, reference, atol=1e-9)
