@@ -102,7 +102,7 @@ WARY_PICK_SD = 0.5    # the alternative pick reported beside the assisted answer
 _scene = _space = _prior = _measure = None
 _acfg = assisted.AssistedConfig()
 _panel = 1
-_rules = {}
+_rules = None   # --quorums: ({label: Quorum}, engines)
 
 
 def _init(acfg, panel, prior=None, measure=None, rules=None) -> None:
@@ -110,17 +110,18 @@ def _init(acfg, panel, prior=None, measure=None, rules=None) -> None:
     _scene = load_scene(SCENE)
     _space = GenomeSpace.from_scene(_scene)
     _acfg, _panel = acfg, panel
-    _prior, _measure, _rules = prior, measure, rules or {}
+    _prior, _measure, _rules = prior, measure, rules
 
 
 def run_quorums(task: tuple) -> dict:
-    """One case of `--quorums` (`quorum_policies`): both engines with every quorum policy."""
-    return quorum_policies.run_quorum_case(task, _scene, _space, _stream, _acfg, _rules)
+    """One case of `--quorums` (`quorum_policies`): the engines with every quorum policy."""
+    rules, engines = _rules
+    return quorum_policies.run_quorum_case(task, _scene, _space, _stream, _acfg, rules, engines)
 
 
 def main_quorums(args, tasks, n, t0) -> None:
     """`--quorums`: the quorum policies' tables and issue 29's goals."""
-    rules = quorum_policies.parse_rules(args.quorum_rules)
+    rules = (quorum_policies.parse_rules(args.quorum_rules), args.quorum_engines)
     with multiprocessing.Pool(args.workers, initializer=_init, initargs=(_acfg, 1, None, None, rules)) as pool:
         rows = pool.map(run_quorums, tasks, chunksize=1)
     results = {}
@@ -564,6 +565,8 @@ def main(argv=None) -> int:
                         "own README section")
     p.add_argument("--quorum-rules", nargs="*", default=[], metavar="KEY=VALUE,...",
                    help="with --quorums: auto rules to try beside the default, e.g. boundary=3,exponent=0.5")
+    p.add_argument("--quorum-engines", nargs="+", default=list(quorum_policies.ENGINES),
+                   choices=quorum_policies.ENGINES, help="with --quorums: the engines (default both)")
     p.add_argument("--variant-only", action="store_true",
                    help="only the assisted engine (with --assisted): its pick, search and pick gap, quickly")
     p.add_argument("--shifts", type=int, nargs="+", default=[1, 2], choices=range(1, MAX_SHIFTS + 1),
@@ -581,10 +584,12 @@ def main(argv=None) -> int:
     try:
         votes = f"{VOTES} votes" if args.panel == 1 else f"{VOTES} matches x {args.panel} votes"
         print(f"bench-iga: {args.cases} cases, ideals {first}-{first + ideals - 1} x run seeds "
-              f"{', '.join(map(str, seeds))} = {ideals * len(seeds)} cases per rater and error rate, {votes} per "
-              f"method, scene {SCENE.name}\nassisted engine: {acfg}\n"
-              + (f"true-model engine: {args.prior_draws} prior draws; " if 1 in args.shifts else "")
-              + (f"gaze shifts a clip: {', '.join(map(str, args.shifts))}; " if args.shifts != [1] else "")
+              f"{', '.join(map(str, seeds))} = {ideals * len(seeds)} cases per rater and error rate, "
+              + ("quorum policies as methods (votes a match vary), " if args.quorums else f"{votes} per method, ")
+              + f"scene {SCENE.name}\nassisted engine: {acfg}\n"
+              + (f"true-model engine: {args.prior_draws} prior draws; " if 1 in args.shifts and not args.quorums else "")
+              + (f"gaze shifts a clip: {', '.join(map(str, args.shifts))}; " if args.shifts != [1] and not args.quorums
+                 else "")
               + f"load average at the start {os.getloadavg()[0]:.1f}")
         t0 = time.perf_counter()
         tasks = [(m, e, i, s) for m in args.raters for e in args.noise for i in range(first, first + ideals) for s in seeds]
@@ -637,7 +642,8 @@ def _finish(args, argv, captured) -> int:
     if args.readme:
         command = "make bench-iga" if argv is None and sys.argv[1:] == ["--readme"] else \
             "python benchmarks/bench_iga.py " + " ".join(sys.argv[1:] if argv is None else argv)
-        section = "bench-iga quorums" if args.quorums else "bench-iga"
+        section = "bench-iga" if not args.quorums else "bench-iga quorums" + (
+            "" if len(args.quorum_engines) > 1 else f" {args.quorum_engines[0]}")
         write_readme_section(README, command, captured.text(), section)
         print(f"wrote the tables into {README}")
     return 0

@@ -34,13 +34,13 @@ def parse_rules(items) -> dict:
     return rules
 
 
-def run_quorum_case(task: tuple, scene, space, stream, acfg, rules: dict) -> dict:
-    """One case: every engine with every policy; {engine: {policy: (final answer loss, votes)}}."""
+def run_quorum_case(task: tuple, scene, space, stream, acfg, rules: dict, engines=ENGINES) -> dict:
+    """One case: each of `engines` with every policy; {engine: {policy: (final answer loss, votes)}}."""
     model_name, error_rate, ideal_index, seed_index = task
     ideal = random_ideal(scene, ideal_index % space.n_targets, stream(ideal_index)).genome
     run_seed = 1000 * ideal_index + seed_index
     out = {"ideal": ideal_index}
-    for engine_name in ENGINES:
+    for engine_name in engines:
         out[engine_name] = {}
         for label, quorum in {**FIXED, **rules}.items():
             if engine_name == "paper" and quorum.model_weight:
@@ -55,10 +55,11 @@ def run_quorum_case(task: tuple, scene, space, stream, acfg, rules: dict) -> dic
 
 def report_quorums(rows, model_name, error_rate, clustered_se) -> dict:
     """Print one (rater model, error rate) block; return {engine: {policy: figures}} for the goals."""
+    engines = [e for e in ENGINES if e in rows[0]]
     print(f"\nquorum policies, rater {model_name}, error_rate {error_rate:g}: {len(rows)} cases, 10 generations")
     ideals = [r["ideal"] for r in rows]
     out = {}
-    for engine in ENGINES:
+    for engine in engines:
         print(f"  {engine + ' engine':<44}{'votes a run':>12}{'loss: mean':>12}{'median':>8}"
               f"{'vs fixed 2: beats':>19}{'gap +- s.e.':>15}{'votes':>7}{'vs fixed 3: gap':>17}{'votes':>7}")
         out[engine] = {}
@@ -85,12 +86,16 @@ def quorum_goals(results: dict) -> None:
     for (model_name, e), r in results.items():
         if e != 0.2:
             continue
-        p, a = r["paper"]["auto"], r["assisted"]["auto"]
-        checks = [(f"paper: auto beats fixed 2 in >= 60% with <= 1.1x its votes: {100 * p['beats2']:.0f}%, "
+        checks = []
+        if "paper" in r:
+            p = r["paper"]["auto"]
+            checks += [(f"paper: auto beats fixed 2 in >= 60% with <= 1.1x its votes: {100 * p['beats2']:.0f}%, "
                    f"{p['votes2']:.2f}x", p["beats2"] >= 0.6 and p["votes2"] <= 1.1),
                   (f"paper: auto within 0.1 deg of fixed 3 with <= 0.75x its votes: {p['gap3']:+.2f} deg, "
-                   f"{p['votes3']:.2f}x", p["gap3"] <= 0.1 and p["votes3"] <= 0.75),
-                  (f"assisted: auto beats fixed 2 in >= 55% with <= 1.1x its votes: {100 * a['beats2']:.0f}%, "
+                   f"{p['votes3']:.2f}x", p["gap3"] <= 0.1 and p["votes3"] <= 0.75)]
+        if "assisted" in r:
+            a = r["assisted"]["auto"]
+            checks += [(f"assisted: auto beats fixed 2 in >= 55% with <= 1.1x its votes: {100 * a['beats2']:.0f}%, "
                    f"{a['votes2']:.2f}x", a["beats2"] >= 0.55 and a["votes2"] <= 1.1)]
         for text, ok in checks:
             print(f"  rater {model_name:<7} {'MET    ' if ok else 'NOT MET'} {text}")
