@@ -216,3 +216,42 @@ def test_a_sweep_removes_the_claim_file_a_killed_holder_left(tmp_path):
     left = [p.name for p in tmp_path.iterdir()]
     assert left == [".clip.mp4.claim"]
     assert [p.name for p in sweep_partials(tmp_path)] == left and not list(tmp_path.iterdir())
+
+
+_WRITE_PAST_A_SIZE_LIMIT = """
+import resource, signal, sys
+from gazeiga.errors import FileError
+from gazeiga.fsio import atomic_write_bytes, atomic_write_text
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # a write past the limit fails with EFBIG instead of killing us
+resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+write = atomic_write_text if sys.argv[2] == "text" else atomic_write_bytes
+data = "x" * 100_000 if sys.argv[2] == "text" else b"x" * 100_000
+try:
+    write(sys.argv[1], data)
+except FileError as e:
+    print(e)
+    sys.exit(3)
+"""
+
+
+@pytest.mark.parametrize("kind", ["bytes", "text"])
+def test_a_write_that_fails_half_way_leaves_the_old_file_whole_and_no_partial(tmp_path, kind):
+    """A write cut off after 4 KiB (the process's file size limit: the disk filling up mid-write) fails
+    with one line, and the final name still holds the old file whole: the bytes go to a partial that is
+    renamed only once complete, never to the final name directly."""
+    path = tmp_path / "ballot.csv"
+    path.write_text("the old ballot\n")
+    proc = subprocess.run([sys.executable, "-c", _WRITE_PAST_A_SIZE_LIMIT, str(path), kind],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stdout.startswith(f"{path}: ") and proc.stdout.count("\n") == 1, proc.stdout
+    assert path.read_text() == "the old ballot\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["ballot.csv"]
+
+
+def test_a_write_that_fails_half_way_leaves_no_file_where_there_was_none(tmp_path):
+    path = tmp_path / "genome.json"
+    proc = subprocess.run([sys.executable, "-c", _WRITE_PAST_A_SIZE_LIMIT, str(path), "bytes"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 3, proc.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -6,6 +6,8 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 
 
@@ -14,6 +16,7 @@ def readme_example() -> str:
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
+@pytest.mark.timeout(900)  # its subprocess alone may take 300 s
 def test_the_library_example_runs_from_the_repository_folder(tmp_path):
     shutil.copytree(ROOT / "scenes", tmp_path / "scenes")
     done = subprocess.run([sys.executable, "-c", readme_example()], cwd=tmp_path, capture_output=True, text=True,

@@ -22,7 +22,7 @@ from test_bvh_export import fk, genome, scene_over  # noqa: E402
 from gazeiga.formats.bvh import scene_bvh  # noqa: E402
 
 BLENDER = shutil.which("blender")
-pytestmark = [pytest.mark.blender, pytest.mark.skipif(BLENDER is None, reason="no blender (make test-blender installs it)")]
+pytestmark = [pytest.mark.blender, pytest.mark.timeout(1200), pytest.mark.skipif(BLENDER is None, reason="no blender (make test-blender installs it)")]
 
 
 def bone_direction(parsed, name: str, frame: int) -> np.ndarray:

@@ -253,6 +253,25 @@ def test_mutate():
 
 # ----------------------------------------------------------------------------------------- breed
 
+@pytest.mark.parametrize("rate", [1 / 16, 0.5])
+def test_breed_redraws_each_gene_of_a_child_at_the_mutation_rate(rate):
+    """Through breed: parents all alike make UNDX children equal to them, so whatever differs was
+    redrawn by mutation, at `cfg.mutation_rate` per gene (and the mask says so)."""
+    cfg = IGAConfig(mutation_rate=rate)
+    U = np.repeat(repair(rng(0).random((1, 16))), 8, axis=0)
+    targets, fitness = np.array([0, 1] * 4), np.array([10, 7, 7, 4, 9, 8, 8, 7])
+    changed = mutated = genes = 0
+    for seed in range(150):
+        off = iga.breed_by_fitness(targets, U, fitness, cfg, rng_for(seed, 1, "breed"), repair, n_targets=2)
+        kids = off.source < 0
+        changed += np.count_nonzero(off.U[kids] != U[0])
+        mutated += np.count_nonzero(off.gene_mutated[kids])
+        genes += off.U[kids].size
+    sd = np.sqrt(rate * (1 - rate) / genes)
+    assert mutated / genes == pytest.approx(rate, abs=4 * sd)
+    assert rate * 0.8 < changed / genes < rate * 1.6  # repair may move a redrawn time past its neighbour
+
+
 def population(seed: int, n: int = 8, n_targets: int = 3):
     r = rng(seed)
     return (iga.initial_targets(n_targets, n, r), repair(r.random((n, 16))),

@@ -20,7 +20,7 @@ from gazeiga.review.journal import read_journal
 from gazeiga.review.layout import clip_name
 from gazeiga.review.run import Run
 
-pytestmark = pytest.mark.gl
+pytestmark = [pytest.mark.gl, pytest.mark.timeout(900)]  # whole runs rendered: slow by design
 TINY = ("--size", "96x72", "--fps", "5")   # 30 frames a clip
 
 
@@ -190,3 +190,23 @@ def test_a_pair_is_composed_as_soon_as_its_clips_exist_while_the_others_render(t
     pair = run.pair_path(0, first).stat().st_mtime_ns
     later = [run.clip_path(i).stat().st_mtime_ns for i in run.state.current.individuals if i not in (first.a, first.b)]
     assert max(run.clip_path(i).stat().st_mtime_ns for i in (first.a, first.b)) < pair < max(later)
+
+
+def test_the_left_half_of_every_pair_is_match_a_and_the_right_half_match_b(tmp_path):
+    """What a vote credits: A-1 credits match.a, so the pair a rater sees must show a's clip on the left.
+    Each rendered pair is decoded and its halves compared with the two clips decoded."""
+    run_dir = tmp_path / "run"
+    invoke("new", run_dir, "--scene", CROSSING, "--seed", 5, "--population", 4, "--workers", 1, "--silent", *TINY)
+    run = Run(run_dir)
+    w, h = 96, 72
+    top, right = compose.header_height(h), w + compose.divider_width(w)
+    matches = json.loads(invoke("status", run_dir, "--json").output)["matches"]
+    assert len(matches) == 2
+    for m in matches:
+        pair = video.read_frames(run_dir / m["video"]).astype(float)
+        a, b = (video.read_frames(run.clip_path(m[side])).astype(float) for side in ("a", "b"))
+        assert np.abs(a - b).mean() > 0.05, "the test needs two clips that differ"
+        left, right_half = pair[:, top:top + h, :w], pair[:, top:top + h, right:right + w]
+        for half, own, other in ((left, a, b), (right_half, b, a)):
+            near, far = np.abs(half - own).mean(), np.abs(half - other).mean()
+            assert near < 0.5 * far, (m, near, far)

@@ -15,7 +15,7 @@ from gazeiga.formats.ballot_csv import ballot_text
 from gazeiga.review.page import embedded_data, folder_name
 from gazeiga.review.run import Run
 
-pytestmark = [pytest.mark.gl, pytest.mark.browser]
+pytestmark = [pytest.mark.gl, pytest.mark.browser, pytest.mark.timeout(600)]
 VIDEO = "() => { const v = document.querySelector('video'); return {ready: v.readyState, t: v.currentTime, " \
         "error: v.error && v.error.code, paused: v.paused, rate: v.playbackRate, hidden: v.hidden, " \
         "match: v.dataset.match}; }"
