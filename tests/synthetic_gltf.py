@@ -18,6 +18,13 @@ BONES = (("Hips", None, (0.0, 0.95, 0.0)), ("Spine", "Hips", (0.0, 0.15, 0.0)), 
          ("Neck", "Chest", (0.0, 0.2, 0.0)), ("Head", "Neck", (0.0, 0.1, 0.0)),
          ("ShoulderL", "Chest", (0.18, 0.15, 0.0)), ("ShoulderR", "Chest", (-0.18, 0.15, 0.0)),
          ("UpperLegL", "Hips", (0.1, -0.05, 0.0)), ("UpperLegR", "Hips", (-0.1, -0.05, 0.0)))
+# limbs=True: arms hanging from the shoulders and legs down to the toes, for a BVH take retargeted onto it.
+LIMB_BONES = (("UpperArmL", "ShoulderL", (0.12, 0.0, 0.0)), ("LowerArmL", "UpperArmL", (0.0, -0.28, 0.0)),
+              ("HandL", "LowerArmL", (0.0, -0.25, 0.0)), ("UpperArmR", "ShoulderR", (-0.12, 0.0, 0.0)),
+              ("LowerArmR", "UpperArmR", (0.0, -0.28, 0.0)), ("HandR", "LowerArmR", (0.0, -0.25, 0.0)),
+              ("LowerLegL", "UpperLegL", (0.0, -0.43, 0.0)), ("FootL", "LowerLegL", (0.0, -0.42, 0.0)),
+              ("ToesL", "FootL", (0.0, -0.05, 0.12)), ("LowerLegR", "UpperLegR", (0.0, -0.43, 0.0)),
+              ("FootR", "LowerLegR", (0.0, -0.42, 0.0)), ("ToesR", "FootR", (0.0, -0.05, 0.12)))
 WEIGHTS = {"float": (5126, np.float32, False), "u8": (5121, np.uint8, True), "u16": (5123, np.uint16, True)}
 JOINTS = {"u8": (5121, np.uint8), "u16": (5123, np.uint16)}
 
@@ -51,26 +58,27 @@ def _box(lo, hi):
 
 def make_character(*, odd_axes: bool = False, weights: str = "float", joints: str = "u8", matrix_node: bool = False,
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
-                   extra: dict | None = None) -> tuple[dict, bytes]:
+                   extra: dict | None = None, limbs: bool = False) -> tuple[dict, bytes]:
     """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: facing -z, as VRM
     0.x), standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y."""
     blob = _Blob()
-    names = [b[0] for b in BONES]
+    bones = BONES + (LIMB_BONES if limbs else ())
+    names = [b[0] for b in bones]
     unit = 100.0 if odd_axes else 1.0             # bones in centimetres under an armature scaled 0.01
     nodes = []
-    for name, parent, t in BONES:
+    for name, parent, t in bones:
         nodes.append({"name": name, "translation": [v * unit for v in t]})
-    for name, parent, _ in BONES:
+    for name, parent, _ in bones:
         if parent is not None:
             nodes[names.index(parent)].setdefault("children", []).append(names.index(name))
     hips = names.index("Hips")
     if odd_axes:   # the armature turns the file's z-up bones into y-up: bones' +y is along -z ... rotated back
         q = geometry.quaternions(geometry.rot_x(np.radians(90.0)))  # the bones' frame is rotated +90 about x
         nodes[hips]["rotation"] = [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
-        for k, (name, parent, t) in enumerate(BONES):   # children in the rotated frame: y -> -z, z -> y
+        for k, (name, parent, t) in enumerate(bones):   # children in the rotated frame: y -> -z, z -> y
             if parent is not None:
                 nodes[k]["translation"] = [t[0] * unit, t[2] * unit, -t[1] * unit]
-    world = _rest_world(nodes, hips, odd_axes, unit)
+    world = _rest_world(nodes, bones, odd_axes)
     # The body: one box from the feet to the neck, its top on the chest; the head a box on the head.
     corners, faces = _box((-0.15, 0.0, -0.1), (0.15, 1.5, 0.1))
     hcorners, hfaces = _box((-0.1, 1.5, -0.1), (0.1, 1.75, 0.12 if nose_z > 0 else 0.1))
@@ -137,14 +145,14 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     return doc, data
 
 
-def _rest_world(nodes, hips, odd_axes, unit) -> list:
+def _rest_world(nodes, bones, odd_axes) -> list:
     """World rest transforms (in the skinned mesh's space: metres, y up) of the bones, by index."""
-    names = [b[0] for b in BONES]
+    names = [b[0] for b in bones]
     world = {}
     top = np.eye(4)
     if odd_axes:
         top = np.diag([0.01, 0.01, 0.01, 1.0])
-    for k, (name, parent, _) in enumerate(BONES):
+    for k, (name, parent, _) in enumerate(bones):
         node = nodes[k]
         m = np.eye(4)
         if "rotation" in node:

@@ -7,7 +7,9 @@ pose in the file's root frame, not from the motion (a glTF joint's rest rotation
 unlike BVH's). Units: metres by the spec; node scales (an armature scaled 100 over centimetre bones)
 are baked into the skeleton's offsets, so the character lives in metres; the scene's `scale` multiplies.
 Placement: the file's origin stands at the scene's `position`, its lowest rest vertex on the ground,
-facing `heading_deg`.
+facing `heading_deg`. Driven by a BVH take instead (`[character] motion`), the take is retargeted onto
+its nodes and placed as a take is (`gazeiga.anim.retarget.place_retargeted`), and its root nodes carry
+that placement, so the same `placement` poses either.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import GazeRig, Motion, Skeleton, forward_kinematics, humanoid
+from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints
 from gazeiga.anim.skin import CharacterMesh, skin_positions
 from gazeiga.anim.trajectory import Trajectory
@@ -158,23 +161,54 @@ class CharacterSource:
     ground: Trajectory
     eyes: str                     # "bones" | "add" | "none"
     translation_scale: np.ndarray  # (N,) metres per file unit of each node's translation (parent's scale)
+    take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
 
     @property
     def n_nodes(self) -> int:
         return len(self.file.nodes)
 
     def pose_arrays(self, times) -> tuple:
-        """The clip's (translations, rotations (w, x, y, z), scales) of every node at scene times (T,)."""
+        """The base motion's (translations, rotations (w, x, y, z), scales) of every node at scene times
+        (T,), in the file's units and root frame: its clip's, or the retargeted take's."""
         rest = self.file.rest()
+        if self.take is not None:
+            rot, trans = self._take_locals(np.asarray(times, float))
+            return trans / self.translation_scale[None, :, None], geometry.quaternions(rot), \
+                np.broadcast_to(rest[2], (len(times),) + rest[2].shape).copy()
         if self.clip is None:
             return tuple(np.broadcast_to(r, (len(times),) + r.shape).copy() for r in rest)
         return self.clip.sample(times, rest)
 
+    def animated(self) -> set:
+        """{(node, "translation" | "rotation" | "scale")} that the base motion moves."""
+        if self.take is not None:     # the nodes whose pose differs from their rest pose at any frame
+            take, rest_rotations = self.take.take, geometry.quaternion_matrix(self.file.rest()[1])
+            turning = np.abs(take.rotations - rest_rotations).max(axis=(0, 2, 3)) > 1e-9
+            moving = np.abs(take.translations - take.skeleton.offsets).max(axis=(0, 2)) > 1e-9
+            roots = {j for j, p in enumerate(self.file.parents) if p < 0}    # they carry the placement
+            return ({(int(j), "rotation") for j in set(np.flatnonzero(turning)) | roots}
+                    | {(int(j), "translation") for j in set(np.flatnonzero(moving)) | roots})
+        return set() if self.clip is None else {(node, p) for node, p, *_ in self.clip.channels}
+
+    def _take_locals(self, times: np.ndarray) -> tuple:
+        """(rotations (T, N, 3, 3), translations (T, N, 3) metres) of the retargeted take at scene times,
+        root nodes carried from the take's placement into this character's, so that posed by
+        `placement` the nodes stand where the take stands in the scene."""
+        rot, trans = self.take.take.at(self.take.start_s + times)
+        carry = np.linalg.inv(self.placement) @ self.take.placement
+        for j in (j for j, p in enumerate(self.file.parents) if p < 0):
+            node = carry @ geometry.rigid(rot[:, j], trans[:, j])
+            rot[:, j], trans[:, j] = node[:, :3, :3], node[:, :3, 3]
+        return rot, trans
+
     def sample(self, times) -> Motion:
         times = np.asarray(times, float)
-        trans, quats, _ = self.pose_arrays(times)
-        rot = geometry.quaternion_matrix(quats)
-        trans = trans * self.translation_scale[None, :, None]
+        if self.take is not None:
+            rot, trans = self._take_locals(times)
+        else:
+            trans, quats, _ = self.pose_arrays(times)
+            rot = geometry.quaternion_matrix(quats)
+            trans = trans * self.translation_scale[None, :, None]
         n, extra = len(times), self.skeleton.n_joints - self.n_nodes
         if extra:   # the virtual eyes: fixed in the head, unturned
             rot = np.concatenate([rot, np.broadcast_to(np.eye(3), (n, extra, 3, 3))], axis=1)
@@ -185,9 +219,12 @@ class CharacterSource:
 
 def place_character(char: CharacterFile, *, clip: str | None = None, position=(0.0, 0.0, 0.0),
                     heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
-                    eyes: str | None = None) -> CharacterSource:
-    """Map the character's gaze joints, find its axes and size, and place it in the scene. MotionError
-    (one line) when it cannot be used."""
+                    eyes: str | None = None, take=None, start_s: float = 0.0,
+                    duration_s: float | None = None) -> CharacterSource:
+    """Map the character's gaze joints, find its axes and size, and place it in the scene. take: a BVH
+    `Take` to drive it instead of a clip, retargeted onto its nodes (`gazeiga.anim.retarget`), its window
+    [start_s, start_s + duration_s] placed at `position` facing `heading_deg`, the soles on the ground.
+    MotionError (one line) when it cannot be used."""
     if not char.mesh.skinned and not char.mesh.rigid:
         raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
                           "with its mesh")
@@ -223,8 +260,14 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
     placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
     ground = Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
+    placed = None
+    if take is not None:
+        nodes = Skeleton(char.names, char.parents, skeleton.offsets[:len(char.names)])
+        placed = place_retargeted(take, nodes, geometry.quaternion_matrix(rest_q), sole_m=floor, joints=given or None,
+                                  duration_s=duration_s, start_s=start_s, position=position, heading_deg=heading_deg)
+        ground = placed.ground
     return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
-                           k * parent_scale)
+                           k * parent_scale, placed)
 
 
 def _file_axes(char: CharacterFile) -> np.ndarray:

@@ -166,10 +166,11 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     k0 = int(round(start_s / take.frame_time_s))
     forward = _start_forward(axes, up, k0, take.frame_time_s)
     align = geometry.rot_y(np.radians(heading_deg)) @ np.stack([np.cross(up, forward), up, forward]).astype(float)
-    hips = world[k0, 0, :3, 3]
+    mover = moving_joint(take)
+    hips = world[k0, mover, :3, 3]
     under = hips - (hips @ up - floor) * up
     placement = geometry.rigid(align, np.asarray(position, float) - align @ (scale * under))
-    ground = _ground(world, axes, placement, scale, take.frame_time_s, start_s)
+    ground = _ground(world[:, mover], axes, placement, scale, take.frame_time_s, start_s)
     skeleton, rig = _in_metres(sk, rig, scale, height)
     return TakeSource(take, skeleton, rig, scale, scale_how, height, placement, float(start_s), ground, up, forward)
 
@@ -219,10 +220,21 @@ def _start_forward(axes: np.ndarray, up: np.ndarray, k0: int, dt: float) -> np.n
     return geometry.unit(f)
 
 
-def _ground(world, axes, placement, scale, dt, start_s) -> Trajectory:
-    """His ground position (under the root joint) and heading at every frame, in the scene, smoothed
-    over GROUND_SMOOTHING_S so the gait's sway and twist do not shake the camera."""
-    hips = geometry.apply(placement, scale * world[:, 0, :3, 3])
+def moving_joint(take: Take) -> int:
+    """The joint whose path places and follows him: the root (joint 0), unless its translation never
+    changes while a joint below it moves (a static node above the hips: a glTF character's armature,
+    some exporters' `root`); then the moving joint nearest the root."""
+    moves = np.ptp(take.translations, axis=0).max(axis=1) > 0.0
+    if moves[0] or not moves.any():
+        return 0
+    return min(np.flatnonzero(moves), key=lambda j: len(take.skeleton.ancestors(int(j))))
+
+
+def _ground(mover, axes, placement, scale, dt, start_s) -> Trajectory:
+    """His ground position (under the moving joint, world transforms (N, 4, 4)) and heading at every
+    frame, in the scene, smoothed over GROUND_SMOOTHING_S so the gait's sway and twist do not shake the
+    camera."""
+    hips = geometry.apply(placement, scale * mover[:, :3, 3])
     hips[:, 1] = 0.0
     forward = axes[:, :, 2] @ placement[:3, :3].T
     heading = np.unwrap(np.arctan2(forward[:, 0], forward[:, 2]))

@@ -49,15 +49,15 @@ def scene_glb(scene, genome, fps: float) -> tuple[bytes, list]:
 
 def _channels(source, base, gazed, times) -> list:
     """[(file node index, path, (T, W) float32 values)] of the added animation: every channel of the base
-    clip resampled at `times`, and the rotation of every mapped gaze joint that is a node of the file."""
+    motion (its clip's, or a retargeted take's) resampled at `times`, and the rotation of every mapped
+    gaze joint that is a node of the file."""
     trans, quats, scales = source.pose_arrays(times)
     rig = gazed.gaze_rig
     gaze = sorted({rig.index(r) for r in ROLES if r in rig.joints and rig.index(r) < source.n_nodes})
     quats = quats.copy()
     for j in gaze:
         quats[:, j] = geometry.quaternions(gazed.local[:, j])
-    animated = {} if source.clip is None else {(node, p) for node, p, *_ in source.clip.channels}
-    animated |= {(j, "rotation") for j in gaze}
+    animated = source.animated() | {(j, "rotation") for j in gaze}
     arrays = {"translation": trans, "rotation": quats[..., [1, 2, 3, 0]], "scale": scales}   # -> (x, y, z, w)
     order = sorted(animated, key=lambda c: (c[0], ("translation", "rotation", "scale").index(c[1])))
     return [(source.file.node_index[n], p, arrays[p][:, n].astype(np.float32)) for n, p in order]

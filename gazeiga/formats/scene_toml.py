@@ -182,7 +182,7 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
 
 
 TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
-MESH_KEYS = ("mesh", "clip", "eyes", "position", "heading_deg", "joints", "scale")
+MESH_KEYS = ("mesh", "clip", "motion", "start_s", "eyes", "position", "heading_deg", "joints", "scale")
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
@@ -216,10 +216,12 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
 
 def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Character:
     """[character] mesh = "file.glb" (.gltf, .vrm; relative to the scene file), its clip and placement."""
-    if "motion" in r.table:
-        r.child("motion", {}).fail("a BVH take onto a mesh character is not read yet; give the character's own "
-                                   "clip = \"...\" (see gazeiga's character command for its clips), or remove mesh")
-    for k in WALK_KEYS + ("start_s",):
+    if "motion" in r.table and "clip" in r.table:
+        r.child("motion", {}).fail("a mesh character moves by its own clip or by a BVH take, not both; remove "
+                                   "clip or motion")
+    if "start_s" in r.table and "motion" not in r.table:
+        r.child("start_s", {}).fail("is for a BVH take (motion = \"file.bvh\"); a clip starts at 0 and loops")
+    for k in WALK_KEYS:
         if k in r.table:
             r.child(k, {}).fail(f"is not for a character with a mesh file; it takes {', '.join(MESH_KEYS)}")
     r.only(*MESH_KEYS, "limits_deg", "colors")
@@ -236,23 +238,26 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
     heading = r.number("heading_deg", 0.0, -360.0, 360.0)
     scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
+    take, take_path = _read_bvh(r, folder) if "motion" in r.table else (None, "")
+    start_s = r.number("start_s", 0.0, 0.0, 3600.0)
     file = reader.load(path)
     try:
         source = place_character(file, clip=clip, position=position, heading_deg=heading, scale=scale,
-                                 joints=given or None, eyes=eyes)
+                                 joints=given or None, eyes=eyes, take=take, start_s=start_s, duration_s=duration)
     except GazeigaError as e:
-        r.child(_mesh_key(str(e), r.table), {}).fail(str(e))
+        about_take = str(e).startswith("the take is")      # place_take's, which names no file
+        r.child(_mesh_key(str(e), r.table), {}).fail(f"{take_path}: {e}" if about_take else str(e))
     return Character(path=source.ground, height_m=source.height_m, limits_deg=limits, colors=colors, take=source,
-                     mesh_file=name, mesh_path=str(path))
+                     mesh_file=name, mesh_path=str(path), motion_file=r.table.get("motion", ""), motion_path=take_path)
 
 
 def _mesh_key(message: str, table: dict) -> str:
     """The [character] key a mesh character's error is about."""
-    for key, marks in (("clip", ("clip ",)), ("joints", ("joints",)), ("eyes", ("eyes =",)),
-                       ("scale", ("tall",))):
+    for key, marks in (("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
+                       ("joints", ("joints",)), ("eyes", ("eyes =",)), ("scale", ("tall",))):
         if any(m in message for m in marks) and (key in table or key == "scale"):
             return key
-    return "mesh"
+    return "motion" if "motion" in table and message.startswith(("the take is", "retargeting")) else "mesh"
 
 
 def _given_joints(r: _Reader) -> dict:
@@ -263,8 +268,8 @@ def _given_joints(r: _Reader) -> dict:
     return given.table
 
 
-def _read_take(r: _Reader, duration: float, folder: Path | None):
-    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
+def _read_bvh(r: _Reader, folder: Path | None):
+    """(Take, where it was read) of [character] motion = "file.bvh" (relative to the scene file)."""
     name = r.text("motion")
     try:
         reader = input_format(name, "take")
@@ -272,11 +277,16 @@ def _read_take(r: _Reader, duration: float, folder: Path | None):
         r.child("motion", {}).fail(str(e))
     path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
     bvh = reader.load(path)
-    given = _given_joints(r)
     try:
-        take = take_of(bvh)
+        return take_of(bvh), str(path)
     except GazeigaError as e:
         r.child("motion", {}).fail(str(e))
+
+
+def _read_take(r: _Reader, duration: float, folder: Path | None):
+    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys."""
+    take, path = _read_bvh(r, folder)
+    given = _given_joints(r)
     try:
         source = place_take(take, duration_s=duration, start_s=r.number("start_s", 0.0, 0.0, 3600.0),
                             position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
@@ -364,7 +374,11 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
     if character.take is not None:  # a clip's content hash covers the take's (or mesh's) bytes too
-        source = character.take.file.digest if character.mesh_file else character.take.take.source_digest
+        if character.mesh_file:
+            placed = character.take.take       # a BVH take retargeted onto the mesh, or None
+            source = character.take.file.digest + ("" if placed is None else f":{placed.take.source_digest}")
+        else:
+            source = character.take.take.source_digest
         digest = hashlib.sha256(f"{digest}:{source}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
