@@ -1,11 +1,37 @@
 """Domain errors. Each message is one line a user can act on: the file (and line or key) and the fix.
 
 The CLI turns every `GazeigaError` into `Error: <message>` and exit status 1; anything else is a bug.
+A library message says what happened and what is needed, never which command to run: an error whose
+fix is a step of the workflow carries it as a `Need`, which each front end words its own way (the CLI
+names its command, `gazeiga.cli.common.NEXT_STEPS`).
 """
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Need:
+    """What the user must do next: `step` (a key of the workflow: "advance", "render", "fresh-ballot", ...),
+    `text` the library's own words for it (they appear in the message once), `run` the run directory it
+    concerns ("" when none)."""
+
+    step: str
+    text: str
+    run: str = ""
+
+    def worded(self, message: str, words: str) -> str:
+        """`message` with the library's words for this need replaced by a front end's `words`."""
+        return message.replace(self.text, words, 1)
 
 
 class GazeigaError(Exception):
-    """Base of every user-facing error."""
+    """Base of every user-facing error; `need`: the workflow step that fixes it, if it is one."""
+
+    def __init__(self, *args, need: Need | None = None):
+        super().__init__(*args)
+        self.need = need
 
 
 class SceneError(GazeigaError):

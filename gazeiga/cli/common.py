@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import re
+import shlex
 import sys
 
 import click
@@ -23,6 +24,30 @@ def cli():
     """
 
 
+# How the CLI words each workflow step a library error needs (`errors.Need`): the command to run.
+NEXT_STEPS = {
+    "render": "run `gazeiga render {run}` first",
+    "vote-and-advance": "vote and `gazeiga advance` first",
+    "advance": "run `gazeiga advance`",
+    "advance-to-open": "run `gazeiga advance` to open the next one",
+    "see-export": "see its export/ folder (or `gazeiga export`)",
+    "vote-again": "run `gazeiga vote` again",
+    "ballot-for-rater": "{text} (`gazeiga ballot --rater`)",
+    "new-folder": "e.g. `gazeiga new renders/trial --scene ...`",
+    "create-run": "create one with `gazeiga new`",
+    "set-aside": "run any command that changes the run (e.g. `gazeiga advance`) to set it aside",
+    "fresh-ballot": "get a fresh ballot with `gazeiga ballot RUN`",
+}
+
+
+def worded(error: GazeigaError) -> str:
+    """The error's message, its workflow need (if any) worded as the command that meets it."""
+    need = error.need
+    if need is None or need.step not in NEXT_STEPS:
+        return str(error)
+    return need.worded(str(error), NEXT_STEPS[need.step].format(run=shlex.quote(need.run), text=need.text))
+
+
 def user_errors(fn):
     """Turn every GazeigaError into click's one-line 'Error: ...' with exit status 1. An OSError the
     library did not word (it words those of every file it writes or is handed) is worded here."""
@@ -32,7 +57,7 @@ def user_errors(fn):
         try:
             return fn(*args, **kwargs)
         except GazeigaError as e:
-            raise click.ClickException(str(e)) from None
+            raise click.ClickException(worded(e)) from None
         except BrokenPipeError as e:
             if e.filename is None:  # standard output's reader left (`gazeiga status RUN | head -1`):
                 raise               # click exits with status 1 and says nothing to nobody

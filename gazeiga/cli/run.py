@@ -184,6 +184,8 @@ def status(run_dir, as_json):
     from gazeiga.review.status import status as run_status
 
     info = run_status(open_run(run_dir))
+    if info["round"] is None and not info["finished"]:  # the library says the round closed; here, what to run
+        info["summary"] += ", run `gazeiga advance`"
     if as_json:
         click.echo(json.dumps(info, indent=1))
         return

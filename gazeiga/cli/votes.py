@@ -7,7 +7,7 @@ import shlex
 
 import click
 
-from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors
+from gazeiga.cli.common import cli, open_run, plural, run_argument, user_errors, worded
 from gazeiga.errors import BallotError
 from gazeiga.ga.votes import VOTE_KEYS, rater_name  # 1 = A-1 ... 4 = B-1, shared with the review page
 
@@ -170,7 +170,7 @@ def vote(run_dir, rater, play):
             try:
                 run.record_vote(rater, m, VOTE_KEYS[key], shown=(open_round.generation, match))
             except BallotError as e:  # other raters decided it while this one watched
-                click.echo(f"  not recorded: {e}")
+                click.echo(f"  not recorded: {worded(e)}")
                 continue
             recorded += 1
             click.echo(f"  recorded {VOTE_KEYS[key]}")

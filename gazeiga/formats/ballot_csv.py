@@ -19,14 +19,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from gazeiga.errors import BallotError
+from gazeiga.errors import BallotError, Need
 from gazeiga.formats import shown
 from gazeiga.fsio import atomic_write_text, read_input
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote, rater_name
 
 HEADER = ("run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment")
-FRESH_BALLOT = "get a fresh ballot with `gazeiga ballot RUN`"
+FRESH = Need("fresh-ballot", "get a fresh ballot of the open round")
+FRESH_BALLOT = FRESH.text
 _INT_COLUMNS = ("generation", "round", "match", "a", "b")
 # A cell that a spreadsheet would run as a formula is written with a leading apostrophe (shown as
 # text); reading a ballot takes that apostrophe off again.
@@ -58,6 +59,11 @@ class OpenRound:
 
 # ---------------------------------------------------------------------------------------------
 # Ballot out
+
+
+def _ballot_error(message: str) -> BallotError:
+    """A BallotError; one whose fix is a fresh ballot carries that need (`FRESH`) for the front end to word."""
+    return BallotError(message, need=FRESH if FRESH.text in message else None)
 
 
 def cell_out(value) -> str:
@@ -149,7 +155,7 @@ def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str |
             header_done = True
             problem = _header_problem(cells)
             if problem:
-                raise BallotError(f"{source}:{line}: {problem}")
+                raise _ballot_error(f"{source}:{line}: {problem}")
             continue
         if not any(c.strip() for c in cells):
             continue  # empty rows: spreadsheets append them
@@ -169,12 +175,12 @@ def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str |
                        f"{vote.match} at line {first.line} and {vote.vote} here; "
                        "keep one of the two rows")
     if not header_done:
-        raise BallotError(f"{source}:1: the file is empty; the header must be exactly "
+        raise _ballot_error(f"{source}:1: the file is empty; the header must be exactly "
                           f"{','.join(HEADER)} ({FRESH_BALLOT})")
     if bad:
         more = len(bad) - 1
         suffix = f" (and {more} more bad row{'s' if more > 1 else ''})" if more else ""
-        raise BallotError(bad[0] + suffix)
+        raise _ballot_error(bad[0] + suffix)
     return votes
 
 

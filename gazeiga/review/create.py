@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gazeiga.anim.genome import MAX_SHIFTS
-from gazeiga.errors import FileError, RunError
+from gazeiga.errors import FileError, Need, RunError
 from gazeiga.formats.registry import input_format
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
@@ -110,8 +110,9 @@ def _run_path(run_dir: Path) -> Path:
     target = run_dir.resolve()
     here = Path.cwd().resolve()
     if not target.name or target == here or target in here.parents:
+        need = Need("new-folder", "e.g. renders/trial")
         raise RunError(f"{run_dir}: is {'the current folder' if target == here else 'above the current folder'}; "
-                       f"name a new folder for the run, e.g. `gazeiga new renders/trial --scene ...`")
+                       f"name a new folder for the run, {need.text}", need=need)
     if target.exists() and not target.is_dir():
         raise RunError(f"{run_dir}: already exists and is not a folder; choose a new run directory")
     if target.exists() and any(target.iterdir()):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.genome import GENE_NAMES, gene_names
-from gazeiga.errors import RunError
+from gazeiga.errors import Need, RunError
 from gazeiga.formats.curves_csv import write_curves
 from gazeiga.formats.registry import result_formats
 from gazeiga.fsio import (
@@ -100,7 +100,8 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
             run.reload()
             best = run.best()
             if best is None:
-                raise RunError(f"{run.dir}: no generation has been fully rated yet; vote and `gazeiga advance` first")
+                need = Need("vote-and-advance", "vote and close the round first", str(run.dir))
+                raise RunError(f"{run.dir}: no generation has been fully rated yet; {need.text}", need=need)
             if render_missing and not run.clip_path(best[1]).exists():
                 continue  # a new champion came meanwhile: render its clip first
             tmp = partial_path(target)

@@ -21,7 +21,7 @@ import zlib
 from pathlib import Path
 from typing import Iterator
 
-from gazeiga.errors import FileError, RunError
+from gazeiga.errors import FileError, Need, RunError
 from gazeiga.fsio import (
     append_bytes_durably,
     append_line_durably,
@@ -59,6 +59,11 @@ def decode_line(text: str, where: str) -> dict:
     return event
 
 
+def _not_a_run(run_dir) -> RunError:
+    need = Need("create-run", "create a run there first", str(run_dir))
+    return RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); {need.text}", need=need)
+
+
 def read_journal(run_dir: Path, warnings: list | None = None) -> list:
     """Every event, in order. RunError names a bad line. A torn LAST line (an interrupted append) is an
     error too, unless `warnings` is given: then it is left out and a warning is added to the list."""
@@ -66,15 +71,15 @@ def read_journal(run_dir: Path, warnings: list | None = None) -> list:
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); create one with `gazeiga new`") from None
+        raise _not_a_run(run_dir) from None
     lines = raw.split(b"\n")
     if lines[-1] and _complete(lines[-1], len(lines)):
         lines.append(b"")  # only its newline is missing: the event is whole (the next mutation adds it)
     if lines[-1]:
         message = f"{path}:{len(lines)}: the last journal line is incomplete (an interrupted write)"
         if warnings is None:
-            raise RunError(f"{message}; run any command that changes the run (e.g. `gazeiga advance`) "
-                           f"to set it aside")
+            need = Need("set-aside", "the next change to the run sets it aside", str(run_dir))
+            raise RunError(f"{message}; {need.text}", need=need)
         warnings.append(f"{message}: ignored; the next change to the run sets it aside")
     events = []
     for number, line in enumerate(lines[:-1], start=1):
@@ -125,7 +130,7 @@ def locked(run_dir: Path, timeout_s: float = LOCK_TIMEOUT_S, *, write: bool = Tr
     a consistent view, possible on a read-only run too."""
     run_dir = Path(run_dir)
     if not (run_dir / JOURNAL).exists():
-        raise RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); create one with `gazeiga new`")
+        raise _not_a_run(run_dir)
     with _open_lock(run_dir, write) as f:
         deadline = time.monotonic() + timeout_s
         while True:

@@ -17,13 +17,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import shlex
 import shutil
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from gazeiga.errors import BallotError, ReviewError
+from gazeiga.errors import BallotError, Need, ReviewError
 from gazeiga.formats import ballot_csv
 from gazeiga.fsio import atomic_write_text, fsync_dir, partial_path, replace_folder
 from gazeiga.ga import votes
@@ -129,8 +128,9 @@ def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder
     sources = {n: run.dir / open_round.videos[n] for n in sorted(open_round.matches)}
     missing = [n for n, path in sources.items() if not path.is_file()]
     if missing:
+        need = Need("render", "render the open round's pairs first", str(run.dir))
         raise ReviewError(f"{sources[missing[0]]}: the pair of match {missing[0]} is not rendered yet "
-                          f"({len(missing)} of {len(sources)} missing); run `gazeiga render {shlex.quote(str(run.dir))}` first")
+                          f"({len(missing)} of {len(sources)} missing); {need.text}", need=need)
     target = Path(out) if out is not None else run.layout.review / folder_name(open_round, rater)
     _check_replaceable(target, rater)
     data = page_data(open_round, rater)

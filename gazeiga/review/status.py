@@ -11,7 +11,7 @@ def summary(state) -> str:
     if state.finished:
         return f"finished after generation {state.finished.generation + 1} of {total}"
     if rnd is None:
-        return f"generation {state.current.number + 1} of {total}: round closed, run `gazeiga advance`"
+        return f"generation {state.current.number + 1} of {total}: round closed"
     return f"generation {rnd.generation + 1} of {total}, round {rnd.number}: {len(rnd.matches)} open match{'es' if len(rnd.matches) > 1 else ''}"
 
 

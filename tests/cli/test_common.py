@@ -38,3 +38,25 @@ def test_render_flags_of_a_farm_job_line_give_back_the_same_settings(settings):
     assert RenderSettings.from_dict(json.loads(result.output)) == settings
     for command in ("new", "preview", "render-clip"):
         assert "--overlay [none|gaze]" in invoke(command, "--help").output
+
+
+def test_the_library_says_what_is_needed_and_the_cli_names_the_command(tmp_path):
+    """A library error carries its workflow need (`errors.Need`); the library's text names no command,
+    the CLI's does."""
+    from conftest import new_run
+    from gazeiga.errors import RunError
+    from gazeiga.formats.ballot_csv import FRESH
+    from gazeiga.review.run import Run
+
+    with pytest.raises(RunError) as e:
+        Run(tmp_path / "nothing")
+    assert e.value.need.step == "create-run" and "`gazeiga" not in str(e.value)
+    assert str(e.value).endswith("not a gazeiga run (no journal.jsonl); create a run there first")
+    result = invoke("status", tmp_path / "nothing", ok=False)
+    assert result.exit_code == 1 and result.output.strip().endswith("create one with `gazeiga new`")
+
+    run_dir = new_run(tmp_path)
+    (tmp_path / "bad.csv").write_text("run,vote\n")
+    result = invoke("ingest", run_dir, tmp_path / "bad.csv", ok=False)
+    assert result.exit_code == 1 and "(get a fresh ballot with `gazeiga ballot RUN`)" in result.output
+    assert FRESH.text not in result.output

@@ -155,7 +155,7 @@ BAD_ROWS = {
     "empty run": ([good_row(run="")], 2, "the run cell is empty"),
     "closed round": ([good_row(round="1")], 2,
                      "this row's round is closed (generation 2 round 1: generation cell 1, counted from 0 as in "
-                     "gen-000); the open round is generation 2 round 2: get a fresh ballot with `gazeiga ballot RUN`"),
+                     "gen-000); the open round is generation 2 round 2: get a fresh ballot of the open round"),
     "closed generation": ([good_row(generation="0", round="3")], 2,
                           "this row's round is closed (generation 1 round 3: generation cell 0"),
     "not yet open": ([good_row(generation="2", round="1")], 2,
@@ -218,7 +218,7 @@ def test_bad_header_message(tmp_path, header, message):
         parse_votes(path, open_round())
     assert str(e.value).startswith(f"{path}:1: {message}")
     assert str(e.value).endswith("the header must be exactly " + ",".join(HEADER)
-                                 + " (get a fresh ballot with `gazeiga ballot RUN`)")
+                                 + " (get a fresh ballot of the open round)")
 
 
 def test_empty_file(tmp_path):
