@@ -157,13 +157,14 @@ def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel
     return targets, U, genomes, winners, losers, clearly, holders
 
 
-def mean_reading(targets, fitness, n_targets):
-    """The target rule as it was before: Pr^j from g_j the MEAN fitness of the individuals with target j."""
-    t, f = np.asarray(targets, dtype=np.int64), np.asarray(fitness, float)
+def mean_reading(pool: iga.Pool, parents, rng):
+    """The target rule as it was before (an `operators.Mating` target rule): Pr^j from g_j the MEAN fitness of
+    the individuals with target j (one gaze shift)."""
+    n_targets = pool.n_targets
+    t, f = np.asarray(pool.targets, dtype=np.int64), np.asarray(pool.fitness, float)
     counts = np.bincount(t, minlength=n_targets)
     g = np.divide(np.bincount(t, weights=f, minlength=n_targets), counts, out=np.zeros(n_targets), where=counts > 0)
-    probs = g / g.sum()
-    return lambda parents, rng: iga.draw_targets(probs, len(parents), rng)
+    return iga.draw_targets(g / g.sum(), len(parents), rng)
 
 
 def run_variant(task: tuple) -> dict:

@@ -216,15 +216,28 @@ def _ranked(scores: np.ndarray) -> np.ndarray:
     return np.argsort(-np.asarray(scores), kind="stable")
 
 
-def _parents(targets: np.ndarray, order: np.ndarray, k: int, acfg: AssistedConfig, rng) -> np.ndarray:
-    """`(k, 3)` archive rows (p1, p2, p3): p1 by linear ranking among the best `pool`; p2, p3 two
-    distinct of the best `max(2, pool // 2)` others looking at p1's target (fewer: repeats)."""
-    pool = order[: max(1, min(acfg.pool, order.size))]
-    p = operators.rank_probabilities(-np.arange(pool.size, dtype=float), acfg.pressure)
+@dataclass(frozen=True, eq=False)
+class ModelRanking:
+    """The assisted engine's parent selection over the archive ranked by the model (`order`: rows, best mean
+    first): p1 by linear ranking (`pressure`) among the best `pool`; p2, p3 two distinct of the best
+    `max(2, pool // 2)` others looking at p1's target (fewer: repeats)."""
+
+    order: np.ndarray
+    pool: int
+    pressure: float
+
+    def __call__(self, archive: operators.Pool, k: int, rng: np.random.Generator) -> np.ndarray:
+        """`(k, 3)` archive rows (p1, p2, p3)."""
+        return _parents(np.asarray(archive.targets), self.order, k, self.pool, self.pressure, rng)
+
+
+def _parents(targets: np.ndarray, order: np.ndarray, k: int, pool_size: int, pressure: float, rng) -> np.ndarray:
+    pool = order[: max(1, min(pool_size, order.size))]
+    p = operators.rank_probabilities(-np.arange(pool.size, dtype=float), pressure)
     parents = np.empty((k, 3), dtype=np.int64)
     for c in range(k):
         p1 = int(pool[rng.choice(pool.size, p=p)])
-        mates = [int(r) for r in order if np.array_equal(targets[r], targets[p1]) and r != p1][: max(2, acfg.pool // 2)]
+        mates = [int(r) for r in order if np.array_equal(targets[r], targets[p1]) and r != p1][: max(2, pool_size // 2)]
         if len(mates) >= 2:
             a, b = rng.choice(len(mates), size=2, replace=False)
             parents[c] = (p1, mates[a], mates[b])
@@ -248,8 +261,9 @@ def breed(targets: np.ndarray, U: np.ndarray, model: Model, cfg: IGAConfig, acfg
     elites = order[: min(acfg.elites, order.size, cfg.population - 1)]
     k = cfg.population - elites.size
     screen = screen or acfg.thompson
-    offspring = operators.breed(targets, U, elites, lambda n, r: _parents(targets, order, n, acfg, r),
-                                operators.first_parents_target(targets), cfg, rng, repair, n_targets=n_targets,
+    mating = operators.Mating(ModelRanking(order, acfg.pool, acfg.pressure), operators.UNDX(cfg.undx_alpha, cfg.undx_beta),
+                              operators.UniformMutation(cfg.mutation_rate), operators.FirstParentsTarget())
+    offspring = operators.breed(operators.Pool(targets, U, n_targets), elites, mating, cfg, rng, repair,
                                 children=max(k, acfg.candidates) if screen else k)
     if len(offspring.targets) - elites.size > k:
         kid_t, kids = offspring.targets[elites.size:], offspring.U[elites.size:]
@@ -264,8 +278,7 @@ def thompson_candidates(model: Model, X: np.ndarray, targets: np.ndarray, k: int
     utility (Thompson sampling: each is shown as often as the model thinks it may be the best)."""
     Z = model.z(X, targets)
     Kq = model.kernel(Z, model.Z)
-    v = model.posterior._v(Kq)
-    cov = model.kernel(Z, Z) - v.T @ v
+    cov = model.posterior.joint_covariance(Kq, model.kernel(Z, Z))
     w, V = np.linalg.eigh(0.5 * (cov + cov.T))
     draw = Kq @ model.posterior.alpha + V @ (np.sqrt(np.maximum(w, 0.0)) * rng.standard_normal(len(w)))
     return np.sort(_ranked(draw)[:k])

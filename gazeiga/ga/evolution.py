@@ -163,9 +163,9 @@ class Engine(Protocol):
 
 class PaperEngine:
     """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion.
-    `target_rule(targets, fitness, n_targets) -> operators.TargetRule` lets a benchmark try another
-    reading of the child's target draw (default the paper's `operators.fitness_share`; per shift,
-    `sequences.shift_fitness_share`, for a sequence of gaze shifts)."""
+    `target_rule` (`operators.Mating`'s target rule: `(pool, parents, rng) -> targets`) lets a benchmark
+    try another reading of the child's target draw (default the paper's `operators.FitnessShare`, shift by
+    shift for a sequence of gaze shifts)."""
 
     name = "paper"
     answer_is_champion = True
@@ -173,8 +173,7 @@ class PaperEngine:
 
     def __init__(self, space: GenomeSpace, target_rule=None):
         self.space = space
-        self.target_rule = target_rule or (operators.fitness_share if space.n_shifts == 1
-                                           else sequences.shift_fitness_share(space.repeat_targets))
+        self.target_rule = target_rule or operators.FitnessShare(space.repeat_targets)
 
     @classmethod
     def for_scene(cls, scene: Scene, space: GenomeSpace) -> "PaperEngine":

@@ -1,7 +1,9 @@
-"""The GA operators of paper section 5 as pure numpy functions: ranking selection, elites, UNDX, the
-target draw, uniform mutation, and `breed`, which composes them into the next generation from a
-parent selection and a child's target rule (the paper's: `breed_by_fitness`; the assisted engine's:
-`gazeiga.ga.assisted.breed`).
+"""The GA operators of paper section 5 as pure numpy functions (ranking selection, elites, UNDX, the
+target draw, uniform mutation), each kind also a named part with its parameters, like pymoo's
+operators: a selection (`RankingSelection`), a crossover (`UNDX`), a mutation (`UniformMutation`) and
+a child's target rule (`FitnessShare`, `FirstParentsTarget`). `Mating` holds one of each and `breed`
+composes them into the next generation (the paper's: `Mating.paper`, `breed_by_fitness`; the assisted
+engine's: `gazeiga.ga.assisted.breed`). A new operator is a class with the same call.
 
 An individual, as the operators see it, is a target index `int in [0, n_targets)` and a vector
 `u: (g,) float in [0, 1]` of normalised real genes. They never decode `u`: the caller passes a
@@ -9,7 +11,8 @@ An individual, as the operators see it, is a target index `int in [0, n_targets)
 (`gazeiga.ga.space.GenomeSpace.repair_unit`). Every random function takes a required
 `rng: numpy.random.Generator` (the run derives it with `gazeiga.seeding.rng_for`).
 
-Population arrays: `targets (n,) int`, `U (n, g) float`, `fitness (n,)`, rows in the same order.
+Population arrays: `targets (n,) int` (one shift) or `(n, K) int` (a sequence: shift k's target in
+column k), `U (n, g) float`, `fitness (n,)`, rows in the same order (a `Pool`).
 """
 
 from __future__ import annotations
@@ -158,6 +161,45 @@ def draw_targets(probs: np.ndarray, k: int, rng: np.random.Generator) -> np.ndar
     return rng.choice(p.size, size=int(k), p=p).astype(np.int64)
 
 
+def shift_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> np.ndarray:
+    """`(K, n_targets)`: row k is `target_probabilities` of column k of `targets (n, K)`:
+    `Pr^j_k = g_j^k / sum_j g_j^k`, `g_j^k` the sum of the fitness of the individuals whose shift k
+    looks at target j."""
+    t = np.asarray(targets, dtype=np.int64)
+    return np.stack([target_probabilities(t[:, k], fitness, n_targets) for k in range(t.shape[1])])
+
+
+def draw_sequences(probs: np.ndarray, k: int, rng: np.random.Generator, repeat: bool = False) -> np.ndarray:
+    """`(k, K) int`: k children's targets, shift by shift from `probs (K, n_targets)`. Without
+    `repeat`, shift s of a child is drawn from `probs[s]` with the target of its shift s - 1 left
+    out and the rest renormalised (uniform over the other targets when they all had probability 0).
+    The children of one previous target are drawn together, previous targets in ascending order.
+    One shift (K = 1) is `draw_targets` exactly."""
+    probs = np.asarray(probs, float)
+    n_shifts, n_targets = probs.shape
+    out = np.empty((int(k), n_shifts), dtype=np.int64)
+    out[:, 0] = draw_targets(probs[0], k, rng)
+    for s in range(1, n_shifts):
+        if repeat:
+            out[:, s] = draw_targets(probs[s], k, rng)
+            continue
+        for previous in np.unique(out[:, s - 1]):
+            rows = np.flatnonzero(out[:, s - 1] == previous)
+            out[rows, s] = draw_targets(without(probs[s], [previous]), rows.size, rng)
+    return out
+
+
+def without(probs: np.ndarray, excluded) -> np.ndarray:
+    """`probs (n_targets,)` with the `excluded` targets at 0, renormalised; uniform over the others
+    when nothing is left."""
+    p = np.array(probs, float)
+    p[list(excluded)] = 0.0
+    if p.sum() <= 0.0:
+        p = np.ones_like(p)
+        p[list(excluded)] = 0.0
+    return p / p.sum()
+
+
 # --------------------------------------------------------------------------------------------------
 # Mutation
 
@@ -220,43 +262,108 @@ class Offspring:
         return Offspring(*(getattr(self, f.name)[keep] for f in fields(self)))
 
 
-# A parent selection: (k, rng) -> (k, 3) int parent rows (p1, p2, p3) of k children.
-Selection = Callable[[int, np.random.Generator], np.ndarray]
-# A child's target rule: (parents (k, 3), rng) -> the k children's targets (before mutation).
-TargetRule = Callable[[np.ndarray, np.random.Generator], np.ndarray]
+@dataclass(frozen=True, eq=False)
+class Pool:
+    """What the parts breed from: the rated individuals' `targets (n,)` or `(n, K)` int, `U (n, g)`,
+    `n_targets` of the scene, and `fitness (n,)` (None when a model ranks them instead)."""
+
+    targets: np.ndarray
+    U: np.ndarray
+    n_targets: int
+    fitness: np.ndarray | None = None
 
 
-def ranking_selection(fitness: np.ndarray, pressure: float = SELECTION_PRESSURE) -> Selection:
-    """The paper's parent selection: triplets by linear ranking of `fitness (n,)` (`select_triplets`)."""
-    f = _fitness_array(fitness)
-    return lambda k, rng: select_triplets(f, k, rng, pressure)
+@dataclass(frozen=True)
+class RankingSelection:
+    """The paper's parent selection: (p1, p2, p3) triplets by linear ranking of the pool's fitness."""
+
+    pressure: float = SELECTION_PRESSURE
+
+    def __call__(self, pool: Pool, k: int, rng: np.random.Generator) -> np.ndarray:
+        """`(k, 3) int` parent rows of k children (`select_triplets`)."""
+        return select_triplets(pool.fitness, k, rng, self.pressure)
 
 
-def fitness_share(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> TargetRule:
-    """The paper's target rule: each child's target drawn by `target_probabilities` (Pr^j = g_j / sum g)."""
-    probs = target_probabilities(targets, fitness, n_targets)
-    return lambda parents, rng: draw_targets(probs, len(parents), rng)
+@dataclass(frozen=True)
+class UNDX:
+    """Unimodal normal distribution crossover (`undx`) with its two standard deviations."""
+
+    alpha: float
+    beta: float
+
+    def __call__(self, p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """`(k, g)` children of the parents' rows `(k, g)` each."""
+        return undx(p1, p2, p3, rng, self.alpha, self.beta)
 
 
-def first_parents_target(targets: np.ndarray) -> TargetRule:
+@dataclass(frozen=True)
+class UniformMutation:
+    """Each gene, and each shift's target, redrawn uniformly with probability `rate`."""
+
+    rate: float
+
+    def genes(self, U: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        return mutate(U, self.rate, rng)
+
+    def targets(self, targets: np.ndarray, n_targets: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        return mutate_targets(targets, n_targets, self.rate, rng)
+
+
+@dataclass(frozen=True)
+class FitnessShare:
+    """The paper's target rule: each child's target drawn with `Pr^j = g_j / sum g` (`target_probabilities`),
+    shift by shift for a sequence (`shift_probabilities`, `draw_sequences`; unless `repeat`, a shift does
+    not look at the target of the one before). The children's targets do not depend on their parents."""
+
+    repeat: bool = False
+
+    def __call__(self, pool: Pool, parents: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        t = np.asarray(pool.targets, dtype=np.int64)
+        probs = shift_probabilities(t.reshape(len(t), -1), pool.fitness, pool.n_targets)
+        drawn = draw_sequences(probs, len(parents), rng, self.repeat)
+        return drawn.reshape(len(parents)) if t.ndim == 1 else drawn
+
+
+@dataclass(frozen=True)
+class FirstParentsTarget:
     """A child looks at its first parent's target (the offset genes live in that target's frame)."""
-    t = np.asarray(targets, dtype=np.int64)
-    return lambda parents, rng: t[np.asarray(parents)[:, 0]]
+
+    def __call__(self, pool: Pool, parents: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return np.asarray(pool.targets, dtype=np.int64)[np.asarray(parents)[:, 0]]
 
 
-def breed(targets: np.ndarray, U: np.ndarray, elites: np.ndarray, select: Selection, target_rule: TargetRule,
-          cfg: IGAConfig, rng: np.random.Generator, repair: Repair, *, n_targets: int,
-          children: int | None = None) -> Offspring:
-    """The next generation from the rated population `targets (n,) int`, `U (n, g) float`: the rows
-    `elites` copied unchanged, then `children` (default `cfg.population - len(elites)`) bred ones.
+@dataclass(frozen=True)
+class Mating:
+    """The parts `breed` composes, one of each kind: `selection(pool, k, rng) -> (k, 3)` parent rows,
+    `crossover(p1, p2, p3, rng) -> (k, g)`, `mutation.genes(U, rng)` / `mutation.targets(t, n_targets, rng)`
+    -> (mutated, mask), `target_rule(pool, parents, rng) -> (k,)` or `(k, K)` targets before mutation."""
 
-    Each child gets parents from `select`, real genes by `undx`, a target from `target_rule`, then
-    `mutate` / `mutate_targets` at `cfg.mutation_rate`, then `repair (k, g) -> (k, g)`, which must give
-    genes in [0, 1] (checked). Same inputs and the same rng state give bitwise identical output.
+    selection: object
+    crossover: object
+    mutation: object
+    target_rule: object
+
+    @classmethod
+    def paper(cls, cfg: IGAConfig, target_rule=None) -> "Mating":
+        """The paper's: linear ranking, UNDX and uniform mutation at `cfg`'s settings, the fitness-share
+        target rule (or `target_rule`)."""
+        return cls(RankingSelection(cfg.selection_pressure), UNDX(cfg.undx_alpha, cfg.undx_beta),
+                   UniformMutation(cfg.mutation_rate), target_rule or FitnessShare())
+
+
+def breed(pool: Pool, elites: np.ndarray, mating: Mating, cfg: IGAConfig, rng: np.random.Generator,
+          repair: Repair, *, children: int | None = None) -> Offspring:
+    """The next generation from the rated `pool`: the rows `elites` copied unchanged, then `children`
+    (default `cfg.population - len(elites)`) bred ones.
+
+    Each child gets parents from `mating.selection`, real genes from `mating.crossover`, a target from
+    `mating.target_rule`, then `mating.mutation` of its genes and targets, then `repair (k, g) -> (k, g)`,
+    which must give genes in [0, 1] (checked); the draws in that order. Same inputs and the same rng state
+    give bitwise identical output.
     """
     cfg.validate()
-    t = np.asarray(targets, dtype=np.int64)
-    U = np.asarray(U, dtype=float)
+    t = np.asarray(pool.targets, dtype=np.int64)
+    U = np.asarray(pool.U, dtype=float)
     elites = np.asarray(elites, dtype=np.int64)
     if U.ndim != 2 or U.shape[0] != t.shape[0] or U.shape[1] < 1:
         raise ValueError(f"breed needs targets (n,) and U (n, g); got {t.shape}, {U.shape}")
@@ -265,11 +372,11 @@ def breed(targets: np.ndarray, U: np.ndarray, elites: np.ndarray, select: Select
     g = U.shape[1]
     k = cfg.population - elites.size if children is None else int(children)
 
-    parents = np.asarray(select(k, rng), dtype=np.int64)
-    kids = undx(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng, cfg.undx_alpha, cfg.undx_beta)
-    kid_targets = np.asarray(target_rule(parents, rng), dtype=np.int64)
-    kids, gene_mut = mutate(kids, cfg.mutation_rate, rng)
-    kid_targets, target_mut = mutate_targets(kid_targets, n_targets, cfg.mutation_rate, rng)
+    parents = np.asarray(mating.selection(pool, k, rng), dtype=np.int64)
+    kids = mating.crossover(U[parents[:, 0]], U[parents[:, 1]], U[parents[:, 2]], rng)
+    kid_targets = np.asarray(mating.target_rule(pool, parents, rng), dtype=np.int64)
+    kids, gene_mut = mating.mutation.genes(kids, rng)
+    kid_targets, target_mut = mating.mutation.targets(kid_targets, pool.n_targets, rng)
     repaired = _repaired(repair, kids)
 
     e = elites.size
@@ -294,19 +401,17 @@ def _repaired(repair: Repair, children: np.ndarray) -> np.ndarray:
 
 
 def breed_by_fitness(targets: np.ndarray, U: np.ndarray, fitness: np.ndarray, cfg: IGAConfig,
-                     rng: np.random.Generator, repair: Repair, *, n_targets: int,
-                     target_rule=fitness_share) -> Offspring:
+                     rng: np.random.Generator, repair: Repair, *, n_targets: int, target_rule=None) -> Offspring:
     """The paper's breeding (section 5) from tournament `fitness (n,)`: `cfg.elites` elites
-    (`elite_indices`), parents by linear ranking, each child's target by `target_rule(targets,
-    fitness, n_targets)` (default the paper's `fitness_share`)."""
+    (`elite_indices`) and `Mating.paper(cfg, target_rule)` (default the paper's `FitnessShare()`)."""
     cfg.validate()
     f = _fitness_array(fitness)
     if np.shape(targets)[:1] != f.shape:
         raise ValueError(f"breed needs targets (n,) and fitness (n,); got {np.shape(targets)}, {f.shape}")
     if cfg.elites > f.size:
         raise ValueError(f"cannot keep {cfg.elites} elites of {f.size} individuals")
-    return breed(targets, U, elite_indices(f, cfg.elites), ranking_selection(f, cfg.selection_pressure),
-                 target_rule(targets, f, n_targets), cfg, rng, repair, n_targets=n_targets)
+    return breed(Pool(targets, U, n_targets, f), elite_indices(f, cfg.elites), Mating.paper(cfg, target_rule), cfg,
+                 rng, repair)
 
 
 # --------------------------------------------------------------------------------------------------

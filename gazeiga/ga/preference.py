@@ -91,8 +91,13 @@ class Posterior:
 
     def covariance(self, K: np.ndarray) -> np.ndarray:
         """`(n, n)` posterior covariance of the training items, given their prior `K`."""
-        v = self._v(K)
-        return np.asarray(K, float) - v.T @ v
+        return self.joint_covariance(K, K)
+
+    def joint_covariance(self, k_star: np.ndarray, K_star: np.ndarray) -> np.ndarray:
+        """`(q, q)` joint posterior covariance of q items with kernel rows `k_star (q, n)` against the
+        training items and prior covariance `K_star (q, q)` among themselves (a joint posterior draw)."""
+        v = self._v(k_star)
+        return np.asarray(K_star, float) - v.T @ v
 
 
 class _Likelihood:

@@ -1,14 +1,13 @@
 """The target genes of a gaze sequence (K >= 2 shifts): one discrete gene per shift.
 
 Arrays: `targets (n, K) int in [0, n_targets)`, row i the targets of individual i's shifts in order;
-`fitness (n,)`. One shift keeps the paper's `(n,)` targets and `gazeiga.ga.operators`' rule; the
-functions here reduce to it for K = 1 (`shift_probabilities` of one column is `target_probabilities`).
+`fitness (n,)`. One shift keeps the paper's `(n,)` targets.
 
-- A child's targets (`shift_fitness_share`, a target rule for `operators.breed`): the paper's
-  `Pr^j = g_j / sum g` per shift, `g_j^k` the sum of the fitness of the individuals whose shift k
-  looks at target j, drawn shift by shift. Unless the scene allows a shift to look at the same target
-  as the one before (`repeat_targets`), shift k is drawn from `Pr^j_k` without the target just drawn
-  for shift k - 1, renormalised (uniform among the others if that leaves nothing).
+- A child's targets: `operators.FitnessShare`, the paper's `Pr^j = g_j / sum g` per shift
+  (`operators.shift_probabilities`, `operators.draw_sequences`): `g_j^k` the sum of the fitness of the
+  individuals whose shift k looks at target j, drawn shift by shift. Unless the scene allows a shift to
+  look at the same target as the one before (`repeat_targets`), shift k is drawn from `Pr^j_k` without
+  the target just drawn for shift k - 1, renormalised (uniform among the others if that leaves nothing).
 - Generation 0 (`initial_sequences`): the valid target combinations in equal shares, as the paper
   shares the targets: every combination `population // C` times and the rest on distinct ones.
 - After mutation (`repair_repeats`): a mutated target that repeats its neighbour is drawn again
@@ -50,54 +49,6 @@ def initial_sequences(n_targets: int, n_shifts: int, population: int, rng: np.ra
         raise ValueError(f"no sequence of {n_shifts} shifts over {n_targets} target(s) without looking at one "
                          "target twice in a row")
     return combos[operators.initial_targets(len(combos), population, rng)]
-
-
-def shift_probabilities(targets: np.ndarray, fitness: np.ndarray, n_targets: int) -> np.ndarray:
-    """`(K, n_targets)`: row k is `operators.target_probabilities` of column k of `targets (n, K)`:
-    `Pr^j_k = g_j^k / sum_j g_j^k`, `g_j^k` the sum of the fitness of the individuals whose shift k
-    looks at target j."""
-    t = np.asarray(targets, dtype=np.int64)
-    return np.stack([operators.target_probabilities(t[:, k], fitness, n_targets) for k in range(t.shape[1])])
-
-
-def draw_sequences(probs: np.ndarray, k: int, rng: np.random.Generator, repeat: bool = False) -> np.ndarray:
-    """`(k, K) int`: k children's targets, shift by shift from `probs (K, n_targets)`. Without
-    `repeat`, shift s of a child is drawn from `probs[s]` with the target of its shift s - 1 left
-    out and the rest renormalised (uniform over the other targets when they all had probability 0).
-    The children of one previous target are drawn together, previous targets in ascending order."""
-    probs = np.asarray(probs, float)
-    n_shifts, n_targets = probs.shape
-    out = np.empty((int(k), n_shifts), dtype=np.int64)
-    out[:, 0] = operators.draw_targets(probs[0], k, rng)
-    for s in range(1, n_shifts):
-        if repeat:
-            out[:, s] = operators.draw_targets(probs[s], k, rng)
-            continue
-        for previous in np.unique(out[:, s - 1]):
-            rows = np.flatnonzero(out[:, s - 1] == previous)
-            out[rows, s] = operators.draw_targets(without(probs[s], [previous]), rows.size, rng)
-    return out
-
-
-def without(probs: np.ndarray, excluded) -> np.ndarray:
-    """`probs (n_targets,)` with the `excluded` targets at 0, renormalised; uniform over the others
-    when nothing is left."""
-    p = np.array(probs, float)
-    p[list(excluded)] = 0.0
-    if p.sum() <= 0.0:
-        p = np.ones_like(p)
-        p[list(excluded)] = 0.0
-    return p / p.sum()
-
-
-def shift_fitness_share(repeat: bool):
-    """The per-shift target rule, as a factory like `operators`' paper rule:
-    `(targets (n, K), fitness (n,), n_targets) -> rule(parents (k, 3), rng) -> (k, K)`; the children's
-    targets do not depend on their parents, as in the paper."""
-    def factory(targets: np.ndarray, fitness: np.ndarray, n_targets: int):
-        probs = shift_probabilities(targets, fitness, n_targets)
-        return lambda parents, rng: draw_sequences(probs, len(parents), rng, repeat)
-    return factory
 
 
 def repair_repeats(targets: np.ndarray, mutated: np.ndarray, n_targets: int, rng: np.random.Generator) -> np.ndarray:

@@ -343,23 +343,25 @@ def test_breed_takes_the_parent_selection_and_the_childs_target_rule():
     targets, U, fitness = population(5)
     seen = []
 
-    def select(k, r):
+    def select(pool, k, r):
         return np.tile([4, 5, 6], (k, 1))
 
-    def last_target(parents, r):
+    def last_target(pool, parents, r):
         seen.append(parents.copy())
         return np.full(len(parents), 2)
 
     cfg = IGAConfig(mutation_rate=0.0)
-    off = iga.breed(targets, U, np.array([7, 1]), select, last_target, cfg, rng(3), repair, n_targets=3)
+    pool = iga.Pool(targets, U, 3, fitness)
+    mating = iga.Mating(select, iga.UNDX(cfg.undx_alpha, cfg.undx_beta), iga.UniformMutation(0.0), last_target)
+    off = iga.breed(pool, np.array([7, 1]), mating, cfg, rng(3), repair)
     assert off.source.tolist() == [7, 1, -1, -1, -1, -1, -1, -1] and off.n_elites == 2
     assert np.all(off.parents[2:] == [4, 5, 6]) and np.all(off.targets[2:] == 2) and len(seen[0]) == 6
     assert np.array_equal(off.U[:2], U[[7, 1]]) and np.array_equal(off.targets[:2], targets[[7, 1]])
-    paper = iga.breed(targets, U, iga.elite_indices(fitness, 2), iga.ranking_selection(fitness),
-                      iga.fitness_share(targets, fitness, 3), IGAConfig(), rng(3), repair, n_targets=3)
+    paper = iga.breed(pool, iga.elite_indices(fitness, 2), iga.Mating(iga.RankingSelection(), iga.UNDX(0.5, 0.35),
+                      iga.UniformMutation(IGAConfig().mutation_rate), iga.FitnessShare()), IGAConfig(), rng(3), repair)
     same = iga.breed_by_fitness(targets, U, fitness, IGAConfig(), rng(3), repair, n_targets=3)
     assert paper.U.tobytes() == same.U.tobytes() and paper.targets.tobytes() == same.targets.tobytes()
-    more = iga.breed(targets, U, np.array([0]), select, last_target, cfg, rng(3), repair, n_targets=3, children=20)
+    more = iga.breed(pool, np.array([0]), mating, cfg, rng(3), repair, children=20)
     kept = more.keep_children([19, 3])
     assert len(more.U) == 21 and kept.source.tolist() == [0, -1, -1]
     assert np.array_equal(kept.U[1:], more.U[[20, 4]]) and np.array_equal(kept.parents, more.parents[[0, 20, 4]])

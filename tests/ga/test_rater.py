@@ -333,12 +333,12 @@ def test_simulate_takes_an_engine_variant_for_the_target_rule(scene, ideal):
     rater = SimulatedRater(scene, ideal, fps=FPS)
     calls = []
 
-    def recording_rule(targets, fitness, n_targets):
-        calls.append(len(targets))
-        return operators.fitness_share(targets, fitness, n_targets)
+    def recording_rule(pool, parents, rng):
+        calls.append(len(pool.targets))
+        return operators.FitnessShare()(pool, parents, rng)
 
-    def first_target(targets, fitness, n_targets):
-        return lambda parents, rng: np.zeros(len(parents), dtype=np.int64)
+    def first_target(pool, parents, rng):
+        return np.zeros(len(parents), dtype=np.int64)
 
     space = GenomeSpace.from_scene(scene)
     plain = simulate(scene, rater, IGAConfig(), 4, generations=3)

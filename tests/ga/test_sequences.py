@@ -113,7 +113,7 @@ def test_shift_probabilities_are_the_papers_formula_per_shift():
     f = np.array([10, 7, 7, 4, 4, 4, 1, 7])
     t = np.array([[0, 1], [1, 2], [2, 0], [0, 2], [0, 1], [1, 0], [2, 1], [1, 2]])
     # shift 0: g = [10+4+4, 7+4+7, 7+1] = [18, 18, 8]; shift 1: g = [7+4, 10+4+1, 7+4+7] = [11, 15, 18]
-    p = sequences.shift_probabilities(t, f, 3)
+    p = operators.shift_probabilities(t, f, 3)
     np.testing.assert_allclose(p, [np.array([18, 18, 8]) / 44, np.array([11, 15, 18]) / 44])
     np.testing.assert_allclose(p[0], operators.target_probabilities(t[:, 0], f, 3))
 
@@ -127,7 +127,7 @@ def chi_square(observed: np.ndarray, expected: np.ndarray) -> float:
 def test_the_draw_follows_pr_j_per_shift_when_repeats_are_allowed():
     probs = np.array([[0.5, 0.3, 0.2], [0.1, 0.1, 0.8]])
     n = 30000
-    draws = sequences.draw_sequences(probs, n, rng(7), repeat=True)
+    draws = operators.draw_sequences(probs, n, rng(7), repeat=True)
     for k in range(2):
         assert chi_square(np.bincount(draws[:, k], minlength=3), n * probs[k]) < CHI2_999[2]
     pairs = np.bincount(draws[:, 0] * 3 + draws[:, 1], minlength=9)  # the shifts are drawn independently
@@ -139,7 +139,7 @@ def test_without_repeats_a_shift_is_drawn_from_its_pr_j_without_the_previous_tar
     the plain product (what a draw that ignored the rule would give) is refused."""
     probs = np.array([[0.5, 0.3, 0.2], [0.6, 0.3, 0.1]])
     n = 40000
-    draws = sequences.draw_sequences(probs, n, rng(8), repeat=False)
+    draws = operators.draw_sequences(probs, n, rng(8), repeat=False)
     assert np.all(draws[:, 0] != draws[:, 1])
     expected = np.array([[probs[0, a] * (probs[1, b] / (1 - probs[1, a]) if a != b else 0.0) for b in range(3)]
                          for a in range(3)]).ravel()
@@ -151,7 +151,7 @@ def test_without_repeats_a_shift_is_drawn_from_its_pr_j_without_the_previous_tar
 
 def test_a_shift_with_only_the_previous_target_left_is_drawn_uniformly_among_the_others():
     probs = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    draws = sequences.draw_sequences(probs, 6000, rng(9), repeat=False)
+    draws = operators.draw_sequences(probs, 6000, rng(9), repeat=False)
     assert np.all(draws[:, 0] == 0) and set(draws[:, 1]) == {1, 2}
     assert abs(np.mean(draws[:, 1] == 1) - 0.5) < 0.03
 
@@ -163,11 +163,11 @@ def test_breed_draws_each_childs_targets_by_the_shift_rule(spaces):
     targets = np.array([[0, 1], [1, 2], [2, 0], [0, 2], [0, 1], [1, 0], [2, 1], [1, 2]])
     fitness = np.array([10, 7, 7, 4, 4, 4, 1, 7])
     cfg = IGAConfig(mutation_rate=0.0)
-    rule = sequences.shift_fitness_share(repeat=True)
+    rule = operators.FitnessShare(repeat=True)
     kids = np.concatenate([operators.breed_by_fitness(targets, U, fitness, cfg, rng_for(s, 1, "breed"),
                                                       space.repair_unit, n_targets=3, target_rule=rule).targets[2:]
                            for s in range(2000)])
-    p = sequences.shift_probabilities(targets, fitness, 3)
+    p = operators.shift_probabilities(targets, fitness, 3)
     for k in range(2):
         assert chi_square(np.bincount(kids[:, k], minlength=3), len(kids) * p[k]) < CHI2_999[2]
 
@@ -175,8 +175,18 @@ def test_breed_draws_each_childs_targets_by_the_shift_rule(spaces):
 def test_the_paper_engine_of_one_shift_breeds_with_the_papers_rule(spaces):
     from gazeiga.ga import evolution
 
-    assert evolution.PaperEngine(spaces[1]).target_rule is operators.fitness_share
-    assert evolution.PaperEngine(spaces[2]).target_rule is not operators.fitness_share
+    assert evolution.PaperEngine(spaces[1]).target_rule == operators.FitnessShare(spaces[1].repeat_targets)
+    assert evolution.PaperEngine(spaces[2]).target_rule == operators.FitnessShare(spaces[2].repeat_targets)
+
+
+def test_the_fitness_share_of_one_shift_is_the_papers_draw_exactly():
+    """One rule for one shift and for sequences: on `(n,)` targets it draws what `draw_targets` of the
+    paper's `Pr^j` draws, the same random numbers."""
+    targets, fitness = np.array([0, 1, 2, 0, 1, 0, 2, 2]), np.array([10, 7, 7, 4, 4, 4, 1, 7])
+    pool, parents = operators.Pool(targets, np.zeros((8, 16)), 3, fitness), np.zeros((40, 3), dtype=np.int64)
+    drawn = operators.FitnessShare()(pool, parents, rng(11))
+    paper = operators.draw_targets(operators.target_probabilities(targets, fitness, 3), 40, rng(11))
+    assert drawn.shape == (40,) and np.array_equal(drawn, paper)
 
 
 # ---------------------------------------------------------------------------------- generation 0
