@@ -65,19 +65,29 @@ def retarget(take: Take, skeleton: Skeleton, rest_rotations: np.ndarray, *, join
     to_target = b_tgt @ take_frame(world[take.first_frame:], src_sk, src_roles).T   # source world -> target's
     align = _alignments(src_rest, src_sk, src_roles, b_src, tgt_rest, skeleton, tgt_roles, b_tgt)
     turns = {}
-    for role in (r for r in HUMANOID_ROLES if r in src_roles and r in tgt_roles):
-        s, j = src_roles[role], tgt_roles[role]
+    for role in HUMANOID_ROLES:
+        source_role = role.replace("_ik", "")          # an IK foot or hand turns as the take's foot or hand
+        if source_role not in src_roles or role not in tgt_roles:
+            continue
+        s, j = src_roles[source_role], tgt_roles[role]
         change = world[:, s, :3, :3] @ src_rest[s, :3, :3].T
         turns[j] = to_target @ change @ b_src @ align.get(role, np.eye(3)) @ b_tgt.T @ tgt_rest[j, :3, :3]
-    ratio = leg_length(tgt_rest, tgt_roles) / leg_length(src_rest, src_roles)
+    ratio = leg_length(tgt_rest, skeleton, tgt_roles) / leg_length(src_rest, src_sk, src_roles)
     hips = tgt_roles["hips"]
-    path = ratio * world[:, src_roles["hips"], :3, 3] @ to_target.T
+    paths = {hips: ratio * world[:, src_roles["hips"], :3, 3] @ to_target.T}
     up = b_tgt[:, 1]
     below = [j for j in range(skeleton.n_joints) if hips in skeleton.ancestors(j)]
     wanted = _lowest(tgt_rest[None], skeleton, below, up) if floor is None else float(floor)
-    rotations, translations, posed = _locals(skeleton, rest_rotations, turns, hips, path)
-    path = path + (wanted - _lowest(posed, skeleton, below, up)) * up
-    rotations, translations, _ = _locals(skeleton, rest_rotations, turns, hips, path)
+    rotations, translations, posed = _locals(skeleton, rest_rotations, turns, paths)
+    lift = (wanted - _lowest(posed, skeleton, below, up)) * up
+    paths = {j: path + lift for j, path in paths.items()}
+    for end, limb in (("foot", "shin"), ("hand", "forearm")):   # IK targets stay where their limb's end is
+        for side in "lr":
+            if f"{end}_ik_{side}" in tgt_roles:
+                ik, at = tgt_roles[f"{end}_ik_{side}"], tgt_roles[f"{limb}_{side}"]
+                offset = (np.linalg.inv(tgt_rest[at]) @ tgt_rest[ik, :, 3])[:3]      # in the limb's end joint
+                paths[ik] = geometry.apply(posed[:, at], np.broadcast_to(offset, (len(posed), 3))) + lift
+    rotations, translations, _ = _locals(skeleton, rest_rotations, turns, paths)
     return Take(skeleton, take.frame_time_s, rotations, translations, take.source, take.first_frame,
                 take.source_digest)
 
@@ -114,11 +124,16 @@ def rest_world(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarr
     return forward_kinematics(skeleton, np.eye(4)[None], np.asarray(rotations)[None], np.asarray(translations)[None])[0]
 
 
-def leg_length(rest: np.ndarray, roles: dict) -> float:
-    """Hip to ankle (thigh + shin bones) at rest, the mean of the two legs, in the skeleton's units."""
+def leg_length(rest: np.ndarray, skeleton: Skeleton, roles: dict) -> float:
+    """Hip to ankle (thigh + shin bones) at rest, the mean of the two legs, in the skeleton's units (the
+    ankle the foot joint, else the shin's farthest child or bone end)."""
     p = rest[:, :3, 3]
-    return float(np.mean([np.linalg.norm(p[roles[f"shin_{s}"]] - p[roles[f"thigh_{s}"]])
-                          + np.linalg.norm(p[roles[f"foot_{s}"]] - p[roles[f"shin_{s}"]]) for s in "lr"]))
+
+    def leg(s):
+        shin = roles[f"shin_{s}"]
+        ankle = p[roles[f"foot_{s}"]] if f"foot_{s}" in roles else p[shin] + _bone(rest, skeleton, shin, None)
+        return np.linalg.norm(p[shin] - p[roles[f"thigh_{s}"]]) + np.linalg.norm(ankle - p[shin])
+    return float(np.mean([leg(s) for s in "lr"]))
 
 
 def rest_frame(rest: np.ndarray, skeleton: Skeleton, roles: dict) -> np.ndarray:
@@ -151,11 +166,11 @@ def _snapped(up: np.ndarray, forward: np.ndarray) -> np.ndarray:
 
 
 def _bone(rest: np.ndarray, skeleton: Skeleton, j: int, tip: int | None) -> np.ndarray | None:
-    """(3,) joint j's rest bone (to `tip`, else its first child, else its bone end), None if too short."""
+    """(3,) joint j's rest bone (to `tip`, else its farthest child, else its bone end), None if too short."""
     kids = skeleton.children()[j]
     p = rest[j, :3, 3]
     if tip is None and kids:
-        tip = kids[0]
+        tip = max(kids, key=lambda k: np.linalg.norm(rest[k, :3, 3] - p))
     if tip is not None:
         bone = rest[tip, :3, 3] - p
     elif skeleton.ends is not None:
@@ -185,11 +200,11 @@ def _alignments(src_rest, src_sk, src_roles, b_src, tgt_rest, tgt_sk, tgt_roles,
     return out
 
 
-def _locals(skeleton: Skeleton, rest_rotations: np.ndarray, turns: dict, hips: int, path: np.ndarray):
+def _locals(skeleton: Skeleton, rest_rotations: np.ndarray, turns: dict, paths: dict):
     """(rotations (N, J, 3, 3), translations (N, J, 3), world (N, J, 4, 4)): joints in `turns` take those
-    world rotations (N, 3, 3), the others their rest local rotation; the hips' world position is `path`
-    (N, 3), every other joint keeps its rest translation."""
-    n, count = len(path), skeleton.n_joints
+    world rotations (N, 3, 3), the others their rest local rotation; joints in `paths` (the hips, IK
+    targets) those world positions (N, 3), every other joint its rest translation."""
+    n, count = len(next(iter(paths.values()))), skeleton.n_joints
     rotations = np.empty((n, count, 3, 3))
     translations = np.broadcast_to(skeleton.offsets, (n, count, 3)).copy()
     world = np.broadcast_to(np.eye(4), (n, count, 4, 4)).copy()
@@ -199,8 +214,8 @@ def _locals(skeleton: Skeleton, rest_rotations: np.ndarray, turns: dict, hips: i
             rotations[:, j] = np.swapaxes(above[:, :3, :3], 1, 2) @ turns[j]
         else:
             rotations[:, j] = rest_rotations[j]
-        if j == hips:
-            translations[:, j] = np.einsum("nki,nk->ni", above[:, :3, :3], path - above[:, :3, 3])
+        if j in paths:
+            translations[:, j] = np.einsum("nki,nk->ni", above[:, :3, :3], paths[j] - above[:, :3, 3])
         world[:, j] = above @ geometry.rigid(rotations[:, j], translations[:, j])
     return rotations, translations, world
 

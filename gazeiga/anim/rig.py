@@ -282,9 +282,10 @@ def _face_axes(rest: np.ndarray | None, skeleton: Skeleton, joints: dict, chest:
     return axes
 
 
-LIMB_ROLES = ("shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot")
+LIMB_ROLES = ("shoulder", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "hand_ik", "foot_ik")
 HUMANOID_ROLES = ("hips", "spine", "chest", "neck", "head") + tuple(f"{r}_{s}" for s in "lr" for r in LIMB_ROLES)
-OPTIONAL_ROLES = ("spine", "neck", "shoulder_l", "shoulder_r")
+OPTIONAL_ROLES = ("spine", "neck") + tuple(f"{r}_{s}" for s in "lr" for r in ("shoulder", "hand", "foot", "hand_ik",
+                                                                               "foot_ik"))
 _LIMB_ENDS = {"hand": (("hand", "wrist"), True), "foot": (("foot", "ankle"), False)}   # words, below the chest
 _LIMB_CHAINS = {"hand": ("forearm", "upper_arm", "shoulder"), "foot": ("shin", "thigh")}
 _PASSED = ("twist", "roll")
@@ -309,25 +310,9 @@ def map_humanoid(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, d
         if role in HUMANOID_ROLES:
             joints[role], how[role] = index[name], "given in the scene"
     pairs = side_pairs(skeleton)
-    sided = {j for p in pairs for j in p}
-    for end, (names, below_chest) in _LIMB_ENDS.items():
+    for end in _LIMB_ENDS:
         for k, side in enumerate("lr"):
-            role = f"{end}_{side}"
-            found = [p[k] for p in pairs if any(w in "".join(words(skeleton.names[p[k]])) for w in names)
-                     and (joints["chest"] in skeleton.ancestors(p[k])[1:]) == below_chest
-                     and joints["head"] not in skeleton.ancestors(p[k])]
-            if role not in joints and found:
-                joints[role], how[role] = min(found, key=lambda j: _depth(skeleton, j)), "by name"
-            j = joints.get(role)
-            for up in _LIMB_CHAINS[end]:
-                if j is None:
-                    break
-                parent = _limb_parent(skeleton, j)
-                if up == "shoulder" and (parent not in sided or f"{up}_{side}" in given):
-                    break
-                if f"{up}_{side}" not in joints and parent >= 0:
-                    joints[f"{up}_{side}"], how[f"{up}_{side}"] = parent, "by structure: up the limb"
-                j = joints.get(f"{up}_{side}")
+            _map_limb(skeleton, joints, how, given, pairs, end, k, side)
     if "hips" not in joints and "thigh_l" in joints and "thigh_r" in joints:
         legs = _common_ancestor(skeleton, joints["thigh_l"], joints["thigh_r"])
         joints["hips"] = _common_ancestor(skeleton, legs, joints["chest"])
@@ -337,14 +322,77 @@ def map_humanoid(skeleton: Skeleton, given: dict | None = None) -> tuple[dict, d
         spine = path[path.index(joints["hips"]) - 1]
         if spine != joints["chest"]:
             joints["spine"], how["spine"] = spine, "by structure: the hips' child on the way to the chest"
-    missing = sorted((r for r in HUMANOID_ROLES if r not in joints and r not in OPTIONAL_ROLES),
-                     key=lambda r: not r.startswith(tuple(_LIMB_ENDS)))     # a limb is found from its end
+    missing = [r for r in HUMANOID_ROLES if r not in joints and r not in OPTIONAL_ROLES]
     if missing:
         found = ", ".join(f"{r} {skeleton.names[j]!r}" for r, j in joints.items())
         more = f" (nor {', '.join(missing[1:])})" if missing[1:] else ""
         raise MotionError(f"cannot tell which joint is the {missing[0]}{more}; found: {found}; name it in "
                           f"joints = {{ {missing[0]} = \"...\" }}; this skeleton's joints are {_listing(skeleton)}")
     return joints, how
+
+
+def _map_limb(skeleton: Skeleton, joints: dict, how: dict, given: dict, pairs: list, end: str, k: int,
+              side: str) -> None:
+    """Map one arm (end "hand") or leg ("foot") of side k (0 left, 1 right) into joints/how: from the
+    side joint named like its end nearest the root, up by structure; a joint so named that is not at
+    the end of a limb (its parent and grandparent not side joints: an IK target hanging from the root)
+    is the `{end}_ik` role; without a named end, the longest chain of side joints down from the trunk."""
+    names, below_chest = _LIMB_ENDS[end]
+    sided = {j for p in pairs for j in p}
+    found = [p[k] for p in pairs if any(w in "".join(words(skeleton.names[p[k]])) for w in names)
+             and (joints["chest"] in skeleton.ancestors(p[k])[1:]) == below_chest
+             and joints["head"] not in skeleton.ancestors(p[k])]
+    in_limb = [j for j in found if _limb_parent(skeleton, j) in sided
+               and _limb_parent(skeleton, _limb_parent(skeleton, j)) in sided]
+    role, ik = f"{end}_{side}", f"{end}_ik_{side}"
+    if role not in joints and in_limb:
+        joints[role], how[role] = min(in_limb, key=lambda j: _depth(skeleton, j)), "by name"
+    if ik not in joints and (outside := [j for j in found if j not in in_limb]):
+        joints[ik], how[ik] = min(outside, key=lambda j: _depth(skeleton, j)), "by name: an IK target off the limb"
+    if role not in joints and f"{_LIMB_CHAINS[end][0]}_{side}" not in joints:
+        _limb_by_structure(skeleton, joints, how, sided, end, k, side, below_chest)
+        return
+    j = joints.get(role)
+    for up in _LIMB_CHAINS[end]:
+        if j is None:
+            break
+        parent = _limb_parent(skeleton, j)
+        if up == "shoulder" and (parent not in sided or f"{up}_{side}" in given):
+            break
+        if f"{up}_{side}" not in joints and parent >= 0:
+            joints[f"{up}_{side}"], how[f"{up}_{side}"] = parent, "by structure: up the limb"
+        j = joints.get(f"{up}_{side}")
+
+
+def _limb_by_structure(skeleton, joints, how, sided, end, k, side, below_chest) -> None:
+    """The limb as the longest chain down from a side joint hanging from the trunk, following the one
+    child that has children of its own (or a lone side joint): an arm is (shoulder when its first bone
+    is under half the next,) upper arm, forearm, hand; a leg thigh, shin, foot."""
+    kids = skeleton.children()
+    side_of = {j: i for left, right in side_pairs(skeleton) for i, j in enumerate((left, right))}
+    tops = [j for j in sided if side_of[j] == k and skeleton.parents[j] not in sided
+            and (joints["chest"] in skeleton.ancestors(j)[1:]) == below_chest
+            and joints["head"] not in skeleton.ancestors(j)]
+    chains = []
+    for j in tops:
+        chain = [j]
+        while True:
+            real = [c for c in kids[chain[-1]] if kids[c]] or [c for c in kids[chain[-1]] if c in sided]
+            if len(real) != 1:
+                break
+            chain.append(real[0])
+        chains.append(chain)
+    if not chains:
+        return
+    chain = max(chains, key=len)
+    parts = ("thigh", "shin", "foot")
+    if end == "hand":
+        bones = [np.linalg.norm(skeleton.offsets[j]) for j in chain[1:3]]
+        clavicle = len(chain) >= 3 and bones[0] < 0.5 * bones[1]
+        parts = ("shoulder", "upper_arm", "forearm", "hand") if clavicle else ("upper_arm", "forearm", "hand")
+    for part, j in zip(parts, chain):
+        joints.setdefault(f"{part}_{side}", j)
+        how.setdefault(f"{part}_{side}", "by structure: the chain of side joints from the trunk")
 
 
 def _limb_parent(skeleton: Skeleton, j: int) -> int:

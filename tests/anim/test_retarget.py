@@ -212,20 +212,66 @@ def test_the_gaze_layer_turns_the_characters_own_joints_as_on_a_take(demo_genome
 
 @pytest.mark.parametrize("side", ["the take", "the character"])
 def test_a_missing_role_is_a_one_line_error_naming_the_side_the_role_and_the_joints(side):
+    """Arms whose joints are not named as a left/right pair cannot be told from anything else."""
     take = synthetic("cmu-motionbuilder")
     man = humanoid()
     if side == "the take":
         sk = take.skeleton
-        take = dataclasses.replace(take, skeleton=dataclasses.replace(
-            sk, names=tuple(n.replace("Hand", "Paw") for n in sk.names)))
+        arms = ("Shoulder", "Arm", "ForeArm", "Hand")
+        names = tuple(n.replace("Left", "Port").replace("Right", "Starb") if n.endswith(arms) else n for n in sk.names)
+        take = dataclasses.replace(take, skeleton=dataclasses.replace(sk, names=names))
     else:
-        man = dataclasses.replace(man, names=tuple(n.replace("wrist", "paw") for n in man.names))
+        names = tuple(f"arm{n[:-2]}{'ab'['lr'.index(n[-1])]}" if n[:-2] in ("shoulder", "elbow", "wrist") else n
+                      for n in man.names)
+        man = dataclasses.replace(man, names=names)
     with pytest.raises(MotionError) as e:
         retarget(take, man, identity(man.n_joints))
     message = str(e.value)
     assert "\n" not in message and message.startswith(f"retargeting: {side}")
-    assert "the hand_l (nor hand_r, upper_arm_l, forearm_l, " in message and ("LeftPaw" in message if side == "the take" else "paw_l" in message)
+    assert "the upper_arm_l (nor forearm_l, upper_arm_r, forearm_r)" in message
     assert ("thigh_r 'RightUpLeg'" if side == "the take" else "thigh_r 'hip_r'") in message
+    assert ("PortArm" if side == "the take" else "armelbowa") in message
+
+
+def ik_rigged_man():
+    """(skeleton, rest rotations): the man as rigs exported with IK feet are (Quaternius', many Blender
+    rigs): nothing named hand or foot in the limbs' chains, the feet joints `Foot.L`/`Foot.R` hanging
+    from a root node, where the ankles are."""
+    man = humanoid()
+    rename = {"pelvis": "Body", "spine": "Abdomen", "chest": "Torso", "shoulder_l": "UpperArm.L",
+              "elbow_l": "LowerArm.L", "wrist_l": "Palm.L", "shoulder_r": "UpperArm.R", "elbow_r": "LowerArm.R",
+              "wrist_r": "Palm.R", "hip_l": "UpperLeg.L", "knee_l": "LowerLeg.L", "ankle_l": "LowerLeg.L_end",
+              "hip_r": "UpperLeg.R", "knee_r": "LowerLeg.R", "ankle_r": "LowerLeg.R_end"}
+    keep = [j for j, n in enumerate(man.names) if not n.startswith(("toe", "eye"))]
+    names = ["Root"] + [rename.get(man.names[j], man.names[j]) for j in keep] + ["Foot.L", "Foot.R"]
+    parents = [-1] + [0 if man.parents[j] < 0 else keep.index(man.parents[j]) + 1 for j in keep] + [0, 0]
+    rest = forward_kinematics(man, np.eye(4)[None], identity(man.n_joints)[None])[0, :, :3, 3]
+    offsets = np.concatenate([np.zeros((1, 3)), man.offsets[keep], rest[man.indices("ankle_l", "ankle_r")]])
+    skeleton, rotations = with_odd_rest(Skeleton(tuple(names), tuple(parents), offsets), seed=13)
+    return skeleton, rotations
+
+
+def test_limbs_by_structure_and_ik_feet_that_stay_at_the_ankles():
+    man, rest = ik_rigged_man()
+    roles, how = map_humanoid(man)
+    got = {r: man.names[j] for r, j in roles.items() if r.endswith("_l")}
+    assert got == {"upper_arm_l": "UpperArm.L", "forearm_l": "LowerArm.L", "hand_l": "Palm.L", "thigh_l": "UpperLeg.L",
+                   "shin_l": "LowerLeg.L", "foot_l": "LowerLeg.L_end", "foot_ik_l": "Foot.L"}
+    assert how["foot_ik_l"] == "by name: an IK target off the limb" and how["thigh_l"].startswith("by structure")
+    take = take_of(load_bvh(REAL_TAKES[-1]))
+    out = retarget(take, man, rest)
+    world = take_world(out)
+    for side in "LR":
+        foot, ankle = man.index(f"Foot.{side}"), man.index(f"LowerLeg.{side}_end")
+        assert np.abs(world[:, foot, :3, 3] - world[:, ankle, :3, 3]).max() < 1e-9   # on the walking leg
+        assert np.ptp(world[:, foot, 2, 3]) > 0.5                                    # which walks
+    src = take_world(take)
+    src_roles = map_humanoid(take.skeleton)[0]
+    foot_turn = src[:, src_roles["foot_l"], :3, :3] @ np.swapaxes(src[:1, src_roles["foot_l"], :3, :3], 1, 2)
+    ik_turn = world[:, man.index("Foot.L"), :3, :3] @ np.swapaxes(world[:1, man.index("Foot.L"), :3, :3], 1, 2)
+    to_man = rest_frame(forward_kinematics(man, np.eye(4)[None], rest[None])[0], man, roles) \
+        @ take_frame(src[take.first_frame:], take.skeleton, src_roles).T
+    np.testing.assert_allclose(ik_turn, to_man @ foot_turn @ to_man.T, atol=1e-9)   # it turns as the take's foot
 
 
 def test_given_joints_win_and_bad_ones_are_refused():

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gazeiga.anim.character import place_character
+from gazeiga.anim.character import place_character, rest_points
 from gazeiga.anim.gaze import animate
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
@@ -106,3 +106,23 @@ def test_new_copies_the_take_and_the_character_beside_the_scene(tmp_path):
                                     "--size", "96x72", "--fps", "5"])
     assert done.exit_code == 0, done.output
     assert (tmp_path / "run" / "hero.glb").exists() and (tmp_path / "run" / "walk.bvh").exists()
+
+
+def test_a_real_character_with_ik_feet_walks_the_take(tmp_path):
+    """The bundled RobotExpressive (an FBX2GLTF export, 100x armature, IK feet hanging from its root bone,
+    no hand joint): its limbs map by structure, its feet stay at its ankles over the take, its rigid
+    feet go with them, and its surface stays on the ground."""
+    robot = Path(__file__).resolve().parents[2] / "scenes" / "characters" / "RobotExpressive.glb"
+    shutil.copy(WALK, tmp_path / "walk.bvh")
+    path = scene_file(tmp_path, mesh=str(robot), extra=KEYS + "\nscale = 0.4")
+    source = load_scene(path).character.take
+    names = source.skeleton.names
+    times = np.linspace(0.0, 3.0, 31)
+    world = source.sample(times).world()
+    for side in "LR":
+        foot, ankle = names.index(f"Foot.{side}"), names.index(f"LowerLeg.{side}_end")
+        assert np.abs(world[:, foot, :3, 3] - world[:, ankle, :3, 3]).max() < 1e-4   # where the file has it
+    hips = world[:, names.index("Body"), :3, 3]
+    assert np.linalg.norm(hips[-1] - hips[0]) > 0.3
+    lowest = min(min(p[:, 1].min() for p in rest_points(source.mesh, w)) for w in world)
+    assert -0.05 < lowest < 0.05
