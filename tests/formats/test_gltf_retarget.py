@@ -95,7 +95,7 @@ def test_keys_of_a_mesh_character_driven_by_a_take(tmp_path):
         assert "\n" not in message and all(s in message for s in said), message
     write_glb(tmp_path / "hero.glb")                      # no arms below the shoulders, no shins or feet
     path.write_text(scene_file(tmp_path, extra=KEYS).read_text())
-    with pytest.raises(SceneError, match=r"motion.*retargeting: the character: cannot tell which joint is the hand_l"):
+    with pytest.raises(SceneError, match=r"motion: retargeting: the character: cannot tell which joint is the forearm_l \(nor shin_l"):
         load_scene(path)
 
 
