@@ -1,0 +1,78 @@
+"""kill -9 the real server mid-vote and mid-render, start it again: every vote it acknowledged is in the
+journal, the advance worker and its renders died with it, no half-written clip is taken as done, the
+links are the same and the study goes on by itself."""
+
+import concurrent.futures as cf
+import json
+import time
+
+import pytest
+from serve_harness import Server, tiny_run, workers_of
+
+from gazeiga.farm.jobs import is_finished
+from gazeiga.review.rendering import clip_jobs
+from gazeiga.review.run import Run
+
+pytestmark = [pytest.mark.gl, pytest.mark.timeout(600)]
+
+
+def vote_events(run_dir) -> list:
+    return [json.loads(line) for line in (run_dir / "journal.jsonl").read_text().splitlines()
+            if '"event":"votes"' in line]
+
+
+def test_kill_9_mid_vote_and_mid_render_then_the_study_goes_on(tmp_path):
+    run_dir = tiny_run(tmp_path)
+    srv = Server(run_dir, "ann")
+    links = dict(srv.links)
+    data = srv.state("ann")
+    m1 = data["matches"][0]
+    acknowledged = []
+
+    def changing(k):   # ann changes her answer on match 1 again and again while the server is killed
+        status, reply = srv.vote("ann", m1, data, vote=("A-1", "B-1")[k % 2])
+        if status == 200:
+            acknowledged.append(k)
+        return status
+
+    with cf.ThreadPoolExecutor(4) as pool:
+        futures = [pool.submit(changing, k) for k in range(400)]
+        while len(acknowledged) < 10:
+            time.sleep(0.01)
+        srv.kill()                                          # mid-vote
+        for f in futures:
+            try:
+                f.result()
+            except OSError:
+                pass                                        # the requests in flight when it died
+    srv.log.close()
+    assert len(vote_events(run_dir)) >= len(acknowledged) >= 10   # every acknowledged vote is a journal line
+
+    srv = Server(run_dir, port=srv.port)                   # restarted: the same links work
+    try:
+        assert srv.links == links
+        assert srv.state("ann")["serve"]["votes"]["1"] in ("A-1", "B-1")
+        m2 = data["matches"][1]
+        assert srv.vote("ann", m2, data)[0] == 200          # the round closes by itself: round 2 is rendered
+        data = srv.wait_state("ann", lambda d: d["round"] == 2 and d["serve"]["phase"] == "open")
+        run = Run(run_dir)
+        assert run.pair_path(0, run.state.open_round.matches[1]).is_file()
+
+        assert srv.vote("ann", data["matches"][0], data)[0] == 200   # the final: generation 2 is bred, rendered
+        srv.wait_state("ann", lambda d: d["serve"]["phase"] == "rendering", timeout_s=60)
+        srv.kill()                                          # mid-render
+        deadline = time.monotonic() + 20
+        while workers_of(run_dir) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert workers_of(run_dir) == []                    # the worker (and its renders) died with the server
+        srv.log.close()
+
+        srv = Server(run_dir, port=srv.port)
+        data = srv.wait_state("ann", lambda d: d["generation"] == 1 and d["serve"]["phase"] == "open")
+        run = Run(run_dir)
+        assert (run.state.current.number, run.state.open_round.number) == (1, 1)
+        jobs = clip_jobs(run, list(run.state.current.individuals))
+        assert all(is_finished(job) for job in jobs)        # every clip under its final name is whole
+        assert all(run.pair_path(1, m).is_file() for m in run.state.open_round.matches.values())
+    finally:
+        srv.stop()
