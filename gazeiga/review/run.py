@@ -62,11 +62,25 @@ class Run:
 
     def reload(self) -> None:
         """Read the journal again (a mutation does this once it holds the lock)."""
+        self._read_stamp = self._journal_stamp()   # before reading: a line appended meanwhile reads again next time
         self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
         self.state = load_state(self.dir, self.warnings)
         self.config: RunConfig = self.state.config
         if hasattr(self, "space"):
             self._check_targets()
+
+    def _journal_stamp(self) -> tuple | None:
+        try:
+            st = self.layout.journal.stat()
+        except OSError:
+            return None
+        return st.st_ino, st.st_size, st.st_mtime_ns
+
+    def _reload_if_changed(self) -> None:
+        """`reload`, unless the journal is the one last read or written by this object (the caller holds
+        the lock, so no one else is writing): a server recording votes skips a replay per batch."""
+        if self._journal_stamp() != self._read_stamp or self.warnings:
+            self.reload()
 
     def _check_targets(self) -> None:
         """Every individual's target is one of the scene's (the journal alone cannot tell)."""
@@ -229,6 +243,32 @@ class Run:
             vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, rater, answer, comment)
             self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote], source=source))
 
+    def record_votes(self, given: list, *, source: str = "page") -> list:
+        """Interactive votes of several raters in one journal event: the served review records what
+        arrived together with one durable append. `given`: (rater, match, answer, comment, shown) each, as
+        `record_vote` takes them; a later answer of a rater on the same match replaces the earlier.
+        Returns, per vote, None when it was recorded or why it was not (those change nothing)."""
+        with locked(self.dir):
+            self._reload_if_changed()
+            rnd = self.state.open_round
+            accepted, outcome = {}, []
+            for rater, match, answer, comment, shown in given:
+                m = None if rnd is None else rnd.matches.get(match)
+                if m is None or (shown is not None and (rnd.generation, m) != shown):
+                    outcome.append(f"match {match} is not open")
+                elif answer not in votes.VOTES:
+                    outcome.append(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
+                else:
+                    name = votes.rater_name(rater)
+                    accepted.pop((name, match), None)
+                    accepted[(name, match)] = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a,
+                                                         m.b, name, answer, comment)
+                    outcome.append(None)
+            if accepted:
+                self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number,
+                                                                    list(accepted.values()), source=source))
+        return outcome
+
     # ------------------------------------------------------------------ the state machine
     def advance(self, *, render_missing: bool = True) -> Advanced:
         """Take every step that is due: close the open round if it has its quorum, open the next round,
@@ -301,3 +341,4 @@ class Run:
     def _append(self, kind: str, data: dict) -> None:
         """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
         apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
+        self._read_stamp = self._journal_stamp()   # what this object wrote, it knows

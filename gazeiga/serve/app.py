@@ -10,6 +10,7 @@ another rater (403) or on a closed match (409), too many requests on one token (
 
 from __future__ import annotations
 
+import asyncio
 import json
 import threading
 import time
@@ -17,7 +18,6 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
-from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from starlette.routing import Route
@@ -101,14 +101,14 @@ def create_app(run_dir: str | Path, *, workers: int | None = None, steward: bool
                             headers={k: v for k, v in HEADERS.items() if k != "Cache-Control"})
 
     async def vote(request: Request) -> Response:
-        name = await run_in_threadpool(rater, request)
+        name = rater(request)   # a lock and a few compares: no thread hop on the event loop's way
         same_origin(request)
         if request.headers.get("content-type", "").split(";")[0].strip() != "application/json":
             raise Refused(415, "a vote is sent as application/json")
         body = check_vote_body(_json(await read_body(request)))
         if body.get("rater", name) != name:
             raise Refused(403, f"this link votes as {name}, not as {body['rater']}")
-        return JSONResponse(await run_in_threadpool(study.vote, name, body), headers=HEADERS)
+        return JSONResponse(await asyncio.wrap_future(study.vote(name, body)), headers=HEADERS)
 
     def operator_home(request: Request) -> Response:
         operator(request)

@@ -12,15 +12,16 @@ the same step the same way (`Run.advance` and the renders are resumable, files a
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import json
 import os
+import queue
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
 
-from gazeiga.errors import GazeigaError
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTES
 from gazeiga.review.layout import match_name
@@ -53,6 +54,8 @@ class Study:
         self._seen = self._journal_stamp()
         self._pairs: tuple | None = None  # (n_events, {match: pair path}) of the open round
         self._stop = threading.Event()
+        self._votes = queue.Queue()
+        threading.Thread(target=self._recorder, name="gazeiga-votes", daemon=True).start()
 
     # ------------------------------------------------------------------ keeping current
     def _journal_stamp(self) -> tuple:
@@ -115,23 +118,44 @@ class Study:
         raise Refused(404, f"{name}: no such video in the open round")
 
     # ------------------------------------------------------------------ votes
-    def vote(self, rater: str, body: dict) -> dict:
+    def vote(self, rater: str, body: dict) -> cf.Future:
         """Record one answer of `rater` (a checked body: generation, round, match, a, b, vote, comment,
-        seconds) for the match they were shown; a changed answer replaces their earlier one. Refused
-        (409, nothing recorded) when that match is no longer open."""
-        shown = (body["generation"], Match(body["round"], body["match"], body["a"], body["b"]))
-        with self.lock:
-            run = self.fresh()
-            rnd = run.state.open_round
-            if rnd is None or (rnd.generation, rnd.matches.get(body["match"])) != shown:
-                raise Refused(409, self._closed(body))
-            try:
-                run.record_vote(rater, body["match"], body["vote"], body["comment"], shown=shown, source="page")
-            except GazeigaError:   # closed meanwhile by another command, between our look and the lock
-                raise Refused(409, self._closed(body)) from None
-            self._seen = self._journal_stamp()
-        self._log_timing(rater, body)
-        return {"recorded": body["vote"], "match": body["match"]}
+        seconds) for the match they were shown; a changed answer replaces their earlier one. The future
+        gives {"recorded", "match"} once the vote is a durable journal line, or raises Refused (409,
+        nothing recorded) when that match is no longer open. Votes that arrive together are journalled
+        together, in one event (one append and fsync for all: `Run.record_votes`)."""
+        future = cf.Future()
+        self._votes.put((rater, body, future))
+        return future
+
+    def _recorder(self) -> None:
+        while True:
+            batch = [self._votes.get()]
+            while True:
+                try:
+                    batch.append(self._votes.get_nowait())
+                except queue.Empty:
+                    break
+            self._record(batch)
+
+    def _record(self, batch: list) -> None:
+        given = [(rater, b["match"], b["vote"], b["comment"], (b["generation"], Match(b["round"], b["match"], b["a"],
+                                                                                       b["b"])))
+                 for rater, b, _ in batch]
+        try:
+            with self.lock:
+                outcome = self.run.record_votes(given, source="page")
+                self._seen = self._journal_stamp()
+        except Exception as e:   # the lock timed out, the disk is full: none of the batch was recorded
+            for _, _, future in batch:
+                future.set_exception(Refused(503, f"the vote was not recorded ({type(e).__name__}); try again"))
+            return
+        for (rater, body, future), refused in zip(batch, outcome):
+            if refused is None:
+                self._log_timing(rater, body)
+                future.set_result({"recorded": body["vote"], "match": body["match"]})
+            else:
+                future.set_exception(Refused(409, self._closed(body)))
 
     @staticmethod
     def _closed(body: dict) -> str:

@@ -15,6 +15,9 @@ for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
 
+NICE = 10
+
+
 def _die_with(server_pid: int) -> None:
     while True:
         if os.getppid() != server_pid:
@@ -30,6 +33,7 @@ def main(argv: list) -> int:
     run_dir, server_pid = argv[0], int(argv[1])
     workers = int(argv[2]) if len(argv) > 2 else None
     threading.Thread(target=_die_with, args=(server_pid,), daemon=True).start()
+    os.nice(NICE)   # the renders (inherited by the farm's processes) yield the cores to the server's votes
     try:
         done = advance_and_render(Run(run_dir), workers=workers)
     except GazeigaError as e:
