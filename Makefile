@@ -11,7 +11,7 @@ UV := .venv-lock/bin/uv
 UV_VERSION := 0.13.15
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps browser-deps blender-deps test-blender test test-latest lock demo bench bench-iga docs clean
+.PHONY: setup system-deps browser-deps blender-deps test-blender test test-latest lock demo bench bench-iga bench-serve docs clean
 
 setup: $(STAMP)
 
@@ -95,6 +95,10 @@ bench: $(STAMP)
 BENCH_IGA_ARGS ?= --ideals 20
 bench-iga: $(STAMP)
 	$(PY) benchmarks/bench_iga.py --readme $(BENCH_IGA_ARGS)
+
+# The served review under load: 50 raters voting at once on a real `gazeiga serve` (127.0.0.1) while a round renders.
+bench-serve: $(STAMP)
+	$(PY) benchmarks/bench_serve.py
 
 # README.md's command list and docs/commands.md, from the --help texts (a test fails when they drift).
 docs: $(STAMP)

@@ -16,27 +16,27 @@ from gazeiga.review.run import Run
 pytestmark = [pytest.mark.gl, pytest.mark.timeout(600)]
 
 
-def vote_events(run_dir) -> list:
-    return [json.loads(line) for line in (run_dir / "journal.jsonl").read_text().splitlines()
-            if '"event":"votes"' in line]
+def journalled(run_dir) -> set:
+    """(rater, match) of every vote in the journal."""
+    return {(v["rater"], v["match"]) for line in (run_dir / "journal.jsonl").read_text().splitlines()
+            if '"event":"votes"' in line for v in json.loads(line)["votes"]}
 
 
 def test_kill_9_mid_vote_and_mid_render_then_the_study_goes_on(tmp_path):
     run_dir = tiny_run(tmp_path)
-    srv = Server(run_dir, "ann")
+    panel = [f"r{k:03d}" for k in range(150)]
+    srv = Server(run_dir, "ann", *panel)
     links = dict(srv.links)
     data = srv.state("ann")
     m1 = data["matches"][0]
     acknowledged = []
 
-    def changing(k):   # ann changes her answer on match 1 again and again while the server is killed
-        status, reply = srv.vote("ann", m1, data, vote=("A-1", "B-1")[k % 2])
-        if status == 200:
-            acknowledged.append(k)
-        return status
+    def one(name):   # each of the panel votes once on match 1 (the round stays open) while the server is killed
+        if srv.vote(name, m1, data)[0] == 200:
+            acknowledged.append((name, 1))
 
     with cf.ThreadPoolExecutor(4) as pool:
-        futures = [pool.submit(changing, k) for k in range(400)]
+        futures = [pool.submit(one, name) for name in panel]
         while len(acknowledged) < 10:
             time.sleep(0.01)
         srv.kill()                                          # mid-vote
@@ -46,12 +46,13 @@ def test_kill_9_mid_vote_and_mid_render_then_the_study_goes_on(tmp_path):
             except OSError:
                 pass                                        # the requests in flight when it died
     srv.log.close()
-    assert len(vote_events(run_dir)) >= len(acknowledged) >= 10   # every acknowledged vote is a journal line
+    assert len(acknowledged) < len(panel)                   # it was killed while votes were coming in
+    assert set(acknowledged) <= journalled(run_dir)         # and every vote it acknowledged is in the journal
 
     srv = Server(run_dir, port=srv.port)                   # restarted: the same links work
     try:
         assert srv.links == links
-        assert srv.state("ann")["serve"]["votes"]["1"] in ("A-1", "B-1")
+        assert srv.state(panel[0])["serve"]["votes"] == {"1": "A-2"}
         m2 = data["matches"][1]
         assert srv.vote("ann", m2, data)[0] == 200          # the round closes by itself: round 2 is rendered
         data = srv.wait_state("ann", lambda d: d["round"] == 2 and d["serve"]["phase"] == "open")
