@@ -170,7 +170,10 @@ def rater_view(study: Study, rater: str) -> dict:
             m.update(file=f"{match_name(open_round.generation, open_round.round, m['match'])}.mp4",
                      a=match.a, b=match.b)
     message = phase["message"]
-    if phase["phase"] == "open" and base["matches"] and len(mine) == len(base["matches"]):
+    if phase["phase"] == "open" and not base["matches"]:
+        message = ("No match of this round needs your vote now; the page goes on by itself when the next round "
+                   "is ready.")
+    elif phase["phase"] == "open" and len(mine) == len(base["matches"]):
         message = ("You have rated every match of this round; the next round starts by itself when every "
                    "match has its votes (you can still change an answer).")
     base["serve"] = {"phase": phase["phase"], "message": message, "key": f"{base['generation']}-{base['round']}",

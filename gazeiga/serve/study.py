@@ -155,12 +155,13 @@ class Study:
                 self._log_timing(rater, body)
                 future.set_result({"recorded": body["vote"], "match": body["match"]})
             else:
-                future.set_exception(Refused(409, self._closed(body)))
+                why = "is decided already" if "decided" in refused else "is closed"
+                future.set_exception(Refused(409, self._closed(body, why)))
 
     @staticmethod
-    def _closed(body: dict) -> str:
-        return (f"match {body['match']} of generation {body['generation'] + 1} round {body['round']} is closed: "
-                "your answer was not recorded; the page shows the next round when it is ready")
+    def _closed(body: dict, why: str = "is closed") -> str:
+        return (f"match {body['match']} of generation {body['generation'] + 1} round {body['round']} {why}: "
+                "your answer was not recorded; the page shows what needs your vote next")
 
     def _log_timing(self, rater: str, body: dict) -> None:
         line = json.dumps({"rater": rater, "generation": body["generation"], "round": body["round"],
@@ -180,7 +181,10 @@ class Study:
                 return phase, None, {}
             run = self.fresh()
             mine = {str(v.match): (v.vote, v.comment) for v in run.state.open_round.votes if v.rater == rater}
-            return phase, run.open_round(), mine
+            # the matches the run wants from this rater (an auto quorum leaves out the decided), and
+            # those they answered already, to change an answer
+            numbers = {*run.matches_to_vote(rater), *map(int, mine)}
+            return phase, run.open_round(numbers), mine
 
     # ------------------------------------------------------------------ the steward
     def start(self) -> None:
