@@ -86,3 +86,30 @@ def take_sheet(source, out_png, *, count: int = 8, size=(320, 240)) -> Path:
     motion = source.sample(times)
     settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
     return write_stills(scene, motion, settings, times, out_png, marks=True)
+
+
+SIDES = (("front", 0.0), ("left", 90.0), ("back", 180.0), ("right", 270.0))
+
+
+def character_sheet(scene: Scene, out_png, *, size=(320, 240)) -> Path:
+    """A mesh character (a scene with its mesh, at rest, no targets) from four sides, front, its left,
+    back, its right, with its mapped gaze joints marked (MARKS), as one PNG."""
+    source = scene.character.take
+    motion = source.sample([0.0])
+    height = scene.character.height_m
+    settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
+    frames = []
+    for _, deg in SIDES:
+        a = np.radians(deg)
+        distance = 1.6 * height + 0.6
+        eye = np.array([distance * np.sin(a), 0.65 * height, distance * np.cos(a)])
+        camera = Camera(eye, np.array([0.0, 0.5 * height, 0.0]), 45.0, "follow", closeup="off")
+        seen = Scene(name=scene.name, duration_s=1.0, camera=camera, character=scene.character, targets=(),
+                     props=(), source=scene.source, digest="")
+        frame = next(iter(ClipRenderer(seen, settings).render_frames(motion)))
+        focal = (settings.height / 2) / np.tan(np.radians(camera.yfov_deg) / 2)
+        view = View(seen.camera_poses(motion.times), focal, (settings.width / 2, settings.height / 2),
+                    (0, 0, settings.width, settings.height))
+        _mark_joints(frame, view, 0, motion, motion.world()[0])
+        frames.append(frame)
+    return contact_sheet(frames, out_png, labels=[name for name, _ in SIDES])

@@ -1,0 +1,90 @@
+"""`gazeiga character FILE.glb`: what gazeiga makes of a glTF/VRM character (meshes, skins, clips, its
+height, axes and gaze mapping, and what it ignores), before a scene is built on it."""
+
+from __future__ import annotations
+
+import click
+import numpy as np
+
+from gazeiga.cli.common import cli, user_errors
+from gazeiga.cli.motion import ROLES, _joint_option
+
+
+@cli.command()
+@click.argument("character_file", type=click.Path(dir_okay=False))
+@click.option("--clip", default=None, help="Its animation to check as the base motion (as [character] clip).")
+@click.option("--scale", type=click.FloatRange(0.0, min_open=True), default=None,
+              help="File units to metres (as [character] scale), when the file is not in metres.")
+@click.option("--heading", "heading_deg", type=float, default=0.0, show_default=True,
+              help="Which way it faces in the scene, degrees (0 = +z; as [character] heading_deg).")
+@click.option("--joint", "joints", multiple=True, callback=_joint_option,
+              help="ROLE=JOINT, to override the mapping (roles: chest, neck, head, eye_l, eye_r; repeatable).")
+@click.option("--eyes", type=click.Choice(("bones", "add", "none")), default=None,
+              help="Its eye bones, gazeiga's eyeballs in its head, or none [default: bones if it has them, else add].")
+@click.option("--sheet", type=click.Path(dir_okay=False),
+              help="Also write a PNG of it from four sides with the mapped joints marked.")
+@user_errors
+def character(character_file, clip, scale, heading_deg, joints, eyes, sheet):
+    """Print what gazeiga finds in a glTF character (.glb, .gltf or .vrm): meshes, triangles, materials,
+    skins and joints, clips (name, length), height and units, up and forward, the gaze mapping (chest,
+    neck, head, eyes) and how each was decided, and what it ignores.
+
+    \b
+    Examples:
+      gazeiga character scenes/characters/RobotExpressive.glb --scale 0.4
+      gazeiga character hero.vrm --clip Idle --joint head=J_Bip_C_Head --sheet hero.png
+    """
+    from gazeiga.anim.character import place_character
+    from gazeiga.formats.gltf_reader import load_gltf
+
+    file = load_gltf(character_file)
+    for line in describe_file(file):
+        click.echo(line)
+    source = place_character(file, clip=clip, heading_deg=heading_deg, scale=scale, joints=joints, eyes=eyes)
+    for line in describe_placed(source):
+        click.echo(line)
+    if sheet:
+        from gazeiga.render.stills import character_sheet
+
+        click.echo(f"wrote {character_sheet(_bare_scene(source, character_file), sheet)}")
+
+
+def describe_file(file) -> list:
+    """What the file holds, as lines."""
+    mesh = file.mesh
+    skin_joints = sorted({int(j) for p in mesh.skinned for j in p.joint_index})
+    clips = ", ".join(f"{c.name} ({c.duration_s:.2f} s)" for c in file.clips) or "none"
+    vrm = f"VRM {file.vrm_version}.x humanoid map" if file.vrm_version else "no VRM map"
+    return [f"file:      {file.path}",
+            f"nodes:     {len(file.names)} ({', '.join(file.names[:10])}{', ...' if len(file.names) > 10 else ''})",
+            f"meshes:    {len(mesh.skinned)} skinned and {len(mesh.rigid)} rigid primitive(s), "
+            f"{mesh.n_triangles} triangles, {file.n_materials} material(s)",
+            f"skins:     {file.n_skins}, {len(skin_joints)} joint(s); {vrm}",
+            f"clips:     {clips}"]
+
+
+def describe_placed(source) -> list:
+    """Its size, axes and gaze mapping as the scene would place it, as lines."""
+    rig = source.rig
+    lines = [f"height:    {source.height_m:.2f} m (scale {source.scale:g}: {source.scale_how})",
+             "axes:      up +y, forward " + ("-z (VRM 0.x)" if source.file.vrm_version == "0" else "+z") +
+             " in the file (glTF's convention); the face's axes from its rest pose",
+             f"base:      {'clip ' + repr(source.clip.name) if source.clip else 'its rest pose (no clip given)'}",
+             f"eyes:      {source.eyes}"]
+    for role in ROLES:
+        if role in rig.joints:
+            lines.append(f"  {role:<6} {source.skeleton.names[rig.index(role)]:<24} {(rig.how or {}).get(role, '')}")
+        else:
+            lines.append(f"  {role:<6} {'-':<24} {(rig.how or {}).get(role, 'none')}")
+    lines += [f"warning:   {w}" for w in source.file.warnings]
+    return lines
+
+
+def _bare_scene(source, path):
+    from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Character, Scene
+
+    character = Character(path=source.ground, height_m=source.height_m, limits_deg=dict(DEFAULT_LIMITS_DEG),
+                          colors={}, take=source, mesh_file=str(path), mesh_path=str(path))
+    camera = Camera(np.array([0.0, 1.5, 3.0]), np.array([0.0, 1.0, 0.0]), 45.0)
+    return Scene(name="character", duration_s=1.0, camera=camera, character=character, targets=(), props=(),
+                 source=str(path), digest="")
