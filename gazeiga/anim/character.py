@@ -23,6 +23,7 @@ from gazeiga.anim.motion import GazeRig, Motion, Skeleton, forward_kinematics, h
 from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints
 from gazeiga.anim.skin import CharacterMesh, skin_positions
+from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
 
@@ -162,6 +163,7 @@ class CharacterSource:
     eyes: str                     # "bones" | "add" | "none"
     translation_scale: np.ndarray  # (N,) metres per file unit of each node's translation (parent's scale)
     take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
+    bvh_take: object = None       # TakeSource | None: that take on its own skeleton, for the BVH export
 
     @property
     def n_nodes(self) -> int:
@@ -260,14 +262,15 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
     placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
     ground = Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
-    placed = None
+    placed = alone = None
     if take is not None:
         nodes = Skeleton(char.names, char.parents, skeleton.offsets[:len(char.names)])
+        window = dict(duration_s=duration_s, start_s=start_s, position=position, heading_deg=heading_deg)
         placed = place_retargeted(take, nodes, geometry.quaternion_matrix(rest_q), sole_m=floor, joints=given or None,
-                                  duration_s=duration_s, start_s=start_s, position=position, heading_deg=heading_deg)
-        ground = placed.ground
+                                  **window)
+        alone, ground = place_take(take, **window), placed.ground
     return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
-                           k * parent_scale, placed)
+                           k * parent_scale, placed, alone)
 
 
 def _file_axes(char: CharacterFile) -> np.ndarray:

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -113,8 +114,12 @@ def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
 def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
     with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
-    procedural man or a mesh character, its skeleton (`motion_to_bvh`)."""
+    procedural man or a mesh character, its skeleton (`motion_to_bvh`); for a mesh character driven by
+    a take, the take's own file with the gaze the take alone would have (placed as the scene says)."""
     source = scene.character.take
+    if scene.character.mesh_file and getattr(source, "bvh_take", None) is not None:
+        character = dataclasses.replace(scene.character, take=source.bvh_take, mesh_file="", mesh_path="")
+        scene, source = dataclasses.replace(scene, character=character), source.bvh_take
     if source is None or scene.character.mesh_file:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
     bvh = load_bvh(scene.character.motion_path)

@@ -78,8 +78,11 @@ def single_file(path: Path) -> list:
 
 
 def has_bvh(scene) -> bool:
-    """Every character but a mesh whose node tree has several roots (a BVH has one)."""
-    return not has_mesh(scene) or scene.character.take.skeleton.parents.count(-1) == 1
+    """Every character but a mesh whose node tree has several roots (a BVH has one), unless a BVH take
+    drives it (then the take's own file is written)."""
+    source = scene.character.take
+    return not has_mesh(scene) or getattr(source, "bvh_take", None) is not None or \
+        source.skeleton.parents.count(-1) == 1
 
 
 def has_mesh(scene) -> bool:

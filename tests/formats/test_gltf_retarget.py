@@ -17,8 +17,10 @@ from gazeiga.anim.character import place_character, rest_points
 from gazeiga.anim.gaze import animate
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
+from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.gltf_reader import load_gltf
 from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.registry import has_bvh
 from gazeiga.formats.scene_toml import load_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -126,3 +128,17 @@ def test_a_real_character_with_ik_feet_walks_the_take(tmp_path):
     assert np.linalg.norm(hips[-1] - hips[0]) > 0.3
     lowest = min(min(p[:, 1].min() for p in rest_points(source.mesh, w)) for w in world)
     assert -0.05 < lowest < 0.05
+
+
+def test_the_bvh_export_is_the_takes_own_file_with_the_take_alone_gaze(tmp_path):
+    """Driving a mesh, the take's BVH export is what the take alone would export: its own HIERARCHY and
+    frames, the gaze on its own head (the issue's "the BVH export onto the take's skeleton stays")."""
+    scene = load_scene(character_scene(tmp_path, odd_axes=True))
+    assert has_bvh(scene)
+    text, _ = scene_bvh(scene, genome(scene), 30)
+    alone = tmp_path / "alone.toml"
+    alone.write_text(scene_file(tmp_path, extra=KEYS).read_text().replace('mesh = "hero.glb"\n', ""))
+    take_scene = load_scene(alone)
+    expected, _ = scene_bvh(take_scene, genome(take_scene), 30)
+    assert text == expected
+    assert text != (tmp_path / "walk.bvh").read_text()                     # the gaze is in it
