@@ -21,6 +21,7 @@ import contextlib
 import os
 import sys
 import types
+import weakref
 
 import numpy as np
 
@@ -150,7 +151,7 @@ class Offscreen:
     def __init__(self, renderer, pipeline: str, width: int, height: int):
         self._r, self.pipeline, self.width, self.height = renderer, pipeline, width, height
         self.pyrender = _BACKEND.pyrender     # the module, to build scene graphs with (graph.py)
-        self._vertex_data = {}                # id(primitive) -> (primitive, (V, 10) float32 interleaved vertices)
+        self._vertex_data = weakref.WeakKeyDictionary()   # primitive -> (V, 10) float32 interleaved vertices
 
     def make_current(self) -> None:
         self._r._platform.make_current()
@@ -197,14 +198,13 @@ class Offscreen:
         if primitive._vaid is None:
             primitive.positions, primitive.normals = positions, normals
             return
-        data = self._vertex_data.get(id(primitive))
-        if data is None or data[0] is not primitive:
+        host = self._vertex_data.get(primitive)
+        if host is None:
             if primitive.color_0 is None or any(getattr(primitive, a) is not None for a in
                                                 ("tangents", "texcoord_0", "texcoord_1")):
                 raise RenderError("only primitives of positions, normals and colours take new vertices")
-            data = self._vertex_data[id(primitive)] = (primitive, np.hstack(
-                [primitive.positions, primitive.normals, primitive.color_0]).astype(np.float32))
-        host = data[1]
+            host = self._vertex_data[primitive] = np.hstack(
+                [primitive.positions, primitive.normals, primitive.color_0]).astype(np.float32)
         host[:, 0:3], host[:, 3:6] = positions, normals
         GL = _BACKEND.GL
         self.make_current()
