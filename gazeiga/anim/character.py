@@ -21,7 +21,7 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
-from gazeiga.anim.rig import map_joints
+from gazeiga.anim.rig import map_joints, side_pairs
 from gazeiga.anim.skin import CharacterMesh, skin_positions
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
@@ -317,7 +317,9 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     the procedural man's eyes are for this height), looking where the head looks."""
     head = rig.index("head")
     face = world[head, :3, :3] @ rig.look[head]            # (3, 3) the face's axes in the root frame
-    pts = _head_points(mesh, world, skeleton, head)
+    pts = _head_points(mesh, world, skeleton, {head})
+    if len(pts) < 8:   # nothing on the head joint itself: what hangs below it (its face bones, a helmet)
+        pts = _head_points(mesh, world, skeleton, {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)})
     if len(pts) >= 8:
         local = (pts - world[head, :3, 3]) @ face            # in the face's axes: left, up, forward
         lo, hi = local.min(axis=0), local.max(axis=0)
@@ -336,16 +338,18 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     return sk, GazeRig({**rig.joints, "eye_l": n, "eye_r": n + 1}, look, virtual_eyes=True, how=how)
 
 
-def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, head: int) -> np.ndarray:
-    """(P, 3) rest vertices that follow the head or a joint below it (mostly)."""
-    below = {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)}
+def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, below: set) -> np.ndarray:
+    """(P, 3) rest vertices that follow (mostly) one of the joints `below`, or a rigid part's node whose
+    parent is one of them (glTF hangs a mesh on its own node)."""
     out = []
     for p in mesh.skinned:
         main = p.joint_index[p.joints[np.arange(len(p.joints)), np.argmax(p.weights, axis=1)]]
         keep = np.isin(main, list(below))
         if keep.any():
             out.append(skin_positions(p, world)[keep])
-    out += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid if p.joint in below]
+    sided = {j for pair in side_pairs(skeleton) for j in pair}      # not its arms when the head is a torso
+    out += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid
+            if p.joint in below or (skeleton.parents[p.joint] in below and p.joint not in sided)]
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 

@@ -195,3 +195,36 @@ def test_clip_head_and_skin_errors(tmp_path):
     (tmp_path / "noskin.glb").write_bytes(glb(doc, data))
     with pytest.raises(MotionError, match="no skin"):
         place_character(load_gltf(tmp_path / "noskin.glb"))
+
+
+def test_more_bad_input(tmp_path):
+    doc, data = make_character()
+    huge = tmp_path / "huge.glb"
+    with open(huge, "wb") as f:
+        f.truncate(65 << 20)
+    with pytest.raises(MotionError, match=r"huge\.glb: 65\.0 MB is too large .*at most 64 MB"):
+        load_gltf(huge)
+    image = json.loads(json.dumps(doc))
+    image["images"] = [{"uri": "/etc/passwd"}]
+    image["textures"] = [{"source": 0}]
+    image["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+    image["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = 0     # any VEC accessor will do
+    _bad(tmp_path, glb(image, data), "leaves the file's folder", "nothing outside")
+    _bad(tmp_path, glb({**doc, "asset": {"version": "1.0"}}, data), "glTF version '1.0'", "2.0")
+    _bad(tmp_path, b'{"nodes": []}', "no glTF", name="x.gltf")
+    wrong = json.loads(json.dumps(doc))
+    wrong["accessors"][0]["count"] = "many"
+    _bad(tmp_path, glb(wrong, data), "does not follow the glTF schema")
+
+
+def test_a_bad_character_makes_no_run(tmp_path):
+    from click.testing import CliRunner
+
+    from gazeiga.cli import cli
+
+    (tmp_path / "hero.glb").write_bytes(b"glTF" + struct.pack("<II", 2, 999) + b"\0" * 8)
+    scene = (ROOT / "scenes" / "character.toml").read_text().replace("characters/RobotExpressive.glb", "hero.glb")
+    (tmp_path / "s.toml").write_text(scene)
+    done = CliRunner().invoke(cli, ["new", str(tmp_path / "run"), "--scene", str(tmp_path / "s.toml"), "--no-render"])
+    assert done.exit_code == 1 and "hero.glb" in done.output and "export it again" in done.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hero.glb", "s.toml"]
