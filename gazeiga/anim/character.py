@@ -21,8 +21,9 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
-from gazeiga.anim.rig import map_joints
+from gazeiga.anim.rig import map_joints, side_pairs
 from gazeiga.anim.skin import CharacterMesh, skin_positions
+from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
 
@@ -162,6 +163,7 @@ class CharacterSource:
     eyes: str                     # "bones" | "add" | "none"
     translation_scale: np.ndarray  # (N,) metres per file unit of each node's translation (parent's scale)
     take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
+    bvh_take: object = None       # TakeSource | None: that take on its own skeleton, for the BVH export
 
     @property
     def n_nodes(self) -> int:
@@ -241,7 +243,7 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     mesh = _in_metres(char.mesh, k * c)
     floor, top = _vertical_extent(mesh, rest_world)
     height = top - floor
-    how = "given in the scene" if scale is not None else "metres (glTF's unit)"
+    how = "given" if scale is not None else "metres (glTF's unit)"
     if not HEIGHT_RANGE_M[0] <= height <= HEIGHT_RANGE_M[1]:
         hint = f"give [character] scale = {1.75 / (height / k):.4g} to make it 1.75 m tall"
         raise MotionError(f"{char.path}: the character is {height:.3g} m tall {'with scale = %g' % k if scale else 'in metres'}"
@@ -260,14 +262,15 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
     placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
     ground = Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
-    placed = None
+    placed = alone = None
     if take is not None:
         nodes = Skeleton(char.names, char.parents, skeleton.offsets[:len(char.names)])
+        window = dict(duration_s=duration_s, start_s=start_s, position=position, heading_deg=heading_deg)
         placed = place_retargeted(take, nodes, geometry.quaternion_matrix(rest_q), sole_m=floor, joints=given or None,
-                                  duration_s=duration_s, start_s=start_s, position=position, heading_deg=heading_deg)
-        ground = placed.ground
+                                  **window)
+        alone, ground = place_take(take, **window), placed.ground
     return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
-                           k * parent_scale, placed)
+                           k * parent_scale, placed, alone)
 
 
 def _file_axes(char: CharacterFile) -> np.ndarray:
@@ -317,7 +320,9 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     the procedural man's eyes are for this height), looking where the head looks."""
     head = rig.index("head")
     face = world[head, :3, :3] @ rig.look[head]            # (3, 3) the face's axes in the root frame
-    pts = _head_points(mesh, world, skeleton, head)
+    pts = _head_points(mesh, world, skeleton, {head})
+    if len(pts) < 8:   # nothing on the head joint itself: what hangs below it (its face bones, a helmet)
+        pts = _head_points(mesh, world, skeleton, {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)})
     if len(pts) >= 8:
         local = (pts - world[head, :3, 3]) @ face            # in the face's axes: left, up, forward
         lo, hi = local.min(axis=0), local.max(axis=0)
@@ -336,16 +341,18 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     return sk, GazeRig({**rig.joints, "eye_l": n, "eye_r": n + 1}, look, virtual_eyes=True, how=how)
 
 
-def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, head: int) -> np.ndarray:
-    """(P, 3) rest vertices that follow the head or a joint below it (mostly)."""
-    below = {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)}
+def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, below: set) -> np.ndarray:
+    """(P, 3) rest vertices that follow (mostly) one of the joints `below`, or a rigid part's node whose
+    parent is one of them (glTF hangs a mesh on its own node)."""
     out = []
     for p in mesh.skinned:
         main = p.joint_index[p.joints[np.arange(len(p.joints)), np.argmax(p.weights, axis=1)]]
         keep = np.isin(main, list(below))
         if keep.any():
             out.append(skin_positions(p, world)[keep])
-    out += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid if p.joint in below]
+    sided = {j for pair in side_pairs(skeleton) for j in pair}      # not its arms when the head is a torso
+    out += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid
+            if p.joint in below or (skeleton.parents[p.joint] in below and p.joint not in sided)]
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 

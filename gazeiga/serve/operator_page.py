@@ -37,7 +37,7 @@ def report(study, links) -> dict:
     except (OSError, ValueError, AttributeError):
         export = []
     return {"run": run.config.run, "summary": summary(state), "phase": phase["phase"], "message": phase["message"],
-            "generation": state.current.number, "round": rnd.number if rnd else None, "quorum": run.config.quorum,
+            "generation": state.current.number, "round": rnd.number if rnd else None, "quorum": run.config.policy.label,
             "matches": matches, "raters": table, "removed": list(links.removed) if links is not None else [],
             "worker": "running" if study.busy else "idle", "worker_error": study.worker_error,
             "rated_generations": rated, "clip_seconds": clip_s,
