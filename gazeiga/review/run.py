@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import numpy as np
 
 from gazeiga.anim.genome import Genome
 from gazeiga.anim.scene import Scene
-from gazeiga.errors import BallotError, RunError
+from gazeiga.errors import BallotError, Need, RunError
 from gazeiga.formats import ballot_csv
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import write_if_changed
@@ -62,11 +61,25 @@ class Run:
 
     def reload(self) -> None:
         """Read the journal again (a mutation does this once it holds the lock)."""
+        self._read_stamp = self._journal_stamp()   # before reading: a line appended meanwhile reads again next time
         self.warnings = []  # e.g. a torn last journal line, left out until a mutation sets it aside
         self.state = load_state(self.dir, self.warnings)
         self.config: RunConfig = self.state.config
         if hasattr(self, "space"):
             self._check_targets()
+
+    def _journal_stamp(self) -> tuple | None:
+        try:
+            st = self.layout.journal.stat()
+        except OSError:
+            return None
+        return st.st_ino, st.st_size, st.st_mtime_ns
+
+    def _reload_if_changed(self) -> None:
+        """`reload`, unless the journal is the one last read or written by this object (the caller holds
+        the lock, so no one else is writing): a server recording votes skips a replay per batch."""
+        if self._journal_stamp() != self._read_stamp or self.warnings:
+            self.reload()
 
     def _check_targets(self) -> None:
         """Every individual's target is one of the scene's (the journal alone cannot tell)."""
@@ -94,7 +107,8 @@ class Run:
         (`only`: just these match numbers, in match order)."""
         rnd = self.state.open_round
         if rnd is None:
-            raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
+            reason, need = self._no_open_round_reason()
+            raise RunError(f"{self.dir}: {reason}", need=need)
         numbers = sorted(rnd.matches if only is None else only)
         return ballot_csv.OpenRound(self.config.label, rnd.generation, rnd.number, {n: rnd.matches[n] for n in numbers},
                                     {n: self.layout.relative(self.pair_path(rnd.generation, rnd.matches[n]))
@@ -104,30 +118,36 @@ class Run:
         """The open round as a ballot for `rater` shows it: only the matches that still need that rater's vote
         (`state.matches_to_vote`), or with no rater every match that is not decided yet. RunError if none."""
         if self.state.open_round is None:
-            raise RunError(f"{self.dir}: {self._no_open_round_reason()}")
+            reason, need = self._no_open_round_reason()
+            raise RunError(f"{self.dir}: {reason}", need=need)
         rater = rater.strip() if rater else None
         numbers = self.matches_to_vote(rater) if rater else self.missing_quorum()
         if not numbers:
             rnd = self.state.open_round
             who = f"from {rater!r}" if rater else "from anyone"
+            reason, need = self._nothing_to_vote()
             raise RunError(f"{self.dir}: generation {rnd.generation + 1} round {rnd.number} needs no vote {who}: "
-                           f"{self._nothing_to_vote()}")
+                           f"{reason}", need=need)
         return self.open_round(numbers)
 
     def matches_to_vote(self, rater: str) -> list:
         """The open matches `rater` should vote on next, the most needed first (`state.matches_to_vote`)."""
         return matches_to_vote(self.state, rater)
 
-    def _nothing_to_vote(self) -> str:
+    def _nothing_to_vote(self) -> tuple[str, Need | None]:
+        """(why no vote is needed, the step that comes next if it is the user's)."""
         if self.missing_quorum():
             return (f"they answered every match that still waits ({', '.join(map(str, self.missing_quorum()))}); "
-                    "another rater's vote closes the round")
-        return "every match is decided; run `gazeiga advance`"
+                    "another rater's vote closes the round"), None
+        need = Need("advance", "close the round", str(self.dir))
+        return f"every match is decided; {need.text}", need
 
-    def _no_open_round_reason(self) -> str:
+    def _no_open_round_reason(self) -> tuple[str, Need]:
         if self.state.finished:
-            return "the run is finished; see its export/ folder (or `gazeiga export`)"
-        return "no round is open; run `gazeiga advance` to open the next one"
+            need = Need("see-export", "see its export/ folder", str(self.dir))
+            return f"the run is finished; {need.text}", need
+        need = Need("advance-to-open", "advance the run to open the next one", str(self.dir))
+        return f"no round is open; {need.text}", need
 
     def fitness(self, generation: int) -> dict:
         """id -> fitness of a fully rated generation (paper eq. 2-3), else {}."""
@@ -175,7 +195,7 @@ class Run:
         need = (f"needs {policy.votes} rater{'s' if policy.votes > 1 else ''} per match" if not policy.auto
                 else f"closes each match once its votes decide it (quorum {policy.label})")
         return (f"waiting for votes: generation {rnd.generation + 1} round {rnd.number} {need}; short: "
-                f"{'; '.join(short)}; hand out `gazeiga ballot {shlex.quote(str(self.dir))} --rater NAME`")
+                f"{'; '.join(short)}")
 
     def missing_quorum(self) -> list:
         """The open round's matches that are not decided yet (they wait for more votes), in match order."""
@@ -252,14 +272,47 @@ class Run:
             if rnd is None or match not in rnd.matches:
                 raise RunError(f"{self.dir}: match {match} is not open")
             if shown is not None and (rnd.generation, rnd.matches[match]) != shown:
+                need = Need("vote-again", "vote again", str(self.dir))
                 raise RunError(f"{self.dir}: the round of match {match} closed while you watched it (match {match} "
                                f"is now A = individual {rnd.matches[match].a}, B = individual "
-                               f"{rnd.matches[match].b}); nothing was recorded: run `gazeiga vote` again")
+                               f"{rnd.matches[match].b}); nothing was recorded: {need.text}", need=need)
             m = rnd.matches[match]
             self._refuse_decided(rnd.votes, [votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b,
                                                         rater, answer)])
             vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, rater, answer, comment)
             self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote], source=source))
+
+    def record_votes(self, given: list, *, source: str = "page") -> list:
+        """Interactive votes of several raters in one journal event: the served review records what
+        arrived together with one durable append. `given`: (rater, match, answer, comment, shown) each, as
+        `record_vote` takes them; a later answer of a rater on the same match replaces the earlier.
+        Returns, per vote, None when it was recorded or why it was not (those change nothing)."""
+        with locked(self.dir):
+            self._reload_if_changed()
+            rnd = self.state.open_round
+            accepted, outcome = {}, []
+            for rater, match, answer, comment, shown in given:
+                m = None if rnd is None else rnd.matches.get(match)
+                if m is None or (shown is not None and (rnd.generation, m) != shown):
+                    outcome.append(f"match {match} is not open")
+                elif answer not in votes.VOTES:
+                    outcome.append(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
+                else:
+                    name = votes.rater_name(rater)
+                    vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, name, answer,
+                                      comment)
+                    try:   # an auto quorum takes no first vote on a match that is decided already
+                        self._refuse_decided([*rnd.votes, *accepted.values()], [vote])
+                    except BallotError:
+                        outcome.append(f"match {match} is decided already")
+                        continue
+                    accepted.pop((name, match), None)
+                    accepted[(name, match)] = vote
+                    outcome.append(None)
+            if accepted:
+                self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number,
+                                                                    list(accepted.values()), source=source))
+        return outcome
 
     def _refuse_decided(self, recorded, added) -> None:
         """BallotError if one of the `added` votes is a first vote of its rater on a match the votes before it
@@ -272,10 +325,11 @@ class Run:
             on_match = [w for w in seen if w.match == v.match and w.rater != v.rater]
             if all(w.rater != v.rater for w in seen if w.match == v.match) and \
                     policy.decided([votes.VOTE_SCORE[w.vote] for w in on_match]):
+                need = Need("ballot-for-rater", f"{v.rater}'s vote", str(self.dir))
                 raise BallotError(f"{v.where + ': ' if v.source else ''}match {v.match} is decided already ({policy.why([w.vote for w in on_match])}"
                                   f", quorum {policy.label}) and takes no more votes; nothing was recorded: leave that "
                                   f"row's vote empty, or get a fresh ballot with only the matches that still need "
-                                  f"{v.rater}'s vote (`gazeiga ballot --rater`)")
+                                  f"{need.text}", need=need)
             seen.append(v)
 
     # ------------------------------------------------------------------ the state machine
@@ -350,3 +404,4 @@ class Run:
     def _append(self, kind: str, data: dict) -> None:
         """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
         apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
+        self._read_stamp = self._journal_stamp()   # what this object wrote, it knows
