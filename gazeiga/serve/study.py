@@ -16,6 +16,7 @@ import concurrent.futures as cf
 import json
 import os
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -193,8 +194,11 @@ class Study:
     def stop(self) -> None:
         self._stop.set()
         if self.worker is not None and self.worker.poll() is None:
-            self.worker.terminate()
-            self.worker.wait(10)
+            os.killpg(self.worker.pid, signal.SIGTERM)   # its group: the renders too (it leads its session)
+            try:
+                self.worker.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.worker.pid, signal.SIGKILL)
 
     def _steward(self) -> None:
         while not self._stop.wait(CHECK_EVERY_S):

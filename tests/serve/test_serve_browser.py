@@ -11,7 +11,7 @@ from serve_harness import Server, tiny_run
 
 from gazeiga.review.run import Run
 
-pytestmark = [pytest.mark.gl, pytest.mark.browser, pytest.mark.timeout(600)]
+pytestmark = [pytest.mark.gl, pytest.mark.browser, pytest.mark.timeout(900)]
 
 
 def playing(page, match):

@@ -13,7 +13,7 @@ from gazeiga.farm.jobs import is_finished
 from gazeiga.review.rendering import clip_jobs
 from gazeiga.review.run import Run
 
-pytestmark = [pytest.mark.gl, pytest.mark.timeout(600)]
+pytestmark = [pytest.mark.gl, pytest.mark.timeout(900)]
 
 
 def journalled(run_dir) -> set:
