@@ -44,13 +44,22 @@ def report(study, links) -> dict:
             "export": [n for n in export if isinstance(n, str)]}
 
 
+_PLOTS = {}   # (run dir, rated generations) -> fitness.png bytes: drawn once a generation
+
+
 def fitness_png(study) -> bytes:
-    """fitness.png of the run so far."""
+    """fitness.png of the run so far. Drawn from a Run of its own, outside the study's lock (votes never
+    wait for matplotlib), and only when another generation has been rated."""
+    from gazeiga.review.run import Run
+
     with study.lock:
-        figure = fitness_figure(study.fresh())
+        key = (str(study.dir), sum(gen.complete for gen in study.fresh().state.generations))
+    if key not in _PLOTS:
         out = io.BytesIO()
-        figure.savefig(out, format="png")
-    return out.getvalue()
+        fitness_figure(Run(study.dir)).savefig(out, format="png")
+        _PLOTS.clear()
+        _PLOTS[key] = out.getvalue()
+    return _PLOTS[key]
 
 
 def _cell(value, digits: str = "") -> str:
