@@ -107,9 +107,9 @@ def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None
     base = base_motion(scene, fps) if base is None else base
     points = np.stack([scene.targets[scene.target_index(s.target)].gaze_point(base.times, s.offset)
                        for s in genome.shifts])
-    centre = None if genome.n_shifts == 1 else base.gaze_rig.look_frames(base.world(), "head")[:, :3, 3]
+    head = base.gaze_rig.look_frames(base.world(), "head")[:, :3, 3]  # where a direct shift swings about
     gaze_point, weight = sequence.track(base.times, shift_starts(genome), shift_weights(base.times, genome),
-                                        points, centre)
+                                        points, head)
     return apply_gaze(base, gaze_point, weight, genome)
 
 

@@ -265,8 +265,7 @@ def random_ideal(scene: Scene, target, rng: np.random.Generator, *, fps: float =
 
 
 def _visible(turn_deg: np.ndarray, times: np.ndarray, genome: Genome, min_peak_deg: float) -> bool:
-    """Whether the head or eye turn `(T,)` reaches `min_peak_deg` (in every shift's window for K >= 2)."""
-    if genome.n_shifts == 1:
-        return bool(turn_deg.max() >= min_peak_deg)
+    """Whether the head or eye turn `(T,)` reaches `min_peak_deg` in every shift's window (the gaze turns
+    nothing outside the windows, so for one shift this is the whole clip's peak)."""
     windows = [(times > s.t_start) & (times < s.t_end) for s in genome.shifts]
     return all(w.any() and turn_deg[w].max() >= min_peak_deg for w in windows)

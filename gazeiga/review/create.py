@@ -27,7 +27,7 @@ from gazeiga.fsio import (
     read_input,
     sweep_partials,
 )
-from gazeiga.ga import evolution
+from gazeiga.ga import evolution, sequences
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.quorum import MAX_VOTES, Quorum
 from gazeiga.ga.space import GenomeSpace
@@ -162,7 +162,7 @@ def quorum_policy(options: RunOptions, option: str = "--quorum") -> Quorum:
 
 def _check_sequences(scene_path, scene, shifts: int) -> None:
     """A sequence needs a second target to look at next, unless the scene lets a shift repeat one."""
-    if shifts > 1 and len(scene.targets) < 2 and not scene.repeat_targets:
+    if len(sequences.combinations(len(scene.targets), shifts, scene.repeat_targets)) == 0:
         raise RunError(f"{scene_path}: --shifts {shifts} needs two targets to look at one after the other, and "
                        f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 
