@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gazeiga.anim.genome import MAX_SHIFTS
-from gazeiga.errors import FileError, RunError
+from gazeiga.errors import FileError, Need, RunError
 from gazeiga.formats.registry import input_format
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
@@ -27,7 +27,7 @@ from gazeiga.fsio import (
     read_input,
     sweep_partials,
 )
-from gazeiga.ga import evolution
+from gazeiga.ga import evolution, sequences
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.quorum import MAX_VOTES, Quorum
 from gazeiga.ga.space import GenomeSpace
@@ -110,8 +110,9 @@ def _run_path(run_dir: Path) -> Path:
     target = run_dir.resolve()
     here = Path.cwd().resolve()
     if not target.name or target == here or target in here.parents:
+        need = Need("new-folder", "e.g. renders/trial")
         raise RunError(f"{run_dir}: is {'the current folder' if target == here else 'above the current folder'}; "
-                       f"name a new folder for the run, e.g. `gazeiga new renders/trial --scene ...`")
+                       f"name a new folder for the run, {need.text}", need=need)
     if target.exists() and not target.is_dir():
         raise RunError(f"{run_dir}: already exists and is not a folder; choose a new run directory")
     if target.exists() and any(target.iterdir()):
@@ -161,7 +162,7 @@ def quorum_policy(options: RunOptions, option: str = "--quorum") -> Quorum:
 
 def _check_sequences(scene_path, scene, shifts: int) -> None:
     """A sequence needs a second target to look at next, unless the scene lets a shift repeat one."""
-    if shifts > 1 and len(scene.targets) < 2 and not scene.repeat_targets:
+    if len(sequences.combinations(len(scene.targets), shifts, scene.repeat_targets)) == 0:
         raise RunError(f"{scene_path}: --shifts {shifts} needs two targets to look at one after the other, and "
                        f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 
