@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -17,6 +18,7 @@ from gazeiga.anim import geometry
 from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import Motion, Skeleton
+from gazeiga.anim.take import Placement
 from gazeiga.errors import GazeigaError
 from gazeiga.formats.bvh_reader import load_bvh, take_of
 
@@ -113,8 +115,15 @@ def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
 def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
     """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
     with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
-    procedural man or a mesh character, its skeleton (`motion_to_bvh`)."""
-    if scene.character.take is None or scene.character.mesh is not None:
+    procedural man or a mesh character, its skeleton (`motion_to_bvh`); for a mesh character driven by
+    a take, the take's own file with the gaze the take alone would have (placed as the scene says)."""
+    c = scene.character
+    if c.mesh is not None and c.take is not None:
+        alone = Placement(start_s=c.placement.start_s, position=c.placement.position,
+                          heading_deg=c.placement.heading_deg)
+        c = dataclasses.replace(c, mesh=None, mesh_file="", mesh_path="", placement=alone)
+        scene = dataclasses.replace(scene, character=c)
+    if c.take is None or c.mesh is not None:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
     source = motion_source(scene)
     bvh = load_bvh(scene.character.motion_path)

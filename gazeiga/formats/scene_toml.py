@@ -186,7 +186,7 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
 
 
 TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
-MESH_KEYS = ("mesh", "clip", "eyes", "position", "heading_deg", "joints", "scale")
+MESH_KEYS = ("mesh", "clip", "motion", "start_s", "eyes", "position", "heading_deg", "joints", "scale")
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
@@ -225,10 +225,12 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
 
 def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Character:
     """[character] mesh = "file.glb" (.gltf, .vrm; relative to the scene file), its clip and placement."""
-    if "motion" in r.table:
-        r.child("motion", {}).fail("a BVH take onto a mesh character is not read yet; give the character's own "
-                                   "clip = \"...\" (see gazeiga's character command for its clips), or remove mesh")
-    for k in WALK_KEYS + ("start_s",):
+    if "motion" in r.table and "clip" in r.table:
+        r.child("motion", {}).fail("a mesh character moves by its own clip or by a BVH take, not both; remove "
+                                   "clip or motion")
+    if "start_s" in r.table and "motion" not in r.table:
+        r.child("start_s", {}).fail("is for a BVH take (motion = \"file.bvh\"); a clip starts at 0 and loops")
+    for k in WALK_KEYS:
         if k in r.table:
             r.child(k, {}).fail(f"is not for a character with a mesh file; it takes {', '.join(MESH_KEYS)}")
     r.only(*MESH_KEYS, "limits_deg", "colors")
@@ -245,24 +247,27 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
     heading = r.number("heading_deg", 0.0, -360.0, 360.0)
     scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
-    placement = Placement(position=position, heading_deg=heading, joints=given or None, scale=scale, clip=clip,
-                          eyes=eyes)
+    take, take_path = _read_bvh(r, folder) if "motion" in r.table else (None, "")
+    placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0), position=position, heading_deg=heading,
+                          joints=given or None, scale=scale, clip=clip, eyes=eyes)
     character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, mesh=reader.load(path),
-                          placement=placement, mesh_file=name, mesh_path=str(path))
+                          take=take, placement=placement, mesh_file=name, mesh_path=str(path),
+                          motion_file=r.table.get("motion", ""), motion_path=take_path)
     try:    # placed here once to check it can be used (cached for whoever asks next)
         character_source(character, duration)
     except GazeigaError as e:
-        r.child(_mesh_key(str(e), r.table), {}).fail(str(e))
+        about_take = str(e).startswith("the take is")      # place_take's, which names no file
+        r.child(_mesh_key(str(e), r.table), {}).fail(f"{take_path}: {e}" if about_take else str(e))
     return character
 
 
 def _mesh_key(message: str, table: dict) -> str:
     """The [character] key a mesh character's error is about."""
-    for key, marks in (("clip", ("clip ",)), ("joints", ("joints",)), ("eyes", ("eyes =",)),
-                       ("scale", ("tall",))):
+    for key, marks in (("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
+                       ("joints", ("joints",)), ("eyes", ("eyes =",)), ("scale", ("tall",))):
         if any(m in message for m in marks) and (key in table or key == "scale"):
             return key
-    return "mesh"
+    return "motion" if "motion" in table and message.startswith(("the take is", "retargeting")) else "mesh"
 
 
 def _given_joints(r: _Reader) -> dict:
@@ -273,9 +278,8 @@ def _given_joints(r: _Reader) -> dict:
     return given.table
 
 
-def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
-    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys: (the take
-    as read, where the scene puts it, the file it was read from)."""
+def _read_bvh(r: _Reader, folder: Path | None):
+    """(Take, where it was read) of [character] motion = "file.bvh" (relative to the scene file)."""
     name = r.text("motion")
     try:
         reader = input_format(name, "take")
@@ -283,16 +287,22 @@ def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
         r.child("motion", {}).fail(str(e))
     path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
     bvh = reader.load(path)
-    given = _given_joints(r)
     try:
-        take = take_of(bvh)
+        return take_of(bvh), str(path)
     except GazeigaError as e:
         r.child("motion", {}).fail(str(e))
+
+
+def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
+    """[character] motion = "file.bvh" (relative to the scene file) and its placement keys: (the take
+    as read, where the scene puts it, the file it was read from)."""
+    take, path = _read_bvh(r, folder)
+    given = _given_joints(r)
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0),
                           position=r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M),
                           heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given or None,
                           scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
-    return take, placement, str(path)
+    return take, placement, path
 
 
 def _take_key(message: str, table: dict) -> str:
@@ -397,7 +407,10 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
     if character.take is not None or character.mesh is not None:  # a clip's hash covers the take's (mesh's) bytes
-        source = character.mesh.digest if character.mesh is not None else character.take.source_digest
+        if character.mesh is not None:
+            source = character.mesh.digest + ("" if character.take is None else f":{character.take.source_digest}")
+        else:
+            source = character.take.source_digest
         digest = hashlib.sha256(f"{digest}:{source}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),

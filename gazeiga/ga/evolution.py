@@ -137,6 +137,8 @@ class Engine(Protocol):
     - `for_scene(scene, space)`: the engine with its defaults for runs in `scene`.
     - `next_generation(cfg, seed, generation, history)`: the Individuals of `generation`, bred from the
       rated generations `history` (ids from `next_id(history)` on).
+    - `match_prior(history, members)`: None, or `prior(a, b)`: the engine's belief that a vote prefers
+      `a` to `b` (log-odds), which an auto quorum may count (`quorum.Quorum.model_weight`).
     - `answer(cfg, history)`; `answer_text(generation)`, `final_text(generation)`: what the answer
       after `generation` is, and what a finished run's is, in words for people.
     """
@@ -150,6 +152,8 @@ class Engine(Protocol):
 
     def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history) -> list: ...
 
+    def match_prior(self, history, members): ...
+
     def answer(self, cfg: IGAConfig, history) -> Answer: ...
 
     def answer_text(self, generation: int) -> str: ...
@@ -159,9 +163,9 @@ class Engine(Protocol):
 
 class PaperEngine:
     """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion.
-    `target_rule(targets, fitness, n_targets) -> operators.TargetRule` lets a benchmark try another
-    reading of the child's target draw (default the paper's `operators.fitness_share`; per shift,
-    `sequences.shift_fitness_share`, for a sequence of gaze shifts)."""
+    `target_rule` (`operators.Mating`'s target rule: `(pool, parents, rng) -> targets`) lets a benchmark
+    try another reading of the child's target draw (default the paper's `operators.FitnessShare`, shift by
+    shift for a sequence of gaze shifts)."""
 
     name = "paper"
     answer_is_champion = True
@@ -169,8 +173,7 @@ class PaperEngine:
 
     def __init__(self, space: GenomeSpace, target_rule=None):
         self.space = space
-        self.target_rule = target_rule or (operators.fitness_share if space.n_shifts == 1
-                                           else sequences.shift_fitness_share(space.repeat_targets))
+        self.target_rule = target_rule or operators.FitnessShare(space.repeat_targets)
 
     @classmethod
     def for_scene(cls, scene: Scene, space: GenomeSpace) -> "PaperEngine":
@@ -188,6 +191,10 @@ class PaperEngine:
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         return Answer(history[-1].results[-1].winner)
+
+    def match_prior(self, history, members):
+        """The paper engine holds no belief about a match before its votes: None."""
+        return None
 
     def answer_text(self, generation: int) -> str:
         return f"the champion of generation {generation + 1}"
@@ -263,6 +270,16 @@ class AssistedEngine:
             t = np.array([m.target for m in members], dtype=np.int64)
             members = [members[k] for k in assisted.spread_order(model.z(self.features(t, np.array([m.u for m in members])), t))]
         return members
+
+    def match_prior(self, history, members):
+        """`prior(a, b)`: the model's (fit on `history`) predicted log-odds that a vote prefers individual
+        `a` to `b` of `members`, in vote-noise units; None before any generation was rated."""
+        if not history:
+            return None
+        model = self.model(history)[3]
+        t = np.array([m.target for m in members], dtype=np.int64)
+        utility = dict(zip((m.id for m in members), model.predict(self.features(t, np.array([m.u for m in members])), t)))
+        return lambda a, b: float(utility[a] - utility[b])
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the

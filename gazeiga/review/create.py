@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gazeiga.anim.genome import MAX_SHIFTS
-from gazeiga.errors import FileError, RunError
+from gazeiga.errors import FileError, Need, RunError
 from gazeiga.formats.registry import input_format
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
@@ -27,8 +27,9 @@ from gazeiga.fsio import (
     read_input,
     sweep_partials,
 )
-from gazeiga.ga import evolution
+from gazeiga.ga import evolution, sequences
 from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.quorum import MAX_VOTES, Quorum
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review import events
@@ -47,7 +48,8 @@ class RunOptions:
     """How `gazeiga new` sets up a run."""
 
     seed: int = 0
-    quorum: int = 1
+    quorum: int | str = 1    # votes a match, or "auto" (at most `max_votes`, default 3)
+    max_votes: int | None = None
     engine: str = "paper"
     shifts: int = 1          # gaze shifts a clip holds (1: the paper's chromosome)
     render: RenderSettings = field(default_factory=RenderSettings)
@@ -71,6 +73,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     target = _run_path(run_dir)
     scene = load_scene(scene_path)
     _check_options(options, seed_genomes)
+    policy = quorum_policy(options)
     _check_sequences(scene_path, scene, options.shifts)
     if (why := scene.too_short(options.render.fps)) is not None:
         raise RunError(f"{scene_path}: {why}")
@@ -78,8 +81,10 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
         if Path(name).is_absolute() or ".." in Path(name).parts:
             raise RunError(f"{scene_path}: {key} = {name!r}: a run keeps a copy of the file beside its scene, so "
                            f"it must be in the scene's folder or below it (e.g. motions/walk.bvh)")
-    config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, options.quorum,
-                       options.engine, options.render, options.ga, options.shifts)
+    rule = None if not policy.auto else {"max_votes": policy.max_votes, "boundary": policy.boundary,
+                                         "exponent": policy.exponent, "model_weight": policy.model_weight}
+    config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, policy.encode(),
+                       options.engine, options.render, options.ga, options.shifts, rule)
     make_folder(target.parent, run_dir)
     sweep_partials(target.parent)  # what killed `new`s left
     tmp = partial_path(target)
@@ -105,8 +110,9 @@ def _run_path(run_dir: Path) -> Path:
     target = run_dir.resolve()
     here = Path.cwd().resolve()
     if not target.name or target == here or target in here.parents:
+        need = Need("new-folder", "e.g. renders/trial")
         raise RunError(f"{run_dir}: is {'the current folder' if target == here else 'above the current folder'}; "
-                       f"name a new folder for the run, e.g. `gazeiga new renders/trial --scene ...`")
+                       f"name a new folder for the run, {need.text}", need=need)
     if target.exists() and not target.is_dir():
         raise RunError(f"{run_dir}: already exists and is not a folder; choose a new run directory")
     if target.exists() and any(target.iterdir()):
@@ -122,8 +128,7 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
         options.ga.validate()
     except ValueError as e:
         raise RunError(f"invalid run settings: {e}") from None
-    if not is_whole(options.quorum, minimum=1):
-        raise RunError("--quorum must be at least 1")
+    quorum_policy(options)
     if options.engine not in evolution.ENGINES:
         raise RunError(f"unknown engine {options.engine!r}; choose one of {', '.join(evolution.ENGINES)}")
     if len(seed_genomes) > options.ga.population:
@@ -136,9 +141,28 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
                            f"{options.shifts}; give --shifts {genome.n_shifts} or a genome of {options.shifts}")
 
 
+def quorum_policy(options: RunOptions, option: str = "--quorum") -> Quorum:
+    """The run's quorum from `options.quorum` (a number, or "auto") and `options.max_votes` (auto's cap);
+    RunError says what to give instead."""
+    try:
+        policy = Quorum.parse(options.quorum)
+    except ValueError:
+        raise RunError(f"{option} {options.quorum}: give a whole number of votes a match (1 or more), or auto "
+                       "(another vote only where the answers so far are narrow or split)") from None
+    if options.max_votes is None:
+        return policy
+    if not policy.auto:
+        raise RunError(f"--max-votes {options.max_votes}: a cap applies to {option} auto only; with {option} "
+                       f"{policy.votes} every match takes {policy.votes} votes (leave out --max-votes)")
+    if not is_whole(options.max_votes, minimum=1):
+        raise RunError(f"--max-votes {options.max_votes}: an auto quorum closes a match after 1 to --max-votes "
+                       f"votes, so the cap must be 1 or more (default {MAX_VOTES})")
+    return Quorum.parse(options.quorum, options.max_votes)
+
+
 def _check_sequences(scene_path, scene, shifts: int) -> None:
     """A sequence needs a second target to look at next, unless the scene lets a shift repeat one."""
-    if shifts > 1 and len(scene.targets) < 2 and not scene.repeat_targets:
+    if len(sequences.combinations(len(scene.targets), shifts, scene.repeat_targets)) == 0:
         raise RunError(f"{scene_path}: --shifts {shifts} needs two targets to look at one after the other, and "
                        f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 

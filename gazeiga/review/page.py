@@ -17,13 +17,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import shlex
 import shutil
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from gazeiga.errors import BallotError, ReviewError
+from gazeiga.errors import BallotError, Need, ReviewError
 from gazeiga.formats import ballot_csv
 from gazeiga.fsio import atomic_write_text, fsync_dir, partial_path, replace_folder
 from gazeiga.ga import votes
@@ -120,16 +119,18 @@ def embedded_data(index: Path) -> dict | None:
 
 
 def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder:
-    """Write the review folder of `rater` for `run`'s open round to `out` (default
+    """Write the review folder of `rater` for the matches of `run`'s open round that still need that rater's
+    vote (`Run.ballot_round`) to `out` (default
     RUN/review/gNNN-rR-NAME) and return what was written. An earlier review folder of the same rater
     there is replaced; anything else in the way is an error, and nothing is changed."""
     rater = check_rater(rater)
-    open_round = run.open_round()  # RunError when no round is open
+    open_round = run.ballot_round(rater)  # only what still needs this rater's vote; RunError if nothing does
     sources = {n: run.dir / open_round.videos[n] for n in sorted(open_round.matches)}
     missing = [n for n, path in sources.items() if not path.is_file()]
     if missing:
+        need = Need("render", "render the open round's pairs first", str(run.dir))
         raise ReviewError(f"{sources[missing[0]]}: the pair of match {missing[0]} is not rendered yet "
-                          f"({len(missing)} of {len(sources)} missing); run `gazeiga render {shlex.quote(str(run.dir))}` first")
+                          f"({len(missing)} of {len(sources)} missing); {need.text}", need=need)
     target = Path(out) if out is not None else run.layout.review / folder_name(open_round, rater)
     _check_replaceable(target, rater)
     data = page_data(open_round, rater)

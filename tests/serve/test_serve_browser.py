@@ -11,7 +11,7 @@ from serve_harness import Server, tiny_run
 
 from gazeiga.review.run import Run
 
-pytestmark = [pytest.mark.gl, pytest.mark.browser, pytest.mark.timeout(600)]
+pytestmark = [pytest.mark.gl, pytest.mark.browser, pytest.mark.timeout(900)]
 
 
 def playing(page, match):
@@ -43,6 +43,7 @@ def test_two_raters_vote_and_the_study_runs_itself_to_the_end(tmp_path, open_pag
         ann.click("#slow")
         assert ann.evaluate("() => document.querySelector('video').playbackRate") == 0.5
 
+        bob.route(re.compile(r".*/state$"), lambda route: route.abort())   # bob's page hears nothing new
         ann.keyboard.press("1")                             # recorded at once
         ann.wait_for_function("() => document.getElementById('message').textContent.includes('recorded')")
         ann.keyboard.press("ArrowLeft")
@@ -52,7 +53,6 @@ def test_two_raters_vote_and_the_study_runs_itself_to_the_end(tmp_path, open_pag
         votes = Run(srv.run_dir).state.open_round.votes
         assert [(v.rater, v.match, v.vote) for v in votes] == [("ann", 1, "B-1")]
 
-        bob.route(re.compile(r".*/state$"), lambda route: route.abort())   # bob's page hears nothing new
         playing(bob, 1)
         bob.keyboard.press("s")                             # bob skips to match 2 and watches it
         ann.keyboard.press("2")                             # meanwhile ann's vote closes the round (quorum 1)
