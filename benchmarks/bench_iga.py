@@ -160,12 +160,12 @@ def king_of_the_hill(space, rater, matches: int, rng: np.random.Generator, panel
 
 def mean_reading(pool: iga.Pool, parents, rng):
     """The target rule as it was before (an `operators.Mating` target rule): Pr^j from g_j the MEAN fitness of
-    the individuals with target j (one gaze shift)."""
+    the individuals with target j (one gaze shift: `pool.targets (n, 1)`; returns `(k, 1)`)."""
     n_targets = pool.n_targets
-    t, f = np.asarray(pool.targets, dtype=np.int64), np.asarray(pool.fitness, float)
+    t, f = np.asarray(pool.targets, dtype=np.int64)[:, 0], np.asarray(pool.fitness, float)
     counts = np.bincount(t, minlength=n_targets)
     g = np.divide(np.bincount(t, weights=f, minlength=n_targets), counts, out=np.zeros(n_targets), where=counts > 0)
-    return iga.draw_targets(g / g.sum(), len(parents), rng)
+    return iga.draw_targets(g / g.sum(), len(parents), rng)[:, None]
 
 
 def run_variant(task: tuple) -> dict:

@@ -158,7 +158,7 @@ class TrueModelEngine:
                 seen.setdefault(mem.id, mem)
         todo = [i for i in seen if i not in self._rows]
         if todo:
-            genomes = [self.space.decode(seen[i].target, np.array(seen[i].u)) for i in todo]
+            genomes = [self.space.decode(seen[i].targets, np.array(seen[i].u)) for i in todo]
             rows, targets = self.model.rows(genomes)
             for i, row in zip(todo, self.model.losses(rows, targets)):
                 self._rows[i] = row
@@ -189,7 +189,7 @@ class TrueModelEngine:
         for k in best:
             if k < len(ids):
                 m = shown[ids[k]]
-                out.append(evolution.Individual(m.id, m.target, m.u, m.id, None))
+                out.append(evolution.Individual(m.id, m.targets, m.u, m.id, None))
             else:
                 out.append(self._draw(draws[k - len(ids)], first + len(out)))
         p = np.exp(logw - logw.max())
@@ -199,7 +199,7 @@ class TrueModelEngine:
         return [out[k] for k in order]
 
     def _draw(self, d: int, ident: int) -> evolution.Individual:
-        return evolution.Individual(ident, int(self.model.prior.targets[d]), tuple(float(x) for x in self.model.prior.U[d]))
+        return evolution.Individual(ident, (int(self.model.prior.targets[d]),), tuple(float(x) for x in self.model.prior.U[d]))
 
 
 def _rows_of(model: TrueModel, draws: np.ndarray) -> np.ndarray:

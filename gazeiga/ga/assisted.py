@@ -29,7 +29,7 @@ import numpy as np
 from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
 from gazeiga.anim.scene import Scene
-from gazeiga.ga import operators, preference, sequences
+from gazeiga.ga import operators, preference
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
 from gazeiga.ga.rater import look_terms
 from gazeiga.ga.space import GenomeSpace
@@ -100,7 +100,7 @@ class Features:
 
     def __call__(self, targets: np.ndarray, U: np.ndarray) -> np.ndarray:
         """`(N, F)`: the angles in degrees over sqrt(F), so |x - x'| is their RMS difference."""
-        keys = [(sequences.target_gene(t), np.asarray(u, float).tobytes()) for t, u in zip(targets, U)]
+        keys = [(tuple(int(j) for j in np.atleast_1d(t)), np.asarray(u, float).tobytes()) for t, u in zip(targets, U)]
         todo = list(dict.fromkeys(k for k in keys if k not in self._cache))
         if todo:
             genomes = [self.space.decode(t, np.frombuffer(b)) for t, b in todo]

@@ -38,7 +38,7 @@ class Individual:
     """One individual of a generation: its target gene and unit genes, and where it came from."""
 
     id: int
-    target: int | tuple          # the target index; for a sequence of K shifts, K indices in order
+    targets: tuple               # K target indices, shift by shift (one for the paper's one-shift genome)
     u: tuple                     # floats in [0, 1] (gazeiga.anim.genome.Layout: 16 for one shift)
     source: int | None = None    # id of the individual an elite copies
     parents: tuple | None = None  # ids of a child's UNDX parents (p1, p2, p3)
@@ -52,7 +52,7 @@ def generation_zero(space: GenomeSpace, population: int, seed: int, seed_genomes
     U = space.random_unit(population, rng)
     for k, genome in enumerate(seed_genomes):
         targets[k], U[k] = space.encode(genome)
-    return [Individual(k, sequences.target_gene(t), tuple(float(x) for x in u), None, None)
+    return [Individual(k, tuple(int(j) for j in t), tuple(float(x) for x in u), None, None)
             for k, (t, u) in enumerate(zip(targets, U))]
 
 
@@ -117,7 +117,7 @@ def _individuals(offspring: operators.Offspring, ids: list, first_id: int, seed:
     bred, new_id = [], first_id
     for k, target in enumerate(targets):
         u = tuple(float(x) for x in offspring.U[k])
-        gene = sequences.target_gene(target)
+        gene = tuple(int(j) for j in target)
         if offspring.source[k] >= 0:
             elite = ids[offspring.source[k]]
             bred.append(Individual(elite, gene, u, elite, None))
@@ -163,7 +163,7 @@ class Engine(Protocol):
 
 class PaperEngine:
     """The paper's IGA: breeds from the last generation's tournament fitness; answers its champion.
-    `target_rule` (`operators.Mating`'s target rule: `(pool, parents, rng) -> targets`) lets a benchmark
+    `target_rule` (`operators.Mating`'s target rule: `(pool, parents, rng) -> targets (k, K)`, `pool.targets (n, K)`) lets a benchmark
     try another reading of the child's target draw (default the paper's `operators.FitnessShare`, shift by
     shift for a sequence of gaze shifts)."""
 
@@ -184,7 +184,7 @@ class PaperEngine:
         ids = [m.id for m in members]
         fitness = tournament.fitness_vector(tournament.tournament_fitness(history[-1].results, cfg), ids)
         offspring = operators.breed_by_fitness(
-            np.array([m.target for m in members]), np.array([m.u for m in members]), fitness, cfg,
+            np.array([m.targets for m in members]), np.array([m.u for m in members]), fitness, cfg,
             rng_for(seed, generation, "breed"), self.space.repair_unit, n_targets=self.space.n_targets,
             target_rule=self.target_rule)
         return _individuals(offspring, ids, next_id(history), seed, generation, self.space)
@@ -222,13 +222,13 @@ class AssistedEngine:
         return cls(scene, space)
 
     def archive(self, history) -> tuple:
-        """(ids, targets (N,) or (N, K), U (N, genes)) of every individual shown, in order of first showing."""
+        """(ids, targets (N, K), U (N, genes)) of every individual shown, in order of first showing."""
         seen = {}
         for rated in history:
             for m in rated.members:
                 seen.setdefault(m.id, m)
         ids = list(seen)
-        return ids, np.array([seen[i].target for i in ids], dtype=np.int64), np.array([seen[i].u for i in ids])
+        return ids, np.array([seen[i].targets for i in ids], dtype=np.int64), np.array([seen[i].u for i in ids])
 
     def model(self, history) -> tuple:
         """(ids, targets, U, Model) fit on every vote of `history` (each rater's, where a match had several)."""
@@ -251,7 +251,7 @@ class AssistedEngine:
         for g in range(1, len(history)):
             model = self.model(history[:g])[3]
             members = history[g].members
-            t = np.array([m.target for m in members], dtype=np.int64)
+            t = np.array([m.targets for m in members], dtype=np.int64)
             mean = model.predict(self.features(t, np.array([m.u for m in members])), t)
             row = {m.id: k for k, m in enumerate(members)}
             hits += sum(bool(mean[row[r.winner]] > mean[row[r.loser]]) for r in history[g].comparisons)
@@ -267,7 +267,7 @@ class AssistedEngine:
                                    screen=screen)
         members = _individuals(offspring, ids, next_id(history), seed, generation, self.space)
         if self.acfg.spread_pairs:  # the model's features decide who meets whom in round 1
-            t = np.array([m.target for m in members], dtype=np.int64)
+            t = np.array([m.targets for m in members], dtype=np.int64)
             members = [members[k] for k in assisted.spread_order(model.z(self.features(t, np.array([m.u for m in members])), t))]
         return members
 
@@ -277,7 +277,7 @@ class AssistedEngine:
         if not history:
             return None
         model = self.model(history)[3]
-        t = np.array([m.target for m in members], dtype=np.int64)
+        t = np.array([m.targets for m in members], dtype=np.int64)
         utility = dict(zip((m.id for m in members), model.predict(self.features(t, np.array([m.u for m in members])), t)))
         return lambda a, b: float(utility[a] - utility[b])
 

@@ -1,7 +1,7 @@
-"""The target genes of a gaze sequence (K >= 2 shifts): one discrete gene per shift.
+"""The target genes of a gaze sequence of K shifts (K = 1: the paper's one target): one discrete gene per shift.
 
 Arrays: `targets (n, K) int in [0, n_targets)`, row i the targets of individual i's shifts in order;
-`fitness (n,)`. One shift keeps the paper's `(n,)` targets.
+`fitness (n,)`. One shift is `(n, 1)`: the operators draw the same for it as for the paper's `(n,)`.
 
 - A child's targets: `operators.FitnessShare`, the paper's `Pr^j = g_j / sum g` per shift
   (`operators.shift_probabilities`, `operators.draw_sequences`): `g_j^k` the sum of the fitness of the
@@ -23,12 +23,6 @@ import numpy as np
 from gazeiga.ga import operators
 
 
-def target_gene(row) -> int | tuple:
-    """An individual's target gene from a row of a targets array: an int for one shift, a tuple of K."""
-    row = np.asarray(row)
-    return int(row) if row.ndim == 0 else tuple(int(j) for j in row)
-
-
 def combinations(n_targets: int, n_shifts: int, repeat: bool) -> np.ndarray:
     """`(C, K) int`: every target sequence of K shifts, in lexicographic order; without `repeat`, only
     those where no shift looks at the same target as the one before."""
@@ -39,11 +33,10 @@ def combinations(n_targets: int, n_shifts: int, repeat: bool) -> np.ndarray:
 
 def initial_sequences(n_targets: int, n_shifts: int, population: int, rng: np.random.Generator,
                       repeat: bool = False) -> np.ndarray:
-    """Generation 0's targets: `(population,)` for one shift (`operators.initial_targets`, the same
-    draws), `(population, K)` for K: each valid combination an equal share (`population // C`), the
-    `population % C` remaining places on distinct combinations drawn without replacement, shuffled."""
-    if n_shifts == 1:
-        return operators.initial_targets(n_targets, population, rng)
+    """Generation 0's targets `(population, K)`: each valid combination an equal share (`population // C`),
+    the `population % C` remaining places on distinct combinations drawn without replacement, shuffled.
+    One shift's combinations are the targets in order, so K = 1 draws the paper's
+    `operators.initial_targets` exactly."""
     combos = combinations(n_targets, n_shifts, repeat)
     if len(combos) == 0:
         raise ValueError(f"no sequence of {n_shifts} shifts over {n_targets} target(s) without looking at one "

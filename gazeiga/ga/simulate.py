@@ -35,7 +35,7 @@ from gazeiga.values import is_whole
 class GenerationRecord:
     """One rated generation of P individuals, rows in bracket order.
 
-    `ids (P,) int`, `targets (P,) int`, `U (P, 16)`, `genomes` (decoded), `source (P,) int` (for an
+    `ids (P,) int`, `targets (P, K) int`, `U (P, 16)`, `genomes` (decoded), `source (P,) int` (for an
     elite the id it copies, else -1), `results` (the P - 1 match results in play order, by id),
     `votes` (the raw answers, same order), `fitness (P,)` from the tournament, `loss_deg (P,)` the
     rater's TRUE loss (a person would not know it), `champion` the ROW that won the final, `answer`
@@ -179,7 +179,7 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
     members = evolution.generation_zero(space, cfg.population, seed)
     records, history, shown = [], [], {}
     for g in range(n_gen):
-        genomes = {m.id: space.decode(m.target, np.array(m.u)) for m in members}
+        genomes = {m.id: space.decode(m.targets, np.array(m.u)) for m in members}
         shown.update(genomes)
         if hasattr(rater, "losses"):
             rater.losses(list(genomes.values()))  # animate the generation's clips in one batch
@@ -190,7 +190,7 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
         fitness = tournament_fitness(results, cfg)
         ids = [m.id for m in members]
         records.append(GenerationRecord(
-            generation=g, ids=np.array(ids), targets=np.array([m.target for m in members]),
+            generation=g, ids=np.array(ids), targets=np.array([m.targets for m in members]),
             U=np.array([m.u for m in members]), genomes=tuple(genomes[i] for i in ids),
             source=np.array([-1 if m.source is None else m.source for m in members]), results=results,
             votes=votes, fitness=fitness_vector(fitness, ids),

@@ -84,18 +84,18 @@ class GenomeSpace:
                                np.full(4, self.duration_s), np.ones(3), self.caps_deg, self.caps_deg])
         return lo, span
 
-    def decode(self, target, u: np.ndarray) -> Genome:
-        """Unit vector of a repaired individual -> physical Genome. `target`: the target index of a
-        one-shift genome, or the K target indices of a sequence, in order."""
-        if self.n_shifts == 1:
-            target = int(np.asarray(target).reshape(-1)[0])
+    def decode(self, targets, u: np.ndarray) -> Genome:
+        """Unit vector of a repaired individual -> physical Genome. `targets`: its K target indices, in order."""
+        targets, u = self._targets(targets), np.asarray(u, float)
+        if self.n_shifts == 1:  # the paper's chromosome (Layout(1)): its own time and offset scales
+            target = targets[0]
             lo, span = self._scales(target)
             v = np.clip(lo + np.asarray(u, float) * span, lo, lo + span)  # no 1-ulp escapes past a bound
             v[MAX] = np.maximum(v[MAX], MIN_MAX_DEG)
             v = [float(x) for x in v]
             return Genome.single(self.target_names[target], tuple(v[OFFSET]), *v[TIMES],
                                  tuple(v[BLEND]), tuple(v[THRESHOLD]), tuple(v[MAX]))
-        targets, u, layout = self._targets(target), np.asarray(u, float), self.layout
+        layout = self.layout
         times = timeline(u[layout.times], self.n_shifts, self.duration_s)
         shifts = []
         for k, j in enumerate(targets):
@@ -108,14 +108,14 @@ class GenomeSpace:
         limit = np.maximum(np.clip(u[layout.max] * caps, 0.0, caps), MIN_MAX_DEG)
         return Genome(tuple(shifts), *(tuple(float(x) for x in v) for v in (blend, threshold, limit)))
 
-    def _targets(self, target) -> tuple:
-        targets = tuple(int(j) for j in np.asarray(target).reshape(-1))
+    def _targets(self, targets) -> tuple:
+        targets = tuple(int(j) for j in np.asarray(targets).reshape(-1))
         if len(targets) != self.n_shifts:
             raise ValueError(f"{len(targets)} targets for a genome of {self.n_shifts} shifts")
         return targets
 
     def encode(self, genome: Genome) -> tuple:
-        """Physical Genome -> (target index, or the K target indices as a tuple; unit vector);
+        """Physical Genome -> (its K target indices as a tuple, unit vector);
         degenerate ranges encode as 0.5. The genome must have `n_shifts` shifts."""
         if genome.n_shifts != self.n_shifts:
             raise ValueError(f"a genome of {genome.n_shifts} shifts in a space of {self.n_shifts}")
@@ -125,7 +125,7 @@ class GenomeSpace:
             v = np.array(genome.reals)
             with np.errstate(divide="ignore", invalid="ignore"):
                 u = np.where(span > 0, (v - lo) / np.where(span > 0, span, 1.0), 0.5)
-            return target, u
+            return (target,), u
         layout = self.layout
         targets = tuple(self.target_names.index(s.target) for s in genome.shifts)
         u = np.empty(layout.size)

@@ -188,8 +188,9 @@ def encode_generation(number: int, members: list) -> dict:
 
 
 def encode_individual(m: Individual) -> dict:
-    """A target index (a list of them, one per gaze shift, for a sequence) and the unit genes."""
-    target = list(m.target) if isinstance(m.target, tuple) else m.target
+    """A target index (a list of them, one per gaze shift, for a sequence) and the unit genes. One
+    shift's target is the index itself: the journal form of runs made before sequences."""
+    target = m.targets[0] if len(m.targets) == 1 else list(m.targets)
     return {"id": m.id, "target": target, "u": list(m.u), "source": m.source,
             "parents": None if m.parents is None else list(m.parents)}
 
@@ -205,7 +206,7 @@ def decode_generation(ev: dict, shifts: int = 1) -> tuple:
         if ident in seen:
             raise BadEvent(f"{where}id", f"id {ident} appears twice")
         seen.add(ident)
-        target = whole(ind, "target", where) if shifts == 1 else _targets(ind, shifts, where)
+        target = (whole(ind, "target", where),) if shifts == 1 else _targets(ind, shifts, where)
         u = _get(ind, "u", where)
         if not (isinstance(u, list) and len(u) == size and all(is_unit(x) for x in u)):
             raise BadEvent(f"{where}u", f"must be a list of {size} numbers in [0, 1], got {shown(u)}")

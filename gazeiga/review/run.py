@@ -85,15 +85,15 @@ class Run:
         """Every individual's target is one of the scene's (the journal alone cannot tell)."""
         for gen in self.state.generations:
             for k, ind in enumerate(gen.individuals.values()):
-                if max(np.atleast_1d(ind.target)) >= self.space.n_targets:
+                if max(ind.targets) >= self.space.n_targets:
                     raise RunError(f"{self.layout.journal}:{gen.seq}: event 'generation' field individuals[{k}]."
                                    f"target: must be a target index 0..{self.space.n_targets - 1} of the run's "
-                                   f"scene, got {ind.target}; restore the run from a backup")
+                                   f"scene, got {events.encode_individual(ind)['target']}; restore the run from a backup")
 
     # ------------------------------------------------------------------ reading
     def genome(self, ident: int) -> Genome:
         ind = self.state.individual(ident)
-        return self.space.decode(ind.target, np.array(ind.u))
+        return self.space.decode(ind.targets, np.array(ind.u))
 
     def clip_path(self, ident: int) -> Path:
         return self.layout.clip(self.scene, self.genome(ident), self.settings)

@@ -14,9 +14,9 @@ from gazeiga.formats.genome_json import genome_from_dict, load_genome
 def test_demo_genome_loads_and_round_trips(space, demo_genome):
     assert demo_genome.targets == ("car",) and demo_genome.blend == (1.0, 0.6, 0.25)
     assert genome_from_dict(json.loads(demo_genome.to_json()), space) == demo_genome
-    target, u = space.encode(demo_genome)
-    assert target == 1 and u.shape == (16,) and np.all((u >= 0) & (u <= 1))
-    back = space.decode(target, u)
+    targets, u = space.encode(demo_genome)
+    assert targets == (1,) and u.shape == (16,) and np.all((u >= 0) & (u <= 1))
+    back = space.decode(targets, u)
     assert back.targets == demo_genome.targets
     np.testing.assert_allclose(back.reals, demo_genome.reals, atol=1e-12)
 

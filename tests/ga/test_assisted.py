@@ -37,7 +37,7 @@ def run(scene, space, ideal):
 
 
 def history_of(sim):
-    return [evolution.Rated(tuple(evolution.Individual(int(i), int(t), tuple(u)) for i, t, u in zip(r.ids, r.targets, r.U)),
+    return [evolution.Rated(tuple(evolution.Individual(int(i), tuple(int(j) for j in t), tuple(u)) for i, t, u in zip(r.ids, r.targets, r.U)),
                             r.results) for r in sim.records]
 
 
@@ -98,7 +98,7 @@ def test_the_model_learns_what_a_noiseless_rater_prefers(run, scene, ideal):
     sim, engine = run
     ids, targets, U, model = engine.model(history_of(sim))
     rater = SimulatedRater(scene, ideal, error_rate=0.0)
-    loss = rater.losses([engine.space.decode(int(t), u) for t, u in zip(targets, U)])
+    loss = rater.losses([engine.space.decode(t, u) for t, u in zip(targets, U)])
     rank = lambda x: np.argsort(np.argsort(x))  # noqa: E731
     assert np.corrcoef(rank(model.mean), rank(-loss))[0, 1] > 0.7
     assert loss[assisted.pick(model)] <= np.percentile(loss, 10)
@@ -123,7 +123,7 @@ def test_breeding_keeps_the_model_best_as_elites_and_each_child_in_its_parents_f
                               engine.features, n_targets=3, screen=screen)
 
     off = bred(0)
-    assert off.targets.shape == (8,) and off.U.shape == (8, 16) and off.n_elites == 2
+    assert off.targets.shape == (8, 1) and off.U.shape == (8, 16) and off.n_elites == 2
     np.testing.assert_array_equal(off.source[:2], np.argsort(-model.mean, kind="stable")[:2])
     np.testing.assert_array_equal(off.U[:2], U[off.source[:2]])
     children = 0
@@ -165,7 +165,7 @@ def test_an_assisted_child_is_always_repaired_into_the_genomes_bounds_and_order(
         assert np.all((kids >= 0) & (kids <= 1))
         assert np.all(np.diff(kids[:, TIMES], axis=1) >= 0) and np.all(kids[:, THRESHOLD] < kids[:, MAX])
         for t, u in zip(off.targets, off.U):
-            space.validate(space.decode(int(t), u))
+            space.validate(space.decode(t, u))
     assert raw_outside >= 10  # without the repair the times would be out of order
     with pytest.raises(ValueError, match="outside"):
         assisted.breed(targets, U, model, cfg, ACFG, np.random.default_rng(0), lambda x: x + 2.0,

@@ -14,11 +14,11 @@ from gazeiga.ga.tournament import Result
 def test_generation_zero_has_equal_target_shares_and_puts_hand_made_genomes_first(space, demo_genome):
     members = evolution.generation_zero(space, 8, seed=3, seed_genomes=(demo_genome,))
     assert [m.id for m in members] == list(range(8))
-    target, u = space.encode(demo_genome)
-    assert members[0].target == target and np.allclose(members[0].u, u)
+    targets, u = space.encode(demo_genome)
+    assert members[0].targets == targets and np.allclose(members[0].u, u)
     again = evolution.generation_zero(space, 8, seed=3)
-    assert [m.target for m in again[1:]] == [m.target for m in members[1:]]   # the seed decides the rest
-    counts = np.bincount([m.target for m in again], minlength=space.n_targets)
+    assert [m.targets for m in again[1:]] == [m.targets for m in members[1:]]   # the seed decides the rest
+    counts = np.bincount([m.targets[0] for m in again], minlength=space.n_targets)
     assert counts.max() - counts.min() <= 1
     assert evolution.generation_zero(space, 8, seed=4) != again
 
@@ -66,7 +66,7 @@ def test_the_engine_registry_answers_what_a_run_asks_by_name():
 
 
 def test_matches_come_from_the_placement_stream_of_their_round():
-    members = [Individual(i, 0, (0.5,) * 16) for i in range(8)]
+    members = [Individual(i, (0,), (0.5,) * 16) for i in range(8)]
     results = play_final(7, 2, members)
     assert [r.match.round for r in results] == [1] * 4 + [2] * 2 + [3]
     assert results == play_final(7, 2, members) and results[-1].winner == 0

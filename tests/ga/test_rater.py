@@ -338,7 +338,7 @@ def test_simulate_takes_an_engine_variant_for_the_target_rule(scene, ideal):
         return operators.FitnessShare()(pool, parents, rng)
 
     def first_target(pool, parents, rng):
-        return np.zeros(len(parents), dtype=np.int64)
+        return np.zeros((len(parents), 1), dtype=np.int64)   # (k, K): one shift
 
     space = GenomeSpace.from_scene(scene)
     plain = simulate(scene, rater, IGAConfig(), 4, generations=3)

@@ -194,7 +194,7 @@ def test_the_fitness_share_of_one_shift_is_the_papers_draw_exactly():
 def test_generation_zero_of_one_shift_is_the_papers_draw():
     for seed in range(20):
         assert np.array_equal(sequences.initial_sequences(3, 1, 8, rng(seed)),
-                              operators.initial_targets(3, 8, rng(seed)))
+                              operators.initial_targets(3, 8, rng(seed))[:, None])
 
 
 @pytest.mark.parametrize("n_targets, k, population, repeat, combos", [

@@ -32,7 +32,7 @@ def test_a_config_without_an_engine_or_a_run_id_is_refused():
 
 
 def test_individuals_round_trip_with_their_provenance():
-    members = [Individual(12, 2, (0.25,) * 16, None, (3, 4, 5)), Individual(3, 1, (0.5,) * 16, 3, None)]
+    members = [Individual(12, (2,), (0.25,) * 16, None, (3, 4, 5)), Individual(3, (1,), (0.5,) * 16, 3, None)]
     assert events.decode_generation(events.encode_generation(4, members)) == (4, members)
 
 

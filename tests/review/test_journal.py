@@ -22,7 +22,7 @@ def test_created_run_replays_to_generation_zero_with_round_one_open(run):
     state = load_state(run.dir)
     assert [e["event"] for e in read_journal(run.dir)] == ["created", "generation", "round_opened"]
     assert len(state.current.individuals) == 8 and state.open_round.number == 1
-    assert sorted(i.target for i in state.current.individuals.values()).count(0) in (2, 3)  # equal shares of 3
+    assert sorted(i.targets[0] for i in state.current.individuals.values()).count(0) in (2, 3)  # equal shares of 3
     assert (run.dir / "gen-000" / "population.json").exists() and (run.dir / "ballots" / "g000-r1.csv").exists()
     assert (run.dir / "scene.toml").read_bytes() == CROSSING.read_bytes()
 

@@ -13,7 +13,6 @@ import pytest
 from conftest import CROSSING, DEMO_GENOME, TINY, fill_ballot, invoke, play_to_the_end
 from gazeiga.formats.curves_csv import COLUMNS
 from gazeiga.formats.genome_json import load_genome
-from gazeiga.ga import sequences
 from gazeiga.review.events import encode_individual
 from gazeiga.review.export import export_run
 from gazeiga.review.journal import read_journal
@@ -43,7 +42,7 @@ def test_a_two_shift_run_through_csv_ballots_to_an_export(tmp_path):
     run = Run(run_dir)
     assert run.config.shifts == 2 and run.space.n_shifts == 2
     gen0 = list(run.state.generations[0].individuals.values())
-    combos = {tuple(m.target) for m in gen0}
+    combos = {m.targets for m in gen0}
     assert len(combos) == 6 and all(len(m.u) == 24 for m in gen0)   # all 6 orders of 3 targets, 8 clips
     status = json.loads(invoke("status", run_dir, "--json").output)
     assert status["shifts"] == 2 and all(len(i["targets"]) == 2 for i in status["individuals"])
@@ -55,7 +54,7 @@ def test_a_two_shift_run_through_csv_ballots_to_an_export(tmp_path):
     assert run.state.finished
     for gen in run.state.generations[1:]:
         for ind in gen.individuals.values():
-            assert len(ind.target) == 2 and ind.target[0] != ind.target[1]
+            assert len(ind.targets) == 2 and ind.targets[0] != ind.targets[1]
             run.space.validate(run.genome(ind.id))
 
     out = invoke("export", run_dir).output  # renders the answer's clip for real (96x72, 5 fps)
@@ -103,7 +102,7 @@ def test_a_scene_of_one_target_needs_repeats_for_a_sequence(tmp_path):
     assert out.exit_code == 1 and "needs two targets to look at one after the other" in out.output
     scene.write_text("repeat_targets = true\n" + one)
     run = Run(invoke("new", tmp_path / "r", "--scene", scene, "--shifts", 2, "--no-render") and tmp_path / "r")
-    assert {tuple(m.target) for m in run.state.generations[0].individuals.values()} == {(0, 0)}
+    assert {m.targets for m in run.state.generations[0].individuals.values()} == {(0, 0)}
 
 
 # ------------------------------------------------------------------ runs made before sequences
@@ -155,7 +154,6 @@ def test_generation_zero_of_a_one_shift_run_is_drawn_as_before(tmp_path):
     run = Run(invoke("new", tmp_path / "r", "--scene", CROSSING, "--seed", old[0]["config"]["seed"], "--no-render")
               and tmp_path / "r")
     assert [encode_individual(m) for m in run.state.generations[0].individuals.values()] == old[1]["individuals"]
-    assert sequences.target_gene(np.array(3)) == 3
 
 
 def ballot_rows(text):
