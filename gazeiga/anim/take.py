@@ -123,6 +123,7 @@ class TakeSource:
     ground: Trajectory         # his ground position and heading, times from the window's start
     up_file: np.ndarray        # (3,) the take's up and forward at the window's start, in the file's axes
     forward_file: np.ndarray
+    mover: int = 0             # the joint whose path places him (`moving_joint`): the pelvis under a static root
 
     def native_times(self, duration_s: float) -> np.ndarray:
         """(K,) scene times of the take's own frames within [0, duration_s]."""
@@ -188,7 +189,7 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     placement = geometry.rigid(align, np.asarray(position, float) - align @ (scale * under))
     ground = _ground(world[:, mover], axes, placement, scale, take.frame_time_s, start_s)
     skeleton, rig = _in_metres(sk, rig, scale, height)
-    return TakeSource(take, skeleton, rig, scale, scale_how, height, placement, float(start_s), ground, up, forward)
+    return TakeSource(take, skeleton, rig, scale, scale_how, height, placement, float(start_s), ground, up, forward, mover)
 
 
 def placed(take: Take, placement: Placement, duration_s: float) -> TakeSource:

@@ -176,9 +176,9 @@ class ProceduralBody(RigidBody):
 class CapsuleBody(RigidBody):
     """Capsules on a take's bones (`gazeiga.render.body.body_parts`), gazeiga's face on its head."""
 
-    def __init__(self, skeleton, rig, height_m: float, colors: dict):
+    def __init__(self, skeleton, rig, height_m: float, colors: dict, mover: int = 0):
         s = height_m / 1.75
-        super().__init__(body_parts(skeleton, rig, s, colors), GazeigaFace(s, colors))
+        super().__init__(body_parts(skeleton, rig, s, colors, mover=mover), GazeigaFace(s, colors))
 
 
 def character_colors(scene) -> dict:
@@ -192,4 +192,4 @@ def body_for(scene) -> Body:
     source, colors = motion_source(scene), character_colors(scene)
     if scene.character.take is None:
         return ProceduralBody(source.height_m, colors)
-    return CapsuleBody(source.skeleton, source.rig, source.height_m, colors)
+    return CapsuleBody(source.skeleton, source.rig, source.height_m, colors, source.mover)

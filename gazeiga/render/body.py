@@ -63,16 +63,18 @@ def _colour(region: str, reach: float, colors: dict):
     return {"spine": colors["shirt"], "neck": colors["skin"]}.get(region, colors["skin"])
 
 
-def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail: int = 1) -> dict:
+def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail: int = 1, mover: int = 0) -> dict:
     """joint name -> part (in that joint's frame) for every joint with a bone to draw; the head and
     everything below it are left to gazeiga's own head (`gazeiga.render.meshes.face_parts`).
-    s = his height / 1.75 m."""
+    s = his height / 1.75 m. mover: the joint that carries him (`gazeiga.anim.take.moving_joint`): the
+    static nodes above it (a reference root at the origin) are no bones of his and get nothing."""
     region, kids = regions(skeleton, rig), skeleton.children()
+    above = set(skeleton.ancestors(mover)[1:])
     reach = _reach(skeleton, region)
     sections = 6 + 4 * detail
     parts = {}
     for j, name in enumerate(skeleton.names):
-        if region[j] == "head" or j == rig.index("head"):
+        if region[j] == "head" or j == rig.index("head") or j in above:
             continue
         bones = [skeleton.offsets[k] for k in kids[j] if region[k] != "head" or k == rig.index("head")]
         if not kids[j] and skeleton.ends is not None:
@@ -88,14 +90,14 @@ def body_parts(skeleton: Skeleton, rig: GazeRig, s: float, colors: dict, detail:
             pieces.append(limb_part(np.zeros(3), end, min(radius, 0.45 * length), _colour(region[j], reach[j], colors),
                                 sections))
         if region[j] == "spine":
-            pieces.append(_torso(skeleton, rig, j, kids[j], s, colors))
+            pieces.append(_torso(skeleton, rig, j, kids[j], s, colors, j == mover))
         pieces = [p for p in pieces if p is not None]
         if pieces:
             parts[name] = merge_parts(pieces)
     return parts
 
 
-def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, colors: dict):
+def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, colors: dict, pelvis: bool):
     """An ellipsoid around the bone from spine joint j to its child on the way up (or, for the chest,
     up to the shoulders), as wide as a torso, in the character's left/up/forward at that joint."""
     chain = skeleton.ancestors(rig.index("head"))
@@ -113,6 +115,6 @@ def _torso(skeleton: Skeleton, rig: GazeRig, j: int, kids: list, s: float, color
         return None
     axes = rig.look[j]                                   # columns: left, up, forward in j's frame
     radii = np.array([0.17 * s, max(length * 0.75, 0.06 * s), 0.105 * s])
-    part = ellipsoid_part(radii, np.zeros(3), colors["shirt"] if j != 0 else colors["trousers"], 2)
+    part = ellipsoid_part(radii, np.zeros(3), colors["trousers"] if pelvis else colors["shirt"], 2)
     positions, normals, rgb, faces = part
     return positions @ axes.T + end / 2, normals @ axes.T, rgb, faces
