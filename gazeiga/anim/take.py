@@ -29,6 +29,7 @@ HEAD_SHARE = float(humanoid().offsets[:5, 1].sum() / REFERENCE_HEIGHT_M)
 SNAP_UP_DEG = 45.0              # see file_up
 STANDING_QUANTILE = 0.9         # his head this high or lower 90% of the time: standing (a take may crouch)
 GROUND_SMOOTHING_S = 1.0         # the ground path (follow camera, close-up) averages out the gait's sway
+FRAME_SLACK = 0.01              # frames: a rounded frame time's drift over a long take stays well inside it
 VIRTUAL_EYES = ("gazeiga:eye_l", "gazeiga:eye_r")
 
 
@@ -126,11 +127,14 @@ class TakeSource:
     mover: int = 0             # the joint whose path places him (`moving_joint`): the pelvis under a static root
 
     def native_times(self, duration_s: float) -> np.ndarray:
-        """(K,) scene times of the take's own frames within [0, duration_s]."""
+        """(K,) scene times of the take's own frames within [0, duration_s]. A frame within a hundredth
+        of a frame of the window's ends is in it (at the end's time): a file's frame time is rounded
+        (`0.0083333` for 120 fps), so the frame at start_s = 1 s falls 4 us before it."""
         dt, first = self.take.frame_time_s, self.take.first_frame
         k = np.arange(first, self.take.n_frames)
         t = (k - first) * dt - self.start_s
-        return t[(t >= -1e-9) & (t <= duration_s + 1e-9)]
+        slack = FRAME_SLACK * dt
+        return np.clip(t[(t >= -slack) & (t <= duration_s + slack)], 0.0, duration_s)
 
     def frames_of(self, times) -> np.ndarray:
         """(T,) the take's frame numbers at scene times that fall on its frames."""

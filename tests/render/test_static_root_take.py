@@ -46,3 +46,12 @@ def test_no_capsule_hangs_from_the_static_root(takes):
     spheres = body.pose(motion, world).spheres
     reach = np.linalg.norm(spheres[..., :3] - world[:, None, rewritten.skeleton.index("Hips"), :3, 3], axis=-1)
     assert reach.max() < 1.3                                        # every part on him, none back at the origin
+
+
+def test_a_rounded_frame_time_starts_the_window_on_its_frame():
+    take = take_of(parse_bvh(static_root_walk(3.0), "static-root.bvh"))
+    assert take.frame_time_s == pytest.approx(0.0083333) and take.frame_time_s < 1.0 / 120.0
+    source = place_take(take, duration_s=1.5, start_s=1.0)
+    times = source.native_times(1.5)
+    assert len(times) == 181 and times[0] == 0.0 and times[-1] == pytest.approx(1.5, abs=1e-4)
+    assert list(source.frames_of(times[:2])) == [120, 121]
