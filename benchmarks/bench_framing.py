@@ -1,0 +1,159 @@
+"""The framing measured in pixels (issue 27's Measure), on every scene we ship (scenes/*.toml).
+
+    .venv/bin/python benchmarks/bench_framing.py [--fps 2] [--size 320x240] [scenes/crossing.toml ...]
+
+Each scene is rendered with colour-coded materials: his shirt pure red, his irises pure green, each
+target's colour a distinct pure primary/secondary (a mesh character: his whole mesh red). Lambert
+shading scales a colour's channels alike, so a zero channel stays zero and a pixel's code is read back
+from which channels are on. Rendered at 320x240, `--fps` frames a second, without the close-up (the
+main view) and with it, once with no gaze and once with a head-led gaze (a shift to each target in turn,
+head blend 1). Printed per scene and gaze, beside the issue's goals:
+
+  him     share of frames his shirt shows in the main view (>= 95%) and its median px (>= ~500)
+  target  share of frames each target shows in the main view (>= 90%)
+  hides   the share of his shirt and of each target's pixels under the close-up's rectangle (median
+          over the frames it shows; <= 25%)
+  eyes    share of frames his irises show in the close-up (>= 90%; n/a: a mesh with painted-on eyes)
+
+"Shows": at least MIN_PX pixels of its code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from gazeiga.anim.base import base_motion, motion_source  # noqa: E402
+from gazeiga.anim.gaze import animate  # noqa: E402
+from gazeiga.anim.genome import Genome, Shift  # noqa: E402
+from gazeiga.formats.scene_toml import load_scene  # noqa: E402
+from gazeiga.render.clip import ClipRenderer  # noqa: E402
+from gazeiga.render.graph import closeup_corner  # noqa: E402
+from gazeiga.render.settings import RenderSettings  # noqa: E402
+from gazeiga.render.skinned import scene_body  # noqa: E402
+
+SHIRT, IRIS = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)
+TARGET_CODES = ((0.0, 0.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 0.0), (0.0, 1.0, 1.0))
+MIN_PX = 4                    # a code shows in a frame with at least this many pixels
+GOALS = {"him": 0.95, "shirt_px": 500, "target": 0.90, "hides": 0.25, "eyes": 0.90}
+
+
+def coded_scene(scene):
+    """The scene with his shirt, irises and each target in their codes (a copy; no digest, so no cache
+    entry of the real scene is reused)."""
+    if len(scene.targets) > len(TARGET_CODES):
+        raise SystemExit(f"{scene.source}: more than {len(TARGET_CODES)} targets; add codes to TARGET_CODES")
+    character = dataclasses.replace(scene.character, colors={**scene.character.colors, "shirt": SHIRT, "iris": IRIS})
+    targets = tuple(dataclasses.replace(t, color=np.array(code)) for t, code in zip(scene.targets, TARGET_CODES))
+    return dataclasses.replace(scene, character=character, targets=targets, digest="")
+
+
+def coded_body(scene):
+    """The scene's body; a mesh character's own meshes (lod "all") recoloured to the shirt's code."""
+    body = scene_body(scene)
+    if scene.character.mesh is not None:
+        body.meshes = tuple(dataclasses.replace(m, part=(*m.part[:2], np.tile(SHIRT, (len(m.part[0]), 1)), m.part[3]))
+                            if m.lod == "all" else m for m in body.meshes)
+    return body
+
+
+def code_masks(frames: np.ndarray, codes) -> np.ndarray:
+    """(C, T, H, W) bool: which pixels of frames (T, H, W, 3) uint8 carry each code (3,) in [0, 1]."""
+    f = frames.astype(np.int32)
+    top = f.max(axis=-1)
+    lit = top >= 40
+    on, off = f >= 0.6 * top[..., None], f <= 0.08 * top[..., None]
+    out = []
+    for code in codes:
+        want = np.array(code) > 0.5
+        out.append(lit & np.all(np.where(want, on, off), axis=-1))
+    return np.stack(out)
+
+
+def head_led(scene) -> Genome:
+    """One shift to each target in turn over the clip (at most four), head-led (head blend 1)."""
+    names = [t.name for t in scene.targets][:4]
+    span = scene.duration_s / len(names)
+    shifts = tuple(Shift(name, (0.0, 0.0, 0.0), i * span + 0.05 * span, i * span + 0.25 * span,
+                         i * span + 0.75 * span, i * span + 0.95 * span) for i, name in enumerate(names))
+    return Genome(shifts, (1.0, 1.0, 0.2), (0.0, 0.0, 15.0), (35.0, 75.0, 30.0))
+
+
+def measure(scene, size: tuple, fps: float, gaze: str) -> dict:
+    """The figures of one scene and gaze ("none" | "head-led")."""
+    coded = coded_scene(scene)
+    motion = base_motion(coded, fps) if gaze == "none" else animate(coded, head_led(coded), fps).motion
+    body = coded_body(coded)
+    plain = RenderSettings(width=size[0], height=size[1], fps=fps, inset=False)
+    inset = dataclasses.replace(plain, inset=True)
+    codes = (SHIRT, IRIS, *TARGET_CODES[:len(scene.targets)])
+    main = code_masks(np.stack(list(ClipRenderer(coded, plain, body=body).render_frames(motion))), codes)
+    has_closeup = coded.camera.closeup != "off"
+    closeup = (code_masks(np.stack(list(ClipRenderer(coded, inset, body=body).render_frames(motion))), codes)
+               if has_closeup else None)
+    left, top, w, h = inset.inset_rect(closeup_corner(coded, inset), coded.camera.closeup_size)
+    in_rect = np.zeros(size[::-1], bool)
+    in_rect[top:top + h, left:left + w] = True
+    px = main.sum(axis=(2, 3))                                   # (C, T)
+    under = (main & in_rect).sum(axis=(2, 3))
+
+    def hides(c):
+        shown = px[c] >= MIN_PX
+        return float(np.median(under[c][shown] / px[c][shown])) if has_closeup and shown.any() else float("nan")
+
+    painted = getattr(motion_source(coded), "eyes", None) == "none"   # a mesh whose eyes are painted on: no irises
+    eyes = (float(((closeup[1] & in_rect).sum(axis=(1, 2)) >= MIN_PX).mean())
+            if has_closeup and not painted else float("nan"))
+    return {"frames": px.shape[1], "closeup": closeup_corner(coded, inset) if has_closeup else "off",
+            "him": float((px[0] >= MIN_PX).mean()), "shirt_px": float(np.median(px[0])), "him_hidden": hides(0),
+            "eyes": eyes, "targets": {t.name: (float((px[2 + i] >= MIN_PX).mean()), hides(2 + i))
+                                       for i, t in enumerate(scene.targets)}}
+
+
+def _pct(x: float, goal: float, low_is_good: bool = False) -> str:
+    if x != x:
+        return "n/a"
+    ok = x <= goal if low_is_good else x >= goal
+    return f"{x:.0%}" + ("" if ok else " ✗")
+
+
+def rows(name: str, camera: str, gaze: str, m: dict) -> str:
+    g = GOALS
+    targets = "; ".join(f"{t} {_pct(shown, g['target'])} / hides {_pct(hid, g['hides'], True)}"
+                        for t, (shown, hid) in m["targets"].items())
+    return (f"| {name} ({camera}, close-up {m['closeup']}) | {gaze} | {m['frames']} | {_pct(m['him'], g['him'])} | "
+            f"{m['shirt_px']:.0f}{'' if m['shirt_px'] >= g['shirt_px'] else ' ✗'} | "
+            f"{_pct(m['him_hidden'], g['hides'], True)} | {targets} | {_pct(m['eyes'], g['eyes'])} |")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenes", nargs="*", type=Path, help="scene files (default: scenes/*.toml)")
+    parser.add_argument("--fps", type=float, default=2.0, help="frames a second sampled (default 2)")
+    parser.add_argument("--size", default="320x240", help="frame size WxH (default 320x240)")
+    args = parser.parse_args(argv)
+    size = tuple(int(v) for v in args.size.split("x"))
+    paths = args.scenes or sorted((ROOT / "scenes").glob("*.toml"))
+    print(f"framing in pixels at {size[0]}x{size[1]}, {args.fps:g} fps; goals: him >= {GOALS['him']:.0%} of frames, "
+          f"shirt >= ~{GOALS['shirt_px']} px, every target >= {GOALS['target']:.0%}, the close-up hides "
+          f"<= {GOALS['hides']:.0%} (median), eyes in the close-up >= {GOALS['eyes']:.0%}; ✗: goal not met")
+    print("| scene (camera) | gaze | frames | him shows | shirt px (median) | close-up hides of him | "
+          "each target: shows / close-up hides | eyes in close-up |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | --- | ---: |")
+    for path in paths:
+        scene = load_scene(path)
+        for gaze in ("none", "head-led"):
+            print(rows(path.stem, scene.camera.mode, gaze, measure(scene, size, args.fps, gaze)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
