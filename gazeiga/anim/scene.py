@@ -23,7 +23,7 @@ HARD_CAPS_DEG = {"eye": 60.0, "head": 100.0, "chest": 70.0}
 
 
 CAMERA_MODES = ("static", "follow", "auto")
-CLOSEUP_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left", "off", "auto")
+CLOSEUP_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left", "off", "auto", "beside")
 CAMERA_SIDES = ("auto", "left", "right")
 CAMERA_HEIGHTS = ("low", "medium", "high")
 FOLLOW_AXES = ("world", "heading")
@@ -42,7 +42,7 @@ class Camera:
     look_at: np.ndarray    # (3,) m: likewise
     yfov_deg: float
     mode: str = "static"
-    closeup: str = "bottom-right"   # the face close-up's corner of the frame, "auto" (chosen per scene) or "off"
+    closeup: str = "bottom-right"   # the face close-up's corner of the frame, "auto" (chosen per scene), "beside" or "off"
     closeup_size: float = 0.6       # its side as a share of the frame's height
     axes: str = "world"             # follow: the offsets' axes, "world" or "heading" (his)
     side: str = "auto"              # auto: behind his "left" or "right" shoulder, or whichever sees more

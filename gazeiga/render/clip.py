@@ -57,8 +57,7 @@ class ClipRenderer:
         # light face, and the ground and props (the close-up shows his head against the sky, alone)
         closeup_lod = np.array([n in g.closeup_only for n, _ in dynamic])   # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
-        views = [View(main, g.main_focal, (settings.width / 2, settings.height / 2),
-                      (0, 0, settings.width, settings.height), g.main_camera,
+        views = [View(main, g.main_focal, g.main_centre, g.main_rect, g.main_camera,
                       in_view(spheres, main, g.main_tan) & ~closeup_lod)]
         if settings.inset and self.scene.camera.closeup != "off":
             inset = inset_camera_poses(motion, body.head, g.inset_distance, face_forward(self.scene, motion.times))

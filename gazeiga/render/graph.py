@@ -41,15 +41,21 @@ class SceneGraph:
         self.material = pyrender.MetallicRoughnessMaterial(
             baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
         cam = scene.camera
-        self.main_camera = self.graph.add(
-            pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0),
-            pose=scene.camera_poses([0.0])[0])
+        corner = closeup_corner(scene, settings)
+        self.main_rect = settings.main_rect(corner, cam.closeup_size)   # narrower than the frame: close-up beside
+        self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
+        self.main_centre = (self.main_rect[2] / 2, settings.height / 2)
+        if self.main_rect[2] == settings.width:
+            main = pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0)
+        else:                               # the same vertical field of view, centred in the narrower view
+            main = pyrender.IntrinsicsCamera(fx=self.main_focal, fy=self.main_focal, cx=self.main_centre[0],
+                                             cy=self.main_centre[1], znear=0.1, zfar=300.0)
+        self.main_camera = self.graph.add(main, pose=scene.camera_poses([0.0])[0])
         s = motion_source(scene).height_m / 1.75
         self.inset_distance = INSET_DISTANCE_M * s
-        self.inset_rect = settings.inset_rect(closeup_corner(scene, settings), cam.closeup_size)
+        self.inset_rect = settings.inset_rect(corner, cam.closeup_size)
         left, top, iw, ih = self.inset_rect
         f = self.inset_focal = inset_focal_px(min(iw, ih), self.body.head_radius_m, self.inset_distance)
-        self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
         self.inset_camera = self.graph.add(
             pyrender.IntrinsicsCamera(fx=f, fy=f, cx=left + iw / 2, cy=top + ih / 2, znear=0.05, zfar=300.0),
             pose=np.eye(4))
@@ -66,7 +72,7 @@ class SceneGraph:
                                    enumerate(zip(self.body_nodes, self.body.meshes)) if m.dynamic}
         self.main_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "main"}
         self.closeup_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "closeup"}
-        self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * settings.width / settings.height,
+        self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * self.main_rect[2] / settings.height,
                          np.tan(np.radians(cam.yfov_deg) / 2))
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
@@ -107,7 +113,7 @@ def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: 
     """The cached graph of `scene` at this size and pipeline; body: draw this one instead of the scene's
     own (`gazeiga.render.skinned.scene_body`), cached as long as the same object is passed."""
     scene_key = scene.digest or f"id{id(scene)}"
-    key = (scene_key, settings.width, settings.height, pipeline, None if body is None else id(body))
+    key = (scene_key, settings.width, settings.height, settings.inset, pipeline, None if body is None else id(body))
     g = _GRAPHS.get(key)
     if g is None or (not scene.digest and g.scene is not scene) or (body is not None and g.body is not body):
         while len(_GRAPHS) >= _MAX_GRAPHS:
@@ -119,7 +125,7 @@ def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: 
 def closeup_corner(scene, settings: RenderSettings) -> str:
     """The close-up's corner: the scene's, or for closeup = "auto" the one (chosen once for the scene,
     every clip alike) that hides the least of him and the targets in the main view over the clip
-    (his points weigh as much as all the targets together; "off": bottom-right, unused)."""
+    (his points weigh as much as all the targets together; "off": bottom-right, unused; "beside" as given)."""
     corner = scene.camera.closeup
     if corner == "off":
         return "bottom-right"

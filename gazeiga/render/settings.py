@@ -53,11 +53,21 @@ class RenderSettings:
 
     def inset_rect(self, corner: str = "bottom-right", share: float = INSET_FRACTION) -> tuple[int, int, int, int]:
         """(left, top, width, height) in image pixels of the face close-up: a square `share` of the
-        frame height (at most half its width) in `corner` (the scene's [camera] closeup)."""
+        frame height (at most half its width) in `corner` (the scene's [camera] closeup); "beside": a strip
+        that wide down the frame's right side (the main view fills the rest, `main_rect`)."""
         side = min(2 * round(self.height * share / 2), 2 * (self.width // 4))
+        if corner == "beside":
+            return self.width - side, 0, side, self.height
         vertical, horizontal = corner.split("-")
         return (self.width - side if horizontal == "right" else 0, self.height - side if vertical == "bottom" else 0,
                 side, side)
+
+    def main_rect(self, corner: str = "bottom-right", share: float = INSET_FRACTION) -> tuple[int, int, int, int]:
+        """(left, top, width, height) of the main view: the whole frame, or left of a close-up "beside"
+        when the close-up is drawn (the frame keeps its size, so both clips of a pair lay out alike)."""
+        if corner == "beside" and self.inset:
+            return 0, 0, self.inset_rect(corner, share)[0], self.height
+        return 0, 0, self.width, self.height
 
     def border_px(self) -> int:
         return max(1, round(self.width / 240))

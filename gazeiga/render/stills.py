@@ -88,8 +88,10 @@ def framing(scene: Scene, settings: RenderSettings, fps: float = 10.0) -> dict:
     the frame's, "targets": {name: share of frames in view}}. In view: inside the frame and, when the
     close-up is drawn, not under it."""
     times = scene.frame_times(fps) if scene.n_frames(fps) >= 2 else np.array([0.0, scene.duration_s])
-    uv, size, inside = screen_points(scene, times, settings.width / settings.height)
-    if settings.inset and scene.camera.closeup != "off":
+    corner = closeup_corner(scene, settings)
+    main_width = settings.main_rect(corner, scene.camera.closeup_size)[2]
+    uv, size, inside = screen_points(scene, times, main_width / settings.height)
+    if settings.inset and scene.camera.closeup not in ("off", "beside"):
         left, top, w, h = settings.inset_rect(closeup_corner(scene, settings), scene.camera.closeup_size)
         u, v = uv[..., 0] * settings.width, uv[..., 1] * settings.height
         inside = inside & ~((u >= left) & (u <= left + w) & (v >= top) & (v <= top + h))
