@@ -128,13 +128,13 @@ class TakeSource:
 
     def native_times(self, duration_s: float) -> np.ndarray:
         """(K,) scene times of the take's own frames within [0, duration_s]. A frame within a hundredth
-        of a frame of the window's ends is in it (at the end's time): a file's frame time is rounded
-        (`0.0083333` for 120 fps), so the frame at start_s = 1 s falls 4 us before it."""
+        of a frame of the window's ends is in it (at its own time, so it samples as itself): a file's
+        frame time is rounded (`0.0083333` for 120 fps), so the frame at start_s = 1 s falls 4 us before it."""
         dt, first = self.take.frame_time_s, self.take.first_frame
         k = np.arange(first, self.take.n_frames)
         t = (k - first) * dt - self.start_s
         slack = FRAME_SLACK * dt
-        return np.clip(t[(t >= -slack) & (t <= duration_s + slack)], 0.0, duration_s)
+        return t[(t >= -slack) & (t <= duration_s + slack)]
 
     def frames_of(self, times) -> np.ndarray:
         """(T,) the take's frame numbers at scene times that fall on its frames."""

@@ -11,6 +11,7 @@ from synthetic_bvh import euler, make_take, without_rotations
 
 from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.take import FRAME_SLACK
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.bvh_reader import parse_bvh
 from gazeiga.formats.genome_json import genome_from_dict
@@ -196,8 +197,10 @@ def test_base_motion_samples_the_window_of_the_take(tmp_path):
     native = base_motion(scene, times=source.native_times(scene.duration_s))
     frames = source.frames_of(native.times)
     bvh = parse_bvh(take.text)
-    first = int(np.ceil(0.25 / bvh.frame_time_s - 1e-9))       # the take's first frame in the window
-    assert frames[0] == first and frames[-1] == int(np.floor((0.25 + 1.5) / bvh.frame_time_s + 1e-9))
+    # the take's first frame in the window: a written frame time is rounded (0.0083333 for 120 fps), so
+    # a frame within FRAME_SLACK of the window's start is its first, not one frame late
+    first = int(np.ceil(0.25 / bvh.frame_time_s - FRAME_SLACK))
+    assert frames[0] == first and frames[-1] == int(np.floor((0.25 + 1.5) / bvh.frame_time_s + FRAME_SLACK))
     np.testing.assert_array_equal(np.diff(frames), 1)
     head = bvh.names.index("head")
     np.testing.assert_allclose(native.local[:, head], euler(bvh.values[frames][:, bvh.rotation_columns(head)],

@@ -53,5 +53,5 @@ def test_a_rounded_frame_time_starts_the_window_on_its_frame():
     assert take.frame_time_s == pytest.approx(0.0083333) and take.frame_time_s < 1.0 / 120.0
     source = place_take(take, duration_s=1.5, start_s=1.0)
     times = source.native_times(1.5)
-    assert len(times) == 181 and times[0] == 0.0 and times[-1] == pytest.approx(1.5, abs=1e-4)
+    assert len(times) == 181 and times[0] == pytest.approx(0.0, abs=1e-4) and times[-1] == pytest.approx(1.5, abs=1e-4)
     assert list(source.frames_of(times[:2])) == [120, 121]
