@@ -111,7 +111,7 @@ def _individuals(offspring: operators.Offspring, ids: list, first_id: int, seed:
     mutation made a shift look at the same target as the one before, where the scene does not allow
     it, is repaired first (`sequences.repair_repeats`, with its own stream `"repeats"`)."""
     targets = offspring.targets
-    if space.n_shifts > 1 and not space.repeat_targets:
+    if not space.repeat_targets:  # one shift has no neighbour to repeat: nothing drawn
         targets = sequences.repair_repeats(targets, offspring.target_mutated, space.n_targets,
                                            rng_for(seed, generation, "repeats"))
     bred, new_id = [], first_id
