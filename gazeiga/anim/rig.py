@@ -254,11 +254,23 @@ def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict,
     axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
     look = np.stack([look_axes(world, axes, j) for j in range(skeleton.n_joints)])   # every joint: the body draws
     face = _face_axes(rest, skeleton, joints, look[joints["chest"]])
+    chest = joints["chest"]
     for role in ("head", "eye_l", "eye_r"):
         if joints.get(role) is not None:
             j = joints[role]
-            look[j] = look[joints["chest"]] if face is None else geometry.nearest_rotation(rest[j, :3, :3].T @ face)
+            if face is not None:
+                look[j] = geometry.nearest_rotation(rest[j, :3, :3].T @ face)
+            elif _frames_agree(world, chest, j):      # else: the chest's axes mean nothing in j's frame;
+                look[j] = look[chest]                 # j's own average against his axes stays
     return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
+
+
+def _frames_agree(world: np.ndarray, a: int, b: int, most_deg: float = 45.0) -> bool:
+    """Whether joints a's and b's frames are within most_deg of each other on average over the take
+    (world (T, J, 4, 4)): a BVH whose joints' frames are the world's at rest (CMU's: chest to head
+    about 12 deg on 131_01), not one whose every bone lies along its own local x (168 deg)."""
+    relative = geometry.nearest_rotation((np.swapaxes(world[:, a, :3, :3], 1, 2) @ world[:, b, :3, :3]).mean(axis=0))
+    return bool(np.trace(relative) > 1.0 + 2.0 * np.cos(np.radians(most_deg)))
 
 
 def _face_axes(rest: np.ndarray | None, skeleton: Skeleton, joints: dict, chest: np.ndarray) -> np.ndarray | None:
