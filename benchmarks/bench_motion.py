@@ -53,16 +53,9 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=90)
     args = ap.parse_args()
     times, cpu_read, frames, joints = read_times(max(args.repeats, 5))
-    workers = {}
-    try:
-        for name, scene in SCENES.items():
-            workers[name] = bench_render.Worker("ours", scene=scene, label=name)
-        for _ in range(args.repeats):
-            for w in workers.values():
-                w.run(args.frames)
-    finally:
-        for w in workers.values():
-            w.close()
+    specs = {name: {"name": "ours", "scene": scene, "label": name} for name, scene in SCENES.items()}
+    with bench_render.interleaved(specs, args.repeats, args.frames) as workers:
+        pass
     load = os.getloadavg()[0]
     read = statistics.median(times)
     fps = {n: statistics.median(w.fps) for n, w in workers.items()}

@@ -29,6 +29,7 @@ fps are printed with the GL renderer and CPU count they were measured on.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -164,6 +165,24 @@ class Worker:
             self.proc.wait(timeout=60)
 
 
+@contextlib.contextmanager
+def interleaved(specs: dict, repeats: int, frames: int):
+    """Workers made from `specs` (label -> Worker keyword arguments), each run for `frames` frames in turn,
+    `repeats` times (interleaved, so the shared machine's load swings hit them alike); yields them still
+    open (for more requests) and closes them after."""
+    workers = {}
+    try:
+        for label, kwargs in specs.items():
+            workers[label] = Worker(**kwargs)
+        for _ in range(repeats):
+            for w in workers.values():
+                w.run(frames)
+        yield workers
+    finally:
+        for w in workers.values():
+            w.close()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -175,17 +194,8 @@ def main() -> int:
     bodies(args)
     if args.bodies_only:
         return 0
-    workers = {}
-    try:
-        for name in WORKERS:
-            workers[name] = Worker(name)
-        for _ in range(args.repeats):
-            for w in workers.values():
-                w.run(args.frames)
+    with interleaved({name: {"name": name} for name in WORKERS}, args.repeats, args.frames) as workers:
         memory = workers["ours"].ask(f"rss {args.rss_frames}")
-    finally:
-        for w in workers.values():
-            w.close()
     report(workers, memory, args)
     return 0
 
@@ -193,16 +203,10 @@ def main() -> int:
 def bodies(args) -> None:
     """The skinned body (a synthetic character of SKIN_TRIANGLES on the take's bones) against the capsule
     body on the same take, scenes/mocap-walk.toml, interleaved repeats: median CPU per frame and its ratio."""
-    workers = {}
-    try:
-        for name, body in (("capsule", "scene"), ("skinned", "skinned")):
-            workers[name] = Worker("ours", scene=TAKE_SCENE, label=name, body=body)
-        for _ in range(args.repeats):
-            for w in workers.values():
-                w.run(args.frames)
-    finally:
-        for w in workers.values():
-            w.close()
+    specs = {label: {"name": "ours", "scene": TAKE_SCENE, "label": label, "body": body}
+             for label, body in (("capsule", "scene"), ("skinned", "skinned"))}
+    with interleaved(specs, args.repeats, args.frames) as workers:
+        pass
     cpu = {n: statistics.median(w.cpu_ms) for n, w in workers.items()}
     print(f"bodies: {TAKE_SCENE.relative_to(ROOT)}, 480x360 + face close-up + gaze overlay, demo genome, "
           f"median of {args.repeats} interleaved repeats of {args.frames} frames")
