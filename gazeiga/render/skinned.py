@@ -20,7 +20,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
-from gazeiga.anim.motion import Motion
+from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion
 from gazeiga.anim.skin import CharacterMesh, SkinnedPart, skin_positions
 from gazeiga.errors import RenderError
 from gazeiga.render.bodies import (
@@ -173,7 +173,6 @@ def scene_body(scene) -> Body:
     source, face = motion_source(scene), None
     rig = source.rig
     if source.eyes == "add":
-        head = rig.index("head")
-        face = GazeigaFace(source.height_m / 1.75, character_colors(scene), head=False)
-        face.sockets = source.skeleton.offsets[[rig.index("eye_l"), rig.index("eye_r")]] @ rig.look[head]
+        sockets = source.skeleton.offsets[[rig.index("eye_l"), rig.index("eye_r")]] @ rig.look[rig.index("head")]
+        face = GazeigaFace(source.height_m / REFERENCE_HEIGHT_M, character_colors(scene), head=False, sockets=sockets)
     return SkinnedBody(source.mesh, source.skeleton, rig.index("head"), source.sample([0.0]).world()[0], face=face)
