@@ -3,6 +3,7 @@ journal, the advance worker and its renders died with it, no half-written clip i
 links are the same and the study goes on by itself."""
 
 import concurrent.futures as cf
+import http.client
 import json
 import time
 
@@ -43,8 +44,9 @@ def test_kill_9_mid_vote_and_mid_render_then_the_study_goes_on(tmp_path):
         for f in futures:
             try:
                 f.result()
-            except OSError:
-                pass                                        # the requests in flight when it died
+            except (OSError, http.client.HTTPException):
+                pass                                        # the requests in flight when it died (refused,
+                                                            # reset, or cut after the headers: IncompleteRead)
     srv.log.close()
     assert len(acknowledged) < len(panel)                   # it was killed while votes were coming in
     assert set(acknowledged) <= journalled(run_dir)         # and every vote it acknowledged is in the journal
