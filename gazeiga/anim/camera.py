@@ -33,6 +33,18 @@ SHOULDER_DEG = 28.0          # the view looks this far across him, so he does no
 TURN_LIMIT_DEG = 65.0        # ... and at most this far from his heading towards the targets (stays behind him)
 APART = 0.15                 # a target this far from him across the frame (a share of its width) is clear of him
 TILTS_DEG = {"low": 2.0, "medium": 8.0, "high": 20.0}   # [camera] height: how far down the view looks
+# The composer's candidates and costs (one target out of the frame costs 1 a step of the grid)
+AZIMUTHS_DEG = np.arange(0.0, 360.0, 10.0)    # view azimuths tried (world)
+TURN_MOST_DEG = 120.0        # ... at most this far from the preferred view
+PATH_SMOOTH_S = 0.4          # Gaussian sigma (s) smoothing the composed path's grid steps
+SIZES = (0.6, 0.5, 0.42, 0.36, 0.3, 0.25, 0.2, 0.16, 0.12, 0.09)   # his height shares tried (head top to hips x 1.3)
+GOAL_SIZE = 1.0 / 3.0        # him at least this share of the frame's height where the targets allow
+MARGIN = 0.02                # a point this near the frame's edge (a share of it) is not counted in view
+W_MISS, W_SMALL, W_BIG, W_OVER, W_TURNED = 1.0, 4.0, 0.15, 0.4, 0.6
+W_HIDDEN = 6.0               # his head or chest under the close-up
+W_FRONT = 1.0                # the view from his front (from his side: half)
+OUT_OF_REACH = 50.0          # him not whole in the frame, or the camera under the ground
+W_STEP_TURN, W_STEP_ZOOM, W_STEP_MOVE = 0.03, 0.03, 0.5
 _SOLVED: dict = {}           # id(scene) -> (grid times, poses): one solve per scene
 
 
@@ -44,7 +56,7 @@ def main_poses(scene, times) -> np.ndarray:
         ground = motion_source(scene).ground
         heading = ground.heading_deg(times) if camera.mode == "follow" else np.zeros(len(times))
         return camera.poses(ground.position(times), heading)
-    grid, poses = _solved(scene)
+    grid, poses, _ = _solved(scene)
     return _interpolate(grid, poses, times)
 
 
@@ -52,20 +64,35 @@ def _solved(scene):
     key = id(scene)
     if key not in _SOLVED:
         grid = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * SOLVE_HZ)) + 1))
-        _SOLVED[key] = (grid, auto_poses(scene, grid))
+        _SOLVED[key] = (grid, *_auto(scene, grid))
         weakref.finalize(scene, _SOLVED.pop, key, None)
     return _SOLVED[key]
 
 
+def auto_corner(scene) -> str:
+    """The face close-up's corner the auto camera composed the shot around (closeup = "auto")."""
+    return _solved(scene)[2]
+
+
 def _interpolate(grid: np.ndarray, poses: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Poses at times: positions lerped, rotations slerped between the grid's."""
+    """Poses at times: positions on a spline through the grid's, rotations slerped between them."""
     f = np.clip(np.interp(times, grid, np.arange(len(grid))), 0, len(grid) - 1)
     i0 = np.minimum(np.floor(f).astype(int), len(grid) - 2)
     frac = f - i0
     out = np.tile(np.eye(4), (len(times), 1, 1))
     out[:, :3, :3] = geometry.slerp(poses[i0, :3, :3], poses[i0 + 1, :3, :3], frac)
-    out[:, :3, 3] = poses[i0, :3, 3] + frac[:, None] * (poses[i0 + 1, :3, 3] - poses[i0, :3, 3])
+    out[:, :3, 3] = _catmull_rom(poses[:, :3, 3], i0, frac)
     return out
+
+
+def _catmull_rom(points: np.ndarray, i0: np.ndarray, frac: np.ndarray) -> np.ndarray:
+    """(T, 3) points (K, 3) interpolated between i0 and i0 + 1 at frac (T,) by a Catmull-Rom spline:
+    through every point with a continuous velocity (a lerp's corners would jolt the camera at each
+    step of the grid); past the ends, straight on."""
+    ends = np.concatenate([2 * points[:1] - points[1:2], points, 2 * points[-1:] - points[-2:-1]])   # run on
+    p0, p1, p2, p3 = ends[i0], ends[i0 + 1], ends[i0 + 2], ends[i0 + 3]
+    f = frac[:, None]
+    return 0.5 * (2 * p1 + (p2 - p0) * f + (2 * p0 - 5 * p1 + 4 * p2 - p3) * f ** 2 + (3 * p1 - p0 - 3 * p2 + p3) * f ** 3)
 
 
 def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
@@ -80,7 +107,10 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
     head = rig.look_frames(world, "head")[:, :3, 3]
     up = np.array([0.0, 1.0, 0.0])
     chest = world[:, rig.index("chest"), :3, 3] if "chest" in rig.joints else head - 0.3 * s * up
-    hips = source.ground.position(times) + 0.52 * source.height_m * up
+    if hasattr(source, "mover"):           # a take: its pelvis (the ground path lags it in a quick turn)
+        hips = world[:, source.mover, :3, 3]
+    else:
+        hips = source.ground.position(times) + 0.52 * source.height_m * up
     his = [head + 0.14 * s * up, head, chest, hips]
     radii = [0.08 * s, 0.13 * s, 0.2 * s, 0.2 * s]
     for t in scene.targets:
@@ -91,52 +121,109 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 def auto_poses(scene, times) -> np.ndarray:
-    """(T, 4, 4) the auto camera at times (T,) s: both shoulders tried, the one that sees more kept."""
-    side = scene.camera.side
-    sides = (1.0, -1.0) if side == "auto" else ((1.0,) if side == "left" else (-1.0,))
-    best, best_score = None, -np.inf
-    for sign in sides:
-        poses = _framed(scene, times, sign)
-        score = _score(scene, poses, times)
-        if score > best_score + 1e-9:
-            best, best_score = poses, score
-    return best
+    """(T, 4, 4) the auto camera at times (T,) s."""
+    return _auto(scene, times)[0]
+
+
+def _auto(scene, times) -> tuple[np.ndarray, str]:
+    """(poses (T, 4, 4), the close-up's corner): the composed path of least cost over the shoulders
+    allowed ([camera] side) and the close-up's corners allowed ([camera] closeup: "auto" tries both
+    bottom corners; the top of the frame is kept for heads and targets)."""
+    camera = scene.camera
+    sides = (1.0, -1.0) if camera.side == "auto" else ((1.0,) if camera.side == "left" else (-1.0,))
+    corners = (("bottom-right", "bottom-left") if camera.closeup == "auto"
+               else (None,) if camera.closeup in ("off", "beside") else (camera.closeup,))
+    found = [(cost, poses, corner) for sign in sides for cost, poses, corner in _composed(scene, times, sign, corners)]
+    _, poses, corner = min(found, key=lambda f: f[0])
+    return poses, corner or "bottom-right"
 
 
 def _view_azimuths(scene, times, points: np.ndarray, n_his: int, sign: float) -> np.ndarray:
-    """(T,) rad: the view's heading: his (smoothed) heading turned towards the targets' middle (at most
-    TURN_LIMIT_DEG), then SHOULDER_DEG across him, to his right when the camera is behind his left
-    shoulder (sign +1) and to his left from behind his right (sign -1); smoothed over SMOOTH_S."""
+    """(T,) rad: the preferred view heading: his (smoothed) heading turned towards the targets' mean
+    direction from him (at most TURN_LIMIT_DEG; none when they are all around him), then SHOULDER_DEG across him, to his right when the camera is behind his
+    left shoulder (sign +1) and to his left from behind his right (sign -1); smoothed over SMOOTH_S."""
     heading = np.radians(motion_source(scene).ground.heading_deg(times))
     if points.shape[1] > n_his:
-        d = points[:, n_his:].mean(axis=1) - points[:, 1]
+        d = (points[:, n_his:] - points[:, 1:2]) * np.array([1.0, 0.0, 1.0])
+        d = (d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-6)).mean(axis=1)   # each alike, near or far
         towards = np.arctan2(d[:, 0], d[:, 2])
-        far = np.hypot(d[:, 0], d[:, 2]) > 0.5
+        far = np.hypot(d[:, 0], d[:, 2]) > 0.2
         turn = np.where(far, np.angle(np.exp(1j * (towards - heading))), 0.0)
         heading = heading + np.clip(turn, -np.radians(TURN_LIMIT_DEG), np.radians(TURN_LIMIT_DEG))
     azimuth = np.unwrap(heading) - sign * np.radians(SHOULDER_DEG)
     return _smooth(azimuth[:, None], times)[:, 0]
 
 
-def _framed(scene, times, sign: float) -> np.ndarray:
-    """(T, 4, 4) the tightest camera per time that keeps every group sphere within FILL of the frame,
-    looking along the smoothed view azimuth, tilted by [camera] height; positions smoothed after."""
+def _composed(scene, times, sign: float, corners: tuple) -> list:
+    """[(cost, (T, 4, 4) poses, corner)] for each close-up corner (None: no close-up over the view):
+    the composer. At each time every candidate camera (a view azimuth of AZIMUTHS_DEG x a size he is
+    shown at, SIZES) is placed to keep him whole and as many targets as it can (`_place`) and costed
+    (`_state_costs`, `_hidden_costs`); the cheapest path through them, where turning, zooming and
+    moving cost too (`_path`), is smoothed over PATH_SMOOTH_S."""
     camera = scene.camera
     points, radii, n_his = group(scene, times)
-    azimuth = _view_azimuths(scene, times, points, n_his, sign)
+    preferred = _view_azimuths(scene, times, points, n_his, sign)
+    heading = _smooth(np.unwrap(np.radians(motion_source(scene).ground.heading_deg(times)))[:, None], times)[:, 0]
+    azimuths = np.radians(AZIMUTHS_DEG)
     tan_half = np.tan(np.radians(camera.yfov_deg) / 2)
-    ty, tx = FILL * REGION * tan_half, FILL * ASPECT * tan_half
     tilt = np.radians(TILTS_DEG[camera.height])
     # the group is fitted about an axis `tilt` down; the camera looks further down by `lower`, so that
     # axis shows at the middle of the top REGION of the frame
     lower = np.arctan((1.0 - REGION) * tan_half)
-    eyes = []
+    sizes = np.asarray(SIZES) / camera.distance
+    # his head top to hips (x 1.3 for his legs) over the clip: steady, so the camera does not dolly
+    # with a crouch, a hop or a bow
+    extent = float(np.median(np.linalg.norm(points[:, 0] - points[:, 3], axis=1))) * 1.3
+    rots = np.stack([geometry.look_at(np.zeros(3), _direction(a, tilt))[:3, :3] for a in azimuths])   # (A, 3, 3)
+    looks = np.stack([geometry.look_at(np.zeros(3), _direction(a, tilt + lower))[:3, :3] for a in azimuths])
+    n_a, n_s = len(azimuths), len(sizes)
+    eyes = np.empty((len(times), n_a, n_s, 3))
+    costs = np.empty((len(times), n_a, n_s))
+    hidden = np.zeros((len(corners), len(times), n_a, n_s))
     for k in range(len(times)):
-        rot = geometry.look_at(np.zeros(3), _direction(azimuth[k], tilt))[:3, :3]   # columns: right, up, back
-        q = points[k] @ rot                                             # (N, 3) in the camera's axes
-        eyes.append(rot @ _fit(q[:, 0], q[:, 1], -q[:, 2], radii, tx, ty, q[1, 2], camera.distance))
-    eyes = _smooth(np.array(eyes), times)
-    return np.stack([geometry.look_at(e, e + _direction(a, tilt + lower)) for e, a in zip(eyes, azimuth)])
+        q = np.einsum("nj,aji->ani", points[k], rots)                                  # (A, N, 3)
+        eyes[k] = np.einsum("asj,aij->asi", _place(q, radii, n_his, sizes, tan_half, extent), rots)
+        poses = np.tile(np.eye(4), (n_a, n_s, 1, 1))
+        poses[..., :3, :3] = looks[:, None]
+        poses[..., :3, 3] = eyes[k]
+        turned = np.angle(np.exp(1j * (azimuths - preferred[k])))                    # (A,)
+        costs[k], u, v = _state_costs(points[k], n_his, poses, eyes[k], camera.yfov_deg, turned, extent)
+        for c, corner in enumerate(corners):
+            hidden[c, k] = _hidden_costs(u, v, n_his, corner, camera.closeup_size)
+        costs[k] += W_FRONT * ((1.0 - np.cos(azimuths - heading[k])) / 2.0)[:, None]   # behind him 0, his front 1
+        if camera.side != "auto":          # the side asked for: the camera stays on it all clip
+            left = np.array([np.cos(heading[k]), 0.0, -np.sin(heading[k])])
+            costs[k] += np.where(sign * ((eyes[k] - points[k, 1]) @ left) > 0.0, 0.0, OUT_OF_REACH)
+    height = motion_source(scene).height_m
+    smooth_azimuths = []
+    for c, corner in enumerate(corners):
+        total, chosen = _path((costs + hidden[c]).reshape(len(times), -1), eyes.reshape(len(times), -1, 3) / height,
+                              azimuths, n_s)
+        a_i, s_i = np.divmod(chosen, n_s)
+        picked = eyes[np.arange(len(times)), a_i, s_i]
+        azimuth = _smooth(np.unwrap(azimuths[a_i])[:, None], times, PATH_SMOOTH_S)[:, 0]
+        smooth_azimuths.append((total, _looking(_smooth(picked, times, PATH_SMOOTH_S), azimuth, tilt + lower), corner))
+    return smooth_azimuths
+
+
+def _hidden_costs(u: np.ndarray, v: np.ndarray, n_his: int, corner: str | None, share: float) -> np.ndarray:
+    """(A, S) what a close-up in `corner` (a square `share` of the frame's height, at most half its
+    width, MARGIN wider) hides of the group seen at u, v (A, S, N): his head or chest W_HIDDEN each, his hips a
+    quarter of it, a target W_MISS."""
+    if corner is None:
+        return np.zeros(u.shape[:-1])
+    width = min(share / ASPECT, 0.5)
+    vertical, horizontal = corner.split("-")
+    across = u >= 1.0 - width - MARGIN if horizontal == "right" else u <= width + MARGIN
+    down = v >= 1.0 - share - MARGIN if vertical == "bottom" else v <= share + MARGIN
+    under = across & down
+    weights = np.array([0.0, W_HIDDEN, W_HIDDEN, 0.25 * W_HIDDEN] + [W_MISS] * (u.shape[-1] - n_his))
+    return (under * weights).sum(axis=-1)
+
+
+def _looking(eyes: np.ndarray, azimuths: np.ndarray, tilt: float) -> np.ndarray:
+    """(M, 4, 4) cameras at eyes (M, 3) looking along azimuths (M,) rad, `tilt` rad down."""
+    return np.stack([geometry.look_at(e, e + _direction(a, tilt)) for e, a in zip(eyes, azimuths)])
 
 
 def _direction(azimuth: float, tilt: float) -> np.ndarray:
@@ -144,36 +231,101 @@ def _direction(azimuth: float, tilt: float) -> np.ndarray:
     return np.array([np.cos(tilt) * np.sin(azimuth), -np.sin(tilt), np.cos(tilt) * np.cos(azimuth)])
 
 
-def _fit(x, y, w, r, tx: float, ty: float, his_back: float, distance: float) -> np.ndarray:
-    """The camera (in its own axes: right, up, back) nearest the points (x, y right/up, w forward) that
-    keeps every sphere (radius r) inside the half-angles atan(tx), atan(ty): for each axis the apex of
-    the wedge the points allow (closed form), the nearer of the two; then `distance` times as far from
-    his head (his_back: its back coordinate)."""
-    out = np.zeros(3)
-    best_w = np.inf
-    centre = []
-    for u, t in ((x, tx), (y, ty)):
-        pad = r * np.sqrt(1.0 + t * t) / t
-        a, b = np.min(w - u / t - pad), np.min(w + u / t - pad)
-        best_w = min(best_w, (a + b) / 2)
-        centre.append(t * (b - a) / 2)
-    out[0], out[1] = centre
-    head_w = -his_back
-    w_cam = head_w - distance * (head_w - best_w)
-    out[2] = -w_cam
-    return out
+def _place(q: np.ndarray, radii: np.ndarray, n_his: int, sizes: np.ndarray, tan_half: float,
+           extent: float) -> np.ndarray:
+    """(A, S, 3) the camera (in each view's axes: right, up, back) for each size he is shown at: as far
+    back from his head as shows `extent` m at that share of the frame's height, then across
+    and up where the most targets fit in the frame with all of him (`_stab`). q (A, N, 3): the group
+    in each view's axes (his spheres first)."""
+    forward = -q[..., 2]                                                          # (A, N)
+    w_cam = forward[:, 1:2] - extent / (2.0 * tan_half * sizes)                 # (A, S)
+    tx, ty = FILL * ASPECT * tan_half, FILL * REGION * tan_half
+    x, x_in = _stab(q[..., 0], forward, radii, n_his, w_cam, tx, np.ones(q.shape[1]))
+    y, _ = _stab(q[..., 1], forward, radii, n_his, w_cam, ty, np.where(x_in, 1.0, 0.25))
+    return np.stack([x, y, -w_cam], axis=-1)
 
 
-def _score(scene, poses: np.ndarray, times) -> float:
-    """How well a camera sees the group: per frame and target, how far apart he and the target are on
-    screen against their sizes (1: apart, 0: overlapping), plus his height share (up to a third)."""
-    uv, size, inside = screen_points(scene, times, ASPECT, poses)
-    his = uv[:, :4, 0].mean(axis=1)                               # his middle, across the frame (0..1)
-    score = np.clip(size / (1.0 / 3.0), 0.0, 1.0).mean() + inside.mean()
-    if uv.shape[1] > 4:     # a target within APART of him across the frame may be behind him
-        gap = np.abs(uv[:, 4:, 0] - his[:, None]) / APART
-        score += 2.0 * np.clip(gap, 0.0, 1.0).mean()
-    return float(score)
+def _stab(u: np.ndarray, forward: np.ndarray, radii: np.ndarray, n_his: int, w_cam: np.ndarray, t: float,
+          weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Along one axis, for cameras at depths w_cam (A, S) of views where the group is at u, forward
+    (A, N): the position (A, S) that keeps every one of his spheres inside the half-angle atan(t) and
+    the most weight of targets (weights (N,) or (A, S, N)), the middle of the best positions (his
+    middle when he cannot be kept whole), and which spheres it keeps ((A, S, N) bool)."""
+    half = t * (forward[:, None, :] - w_cam[..., None]) - radii * np.sqrt(1.0 + t * t)   # (A, S, N)
+    lo, hi = u[:, None, :] - half, u[:, None, :] + half
+    his_lo, his_hi = lo[..., :n_his].max(axis=-1), hi[..., :n_his].min(axis=-1)
+    whole = his_lo <= his_hi
+    centre = np.broadcast_to(u[:, None, :n_his].mean(axis=-1), whole.shape)
+    his_lo, his_hi = np.where(whole, his_lo, centre), np.where(whole, his_hi, centre)
+    # the best positions form runs whose ends are ends of the targets' spans: try those (in his span)
+    grid = np.concatenate([his_lo[..., None], his_hi[..., None],
+                           np.clip(lo[..., n_his:], his_lo[..., None], his_hi[..., None]),
+                           np.clip(hi[..., n_his:], his_lo[..., None], his_hi[..., None])], axis=-1)   # (A, S, G)
+    inside = ((grid[..., None] >= lo[..., None, :] - 1e-9) & (grid[..., None] <= hi[..., None, :] + 1e-9)
+              & (half[..., None, :] > 0))                                                  # (A, S, G, N)
+    weights = np.broadcast_to(weights, half.shape)[..., None, n_his:]
+    score = (inside[..., n_his:] * weights).sum(axis=-1)                                  # (A, S, G)
+    best = score >= score.max(axis=-1, keepdims=True) - 1e-9
+    position = (grid * best).sum(axis=-1) / best.sum(axis=-1)
+    keeps = (position[..., None] >= lo) & (position[..., None] <= hi) & (half > 0)
+    return position, keeps
+
+
+def _state_costs(points: np.ndarray, n_his: int, poses: np.ndarray, eyes: np.ndarray, yfov_deg: float,
+                 turned: np.ndarray, extent: float) -> tuple:
+    """(cost (A, S), u, v (A, S, N)): the cost of each candidate camera poses (A, S, 4, 4) at one time, from where it shows the
+    group points (N, 3): a target out of the frame W_MISS; him smaller than GOAL_SIZE up to W_SMALL
+    (larger, up to W_BIG); a target over him on screen up to W_OVER; the view turned (A,) rad from the
+    preferred one up to W_TURNED at 90 degrees (his size: `extent` m at his head's depth); him not whole, the camera under the ground or the view
+    turned more than TURN_MOST_DEG: OUT_OF_REACH."""
+    u, v, depth = project(poses, points, yfov_deg, ASPECT)                          # (A, S, N)
+    inside = (depth > 0.1) & (u >= MARGIN) & (u <= 1 - MARGIN) & (v >= MARGIN) & (v <= 1 - MARGIN)
+    size = extent / (2.0 * np.tan(np.radians(yfov_deg) / 2) * np.maximum(depth[..., 1], 1e-3))   # his share
+    cost = W_SMALL * np.clip((GOAL_SIZE - size) / GOAL_SIZE, 0.0, 1.0)
+    cost += W_BIG * np.clip((size - GOAL_SIZE) / GOAL_SIZE, 0.0, 1.0)
+    cost += W_TURNED * (1.0 - np.cos(turned))[:, None]
+    reach = inside[..., :n_his].all(axis=-1) & (eyes[..., 1] > 0.15) & (np.abs(turned) <= np.radians(TURN_MOST_DEG))[:, None]
+    cost += np.where(reach, 0.0, OUT_OF_REACH)
+    targets = inside[..., n_his:]
+    cost += W_MISS * (~targets).sum(axis=-1)
+    gap = np.clip(np.abs(u[..., n_his:] - u[..., :n_his].mean(axis=-1, keepdims=True)) / APART, 0.0, 1.0)
+    return cost + W_OVER * (targets * (1.0 - gap)).sum(axis=-1), u, v
+
+
+def _path(costs: np.ndarray, eyes: np.ndarray, azimuths: np.ndarray, n_s: int) -> tuple[float, np.ndarray]:
+    """(total cost, (T,) state index): the cheapest sequence of candidate cameras (Viterbi), where a
+    step also costs the turn (W_STEP_TURN per AZIMUTHS_DEG step, squared), the zoom (W_STEP_ZOOM per
+    SIZES step, squared) and the move (W_STEP_MOVE per his height, squared). costs (T, M); eyes (T, M, 3)
+    in his heights."""
+    a_i, s_i = np.divmod(np.arange(costs.shape[1]), n_s)
+    step = np.radians(AZIMUTHS_DEG[1] - AZIMUTHS_DEG[0])
+    turn = np.angle(np.exp(1j * (azimuths[a_i][:, None] - azimuths[a_i][None, :])))
+    fixed = W_STEP_TURN * (turn / step) ** 2 + W_STEP_ZOOM * (s_i[:, None] - s_i[None, :]) ** 2
+    total = costs[0].copy()
+    back = np.zeros(costs.shape, int)
+    for k in range(1, len(costs)):
+        a, b = eyes[k - 1], eyes[k]
+        moved = (a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :] - 2.0 * a @ b.T
+        through = total[:, None] + fixed + W_STEP_MOVE * moved                 # (from, to)
+        back[k] = np.argmin(through, axis=0)
+        total = through[back[k], np.arange(costs.shape[1])] + costs[k]
+    chosen = np.empty(len(costs), int)
+    chosen[-1] = int(np.argmin(total))
+    for k in range(len(costs) - 1, 0, -1):
+        chosen[k - 1] = back[k, chosen[k]]
+    return float(total.min()), chosen
+
+
+def project(poses: np.ndarray, points: np.ndarray, yfov_deg: float, aspect: float):
+    """(u, v, depth), each (..., N): points (..., N, 3) seen by cameras poses (..., 4, 4): u, v in
+    frame units from the top-left, depth along the view (m)."""
+    view = np.linalg.inv(poses)
+    local = np.einsum("...ij,...nj->...ni", view[..., :3, :3], np.broadcast_to(points, poses.shape[:-2] + points.shape[-2:]))
+    local = local + view[..., None, :3, 3]
+    depth = -local[..., 2]
+    ty = np.tan(np.radians(yfov_deg) / 2)
+    safe = np.where(depth > 1e-6, depth, 1e-6)
+    return 0.5 + local[..., 0] / (safe * ty * aspect) / 2, 0.5 - local[..., 1] / (safe * ty) / 2, depth
 
 
 def screen_points(scene, times, aspect: float = ASPECT, poses: np.ndarray | None = None):
@@ -183,17 +335,10 @@ def screen_points(scene, times, aspect: float = ASPECT, poses: np.ndarray | None
     times = np.asarray(times, float)
     poses = main_poses(scene, times) if poses is None else poses
     points, _, _ = group(scene, times)
-    view = np.linalg.inv(poses)
-    local = np.einsum("tij,tnj->tni", view[:, :3, :3], points) + view[:, None, :3, 3]
-    depth = -local[..., 2]
-    ty = np.tan(np.radians(scene.camera.yfov_deg) / 2)
-    safe = np.where(depth > 1e-6, depth, 1e-6)
-    u = 0.5 + local[..., 0] / (safe * ty * aspect) / 2
-    v = 0.5 - local[..., 1] / (safe * ty) / 2
-    uv = np.stack([u, v], axis=-1)
+    u, v, depth = project(poses, points, scene.camera.yfov_deg, aspect)
     inside = (depth > 0.05) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
     size = np.abs(v[:, 3] - v[:, 0]) * 1.3
-    return uv, size, inside
+    return np.stack([u, v], axis=-1), size, inside
 
 
 def face_forward(scene, times) -> np.ndarray:
@@ -212,14 +357,14 @@ def face_forward(scene, times) -> np.ndarray:
     return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
-def _smooth(values: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """(T, D) values smoothed with a Gaussian of SMOOTH_S over time (times (T,), evenly spaced), the
+def _smooth(values: np.ndarray, times: np.ndarray, sigma_s: float = SMOOTH_S) -> np.ndarray:
+    """(T, D) values smoothed with a Gaussian of sigma_s over time (times (T,), evenly spaced), the
     ends held (zero-phase: the whole clip is known, so there is no lag)."""
     if len(times) < 3:
         return values
     dt = (times[-1] - times[0]) / (len(times) - 1)
-    half = int(np.ceil(3 * SMOOTH_S / dt))
-    k = np.exp(-0.5 * (np.arange(-half, half + 1) * dt / SMOOTH_S) ** 2)
+    half = int(np.ceil(3 * sigma_s / dt))
+    k = np.exp(-0.5 * (np.arange(-half, half + 1) * dt / sigma_s) ** 2)
     k /= k.sum()
     padded = np.concatenate([np.repeat(values[:1], half, 0), values, np.repeat(values[-1:], half, 0)])
     return np.stack([np.convolve(padded[:, d], k, mode="valid") for d in range(values.shape[1])], axis=1)

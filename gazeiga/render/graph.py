@@ -10,7 +10,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
-from gazeiga.anim.camera import screen_points
+from gazeiga.anim.camera import auto_corner, screen_points
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
@@ -125,12 +125,15 @@ def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: 
 def closeup_corner(scene, settings: RenderSettings) -> str:
     """The close-up's corner: the scene's, or for closeup = "auto" the one (chosen once for the scene,
     every clip alike) that hides the least of him and the targets in the main view over the clip
-    (his points weigh as much as all the targets together; "off": bottom-right, unused; "beside" as given)."""
+    (his points weigh as much as all the targets together; under the auto camera the corner it composed
+    the shot around; "off": bottom-right, unused; "beside" as given)."""
     corner = scene.camera.closeup
     if corner == "off":
         return "bottom-right"
     if corner != "auto":
         return corner
+    if scene.camera.mode == "auto":       # the auto camera composed the shot around its corner
+        return auto_corner(scene)
     times = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * CORNER_HZ)) + 1))
     uv, _, inside = screen_points(scene, times, settings.width / settings.height)
     n_his = 4

@@ -12,6 +12,7 @@ from gazeiga.formats.scene_toml import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 MOCAP = ROOT / "scenes" / "mocap-walk.toml"
+MOCAP_FOLLOW = ROOT / "tests" / "data" / "scenes" / "mocap-walk-follow.toml"   # its follow camera, as it was
 BENT = ROOT / "tests" / "data" / "takes" / "cmu-max-131_02-metres.bvh"
 
 # A bent-over walk (he looks down about 45 degrees), a colleague on his right, a screen on his left.
@@ -114,7 +115,7 @@ def test_the_procedural_man_keeps_the_body_forward_close_up(tmp_path):
 
 
 def follow_scene(tmp_path, axes_line: str, version: str = ""):
-    text = MOCAP.read_text().replace("motions/", str(MOCAP.parent / "motions") + "/")
+    text = MOCAP_FOLLOW.read_text().replace("../../../scenes/motions/", str(MOCAP.parent / "motions") + "/")
     text = text.replace("[camera]", f"{version}\n[camera]\n{axes_line}", 1)
     text = text.replace('heading_deg = 0.0                        # which way', 'heading_deg = 90.0  # which way')
     path = tmp_path / "follow.toml"

@@ -108,9 +108,12 @@ def test_preview_writes_stills_and_the_bvh_on_the_takes_skeleton(tmp_path):
     out = invoke("preview", "--scene", MOCAP, "--genome", GENOME, "--stills", "1.0,3.0", "-o", stills,
                  "--bvh", bvh, "--size", "160x120").output
     assert "note: the skeleton has no eye joints" in out
-    # the framing report: the friend (behind his left shoulder) is never in this follow camera's view
-    assert re.search(r"framing \(follow camera, close-up bottom-right\): him in view 100% of frames, \d+% of the "
-                     r"frame's height \(median\); targets in view: sign \d+%, car \d+%, friend 0%", out), out
+    # the framing report: the auto camera keeps him large and every target in view, none under the close-up
+    found = re.search(r"framing \(auto camera, close-up bottom-(?:left|right)\): him in view (\d+)% of frames, (\d+)% of "
+                      r"the frame's height \(median\); targets in view: sign (\d+)%, car (\d+)%, friend (\d+)%", out)
+    assert found, out
+    him, size, *targets = (int(v) for v in found.groups())
+    assert him == 100 and size >= 33 and min(targets) >= 90, out
     assert Image.open(stills).size == (2 * 160 + 2, 120)
     exported, original = load_bvh(bvh), load_bvh(TAKE)
     assert exported.header == original.header and len(exported.lines) == len(original.lines)

@@ -29,8 +29,13 @@ GOLDEN_FRAMES = (0, 25, 50)
 SETTINGS = RenderSettings(width=96, height=72, fps=10, inset=False)
 
 
+# the golden frames were drawn through each scene's camera of then (mocap-walk's follow camera: its file as it was)
+SCENE_FILES = {"crossing": ROOT / "scenes" / "crossing.toml",
+               "mocap-walk": ROOT / "tests" / "data" / "scenes" / "mocap-walk-follow.toml"}
+
+
 def _gaze(name: str):
-    scene = load_scene(ROOT / "scenes" / f"{name}.toml")
+    scene = load_scene(SCENE_FILES[name])
     return scene, animate(scene, load_genome(ROOT / "scenes" / "demo-genome.json", GenomeSpace.from_scene(scene)),
                           SETTINGS.fps)
 

@@ -13,12 +13,14 @@ from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render.body import body_parts, regions
 from gazeiga.render.clip import ClipRenderer
-from gazeiga.render.graph import SKY
+from gazeiga.render.graph import SKY, closeup_corner
 from gazeiga.render.meshes import DEFAULT_COLORS
 from gazeiga.render.settings import RenderSettings
 
 ROOT = Path(__file__).resolve().parents[2]
-MOCAP = ROOT / "scenes" / "mocap-walk.toml"
+# the bundled take under its follow camera of before (the auto camera composes around the close-up's
+# corner, so turning the close-up off or moving it would change the main view these tests compare)
+MOCAP = ROOT / "tests" / "data" / "scenes" / "mocap-walk-follow.toml"
 SMALL = RenderSettings(width=160, height=120, fps=10)
 
 
@@ -48,12 +50,12 @@ def test_every_bone_of_the_take_is_a_part_in_the_scenes_colours(mocap):
 @pytest.mark.gl
 def test_the_take_is_drawn_where_it_walks_and_the_closeup_shows_its_face(mocap):
     image = frame(mocap)
-    left, top, w, h = SMALL.inset_rect()
+    left, top, w, h = SMALL.inset_rect(closeup_corner(mocap, SMALL))
     inset = image[top:, left:]
     sky = np.asarray(SKY) * 255
     warm = (inset[..., 0] > inset[..., 1] + 10) & (inset[..., 1] > inset[..., 2])   # skin and hair, not sky
     assert warm.mean() > 0.3 and (np.abs(inset - sky).sum(axis=2) < 30).mean() < 0.7  # a face fills the close-up
-    main = image[:top - 2]
+    main = image[:top - 2]                                              # above the close-up
     shirt = np.asarray(mocap.character.colors["shirt"]) * 255
     assert (np.abs(main - shirt).sum(axis=2) < 80).sum() > 30           # his body in the main view
 
