@@ -9,11 +9,18 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.camera import screen_points
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
-from gazeiga.render.meshes import DEFAULT_COLORS, box_part, car_part, humanoid_parts, marker_part, static_part
+from gazeiga.render.meshes import (
+    DEFAULT_COLORS,
+    box_part,
+    car_part,
+    head_sphere,
+    humanoid_parts,
+    marker_part,
+    static_part,
+)
 from gazeiga.render.settings import RenderSettings
 from gazeiga.render.skinned import scene_body
 
@@ -22,10 +29,12 @@ AMBIENT = (0.36, 0.36, 0.39)
 SUN_FROM = (4.0, 9.0, 7.0)    # the directional light shines from here towards the origin
 SUN_INTENSITY = 0.90          # Lambert: a face lit head-on gets AMBIENT + this (before gamma)
 INSET_DISTANCE_M = 1.2        # face close-up camera: this far in front of the head (1.75 m man), along the
-                              # body's forward, so a head turn shows as a turn (not a lens distortion)
+                              # body's forward, so a head turn shows as a turn (not a lens distortion);
+                              # for any body, as many head radii away (`inset_distance_m`)
 INSET_MARGIN_PX = 2           # between the head's bounding sphere and the close-up's edge
 CORNER_HZ = 5.0               # closeup = "auto": the corner is chosen from the main view at this many frames a second
 AUTO_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left")
+REFERENCE_HEAD_RADIUS_M = head_sphere(1.0)[1]   # the 1.75 m procedural man's head sphere (m)
 _GRAPHS: dict = {}            # (scene key, width, height, pipeline) -> SceneGraph
 _MAX_GRAPHS = 4
 
@@ -51,8 +60,7 @@ class SceneGraph:
             main = pyrender.IntrinsicsCamera(fx=self.main_focal, fy=self.main_focal, cx=self.main_centre[0],
                                              cy=self.main_centre[1], znear=0.1, zfar=300.0)
         self.main_camera = self.graph.add(main, pose=scene.camera_poses([0.0])[0])
-        s = motion_source(scene).height_m / 1.75
-        self.inset_distance = INSET_DISTANCE_M * s
+        self.inset_distance = inset_distance_m(self.body.head_radius_m)
         self.inset_rect = settings.inset_rect(corner, cam.closeup_size)
         left, top, iw, ih = self.inset_rect
         f = self.inset_focal = inset_focal_px(min(iw, ih), self.body.head_radius_m, self.inset_distance)
@@ -144,6 +152,15 @@ def closeup_corner(scene, settings: RenderSettings) -> str:
         covered = inside & (u >= left) & (u <= left + w) & (v >= top) & (v <= top + h)
         hidden[name] = float((covered * weight).sum())
     return min(AUTO_CORNERS, key=lambda name: hidden[name])   # ties: the first (bottom-right)
+
+
+def inset_distance_m(head_radius_m: float) -> float:
+    """How far (m) the face close-up camera sits from the centre of a head sphere of head_radius_m: as many
+    radii as INSET_DISTANCE_M is for the 1.75 m man's head, so the head sphere fills the close-up at the
+    same angle and with the same perspective for every body (a big-headed character is seen from farther,
+    not closer to its face; the procedural man of any height is where INSET_DISTANCE_M scaled by his
+    height puts him)."""
+    return INSET_DISTANCE_M * head_radius_m / REFERENCE_HEAD_RADIUS_M
 
 
 def inset_focal_px(side_px: int, radius_m: float, distance_m: float) -> float:
