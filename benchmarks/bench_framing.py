@@ -12,8 +12,14 @@ head blend 1). Printed per scene and gaze, beside the issue's goals:
   him     share of frames his shirt shows in the main view (>= 95%) and its median px (>= ~500)
   target  share of frames each target shows in the main view (>= 90%)
   hides   the share of his shirt and of each target's pixels under the close-up's rectangle (median
-          over the frames it shows; <= 25%)
+          over the frames it shows; <= 25%); "0 (beside)" for closeup = "beside", which hides nothing
   eyes    share of frames his irises show in the close-up (>= 90%; n/a: a mesh with painted-on eyes)
+
+The main view is measured as it is composed: for a corner close-up the frame without the close-up
+(what the close-up then hides is `hides`); for closeup = "beside" the frame's left part, left of the
+strip and its border, from the frames with the close-up (the main view is narrower, with the same
+vertical field of view: it sees less across than the full-width frame). `--closeup beside` (or a
+corner, or off) measures the scenes with that close-up instead of their own.
 
 "Shows": at least MIN_PX pixels of its code.
 """
@@ -35,6 +41,7 @@ sys.path.insert(0, str(ROOT))
 from gazeiga.anim.base import base_motion, motion_source  # noqa: E402
 from gazeiga.anim.gaze import animate  # noqa: E402
 from gazeiga.anim.genome import Genome, Shift  # noqa: E402
+from gazeiga.anim.scene import CLOSEUP_CORNERS  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 from gazeiga.render.clip import ClipRenderer  # noqa: E402
 from gazeiga.render.graph import closeup_corner  # noqa: E402
@@ -96,24 +103,32 @@ def measure(scene, size: tuple, fps: float, gaze: str) -> dict:
     plain = RenderSettings(width=size[0], height=size[1], fps=fps, inset=False)
     inset = dataclasses.replace(plain, inset=True)
     codes = (SHIRT, IRIS, *TARGET_CODES[:len(scene.targets)])
-    main = code_masks(np.stack(list(ClipRenderer(coded, plain, body=body).render_frames(motion))), codes)
     has_closeup = coded.camera.closeup != "off"
+    beside = coded.camera.closeup == "beside"
     closeup = (code_masks(np.stack(list(ClipRenderer(coded, inset, body=body).render_frames(motion))), codes)
                if has_closeup else None)
-    left, top, w, h = inset.inset_rect(closeup_corner(coded, inset), coded.camera.closeup_size)
+    corner = closeup_corner(coded, inset)
+    left, top, w, h = inset.inset_rect(corner, coded.camera.closeup_size)
+    main_px = inset.main_rect(corner, coded.camera.closeup_size)[2] if has_closeup else size[0]
+    if beside:              # the main view as composed: left of the strip and of the border drawn along it
+        main = closeup[..., :main_px - inset.border_px()]
+    else:
+        main = code_masks(np.stack(list(ClipRenderer(coded, plain, body=body).render_frames(motion))), codes)
     in_rect = np.zeros(size[::-1], bool)
     in_rect[top:top + h, left:left + w] = True
     px = main.sum(axis=(2, 3))                                   # (C, T)
-    under = (main & in_rect).sum(axis=(2, 3))
+    under = None if beside else (main & in_rect).sum(axis=(2, 3))
 
     def hides(c):
+        if beside:                  # the strip is beside the main view, over nothing of it
+            return 0.0
         shown = px[c] >= MIN_PX
         return float(np.median(under[c][shown] / px[c][shown])) if has_closeup and shown.any() else float("nan")
 
     painted = getattr(motion_source(coded), "eyes", None) == "none"   # a mesh whose eyes are painted on: no irises
     eyes = (float(((closeup[1] & in_rect).sum(axis=(1, 2)) >= MIN_PX).mean())
             if has_closeup and not painted else float("nan"))
-    return {"frames": px.shape[1], "closeup": closeup_corner(coded, inset) if has_closeup else "off",
+    return {"frames": px.shape[1], "closeup": corner if has_closeup else "off", "main_px": main_px,
             "him": float((px[0] >= MIN_PX).mean()), "shirt_px": float(np.median(px[0])), "him_hidden": hides(0),
             "eyes": eyes, "targets": {t.name: (float((px[2 + i] >= MIN_PX).mean()), hides(2 + i))
                                        for i, t in enumerate(scene.targets)}}
@@ -128,11 +143,16 @@ def _pct(x: float, goal: float, low_is_good: bool = False) -> str:
 
 def rows(name: str, camera: str, gaze: str, m: dict) -> str:
     g = GOALS
-    targets = "; ".join(f"{t} {_pct(shown, g['target'])} / hides {_pct(hid, g['hides'], True)}"
-                        for t, (shown, hid) in m["targets"].items())
-    return (f"| {name} ({camera}, close-up {m['closeup']}) | {gaze} | {m['frames']} | {_pct(m['him'], g['him'])} | "
+    beside = m["closeup"] == "beside"
+
+    def hidden(x: float) -> str:
+        return "0 (beside)" if beside else _pct(x, g["hides"], True)
+
+    targets = "; ".join(f"{t} {_pct(shown, g['target'])} / hides {hidden(hid)}" for t, (shown, hid) in m["targets"].items())
+    main = f", main view {m['main_px']} px wide" if beside else ""
+    return (f"| {name} ({camera}, close-up {m['closeup']}{main}) | {gaze} | {m['frames']} | {_pct(m['him'], g['him'])} | "
             f"{m['shirt_px']:.0f}{'' if m['shirt_px'] >= g['shirt_px'] else ' ✗'} | "
-            f"{_pct(m['him_hidden'], g['hides'], True)} | {targets} | {_pct(m['eyes'], g['eyes'])} |")
+            f"{hidden(m['him_hidden'])} | {targets} | {_pct(m['eyes'], g['eyes'])} |")
 
 
 def main(argv=None) -> None:
@@ -140,6 +160,7 @@ def main(argv=None) -> None:
     parser.add_argument("scenes", nargs="*", type=Path, help="scene files (default: scenes/*.toml)")
     parser.add_argument("--fps", type=float, default=2.0, help="frames a second sampled (default 2)")
     parser.add_argument("--size", default="320x240", help="frame size WxH (default 320x240)")
+    parser.add_argument("--closeup", choices=CLOSEUP_CORNERS, help="measure the scenes with this close-up instead of their own")
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
     paths = args.scenes or sorted((ROOT / "scenes").glob("*.toml"))
@@ -151,6 +172,8 @@ def main(argv=None) -> None:
     print("| --- | --- | ---: | ---: | ---: | ---: | --- | ---: |")
     for path in paths:
         scene = load_scene(path)
+        if args.closeup:
+            scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, closeup=args.closeup))
         for gaze in ("none", "head-led"):
             print(rows(path.stem, scene.camera.mode, gaze, measure(scene, size, args.fps, gaze)), flush=True)
 

@@ -49,6 +49,16 @@ class Camera:
     distance: float = 1.0           # auto: x the distance that just fits the group (> 1: farther)
     height: str = "medium"          # auto: how far down the view looks (low, medium, high)
 
+    def main_aspect(self, frame_aspect: float = 4.0 / 3.0) -> float:
+        """The main view's width / height in a frame `frame_aspect` wide with the close-up drawn: the
+        frame's, or with closeup = "beside" what the strip leaves left of it (the strip is closeup_size
+        of the height wide, at most half the width; `gazeiga.render.settings.RenderSettings.main_rect`
+        in pixels, without their rounding to even sides). What a camera framed from the scene alone
+        (`gazeiga.anim.camera`, for gazeiga's 4:3 sizes) has to fit the group into."""
+        if self.closeup != "beside":
+            return frame_aspect
+        return frame_aspect - min(self.closeup_size, frame_aspect / 2)
+
     def poses(self, anchor: np.ndarray, heading_deg=None) -> np.ndarray:
         """(T, 4, 4) camera-to-world, OpenGL convention; anchor (T, 3): the character's ground position
         at each frame, heading_deg (T,): his heading (both ignored by a static camera)."""
