@@ -36,9 +36,10 @@ def _zyx_deg(r: np.ndarray) -> np.ndarray:
     return np.degrees(np.stack([a, b, c], axis=-1))
 
 
-def static_root_walk(seconds: float | None = None) -> str:
-    """The BVH text of the rewritten walk (the first `seconds` of it, or all)."""
-    src = take_of(load_bvh(WALK))
+def static_root_walk(seconds: float | None = None, path: Path = WALK) -> str:
+    """The BVH text of the rewritten walk (the first `seconds` of it, or all); `path`: another take
+    rewritten the same way."""
+    src = take_of(load_bvh(path))
     sk = src.skeleton
     duration = src.duration_s if seconds is None else min(seconds, src.duration_s)
     times = np.arange(int(np.floor(duration * FPS + 1e-9)) + 1) / FPS

@@ -246,23 +246,131 @@ def look_axes(world: np.ndarray, axes: np.ndarray, j: int) -> np.ndarray:
     return geometry.nearest_rotation(per_frame.mean(axis=0))
 
 
+SNAP_UP_DEG = 45.0              # see file_up
+
+
+def file_up(ups: np.ndarray) -> np.ndarray:
+    """His up in the file's axes from the hips-to-head directions of every frame (T, 3): their mean,
+    snapped to the nearest of the file's six axis directions when within SNAP_UP_DEG of it. A take that
+    bends over for half its length (picking something up) tilts the mean; files are written with an
+    axis up (y, or z from Blender and Unreal), whatever the rest pose."""
+    mean = geometry.unit(ups.mean(axis=0))
+    axis = np.zeros(3)
+    axis[np.argmax(np.abs(mean))] = np.sign(mean[np.argmax(np.abs(mean))])
+    return axis if np.degrees(np.arccos(np.clip(mean @ axis, -1.0, 1.0))) <= SNAP_UP_DEG else mean
+
+
 def build_rig(world: np.ndarray, skeleton: Skeleton, joints: dict, how: dict,
-              rest: np.ndarray | None = None) -> tuple[GazeRig, np.ndarray]:
+              rest: np.ndarray | None = None, path: np.ndarray | None = None,
+              dt: float | None = None) -> tuple[GazeRig, np.ndarray]:
     """The rig (every joint's look axes from the animated take; the controller uses the mapped ones, the
     renderer all) and the character's axes (T, 3, 3). rest: (J, 4, 4) world transforms of the rest pose
-    (a BVH's: every rotation zero; a character's: its rest rotations), for where the face points."""
+    (a BVH's: every rotation zero; a character's: its rest rotations), for where the face points. path:
+    (T, 3) the positions of the joint that carries him (the pelvis), frames dt s apart: his direction of
+    travel, for a face that neither the rest pose nor the chest's frame tells."""
     axes = character_axes(world, skeleton, joints, side_pairs(skeleton))
     look = np.stack([look_axes(world, axes, j) for j in range(skeleton.n_joints)])   # every joint: the body draws
     face = _face_axes(rest, skeleton, joints, look[joints["chest"]])
-    chest = joints["chest"]
+    chest, head = joints["chest"], joints["head"]
+    if face is None and not _frames_agree(world, chest, head):
+        # The chest's axes mean nothing in the head's frame, and the head's own average against his
+        # trunk carries the trunk's twist and lean (9 deg on CMU's 131_01): his travel and the head's bone.
+        travel = None if path is None or dt is None else straight_travel(path, axes, world[:, head, :3, 3], dt)
+        look[head] = motion_face(world[:, head, :3, :3], *_head_landmarks(skeleton, head), axes, travel)
     for role in ("head", "eye_l", "eye_r"):
         if joints.get(role) is not None:
             j = joints[role]
             if face is not None:
                 look[j] = geometry.nearest_rotation(rest[j, :3, :3].T @ face)
-            elif _frames_agree(world, chest, j):      # else: the chest's axes mean nothing in j's frame;
-                look[j] = look[chest]                 # j's own average against his axes stays
+            elif _frames_agree(world, chest, j):
+                look[j] = look[chest]
+            elif j != head:                           # an eye's frame: from the head's face, through the
+                look[j] = _carried(world, head, j) @ look[head]      # eye's average turn in the head
     return GazeRig({r: j for r, j in joints.items() if j is not None}, look, how=how), axes
+
+
+# His travel counts as where he faces where it turns slower than this, at a walk (this many trunk lengths,
+# pelvis to head, per second: 0.5 is about 0.4 m/s) and within STRAIGHT_FACING_DEG of his trunk's
+# forward (not a side step nor walking backwards); velocities over TRAVEL_WINDOW_S, a stride, so the
+# gait's sway averages out.
+STRAIGHT_TURN_DEG_S = 15.0
+WALKING_TRUNKS_S = 0.5
+STRAIGHT_FACING_DEG = 45.0
+TRAVEL_WINDOW_S = 1.0
+
+
+def straight_travel(path: np.ndarray, axes: np.ndarray, head: np.ndarray, dt: float) -> np.ndarray:
+    """(T, 3) his horizontal direction of travel (unit) at the frames where he walks straight ahead,
+    zero elsewhere: from the pelvis's positions path (T, 3), his axes (T, 3, 3) (up: their mean) and the
+    head's positions head (T, 3), frames dt s apart."""
+    n, half = len(path), max(1, int(round(TRAVEL_WINDOW_S / dt / 2)))
+    out = np.zeros((n, 3))
+    if n <= 4 * half:
+        return out
+    up = file_up(axes[:, :, 1])
+    velocity = (path[2 * half:] - path[:-2 * half]) / (2 * half * dt)          # frames half .. n - half - 1
+    velocity -= np.outer(velocity @ up, up)
+    speed = np.linalg.norm(velocity, axis=1)
+    direction = geometry.unit(velocity)
+    turn = np.zeros(len(velocity))                                             # deg/s, over the window
+    turn[half:-half] = np.degrees(np.arccos(np.clip(np.sum(direction[2 * half:] * direction[:-2 * half], axis=1),
+                                                    -1.0, 1.0))) / (2 * half * dt)
+    turn[:half] = turn[-half:] = np.inf
+    trunk = np.median(np.linalg.norm(head - path, axis=1))
+    facing = np.sum(direction * geometry.unit(axes[half:n - half, :, 2]), axis=1)
+    straight = (turn < STRAIGHT_TURN_DEG_S) & (speed > WALKING_TRUNKS_S * trunk) \
+        & (facing > np.cos(np.radians(STRAIGHT_FACING_DEG)))
+    out[half:n - half][straight] = direction[straight]
+    return out
+
+
+def motion_face(head: np.ndarray, bone: np.ndarray | None, across: np.ndarray | None, axes: np.ndarray,
+                travel: np.ndarray | None) -> np.ndarray:
+    """(3, 3) the face's look axes in the head's frame from the head's world rotations head (T, 3, 3).
+    The head's own landmarks first (anatomy, whatever the joints' frames): up along its bone (bone (3,):
+    from the head joint to the top of the head), left across its eyes (across (3,): right eye to left).
+    What they leave open from the motion: up so the head is level on average (not the actor's pitch when
+    the bone tells: he may look down the whole take, 45 deg on CMU's 131_02); forward so it faces his
+    straight travel (T, 3) on average (none: his trunk's forward, axes (T, 3, 3))."""
+    inverse = np.swapaxes(head, 1, 2)
+    level = geometry.unit((inverse @ file_up(axes[:, :, 1])).mean(axis=0))
+    up = geometry.unit(bone) if bone is not None else level
+    if across is not None:
+        left = geometry.unit(across)
+        if bone is None:
+            up = _across(level, left)
+        return np.stack([_across(left, up), up, np.cross(_across(left, up), up)], axis=1)
+    ahead = travel if travel is not None and np.any(travel) else axes[:, :, 2]
+    forward = _across((inverse @ ahead[..., None])[..., 0].sum(axis=0), up)  # zero rows add nothing
+    return np.stack([np.cross(up, forward), up, forward], axis=1)
+
+
+def _across(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """(3,) v's unit part across the unit axis (any direction across it when v lies along it)."""
+    out = v - (v @ axis) * axis
+    if np.linalg.norm(out) < 1e-6 * max(1.0, np.linalg.norm(v)):
+        out = np.cross(np.eye(3)[np.argmin(np.abs(axis))], axis)
+    return geometry.unit(out)
+
+
+def _head_landmarks(skeleton: Skeleton, head: int) -> tuple:
+    """(bone, across) in the head's own frame, each (3,) or None: its bone (its End Site, or its one
+    child that is no side joint: `HeadTop_End`), and from its right to its left child of a left/right
+    pair (the eyes)."""
+    pairs = side_pairs(skeleton)
+    kids = skeleton.children()[head]
+    sided = {j for p in pairs for j in p}
+    ends = [k for k in kids if k not in sided]
+    bone = skeleton.offsets[ends[0]] if len(ends) == 1 else skeleton.ends[head] \
+        if not ends and skeleton.ends is not None else None
+    eyes = [p for p in pairs if p[0] in kids and p[1] in kids]
+    across = skeleton.offsets[eyes[0][0]] - skeleton.offsets[eyes[0][1]] if eyes else None
+    return tuple(None if v is None or np.linalg.norm(v) < 1e-9 else np.asarray(v, float) for v in (bone, across))
+
+
+def _carried(world: np.ndarray, a: int, b: int) -> np.ndarray:
+    """(3, 3) joint a's frame in joint b's, averaged over the take (world (T, J, 4, 4))."""
+    return geometry.nearest_rotation((np.swapaxes(world[:, b, :3, :3], 1, 2) @ world[:, a, :3, :3]).mean(axis=0))
 
 
 def _frames_agree(world: np.ndarray, a: int, b: int, most_deg: float = 45.0) -> bool:

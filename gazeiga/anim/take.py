@@ -15,7 +15,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
-from gazeiga.anim.rig import build_rig, map_joints
+from gazeiga.anim.rig import build_rig, file_up, map_joints
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
 
@@ -26,7 +26,6 @@ STANDING_M = (1.4, 2.1)
 SCALED_M = (0.5, 2.5)            # a `scale` the scene gives must leave him this tall
 # The head joint's height as a share of the standing height: the procedural man's (neck top).
 HEAD_SHARE = float(humanoid().offsets[:5, 1].sum() / REFERENCE_HEIGHT_M)
-SNAP_UP_DEG = 45.0              # see file_up
 STANDING_QUANTILE = 0.9         # his head this high or lower 90% of the time: standing (a take may crouch)
 GROUND_SMOOTHING_S = 1.0         # the ground path (follow camera, close-up) averages out the gait's sway
 FRAME_SLACK = 0.01              # frames: a rounded frame time's drift over a long take stays well inside it
@@ -178,7 +177,8 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     rest_rotations = np.eye(3)[None].repeat(sk.n_joints, 0) if rest_rotations is None else rest_rotations
     rest = forward_kinematics(sk, np.eye(4)[None], np.asarray(rest_rotations, float)[None],
                               np.median(take.translations, axis=0)[None])[0]
-    rig, axes = build_rig(world, sk, mapping, how, rest)
+    mover = moving_joint(take)
+    rig, axes = build_rig(world, sk, mapping, how, rest, world[:, mover, :3, 3], take.frame_time_s)
     up = file_up(axes[:, :, 1])
     floor = _floor(world, sk, up)
     head_raw = float(np.quantile(world[:, rig.index("head"), :3, 3] @ up - floor, STANDING_QUANTILE))
@@ -187,7 +187,6 @@ def place_take(take: Take, *, duration_s: float, start_s: float = 0.0, position=
     k0 = int(round(start_s / take.frame_time_s))
     forward = _start_forward(axes, up, k0, take.frame_time_s)
     align = geometry.rot_y(np.radians(heading_deg)) @ np.stack([np.cross(up, forward), up, forward]).astype(float)
-    mover = moving_joint(take)
     hips = world[k0, mover, :3, 3]
     under = hips - (hips @ up - floor) * up
     placement = geometry.rigid(align, np.asarray(position, float) - align @ (scale * under))
@@ -200,17 +199,6 @@ def placed(take: Take, placement: Placement, duration_s: float) -> TakeSource:
     """`place_take` with a scene's `Placement`."""
     return place_take(take, duration_s=duration_s, start_s=placement.start_s, position=placement.position,
                       heading_deg=placement.heading_deg, joints=placement.joints, scale=placement.scale)
-
-
-def file_up(ups: np.ndarray) -> np.ndarray:
-    """His up in the file's axes from the hips-to-head directions of every frame (T, 3): their mean,
-    snapped to the nearest of the file's six axis directions when within SNAP_UP_DEG of it. A take that
-    bends over for half its length (picking something up) tilts the mean; files are written with an
-    axis up (y, or z from Blender and Unreal), whatever the rest pose."""
-    mean = geometry.unit(ups.mean(axis=0))
-    axis = np.zeros(3)
-    axis[np.argmax(np.abs(mean))] = np.sign(mean[np.argmax(np.abs(mean))])
-    return axis if np.degrees(np.arccos(np.clip(mean @ axis, -1.0, 1.0))) <= SNAP_UP_DEG else mean
 
 
 def _floor(world: np.ndarray, skeleton: Skeleton, up: np.ndarray) -> float:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from synthetic_bvh import CONVENTIONS, make_take
 
-from gazeiga.anim.rig import words
+from gazeiga.anim import geometry
+from gazeiga.anim.rig import motion_face, straight_travel, words
 from gazeiga.anim.take import place_take
 from gazeiga.errors import MotionError
 from gazeiga.formats.bvh_reader import parse_bvh, take_of
@@ -216,3 +217,51 @@ def test_humanoid_roles_with_side_letters_glued_at_the_end_and_vrm_names(names, 
                ("foot", "ankle"))}}
     assert got == {r: names[m] for r, m in man.items()}
     assert how["hand_l"] == "by name" and how["forearm_l"] == "by structure: up the limb"
+
+
+def _walk(heading_deg, speed_m_s=1.3, facing_deg=None, dt=1 / 30):
+    """(path (T, 3), axes (T, 3, 3), head (T, 3)) of a pelvis walking at headings (T,) deg (about +y,
+    0 = +z), his trunk facing facing_deg (default: where he goes), swaying 3 cm side to side each stride."""
+    heading = np.radians(np.asarray(heading_deg, float))
+    facing = heading if facing_deg is None else np.radians(np.asarray(facing_deg, float))
+    step = speed_m_s * dt * np.stack([np.sin(heading), 0 * heading, np.cos(heading)], axis=1)
+    t = np.arange(len(heading)) * dt
+    sway = 0.03 * np.sin(2 * np.pi * t / 1.1)[:, None] * np.stack([np.cos(heading), 0 * heading, -np.sin(heading)], 1)
+    path = np.cumsum(step, axis=0) + sway + [0.0, 0.95, 0.0]
+    axes = geometry.rot_y(facing)
+    return path, axes, path + [0.0, 0.75, 0.0]
+
+
+def test_his_travel_counts_only_where_he_walks_straight_ahead():
+    dt = 1 / 30
+    straight = straight_travel(*_walk(np.full(300, 20.0)), dt)
+    found = np.any(straight, axis=1)
+    assert found[30:-30].all()                                          # all but the windows at the ends
+    assert np.degrees(np.arctan2(straight[found, 0], straight[found, 2])) == pytest.approx(20.0, abs=2.0)
+    turning = np.concatenate([np.zeros(120), np.linspace(0.0, 90.0, 90), np.full(120, 90.0)])   # 30 deg/s
+    travel = straight_travel(*_walk(turning), dt)
+    found = np.any(travel, axis=1)
+    heading = np.degrees(np.arctan2(travel[found, 0], travel[found, 2]))
+    assert found[30:115].all() and found[215:300].all() and not found[130:200].any()
+    assert np.all((np.abs(heading) < 5.0) | (np.abs(heading - 90.0) < 5.0))    # none from the turn
+    assert not np.any(straight_travel(*_walk(np.full(300, 90.0), facing_deg=np.zeros(300)), dt))    # a side step
+    assert not np.any(straight_travel(*_walk(np.full(300, 0.0), speed_m_s=0.1), dt))               # standing about
+
+
+@pytest.mark.parametrize("with_bone, with_eyes", [(True, False), (True, True), (False, True)])
+def test_the_face_from_the_motion_keeps_a_head_that_looks_down_all_take(with_bone, with_eyes):
+    """A head whose frame is any rotation C of the face's, the face 30 deg down all take, turning side
+    to side: its bone (up) and eyes (left) give the face whatever the actor's pitch; the level-on-
+    average fallback (no bone) carries his 30 deg."""
+    rng = np.random.default_rng(27)
+    c = geometry.nearest_rotation(rng.normal(size=(3, 3)))              # the face's axes in the head's frame
+    t = np.arange(150) / 30
+    face = geometry.rot_y(0.3 * np.sin(2 * np.pi * t / 2.5)) @ geometry.rot_x(np.radians(30.0))
+    head = face @ c.T
+    path, axes, _ = _walk(np.zeros(150))
+    travel = np.tile([0.0, 0.0, 1.0], (150, 1))
+    bone = c @ [0.05, 1.0, 0.02] if with_bone else None                 # head top, 3 deg off the face's up
+    across = c @ [6.0, 0.0, 0.0] if with_eyes else None
+    look = motion_face(head, bone, across, axes, travel)
+    off = np.degrees(np.arccos(np.clip((np.trace(c.T @ look) - 1.0) / 2.0, -1.0, 1.0)))
+    assert off < (4.0 if with_bone else 32.0) and (with_bone or off > 28.0)

@@ -1,6 +1,8 @@
 """A take with a static reference root at the origin (6 channels on every joint, bones along local x,
-120 fps), made from CMU's 131_01 walk by tests/static_root_bvh.py: placed, followed and drawn from his
-pelvis like the original walk."""
+120 fps), made from CMU's 131_01 walk (and other takes) by tests/static_root_bvh.py: placed, followed and
+drawn from his pelvis like the original walk, his face where the original's is."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ from gazeiga.render.bodies import DEFAULT_COLORS, CapsuleBody
 from tests.static_root_bvh import WALK, static_root_walk
 
 DURATION_S = 5.0
+TAKES = Path(__file__).resolve().parents[1] / "data" / "takes"
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +60,41 @@ def test_a_rounded_frame_time_starts_the_window_on_its_frame():
     assert list(source.frames_of(times[:2])) == [120, 121]
 
 
-def test_the_face_points_near_the_original_takes_when_no_frame_tells(takes):
-    """Bones along local x: the chest's axes mean nothing in the head's frame; the head's own average
-    against his axes is used. Measured: 8.2 deg median from the original's face (was 62 deg); the
-    issue's ~3 deg is not met yet."""
-    original, rewritten = takes
-    t = np.linspace(0.0, DURATION_S, 40)
-    faces = []
-    for source in takes:
+def _faces_apart_deg(original, rewritten, duration_s):
+    """(forward, up): the median angles (deg) between the two takes' face axes in the scene."""
+    t = np.linspace(0.0, duration_s, 40)
+    axes = []
+    for source in (original, rewritten):
         head = source.rig.index("head")
-        faces.append(source.sample(t).world()[:, head, :3, :3] @ source.rig.look[head][:, 2])
-    apart = np.degrees(np.arccos(np.clip(np.sum(faces[0] * faces[1], axis=1), -1.0, 1.0)))
-    assert np.median(apart) < 10.0
+        axes.append(source.sample(t).world()[:, head, :3, :3] @ source.rig.look[head])
+    cos = np.sum(axes[0] * axes[1], axis=1)                          # (T, 3): per column
+    apart = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return float(np.median(apart[:, 2])), float(np.median(apart[:, 1]))
+
+
+def test_the_face_points_near_the_original_takes_when_no_frame_tells(takes):
+    """Bones along local x: neither the rest pose nor the chest's axes tell where the face is; the
+    head's bone gives its up, his travel over the straight frames its forward (131_01 turns for most
+    of the take: 16 of its 187 frames at 30 fps walk straight). Measured: forward 6.9 deg median from
+    the original's face (was 8.9 with the head's own average against his trunk, 62 before that), up
+    1.2 (was 3.2). The issue's ~3 deg is not met: in that straight second the original's face itself
+    points 4-6 deg right of his travel, which no cue in the motion tells."""
+    forward, up = _faces_apart_deg(*takes, DURATION_S)
+    assert forward < 8.0 and up < 2.5
+
+
+@pytest.mark.parametrize("name, forward_deg, up_deg", [
+    ("cmu-max-131_02-metres.bvh", 3.0, 2.5),      # bent over, looking down ~70 deg: measured 1.9, 1.1
+    ("cmu-daz-like-01_01.bvh", 7.0, 7.0),         # eyes, no head bone (up: level on average): 5.7, 5.8
+    ("cmu-mb-01_01.bvh", 11.0, 2.0),              # hops; his face 8 deg right of his travel: 9.4, 0.6
+])
+def test_other_takes_rewritten_the_same_way_keep_their_face(name, forward_deg, up_deg):
+    """The same rewrite of other conventions' takes (3 s each). Before: forward 49.4 / 11.1 / 11.1 deg,
+    up 47.9 / 11.7 / 11.7."""
+    path = TAKES / name
+    original = take_of(load_bvh(path))
+    rewritten = take_of(parse_bvh(static_root_walk(path=path), "static-root.bvh"))
+    duration = min(original.duration_s, rewritten.duration_s)
+    forward, up = _faces_apart_deg(place_take(original, duration_s=duration),
+                                   place_take(rewritten, duration_s=duration), duration)
+    assert forward < forward_deg and up < up_deg
