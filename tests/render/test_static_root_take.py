@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gazeiga.anim.take import moving_joint, place_take
+from gazeiga.anim.rig import character_axes, map_joints, side_pairs, straight_travel
+from gazeiga.anim.take import moving_joint, place_take, take_world
 from gazeiga.formats.bvh_reader import load_bvh, parse_bvh, take_of
 from gazeiga.render.bodies import DEFAULT_COLORS, CapsuleBody
 from tests.static_root_bvh import WALK, static_root_walk
@@ -98,3 +99,21 @@ def test_other_takes_rewritten_the_same_way_keep_their_face(name, forward_deg, u
     forward, up = _faces_apart_deg(place_take(original, duration_s=duration),
                                    place_take(rewritten, duration_s=duration), duration)
     assert forward < forward_deg and up < up_deg
+
+
+def test_only_his_straight_stretch_gives_his_travel():
+    """131_01 turns most of the take (his travel's heading sweeps 278 deg) and his head leads into the
+    turns: only its straight second counts (62 of 744 frames at 120 fps, headings within 3 deg; over
+    every walking frame the face would come out 6.7 deg to the other side)."""
+    take = take_of(parse_bvh(static_root_walk(), "static-root.bvh"))
+    world, sk = take_world(take), take.skeleton
+    joints, _ = map_joints(sk)
+    pelvis = world[:, moving_joint(take), :3, 3]
+    travel = straight_travel(pelvis, character_axes(world, sk, joints, side_pairs(sk)),
+                             world[:, joints["head"], :3, 3], take.frame_time_s)
+    swept = np.unwrap(np.arctan2(*(pelvis[120:] - pelvis[:-120])[:, [0, 2]].T))
+    assert np.degrees(np.ptp(swept)) > 180.0
+    found = np.any(travel, axis=1)
+    heading = np.degrees(np.arctan2(travel[found, 0], travel[found, 2]))
+    assert 0.03 < found.mean() < 0.15 and np.ptp(heading) < 5.0
+    assert np.all(np.diff(np.flatnonzero(found)) == 1)                 # one stretch
