@@ -167,9 +167,12 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
     azimuths = np.radians(AZIMUTHS_DEG)
     tan_half = np.tan(np.radians(camera.yfov_deg) / 2)
     tilt = np.radians(TILTS_DEG[camera.height])
-    # the group is fitted about an axis `tilt` down; the camera looks further down by `lower`, so that
-    # axis shows at the middle of the top REGION of the frame
-    lower = np.arctan((1.0 - REGION) * tan_half)
+    # the frame the group goes in: the main view's (narrower beside a close-up strip), its top REGION
+    # when a close-up corner sits below; the group is fitted about an axis `tilt` down and the camera
+    # looks further down by `lower`, so that axis shows at the middle of that region
+    aspect = camera.main_aspect(ASPECT)
+    region = REGION if corners != (None,) else 1.0
+    lower = np.arctan((1.0 - region) * tan_half)
     sizes = np.asarray(SIZES) / camera.distance
     # his head top to hips (x 1.3 for his legs) over the clip: steady, so the camera does not dolly
     # with a crouch, a hop or a bow
@@ -182,14 +185,14 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
     hidden = np.zeros((len(corners), len(times), n_a, n_s))
     for k in range(len(times)):
         q = np.einsum("nj,aji->ani", points[k], rots)                                  # (A, N, 3)
-        eyes[k] = np.einsum("asj,aij->asi", _place(q, radii, n_his, sizes, tan_half, extent), rots)
+        eyes[k] = np.einsum("asj,aij->asi", _place(q, radii, n_his, sizes, tan_half, (aspect, region), extent), rots)
         poses = np.tile(np.eye(4), (n_a, n_s, 1, 1))
         poses[..., :3, :3] = looks[:, None]
         poses[..., :3, 3] = eyes[k]
         turned = np.angle(np.exp(1j * (azimuths - preferred[k])))                    # (A,)
-        costs[k], u, v = _state_costs(points[k], n_his, poses, eyes[k], camera.yfov_deg, turned, extent)
+        costs[k], u, v = _state_costs(points[k], n_his, poses, eyes[k], camera.yfov_deg, aspect, turned, extent)
         for c, corner in enumerate(corners):
-            hidden[c, k] = _hidden_costs(u, v, n_his, corner, camera.closeup_size)
+            hidden[c, k] = _hidden_costs(u, v, n_his, corner, camera.closeup_size, aspect)
         costs[k] += W_FRONT * ((1.0 - np.cos(azimuths - heading[k])) / 2.0)[:, None]   # behind him 0, his front 1
         if camera.side != "auto":          # the side asked for: the camera stays on it all clip
             left = np.array([np.cos(heading[k]), 0.0, -np.sin(heading[k])])
@@ -206,13 +209,14 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
     return smooth_azimuths
 
 
-def _hidden_costs(u: np.ndarray, v: np.ndarray, n_his: int, corner: str | None, share: float) -> np.ndarray:
+def _hidden_costs(u: np.ndarray, v: np.ndarray, n_his: int, corner: str | None, share: float,
+                  aspect: float) -> np.ndarray:
     """(A, S) what a close-up in `corner` (a square `share` of the frame's height, at most half its
     width, MARGIN wider) hides of the group seen at u, v (A, S, N): his head or chest W_HIDDEN each, his hips a
     quarter of it, a target W_MISS."""
     if corner is None:
         return np.zeros(u.shape[:-1])
-    width = min(share / ASPECT, 0.5)
+    width = min(share / aspect, 0.5)
     vertical, horizontal = corner.split("-")
     across = u >= 1.0 - width - MARGIN if horizontal == "right" else u <= width + MARGIN
     down = v >= 1.0 - share - MARGIN if vertical == "bottom" else v <= share + MARGIN
@@ -231,15 +235,16 @@ def _direction(azimuth: float, tilt: float) -> np.ndarray:
     return np.array([np.cos(tilt) * np.sin(azimuth), -np.sin(tilt), np.cos(tilt) * np.cos(azimuth)])
 
 
-def _place(q: np.ndarray, radii: np.ndarray, n_his: int, sizes: np.ndarray, tan_half: float,
+def _place(q: np.ndarray, radii: np.ndarray, n_his: int, sizes: np.ndarray, tan_half: float, frame: tuple,
            extent: float) -> np.ndarray:
     """(A, S, 3) the camera (in each view's axes: right, up, back) for each size he is shown at: as far
     back from his head as shows `extent` m at that share of the frame's height, then across
     and up where the most targets fit in the frame with all of him (`_stab`). q (A, N, 3): the group
-    in each view's axes (his spheres first)."""
+    in each view's axes (his spheres first); tan_half: of half the vertical field of view; frame: (the
+    view's width / height, the share of its height the group goes in)."""
     forward = -q[..., 2]                                                          # (A, N)
     w_cam = forward[:, 1:2] - extent / (2.0 * tan_half * sizes)                 # (A, S)
-    tx, ty = FILL * ASPECT * tan_half, FILL * REGION * tan_half
+    tx, ty = FILL * frame[0] * tan_half, FILL * frame[1] * tan_half
     x, x_in = _stab(q[..., 0], forward, radii, n_his, w_cam, tx, np.ones(q.shape[1]))
     y, _ = _stab(q[..., 1], forward, radii, n_his, w_cam, ty, np.where(x_in, 1.0, 0.25))
     return np.stack([x, y, -w_cam], axis=-1)
@@ -272,13 +277,13 @@ def _stab(u: np.ndarray, forward: np.ndarray, radii: np.ndarray, n_his: int, w_c
 
 
 def _state_costs(points: np.ndarray, n_his: int, poses: np.ndarray, eyes: np.ndarray, yfov_deg: float,
-                 turned: np.ndarray, extent: float) -> tuple:
+                 aspect: float, turned: np.ndarray, extent: float) -> tuple:
     """(cost (A, S), u, v (A, S, N)): the cost of each candidate camera poses (A, S, 4, 4) at one time, from where it shows the
     group points (N, 3): a target out of the frame W_MISS; him smaller than GOAL_SIZE up to W_SMALL
     (larger, up to W_BIG); a target over him on screen up to W_OVER; the view turned (A,) rad from the
     preferred one up to W_TURNED at 90 degrees (his size: `extent` m at his head's depth); him not whole, the camera under the ground or the view
     turned more than TURN_MOST_DEG: OUT_OF_REACH."""
-    u, v, depth = project(poses, points, yfov_deg, ASPECT)                          # (A, S, N)
+    u, v, depth = project(poses, points, yfov_deg, aspect)                          # (A, S, N)
     inside = (depth > 0.1) & (u >= MARGIN) & (u <= 1 - MARGIN) & (v >= MARGIN) & (v <= 1 - MARGIN)
     size = extent / (2.0 * np.tan(np.radians(yfov_deg) / 2) * np.maximum(depth[..., 1], 1e-3))   # his share
     cost = W_SMALL * np.clip((GOAL_SIZE - size) / GOAL_SIZE, 0.0, 1.0)
