@@ -90,7 +90,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_farm.py
 	$(PY) benchmarks/bench_motion.py
 	$(PY) benchmarks/bench_gltf.py
-	$(PY) benchmarks/bench_framing.py
+	$(PY) benchmarks/bench_framing.py --takes
 
 # The held-out cases: the first 20 ideals (40 cases a rater and error rate; 31 minutes for one gaze shift on a busy
 # 2-core machine); BENCH_IGA_ARGS= for all 120.

@@ -30,6 +30,7 @@ import argparse
 import dataclasses
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,7 @@ from gazeiga.anim.base import base_motion, motion_source  # noqa: E402
 from gazeiga.anim.gaze import animate  # noqa: E402
 from gazeiga.anim.genome import Genome, Shift  # noqa: E402
 from gazeiga.anim.scene import CLOSEUP_CORNERS  # noqa: E402
+from gazeiga.formats.bvh_reader import load_bvh, take_of  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 from gazeiga.render.clip import ClipRenderer  # noqa: E402
 from gazeiga.render.graph import closeup_corner  # noqa: E402
@@ -161,9 +163,14 @@ def main(argv=None) -> None:
     parser.add_argument("--fps", type=float, default=2.0, help="frames a second sampled (default 2)")
     parser.add_argument("--size", default="320x240", help="frame size WxH (default 320x240)")
     parser.add_argument("--closeup", choices=CLOSEUP_CORNERS, help="measure the scenes with this close-up instead of their own")
+    parser.add_argument("--takes", action="store_true",
+                        help="also takes of other conventions under the bundled mocap scene's targets (`take_scenes`)")
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
     paths = args.scenes or sorted((ROOT / "scenes").glob("*.toml"))
+    folder = tempfile.TemporaryDirectory()
+    if args.takes:
+        paths = [*paths, *take_scenes(Path(folder.name))]
     print(f"framing in pixels at {size[0]}x{size[1]}, {args.fps:g} fps; goals: him >= {GOALS['him']:.0%} of frames, "
           f"shirt >= ~{GOALS['shirt_px']} px, every target >= {GOALS['target']:.0%}, the close-up hides "
           f"<= {GOALS['hides']:.0%} (median), eyes in the close-up >= {GOALS['eyes']:.0%}; ✗: goal not met")
@@ -176,6 +183,31 @@ def main(argv=None) -> None:
             scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, closeup=args.closeup))
         for gaze in ("none", "head-led"):
             print(rows(path.stem, scene.camera.mode, gaze, measure(scene, size, args.fps, gaze)), flush=True)
+
+
+def take_scenes(folder: Path) -> list:
+    """Scenes (written into folder) that frame takes of other conventions, each under
+    scenes/mocap-walk.toml's targets and auto camera, its window cut to the take (the car stopped where
+    it is then): tests/data/takes/*.bvh (a bent-over walk, CMU's MotionBuilder release, a DAZ-like
+    rewrite in centimetres), the bundled walk rewritten with a static reference root at 120 fps
+    (tests/static_root_bvh.py), and the office scene of tests/anim/test_camera.py over the bent-over walk."""
+    from tests.anim.test_camera import BENT, OFFICE
+    from tests.static_root_bvh import static_root_walk
+
+    static = folder / "static-root-120fps.bvh"
+    static.write_text(static_root_walk())
+    walk = (ROOT / "scenes" / "mocap-walk.toml").read_text()
+    out = []
+    for take in [*sorted((ROOT / "tests" / "data" / "takes").glob("*.bvh")), static]:
+        duration = min(6.0, np.floor(take_of(load_bvh(take)).duration_s * 10) / 10)
+        text = walk.replace('motions/cmu-131_01-walk.bvh', str(take)).replace("duration_s = 6.0", f"duration_s = {duration}")
+        text = text.replace("t = 6.0\nposition = [6.0,", f"t = {duration}\nposition = [{-6.0 + 2.0 * duration:.2f},")
+        path = folder / f"mocap-targets-over-{take.stem}.toml"
+        path.write_text(text)
+        out.append(path)
+    office = folder / "office-over-bent-walk.toml"
+    office.write_text(OFFICE.format(take=BENT))
+    return [*out, office]
 
 
 if __name__ == "__main__":
