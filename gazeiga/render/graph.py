@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.camera import auto_corner, screen_points
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
