@@ -31,6 +31,7 @@ import dataclasses
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from gazeiga.anim.base import base_motion, motion_source  # noqa: E402
+from gazeiga.anim.camera import SOLVE_HZ, auto_poses  # noqa: E402
 from gazeiga.anim.gaze import animate  # noqa: E402
 from gazeiga.anim.genome import Genome, Shift  # noqa: E402
 from gazeiga.anim.scene import CLOSEUP_CORNERS  # noqa: E402
@@ -177,12 +179,30 @@ def main(argv=None) -> None:
     print("| scene (camera) | gaze | frames | him shows | shirt px (median) | close-up hides of him | "
           "each target: shows / close-up hides | eyes in close-up |")
     print("| --- | --- | ---: | ---: | ---: | ---: | --- | ---: |")
+    solved = []
     for path in paths:
         scene = load_scene(path)
         if args.closeup:
             scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, closeup=args.closeup))
+        if scene.camera.mode == "auto":
+            solved.append((path.stem, scene.duration_s, solve_cpu_s(scene)))
         for gaze in ("none", "head-led"):
             print(rows(path.stem, scene.camera.mode, gaze, measure(scene, size, args.fps, gaze)), flush=True)
+    for name, duration, cpu in solved:
+        print(f"{name}: the auto camera composed its {duration:g} s in {cpu:.2f} s CPU (median of 3)")
+
+
+def solve_cpu_s(scene) -> float:
+    """CPU seconds the auto camera takes to compose the scene's clip (median of 3; its base motion
+    sampled once before, as a render has it)."""
+    grid = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * SOLVE_HZ)) + 1))
+    base_motion(scene, times=grid)
+    spent = []
+    for _ in range(3):
+        start = time.process_time()
+        auto_poses(scene, grid)
+        spent.append(time.process_time() - start)
+    return float(np.median(spent))
 
 
 def take_scenes(folder: Path) -> list:

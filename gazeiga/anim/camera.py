@@ -40,7 +40,7 @@ PATH_SMOOTH_S = 0.4          # Gaussian sigma (s) smoothing the composed path's 
 SIZES = (0.6, 0.5, 0.42, 0.36, 0.3, 0.25, 0.2, 0.16, 0.12, 0.09)   # his height shares tried (head top to hips x 1.3)
 GOAL_SIZE = 1.0 / 3.0        # him at least this share of the frame's height where the targets allow
 MARGIN = 0.02                # a point this near the frame's edge (a share of it) is not counted in view
-W_MISS, W_SMALL, W_BIG, W_OVER, W_TURNED = 1.0, 4.0, 0.15, 0.4, 0.6
+W_MISS, W_SMALL, W_BIG, W_OVER, W_TURNED = 1.0, 16.0, 0.15, 0.4, 0.6
 W_HIDDEN = 6.0               # his head or chest under the close-up
 W_FRONT = 1.0                # the view from his front (from his side: half)
 OUT_OF_REACH = 50.0          # him not whole in the frame, or the camera under the ground
@@ -279,14 +279,15 @@ def _stab(u: np.ndarray, forward: np.ndarray, radii: np.ndarray, n_his: int, w_c
 def _state_costs(points: np.ndarray, n_his: int, poses: np.ndarray, eyes: np.ndarray, yfov_deg: float,
                  aspect: float, turned: np.ndarray, extent: float) -> tuple:
     """(cost (A, S), u, v (A, S, N)): the cost of each candidate camera poses (A, S, 4, 4) at one time, from where it shows the
-    group points (N, 3): a target out of the frame W_MISS; him smaller than GOAL_SIZE up to W_SMALL
+    group points (N, 3): a target out of the frame W_MISS; him smaller than GOAL_SIZE: W_SMALL x the
+    shortfall's share squared (a quarter of the frame high costs as much as a target)
     (larger, up to W_BIG); a target over him on screen up to W_OVER; the view turned (A,) rad from the
     preferred one up to W_TURNED at 90 degrees (his size: `extent` m at his head's depth); him not whole, the camera under the ground or the view
     turned more than TURN_MOST_DEG: OUT_OF_REACH."""
     u, v, depth = project(poses, points, yfov_deg, aspect)                          # (A, S, N)
     inside = (depth > 0.1) & (u >= MARGIN) & (u <= 1 - MARGIN) & (v >= MARGIN) & (v <= 1 - MARGIN)
     size = extent / (2.0 * np.tan(np.radians(yfov_deg) / 2) * np.maximum(depth[..., 1], 1e-3))   # his share
-    cost = W_SMALL * np.clip((GOAL_SIZE - size) / GOAL_SIZE, 0.0, 1.0)
+    cost = W_SMALL * np.clip((GOAL_SIZE - size) / GOAL_SIZE, 0.0, 1.0) ** 2   # a little smaller is cheap
     cost += W_BIG * np.clip((size - GOAL_SIZE) / GOAL_SIZE, 0.0, 1.0)
     cost += W_TURNED * (1.0 - np.cos(turned))[:, None]
     reach = inside[..., :n_his].all(axis=-1) & (eyes[..., 1] > 0.15) & (np.abs(turned) <= np.radians(TURN_MOST_DEG))[:, None]
