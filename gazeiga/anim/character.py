@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import GazeRig, Motion, Skeleton, forward_kinematics, humanoid
+from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints, side_pairs
 from gazeiga.anim.skin import CharacterMesh, skin_positions
@@ -29,7 +29,10 @@ from gazeiga.errors import MotionError
 
 HEIGHT_RANGE_M = (0.5, 2.5)
 EYES = ("bones", "add", "none")
+EYE_DEPTH_M = 0.013          # eyes = "add": an eyeball's centre this far behind the head's surface (x height / REFERENCE_HEIGHT_M):
+                             # half of gazeiga's eyeball (render.meshes.EYE_RADIUS_M) shows
 VIRTUAL_EYES = ("gazeiga:eye_l", "gazeiga:eye_r")
+SURFACE_VERTICES = 6         # the head's front surface at an eye: a plane through this many vertices nearest it
 
 
 @dataclass(frozen=True)
@@ -320,15 +323,12 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     the procedural man's eyes are for this height), looking where the head looks."""
     head = rig.index("head")
     face = world[head, :3, :3] @ rig.look[head]            # (3, 3) the face's axes in the root frame
-    pts = _head_points(mesh, world, skeleton, {head})
-    if len(pts) < 8:   # nothing on the head joint itself: what hangs below it (its face bones, a helmet)
-        pts = _head_points(mesh, world, skeleton, {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)})
+    # the head joint and what hangs below it (its face and hair bones, a helmet): a head skinned to
+    # several bones keeps its whole height
+    pts = _head_points(mesh, world, skeleton, {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)})
     if len(pts) >= 8:
         local = (pts - world[head, :3, 3]) @ face            # in the face's axes: left, up, forward
-        lo, hi = local.min(axis=0), local.max(axis=0)
-        size = hi - lo
-        centre = np.array([(lo[0] + hi[0]) / 2, lo[1] + 0.6 * size[1], hi[2] - 0.25 * size[2]])
-        sockets = np.array([centre + [0.2 * size[0], 0, 0], centre - [0.2 * size[0], 0, 0]])
+        sockets = _sockets(local, EYE_DEPTH_M * height / REFERENCE_HEIGHT_M)
     else:
         man = humanoid(height)
         sockets = man.offsets[man.indices("eye_l", "eye_r")]
@@ -339,6 +339,31 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     look = np.concatenate([rig.look, rig.look[[head, head]]])
     how = {**(rig.how or {}), "eye_l": f"{eyes}: gazeiga's eyes in the head", "eye_r": f"{eyes}: gazeiga's eyes in the head"}
     return sk, GazeRig({**rig.joints, "eye_l": n, "eye_r": n + 1}, look, virtual_eyes=True, how=how)
+
+
+def _sockets(local: np.ndarray, depth: float) -> np.ndarray:
+    """(2, 3) the eyes' centres (left, right) from the head's vertices (P, 3) in the face's axes (left,
+    up, forward): 0.6 of the head's height up, 0.2 of its width either side of its middle, `depth`
+    behind its front surface there (a round head's front is further back at the eyes than at its nose),
+    never behind the head's middle."""
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    size = np.maximum(hi - lo, 1e-6)
+    up = lo[1] + 0.6 * size[1]
+    middle = (lo[2] + hi[2]) / 2
+    front_half = local[local[:, 2] >= middle]
+    across = (lo[0] + hi[0]) / 2 + np.array([0.2, -0.2]) * size[0]
+    front = [_surface_at(front_half, x, up) for x in across]
+    return np.array([[x, up, max(z - depth, middle)] for x, z in zip(across, front)])
+
+
+def _surface_at(points: np.ndarray, x: float, y: float) -> float:
+    """The depth (z) of the surface through `points` at (x, y): a plane fitted to the nearest few in
+    (x, y), so neither the frontmost nor the mean of them (both off on a curved head), and never in front
+    of the frontmost of them."""
+    nearest = points[np.argsort(np.hypot(points[:, 0] - x, points[:, 1] - y))[:SURFACE_VERTICES]]
+    design = np.column_stack([np.ones(len(nearest)), nearest[:, 0] - x, nearest[:, 1] - y])
+    at = np.linalg.lstsq(design, nearest[:, 2], rcond=None)[0][0]
+    return float(min(at, nearest[:, 2].max()))
 
 
 def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, below: set) -> np.ndarray:
