@@ -224,11 +224,12 @@ class CharacterSource:
 
 def place_character(char: CharacterFile, *, clip: str | None = None, position=(0.0, 0.0, 0.0),
                     heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
-                    eyes: str | None = None, take=None, start_s: float = 0.0,
+                    eyes: str | None = None, eyes_offset_m=(0.0, 0.0, 0.0), take=None, start_s: float = 0.0,
                     duration_s: float | None = None) -> CharacterSource:
     """Map the character's gaze joints, find its axes and size, and place it in the scene. take: a BVH
     `Take` to drive it instead of a clip, retargeted onto its nodes (`gazeiga.anim.retarget`), its window
     [start_s, start_s + duration_s] placed at `position` facing `heading_deg`, the soles on the ground.
+    eyes_offset_m: (out, up, forward) metres each added eye (eyes = "add") moves from where it is found.
     MotionError (one line) when it cannot be used."""
     if not char.mesh.skinned and not char.mesh.rigid:
         raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
@@ -260,8 +261,12 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     look = np.swapaxes(rest_world[:, :3, :3], 1, 2) @ axes
     rig = GazeRig({r: j for r, j in mapping.items() if j is not None}, look, how=why)
     eyes = _eyes_mode(eyes, rig, char)
+    offset = np.asarray(eyes_offset_m, float)
+    if np.any(offset != 0) and eyes != "add":
+        raise MotionError(f"{char.path}: eyes_offset_m moves gazeiga's added eyes, but its eyes are \"{eyes}\"; give "
+                          "eyes = \"add\" or remove eyes_offset_m")
     if eyes != "bones":
-        skeleton, rig = _virtual_eyes(skeleton, rig, mesh, rest_world, height, eyes)
+        skeleton, rig = _virtual_eyes(skeleton, rig, mesh, rest_world, height, eyes, offset)
     align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
     placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
     ground = Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
@@ -318,9 +323,10 @@ def _eyes_mode(eyes: str | None, rig: GazeRig, char: CharacterFile) -> str:
 
 
 def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: np.ndarray, height: float,
-                  eyes: str) -> tuple[Skeleton, GazeRig]:
+                  eyes: str, offset: np.ndarray) -> tuple[Skeleton, GazeRig]:
     """Eye joints added in the head (where from the head's own vertices, in the face's axes; else where
-    the procedural man's eyes are for this height), looking where the head looks."""
+    the procedural man's eyes are for this height), moved by `offset` (out, up, forward), looking where
+    the head looks."""
     head = rig.index("head")
     face = world[head, :3, :3] @ rig.look[head]            # (3, 3) the face's axes in the root frame
     # the head joint and what hangs below it (its face and hair bones, a helmet): a head skinned to
@@ -332,6 +338,7 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     else:
         man = humanoid(height)
         sockets = man.offsets[man.indices("eye_l", "eye_r")]
+    sockets = sockets + np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, 1.0]]) * offset   # out: away from the middle
     offsets = sockets @ rig.look[head].T                     # the face's axes -> the head's own frame
     n = skeleton.n_joints
     sk = Skeleton(skeleton.names + VIRTUAL_EYES, skeleton.parents + (head, head),

@@ -97,7 +97,8 @@ class Placement:
     """Where a scene puts its take or mesh character (its [character] keys, plain data): the window's
     start in the take (s), his ground position (m) and heading (deg) there, the gaze joints the scene
     names (role -> joint name, None: found), file units -> metres (None: found from his height); for a
-    mesh character its clip and eyes (None: the defaults of `gazeiga.anim.character.place_character`)."""
+    mesh character its clip and eyes (None: the defaults of `gazeiga.anim.character.place_character`) and
+    how far to move added eyes from where they are found."""
 
     start_s: float = 0.0
     position: tuple = (0.0, 0.0, 0.0)
@@ -106,6 +107,7 @@ class Placement:
     scale: float | None = None
     clip: str | None = None
     eyes: str | None = None
+    eyes_offset_m: tuple = (0.0, 0.0, 0.0)   # eyes = "add": each eye moved out, up, forward
 
 
 @dataclass(frozen=True)

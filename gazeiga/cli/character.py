@@ -21,10 +21,13 @@ from gazeiga.cli.motion import ROLES, _joint_option
               help="ROLE=JOINT, to override the mapping (roles: chest, neck, head, eye_l, eye_r; repeatable).")
 @click.option("--eyes", type=click.Choice(("bones", "add", "none")), default=None,
               help="Its eye bones, gazeiga's eyeballs in its head, or none [default: bones if it has them, else add].")
+@click.option("--eyes-offset", "eyes_offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar="OUT UP FORWARD",
+              help="Move the added eyes (--eyes add): metres each eye moves out from the middle, up and forward "
+                   "(as [character] eyes_offset_m).")
 @click.option("--sheet", type=click.Path(dir_okay=False),
               help="Also write a PNG of it from four sides with the mapped joints marked.")
 @user_errors
-def character(character_file, clip, scale, heading_deg, joints, eyes, sheet):
+def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offset, sheet):
     """Print what gazeiga finds in a glTF character (.glb, .gltf or .vrm): meshes, triangles, materials,
     skins and joints, clips (name, length), height and units, up and forward, the gaze mapping (chest,
     neck, head, eyes) and how each was decided, and what it ignores.
@@ -41,8 +44,9 @@ def character(character_file, clip, scale, heading_deg, joints, eyes, sheet):
     file = load_gltf(character_file)
     for line in describe_file(file):
         click.echo(line)
-    scene = _bare_scene(file, Placement(heading_deg=heading_deg, joints=joints, scale=scale, clip=clip, eyes=eyes),
-                        character_file)
+    placement = Placement(heading_deg=heading_deg, joints=joints, scale=scale, clip=clip, eyes=eyes,
+                          eyes_offset_m=tuple(eyes_offset))
+    scene = _bare_scene(file, placement, character_file)
     source = motion_source(scene)
     for line in describe_placed(source):
         click.echo(line)
@@ -73,7 +77,7 @@ def describe_placed(source) -> list:
              "axes:      up +y, forward " + ("-z (VRM 0.x)" if source.file.vrm_version == "0" else "+z") +
              " in the file (glTF's convention); the face's axes from its rest pose",
              f"base:      {'clip ' + repr(source.clip.name) if source.clip else 'its rest pose (no clip given)'}",
-             f"eyes:      {source.eyes}"]
+             f"eyes:      {source.eyes}{_added_eyes(source)}"]
     for role in ROLES:
         if role in rig.joints:
             lines.append(f"  {role:<6} {source.skeleton.names[rig.index(role)]:<24} {(rig.how or {}).get(role, '')}")
@@ -81,6 +85,18 @@ def describe_placed(source) -> list:
             lines.append(f"  {role:<6} {'-':<24} {(rig.how or {}).get(role, 'none')}")
     lines += [f"warning:   {w}" for w in source.file.warnings]
     return lines
+
+
+def _added_eyes(source) -> str:
+    """Where gazeiga's added eyes sit in the head, for a user moving them (eyes_offset_m)."""
+    if source.eyes != "add":
+        return ""
+    rig, sk = source.rig, source.skeleton
+    head = rig.index("head")
+    left, right = sk.offsets[[rig.index("eye_l"), rig.index("eye_r")]] @ rig.look[head]   # the face's axes
+    middle = (left + right) / 2
+    return (f": {np.linalg.norm(left - right):.3f} m apart, {middle[1]:+.3f} m up and {middle[2]:+.3f} m forward "
+            "of the head joint (move them with [character] eyes_offset_m = [out, up, forward])")
 
 
 def _bare_scene(file, placement, path):

@@ -46,6 +46,7 @@ from gazeiga.values import is_number
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 WORLD_M = 1000.0  # every position within a kilometre of the origin: a street, and float32 GL precision
+EYES_OFFSET_M = 1.0  # eyes_offset_m: each of out, up, forward within a metre (a giant's head is under 2 m)
 
 _ARRAY_TABLE = re.compile(r"^\[\[\s*([A-Za-z0-9_.]+)\s*\]\]")
 _TABLE = re.compile(r"^\[\s*([A-Za-z0-9_.]+)\s*\]")
@@ -186,14 +187,15 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
 
 
 TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
-MESH_KEYS = ("mesh", "clip", "motion", "start_s", "eyes", "position", "heading_deg", "joints", "scale")
+MESH_KEYS = ("mesh", "clip", "motion", "start_s", "eyes", "eyes_offset_m", "position", "heading_deg", "joints",
+             "scale")
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
 def _read_character(r: _Reader, duration: float, folder: Path | None) -> Character:
     if "mesh" in r.table:
         return _read_mesh_character(r, duration, folder)
-    for k in ("clip", "eyes"):
+    for k in ("clip", "eyes", "eyes_offset_m"):
         if k in r.table:
             r.child(k, {}).fail("is for a character with a mesh file; add mesh = \"file.glb\" or remove it")
     if "motion" in r.table:
@@ -244,12 +246,14 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     given = _given_joints(r)
     clip = r.text("clip") if "clip" in r.table else None
     eyes = r.text("eyes", choices=EYES) if "eyes" in r.table else None
+    eyes_offset = tuple(r.vector("eyes_offset_m", [0.0, 0.0, 0.0], -EYES_OFFSET_M, EYES_OFFSET_M))
     position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
     heading = r.number("heading_deg", 0.0, -360.0, 360.0)
     scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
     take, take_path = _read_bvh(r, folder) if "motion" in r.table else (None, "")
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0), position=position, heading_deg=heading,
-                          joints=given or None, scale=scale, clip=clip, eyes=eyes)
+                          joints=given or None, scale=scale, clip=clip, eyes=eyes,
+                          eyes_offset_m=eyes_offset)
     character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, mesh=reader.load(path),
                           take=take, placement=placement, mesh_file=name, mesh_path=str(path),
                           motion_file=r.table.get("motion", ""), motion_path=take_path)
@@ -263,7 +267,7 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
 
 def _mesh_key(message: str, table: dict) -> str:
     """The [character] key a mesh character's error is about."""
-    for key, marks in (("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
+    for key, marks in (("eyes_offset_m", ("eyes_offset_m",)), ("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
                        ("joints", ("joints",)), ("eyes", ("eyes =",)), ("scale", ("tall",))):
         if any(m in message for m in marks) and (key in table or key == "scale"):
             return key

@@ -1,6 +1,6 @@
 """Where eyes = "add" puts gazeiga's eyeballs in a character's head: at 0.6 of the head's height, a fifth
-of its width either side, just behind its front surface at that place, on a round head as on a box, and
-over the whole head when it is skinned to several bones."""
+of its width either side, just behind its front surface at that place, on a round head as on a box;
+[character] eyes_offset_m moving them, `gazeiga character` saying where they are, bad offsets refused."""
 
 from __future__ import annotations
 
@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 from synthetic_gltf import write_glb
 
+from click.testing import CliRunner
+
+from gazeiga.anim import geometry
+from gazeiga.anim.base import motion_source
 from gazeiga.anim.character import _sockets, place_character
+from gazeiga.cli import cli
+from gazeiga.errors import SceneError
 from gazeiga.formats.gltf_reader import load_gltf
+from gazeiga.formats.scene_toml import load_scene
 
 DEPTH = 0.013
 
@@ -58,3 +65,64 @@ def test_a_characters_added_eyes_sit_in_its_head_and_its_hat_counts_for_the_head
     world = s.sample([0.0]).world()[0]
     eyes = world[[s.rig.index("eye_l"), s.rig.index("eye_r")], :3, 3]
     np.testing.assert_allclose(eyes, [[0.048, 1.65, 0.12 - DEPTH], [-0.048, 1.65, 0.12 - DEPTH]], atol=1e-6)
+
+
+SCENE = """name = "hero"
+duration_s = 1.0
+[camera]
+position = [2.0, 1.6, 4.0]
+look_at = [0.0, 1.2, 0.0]
+[character]
+mesh = "c.glb"
+clip = "Idle"
+heading_deg = 30.0
+{extra}
+[[target]]
+name = "sign"
+body = "marker"
+size = [0.3, 2.0, 0.3]
+color = [0.95, 0.75, 0.10]
+offset_min = [0.0, 1.4, 0.0]
+offset_max = [0.0, 1.4, 0.0]
+[[target.path]]
+t = 0.0
+position = [-2.0, 0.0, 2.5]
+"""
+
+
+def added_eyes(tmp_path, extra):
+    write_glb(tmp_path / "c.glb")
+    (tmp_path / "s.toml").write_text(SCENE.format(extra=extra))
+    scene = load_scene(tmp_path / "s.toml")
+    source = motion_source(scene)
+    world = source.sample([0.0]).world()[0]
+    return world[[source.rig.index("eye_l"), source.rig.index("eye_r")], :3, 3]
+
+
+def test_eyes_offset_m_moves_each_eye_out_up_and_forward_in_the_faces_axes(tmp_path):
+    found = added_eyes(tmp_path, 'eyes = "add"')
+    moved = added_eyes(tmp_path, 'eyes = "add"\neyes_offset_m = [0.01, 0.02, -0.005]')
+    turn = geometry.rot_y(np.radians(30.0))                      # the face's axes: the heading's
+    np.testing.assert_allclose(moved - found, [turn @ [0.01, 0.02, -0.005], turn @ [-0.01, 0.02, -0.005]],
+                               atol=1e-9)
+
+
+@pytest.mark.parametrize("extra, said", [
+    ('eyes = "none"\neyes_offset_m = [0.0, 0.01, 0.0]', 'eyes_offset_m moves gazeiga\'s added eyes, but its eyes are "none"'),
+    ('eyes = "add"\neyes_offset_m = [0.0, 0.01]', "must be a list of 3 numbers"),
+    ('eyes = "add"\neyes_offset_m = [0.0, 2.0, 0.0]', "out of range"),
+])
+def test_a_bad_eyes_offset_is_refused_naming_the_key_and_its_line(tmp_path, extra, said):
+    with pytest.raises(SceneError) as e:
+        added_eyes(tmp_path, extra)
+    assert "s.toml:11: character.eyes_offset_m: " in str(e.value) and said in str(e.value)   # the file, line, key
+
+
+def test_gazeiga_character_says_where_the_added_eyes_are_and_moves_them(tmp_path):
+    write_glb(tmp_path / "c.glb")
+    done = CliRunner().invoke(cli, ["character", str(tmp_path / "c.glb"), "--eyes", "add"])
+    assert done.exit_code == 0, done.output
+    assert "eyes:      add: 0.096 m apart, +0.050 m up and +0.107 m forward of the head joint" in done.output
+    done = CliRunner().invoke(cli, ["character", str(tmp_path / "c.glb"), "--eyes", "add",
+                                    "--eyes-offset", "0.002", "0", "0.01"])
+    assert "0.100 m apart, +0.050 m up and +0.117 m forward" in done.output, done.output
