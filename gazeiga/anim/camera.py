@@ -2,9 +2,12 @@
 target's path, never a genome), so both clips of a pair share them and raters compare gaze, not framing.
 
 - `main_poses(scene, times)`: the main view. "static" and "follow" as the scene gives them; "auto"
-  frames a group (after Cinemachine's group framing and composer): his head and upper body and every
-  target, seen from behind his shoulder, looking across him towards where the targets are, as close as
-  keeps them all in frame, smoothed over time (no jitter, no cut).
+  composes the shot (after Cinemachine's group framing and composer): at SOLVE_HZ every view azimuth x
+  his size in the frame is placed to keep him whole and the most targets in frame, and costed (a target
+  out of frame, him under a third of the frame's height, a target over him, the close-up's corner over
+  his head or chest, a view turned from behind his shoulder or from his front); the path of least cost
+  over time (Viterbi, with costs for turning, zooming and moving) is smoothed (no jitter, no cut). Him
+  whole and big enough come first: a target that cannot join him is left out.
 - `face_forward(scene, times)`: the direction the face close-up looks back from: where his face points
   in the base motion, smoothed (a take that looks down keeps eyes and mouth in the close-up); for the
   procedural man his body's horizontal forward (his face's, by construction).
@@ -22,6 +25,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import base_motion, motion_source
+from gazeiga.anim.skin import head_sphere
 
 SOLVE_HZ = 10.0              # the auto camera is solved on this grid (s^-1), then interpolated: any fps alike
 SMOOTH_S = 0.6               # Gaussian sigma (s) of the auto camera's damping, and of the face's direction
@@ -113,11 +117,26 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
         hips = source.ground.position(times) + 0.52 * source.height_m * up
     his = [head + 0.14 * s * up, head, chest, hips]
     radii = [0.08 * s, 0.13 * s, 0.2 * s, 0.2 * s]
+    own = _own_head(source)
+    if own is not None:      # a mesh character: its own head (a voxel head twice a man's, a robot's helmet)
+        centre, radius = own
+        middle = geometry.apply(world[:, rig.index("head")], np.broadcast_to(centre, (len(times), 3)))
+        his[:2], radii[:2] = [middle + 0.6 * radius * up, middle], [0.4 * radius, radius]
     for t in scene.targets:
         middle = geometry.apply(t.pose(times), np.broadcast_to([0.0, t.size[1] / 2, 0.0], (len(times), 3)))
         his.append(middle)
         radii.append(0.5 * float(np.linalg.norm(t.size)))
     return np.stack(his, axis=1), np.array(radii), 4
+
+
+def _own_head(source) -> tuple | None:
+    """(centre (3,) in the head joint's frame, radius m) of a mesh character's head at rest, or None (the
+    procedural man, a take's capsules: gazeiga's head, whose top is 0.14 m x his height / 1.75 above it)."""
+    mesh = getattr(source, "mesh", None)
+    if mesh is None:
+        return None
+    rest = source.sample([0.0]).world()[0]
+    return head_sphere(mesh, source.skeleton, source.rig.index("head"), rest)
 
 
 def auto_poses(scene, times) -> np.ndarray:

@@ -21,8 +21,8 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
-from gazeiga.anim.rig import map_joints, side_pairs
-from gazeiga.anim.skin import CharacterMesh, skin_positions
+from gazeiga.anim.rig import map_joints
+from gazeiga.anim.skin import CharacterMesh, head_points, skin_positions
 from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
@@ -331,7 +331,7 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     face = world[head, :3, :3] @ rig.look[head]            # (3, 3) the face's axes in the root frame
     # the head joint and what hangs below it (its face and hair bones, a helmet): a head skinned to
     # several bones keeps its whole height
-    pts = _head_points(mesh, world, skeleton, {j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j)})
+    pts = head_points(mesh, skeleton, head, world)
     if len(pts) >= 8:
         local = (pts - world[head, :3, 3]) @ face            # in the face's axes: left, up, forward
         sockets = _sockets(local, EYE_DEPTH_M * height / REFERENCE_HEIGHT_M)
@@ -371,21 +371,6 @@ def _surface_at(points: np.ndarray, x: float, y: float) -> float:
     design = np.column_stack([np.ones(len(nearest)), nearest[:, 0] - x, nearest[:, 1] - y])
     at = np.linalg.lstsq(design, nearest[:, 2], rcond=None)[0][0]
     return float(min(at, nearest[:, 2].max()))
-
-
-def _head_points(mesh: CharacterMesh, world: np.ndarray, skeleton: Skeleton, below: set) -> np.ndarray:
-    """(P, 3) rest vertices that follow (mostly) one of the joints `below`, or a rigid part's node whose
-    parent is one of them (glTF hangs a mesh on its own node)."""
-    out = []
-    for p in mesh.skinned:
-        main = p.joint_index[p.joints[np.arange(len(p.joints)), np.argmax(p.weights, axis=1)]]
-        keep = np.isin(main, list(below))
-        if keep.any():
-            out.append(skin_positions(p, world)[keep])
-    sided = {j for pair in side_pairs(skeleton) for j in pair}      # not its arms when the head is a torso
-    out += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid
-            if p.joint in below or (skeleton.parents[p.joint] in below and p.joint not in sided)]
-    return np.concatenate(out) if out else np.zeros((0, 3))
 
 
 def posed_mesh(source: CharacterSource, motion: Motion, frame: int) -> list:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gazeiga.anim import geometry
+
 
 @dataclass(frozen=True)
 class SkinnedPart:
@@ -71,3 +73,41 @@ def skin_positions(part: SkinnedPart, world: np.ndarray) -> np.ndarray:
     m = skin_matrices(part, world)                                   # (S, 4, 4)
     blended = np.einsum("vk,vkab->vab", part.weights, m[part.joints])  # (V, 4, 4)
     return np.einsum("vab,vb->va", blended[:, :3, :3], part.positions) + blended[:, :3, 3]
+
+
+HEAD_WEIGHT = 0.5            # a vertex belongs to the head when this share of its weight is on the head's joints
+
+
+def dense_weights(part: SkinnedPart) -> np.ndarray:
+    """(V, S) float32 each vertex's weight on each skin joint (a joint listed twice for a vertex adds up)."""
+    V, S = len(part.positions), len(part.joint_index)
+    weights = np.zeros((V, S), np.float32)
+    np.add.at(weights, (np.repeat(np.arange(V), part.joints.shape[1]), part.joints.ravel()),
+              part.weights.ravel().astype(np.float32))
+    return weights
+
+
+def head_points(mesh: CharacterMesh, skeleton, head: int, world: np.ndarray) -> np.ndarray:
+    """(P, 3) the vertices the head carries, posed by `world` (J, 4, 4): skinned ones with HEAD_WEIGHT
+    of their weight on the head joint or a joint below it (face, jaw, hair), and the rigid parts hung on
+    those joints (a helmet, a hat). skeleton: a `gazeiga.anim.motion.Skeleton`."""
+    below = sorted(j for j in range(skeleton.n_joints) if head in skeleton.ancestors(j))
+    points = []
+    for part in mesh.skinned:
+        on_head = np.isin(part.joint_index, below)
+        mine = dense_weights(part)[:, on_head].sum(axis=1) >= HEAD_WEIGHT
+        if mine.any():
+            points.append(skin_positions(part, world)[mine])
+    points += [geometry.apply(world[p.joint], p.positions) for p in mesh.rigid if p.joint in below]
+    return np.concatenate(points) if points else np.zeros((0, 3))
+
+
+def head_sphere(mesh: CharacterMesh, skeleton, head: int, rest_world: np.ndarray) -> tuple | None:
+    """(centre (3,) in the head joint's frame, radius m) around the head's vertices at rest (the centre of
+    their box, the farthest of them from it), or None when no vertex hangs on the head."""
+    points = head_points(mesh, skeleton, head, rest_world)
+    if not len(points):
+        return None
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    radius = float(np.linalg.norm(points - centre, axis=1).max())
+    return geometry.apply(np.linalg.inv(rest_world[head]), centre), radius

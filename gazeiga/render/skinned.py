@@ -21,7 +21,7 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion
-from gazeiga.anim.skin import CharacterMesh, SkinnedPart, skin_positions
+from gazeiga.anim.skin import CharacterMesh, SkinnedPart, dense_weights, head_sphere
 from gazeiga.errors import RenderError
 from gazeiga.render.bodies import (
     Body,
@@ -39,7 +39,6 @@ from gazeiga.render.bodies import (
 # threads, that made the (V, S) @ (S, 12) product 18 ms a frame for 10k vertices instead of 0.6 ms on one
 # thread, so the product runs in row blocks under that size.
 BLAS_ONE_THREAD = 4 * 65536 - 1
-HEAD_WEIGHT = 0.5            # a vertex belongs to the head when this share of its weight is on the head's joints
 
 
 class SkinnedPose:
@@ -47,9 +46,7 @@ class SkinnedPose:
 
     def __init__(self, part: SkinnedPart):
         V, S = len(part.positions), len(part.joint_index)
-        weights = np.zeros((V, S), np.float32)
-        np.add.at(weights, (np.repeat(np.arange(V), part.joints.shape[1]), part.joints.ravel()),
-                  part.weights.ravel().astype(np.float32))
+        weights = dense_weights(part)
         self.weights, self.part = weights, part
         self._blended = np.empty((V, 12), np.float32)
         step = max(64, BLAS_ONE_THREAD // (12 * S))
@@ -114,23 +111,13 @@ class SkinnedBody(Body):
 
     def _fit_head(self, rest: np.ndarray) -> tuple:
         """(centre (3,) in the head joint's frame, radius m) around every vertex the head carries."""
-        below = {j for j in range(self.skeleton.n_joints) if self.head in self.skeleton.ancestors(j)}
-        points = []
-        for skin in self._skins:
-            on_head = np.isin(skin.part.joint_index, sorted(below))
-            mine = skin.weights[:, on_head].sum(axis=1) >= HEAD_WEIGHT
-            if mine.any():
-                points.append(skin_positions(skin.part, rest)[mine])
-        points += [geometry.apply(rest[p.joint], p.positions) for p in self.mesh.rigid if p.joint in below]
-        if not points:
+        sphere = head_sphere(self.mesh, self.skeleton, self.head, rest)
+        if sphere is None:
             if self.face is None or "head" not in self.face.roles:
                 raise RenderError("no vertex of the character mesh hangs on its head joint: nothing for the "
                                   "face close-up to frame")
             return None, self.face.head_sphere[1]        # gazeiga's head is the head: its sphere
-        points = np.concatenate(points)
-        centre, radius = local_sphere((points,))
-        inverse = np.linalg.inv(rest[self.head])
-        return geometry.apply(inverse, centre), radius
+        return sphere
 
     def check(self, motion: Motion) -> None:
         used = max([int(p.joint_index.max()) for p in self.mesh.skinned] + [p.joint for p in self.mesh.rigid])

@@ -109,3 +109,22 @@ def test_the_camera_does_not_dolly_with_his_hops(tmp_path):
     assert np.ptp(distance) < 0.25
     _, size, inside = camera.screen_points(s, times)
     assert inside[:, :4].all() and np.median(size) >= 0.3
+
+
+def test_a_characters_own_big_head_is_kept_whole_in_the_frame():
+    """The bundled robot's head is 0.63 m across (a man's is 0.28 m): the composer frames the head the
+    mesh has, not a man's head on its joints (before: the top of its head out of frame all clip)."""
+    from gazeiga.anim.base import base_motion
+    from gazeiga.anim.skin import head_points
+
+    scene = load_scene(ROOT / "scenes" / "character.toml")
+    source = motion_source(scene)
+    times = np.arange(0.0, scene.duration_s, 0.25)
+    world = base_motion(scene, times=times).world()
+    poses = camera.main_poses(scene, times)
+    whole = []
+    for k in range(len(times)):
+        head = head_points(source.mesh, source.skeleton, source.rig.index("head"), world[k])
+        u, v, depth = camera.project(poses[k], head, scene.camera.yfov_deg, camera.ASPECT)
+        whole.append(bool(np.all((depth > 0) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1))))
+    assert np.mean(whole) >= 0.95, f"its whole head in frame in {np.mean(whole):.0%} of frames"

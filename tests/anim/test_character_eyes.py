@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from synthetic_gltf import write_glb
-
 from click.testing import CliRunner
+from synthetic_gltf import write_glb
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
