@@ -187,11 +187,13 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
     tan_half = np.tan(np.radians(camera.yfov_deg) / 2)
     tilt = np.radians(TILTS_DEG[camera.height])
     # the frame the group goes in: the main view's (narrower beside a close-up strip), its top REGION
-    # when a close-up corner sits below; the group is fitted about an axis `tilt` down and the camera
-    # looks further down by `lower`, so that axis shows at the middle of that region
+    # when a close-up corner sits below (its bottom REGION under a top corner); the group is fitted about
+    # an axis `tilt` down and the camera looks further down (up) by `lower`, so that axis shows at the
+    # middle of that region
     aspect = camera.main_aspect(ASPECT)
     region = REGION if corners != (None,) else 1.0
-    lower = np.arctan((1.0 - region) * tan_half)
+    above = corners != (None,) and all(c.startswith("top") for c in corners)
+    lower = np.arctan((1.0 - region) * tan_half) * (-1.0 if above else 1.0)
     sizes = np.asarray(SIZES) / camera.distance
     # his head top to hips (x 1.3 for his legs) over the clip: steady, so the camera does not dolly
     # with a crouch, a hop or a bow
