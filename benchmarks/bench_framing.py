@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import re
 import sys
 import tempfile
 import time
@@ -221,13 +222,27 @@ def take_scenes(folder: Path) -> list:
     for take in [*sorted((ROOT / "tests" / "data" / "takes").glob("*.bvh")), static]:
         duration = min(6.0, np.floor(take_of(load_bvh(take)).duration_s * 10) / 10)
         text = walk.replace('motions/cmu-131_01-walk.bvh', str(take)).replace("duration_s = 6.0", f"duration_s = {duration}")
-        text = text.replace("t = 6.0\nposition = [6.0,", f"t = {duration}\nposition = [{-6.0 + 2.0 * duration:.2f},")
+        text = _cut_paths(text, 6.0, duration)
         path = folder / f"mocap-targets-over-{take.stem}.toml"
         path.write_text(text)
         out.append(path)
     office = folder / "office-over-bent-walk.toml"
     office.write_text(OFFICE.format(take=BENT))
     return [*out, office]
+
+
+def _cut_paths(text: str, end: float, cut: float) -> str:
+    """The scene text with every two-point target path that ends at `end` s ending at `cut` s instead,
+    where it is then (linearly between its points)."""
+    pattern = re.compile(r"t = 0\.0\nposition = \[([^\]]*)\]((?:(?!\[\[target\]\]|\nt = ).)*?)\[\[target\.path\]\]\nt = "
+                         + re.escape(f"{end}") + r"\nposition = \[([^\]]*)\]", re.S)
+
+    def cut_here(m):
+        start, stop = (np.array([float(v) for v in g.split(",")]) for g in (m.group(1), m.group(3)))
+        at = start + (stop - start) * cut / end
+        return (f"t = 0.0\nposition = [{m.group(1)}]{m.group(2)}[[target.path]]\nt = {cut}\n"
+                f"position = [{', '.join(f'{v:.2f}' for v in at)}]")
+    return pattern.sub(cut_here, text)
 
 
 if __name__ == "__main__":
