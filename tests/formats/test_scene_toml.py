@@ -3,7 +3,7 @@ import re
 import numpy as np
 import pytest
 
-from conftest import CROSSING
+from conftest import CROSSING, ROOT
 from gazeiga.errors import SceneError
 from gazeiga.formats.scene_toml import load_scene
 
@@ -140,3 +140,28 @@ def test_an_empty_path_names_the_toml_header_to_write(tmp_path):
 def test_a_clip_needs_two_frames(scene):
     assert scene.too_short(30.0) is None
     assert "gives 0 frame(s)" in scene.too_short(0.01) and "raise --fps" in scene.too_short(0.01)
+
+
+@pytest.mark.parametrize("name", ["mocap-walk.toml", "character.toml", "crossing.toml"])
+def test_a_scene_is_plain_data_and_its_base_motion_is_built_on_demand_once(name):
+    """Parsing holds what the files say (a take or a character as read, where the scene puts it), never
+    a placed rig or a motion; `gazeiga.anim.base` builds the base motion when asked, once per scene and
+    rate, read-only."""
+    import dataclasses
+
+    from gazeiga.anim.base import base_motion, motion_source
+    from gazeiga.anim.character import CharacterSource
+    from gazeiga.anim.motion import Motion
+    from gazeiga.anim.take import Take, TakeSource
+
+    scene = load_scene(ROOT / "scenes" / name)
+    character = scene.character
+    built = (Motion, TakeSource, CharacterSource)
+    for holder in (scene, character):
+        for field in dataclasses.fields(holder):
+            assert not isinstance(getattr(holder, field.name), built), f"{name}: {field.name} holds a built motion"
+    assert character.take is None or isinstance(character.take, Take)
+    motion = base_motion(scene, 30)
+    assert base_motion(scene, 30) is motion and motion_source(scene) is motion_source(scene)
+    assert len(base_motion(scene, 15).times) == len(motion.times) // 2
+    assert not motion.local.flags.writeable and not motion.root.flags.writeable
