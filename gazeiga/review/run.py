@@ -301,7 +301,7 @@ class Run:
                     name = votes.rater_name(rater)
                     vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, name, answer,
                                       comment)
-                    try:   # an auto quorum takes no first vote on a match that is decided already
+                    try:   # a quorum takes no first vote on a match that is decided already
                         self._refuse_decided([*rnd.votes, *accepted.values()], [vote])
                     except BallotError:
                         outcome.append(f"match {match} is decided already")
@@ -316,11 +316,10 @@ class Run:
 
     def _refuse_decided(self, recorded, added) -> None:
         """BallotError if one of the `added` votes is a first vote of its rater on a match the votes before it
-        (`recorded`, then the added ones in order) already decide: an auto quorum asks no more of it. (A fixed
-        quorum is "at least that many raters": a vote beyond it counts, as it always has.)"""
+        (`recorded`, then the added ones in order) already decide: the quorum asks no more of it (auto: the
+        answers decide it; a fixed quorum of N: N raters answered). A rater changing an own answer is not a
+        new vote. Only new votes are checked: a journal that recorded more (before this rule) replays as it was."""
         policy, seen = self.config.policy, list(recorded)
-        if not policy.auto:
-            return
         for v in added:
             on_match = [w for w in seen if w.match == v.match and w.rater != v.rater]
             if all(w.rater != v.rater for w in seen if w.match == v.match) and \

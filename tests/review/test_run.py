@@ -120,7 +120,7 @@ def _ingest(run_dir, path):
 
 
 def test_two_ingests_at_once_both_land(tmp_path):
-    run_dir = new_run(tmp_path)
+    run_dir = new_run(tmp_path, "--quorum", 2)   # two raters answer every match
     a = fill_ballot(run_dir, "ann", prefers_higher_id, tmp_path / "a.csv")
     b = fill_ballot(run_dir, "bob", prefers_lower_id, tmp_path / "b.csv")
     ctx = multiprocessing.get_context("spawn")

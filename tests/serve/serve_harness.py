@@ -1,6 +1,6 @@
 """The real server for the tests: `gazeiga serve` in a subprocess on 127.0.0.1 and a free port, its
 links read from what it prints, raw HTTP requests (http.client: paths are sent as written), and a
-tiny quorum-1 run rendered once per module."""
+tiny quorum-1 run (or another quorum) rendered once per module."""
 
 import http.client
 import json
@@ -17,11 +17,11 @@ from conftest import CROSSING, TINY, copy_run, invoke
 HOST = "127.0.0.1"
 
 
-def tiny_run(folder: Path, generations: int = 2) -> Path:
-    """Population 4 (2 + 1 matches a generation), quorum 1, 96x72 at 5 fps, round 1 rendered."""
+def tiny_run(folder: Path, generations: int = 2, quorum=1) -> Path:
+    """Population 4 (2 + 1 matches a generation), quorum 1 (or `quorum`), 96x72 at 5 fps, round 1 rendered."""
     run_dir = folder / "run"
     invoke("new", run_dir, "--scene", CROSSING, "--seed", 5, "--population", 4, "--generations", generations,
-           "--quorum", 1, "--workers", 1, "--silent", *TINY)
+           "--quorum", quorum, "--workers", 1, "--silent", *TINY)
     return run_dir
 
 

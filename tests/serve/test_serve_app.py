@@ -79,6 +79,25 @@ def test_every_refused_request_is_a_4xx_with_a_reason_and_changes_nothing(server
     assert Run(server.run_dir).state.open_round.sources == {"ann": ["page"]}
 
 
+def test_a_match_with_its_quorum_is_not_handed_out_and_a_vote_beyond_it_is_refused(server):
+    """Quorum 1: once ann answered match 1, bob's page no longer shows it and his POST of it is a 409 that
+    records nothing; ann changing her own answer is not a new vote and is taken."""
+    data = server.state("bob")
+    m1, m2 = data["matches"]
+    assert server.vote("ann", m1, data, "A-2")[0] == 200
+    assert [m["match"] for m in server.state("bob")["matches"]] == [2]        # only what needs bob's vote
+    assert [m["match"] for m in server.state("ann")["matches"]] == [1, 2]     # ann's own answer, to change it
+    journal = (server.run_dir / "journal.jsonl").read_bytes()
+    status, reply = server.vote("bob", m1, data, "B-1")                      # bob's page was stale
+    assert status == 409 and reply["error"] == ("match 1 of generation 1 round 1 is decided already: your answer "
+                                                "was not recorded; the page shows what needs your vote next")
+    assert (server.run_dir / "journal.jsonl").read_bytes() == journal
+    assert server.vote("ann", m1, data, "B-2")[0] == 200                     # a change of her own answer
+    votes = Run(server.run_dir).state.open_round.votes
+    assert [(v.rater, v.match, v.vote) for v in votes] == [("ann", 1, "B-2")]
+    assert server.vote("bob", m2, data, "A-1")[0] == 200
+
+
 def test_a_token_is_rate_limited_and_links_stay_the_same_across_restarts(server):
     ann = server.links["ann"]
     with cf.ThreadPoolExecutor(8) as pool:   # 120 requests at once: more than a page ever sends

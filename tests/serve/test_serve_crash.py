@@ -24,8 +24,8 @@ def journalled(run_dir) -> set:
 
 
 def test_kill_9_mid_vote_and_mid_render_then_the_study_goes_on(tmp_path):
-    run_dir = tiny_run(tmp_path)
     panel = [f"r{k:03d}" for k in range(150)]
+    run_dir = tiny_run(tmp_path, quorum=len(panel) + 1)   # every vote of the panel counts (a quorum takes no more)
     srv = Server(run_dir, "ann", *panel)
     links = dict(srv.links)
     data = srv.state("ann")
@@ -55,13 +55,19 @@ def test_kill_9_mid_vote_and_mid_render_then_the_study_goes_on(tmp_path):
     try:
         assert srv.links == links
         assert srv.state(panel[0])["serve"]["votes"] == {"1": "A-2"}
-        m2 = data["matches"][1]
-        assert srv.vote("ann", m2, data)[0] == 200          # the round closes by itself: round 2 is rendered
+        everyone = ["ann", *panel]
+
+        def all_vote(match, data):   # the whole panel answers (again: the same answer changes nothing)
+            with cf.ThreadPoolExecutor(8) as pool:
+                assert set(pool.map(lambda name: srv.vote(name, match, data)[0], everyone)) == {200}
+
+        all_vote(m1, data)
+        all_vote(data["matches"][1], data)                  # the round closes by itself: round 2 is rendered
         data = srv.wait_state("ann", lambda d: d["round"] == 2 and d["serve"]["phase"] == "open")
         run = Run(run_dir)
         assert run.pair_path(0, run.state.open_round.matches[1]).is_file()
 
-        assert srv.vote("ann", data["matches"][0], data)[0] == 200   # the final: generation 2 is bred, rendered
+        all_vote(data["matches"][0], data)                  # the final: generation 2 is bred, rendered
         srv.wait_state("ann", lambda d: d["serve"]["phase"] == "rendering", timeout_s=60)
         srv.kill()                                          # mid-render
         deadline = time.monotonic() + 20
