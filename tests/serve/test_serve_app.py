@@ -126,3 +126,27 @@ def test_a_rater_added_or_removed_while_the_server_runs(server):
     assert server.get(server.links["bob"] + "state")[0] == 404
     bad = invoke("serve", server.run_dir, "--remove-rater", "zed", "--links-only", ok=False)
     assert bad.exit_code == 1 and "no rater 'zed' to remove" in bad.output
+
+
+def test_an_auto_quorum_hands_out_what_needs_a_vote_and_the_round_closes_once_decided(tmp_path):
+    """--quorum auto, served: a clear first answer decides its match (nobody else is asked for it), a
+    narrow one asks for a second, two that disagree for a third (the cap); the third closes the round and
+    the server renders the next by itself."""
+    srv = Server(tiny_run(tmp_path, quorum="auto"), "ann", "bob", "cy")
+    try:
+        data = srv.state("ann")
+        m1, m2 = data["matches"]
+        assert srv.vote("ann", m1, data, "A-1")[0] == 200                   # clear: decided on one vote
+        assert srv.vote("ann", m2, data, "A-2")[0] == 200                   # narrow: another is needed
+        assert [m["match"] for m in srv.state("bob")["matches"]] == [2]
+        status, reply = srv.vote("bob", m1, data, "B-1")
+        assert status == 409 and "decided already" in reply["error"]
+        assert srv.vote("bob", m2, data, "B-2")[0] == 200                   # a split: a third is needed
+        assert [m["match"] for m in srv.state("cy")["matches"]] == [2]
+        assert Run(srv.run_dir).state.open_round.number == 1
+        assert srv.vote("cy", m2, data, "A-2")[0] == 200                    # the cap: the round is decided
+        data = srv.wait_state("cy", lambda d: d["round"] == 2 and d["serve"]["phase"] == "open")
+        votes = Run(srv.run_dir).state.current.rounds[0].votes
+        assert sorted((v.match, v.rater) for v in votes) == [(1, "ann"), (2, "ann"), (2, "bob"), (2, "cy")]
+    finally:
+        srv.stop()
