@@ -5,7 +5,8 @@ votes the run spent; paired, auto against fixed 2 (share of cases where auto's a
 votes ratio) and against fixed 3 (mean loss gap, votes ratio), the figures of issue 29's goals.
 
 `--quorum-rules` adds auto rules to try (`boundary=3,exponent=0.5,model_weight=1`; the tuning of
-`gazeiga.ga.quorum`'s defaults), each reported beside the default `auto`.
+`gazeiga.ga.quorum`'s defaults), each reported beside the default `auto`; `doubt=D,stakes=S` is the
+value-of-information rule for the assisted engine (`quorum.Belief`, the model's `match_belief`).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def run_quorum_case(task: tuple, scene, space, stream, acfg, rules: dict, engine
     for engine_name in engines:
         out[engine_name] = {}
         for label, quorum in {**FIXED, **rules}.items():
-            if engine_name == "paper" and quorum.model_weight:
+            if engine_name == "paper" and (quorum.model_weight or quorum.doubt):
                 continue  # the paper engine holds no belief about a match: the same run as without
             rater = SimulatedRater(scene, ideal, error_rate=error_rate, model=model_name)
             engine = (evolution.AssistedEngine(scene, space, acfg) if engine_name == "assisted"

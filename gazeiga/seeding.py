@@ -16,6 +16,7 @@ PURPOSES = {
     "tiebreak": 3,    # a tied vote aggregate
     "rater": 4,       # simulated rater noise
     "repeats": 5,     # a gaze sequence's target repeated by mutation, drawn again
+    "stakes": 6,      # an engine's draws of which individual is its best (a quorum's `Belief.stakes`)
 }
 
 

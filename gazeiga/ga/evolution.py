@@ -29,8 +29,11 @@ import numpy as np
 from gazeiga.anim.scene import Scene
 from gazeiga.ga import assisted, operators, sequences, tournament
 from gazeiga.ga.config import IGAConfig
+from gazeiga.ga.quorum import Belief
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.seeding import rng_for
+
+STAKES_DRAWS = 512   # joint posterior draws behind a `Belief`'s stakes (which individual is the best)
 
 
 @dataclass(frozen=True)
@@ -139,6 +142,9 @@ class Engine(Protocol):
       rated generations `history` (ids from `next_id(history)` on).
     - `match_prior(history, members)`: None, or `prior(a, b)`: the engine's belief that a vote prefers
       `a` to `b` (log-odds), which an auto quorum may count (`quorum.Quorum.model_weight`).
+    - `match_belief(history, members, rng)`: None, or `belief(a, b)`: a `quorum.Belief` (mean and sd of
+      the utility difference, the stakes of the pair), for the value-of-information rule
+      (`quorum.Quorum.doubt`); `rng`: the generation's "stakes" stream.
     - `answer(cfg, history)`; `answer_text(generation)`, `final_text(generation)`: what the answer
       after `generation` is, and what a finished run's is, in words for people.
     """
@@ -153,6 +159,8 @@ class Engine(Protocol):
     def next_generation(self, cfg: IGAConfig, seed: int, generation: int, history) -> list: ...
 
     def match_prior(self, history, members): ...
+
+    def match_belief(self, history, members, rng): ...
 
     def answer(self, cfg: IGAConfig, history) -> Answer: ...
 
@@ -194,6 +202,10 @@ class PaperEngine:
 
     def match_prior(self, history, members):
         """The paper engine holds no belief about a match before its votes: None."""
+        return None
+
+    def match_belief(self, history, members, rng):
+        """None, as `match_prior`."""
         return None
 
     def answer_text(self, generation: int) -> str:
@@ -280,6 +292,33 @@ class AssistedEngine:
         t = np.array([m.targets for m in members], dtype=np.int64)
         utility = dict(zip((m.id for m in members), model.predict(self.features(t, np.array([m.u for m in members])), t)))
         return lambda a, b: float(utility[a] - utility[b])
+
+    def match_belief(self, history, members, rng, draws: int = STAKES_DRAWS):
+        """`belief(a, b)`: the model's (fit on `history`) `quorum.Belief` about a match of two `members`:
+        the posterior mean and sd of `f(a) - f(b)` (vote-noise units) and the stakes, the chance that a or
+        b is the best of the members and the model's best so far, from `draws` joint posterior draws of
+        `rng` (the generation's "stakes" stream). None before any generation was rated."""
+        if not history:
+            return None
+        model = self.model(history)[3]
+        t = np.array([m.targets for m in members], dtype=np.int64)
+        best = int(np.argmax(model.mean))   # the answer so far (`assisted.pick`)
+        Z = np.vstack([model.z(self.features(t, np.array([m.u for m in members])), t), model.Z[best:best + 1]])
+        k = model.kernel(Z, model.Z)
+        mean = k @ model.posterior.alpha
+        cov = model.posterior.joint_covariance(k, model.kernel(Z, Z))
+        cov = (cov + cov.T) / 2.0
+        w, V = np.linalg.eigh(cov)
+        sample = mean + (rng.standard_normal((draws, len(mean))) * np.sqrt(np.maximum(w, 0.0))) @ V.T
+        share = np.bincount(np.argmax(sample, axis=1), minlength=len(mean)) / draws
+        row = {m.id: j for j, m in enumerate(members)}
+        clear = float(self.acfg.clearly_weight)
+
+        def belief(a, b):
+            i, j = row[a], row[b]
+            var = cov[i, i] + cov[j, j] - 2.0 * cov[i, j]
+            return Belief(float(mean[i] - mean[j]), float(np.sqrt(max(var, 0.0))), float(share[i] + share[j]), clear)
+        return belief
 
     def answer(self, cfg: IGAConfig, history) -> Answer:
         """The shown individual of highest model mean; `estimate` and `sd` are its utility minus the

@@ -9,6 +9,16 @@ decide and two that disagree ask for a third. `prior` is what an engine already 
 in the same units (a model's predicted log-odds of A being preferred, times `model_weight`); 0 for the
 paper engine. `exponent` > 0 makes it a test on the mean instead: `|S| >= boundary * k ** exponent`.
 
+`doubt` > 0 is the value-of-information rule for an engine that holds a belief about the match (a
+`Belief`: its model's mean and sd of the utility difference of A over B, and how much the match matters
+to its ranking): the belief is taken as a normal prior on that difference, each vote as a Bradley-Terry
+observation of it (a clear one counting `clear_weight` votes), and the match is decided once
+`stakes ** self.stakes * P(the posterior's order of A and B is wrong) < doubt`: another vote is asked
+for where the model is unsure of the order and the pair may be the model's best. Without a belief
+(the first generation, an engine with none) the boundary rule decides. It is an option of `simulate`
+and the benchmark (`bench_iga.py --quorums --quorum-rules doubt=D,stakes=S`), not of a run (a run's
+journal holds no `doubt`): on held-out cases it did not beat the default (benchmarks/README.md).
+
 Which matches a rater should vote on next (`to_vote`): the undecided ones the rater has not answered,
 the most needed first: fewest votes, then the smallest `|S + prior|` (the most split), then by number.
 """
@@ -27,6 +37,40 @@ MAX_VOTES = 3            # the default cap of an auto quorum
 BOUNDARY = 2.0           # |total score| that decides a match (chosen on the tuning ideals, benchmarks/README.md)
 EXPONENT = 0.0           # 0: a boundary on the total (a sequential test); 0.5: on the mean, scaled by sqrt(k)
 MODEL_WEIGHT = 0.0       # the assisted model's predicted log-odds that count as votes' score (0: votes alone)
+DOUBT = 0.0              # the value-of-information rule's threshold (0: off; see the module doc)
+STAKES = 1.0             # how strongly the match's stakes (Belief.stakes) scale its doubt
+
+
+@dataclass(frozen=True)
+class Belief:
+    """An engine's belief about a match before its votes: the utility difference of A over B has mean
+    `mean` and sd `sd` (vote-noise units: a difference of 1 wins 73% of votes); `stakes` in [0, 1], how
+    much the pair matters to the engine's ranking (the chance that A or B is its best); a clear vote
+    counts as `clear_weight` votes."""
+
+    mean: float
+    sd: float
+    stakes: float = 1.0
+    clear_weight: float = 2.0
+
+    def doubt(self, scores: Sequence[int]) -> float:
+        """P(the order of A and B is wrong) after votes scoring `scores` (from A's side): the normal prior
+        times each vote's `sigmoid(+-d) ** weight`, by Laplace's approximation at the mode (Newton in 1-D)."""
+        var = max(self.sd, 1e-6) ** 2
+        signs = [1.0 if s > 0 else -1.0 for s in scores]
+        weights = [self.clear_weight if abs(s) >= 2 else 1.0 for s in scores]
+        d = self.mean
+        for _ in range(30):
+            grad, curv = -(d - self.mean) / var, 1.0 / var
+            for sign, w in zip(signs, weights):
+                p = 1.0 / (1.0 + math.exp(-sign * d)) if abs(d) < 700 else float(sign * d > 0)
+                grad += w * sign * (1.0 - p)
+                curv += w * p * (1.0 - p)
+            step = grad / curv
+            d += step
+            if abs(step) < 1e-10:
+                break
+        return 0.5 * math.erfc(abs(d) * math.sqrt(curv) / math.sqrt(2.0))
 
 
 @dataclass(frozen=True)
@@ -39,13 +83,15 @@ class Quorum:
     boundary: float = BOUNDARY
     exponent: float = EXPONENT
     model_weight: float = MODEL_WEIGHT
+    doubt: float = DOUBT
+    stakes: float = STAKES
 
     def __post_init__(self) -> None:
         if self.votes is not None and not is_whole(self.votes, minimum=1):
             raise ValueError(f"a fixed quorum is a whole number of votes >= 1, got {self.votes!r}")
         if not is_whole(self.max_votes, minimum=1):
             raise ValueError(f"the cap of an auto quorum must be a whole number of votes >= 1, got {self.max_votes!r}")
-        for name in ("boundary", "exponent", "model_weight"):
+        for name in ("boundary", "exponent", "model_weight", "doubt", "stakes"):
             if not is_number(getattr(self, name)) or getattr(self, name) < 0:
                 raise ValueError(f"quorum {name} must be a number >= 0, got {getattr(self, name)!r}")
 
@@ -78,18 +124,37 @@ class Quorum:
         """What a journal stores as `quorum`: the number, or "auto"."""
         return AUTO if self.auto else self.votes
 
-    def evidence(self, scores: Sequence[int], prior: float = 0.0) -> float:
-        """`|S + prior|`: how far the votes so far (and the engine's belief) lean to one side."""
-        return abs(sum(scores) + self.model_weight * prior)
+    @property
+    def uses_belief(self) -> bool:
+        """Whether the rule asks the engine what it believes about a match (`Belief`, or its mean)."""
+        return self.auto and (self.model_weight > 0 or self.doubt > 0)
 
-    def decided(self, scores: Sequence[int], prior: float = 0.0) -> bool:
-        """Whether a match whose votes score `scores` (from A's side) needs no more votes."""
+    def _belief(self, prior) -> Belief | None:
+        return prior if isinstance(prior, Belief) and self.doubt > 0 else None
+
+    def evidence(self, scores: Sequence[int], prior=0.0) -> float:
+        """`|S + prior|`: how far the votes so far (and the engine's belief) lean to one side; under the
+        value-of-information rule `-log` of the match's weighted doubt (larger: surer)."""
+        belief = self._belief(prior)
+        if belief is not None:
+            return -math.log(max(belief.stakes ** self.stakes * belief.doubt(scores), 1e-300))
+        mean = prior.mean if isinstance(prior, Belief) else prior
+        return abs(sum(scores) + self.model_weight * mean)
+
+    def decided(self, scores: Sequence[int], prior=0.0) -> bool:
+        """Whether a match whose votes score `scores` (from A's side) needs no more votes; `prior`: the
+        engine's belief about it (a `Belief`, or the mean of one), 0 for none."""
         k = len(scores)
         if not self.auto:
             return k >= self.votes
         if k == 0:
             return False
-        return k >= self.max_votes or self.evidence(scores, prior) >= self.boundary * k ** self.exponent - 1e-12
+        if k >= self.max_votes:
+            return True
+        belief = self._belief(prior)
+        if belief is not None:
+            return belief.stakes ** self.stakes * belief.doubt(scores) < self.doubt
+        return self.evidence(scores, prior) >= self.boundary * k ** self.exponent - 1e-12
 
     def why(self, codes: Sequence[str], prior: float = 0.0) -> str:
         """Why a match with these votes waits for another, or that it is decided, for people."""

@@ -126,9 +126,9 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
     answers of `rater` (independent noise) until `raters` (a number of votes, or a `quorum.Quorum`) calls
     it decided, merged as a run merges several raters' votes (`votes.aggregate`, a tie broken by the
     run's own tiebreak stream). `priors(a, b)`: an engine's belief about a match for a quorum that uses
-    one (`Quorum.model_weight`). With an auto quorum a panel split evenly is a draw (`Result.draw`); a
-    fixed quorum keeps the paper's reading (the seeded draw's winner won, narrowly), so its runs replay
-    as they always have."""
+    one (`Quorum.model_weight`: its predicted log-odds; `Quorum.doubt`: a `quorum.Belief`). With an auto
+    quorum a panel split evenly is a draw (`Result.draw`); a fixed quorum keeps the paper's reading (the
+    seeded draw's winner won, narrowly), so its runs replay as they always have."""
     quorum = as_quorum(raters)
     votes_rng = rng_for(seed, generation, "rater")
     results, codes, singles = [], [], []
@@ -136,7 +136,7 @@ def play_tournament(seed: int, generation: int, members, genomes: dict, rater, r
     while True:
         round_results = []
         for m in matches:
-            prior = priors(m.a, m.b) if priors is not None and quorum.model_weight else 0.0
+            prior = priors(m.a, m.b) if priors is not None and quorum.uses_belief else 0.0
             answers = []
             while not quorum.decided([VOTE_SCORE[c] for c in answers], prior):
                 answers.append(rater.compare(genomes[m.a], genomes[m.b], votes_rng))
@@ -183,7 +183,8 @@ def simulate(scene: Scene, rater, cfg: IGAConfig, seed: int, *, generations: int
         shown.update(genomes)
         if hasattr(rater, "losses"):
             rater.losses(list(genomes.values()))  # animate the generation's clips in one batch
-        priors = engine.match_prior(history, members) if raters.model_weight else None
+        priors = (engine.match_belief(history, members, rng_for(seed, g, "stakes")) if raters.doubt and raters.auto
+                  else engine.match_prior(history, members) if raters.uses_belief else None)
         results, votes, singles = play_tournament(seed, g, members, genomes, rater, raters, priors)
         history.append(evolution.Rated(tuple(members), results, singles))
         answer = engine.answer(cfg, history)

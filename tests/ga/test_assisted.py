@@ -316,3 +316,39 @@ def test_thompson_screening_shows_each_candidate_as_often_as_it_may_be_best(run,
     rank = lambda x: np.argsort(np.argsort(x))  # noqa: E731
     assert np.corrcoef(rank(counts), rank(mean))[0, 1] > 0.6
     assert counts[np.argmax(mean)] > counts[np.argmin(mean)]
+
+
+def test_the_model_s_belief_about_a_match_and_a_run_deciding_by_it_replays(run, scene, space, ideal):
+    """`match_belief`: the model's mean and sd of f(a) - f(b) and the stakes (the chance that a or b is
+    the best), a function of the history and the generation's "stakes" stream alone (a new process, as a
+    resumed run is, believes the same); a simulated run whose quorum decides by it replays bit for bit."""
+    from gazeiga.ga.quorum import Quorum
+    from gazeiga.seeding import rng_for
+
+    sim, engine = run
+    history = history_of(sim)[:2]
+    members = history_of(sim)[2].members
+    assert engine.match_belief([], members, rng_for(5, 0, "stakes")) is None
+    assert evolution.PaperEngine(space).match_belief(history, members, rng_for(5, 2, "stakes")) is None
+    belief = engine.match_belief(history, members, rng_for(5, 2, "stakes"))
+    fresh = evolution.AssistedEngine(scene, space).match_belief(history, members, rng_for(5, 2, "stakes"))
+    ids = [m.id for m in members]
+    pairs = [(a, b) for a in ids for b in ids if a != b]
+    assert [belief(a, b) for a, b in pairs] == [fresh(a, b) for a, b in pairs]
+    prior = engine.match_prior(history, members)
+    for a, b in pairs:
+        got = belief(a, b)
+        assert got.mean == pytest.approx(prior(a, b)) and got.sd > 0 and 0 <= got.stakes <= 1
+        assert got == dataclasses.replace(belief(b, a), mean=-belief(b, a).mean)   # the same pair, seen from B
+    assert sum(belief(ids[k], ids[k + 1]).stakes for k in range(0, len(ids), 2)) <= 1 + 1e-12   # disjoint pairs
+
+    rule = Quorum(None, doubt=0.1, stakes=0.5)
+    noisy = SimulatedRater(scene, ideal, error_rate=0.2)
+    sims = [simulate(scene, noisy, IGAConfig(), 5, generations=4, engine=evolution.AssistedEngine(scene, space),
+                     raters=rule) for _ in range(2)]
+    for a, b in zip(*(s.records for s in sims)):
+        assert a.U.tobytes() == b.U.tobytes() and a.votes == b.votes and a.results == b.results and a.answer == b.answer
+    default = simulate(scene, noisy, IGAConfig(), 5, generations=4, engine=evolution.AssistedEngine(scene, space),
+                       raters=Quorum(None))
+    assert [r.votes for r in default.records[:1]] == [r.votes for r in sims[0].records[:1]]  # generation 1: no belief
+    assert [r.votes for r in default.records] != [r.votes for r in sims[0].records]

@@ -2,7 +2,7 @@
 
 import pytest
 
-from gazeiga.ga.quorum import Quorum, to_vote
+from gazeiga.ga.quorum import Belief, Quorum, to_vote
 from gazeiga.ga.votes import VOTE_SCORE, Vote
 
 AUTO = Quorum(None)
@@ -47,6 +47,32 @@ def test_the_mean_test_and_a_model_prior():
     assert model.decided(scores("A-2"), prior=1.2)      # the model agrees with a narrow vote: enough
     assert not model.decided(scores("A-2"), prior=-1.0)  # it disagrees: ask again
     assert not AUTO.decided(scores("A-2"), prior=5.0)    # the default rule counts votes alone
+
+
+def test_a_belief_s_doubt_is_the_chance_its_order_is_wrong_after_the_votes():
+    unsure = Belief(0.0, 2.0)
+    assert unsure.doubt([]) == pytest.approx(0.5)                       # no belief, no votes: a coin
+    assert unsure.doubt(scores("A-1")) < unsure.doubt(scores("A-2")) < 0.5    # a clear vote says more
+    assert unsure.doubt(scores("A-2", "A-2")) < unsure.doubt(scores("A-2"))   # agreeing votes add up
+    assert unsure.doubt(scores("A-2", "B-2")) == pytest.approx(0.5)           # a split says nothing
+    sure = Belief(3.0, 0.5)
+    assert sure.doubt(scores("B-2")) < 0.01                             # the model is sure: a vote against
+    assert Belief(0.3, 0.5).doubt(scores("B-2")) > Belief(0.3, 0.5).doubt(scores("A-2"))  # the lean counts
+
+
+def test_the_value_of_information_rule():
+    rule = Quorum(None, doubt=0.1)
+    unsure, sure = Belief(0.0, 2.0), Belief(3.0, 0.5)
+    assert not rule.decided([], sure)                                   # at least one vote, always
+    assert not rule.decided(scores("A-2"), unsure)                      # a narrow vote on an open question
+    assert rule.decided(scores("A-2"), sure)                            # the model agrees and is sure
+    assert rule.decided(scores("A-2"), Belief(0.0, 2.0, stakes=0.01))    # a pair that cannot be the best
+    assert rule.decided(scores("A-2", "B-2", "A-2"), unsure)            # the cap holds
+    assert not Quorum(None, doubt=0.1, stakes=0).decided(scores("A-2"), Belief(0.0, 2.0, stakes=0.01))
+    assert rule.decided(scores("A-1")) and not rule.decided(scores("A-2"))  # no belief: the boundary rule
+    assert rule.uses_belief and not Quorum(None).uses_belief and not Quorum(2, doubt=0.1).uses_belief
+    assert rule.evidence(scores("A-2"), sure) > rule.evidence(scores("A-2"), unsure)   # surer: larger
+    assert not AUTO.decided(scores("A-2"), sure)                        # the default rule counts votes alone
 
 
 @pytest.mark.parametrize("bad", [dict(votes=0), dict(votes=None, max_votes=0), dict(votes=None, boundary=-1)])
