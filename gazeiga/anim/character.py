@@ -167,6 +167,7 @@ class CharacterSource:
     translation_scale: np.ndarray  # (N,) metres per file unit of each node's translation (parent's scale)
     take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
     bvh_take: object = None       # TakeSource | None: that take on its own skeleton, for the BVH export
+    path: Trajectory | None = None  # the clip carried along it (`placement` then puts the file at its ground point)
 
     @property
     def n_nodes(self) -> int:
@@ -218,18 +219,22 @@ class CharacterSource:
         if extra:   # the virtual eyes: fixed in the head, unturned
             rot = np.concatenate([rot, np.broadcast_to(np.eye(3), (n, extra, 3, 3))], axis=1)
             trans = np.concatenate([trans, np.broadcast_to(self.skeleton.offsets[-extra:], (n, extra, 3))], axis=1)
-        root = np.broadcast_to(self.placement, (n, 4, 4)).copy()
+        if self.path is None:
+            root = np.broadcast_to(self.placement, (n, 4, 4)).copy()
+        else:     # a walk cycle in place, carried along the scene's path as the procedural man is
+            root = self.path.transforms(times) @ self.placement
         return Motion(self.skeleton, times, root, rot, trans, self.rig)
 
 
 def place_character(char: CharacterFile, *, clip: str | None = None, position=(0.0, 0.0, 0.0),
                     heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
                     eyes: str | None = None, eyes_offset_m=(0.0, 0.0, 0.0), take=None, start_s: float = 0.0,
-                    duration_s: float | None = None) -> CharacterSource:
+                    duration_s: float | None = None, path: Trajectory | None = None) -> CharacterSource:
     """Map the character's gaze joints, find its axes and size, and place it in the scene. take: a BVH
     `Take` to drive it instead of a clip, retargeted onto its nodes (`gazeiga.anim.retarget`), its window
     [start_s, start_s + duration_s] placed at `position` facing `heading_deg`, the soles on the ground.
     eyes_offset_m: (out, up, forward) metres each added eye (eyes = "add") moves from where it is found.
+    path: a `Trajectory` that carries its clip (a walk cycle in place), instead of `position` and `heading_deg`.
     MotionError (one line) when it cannot be used."""
     if not char.mesh.skinned and not char.mesh.rigid:
         raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
@@ -267,9 +272,14 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
                           "eyes = \"add\" or remove eyes_offset_m")
     if eyes != "bones":
         skeleton, rig = _virtual_eyes(skeleton, rig, mesh, rest_world, height, eyes, offset)
+    if path is not None:      # the path is where it stands and which way it faces, at every time
+        if take is not None:
+            raise MotionError(f"{char.path}: a BVH take brings its own path; give [[character.path]] only with "
+                              "its own clip (a walk cycle in place), or remove it")
+        position, heading_deg = (0.0, 0.0, 0.0), 0.0
     align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
     placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
-    ground = Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
+    ground = path if path is not None else Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
     placed = alone = None
     if take is not None:
         nodes = Skeleton(char.names, char.parents, skeleton.offsets[:len(char.names)])
@@ -278,7 +288,7 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
                                   **window)
         alone, ground = place_take(take, **window), placed.ground
     return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
-                           k * parent_scale, placed, alone)
+                           k * parent_scale, placed, alone, path)
 
 
 def _file_axes(char: CharacterFile) -> np.ndarray:

@@ -108,6 +108,7 @@ class Placement:
     clip: str | None = None
     eyes: str | None = None
     eyes_offset_m: tuple = (0.0, 0.0, 0.0)   # eyes = "add": each eye moved out, up, forward
+    path: object = None          # a mesh character's Trajectory: its clip (a walk cycle in place) carried along it
 
 
 @dataclass(frozen=True)

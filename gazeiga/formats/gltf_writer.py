@@ -44,6 +44,9 @@ def scene_glb(scene, genome, fps: float) -> tuple[bytes, list]:
     if gazed.gaze_rig.virtual_eyes:
         notes.append("the character has no eye bones: the eyes' gaze is not in the GLB (the chest, neck and head "
                      "turns are)")
+    if source.path is not None:
+        notes.append("the scene's [[character.path]] carries it in the clips; the GLB keeps its clip in place, as "
+                     "it came (the engine moves the character)")
     return glb_bytes(data, bytes(blob)), notes
 
 

@@ -232,10 +232,17 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
                                    "clip or motion")
     if "start_s" in r.table and "motion" not in r.table:
         r.child("start_s", {}).fail("is for a BVH take (motion = \"file.bvh\"); a clip starts at 0 and loops")
-    for k in WALK_KEYS:
-        if k in r.table:
-            r.child(k, {}).fail(f"is not for a character with a mesh file; it takes {', '.join(MESH_KEYS)}")
-    r.only(*MESH_KEYS, "limits_deg", "colors")
+    if "height_m" in r.table:
+        r.child("height_m", {}).fail("is not for a character with a mesh file: its height is the file's (give "
+                                     "scale = ... to resize it)")
+    if "path" in r.table:
+        for k in ("motion", "position", "heading_deg"):
+            if k in r.table:
+                r.child(k, {}).fail("the [[character.path]] gives where it stands and which way it faces; a "
+                                    "mesh character follows a path with its own clip: remove " + k + " or the path")
+    elif "smoothing_s" in r.table:
+        r.child("smoothing_s", {}).fail("smooths a [[character.path]]; add the path or remove it")
+    r.only(*MESH_KEYS, "path", "smoothing_s", "limits_deg", "colors")
     limits, colors = _limits_and_colors(r)
     name = r.text("mesh")
     try:
@@ -251,9 +258,11 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     heading = r.number("heading_deg", 0.0, -360.0, 360.0)
     scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
     take, take_path = _read_bvh(r, folder) if "motion" in r.table else (None, "")
+    along = (_read_path(r, "path", duration, r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0))
+             if "path" in r.table else None)
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0), position=position, heading_deg=heading,
                           joints=given or None, scale=scale, clip=clip, eyes=eyes,
-                          eyes_offset_m=eyes_offset)
+                          eyes_offset_m=eyes_offset, path=along)
     character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, mesh=reader.load(path),
                           take=take, placement=placement, mesh_file=name, mesh_path=str(path),
                           motion_file=r.table.get("motion", ""), motion_path=take_path)
