@@ -186,3 +186,19 @@ def write_gltf(folder, name: str = "hero", **kwargs):
     (folder / f"{name}.bin").write_bytes(data)
     (folder / f"{name}.gltf").write_text(json.dumps(doc, indent=1))
     return folder / f"{name}.gltf"
+
+
+def sign_target(height: float = 1.4, position=(-2.0, 0.0, 2.5)) -> str:
+    """A scene's [[target]] block: a 2 m post named "sign" at `position`, its gaze point `height` m up."""
+    x, y, z = position
+    return f"""[[target]]
+name = "sign"
+body = "marker"
+size = [0.3, 2.0, 0.3]
+color = [0.95, 0.75, 0.10]
+offset_min = [0.0, {height}, 0.0]
+offset_max = [0.0, {height}, 0.0]
+[[target.path]]
+t = 0.0
+position = [{x}, {y}, {z}]
+"""

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import write_glb
+from synthetic_gltf import sign_target, write_glb
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
@@ -76,17 +76,7 @@ mesh = "c.glb"
 clip = "Idle"
 heading_deg = 30.0
 {extra}
-[[target]]
-name = "sign"
-body = "marker"
-size = [0.3, 2.0, 0.3]
-color = [0.95, 0.75, 0.10]
-offset_min = [0.0, 1.4, 0.0]
-offset_max = [0.0, 1.4, 0.0]
-[[target.path]]
-t = 0.0
-position = [-2.0, 0.0, 2.5]
-"""
+""" + sign_target()
 
 
 def added_eyes(tmp_path, extra):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from synthetic_gltf import write_glb
+from synthetic_gltf import sign_target, write_glb
 
 from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
@@ -31,17 +31,7 @@ heading_deg = 90.0
 [[character.path]]
 t = 2.0
 position = [3.0, 0.0, 0.0]
-[[target]]
-name = "sign"
-body = "marker"
-size = [0.3, 2.0, 0.3]
-color = [0.95, 0.75, 0.10]
-offset_min = [0.0, 1.6, 0.0]
-offset_max = [0.0, 1.6, 0.0]
-[[target.path]]
-t = 0.0
-position = [5.0, 0.0, 1.5]
-"""
+""" + sign_target(1.6, (5.0, 0.0, 1.5))
 GENOME = {"target": "sign", "offset": [0.0, 1.6, 0.0], "t_start": 0.2, "t_in": 0.6, "t_out": 1.6, "t_end": 1.9,
           "blend": {"eye": 1.0, "head": 1.0, "chest": 0.0}, "threshold": {"eye": 0.0, "head": 0.0, "chest": 15.0},
           "max": {"eye": 35.0, "head": 75.0, "chest": 30.0}}

@@ -23,7 +23,7 @@ from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from synthetic_gltf import write_glb, write_gltf  # noqa: E402
+from synthetic_gltf import sign_target, write_glb, write_gltf  # noqa: E402
 
 SCENE = """name = "hero"
 duration_s = 3.0
@@ -37,17 +37,7 @@ yfov_deg = 45.0
 mesh = "{mesh}"
 {extra}
 
-[[target]]
-name = "sign"
-body = "marker"
-size = [0.3, 2.0, 0.3]
-color = [0.95, 0.75, 0.10]
-offset_min = [0.0, 1.4, 0.0]
-offset_max = [0.0, 1.4, 0.0]
-[[target.path]]
-t = 0.0
-position = [-2.0, 0.0, 2.5]
-"""
+""" + sign_target()
 
 GENOME = {"target": "sign", "offset": [0.0, 1.4, 0.0], "t_start": 0.3, "t_in": 1.0, "t_out": 2.2, "t_end": 2.8,
           "blend": {"eye": 1.0, "head": 1.0, "chest": 0.3}, "threshold": {"eye": 0.0, "head": 0.0, "chest": 15.0},
