@@ -25,7 +25,6 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import base_motion, motion_source
-from gazeiga.anim.skin import head_sphere
 
 SOLVE_HZ = 10.0              # the auto camera is solved on this grid (s^-1), then interpolated: any fps alike
 SMOOTH_S = 0.6               # Gaussian sigma (s) of the auto camera's damping, and of the face's direction
@@ -117,7 +116,7 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
         hips = source.ground.position(times) + 0.52 * source.height_m * up
     his = [head + 0.14 * s * up, head, chest, hips]
     radii = [0.08 * s, 0.13 * s, 0.2 * s, 0.2 * s]
-    own = _own_head(source)
+    own = getattr(source, "head_sphere", None)      # a mesh character's (cached on its source)
     if own is not None:      # a mesh character: its own head (a voxel head twice a man's, a robot's helmet)
         centre, radius = own
         middle = geometry.apply(world[:, rig.index("head")], np.broadcast_to(centre, (len(times), 3)))
@@ -127,16 +126,6 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
         his.append(middle)
         radii.append(0.5 * float(np.linalg.norm(t.size)))
     return np.stack(his, axis=1), np.array(radii), 4
-
-
-def _own_head(source) -> tuple | None:
-    """(centre (3,) in the head joint's frame, radius m) of a mesh character's head at rest, or None (the
-    procedural man, a take's capsules: gazeiga's head, whose top is 0.14 m x his height / 1.75 above it)."""
-    mesh = getattr(source, "mesh", None)
-    if mesh is None:
-        return None
-    rest = source.sample([0.0]).world()[0]
-    return head_sphere(mesh, source.skeleton, source.rig.index("head"), rest)
 
 
 def auto_poses(scene, times) -> np.ndarray:
@@ -219,15 +208,15 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
             left = np.array([np.cos(heading[k]), 0.0, -np.sin(heading[k])])
             costs[k] += np.where(sign * ((eyes[k] - points[k, 1]) @ left) > 0.0, 0.0, OUT_OF_REACH)
     height = motion_source(scene).height_m
-    smooth_azimuths = []
+    paths = []
     for c, corner in enumerate(corners):
         total, chosen = _path((costs + hidden[c]).reshape(len(times), -1), eyes.reshape(len(times), -1, 3) / height,
                               azimuths, n_s)
         a_i, s_i = np.divmod(chosen, n_s)
         picked = eyes[np.arange(len(times)), a_i, s_i]
         azimuth = _smooth(np.unwrap(azimuths[a_i])[:, None], times, PATH_SMOOTH_S)[:, 0]
-        smooth_azimuths.append((total, _looking(_smooth(picked, times, PATH_SMOOTH_S), azimuth, tilt + lower), corner))
-    return smooth_azimuths
+        paths.append((total, _looking(_smooth(picked, times, PATH_SMOOTH_S), azimuth, tilt + lower), corner))
+    return paths
 
 
 def _hidden_costs(u: np.ndarray, v: np.ndarray, n_his: int, corner: str | None, share: float,

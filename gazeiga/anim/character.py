@@ -15,6 +15,7 @@ that placement, so the same `placement` poses either.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from gazeiga.anim import geometry
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints
-from gazeiga.anim.skin import CharacterMesh, head_points, skin_positions
+from gazeiga.anim.skin import CharacterMesh, head_points, head_sphere, skin_positions
 from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
@@ -168,6 +169,12 @@ class CharacterSource:
     take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
     bvh_take: object = None       # TakeSource | None: that take on its own skeleton, for the BVH export
     path: Trajectory | None = None  # the clip carried along it (`placement` then puts the file at its ground point)
+
+    @cached_property
+    def head_sphere(self) -> tuple | None:
+        """(centre (3,) in the head joint's frame, radius m) around its head's vertices at time 0, or None
+        (`gazeiga.anim.skin.head_sphere`): what the auto camera keeps in frame and the close-up frames."""
+        return head_sphere(self.mesh, self.skeleton, self.rig.index("head"), self.sample([0.0]).world()[0])
 
     @property
     def n_nodes(self) -> int:

@@ -185,3 +185,9 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return 2.0 * np.outer(across, across) - np.eye(3)
     k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
     return np.eye(3) + k + k @ k / (1.0 + cos)
+
+
+def bounding_sphere(points: np.ndarray) -> tuple:
+    """(centre (3,), radius) around points (P, 3): the centre of their box, the farthest of them from it."""
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    return centre, float(np.linalg.norm(points - centre, axis=1).max())

@@ -108,6 +108,5 @@ def head_sphere(mesh: CharacterMesh, skeleton, head: int, rest_world: np.ndarray
     points = head_points(mesh, skeleton, head, rest_world)
     if not len(points):
         return None
-    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
-    radius = float(np.linalg.norm(points - centre, axis=1).max())
+    centre, radius = geometry.bounding_sphere(points)
     return geometry.apply(np.linalg.inv(rest_world[head]), centre), radius

@@ -151,9 +151,8 @@ class Quorum:
             return False
         if k >= self.max_votes:
             return True
-        belief = self._belief(prior)
-        if belief is not None:
-            return belief.stakes ** self.stakes * belief.doubt(scores) < self.doubt
+        if self._belief(prior) is not None:        # -log of the weighted doubt, against -log of the threshold
+            return self.evidence(scores, prior) > -math.log(self.doubt)
         return self.evidence(scores, prior) >= self.boundary * k ** self.exponent - 1e-12
 
     def why(self, codes: Sequence[str], prior: float = 0.0) -> str:

@@ -75,9 +75,7 @@ class Body:
 
 def local_sphere(part: tuple) -> tuple:
     """(centre (3,), radius m) around a part's positions: the centre of their box, the farthest point."""
-    positions = part[0]
-    centre = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
-    return centre, float(np.linalg.norm(positions - centre, axis=1).max())
+    return geometry.bounding_sphere(part[0])
 
 
 def rigid_spheres(spheres: list, poses: np.ndarray) -> np.ndarray:
