@@ -158,13 +158,20 @@ def atomic_output(path: Path | str) -> Iterator[Path]:
             tmp.unlink()
 
 
-def atomic_write_bytes(path: Path | str, data: bytes) -> None:
+def atomic_write_bytes(path: Path | str, data: bytes, *, private: bool = False) -> None:
+    """Write `data` to `path` atomically; `private`: readable by its owner only (0600) from its first byte."""
     with atomic_output(path) as tmp:
-        tmp.write_bytes(data)
+        if private:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "wb") as f:
+                os.fchmod(f.fileno(), 0o600)   # whatever the umask
+                f.write(data)
+        else:
+            tmp.write_bytes(data)
 
 
-def atomic_write_text(path: Path | str, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
+def atomic_write_text(path: Path | str, text: str, *, private: bool = False) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"), private=private)
 
 
 def write_if_changed(path: Path | str, text: str) -> bool:

@@ -21,7 +21,7 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 @click.option("--port", type=click.IntRange(1, 65535), default=8000, show_default=True, help="Port to listen on.")
 @click.option("--workers", type=click.IntRange(1, 256), help="Render processes of each next round [default: CPU count].")
 @click.option("--links-only", is_flag=True, help="Update and print the links, then exit (a running server "
-                                                 "picks the change up).")
+                                                 "picks the change up, and its address is printed).")
 @user_errors
 def serve(run_dir, raters, removed, host, port, workers, links_only):
     """Serve the run's review: print one `NAME URL` line per rater and the operator's link, record
@@ -35,11 +35,15 @@ def serve(run_dir, raters, removed, host, port, workers, links_only):
       gazeiga serve renders/trial --rater dan --links-only     # one more rater, server running
       gazeiga serve renders/trial --remove-rater bob --links-only
     """
-    from gazeiga.serve.tokens import read_links, update_links
+    from gazeiga.serve.tokens import keep_private, read_address, read_links, update_links
 
     run = open_run(run_dir)   # a run that cannot be read is said before any link is made
     links = update_links(run.dir, raters, removed) if raters or removed or read_links(run.dir) is None else \
         read_links(run.dir)
+    keep_private(run.dir)
+    running = read_address(run.dir) if links_only else None
+    if running is not None:   # the links of the server that runs, wherever it listens
+        host, port = running
     shown = f"[{host}]" if ":" in host else host
     base = f"http://{shown}:{port}"
     for name, token in links.raters.items():

@@ -27,6 +27,7 @@ from gazeiga.ga import evolution, votes
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Match, tournament_fitness
 from gazeiga.review import events
+from gazeiga.review.desk import Refusal
 from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event, load_state, locked
 from gazeiga.review.layout import RunLayout
@@ -75,11 +76,14 @@ class Run:
             return None
         return st.st_ino, st.st_size, st.st_mtime_ns
 
-    def _reload_if_changed(self) -> None:
-        """`reload`, unless the journal is the one last read or written by this object (the caller holds
-        the lock, so no one else is writing): a server recording votes skips a replay per batch."""
+    def refresh(self) -> bool:
+        """`reload` if the journal changed since this object last read or wrote it (whoever wrote to it: a
+        server, `vote`, `ingest`); True if it did. Under the lock no one else writes, so a server recording
+        votes skips a replay per batch. The one freshness stamp of a run."""
         if self._journal_stamp() != self._read_stamp or self.warnings:
             self.reload()
+            return True
+        return False
 
     def _check_targets(self) -> None:
         """Every individual's target is one of the scene's (the journal alone cannot tell)."""
@@ -284,31 +288,33 @@ class Run:
 
     def record_votes(self, given: list, *, source: str = "page") -> list:
         """Interactive votes of several raters in one journal event: the served review records what
-        arrived together with one durable append. `given`: (rater, match, answer, comment, shown) each, as
-        `record_vote` takes them; a later answer of a rater on the same match replaces the earlier.
-        Returns, per vote, None when it was recorded or why it was not (those change nothing)."""
+        arrived together with one durable append. `given`: `desk.GivenVote`s; a later answer of a rater on
+        the same match replaces the earlier, and an answer the journal already holds (same rater, match,
+        answer and comment: a page sending again after a lost reply) is recorded once, not again.
+        Returns, per vote, None when it is recorded or the `desk.Refusal` why not (those change nothing)."""
         with locked(self.dir):
-            self._reload_if_changed()
+            self.refresh()
             rnd = self.state.open_round
             accepted, outcome = {}, []
-            for rater, match, answer, comment, shown in given:
-                m = None if rnd is None else rnd.matches.get(match)
-                if m is None or (shown is not None and (rnd.generation, m) != shown):
-                    outcome.append(f"match {match} is not open")
-                elif answer not in votes.VOTES:
-                    outcome.append(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
-                else:
-                    name = votes.rater_name(rater)
-                    vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, name, answer,
-                                      comment)
-                    try:   # a quorum takes no first vote on a match that is decided already
-                        self._refuse_decided([*rnd.votes, *accepted.values()], [vote])
-                    except BallotError:
-                        outcome.append(f"match {match} is decided already")
-                        continue
-                    accepted.pop((name, match), None)
-                    accepted[(name, match)] = vote
-                    outcome.append(None)
+            for g in given:
+                m = None if rnd is None else rnd.matches.get(g.match.number)
+                if m is None or (rnd.generation, m) != (g.generation, g.match):
+                    outcome.append(Refusal.NOT_OPEN)
+                    continue
+                vote = votes.Vote(self.config.label, rnd.generation, rnd.number, m.number, m.a, m.b, g.rater,
+                                  g.answer, g.comment)
+                held = [v for v in [*rnd.votes, *accepted.values()] if (v.rater, v.match) == (g.rater, m.number)]
+                if held and (held[-1].vote, held[-1].comment) == (vote.vote, vote.comment):
+                    outcome.append(None)   # already recorded: the same answer again is one vote
+                    continue
+                try:   # a quorum takes no first vote on a match that is decided already
+                    self._refuse_decided([*rnd.votes, *accepted.values()], [vote])
+                except BallotError:
+                    outcome.append(Refusal.DECIDED)
+                    continue
+                accepted.pop((g.rater, m.number), None)
+                accepted[(g.rater, m.number)] = vote
+                outcome.append(None)
             if accepted:
                 self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number,
                                                                     list(accepted.values()), source=source))

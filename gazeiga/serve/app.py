@@ -19,7 +19,7 @@ from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
 from starlette.requests import Request
-from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from starlette.responses import FileResponse, HTMLResponse, JSONResponse, RedirectResponse, Response
 from starlette.routing import Route
 
 from gazeiga.ga.votes import MEANINGS, VOTE_KEYS
@@ -27,11 +27,16 @@ from gazeiga.review import page
 from gazeiga.review.export import MANIFEST
 from gazeiga.review.layout import match_name
 from gazeiga.serve import operator_page
-from gazeiga.serve.study import Refused, Study, check_vote_body
-from gazeiga.serve.tokens import links_path, read_links
+from gazeiga.serve.requests import Refused, parse_vote
+from gazeiga.serve.study import Study
+from gazeiga.serve.tokens import clear_address, links_path, read_links, write_address
 
 MAX_BODY = 4096                 # bytes of a vote request
+BODY_TIMEOUT_S = 10.0           # a body must arrive whole within this (a shorter one than it claims is cut off)
+VOTE_WAIT_S = 15.0              # a vote not answered by the recorder within this gets 503 (the page sends it again)
 RATE = (40, 5.0)                # a token's bucket: 40 requests at once, refilled at 5 a second
+# Sent on every response, by the server (`serve_forever`), so its own answers (a 503 when busy, a 400 for a
+# request that is not HTTP) carry them as the app's do.
 HEADERS = {"X-Content-Type-Options": "nosniff", "Referrer-Policy": "same-origin", "Cache-Control": "no-store",
            "X-Frame-Options": "DENY",
            "Content-Security-Policy": "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; "
@@ -70,8 +75,10 @@ class Gate:
         self._buckets[token] = (level - 1, now)
 
 
-def create_app(run_dir: str | Path, *, workers: int | None = None, steward: bool = True) -> Starlette:
-    """The app of one run. `steward`: run the study (close rounds, render the next) in the background."""
+def create_app(run_dir: str | Path, *, workers: int | None = None, steward: bool = True,
+               address: tuple | None = None) -> Starlette:
+    """The app of one run. `steward`: run the study (close rounds, render the next) in the background;
+    `address` (host, port): where it is served, kept in RUN/serve/ while it runs (`gazeiga.serve.tokens`)."""
     study = Study(run_dir, workers=workers)
     gate = Gate(study.dir)
 
@@ -89,38 +96,43 @@ def create_app(run_dir: str | Path, *, workers: int | None = None, steward: bool
         if not request.url.path.endswith("/"):
             raise Refused(404, "no such page")
         name = rater(request)
-        return HTMLResponse(page.page_html(rater_view(study, name)), headers=HEADERS)
+        return HTMLResponse(page.page_html(rater_view(study, name)))
 
     def rater_state(request: Request) -> Response:
-        return JSONResponse(rater_view(study, rater(request)), headers=HEADERS)
+        return JSONResponse(rater_view(study, rater(request)))
 
     def video(request: Request) -> Response:
         rater(request)
-        name = request.path_params["name"]
-        return FileResponse(study.pair_file(name), media_type="video/mp4",
-                            headers={k: v for k, v in HEADERS.items() if k != "Cache-Control"})
+        return FileResponse(study.pair_file(request.path_params["name"]), media_type="video/mp4")
 
     async def vote(request: Request) -> Response:
         name = rater(request)   # a lock and a few compares: no thread hop on the event loop's way
         same_origin(request)
-        if request.headers.get("content-type", "").split(";")[0].strip() != "application/json":
+        if request.headers.get("content-type", "").split(";")[0].strip().lower() != "application/json":
             raise Refused(415, "a vote is sent as application/json")
-        body = check_vote_body(_json(await read_body(request)))
-        if body.get("rater", name) != name:
-            raise Refused(403, f"this link votes as {name}, not as {body['rater']}")
-        return JSONResponse(await asyncio.wrap_future(study.vote(name, body)), headers=HEADERS)
+        checked = parse_vote(_json(await read_body(request)), name)
+        waiting = asyncio.wrap_future(study.vote(checked))
+        try:   # shielded: a vote the recorder takes late is still recorded, and the page learns it by polling
+            return JSONResponse(await asyncio.wait_for(asyncio.shield(waiting), VOTE_WAIT_S))
+        except asyncio.TimeoutError:
+            raise Refused(503, "the vote was not answered in time and may not be recorded; try again") from None
+
+    def slash(request: Request) -> Response:
+        """`/r/<token>` of a known token: to its page, by a path (never a host taken from the request)."""
+        gate.who(request.path_params["token"])
+        return RedirectResponse(request.url.path + "/", status_code=307)
 
     def operator_home(request: Request) -> Response:
         operator(request)
-        return HTMLResponse(operator_page.page_text(study, gate.links), headers=HEADERS)
+        return HTMLResponse(operator_page.page_text(study, gate.links))
 
     def operator_status(request: Request) -> Response:
         operator(request)
-        return JSONResponse(operator_page.report(study, gate.links), headers=HEADERS)
+        return JSONResponse(operator_page.report(study, gate.links))
 
     def fitness(request: Request) -> Response:
         operator(request)
-        return Response(operator_page.fitness_png(study), media_type="image/png", headers=HEADERS)
+        return Response(operator_page.fitness_png(study), media_type="image/png")
 
     def export_file(request: Request) -> Response:
         operator(request)
@@ -132,27 +144,33 @@ def create_app(run_dir: str | Path, *, workers: int | None = None, steward: bool
             raise Refused(404, "no such export file") from None
         if not isinstance(name, str) or "/" in name or name.startswith(".") or not (export / name).is_file():
             raise Refused(404, "no such export file")
-        return FileResponse(export / name, filename=name, headers=HEADERS)
+        return FileResponse(export / name, filename=name)
 
     routes = [
         Route("/r/{token}/", rater_page), Route("/r/{token}/state", rater_state),
         Route("/r/{token}/vote", vote, methods=["POST"]), Route("/r/{token}/{name}", video),
         Route("/o/{token}/", operator_home), Route("/o/{token}/status.json", operator_status),
         Route("/o/{token}/fitness.png", fitness), Route("/o/{token}/export/{index:int}", export_file),
+        Route("/r/{token}", slash), Route("/o/{token}", slash),
     ]
 
     def lifespan(app):
         class Span:
             async def __aenter__(self):
+                if address is not None:
+                    write_address(study.dir, *address)
                 if steward:
                     study.start()
 
             async def __aexit__(self, *exc):
                 study.stop()
+                if address is not None:
+                    clear_address(study.dir)
         return Span()
 
     app = Starlette(routes=routes, exception_handlers={Refused: refused, 404: not_found, 405: not_allowed},
                     lifespan=lifespan)
+    app.router.redirect_slashes = False   # its redirect names the Host header's host; `slash` redirects by path
     app.state.study = study
     return app
 
@@ -195,16 +213,24 @@ def same_origin(request: Request) -> None:
 
 
 async def read_body(request: Request) -> bytes:
-    """The body, at most MAX_BODY bytes (Refused 413 as soon as it is longer, whatever it claims)."""
+    """The body, at most MAX_BODY bytes (Refused 413 as soon as it is longer, whatever it claims), whole
+    within BODY_TIMEOUT_S (Refused 408: a body shorter than its Content-Length is not waited on for ever)."""
     length = request.headers.get("content-length")
     if length is not None and (not length.isdigit() or int(length) > MAX_BODY):
         raise Refused(413, f"the body is over {MAX_BODY} bytes")
-    body = b""
-    async for chunk in request.stream():
-        body += chunk
-        if len(body) > MAX_BODY:
-            raise Refused(413, f"the body is over {MAX_BODY} bytes")
-    return body
+
+    async def whole() -> bytes:
+        body = b""
+        async for chunk in request.stream():
+            body += chunk
+            if len(body) > MAX_BODY:
+                raise Refused(413, f"the body is over {MAX_BODY} bytes")
+        return body
+
+    try:
+        return await asyncio.wait_for(whole(), BODY_TIMEOUT_S)
+    except asyncio.TimeoutError:
+        raise Refused(408, f"the body did not arrive within {BODY_TIMEOUT_S:.0f} s") from None
 
 
 def _json(body: bytes):
@@ -215,21 +241,49 @@ def _json(body: bytes):
 
 
 async def refused(request: Request, e: Refused) -> Response:
-    return JSONResponse({"error": e.reason}, status_code=e.status, headers=HEADERS)
+    return JSONResponse({"error": e.reason}, status_code=e.status)
 
 
 async def not_found(request: Request, e) -> Response:
-    return JSONResponse({"error": "no such page"}, status_code=404, headers=HEADERS)
+    return JSONResponse({"error": "no such page"}, status_code=404)
 
 
 async def not_allowed(request: Request, e) -> Response:
-    return JSONResponse({"error": "method not allowed"}, status_code=405, headers=HEADERS)
+    return JSONResponse({"error": "method not allowed"}, status_code=405)
 
 
 def serve_forever(run_dir: str | Path, host: str, port: int, *, workers: int | None = None) -> None:
-    """Serve the run with uvicorn until stopped (Ctrl-C, SIGTERM)."""
+    """Serve the run with uvicorn until stopped (Ctrl-C, SIGTERM: within a few seconds, whatever is in
+    flight). The server's address is kept in RUN/serve/ while it runs (`tokens.read_address`)."""
     import uvicorn
 
-    uvicorn.run(create_app(run_dir, workers=workers), host=host, port=port, log_level="warning",
-                server_header=False, limit_concurrency=400, timeout_keep_alive=10,
-                h11_max_incomplete_event_size=16384)
+    app = create_app(run_dir, workers=workers, address=(host, port))
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", server_header=False,
+                            limit_concurrency=400, timeout_keep_alive=10, timeout_graceful_shutdown=3,
+                            h11_max_incomplete_event_size=16384, http=_protocol(), ws="none",
+                            headers=list(HEADERS.items()))
+    uvicorn.Server(config).run()
+
+
+def _protocol():
+    """uvicorn's h11 protocol, whose answer to a request that is not HTTP (400, sent before any app) carries
+    the security headers and a JSON reason as every other answer does."""
+    import h11
+    from uvicorn.protocols.http.h11_impl import H11Protocol
+
+    encoded = [(k.lower().encode("latin-1"), v.encode("latin-1")) for k, v in HEADERS.items()]
+
+    class Protocol(H11Protocol):
+        def send_400_response(self, msg: str) -> None:
+            body = json.dumps({"error": "not an HTTP request this server reads"}).encode()
+            head = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                    (b"connection", b"close"), *encoded]
+            try:
+                for event in (h11.Response(status_code=400, headers=head, reason=b"Bad Request"), h11.Data(data=body),
+                              h11.EndOfMessage()):
+                    self.transport.write(self.conn.send(event))
+                self.transport.close()
+            except h11.LocalProtocolError:   # h11 will not send it in this state: uvicorn's own answer
+                super().send_400_response(msg)
+
+    return Protocol

@@ -40,6 +40,8 @@ def report(study, links) -> dict:
             "generation": state.current.number, "round": rnd.number if rnd else None, "quorum": run.config.policy.label,
             "matches": matches, "raters": table, "removed": list(links.removed) if links is not None else [],
             "worker": "running" if study.busy else "idle", "worker_error": study.worker_error,
+            "stopped": [{"part": part, "why": why} for part, why in study.health()],
+            "recorder_error": study.recorder_error,
             "rated_generations": rated, "clip_seconds": clip_s,
             "export": [n for n in export if isinstance(n, str)]}
 
@@ -80,15 +82,21 @@ def html_page(info: dict) -> str:
         f"</td></tr>" for r in info["raters"])
     export = "".join(f'<li><a href="export/{k}">{e(name)}</a></li>' for k, name in enumerate(info["export"]))
     worker = e(info["worker"]) + (f' &mdash; last failure: {e(info["worker_error"])}' if info["worker_error"] else "")
+    alarms = "".join(f'<p class="alarm">The {e(s["part"])} stopped: {e(s["why"])}. Votes are refused (503) until '
+                     'the server is restarted.</p>' for s in info["stopped"])
+    if info["recorder_error"]:
+        alarms += f'<p class="alarm">A batch of votes failed to record (each rater was told): {e(info["recorder_error"])}</p>'
+    alarms = f'<div id="alarms">{alarms}</div>' if alarms else ""
     plot = '<img src="fitness.png" alt="fitness per generation" width="640" height="400">' \
         if info["rated_generations"] else "<p>No generation is rated yet.</p>"
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><meta http-equiv="refresh" content="{REFRESH_S}">
 <title>gazeiga serve: {e(info['run'])}</title>
 <style>body {{ font-family: system-ui, sans-serif; margin: 1em auto; max-width: 960px; }}
-table {{ border-collapse: collapse; }} td, th {{ border: 1px solid #bbb; padding: 2px 8px; text-align: left; }}</style>
+table {{ border-collapse: collapse; }} td, th {{ border: 1px solid #bbb; padding: 2px 8px; text-align: left; }}
+.alarm {{ color: #8c1d18; font-weight: 600; }}</style>
 </head><body>
-<h1>{e(info['run'])}</h1>
+<h1>{e(info['run'])}</h1>{alarms}
 <p id="summary">{e(info['summary'])}</p>
 <p id="phase">{e(info['phase'])}{': ' + e(info['message']) if info['message'] else ''} &middot; advance worker: {worker}</p>
 <h2>Open matches</h2>

@@ -21,24 +21,19 @@ import subprocess
 import sys
 import threading
 import time
+import traceback
 from pathlib import Path
 
-from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import VOTES
+from gazeiga.errors import GazeigaError
+from gazeiga.review.desk import Refusal
 from gazeiga.review.layout import match_name
 from gazeiga.review.run import Run
+from gazeiga.serve.requests import Refused, VoteRequest
 
 CHECK_EVERY_S = 0.3        # how often the steward looks whether a step is due
 RETRY_AFTER_S = 5.0        # after a worker that failed
+STOPPED = "votes cannot be recorded now: the server's {} stopped ({}); the operator must restart the server"
 TIMINGS = "timings.jsonl"  # RUN/serve/: seconds each served vote took the rater (the panel's, not the journal's)
-
-
-class Refused(Exception):
-    """A request that changes nothing: an HTTP status (4xx) and a short reason for the rater."""
-
-    def __init__(self, status: int, reason: str):
-        super().__init__(reason)
-        self.status, self.reason = status, reason
 
 
 class Study:
@@ -51,25 +46,30 @@ class Study:
         self.lock = threading.Lock()
         self.worker: subprocess.Popen | None = None
         self.worker_error = ""          # the last failed worker's last line, for the operator
+        self.recorder_error = ""        # the last batch of votes the recorder failed on, for the operator
         self._retry_at = 0.0
-        self._seen = self._journal_stamp()
         self._pairs: tuple | None = None  # (n_events, {match: pair path}) of the open round
         self._stop = threading.Event()
         self._votes = queue.Queue()
-        threading.Thread(target=self._recorder, name="gazeiga-votes", daemon=True).start()
+        self._steward_thread: threading.Thread | None = None
+        self._recorder_thread = threading.Thread(target=self._recorder, name="gazeiga-votes", daemon=True)
+        self._recorder_thread.start()
 
     # ------------------------------------------------------------------ keeping current
-    def _journal_stamp(self) -> tuple:
-        st = os.stat(self.run.layout.journal)
-        return st.st_size, st.st_mtime_ns
-
     def fresh(self) -> Run:
         """The run, re-read if its journal changed since (the caller holds `lock`)."""
-        stamp = self._journal_stamp()
-        if stamp != self._seen:
-            self.run.reload()
-            self._seen = stamp
+        self.run.refresh()
         return self.run
+
+    def health(self) -> list:
+        """What of the server's own machinery is gone, for people (empty when the recorder and the steward,
+        if started, are alive): the supervisor's view, read by `vote` and the operator's page."""
+        gone = []
+        if not self._recorder_thread.is_alive():
+            gone.append(("vote recorder", self.recorder_error or "its thread ended"))
+        if self._steward_thread is not None and not self._steward_thread.is_alive() and not self._stop.is_set():
+            gone.append(("steward", self.worker_error or "its thread ended"))
+        return gone
 
     def pairs(self) -> dict:
         """Match number -> pair path of the open round ({} when none is open); caller holds `lock`."""
@@ -119,54 +119,90 @@ class Study:
         raise Refused(404, f"{name}: no such video in the open round")
 
     # ------------------------------------------------------------------ votes
-    def vote(self, rater: str, body: dict) -> cf.Future:
-        """Record one answer of `rater` (a checked body: generation, round, match, a, b, vote, comment,
-        seconds) for the match they were shown; a changed answer replaces their earlier one. The future
-        gives {"recorded", "match"} once the vote is a durable journal line, or raises Refused (409,
-        nothing recorded) when that match is no longer open. Votes that arrive together are journalled
-        together, in one event (one append and fsync for all: `Run.record_votes`)."""
+    def vote(self, request: VoteRequest) -> cf.Future:
+        """Record one checked vote (a changed answer replaces the rater's earlier one). The future gives
+        {"recorded", "match"} once the vote is a durable journal line, or raises Refused: 409 when that
+        match is no longer open or is decided (nothing recorded), 503/500 when it could not be recorded.
+        Votes that arrive together are journalled together, in one event (one append and fsync for all:
+        `Run.record_votes`). Refused 503 at once when the recorder or the steward is gone."""
+        gone = self.health()
+        if gone:
+            raise Refused(503, STOPPED.format(*gone[0]))
         future = cf.Future()
-        self._votes.put((rater, body, future))
+        self._votes.put((request, future))
         return future
 
     def _recorder(self) -> None:
-        while True:
-            batch = [self._votes.get()]
+        """Record batches until stopped. Whatever a batch raises, its votes are answered and the loop goes on."""
+        while not self._stop.is_set():
+            item = self._votes.get()
+            if item is None:
+                break
+            batch = [item]
             while True:
                 try:
                     batch.append(self._votes.get_nowait())
                 except queue.Empty:
                     break
-            self._record(batch)
+            batch = [(r, f) for r, f in (b for b in batch if b is not None) if f.set_running_or_notify_cancel()]
+            try:
+                self._record(batch)
+            except Exception as e:   # a bug of ours: say so on every vote of it and on the operator's page
+                self._fail(batch, 500, e)
+        for request, future in self._drain():
+            _settle(future, error=Refused(503, "the server is stopping: your vote was not recorded; try again"))
+
+    def _drain(self) -> list:
+        left = []
+        while True:
+            try:
+                item = self._votes.get_nowait()
+            except queue.Empty:
+                return left
+            if item is not None and item[1].set_running_or_notify_cancel():
+                left.append(item)
 
     def _record(self, batch: list) -> None:
-        given = [(rater, b["match"], b["vote"], b["comment"], (b["generation"], Match(b["round"], b["match"], b["a"],
-                                                                                       b["b"])))
-                 for rater, b, _ in batch]
         try:
             with self.lock:
-                outcome = self.run.record_votes(given, source="page")
-                self._seen = self._journal_stamp()
-        except Exception as e:   # the lock timed out, the disk is full: none of the batch was recorded
-            for _, _, future in batch:
-                future.set_exception(Refused(503, f"the vote was not recorded ({type(e).__name__}); try again"))
+                outcome = self.run.record_votes([r.given for r, _ in batch], source="page")
+        except GazeigaError as e:   # the lock timed out, the disk is full: none of the batch was recorded
+            self._fail(batch, 503, e)
             return
-        for (rater, body, future), refused in zip(batch, outcome):
-            if refused is None:
-                self._log_timing(rater, body)
-                future.set_result({"recorded": body["vote"], "match": body["match"]})
+        except Exception:
+            if len(batch) == 1:
+                raise
+            for one in batch:       # one vote that breaks the batch must not cost the others theirs
+                try:
+                    self._record([one])
+                except Exception as e:
+                    self._fail([one], 500, e)
+            return
+        for (request, future), refusal in zip(batch, outcome):
+            if refusal is None:
+                self._log_timing(request)
+                _settle(future, {"recorded": request.given.answer, "match": request.given.match.number})
             else:
-                why = "is decided already" if "decided" in refused else "is closed"
-                future.set_exception(Refused(409, self._closed(body, why)))
+                _settle(future, error=Refused(409, self._closed(request, refusal)))
+
+    def _fail(self, batch: list, status: int, e: Exception) -> None:
+        what = f"{type(e).__name__}: {e}"[:300]
+        if status >= 500 and not isinstance(e, GazeigaError):
+            self.recorder_error = f"{time.strftime('%H:%M:%S')} {what}"
+            traceback.print_exception(e, file=sys.stderr)
+        for _, future in batch:
+            _settle(future, error=Refused(status, f"your vote was not recorded ({what[:120]}); try again"))
 
     @staticmethod
-    def _closed(body: dict, why: str = "is closed") -> str:
-        return (f"match {body['match']} of generation {body['generation'] + 1} round {body['round']} {why}: "
+    def _closed(request: VoteRequest, refusal: Refusal) -> str:
+        g = request.given
+        return (f"match {g.match.number} of generation {g.generation + 1} round {g.match.round} {refusal.value}: "
                 "your answer was not recorded; the page shows what needs your vote next")
 
-    def _log_timing(self, rater: str, body: dict) -> None:
-        line = json.dumps({"rater": rater, "generation": body["generation"], "round": body["round"],
-                           "match": body["match"], "seconds": body["seconds"]})
+    def _log_timing(self, request: VoteRequest) -> None:
+        g = request.given
+        line = json.dumps({"rater": g.rater, "generation": g.generation, "round": g.match.round,
+                           "match": g.match.number, "seconds": request.seconds})
         try:
             with open(self.dir / "serve" / TIMINGS, "a", encoding="utf-8") as f:
                 f.write(line + "\n")
@@ -189,10 +225,13 @@ class Study:
 
     # ------------------------------------------------------------------ the steward
     def start(self) -> None:
-        threading.Thread(target=self._steward, name="gazeiga-steward", daemon=True).start()
+        self._steward_thread = threading.Thread(target=self._steward, name="gazeiga-steward", daemon=True)
+        self._steward_thread.start()
 
     def stop(self) -> None:
+        """Stop the steward, the recorder (votes still queued are answered 503) and the advance worker."""
         self._stop.set()
+        self._votes.put(None)
         if self.worker is not None and self.worker.poll() is None:
             os.killpg(self.worker.pid, signal.SIGTERM)   # its group: the renders too (it leads its session)
             try:
@@ -257,24 +296,12 @@ def _last_line(path: Path) -> str:
     return lines[-1] if lines else "the advance worker failed"
 
 
-def check_vote_body(data) -> dict:
-    """A vote request's JSON, checked field by field: Refused(400) names the first bad field."""
-    if not isinstance(data, dict):
-        raise Refused(400, "the body must be a JSON object")
-    allowed = {"generation", "round", "match", "a", "b", "vote", "comment", "seconds", "rater"}
-    extra = sorted(set(data) - allowed)
-    if extra:
-        raise Refused(400, f"unknown field {extra[0]!r}")
-    for key in ("generation", "round", "match", "a", "b"):
-        value = data.get(key)
-        if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value < 10**6):
-            raise Refused(400, f"field {key}: must be a whole number >= 0")
-    if data.get("vote") not in VOTES:
-        raise Refused(400, f"field vote: must be one of {', '.join(VOTES)}")
-    comment = data.get("comment", "")
-    if not isinstance(comment, str) or len(comment) > 500 or any(ord(c) < 32 and c not in "\t\n" for c in comment):
-        raise Refused(400, "field comment: must be text of at most 500 characters")
-    seconds = data.get("seconds", 0)
-    if not (isinstance(seconds, (int, float)) and not isinstance(seconds, bool) and 0 <= seconds < 86400):
-        raise Refused(400, "field seconds: must be a number of seconds >= 0")
-    return {**data, "comment": comment, "seconds": float(seconds)}
+def _settle(future: cf.Future, result=None, error: Exception | None = None) -> None:
+    """Answer a vote's future once (one already answered, or given up by its request, is left as it is)."""
+    try:
+        if error is not None:
+            future.set_exception(error)
+        else:
+            future.set_result(result)
+    except cf.InvalidStateError:
+        pass

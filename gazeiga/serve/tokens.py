@@ -4,8 +4,10 @@ restarted. Tokens come from `secrets` (24 bytes: 192 bits) and are compared in c
 
 from __future__ import annotations
 
+import contextlib
 import hmac
 import json
+import os
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +18,8 @@ from gazeiga.ga.votes import rater_name
 from gazeiga.review.journal import locked
 
 LINKS = "links.json"
+ADDRESS = "server.json"     # RUN/serve/: the running server's host, port and pid
+ADDRESS_FORMAT = "gazeiga-server-1"
 TOKEN_BYTES = 24            # 192 bits; the issue asks for at least 128
 FORMAT = "gazeiga-links-1"
 
@@ -94,8 +98,48 @@ def update_links(run_dir: Path | str, add=(), remove=()) -> Links:
                     links.removed.remove(name)
         path = links_path(run_dir)
         path.parent.mkdir(exist_ok=True)
-        atomic_write_text(path, links.encode())
+        atomic_write_text(path, links.encode(), private=True)   # the tokens: the run owner's alone
     return links
+
+
+def keep_private(run_dir: Path | str) -> None:
+    """Make an existing links file readable by its owner only (a run served before this rule: 0644)."""
+    path = links_path(run_dir)
+    if path.exists() and path.stat().st_mode & 0o077:
+        path.chmod(0o600)
+
+
+def write_address(run_dir: Path | str, host: str, port: int) -> None:
+    """Where this process serves the run, while it runs (RUN/serve/server.json), so a command that prints
+    the links prints the address the server listens on."""
+    data = {"format": ADDRESS_FORMAT, "host": host, "port": port, "pid": os.getpid()}
+    atomic_write_text(Path(run_dir) / "serve" / ADDRESS, json.dumps(data) + "\n", private=True)
+
+
+def clear_address(run_dir: Path | str) -> None:
+    with contextlib.suppress(OSError):
+        (Path(run_dir) / "serve" / ADDRESS).unlink()
+
+
+def read_address(run_dir: Path | str) -> tuple | None:
+    """(host, port) of the server running on the run, or None when none is (its process gone, or a file
+    that is not ours: a stale or damaged address is no address)."""
+    try:
+        data = json.loads((Path(run_dir) / "serve" / ADDRESS).read_text(encoding="utf-8"))
+        host, port, pid = data["host"], data["port"], data["pid"]
+        ok = data.get("format") == ADDRESS_FORMAT and isinstance(host, str) and isinstance(port, int) and \
+            isinstance(pid, int) and pid > 0
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not ok:
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:
+        pass   # alive, another user's
+    return host, port
 
 
 def _name(name: str, option: str) -> str:

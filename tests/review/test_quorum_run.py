@@ -5,6 +5,7 @@ import csv
 import io
 
 from conftest import fill_ballot, invoke, new_run
+from gazeiga.review.desk import GivenVote, Refusal
 from gazeiga.review.journal import JOURNAL
 from gazeiga.review.page import page_data
 from gazeiga.review.run import Run
@@ -21,6 +22,12 @@ def answers(by_match):
     def choose(a, b):
         return by_match.get(a, "")  # empty: no vote on that match
     return choose
+
+
+def given(run, *answers):
+    """GivenVotes (rater, match, answer) on the open round's matches as shown."""
+    rnd = run.state.open_round
+    return [GivenVote(r, rnd.generation, rnd.matches[m], a) for r, m, a in answers]
 
 
 def vote_file(run_dir, rater, codes, path):
@@ -154,9 +161,9 @@ def test_a_fixed_quorum_batch_takes_the_first_n_raters_of_a_match(tmp_path):
     """Votes that arrive together (the served page's batch): in order, a rater beyond N is refused alone."""
     run_dir = new_run(tmp_path, "--quorum", 2)
     run = Run(run_dir)
-    outcome = run.record_votes([("ann", 1, "A-1", "", None), ("bob", 1, "B-2", "", None), ("cat", 1, "A-2", "", None),
-                                ("ann", 1, "A-2", "", None), ("cat", 2, "B-1", "", None)])
-    assert outcome == [None, None, "match 1 is decided already", None, None]
+    outcome = run.record_votes(given(run, ("ann", 1, "A-1"), ("bob", 1, "B-2"), ("cat", 1, "A-2"), ("ann", 1, "A-2"),
+                                     ("cat", 2, "B-1")))
+    assert outcome == [None, None, Refusal.DECIDED, None, None]
     assert sorted((v.rater, v.match, v.vote) for v in Run(run_dir).state.open_round.votes) == \
         [("ann", 1, "A-2"), ("bob", 1, "B-2"), ("cat", 2, "B-1")]
 
@@ -215,10 +222,10 @@ def test_a_journal_from_before_the_cap_with_more_than_n_votes_replays_as_it_was(
     assert "match 1: " in invoke("status", run_dir).output
     result = invoke("vote", run_dir, "--rater", "dan", input="1\n").output   # nothing is offered to a 4th
     assert "0 matches to rate" in result
-    refused = run.record_votes([("dan", 1, "A-1", "", None)])
-    assert refused == ["match 1 is decided already"] and (run_dir / JOURNAL).read_bytes() == journal
-    assert run.record_votes([("cat", 1, "B-2", "", None)]) == [None]   # cat changes an answer from before
-    run.record_votes([("cat", 1, "B-1", "", None)])                     # and back
+    refused = run.record_votes(given(run, ("dan", 1, "A-1")))
+    assert refused == [Refusal.DECIDED] and (run_dir / JOURNAL).read_bytes() == journal
+    assert run.record_votes(given(run, ("cat", 1, "B-2"))) == [None]   # cat changes an answer from before
+    run.record_votes(given(run, ("cat", 1, "B-1")))                     # and back
 
     invoke("advance", run_dir, "--no-render")
     closed = Run(run_dir).state.generations[0].rounds[0]

@@ -121,7 +121,8 @@ def test_a_rater_added_or_removed_while_the_server_runs(server):
     out = invoke("serve", server.run_dir, "--rater", "dan", "--remove-rater", "bob", "--links-only").output
     lines = dict(line.split() for line in out.splitlines())
     assert set(lines) == {"ann", "dan", "operator"}
-    dan = lines["dan"].split(":8000", 1)[1]
+    assert lines["dan"].startswith(server.base + "/r/")   # the running server's address, not the default port
+    dan = lines["dan"].split(str(server.port), 1)[1]
     assert server.get(dan + "state")[0] == 200          # the running server reads the new links
     assert server.get(server.links["bob"] + "state")[0] == 404
     bad = invoke("serve", server.run_dir, "--remove-rater", "zed", "--links-only", ok=False)
