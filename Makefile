@@ -11,7 +11,7 @@ UV := .venv-lock/bin/uv
 UV_VERSION := 0.13.15
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: setup system-deps browser-deps blender-deps test-blender test test-latest lock demo bench bench-iga bench-serve docs clean
+.PHONY: setup system-deps browser-deps blender-deps test-blender test test-latest lock demo bench bench-iga bench-serve fuzz-serve docs clean
 
 setup: $(STAMP)
 
@@ -101,6 +101,12 @@ bench-iga: $(STAMP)
 # The served review under load: 50 raters voting at once on a real `gazeiga serve` (127.0.0.1) while a round renders.
 bench-serve: $(STAMP)
 	$(PY) benchmarks/bench_serve.py
+
+# The served review fuzzed longer than `make test` does: 10,000 random requests against a real `gazeiga serve`
+# (127.0.0.1), each followed by a valid vote; it prints the statuses seen (about 15 minutes on 2 busy cores).
+FUZZ_EXAMPLES ?= 10000
+fuzz-serve: $(STAMP)
+	GAZEIGA_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q -n 0 -s -p no:cacheprovider tests/serve/test_serve_fuzz.py
 
 # README.md's command list and docs/commands.md, from the --help texts (a test fails when they drift).
 docs: $(STAMP)
