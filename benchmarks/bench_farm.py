@@ -165,7 +165,7 @@ def time_advance(repeats: int) -> dict:
         base = Path(tmp) / "run"
         render_round(create_run(base, ROOT / "scenes" / "crossing.toml", RunOptions(seed=SEED)), workers=2)
         for m in Run(base).state.open_round.matches:
-            Run(base).record_vote("bench", m, "A-1")
+            Run(base).desk.record_vote("bench", m, "A-1")
         times: dict = {}
         for k in range(repeats):
             for name, command in commands.items():

@@ -18,7 +18,7 @@ _EXPORTS = {
     "SimulatedRater": "gazeiga.ga.rater", "load_scene": "gazeiga.formats.scene_toml",
     "load_genome": "gazeiga.formats.genome_json", "RenderSettings": "gazeiga.render.settings",
     "Run": "gazeiga.review.run", "RunOptions": "gazeiga.review.create", "create_run": "gazeiga.review.create",
-    "simulate": "gazeiga.ga.simulate",
+    "simulate": "gazeiga.ga.simulate", "advance": "gazeiga.review.advance",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -23,7 +23,7 @@ def test_the_library_example_runs_from_the_repository_folder(tmp_path):
                           timeout=300)
     assert done.returncode == 0, done.stderr
     steps, summary = done.stdout.splitlines()
-    promised = re.search(r"print\(run\.advance\(\)\.steps\)\s*# (.*)", readme_example()).group(1)
+    promised = re.search(r"print\(gazeiga\.advance\(run\)\.steps\)\s*# (.*)", readme_example()).group(1)
     assert ast.literal_eval(steps) == ast.literal_eval(promised)
     assert re.fullmatch(r"answer \d+\.\d\d degrees from the ideal after 70 votes", summary)
     assert (tmp_path / "renders" / "lib" / "journal.jsonl").is_file()

@@ -88,7 +88,7 @@ def ingest(run_dir, files, replace, rater):
       gazeiga ingest renders/demo ann.csv bob.csv
     """
     run = open_run(run_dir)
-    done = run.ingest(list(files), replace=replace, default_rater=rater)
+    done = run.desk.ingest(list(files), replace=replace, default_rater=rater)
     for notice in done["notices"]:
         click.echo(f"note: {notice}", err=True)
     click.echo(f"recorded {plural(done['added'], 'vote')}; {done['unchanged']} already recorded")
@@ -147,7 +147,7 @@ def vote(run_dir, rater, play):
     rater = rater_name(rater)
     open_round = run.open_round()
     player = player_command() if play else None
-    run.check_writable()   # a read-only run says so before the rater watches anything
+    run.desk.check_writable()   # a read-only run says so before the rater watches anything
     todo = run.matches_to_vote(rater)  # what still needs this rater's vote, the most needed first
     click.echo(f"generation {open_round.generation + 1} round {open_round.round}: "
                f"{plural(len(todo), 'match')} to rate")
@@ -168,7 +168,7 @@ def vote(run_dir, rater, play):
             break
         if key != "s":
             try:
-                run.record_vote(rater, m, VOTE_KEYS[key], shown=(open_round.generation, match))
+                run.desk.record_vote(rater, m, VOTE_KEYS[key], shown=(open_round.generation, match))
             except BallotError as e:  # other raters decided it while this one watched
                 click.echo(f"  not recorded: {worded(e)}")
                 continue

@@ -33,6 +33,7 @@ from gazeiga.ga.quorum import MAX_VOTES, Quorum
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.render.settings import RenderSettings
 from gazeiga.review import events
+from gazeiga.review.advance import write_derived
 from gazeiga.review.events import RunConfig
 from gazeiga.review.journal import append_event
 from gazeiga.review.layout import RunLayout
@@ -101,7 +102,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     run = Run(run_dir)
-    run.write_derived()
+    write_derived(run)
     return run
 
 

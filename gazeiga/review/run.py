@@ -1,50 +1,37 @@
-"""A run directory as an object: its state (replayed from the journal), vote ingestion, and `advance`,
-the round state machine.
-
-Every mutation takes the run lock, re-reads the journal, decides, appends events, then derives files
-(population.json, the blank ballot) that can always be re-derived from the journal. `advance` is
-resumable: killed anywhere, running it again finishes the same step the same way, because every
-random draw comes from `rng_for(seed, generation, purpose, ...)`. Rendering a round
-(`gazeiga.review.rendering`) and reporting (`gazeiga.review.status`) are functions that take a run.
+"""A run directory as an object, read-only: its layout and config, its state (replayed from the journal,
+kept fresh by one stamp), its scene and genome space, and the queries every front end asks. What changes a
+run lives beside it, each job in its module: the vote desk (`run.desk`, `gazeiga.review.desk`: ballots,
+terminal and served votes) and the round state machine (`gazeiga.review.advance`). Both journal through
+`Run.journal`, the one writer, under the run's lock. Rendering a round (`gazeiga.review.rendering`) and
+reporting (`gazeiga.review.status`) are functions that take a run.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-from dataclasses import dataclass
+import functools
 from pathlib import Path
 
 import numpy as np
 
 from gazeiga.anim.genome import Genome
 from gazeiga.anim.scene import Scene
-from gazeiga.errors import BallotError, Need, RunError
+from gazeiga.errors import Need, RunError
 from gazeiga.formats import ballot_csv
 from gazeiga.formats.scene_toml import load_scene
-from gazeiga.fsio import write_if_changed
-from gazeiga.ga import evolution, votes
+from gazeiga.ga import evolution
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.tournament import Match, tournament_fitness
 from gazeiga.review import events
-from gazeiga.review.desk import Refusal
+from gazeiga.review.desk import VoteDesk
 from gazeiga.review.events import RunConfig
-from gazeiga.review.journal import append_event, load_state, locked
+from gazeiga.review.journal import append_event, load_state
 from gazeiga.review.layout import RunLayout
 from gazeiga.review.state import apply_event, matches_to_vote
 
 
-@dataclass(frozen=True)
-class Advanced:
-    """What one `Run.advance` did: its steps, one line each for people, and the export it wrote."""
-
-    steps: list
-    exported: dict | None = None  # `export_run`'s report, when this advance wrote the run's export
-
-
 class Run:
-    """An existing run directory. Opening it replays the journal once; a mutation re-reads it under
-    the lock, and `state` stays current after each event it appends."""
+    """An existing run directory, read. Opening it replays the journal once; a mutation (the desk's, the
+    state machine's) re-reads it under the lock, and `state` stays current after each event it journals."""
 
     def __init__(self, run_dir: str | Path):
         self.layout = RunLayout(run_dir)
@@ -206,207 +193,13 @@ class Run:
         rnd = self.state.open_round
         return rnd.undecided(self.config.policy) if rnd else []
 
-    # ------------------------------------------------------------------ derived files
-    def write_derived(self) -> list:
-        """population.json of every generation (with fitness once rated) and the blank ballot of the open
-        round; a file that already holds what it should is left alone. Returns the files written."""
-        written = []
-        for gen in self.state.generations:
-            fitness = self.fitness(gen.number)
-            people = [{"id": i, "source": ind.source, "parents": None if ind.parents is None else list(ind.parents),
-                       "fitness": fitness.get(i), "genome": self.genome(i).to_dict()}
-                      for i, ind in gen.individuals.items()]
-            path = self.layout.population(gen.number)
-            if write_if_changed(path, json.dumps(people, indent=1) + "\n"):
-                written.append(path)
-        if self.state.open_round is not None:
-            open_round = self.open_round()
-            ballot = self.layout.ballot(open_round.generation, open_round.round)
-            if write_if_changed(ballot, ballot_csv.ballot_text(open_round)):
-                written.append(ballot)
-        return written
+    @functools.cached_property
+    def desk(self) -> VoteDesk:
+        """Where votes are recorded (ballot files, the terminal, the served page)."""
+        return VoteDesk(self)
 
-    def check_writable(self) -> None:
-        """RunError now if a mutation could not write the run (before a rater spends time on it)."""
-        with locked(self.dir):
-            pass
-
-    # ------------------------------------------------------------------ votes
-    def ingest(self, paths: list, *, replace: bool = False, default_rater: str | None = None) -> dict:
-        """Validate every file whole, then record their new votes. Nothing is recorded if any is bad.
-        The files are read before the lock is taken: a FIFO or device is refused without waiting."""
-        files = [(Path(path), ballot_csv.read_ballot(path)) for path in paths]
-        with locked(self.dir) as notices:
-            self.reload()
-            open_round = self.open_round()
-            existing = list(self.state.open_round.votes)
-            batches, unchanged = [], 0
-            for path, data in files:
-                new = ballot_csv.parse_votes(path, open_round, default_rater=default_rater, data=data)
-                if not new:
-                    raise BallotError(f"{path}: the file held no votes; fill the vote column of at least one "
-                                      f"match with {', '.join(votes.VOTES)}")
-                try:
-                    before = existing
-                    existing, added, same = votes.merge_votes(existing, new, replace=replace)
-                except votes.VoteConflict as e:
-                    raise BallotError(f"{e}; ingest with `--replace` to let the new vote replace the old one, "
-                                      "or fix the row") from None
-                self._refuse_decided(before, existing[len(existing) - added:])
-                unchanged += same
-                if added:
-                    batches.append((path.name, hashlib.sha256(data).hexdigest(), existing[len(existing) - added:]))
-            for name, digest, batch in batches:
-                self._append(events.VOTES_CAST, events.encode_votes(open_round.generation, open_round.round, batch,
-                                                                    name, digest))
-        return {"added": sum(len(b[2]) for b in batches), "unchanged": unchanged, "notices": notices}
-
-    def record_vote(self, rater: str, match: int, answer: str, comment: str = "", *, shown=None,
-                    source: str = "terminal") -> None:
-        """One interactive vote (`gazeiga vote`, or the served page: `source` "page"); a changed answer
-        replaces the rater's earlier one.
-        `shown`: (generation, `Match`) the rater was shown; the vote is refused if that is no longer open
-        (the round closed meanwhile), so an answer never lands on another round's clips."""
-        if answer not in votes.VOTES:
-            raise BallotError(f"vote {answer!r} is not one of {', '.join(votes.VOTES)}")
-        rater = votes.rater_name(rater)
-        with locked(self.dir):
-            self.reload()
-            rnd = self.state.open_round
-            if rnd is None or match not in rnd.matches:
-                raise RunError(f"{self.dir}: match {match} is not open")
-            if shown is not None and (rnd.generation, rnd.matches[match]) != shown:
-                need = Need("vote-again", "vote again", str(self.dir))
-                raise RunError(f"{self.dir}: the round of match {match} closed while you watched it (match {match} "
-                               f"is now A = individual {rnd.matches[match].a}, B = individual "
-                               f"{rnd.matches[match].b}); nothing was recorded: {need.text}", need=need)
-            m = rnd.matches[match]
-            self._refuse_decided(rnd.votes, [votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b,
-                                                        rater, answer)])
-            vote = votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b, rater, answer, comment)
-            self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number, [vote], source=source))
-
-    def record_votes(self, given: list, *, source: str = "page") -> list:
-        """Interactive votes of several raters in one journal event: the served review records what
-        arrived together with one durable append. `given`: `desk.GivenVote`s; a later answer of a rater on
-        the same match replaces the earlier, and an answer the journal already holds (same rater, match,
-        answer and comment: a page sending again after a lost reply) is recorded once, not again.
-        Returns, per vote, None when it is recorded or the `desk.Refusal` why not (those change nothing)."""
-        with locked(self.dir):
-            self.refresh()
-            rnd = self.state.open_round
-            accepted, outcome = {}, []
-            for g in given:
-                m = None if rnd is None else rnd.matches.get(g.match.number)
-                if m is None or (rnd.generation, m) != (g.generation, g.match):
-                    outcome.append(Refusal.NOT_OPEN)
-                    continue
-                vote = votes.Vote(self.config.label, rnd.generation, rnd.number, m.number, m.a, m.b, g.rater,
-                                  g.answer, g.comment)
-                held = [v for v in [*rnd.votes, *accepted.values()] if (v.rater, v.match) == (g.rater, m.number)]
-                if held and (held[-1].vote, held[-1].comment) == (vote.vote, vote.comment):
-                    outcome.append(None)   # already recorded: the same answer again is one vote
-                    continue
-                try:   # a quorum takes no first vote on a match that is decided already
-                    self._refuse_decided([*rnd.votes, *accepted.values()], [vote])
-                except BallotError:
-                    outcome.append(Refusal.DECIDED)
-                    continue
-                accepted.pop((g.rater, m.number), None)
-                accepted[(g.rater, m.number)] = vote
-                outcome.append(None)
-            if accepted:
-                self._append(events.VOTES_CAST, events.encode_votes(rnd.generation, rnd.number,
-                                                                    list(accepted.values()), source=source))
-        return outcome
-
-    def _refuse_decided(self, recorded, added) -> None:
-        """BallotError if one of the `added` votes is a first vote of its rater on a match the votes before it
-        (`recorded`, then the added ones in order) already decide: the quorum asks no more of it (auto: the
-        answers decide it; a fixed quorum of N: N raters answered). A rater changing an own answer is not a
-        new vote. Only new votes are checked: a journal that recorded more (before this rule) replays as it was."""
-        policy, seen = self.config.policy, list(recorded)
-        for v in added:
-            on_match = [w for w in seen if w.match == v.match and w.rater != v.rater]
-            if all(w.rater != v.rater for w in seen if w.match == v.match) and \
-                    policy.decided([votes.VOTE_SCORE[w.vote] for w in on_match]):
-                need = Need("ballot-for-rater", f"{v.rater}'s vote", str(self.dir))
-                raise BallotError(f"{v.where + ': ' if v.source else ''}match {v.match} is decided already ({policy.why([w.vote for w in on_match])}"
-                                  f", quorum {policy.label}) and takes no more votes; nothing was recorded: leave that "
-                                  f"row's vote empty, or get a fresh ballot with only the matches that still need "
-                                  f"{need.text}", need=need)
-            seen.append(v)
-
-    # ------------------------------------------------------------------ the state machine
-    def advance(self, *, render_missing: bool = True) -> Advanced:
-        """Take every step that is due: close the open round if it has its quorum, open the next round,
-        breed the next generation, or finish the run and write its export (`RUN/export/`, rendering the
-        answer's clip if it is missing unless `render_missing` is False).
-
-        A finished run has nothing due: its export is left as it is (an edited best-*.json stays), unless
-        it is missing because the advance that finished the run was stopped before writing it."""
-        steps, finished_before = self._take_steps()
-        if not self.state.finished:
-            return Advanced(steps)
-        from gazeiga.review.export import export_run, shows_the_answer
-
-        if finished_before and shows_the_answer(self, self.layout.export):
-            return Advanced(steps + [f"the run is finished: nothing to do (its export is in {self.layout.export})"])
-        if finished_before:
-            steps.append("the run is finished, but its export is missing: writing it")
-        return Advanced(steps, export_run(self, self.layout.export, render_missing=render_missing))
-
-    def _take_steps(self) -> tuple:
-        """(what happened, one line per step; whether the run was finished already)."""
-        steps = []
-        with locked(self.dir) as notices:
-            steps += notices
-            self.reload()
-            if self.state.finished:
-                return steps, True  # nothing is due and nothing is written
-            while (step := self._next_step()) is not None:
-                steps.append(step)
-        if not steps and self.state.open_round is not None:
-            steps.append(self.waiting_for())
-        self.write_derived()
-        return steps, False
-
-    def _next_step(self) -> str | None:
-        state, seed = self.state, self.config.seed
-        if state.finished:
-            return None
-        rnd = state.open_round
-        gen = state.current
-        if rnd is not None:
-            if self.missing_quorum():
-                return None
-            outcomes = {m: votes.aggregate(vs, evolution.tiebreak_rng(seed, gen.number, rnd.number, m))
-                        for m, vs in sorted(self.votes_by_match().items())}
-            self._append(events.ROUND_CLOSED, events.encode_round_closed(gen.number, rnd.number, outcomes))
-            ties = [f"match {m} was a tie, broken by the run's seeded draw: individual {o.winner} won"
-                    for m, o in sorted(outcomes.items()) if o.tie_broken]
-            return f"closed generation {gen.number + 1} round {rnd.number}" + "".join(f" ({t})" for t in ties)
-        if not gen.rounds:  # a bred generation (or a crash right after breeding): open its round 1
-            first = evolution.first_matches(seed, gen.number, list(gen.individuals.values()))
-            self._append(events.ROUND_OPENED, events.encode_round_opened(gen.number, 1, first))
-            return f"opened generation {gen.number + 1} round 1"
-        last = gen.rounds[-1]
-        if len(last.matches) > 1:
-            matches = evolution.next_matches(seed, gen.number, last.results())
-            self._append(events.ROUND_OPENED, events.encode_round_opened(gen.number, last.number + 1, matches))
-            return f"opened generation {gen.number + 1} round {last.number + 1}"
-        if gen.number + 1 < self.ga_config.generations:
-            self._breed(gen)
-            return f"bred generation {gen.number + 2} of {self.ga_config.generations}"
-        _, answer = self.answer()
-        self._append(events.FINISHED, events.encode_finished(events.Finished(gen.number, answer.id)))
-        return f"finished: {self.engine.final_text(gen.number)} is individual {answer.id}"
-
-    def _breed(self, gen) -> None:
-        members = self.engine.next_generation(self.ga_config, self.config.seed, gen.number + 1, self.history())
-        self._append(events.GENERATION, events.encode_generation(gen.number + 1, members))
-
-    def _append(self, kind: str, data: dict) -> None:
-        """Journal one event (the caller holds the lock) and fold it into the state, which stays current."""
+    # ------------------------------------------------------------------ the one writer
+    def journal(self, kind: str, data: dict) -> None:
+        """Journal one event (the caller holds the run's lock) and fold it into the state, which stays current."""
         apply_event(self.state, append_event(self.dir, kind, data, self.state.n_events + 1))
         self._read_stamp = self._journal_stamp()   # what this object wrote, it knows

@@ -8,8 +8,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from gazeiga.review.advance import Advanced, advance
 from gazeiga.review.rendering import render_round
-from gazeiga.review.run import Advanced
 
 
 @dataclass(frozen=True)
@@ -26,12 +26,12 @@ class Progressed:
 def advance_and_render(run, *, render: bool = True, workers: int | None = None, dask=None,
                        progress: Callable[[int, int], None] | None = None,
                        advanced: Callable[[Advanced], None] | None = None) -> Progressed:
-    """Advance `run` (`Run.advance`; with `render` False the answer's clip is not rendered for the
+    """Advance `run` (`gazeiga.review.advance.advance`; with `render` False the answer's clip is not rendered for the
     export either), then render the open round's missing clips and pairs on the farm (`workers` local
     processes or a `dask` scheduler; `progress(done, total)` as clips settle). `advanced(Advanced)` is
     called between the two, so a front end can say what was done before the render starts. Safe to
     re-run after a crash: both halves are resumable."""
-    done = run.advance(render_missing=render)
+    done = advance(run, render_missing=render)
     if advanced is not None:
         advanced(done)
     if not render or done.exported or run.state.finished or run.state.open_round is None:

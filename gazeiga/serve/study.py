@@ -8,7 +8,7 @@ renders.
 
 The worker is a process of its own group that kills its group (its render processes too) when the
 server is gone, so a killed server leaves nothing running; killed anywhere, the next worker finishes
-the same step the same way (`Run.advance` and the renders are resumable, files appear by rename)."""
+the same step the same way (`gazeiga.review.advance` and the renders are resumable, files appear by rename)."""
 
 from __future__ import annotations
 
@@ -124,7 +124,7 @@ class Study:
         {"recorded", "match"} once the vote is a durable journal line, or raises Refused: 409 when that
         match is no longer open or is decided (nothing recorded), 503/500 when it could not be recorded.
         Votes that arrive together are journalled together, in one event (one append and fsync for all:
-        `Run.record_votes`). Refused 503 at once when the recorder or the steward is gone."""
+        `VoteDesk.record_votes`). Refused 503 at once when the recorder or the steward is gone."""
         gone = self.health()
         if gone:
             raise Refused(503, STOPPED.format(*gone[0]))
@@ -165,7 +165,7 @@ class Study:
     def _record(self, batch: list) -> None:
         try:
             with self.lock:
-                outcome = self.run.record_votes([r.given for r, _ in batch], source="page")
+                outcome = self.run.desk.record_votes([r.given for r, _ in batch], source="page")
         except GazeigaError as e:   # the lock timed out, the disk is full: none of the batch was recorded
             self._fail(batch, 503, e)
             return
@@ -187,11 +187,12 @@ class Study:
 
     def _fail(self, batch: list, status: int, e: Exception) -> None:
         what = f"{type(e).__name__}: {e}"[:300]
-        if status >= 500 and not isinstance(e, GazeigaError):
+        why = what[:120] if isinstance(e, GazeigaError) else "the server failed on it; the operator's page says why"
+        if not isinstance(e, GazeigaError):   # a bug of ours: the operator sees it, the rater is told only that
             self.recorder_error = f"{time.strftime('%H:%M:%S')} {what}"
             traceback.print_exception(e, file=sys.stderr)
         for _, future in batch:
-            _settle(future, error=Refused(status, f"your vote was not recorded ({what[:120]}); try again"))
+            _settle(future, error=Refused(status, f"your vote was not recorded ({why}); try again"))
 
     @staticmethod
     def _closed(request: VoteRequest, refusal: Refusal) -> str:

@@ -344,9 +344,9 @@ def test_a_terminal_vote_for_a_round_that_closed_meanwhile_is_refused(tmp_path):
     invoke("advance", run_dir, "--no-render")
     before = (run_dir / JOURNAL).read_bytes()
     with pytest.raises(RunError, match="closed while you watched it.*nothing was recorded"):
-        watcher.record_vote("ann", 1, "B-1", shown=shown)
+        watcher.desk.record_vote("ann", 1, "B-1", shown=shown)
     assert (run_dir / JOURNAL).read_bytes() == before
-    watcher.record_vote("ann", 1, "B-1", shown=(0, Run(run_dir).open_round().matches[1]))  # what is open now
+    watcher.desk.record_vote("ann", 1, "B-1", shown=(0, Run(run_dir).open_round().matches[1]))  # what is open now
 
 
 def test_an_advance_stopped_before_the_export_writes_it_when_run_again(tmp_path):

@@ -270,6 +270,7 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
     reopened from its journal after every vote: resuming decides as an uninterrupted run)."""
     from conftest import CROSSING
     from gazeiga.ga.quorum import Quorum
+    from gazeiga.review.advance import advance
     from gazeiga.review.create import RunOptions, create_run
     from gazeiga.review.run import Run
 
@@ -294,11 +295,11 @@ def test_simulate_makes_the_same_decisions_as_the_run_pipeline(tmp_path, scene, 
                     k = 0
                     while m in Run(run.dir).missing_quorum():
                         k += 1
-                        Run(run.dir).record_vote(f"sim-{k}", m, next(votes))
+                        Run(run.dir).desk.record_vote(f"sim-{k}", m, next(votes))
                     continue
                 for k, vote in reversed(list(enumerate([next(votes) for _ in range(raters)]))):
-                    run.record_vote(f"sim-{k + 1}", m, vote)
-            run.advance(render_missing=False)
+                    run.desk.record_vote(f"sim-{k + 1}", m, vote)
+            advance(run, render_missing=False)
         assert next(votes, None) is None  # the run asked for every vote the simulation cast, and no more
         gen = Run(run.dir).state.generations[rec.generation]
         assert list(gen.individuals) == rec.ids.tolist()

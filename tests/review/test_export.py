@@ -65,12 +65,15 @@ def test_export_never_replaces_a_folder_that_is_not_an_export(tmp_path):
 
 def _advance_holding_the_lock(run_dir, started):
     """What `advance` does, slowly: take the lock, then close the final and finish the run."""
+    from gazeiga.review.advance import RoundMachine
+
     run = Run(run_dir)
+    machine = RoundMachine(run)
     with locked(run_dir):
         started.set()
         time.sleep(0.5)
         run.reload()
-        while run._next_step() is not None:
+        while machine._next_step() is not None:
             pass
 
 

@@ -161,7 +161,7 @@ def test_a_fixed_quorum_batch_takes_the_first_n_raters_of_a_match(tmp_path):
     """Votes that arrive together (the served page's batch): in order, a rater beyond N is refused alone."""
     run_dir = new_run(tmp_path, "--quorum", 2)
     run = Run(run_dir)
-    outcome = run.record_votes(given(run, ("ann", 1, "A-1"), ("bob", 1, "B-2"), ("cat", 1, "A-2"), ("ann", 1, "A-2"),
+    outcome = run.desk.record_votes(given(run, ("ann", 1, "A-1"), ("bob", 1, "B-2"), ("cat", 1, "A-2"), ("ann", 1, "A-2"),
                                      ("cat", 2, "B-1")))
     assert outcome == [None, None, Refusal.DECIDED, None, None]
     assert sorted((v.rater, v.match, v.vote) for v in Run(run_dir).state.open_round.votes) == \
@@ -177,7 +177,7 @@ def test_the_terminal_offers_a_fixed_quorum_s_open_matches_and_refuses_one_decid
 
     def bob_votes_meanwhile(player, video):   # while cat watches match 2, bob's vote gives it its quorum
         if "-m2-" in str(video) or "m2" in video.name:
-            Run(run_dir).record_vote("bob", 2, "B-2")
+            Run(run_dir).desk.record_vote("bob", 2, "B-2")
 
     monkeypatch.setenv("GAZEIGA_PLAYER", "true")
     monkeypatch.setattr(cli_votes, "_play", bob_votes_meanwhile)
@@ -207,7 +207,7 @@ def test_a_journal_from_before_the_cap_with_more_than_n_votes_replays_as_it_was(
     invoke("ingest", run_dir, vote_file(run_dir, "bob", {1: "B-1", 2: "A-1", 3: "B-2", 4: "A-2"}, tmp_path / "b.csv"))
     run = Run(run_dir)
     rnd = run.state.open_round
-    with locked(run_dir):   # what `Run.record_vote` wrote before: cat's third vote on matches 1 and 4
+    with locked(run_dir):   # what `record_vote` wrote before: cat's third vote on matches 1 and 4
         for match, answer in ((1, "B-1"), (4, "B-1")):
             m = rnd.matches[match]
             vote = ga_votes.Vote(run.config.label, rnd.generation, rnd.number, match, m.a, m.b, "cat", answer)
@@ -222,10 +222,10 @@ def test_a_journal_from_before_the_cap_with_more_than_n_votes_replays_as_it_was(
     assert "match 1: " in invoke("status", run_dir).output
     result = invoke("vote", run_dir, "--rater", "dan", input="1\n").output   # nothing is offered to a 4th
     assert "0 matches to rate" in result
-    refused = run.record_votes(given(run, ("dan", 1, "A-1")))
+    refused = run.desk.record_votes(given(run, ("dan", 1, "A-1")))
     assert refused == [Refusal.DECIDED] and (run_dir / JOURNAL).read_bytes() == journal
-    assert run.record_votes(given(run, ("cat", 1, "B-2"))) == [None]   # cat changes an answer from before
-    run.record_votes(given(run, ("cat", 1, "B-1")))                     # and back
+    assert run.desk.record_votes(given(run, ("cat", 1, "B-2"))) == [None]   # cat changes an answer from before
+    run.desk.record_votes(given(run, ("cat", 1, "B-1")))                     # and back
 
     invoke("advance", run_dir, "--no-render")
     closed = Run(run_dir).state.generations[0].rounds[0]

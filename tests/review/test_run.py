@@ -16,6 +16,7 @@ from click.testing import CliRunner
 from conftest import CROSSING, fill_ballot, invoke, new_run, play_to_the_end, prefers_higher_id, prefers_lower_id
 from gazeiga.cli import cli
 from gazeiga.ga.config import IGAConfig
+from gazeiga.review.advance import advance
 from gazeiga.review.create import RunOptions, create_run
 from gazeiga.review.journal import JOURNAL, read_journal
 from gazeiga.review.run import Run
@@ -325,14 +326,14 @@ def test_a_library_caller_of_advance_gets_the_export_the_command_writes(tmp_path
     """The export policy is the run's, not the command's: the advance that finishes writes the export,
     a later one leaves it alone, and one after an export that went missing writes it again."""
     run = create_run(tmp_path / "run", CROSSING, RunOptions(seed=3, ga=IGAConfig.for_population(2, generations=1)))
-    run.record_vote("ann", 1, "A-1")
-    done = run.advance(render_missing=False)
+    run.desk.record_vote("ann", 1, "A-1")
+    done = advance(run, render_missing=False)
     assert done.steps[-1].startswith("finished: the champion of generation 1 is individual ")
     assert done.exported["dir"] == run.layout.export and (run.layout.export / "export.json").is_file()
-    again = run.advance(render_missing=False)
+    again = advance(run, render_missing=False)
     assert again.exported is None and again.steps == [
         f"the run is finished: nothing to do (its export is in {run.layout.export})"]
     shutil.rmtree(run.layout.export)
-    rewritten = run.advance(render_missing=False)
+    rewritten = advance(run, render_missing=False)
     assert rewritten.steps == ["the run is finished, but its export is missing: writing it"]
     assert rewritten.exported["files"] == done.exported["files"]

@@ -13,6 +13,7 @@ import pytest
 from conftest import CROSSING, DEMO_GENOME, TINY, fill_ballot, invoke, play_to_the_end
 from gazeiga.formats.curves_csv import COLUMNS
 from gazeiga.formats.genome_json import load_genome
+from gazeiga.review.advance import advance
 from gazeiga.review.events import encode_individual
 from gazeiga.review.export import export_run
 from gazeiga.review.journal import read_journal
@@ -118,9 +119,9 @@ def replay_votes(old_dir: Path, new_dir: Path) -> list:
     for ev in old[1:]:
         if ev["event"] == "votes":
             for v in ev["votes"]:
-                run.record_vote(v["rater"], v["match"], v["vote"], v.get("comment", ""))
+                run.desk.record_vote(v["rater"], v["match"], v["vote"], v.get("comment", ""))
         elif ev["event"] == "round_closed":
-            run.advance()
+            advance(run)
     return read_journal(new_dir)
 
 

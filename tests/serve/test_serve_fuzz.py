@@ -21,6 +21,7 @@ pytestmark = [pytest.mark.gl, pytest.mark.timeout(7200)]
 
 EXAMPLES = int(os.environ.get("GAZEIGA_FUZZ_EXAMPLES", "250"))
 PANEL = [f"p{k:02d}" for k in range(40)]    # voters of the probe votes (their rate limits spread)
+FUZZERS = ["ann", *(f"f{k:02d}" for k in range(10))]   # whose links the random requests use
 DECLARED_5XX = {503}
 FIELDS = ["generation", "round", "match", "a", "b", "vote", "comment", "seconds", "rater"]
 
@@ -86,7 +87,7 @@ def requests_(draw, links: dict, base: dict, port: int) -> bytes:
 
 
 def send(data: bytes, timeout_s: float = 30.0):
-    """(status, seconds) of one raw request; status None when the server closed without an answer."""
+    """(status, reply body, seconds) of one raw request; status None when the server closed without an answer."""
     start = time.monotonic()
     with socket.create_connection((HOST, PORT[0]), timeout=timeout_s) as s:
         try:
@@ -97,7 +98,7 @@ def send(data: bytes, timeout_s: float = 30.0):
         except ConnectionResetError:
             reply = b""
     status = int(reply.split(b" ", 2)[1]) if reply.startswith(b"HTTP/1.1 ") else None
-    return status, time.monotonic() - start
+    return status, reply.split(b"\r\n\r\n", 1)[-1], time.monotonic() - start
 
 
 PORT = [0]
@@ -105,8 +106,8 @@ PORT = [0]
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    run_dir = tiny_run(tmp_path_factory.mktemp("fuzz"), quorum=len(PANEL) + 2)
-    srv = Server(run_dir, "ann", *PANEL)
+    run_dir = tiny_run(tmp_path_factory.mktemp("fuzz"), quorum=len(FUZZERS) + len(PANEL) + 1)   # never decided
+    srv = Server(run_dir, *FUZZERS, *PANEL)
     PORT[0] = srv.port
     yield srv
     srv.stop()
@@ -118,7 +119,8 @@ def test_random_requests_never_stop_the_study(served):
     m1 = data["matches"][0]
     base = {"generation": data["generation"], "round": data["round"], "match": 1, "a": m1["a"], "b": m1["b"],
             "vote": "A-2", "comment": "", "seconds": 1.0}
-    links = {name: path for name, path in srv.links.items()}
+    links = {name: srv.links[name] for name in FUZZERS}
+    by_token = {path: name for name, path in links.items()}
     tally = {"requests": 0, "statuses": {}, "acknowledged": {}, "slowest_s": 0.0}
     answers = ["A-1", "B-2"]
 
@@ -128,8 +130,11 @@ def test_random_requests_never_stop_the_study(served):
     @given(st.data())
     def one(draw):
         request = draw.draw(requests_(links, base, srv.port))
-        status, took = send(request)
+        status, body, took = send(request)
         tally["requests"] += 1
+        if status == 200 and request.split(b" ", 2)[1].endswith(b"/vote"):   # a random request that voted
+            rater = by_token[request.split(b" ", 2)[1].decode()[:-len("vote")]]
+            tally["acknowledged"][rater] = json.loads(body)["recorded"]
         tally["statuses"][status] = tally["statuses"].get(status, 0) + 1
         tally["slowest_s"] = max(tally["slowest_s"], took)
         assert status is not None and (status < 500 or status in DECLARED_5XX), (status, request[:300])
@@ -143,7 +148,7 @@ def test_random_requests_never_stop_the_study(served):
     one()
     run = Run(srv.run_dir)                                   # the journal replays
     held = {v.rater: v.vote for v in run.state.open_round.votes if v.match == 1}
-    assert all(held.get(r) == a for r, a in tally["acknowledged"].items())
+    assert {r: held.get(r) for r in tally["acknowledged"]} == tally["acknowledged"]
     print(f"\nfuzz: {tally['requests']} random requests, {tally['requests']} probe votes; statuses "
           f"{dict(sorted(tally['statuses'].items(), key=str))}; slowest {tally['slowest_s']:.2f} s; 0 hung; "
           f"every acknowledged vote in the journal")

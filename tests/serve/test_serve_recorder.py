@@ -3,6 +3,7 @@ vote, survives what a batch raises, says when it is gone, records the same answe
 acknowledged only after its journal line is on disk (fsync after the bytes, before the answer)."""
 
 import os
+import threading
 from pathlib import Path
 
 import pytest
@@ -39,7 +40,7 @@ def test_a_batch_that_raises_answers_each_vote_and_the_recorder_goes_on(study):
     bad = study.vote(Broken())
     with pytest.raises(Refused) as e:
         bad.result(5)
-    assert e.value.status == 500 and "RuntimeError" in e.value.reason
+    assert e.value.status == 500 and "the operator's page says why" in e.value.reason
     assert study.vote(request(study, "ann")).result(5) == {"recorded": "A-2", "match": 1}
     assert study.health() == [] and "RuntimeError: a bug" in study.recorder_error
     assert [(v.rater, v.vote) for v in Run(study.dir).state.open_round.votes] == [("ann", "A-2")]
@@ -110,10 +111,17 @@ def test_a_vote_is_acknowledged_only_after_its_journal_line_is_fsynced(study, mo
             order.append(("fsync", os.fstat(fd).st_size))
         return real_fsync(fd)
 
+    answered = threading.Event()
+
+    def acknowledged(f):
+        order.append(("answered", journal.stat().st_size))
+        answered.set()
+
     monkeypatch.setattr(os, "fsync", spy)
-    future = study.vote(request(study, "ann"))
-    future.add_done_callback(lambda f: order.append(("answered", journal.stat().st_size)))
-    assert future.result(5)["recorded"] == "A-2"
+    with study.lock:   # the recorder waits for it: the callback is in place before the vote can be answered
+        future = study.vote(request(study, "ann"))
+        future.add_done_callback(acknowledged)
+    assert answered.wait(5) and future.result(5)["recorded"] == "A-2"
     assert [what for what, _ in order] == ["fsync", "answered"]
     assert order[0][1] > size_before and order[0][1] == order[1][1]   # its bytes were written before the fsync
 
