@@ -18,7 +18,8 @@ from gazeiga.fsio import read_input
 MAX_GLTF_BYTES = 64 << 20
 GLB_MAGIC, JSON_CHUNK, BIN_CHUNK = b"glTF", 0x4E4F534A, 0x004E4942
 COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
-WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+MATRIX = {"MAT2": 2, "MAT3": 3, "MAT4": 4}     # columns
 # Extensions a file may require that change nothing we read.
 HARMLESS = {"KHR_materials_unlit", "KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_mesh_quantization"}
 
@@ -160,55 +161,106 @@ def _wrapped(value):
     return value
 
 
+class Layout:
+    """How one element of an accessor lies in its bufferView: component dtype, rows x columns (a vector
+    is one column), a matrix column of 1- or 2-byte components padded to 4 bytes as the spec says."""
+
+    def __init__(self, dtype, kind: str):
+        self.dtype, self.columns = np.dtype(dtype), MATRIX.get(kind, 1)
+        self.rows = WIDTH[kind] // self.columns
+        self.width = self.rows * self.columns
+        packed = self.rows * self.dtype.itemsize
+        self.column_bytes = -(-packed // 4) * 4 if kind in MATRIX else packed
+        self.size = self.columns * self.column_bytes
+
+
 def accessor(doc, buffers: Buffers, k, path: Path, what: str, normalize: bool = True) -> np.ndarray:
-    """(count, width) array of accessors[k] (width 1 arrays stay 2-D); normalised integers (and, with
-    `normalize`, any integer accessor marked normalized) as floats in [0, 1] or [-1, 1]."""
+    """(count, width) array of accessors[k] (width 1 arrays stay 2-D, a matrix column after column); an
+    integer accessor marked normalized as floats, unsigned c / max in [0, 1], signed max(c / max, -1) in
+    [-1, 1] (glTF 2.0 3.11), unless `normalize` is False (JOINTS_0: its integers are indices)."""
     accessors = doc.accessors or []
     if not isinstance(k, int) or not 0 <= k < len(accessors):
-        raise MotionError(f"{path}: {what} names accessor {k}, which does not exist; export it again")
-    a = accessors[k]
-    dtype, width = COMPONENTS.get(a.componentType), WIDTH.get(a.type)
-    count = a.count or 0
-    if dtype is None or width is None or count < 0:
-        raise MotionError(f"{path}: accessors[{k}] ({what}): component type {a.componentType} / type {a.type} is not "
-                          "one gazeiga reads; export it again")
-    if a.bufferView is None:
-        out = np.zeros((count, width), dtype)
+        raise MotionError(f"{path}: {what} names accessor {k}, which does not exist (the file has {len(accessors)}); "
+                          "export it again")
+    a, name = accessors[k], f"accessors[{k}]"
+    layout = _layout(a.componentType, a.type, path, name)
+    count = _whole(a.count, f"{name}.count", path)
+    if a.bufferView is None:                       # all zeros (a sparse accessor may put values in)
+        out = np.zeros((count, layout.width), layout.dtype)
     else:
-        out = _view(doc, buffers, a.bufferView, a.byteOffset or 0, count, dtype, width, path, f"accessors[{k}]")
-    if a.sparse is not None and a.sparse.count:
-        out = out.copy()
-        s = a.sparse
-        itype = COMPONENTS.get(s.indices.componentType)
-        idx = _view(doc, buffers, s.indices.bufferView, s.indices.byteOffset or 0, s.count, itype, 1, path,
-                    f"accessors[{k}].sparse.indices").ravel().astype(np.int64)
-        if idx.size and (idx.min() < 0 or idx.max() >= count):
-            raise MotionError(f"{path}: accessors[{k}].sparse.indices reach past its {count} elements; export it again")
-        out[idx] = _view(doc, buffers, s.values.bufferView, s.values.byteOffset or 0, s.count, dtype, width, path,
-                         f"accessors[{k}].sparse.values")
-    if a.normalized and normalize and np.issubdtype(dtype, np.integer):
-        info = np.iinfo(dtype)
-        return np.maximum(out.astype(np.float64) / info.max, -1.0)
+        out = _elements(doc, buffers, a.bufferView, _whole(a.byteOffset or 0, f"{name}.byteOffset", path), count,
+                        layout, path, name, strided=True)
+    if a.sparse is not None:
+        out = _sparse(doc, buffers, a.sparse, out, layout, path, name)
+    if a.normalized and normalize and layout.dtype.kind in "iu":
+        return np.maximum(out.astype(np.float64) / np.iinfo(layout.dtype).max, -1.0)
     return out
 
 
-def _view(doc, buffers, v, offset, count, dtype, width, path, what) -> np.ndarray:
+def _layout(component, kind, path: Path, name: str) -> Layout:
+    if component not in COMPONENTS:
+        raise MotionError(f"{path}: {name}.componentType {component} is none of glTF's (5120-5123, 5125, 5126); "
+                          "export it again")
+    if kind not in WIDTH:
+        raise MotionError(f"{path}: {name}.type {kind!r} is none of glTF's (SCALAR, VEC2-4, MAT2-4); export it again")
+    return Layout(COMPONENTS[component], kind)
+
+
+def _whole(value, field: str, path: Path) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise MotionError(f"{path}: {field} is {value!r}, not a whole number >= 0; export it again")
+    return value
+
+
+def _sparse(doc, buffers, s, out: np.ndarray, layout: Layout, path: Path, name: str) -> np.ndarray:
+    """`out` with the sparse substitution of `s` (indices and values tightly packed, glTF 2.0 3.6.2.3)."""
+    n = _whole(s.count, f"{name}.sparse.count", path)
+    itype = s.indices.componentType
+    if itype not in (5121, 5123, 5125):
+        raise MotionError(f"{path}: {name}.sparse.indices.componentType {itype} is not an unsigned byte, short or int "
+                          "(5121, 5123, 5125); export it again")
+    idx = _elements(doc, buffers, s.indices.bufferView, _whole(s.indices.byteOffset or 0,
+                    f"{name}.sparse.indices.byteOffset", path), n, Layout(COMPONENTS[itype], "SCALAR"), path,
+                    f"{name}.sparse.indices").ravel().astype(np.int64)
+    if idx.size and idx.max() >= len(out):
+        raise MotionError(f"{path}: {name}.sparse.indices name element {idx.max()} of its {len(out)}; export it again")
+    values = _elements(doc, buffers, s.values.bufferView, _whole(s.values.byteOffset or 0,
+                       f"{name}.sparse.values.byteOffset", path), n, layout, path, f"{name}.sparse.values")
+    out = out.copy()
+    out[idx] = values
+    return out
+
+
+def _elements(doc, buffers, v, offset: int, count: int, layout: Layout, path: Path, name: str,
+              strided: bool = False) -> np.ndarray:
+    """(count, width) elements from byte `offset` of bufferViews[v], one every byteStride bytes (`strided`:
+    an accessor's own data; sparse indices and values are always tightly packed)."""
     views = doc.bufferViews or []
     if not isinstance(v, int) or not 0 <= v < len(views):
-        raise MotionError(f"{path}: {what} names bufferView {v}, which does not exist; export it again")
-    view = views[v]
-    data = buffers[view.buffer]
-    start = (view.byteOffset or 0)
-    item = np.dtype(dtype).itemsize * width
-    stride = view.byteStride or item
-    need = offset + (count - 1) * stride + item if count else 0
-    if start + view.byteLength > len(data) or need > view.byteLength or stride < item:
-        raise MotionError(f"{path}: {what} reaches past the end of its buffer (bufferView {v} is {view.byteLength} bytes "
-                          f"at {start}, the buffer {len(data)}): the file is damaged; export it again")
+        raise MotionError(f"{path}: {name} names bufferView {v}, which does not exist (the file has {len(views)}); "
+                          "export it again")
+    view, where = views[v], f"bufferViews[{v}]"
+    data = buffers[_whole(view.buffer, f"{where}.buffer", path)]
+    start, length = _whole(view.byteOffset or 0, f"{where}.byteOffset", path), _whole(view.byteLength, f"{where}"
+                                                                                      ".byteLength", path)
+    if start + length > len(data):
+        raise MotionError(f"{path}: {where} (bytes {start}-{start + length}) reaches past the end of buffer "
+                          f"{view.buffer} ({len(data)} bytes): the file is damaged; export it again")
+    stride = (view.byteStride or layout.size) if strided else layout.size
+    if stride < layout.size:
+        raise MotionError(f"{path}: {where}.byteStride {stride} is less than one element of {name} ({layout.size} "
+                          "bytes); export it again")
+    end = offset + (count - 1) * stride + layout.size if count else offset
+    if end > length:
+        raise MotionError(f"{path}: {name}: byteOffset {offset} + {count} elements of {layout.size} bytes every "
+                          f"{stride} end at byte {end}, past the {length} bytes of its {where}: the file is damaged; "
+                          "export it again")
     if count == 0:
-        return np.zeros((0, width), dtype)
-    raw = np.frombuffer(data, np.uint8, count=need, offset=start + offset)
-    if stride == item:
-        return raw.view(dtype).reshape(count, width)
-    rows = np.lib.stride_tricks.as_strided(raw, shape=(count, item), strides=(stride, 1))
-    return np.ascontiguousarray(rows).view(dtype).reshape(count, width)
+        return np.zeros((0, layout.width), layout.dtype)
+    raw = np.frombuffer(data, np.uint8, count=end - offset, offset=start + offset)
+    if stride == layout.size == layout.width * layout.dtype.itemsize:     # tightly packed: a view, no copy
+        return raw.view(layout.dtype).reshape(count, layout.width)
+    rows = np.lib.stride_tricks.as_strided(raw, shape=(count, layout.columns, layout.column_bytes),
+                                           strides=(stride, layout.column_bytes, 1))
+    packed = rows[:, :, :layout.rows * layout.dtype.itemsize]     # a padded matrix column without its padding
+    return np.ascontiguousarray(packed).view(layout.dtype).reshape(count, layout.width)

@@ -171,7 +171,8 @@ def test_bad_input_is_one_line_with_what_to_do(tmp_path):
         _bad(tmp_path, glb({**doc, key: value}, data), said)
     short = json.loads(json.dumps(doc))
     short["accessors"][0]["count"] = 10**6
-    _bad(tmp_path, glb(short, data), "reaches past the end of its buffer")
+    _bad(tmp_path, glb(short, data), "accessors[0]: byteOffset 0 + 1000000 elements of 12 bytes", "past the 192 "
+         "bytes of its bufferViews[0]")
     outside = json.loads(json.dumps(doc))
     outside["buffers"][0]["uri"] = "../secret.bin"
     (tmp_path.parent / "secret.bin").write_bytes(data)
@@ -214,6 +215,9 @@ def test_more_bad_input(tmp_path):
     _bad(tmp_path, b'{"nodes": []}', "no glTF", name="x.gltf")
     wrong = json.loads(json.dumps(doc))
     wrong["accessors"][0]["count"] = "many"
+    _bad(tmp_path, glb(wrong, data), "accessors[0].count is 'many', not a whole number")
+    wrong["accessors"][0]["count"] = 16
+    wrong["meshes"][0]["primitives"] = 5
     _bad(tmp_path, glb(wrong, data), "does not follow the glTF schema")
 
 
