@@ -13,13 +13,15 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Need:
-    """What the user must do next: `step` (a key of the workflow: "advance", "render", "fresh-ballot", ...),
-    `text` the library's own words for it (they appear in the message once), `run` the run directory it
-    concerns ("" when none)."""
+    """What the user must do next: `step` (a key of the workflow: "advance", "render", "fresh-ballot", ...,
+    or a scene key to set: "character.scale" with its `value`), `text` the library's own words for it (they
+    appear in the message once: `[character] scale = 0.39`, which a command words as its own option),
+    `run` the run directory it concerns ("" when none)."""
 
     step: str
     text: str
     run: str = ""
+    value: object = None
 
     def worded(self, message: str, words: str) -> str:
         """`message` with the library's words for this need replaced by a front end's `words`."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import struct
 
 import numpy as np
@@ -58,9 +59,10 @@ def _box(lo, hi):
 
 def make_character(*, odd_axes: bool = False, weights: str = "float", joints: str = "u8", matrix_node: bool = False,
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
-                   extra: dict | None = None, limbs: bool = False) -> tuple[dict, bytes]:
+                   extra: dict | None = None, limbs: bool = False, skin_all: bool = False) -> tuple[dict, bytes]:
     """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: facing -z, as VRM
-    0.x), standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y."""
+    0.x), standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y.
+    skin_all: every bone is a joint of the skin (as exporters list the deform bones), not only five."""
     blob = _Blob()
     bones = BONES + (LIMB_BONES if limbs else ())
     names = [b[0] for b in bones]
@@ -87,6 +89,7 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     positions = np.concatenate([corners, hcorners]).astype(np.float32)
     all_faces = np.concatenate([faces, hfaces + 8]).astype(np.uint16)
     skin_joints = [names.index(n) for n in ("Hips", "Chest", "Head", "Neck", "Spine")]
+    skin_joints += [k for k in range(len(bones)) if skin_all and k not in skin_joints]
     j = np.zeros((16, 4), int)
     w = np.zeros((16, 4))
     top = positions[:, 1] > 1.05
@@ -142,6 +145,24 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     if data_uri:
         doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
     doc.update(extra or {})
+    return doc, data
+
+
+def parts_rig(name: str = "Robot") -> tuple[dict, bytes]:
+    """make_character(limbs=True) with lower-case Rigify-like bone names (`head`, `chest`, `upperarm.l`)
+    under an `Armature` node, and beside the bones there its skinned mesh as nodes named like body parts:
+    `<name>_Body`, `<name>_Head`, `<name>_ArmLeft`, `<name>_ArmRight` (each drawing the one skinned mesh)."""
+    doc, data = make_character(limbs=True, skin_all=True)
+    nodes = doc["nodes"]
+    bones = len(BONES) + len(LIMB_BONES)
+    for node in nodes[:bones]:
+        node["name"] = re.sub(r"(?<=[a-z])([LR])$", lambda m: "." + m.group(1).lower(), node["name"]).lower()
+    body = next(k for k, n in enumerate(nodes) if n.get("skin") == 0)
+    nodes[body]["name"] = f"{name}_Body"
+    parts = [len(nodes) + k for k in range(3)]
+    nodes += [{"name": f"{name}_{part}", "mesh": 0, "skin": 0} for part in ("Head", "ArmLeft", "ArmRight")]
+    nodes.append({"name": "Armature", "children": [0, body, *parts]})
+    doc["scenes"] = [{"nodes": [len(nodes) - 1]}]
     return doc, data
 
 

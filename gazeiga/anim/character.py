@@ -26,7 +26,7 @@ from gazeiga.anim.rig import map_joints
 from gazeiga.anim.skin import CharacterMesh, head_points, head_sphere, skin_positions
 from gazeiga.anim.take import place_take
 from gazeiga.anim.trajectory import Trajectory
-from gazeiga.errors import MotionError
+from gazeiga.errors import MotionError, Need
 
 HEIGHT_RANGE_M = (0.5, 2.5)
 EYES = ("bones", "add", "none")
@@ -127,6 +127,7 @@ class CharacterFile:
     n_skins: int = 0
     node_index: tuple = ()
     vrm_version: str = ""
+    mesh_nodes: tuple = ()        # positions of the nodes that carry a mesh
 
     def clip(self, name: str | None) -> Clip | None:
         if name is None:
@@ -141,6 +142,18 @@ class CharacterFile:
         """The nodes' rest (translations (N, 3), rotations (N, 4), scales (N, 3))."""
         return (np.array([n.translation for n in self.nodes], float), np.array([n.rotation for n in self.nodes], float),
                 np.array([n.scale for n in self.nodes], float))
+
+    def bones(self) -> frozenset | None:
+        """The nodes a role may map to: all but the mesh nodes that are no skin joint nor an ancestor of one
+        (a rig may hang its skinned meshes as `Robot_Head`, `Robot_ArmLeft` beside the bones; empties such as
+        IK targets stay); None (every node) without a skin, where the mesh nodes are what moves."""
+        joints = set()
+        for j in {int(j) for p in self.mesh.skinned for j in p.joint_index}:
+            while j >= 0 and j not in joints:
+                joints.add(j)
+                j = self.parents[j]
+        parts = set(self.mesh_nodes) - joints
+        return frozenset(j for j in range(len(self.nodes)) if j not in parts) if joints else None
 
     def cumulative_scale(self) -> np.ndarray:
         """(N,) each node's world scale at rest (its own and its ancestors', each the mean of its axes)."""
@@ -254,16 +267,18 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     parent_scale = np.array([c[p] if p >= 0 else 1.0 for p in char.parents])
     k = 1.0 if scale is None else float(scale)
     rest_t, rest_q, _ = char.rest()
-    skeleton = Skeleton(char.names, char.parents, rest_t * (k * parent_scale)[:, None])
+    skeleton = Skeleton(char.names, char.parents, rest_t * (k * parent_scale)[:, None], bones=char.bones())
     rest_world = forward_kinematics(skeleton, np.eye(4)[None], geometry.quaternion_matrix(rest_q)[None])[0]
     mesh = _in_metres(char.mesh, k * c)
     floor, top = _vertical_extent(mesh, rest_world)
     height = top - floor
     how = "given" if scale is not None else "metres (glTF's unit)"
     if not HEIGHT_RANGE_M[0] <= height <= HEIGHT_RANGE_M[1]:
-        hint = f"give [character] scale = {1.75 / (height / k):.4g} to make it 1.75 m tall"
+        wanted = float(f"{1.75 / (height / k):.4g}")
+        need = Need("character.scale", f"[character] scale = {wanted:g}", value=wanted)
         raise MotionError(f"{char.path}: the character is {height:.3g} m tall {'with scale = %g' % k if scale else 'in metres'}"
-                          f", outside {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m; {hint}")
+                          f", outside {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m; give {need.text} to make it 1.75 m "
+                          "tall", need=need)
     given = {**char.vrm, **(joints or {})}
     mapping, why = map_joints(skeleton, given)
     for role in char.vrm:
@@ -289,7 +304,7 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     ground = path if path is not None else Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
     placed = alone = None
     if take is not None:
-        nodes = Skeleton(char.names, char.parents, skeleton.offsets[:len(char.names)])
+        nodes = Skeleton(char.names, char.parents, skeleton.offsets[:len(char.names)], bones=skeleton.bones)
         window = dict(duration_s=duration_s, start_s=start_s, position=position, heading_deg=heading_deg)
         placed = place_retargeted(take, nodes, geometry.quaternion_matrix(rest_q), sole_m=floor, joints=given or None,
                                   **window)
@@ -359,7 +374,7 @@ def _virtual_eyes(skeleton: Skeleton, rig: GazeRig, mesh: CharacterMesh, world: 
     offsets = sockets @ rig.look[head].T                     # the face's axes -> the head's own frame
     n = skeleton.n_joints
     sk = Skeleton(skeleton.names + VIRTUAL_EYES, skeleton.parents + (head, head),
-                  np.concatenate([skeleton.offsets, offsets]))
+                  np.concatenate([skeleton.offsets, offsets]), bones=skeleton.bones and skeleton.bones | {n, n + 1})
     look = np.concatenate([rig.look, rig.look[[head, head]]])
     how = {**(rig.how or {}), "eye_l": f"{eyes}: gazeiga's eyes in the head", "eye_r": f"{eyes}: gazeiga's eyes in the head"}
     return sk, GazeRig({**rig.joints, "eye_l": n, "eye_r": n + 1}, look, virtual_eyes=True, how=how)

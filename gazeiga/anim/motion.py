@@ -54,6 +54,11 @@ class Skeleton:
     parents: tuple            # index of the parent, -1 for the root
     offsets: np.ndarray       # (J, 3) rest translation in the parent's frame (root: from the path origin)
     ends: np.ndarray | None = None  # (J, 3) end of each joint's bone in its own frame (leaves: BVH End Site)
+    bones: frozenset | None = None  # the joints a role may map to (a glTF's: not its mesh nodes that are no
+                                    # skin joint); None: every joint
+
+    def is_bone(self, j: int) -> bool:
+        return self.bones is None or j in self.bones
 
     def index(self, name: str) -> int:
         return self.names.index(name)

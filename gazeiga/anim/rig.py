@@ -3,7 +3,9 @@ and right are, and the character's axes, found the way look-at tools do it (Head
 Final IK): from the animated motion, never from rest offsets alone (some data sets' rest poses lie on
 their side). Pure numpy.
 
-Names (docs/motion.md has the table): a name is cut into lower-case words at separators and case
+Only bones take a role (`Skeleton.bones`: a glTF's nodes but the mesh nodes that are no skin joint nor an
+ancestor of one, which a rig may name `Robot_Head` or `Robot_ArmLeft` beside its bones; a mesh node that
+is a joint is one); the scene's `joints` may name any node. Names (docs/motion.md has the table): a name is cut into lower-case words at separators and case
 changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`ORG-` prefix:
 `mixamorig:LeftEye` -> (left, eye), `spine_03` -> (spine, 03), `Bip01 L Clavicle` -> (bip01, l, clavicle).
 - head: the joint whose last word is "head" (not `HeadTop_End`); nearest the root if several.
@@ -67,9 +69,9 @@ def _swapped(name: str) -> list:
 
 def side_pairs(skeleton: Skeleton) -> list:
     """[(left index, right index)] of every left/right pair of joints, in skeleton order."""
-    index = {n: i for i, n in enumerate(skeleton.names)}
+    index = {n: i for i, n in enumerate(skeleton.names) if skeleton.is_bone(i)}
     pairs = set()
-    for i, name in enumerate(skeleton.names):
+    for name, i in index.items():
         for other, side in _swapped(name):
             j = index.get(other)
             if j is not None and j != i:
@@ -87,7 +89,7 @@ def _depth(skeleton: Skeleton, j: int) -> int:
 
 
 def _head_by_name(skeleton: Skeleton) -> int | None:
-    found = [j for j, n in enumerate(skeleton.names) if words(n)[-1:] == ("head",)]
+    found = [j for j, n in enumerate(skeleton.names) if words(n)[-1:] == ("head",) and skeleton.is_bone(j)]
     return min(found, key=lambda j: _depth(skeleton, j)) if found else None
 
 
@@ -115,7 +117,7 @@ def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
     sided = {j for p in pairs for j in p}
     kids = skeleton.children()
     j, path = chest, []
-    while len(up := [k for k in kids[j] if k not in sided]) == 1:
+    while len(up := [k for k in kids[j] if k not in sided and skeleton.is_bone(k)]) == 1:
         j = up[0]
         path.append(j)
     if len(path) > 1 and {"end", "top", "nub", "tip"} & set(words(skeleton.names[path[-1]])):
@@ -201,7 +203,8 @@ def _eyes(skeleton: Skeleton, head: int, pairs: list):
 
 
 def _listing(skeleton: Skeleton, most: int = 40) -> str:
-    names = list(skeleton.names[:most]) + ([f"... ({skeleton.n_joints} in all)"] if skeleton.n_joints > most else [])
+    bones = [n for j, n in enumerate(skeleton.names) if skeleton.is_bone(j)]
+    names = bones[:most] + ([f"... ({len(bones)} in all)"] if len(bones) > most else [])
     return ", ".join(names)
 
 
@@ -497,7 +500,8 @@ def _limb_by_structure(skeleton, joints, how, sided, end, k, side, below_chest) 
     for j in tops:
         chain = [j]
         while True:
-            real = [c for c in kids[chain[-1]] if kids[c]] or [c for c in kids[chain[-1]] if c in sided]
+            real = [c for c in kids[chain[-1]] if kids[c] and skeleton.is_bone(c)] or \
+                [c for c in kids[chain[-1]] if c in sided]
             if len(real) != 1:
                 break
             chain.append(real[0])

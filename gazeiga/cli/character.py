@@ -3,11 +3,33 @@ height, axes and gaze mapping, and what it ignores), before a scene is built on 
 
 from __future__ import annotations
 
+import functools
+
 import click
 import numpy as np
 
 from gazeiga.cli.common import cli, user_errors
 from gazeiga.cli.motion import ROLES, _joint_option
+from gazeiga.errors import GazeigaError
+
+# The scene keys a library error may ask for (`errors.Need`), worded as this command's own options.
+OPTIONS = {"character.scale": "--scale {value:g}"}
+
+
+def own_options(fn):
+    """A library error that asks for a [character] key this command has an option for says the option."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except GazeigaError as e:
+            need = e.need
+            if need is None or need.step not in OPTIONS:
+                raise
+            raise click.ClickException(need.worded(str(e), OPTIONS[need.step].format(value=need.value))) from None
+
+    return wrapper
 
 
 @cli.command()
@@ -27,6 +49,7 @@ from gazeiga.cli.motion import ROLES, _joint_option
 @click.option("--sheet", type=click.Path(dir_okay=False),
               help="Also write a PNG of it from four sides with the mapped joints marked.")
 @user_errors
+@own_options
 def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offset, sheet):
     """Print what gazeiga finds in a glTF character (.glb, .gltf or .vrm): meshes, triangles, materials,
     skins and joints, clips (name, length), height and units, up and forward, the gaze mapping (chest,

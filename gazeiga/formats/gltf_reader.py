@@ -52,7 +52,8 @@ def _character(doc, raw: bytes, buffers: Buffers, path: Path) -> CharacterFile:
     return CharacterFile(path=str(path), names=names, parents=tuple(parents), nodes=nodes, mesh=mesh, clips=clips,
                          vrm=_vrm(doc, position, names), warnings=tuple(warnings),
                          digest=hashlib.sha256(raw).hexdigest(), n_materials=len(doc.materials or []),
-                         n_skins=len(doc.skins or []), node_index=tuple(order), vrm_version=_vrm_version(doc))
+                         n_skins=len(doc.skins or []), node_index=tuple(order), vrm_version=_vrm_version(doc),
+                         mesh_nodes=tuple(position[n] for n in order if doc.nodes[n].mesh is not None))
 
 
 def gltf_files(path: Path) -> list:

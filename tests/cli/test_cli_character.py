@@ -35,7 +35,8 @@ def test_the_robot_as_found(tmp_path):
 
 def test_errors_are_one_line_with_what_to_do(tmp_path):
     done = CliRunner().invoke(cli, ["character", str(ROBOT)])
-    assert done.exit_code == 1 and "4.46 m tall" in done.output and "scale = 0.3923" in done.output
+    assert done.exit_code == 1 and "4.46 m tall" in done.output and "give --scale 0.3923 to make" in done.output
+    assert "[character]" not in done.output                       # the command's option, not the scene's key
     write_glb(tmp_path / "c.glb")
     done = CliRunner().invoke(cli, ["character", str(tmp_path / "c.glb"), "--clip", "Run"])
     assert done.exit_code == 1 and "clip 'Run' is not in" in done.output and "'Idle'" in done.output

@@ -104,7 +104,7 @@ def test_scene_keys_of_a_mesh_character(tmp_path):
     cases = {'clip = "Walk"': ("clip 'Walk' is not in", ":11:"), 'eyes = "glued"': ("eyes", "choose one of bones"),
              'eyes = "bones"': ("no eye bones", "add"), 'clip = "Idle"\nmotion = "walk.bvh"': ("motion", "not both"),
              "height_m = 1.8": ("height_m", "not for a character with a mesh file"),
-             "scale = 0.01": ("0.0175 m tall", "scale =")}
+             "scale = 0.01": ("0.0175 m tall", "give [character] scale = 1")}
     for extra, said in cases.items():
         with pytest.raises(SceneError) as e:
             load_scene(scene_file(tmp_path, extra=extra))

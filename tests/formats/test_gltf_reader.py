@@ -14,11 +14,13 @@ import pytest
 
 from gazeiga.anim import geometry
 from gazeiga.anim.character import place_character, rest_points, sample_channel
+from gazeiga.anim.rig import map_humanoid
 from gazeiga.errors import MotionError
+from gazeiga.formats.bvh_reader import parse_bvh, take_of
 from gazeiga.formats.gltf_reader import _node, gltf_files, load_gltf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from synthetic_gltf import glb, make_character, write_glb, write_gltf  # noqa: E402
+from synthetic_gltf import glb, make_character, parts_rig, write_glb, write_gltf  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = ROOT / "scenes" / "characters" / "RobotExpressive.glb"
@@ -133,6 +135,25 @@ def test_vrm_humanoid_map_comes_first(tmp_path, version):
     world = s.sample([0.0]).world()
     forward = s.rig.look_frames(world, "head")[0, :3, 2]
     np.testing.assert_allclose(forward, [0, 0, 1], atol=1e-6)    # VRM 0.x faces -z in its file: turned about
+
+
+@pytest.mark.parametrize("head_draws", [False, True])
+def test_roles_map_to_the_skins_joints_never_to_mesh_nodes_named_like_body_parts(tmp_path, head_draws):
+    """Skinned mesh nodes `Robot_Head`, `Robot_ArmLeft` ... under the armature beside the bones `head`,
+    `chest`, `upperarm.l`: the roles are the bones; a bone that also draws a mesh (head_draws) is a joint."""
+    doc, data = parts_rig()
+    if head_draws:
+        head = next(k for k, n in enumerate(doc["nodes"]) if n["name"] == "head")
+        doc["nodes"][head]["mesh"] = 1
+    (tmp_path / "parts.glb").write_bytes(glb(doc, data))
+    s = place_character(load_gltf(tmp_path / "parts.glb"), clip="Idle")
+    names = {r: s.skeleton.names[j] for r, j in s.rig.joints.items() if r in ("chest", "neck", "head")}
+    assert names == {"chest": "chest", "neck": "neck", "head": "head"}
+    roles = {r: s.skeleton.names[j] for r, j in map_humanoid(s.skeleton)[0].items()}
+    assert roles["hips"] == "hips" and roles["upper_arm_l"] == "upperarm.l" and roles["hand_r"] == "hand.r"
+    take = take_of(parse_bvh((ROOT / "scenes" / "motions" / "cmu-131_01-walk.bvh").read_text()))
+    driven = place_character(load_gltf(tmp_path / "parts.glb"), take=take, duration_s=1.0)   # retargeted onto it
+    assert driven.skeleton.names[driven.rig.index("head")] == "head"
 
 
 def test_the_bundled_robot():
