@@ -94,11 +94,12 @@ def _head_by_name(skeleton: Skeleton) -> int | None:
 
 
 def _chest_by_structure(skeleton: Skeleton, pairs: list, head: int | None) -> int | None:
-    """The nearest common ancestor of the shoulders: of the pairs whose common ancestor lies on the
-    way to the head (or has a non-side child going on up), the one highest up the body."""
+    """The nearest common ancestor of the shoulders: of the pairs whose common ancestor lies on the way to
+    the head (or has a non-side child going on up) and that hang limbs (a joint with at least half the
+    joints below it of the largest such pair: arms, not a head's hair buns or ears), the one highest up."""
     sided = {j for p in pairs for j in p}
     kids = skeleton.children()
-    best = None
+    found = []
     for left, right in pairs:
         c = _common_ancestor(skeleton, left, right)
         if head is not None:
@@ -106,20 +107,33 @@ def _chest_by_structure(skeleton: Skeleton, pairs: list, head: int | None) -> in
                 continue
         elif not any(k not in sided and kids[k] for k in kids[c]):
             continue
-        if best is None or _depth(skeleton, c) > _depth(skeleton, best):
-            best = c
-    return best
+        found.append((c, _subtree(kids, left)))
+    largest = max((n for _, n in found), default=0)
+    limbs = [c for c, n in found if 2 * n >= largest]
+    return max(limbs, key=lambda c: _depth(skeleton, c)) if limbs else None
+
+
+def _subtree(kids: list, j: int) -> int:
+    """How many joints hang below j, itself included."""
+    return 1 + sum(_subtree(kids, k) for k in kids[j])
 
 
 def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
-    """The end of the chain above the chest: follow its one child that is not a side joint; a last
-    joint named like an end marker (`HeadTop_End`, `head_nub`) gives way to its parent."""
+    """The head: up the chain above the chest, each step to the child that is no side joint (of several,
+    the one with the most joints below it: the neck, not a scarf), ending at the first joint with a
+    left/right pair among its children (eyes, ears, hair) or at the chain's end; a last joint named like an
+    end marker (`HeadTop_End`, `head_nub`) gives way to its parent."""
     sided = {j for p in pairs for j in p}
     kids = skeleton.children()
     j, path = chest, []
-    while len(up := [k for k in kids[j] if k not in sided and skeleton.is_bone(k)]) == 1:
-        j = up[0]
+    while up := [k for k in kids[j] if k not in sided and skeleton.is_bone(k)]:
+        sizes = sorted((_subtree(kids, k) for k in up), reverse=True)
+        if len(sizes) > 1 and sizes[0] == sizes[1]:
+            break
+        j = max(up, key=lambda k: _subtree(kids, k))
         path.append(j)
+        if any(a in kids[j] and b in kids[j] for a, b in pairs):
+            return j
     if len(path) > 1 and {"end", "top", "nub", "tip"} & set(words(skeleton.names[path[-1]])):
         path.pop()
     return path[-1] if path else None

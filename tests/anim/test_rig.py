@@ -265,3 +265,28 @@ def test_the_face_from_the_motion_keeps_a_head_that_looks_down_all_take(with_bon
     look = motion_face(head, bone, across, axes, travel)
     off = np.degrees(np.arccos(np.clip((np.trace(c.T @ look) - 1.0) / 2.0, -1.0, 1.0)))
     assert off < (4.0 if with_bone else 32.0) and (with_bone or off > 28.0)
+
+
+def test_structure_passes_hair_and_a_scarf_to_find_the_head():
+    """A Rigify head (DEF-spine.006) under which hang left/right hair buns and a front bang, and a scarf and a
+    bow beside the neck on the chest (GDQuest's Sophia): the chest hangs the arms (the largest pair), the head
+    is the first joint up the neck with a left/right pair below it, not the bang's tip."""
+    from gazeiga.anim.motion import Skeleton
+    from gazeiga.anim.rig import map_joints
+
+    tree = {"DEF-spine": None, "DEF-spine.003": "DEF-spine", "DEF-spine.004": "DEF-spine.003",
+            "DEF-spine.005": "DEF-spine.004", "DEF-spine.006": "DEF-spine.005",
+            "DEF-front_bang.001": "DEF-spine.006", "DEF-front_bang.002": "DEF-front_bang.001",
+            "DEF-bow": "DEF-spine.003", "DEF-bow_side.L": "DEF-bow", "DEF-bow_side.R": "DEF-bow",
+            "DEF-scarf.001": "DEF-spine.003", "DEF-scarf.002": "DEF-scarf.001", "DEF-scarf.003": "DEF-scarf.002"}
+    for side in "LR":
+        tree.update({f"DEF-bun.001.{side}": "DEF-spine.006", f"DEF-bun.002.{side}": f"DEF-bun.001.{side}",
+                     f"DEF-shoulder.{side}": "DEF-spine.003", f"DEF-upper_arm.{side}": f"DEF-shoulder.{side}",
+                     f"DEF-forearm.{side}": f"DEF-upper_arm.{side}", f"DEF-hand.{side}": f"DEF-forearm.{side}",
+                     f"DEF-f_index.{side}": f"DEF-hand.{side}", f"DEF-thumb.{side}": f"DEF-hand.{side}",
+                     f"DEF-thigh.{side}": "DEF-spine", f"DEF-shin.{side}": f"DEF-thigh.{side}"})
+    names = list(tree)
+    skeleton = Skeleton(tuple(names), tuple(-1 if p is None else names.index(p) for p in tree.values()),
+                        np.zeros((len(names), 3)))
+    joints, how = map_joints(skeleton)
+    assert (names[joints["chest"]], names[joints["head"]]) == ("DEF-spine.003", "DEF-spine.006"), how
