@@ -1,7 +1,8 @@
 """Any character a user brings (issue 34 item 5): every file of the corpus (`fetch_characters.py`; the
 missing ones skipped) read, mapped, placed, given a head-led gaze at a target 40 degrees to its left at
 its head's height 3 m away, exported as a GLB, and the export measured by a forward kinematics of its
-own: where the face points in the keep phase against where the target is.
+own: where the face points in the keep phase against where the target is from the head joint (which
+the controller turns about; the target at its height, so no pitch).
 
     .venv/bin/python benchmarks/fetch_characters.py      # once: copies the corpus from local mirrors
     .venv/bin/python benchmarks/bench_characters.py [--sheets] [NAME ...]
@@ -170,7 +171,10 @@ def measure(entry, work: Path, sheets: bool) -> dict:
     raw, _ = scene_glb(scene, genome_from_dict(GENOME, GenomeSpace.from_scene(scene)), FPS)
     names, parents, world, times = export_fk(raw, work)
     head = list(names).index(source.file.names[carrier])
-    face = world[0, head, :3, :3].T @ body_forward(names, parents, world[0])   # the face in the head's frame
+    body = body_forward(names, parents, world[0])
+    face = world[0, head, :3, :3].T @ body                                    # the face in the head's frame
+    ours = source.rig.look_frames(source.sample([0.0]).world(), "head")[0, :3, 2]   # gazeiga's face, in the scene
+    ours_deg = np.degrees(np.arccos(np.clip(ours @ geometry.unit(source.placement[:3, :3] @ body), -1.0, 1.0)))
     target = np.linalg.inv(source.placement) @ np.array([*scene.targets[0].gaze_point(np.array([0.0]),
                                                                                    GENOME["offset"])[0], 1.0])
     target = target[:3] / source.scale
@@ -180,7 +184,7 @@ def measure(entry, work: Path, sheets: bool) -> dict:
     angles = np.degrees(np.arccos(np.clip(np.sum(geometry.unit(looks) * to, axis=1), -1.0, 1.0)))
     start = np.degrees(np.arccos(np.clip(geometry.unit(world[0, head, :3, :3] @ face) @ geometry.unit(
         target - world[0, head, :3, 3]), -1.0, 1.0)))
-    row.update(start_deg=float(start), keep_deg=float(np.median(angles)), keep_max_deg=float(angles.max()),
+    row.update(start_deg=float(start), ours_deg=float(ours_deg), keep_deg=float(np.median(angles)), keep_max_deg=float(angles.max()),
                verdict="look" if share < HEAD_CARRIES else "right" if np.median(angles) <= RIGHT_DEG else "WRONG")
     if sheets:
         from gazeiga.render.stills import character_sheet
@@ -198,17 +202,17 @@ def _head_height(path: Path, keys: str, work: Path) -> float:
 
 
 def table(rows: list) -> str:
-    lines = ["| character | source | licence | clip | scale said | head / chest | eyes | start, keep (max) deg | "
-             "verdict |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| character | source | licence | clip | scale said | head / chest | eyes | gazeiga's face vs body deg "
+             "| start, keep (max) deg | verdict |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["verdict"] == "refused":
-            lines.append(f"| {r['name']} | {r['source']} | {r['licence']} | | | | | | refused: {r['said'][:160]} |")
+            lines.append(f"| {r['name']} | {r['source']} | {r['licence']} | | | | | | | refused: {r['said'][:160]} |")
             continue
         scale = f"{r['scale']:g}" if r["scale"] else "-"
         head = r["head"] if r["share"] >= HEAD_CARRIES else f"{r['head']} (carries {100 * r['share']:.0f}% of the top)"
         r = {k: v.replace("|", "\\|") if isinstance(v, str) else v for k, v in r.items()}   # clip names
         lines.append(f"| {r['name']} | {r['source']} | {r['licence']} | {r['clip']} | {scale} | {head} / "
-                     f"{r['chest']} | {r['eyes']} | {r['start_deg']:.1f}, {r['keep_deg']:.1f} ({r['keep_max_deg']:.1f}) "
+                     f"{r['chest']} | {r['eyes']} | {r['ours_deg']:.1f} | {r['start_deg']:.1f}, {r['keep_deg']:.1f} ({r['keep_max_deg']:.1f}) "
                      f"| {r['verdict']} |")
     return "\n".join(lines)
 
