@@ -236,7 +236,7 @@ def main(argv=None) -> int:
               file=sys.stderr)
     print(table(rows))
     counts = {v: sum(r["verdict"] == v for r in rows) for v in ("right", "refused", "WRONG", "look")}
-    sources = len({r["source"].split(" (")[0].split(" ")[0] for r in rows})
+    sources = len({r["source"].split()[0].split("-")[0] for r in rows})   # who made it: Quaternius, Mixamo, ...
     print(f"\n{len(rows)} characters ({sources} sources): {counts['right']} right, {counts['refused']} refused, "
           f"{counts['WRONG']} wrong, {counts['look']} to look at; missing (run fetch_characters.py): {', '.join(missing) or 'none'}")
     return 0

@@ -69,7 +69,7 @@ CORPUS = (
           "50737ac393cbefa82b2def7f27a03553e6cedbf4", "Xbot.glb", "Mixamo terms (not redistributable here)"),
     Entry("mixamo-ely", "Mixamo Ely (through a converter)", "runxaway/models",
           "50737ac393cbefa82b2def7f27a03553e6cedbf4", "Ely.glb", "Mixamo terms (not redistributable here)"),
-    Entry("mixamo-mannequin", "a Mixamo-rigged mannequin", "runxaway/models",
+    Entry("mixamo-mannequin", "Mixamo-rigged mannequin", "runxaway/models",
           "50737ac393cbefa82b2def7f27a03553e6cedbf4", "Mannequin.glb", "unknown (none given)"),
     Entry("gdquest-sophia", "GDQuest Sophia (Godot demo)", "floppyhammer/godot-vrm-demo",
           "792266f77e04ac5bfa6763a49bf44532aac4922c", "godot/models/sophia/sophia.glb", "unknown (none given)"),

@@ -14,8 +14,9 @@ changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`OR
   the neck or head (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`, `Bip01 Spine2`).
 - eyes: a left/right pair below the head with the word "eye" (`LeftEye`, `eye.L`, `lEye`, `FACIAL_L_Eye`).
 Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
-highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
-above it (Rigify's `DEF-spine.006`). Left/right pairs: two joints whose names differ only by
+highest left/right pair whose common ancestor is on the way to the head, of the pairs that hang limbs:
+not a head's hair buns), the head the first joint up the chain above it with a left/right pair among its
+children (eyes, ears, hair), else the chain's end (Rigify's `DEF-spine.006`, not a bang's tip below it). Left/right pairs: two joints whose names differ only by
 left/right, a separate L/R, a leading l/r (`lfemur`/`rfemur`) or a capital L/R glued at the end
 (`ShoulderL`).
 
