@@ -3,7 +3,9 @@ and right are, and the character's axes, found the way look-at tools do it (Head
 Final IK): from the animated motion, never from rest offsets alone (some data sets' rest poses lie on
 their side). Pure numpy.
 
-Names (docs/motion.md has the table): a name is cut into lower-case words at separators and case
+Only bones take a role (`Skeleton.bones`: a glTF's nodes but the mesh nodes that are no skin joint nor an
+ancestor of one, which a rig may name `Robot_Head` or `Robot_ArmLeft` beside its bones; a mesh node that
+is a joint is one); the scene's `joints` may name any node. Names (docs/motion.md has the table): a name is cut into lower-case words at separators and case
 changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`ORG-` prefix:
 `mixamorig:LeftEye` -> (left, eye), `spine_03` -> (spine, 03), `Bip01 L Clavicle` -> (bip01, l, clavicle).
 - head: the joint whose last word is "head" (not `HeadTop_End`); nearest the root if several.
@@ -12,8 +14,9 @@ changes, after dropping a namespace (`mixamorig:`, `Armature|`) and a `DEF-`/`OR
   the neck or head (`Spine2`, `spine_03`, `spine3`, `Chest2`, `thorax`, `chest`, `Bip01 Spine2`).
 - eyes: a left/right pair below the head with the word "eye" (`LeftEye`, `eye.L`, `lEye`, `FACIAL_L_Eye`).
 Structure, when names do not decide: the chest is the nearest common ancestor of the shoulders (the
-highest left/right pair whose common ancestor is on the way to the head), the head the end of the chain
-above it (Rigify's `DEF-spine.006`). Left/right pairs: two joints whose names differ only by
+highest left/right pair whose common ancestor is on the way to the head, of the pairs that hang limbs:
+not a head's hair buns), the head the first joint up the chain above it with a left/right pair among its
+children (eyes, ears, hair), else the chain's end (Rigify's `DEF-spine.006`, not a bang's tip below it). Left/right pairs: two joints whose names differ only by
 left/right, a separate L/R, a leading l/r (`lfemur`/`rfemur`) or a capital L/R glued at the end
 (`ShoulderL`).
 
@@ -67,9 +70,9 @@ def _swapped(name: str) -> list:
 
 def side_pairs(skeleton: Skeleton) -> list:
     """[(left index, right index)] of every left/right pair of joints, in skeleton order."""
-    index = {n: i for i, n in enumerate(skeleton.names)}
+    index = {n: i for i, n in enumerate(skeleton.names) if skeleton.is_bone(i)}
     pairs = set()
-    for i, name in enumerate(skeleton.names):
+    for name, i in index.items():
         for other, side in _swapped(name):
             j = index.get(other)
             if j is not None and j != i:
@@ -87,16 +90,17 @@ def _depth(skeleton: Skeleton, j: int) -> int:
 
 
 def _head_by_name(skeleton: Skeleton) -> int | None:
-    found = [j for j, n in enumerate(skeleton.names) if words(n)[-1:] == ("head",)]
+    found = [j for j, n in enumerate(skeleton.names) if words(n)[-1:] == ("head",) and skeleton.is_bone(j)]
     return min(found, key=lambda j: _depth(skeleton, j)) if found else None
 
 
 def _chest_by_structure(skeleton: Skeleton, pairs: list, head: int | None) -> int | None:
-    """The nearest common ancestor of the shoulders: of the pairs whose common ancestor lies on the
-    way to the head (or has a non-side child going on up), the one highest up the body."""
+    """The nearest common ancestor of the shoulders: of the pairs whose common ancestor lies on the way to
+    the head (or has a non-side child going on up) and that hang limbs (a joint with at least half the
+    joints below it of the largest such pair: arms, not a head's hair buns or ears), the one highest up."""
     sided = {j for p in pairs for j in p}
     kids = skeleton.children()
-    best = None
+    found = []
     for left, right in pairs:
         c = _common_ancestor(skeleton, left, right)
         if head is not None:
@@ -104,20 +108,33 @@ def _chest_by_structure(skeleton: Skeleton, pairs: list, head: int | None) -> in
                 continue
         elif not any(k not in sided and kids[k] for k in kids[c]):
             continue
-        if best is None or _depth(skeleton, c) > _depth(skeleton, best):
-            best = c
-    return best
+        found.append((c, _subtree(kids, left)))
+    largest = max((n for _, n in found), default=0)
+    limbs = [c for c, n in found if 2 * n >= largest]
+    return max(limbs, key=lambda c: _depth(skeleton, c)) if limbs else None
+
+
+def _subtree(kids: list, j: int) -> int:
+    """How many joints hang below j, itself included."""
+    return 1 + sum(_subtree(kids, k) for k in kids[j])
 
 
 def _chain_end(skeleton: Skeleton, chest: int, pairs: list) -> int | None:
-    """The end of the chain above the chest: follow its one child that is not a side joint; a last
-    joint named like an end marker (`HeadTop_End`, `head_nub`) gives way to its parent."""
+    """The head: up the chain above the chest, each step to the child that is no side joint (of several,
+    the one with the most joints below it: the neck, not a scarf), ending at the first joint with a
+    left/right pair among its children (eyes, ears, hair) or at the chain's end; a last joint named like an
+    end marker (`HeadTop_End`, `head_nub`) gives way to its parent."""
     sided = {j for p in pairs for j in p}
     kids = skeleton.children()
     j, path = chest, []
-    while len(up := [k for k in kids[j] if k not in sided]) == 1:
-        j = up[0]
+    while up := [k for k in kids[j] if k not in sided and skeleton.is_bone(k)]:
+        sizes = sorted((_subtree(kids, k) for k in up), reverse=True)
+        if len(sizes) > 1 and sizes[0] == sizes[1]:
+            break
+        j = max(up, key=lambda k: _subtree(kids, k))
         path.append(j)
+        if any(a in kids[j] and b in kids[j] for a, b in pairs):
+            return j
     if len(path) > 1 and {"end", "top", "nub", "tip"} & set(words(skeleton.names[path[-1]])):
         path.pop()
     return path[-1] if path else None
@@ -201,7 +218,8 @@ def _eyes(skeleton: Skeleton, head: int, pairs: list):
 
 
 def _listing(skeleton: Skeleton, most: int = 40) -> str:
-    names = list(skeleton.names[:most]) + ([f"... ({skeleton.n_joints} in all)"] if skeleton.n_joints > most else [])
+    bones = [n for j, n in enumerate(skeleton.names) if skeleton.is_bone(j)]
+    names = bones[:most] + ([f"... ({len(bones)} in all)"] if len(bones) > most else [])
     return ", ".join(names)
 
 
@@ -497,7 +515,8 @@ def _limb_by_structure(skeleton, joints, how, sided, end, k, side, below_chest) 
     for j in tops:
         chain = [j]
         while True:
-            real = [c for c in kids[chain[-1]] if kids[c]] or [c for c in kids[chain[-1]] if c in sided]
+            real = [c for c in kids[chain[-1]] if kids[c] and skeleton.is_bone(c)] or \
+                [c for c in kids[chain[-1]] if c in sided]
             if len(real) != 1:
                 break
             chain.append(real[0])
