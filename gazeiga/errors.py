@@ -1,37 +1,72 @@
 """Domain errors. Each message is one line a user can act on: the file (and line or key) and the fix.
 
 The CLI turns every `GazeigaError` into `Error: <message>` and exit status 1; anything else is a bug.
-A library message says what happened and what is needed, never which command to run: an error whose
-fix is a step of the workflow carries it as a `Need`, which each front end words its own way (the CLI
-names its command, `gazeiga.cli.common.NEXT_STEPS`).
+A library message says what happened and what is needed, never which command or option to type: it is a
+sequence of parts, text and the settings and steps it names as data (an `Option`, a `Need`), and each
+front end words those its own way (the CLI as `--shifts` and as its command, `gazeiga.cli.common`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 
 @dataclass(frozen=True)
 class Need:
     """What the user must do next: `step` (a key of the workflow: "advance", "render", "fresh-ballot", ...),
-    `text` the library's own words for it (they appear in the message once), `run` the run directory it
-    concerns ("" when none)."""
+    `text` the library's own words for it, `run` the run directory it concerns ("" when none)."""
 
     step: str
     text: str
     run: str = ""
 
-    def worded(self, message: str, words: str) -> str:
-        """`message` with the library's words for this need replaced by a front end's `words`."""
-        return message.replace(self.text, words, 1)
+
+@dataclass(frozen=True)
+class Option:
+    """A setting a message names: `name` its key ("shifts", "max-votes"), the library's own word for it;
+    the CLI words it as its option (`--shifts`)."""
+
+    name: str
+
+
+def own_words(part) -> str:
+    """The library's words for a part of a message: a need's text, an option's name."""
+    if isinstance(part, Need):
+        return part.text
+    if isinstance(part, Option):
+        return part.name
+    return str(part)
+
+
+def worded(parts, words: Callable = own_words) -> str:
+    """`parts` (text, `Need`s, `Option`s) as one line, each need and option in `words`."""
+    return "".join(p if isinstance(p, str) else words(p) for p in parts)
 
 
 class GazeigaError(Exception):
-    """Base of every user-facing error; `need`: the workflow step that fixes it, if it is one."""
+    """Base of every user-facing error. Its message is `parts`: text, and the `Option`s and `Need`s it
+    names; `need` is the workflow step that fixes it, if one is named."""
 
-    def __init__(self, *args, need: Need | None = None):
-        super().__init__(*args)
-        self.need = need
+    def __init__(self, *parts):
+        super().__init__(*parts)
+        self.parts = parts
+
+    @property
+    def need(self) -> Need | None:
+        return next((p for p in self.parts if isinstance(p, Need)), None)
+
+    @property
+    def options(self) -> tuple:
+        """The names of the settings the message names (`Option.name`), in order."""
+        return tuple(p.name for p in self.parts if isinstance(p, Option))
+
+    def worded(self, words: Callable = own_words) -> str:
+        """The message with its needs and options in a front end's `words` (the library's by default)."""
+        return worded(self.parts, words)
+
+    def __str__(self) -> str:
+        return self.worded()
 
 
 class SceneError(GazeigaError):
@@ -40,10 +75,11 @@ class SceneError(GazeigaError):
 
 class GenomeError(GazeigaError):
     """A genome (JSON file or value) is malformed or out of range. `where` names what was read, `key`
-    the genome key at fault ("blend.head", "offset[1]"), so a file reader can add that key's line."""
+    the genome key at fault ("blend.head", "offset[1]"), so a file reader can add that key's line;
+    `reason` the message's parts after `where`."""
 
-    def __init__(self, reason: str, *, where: str = "", key: str = ""):
-        super().__init__(f"{where}: {reason}" if where else reason)
+    def __init__(self, *reason, where: str = "", key: str = ""):
+        super().__init__(*((f"{where}: ",) if where else ()), *reason)
         self.reason, self.where, self.key = reason, where, key
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.camera import main_poses
 from gazeiga.anim.trajectory import Trajectory
-from gazeiga.errors import SceneError
+from gazeiga.errors import Option, SceneError
 
 BODIES = ("car", "person", "marker", "box")
 SHAPES = ("box",)
@@ -160,13 +160,13 @@ class Scene:
         """Frame count of a clip: duration x fps."""
         return int(round(self.duration_s * fps))
 
-    def too_short(self, fps: float) -> str | None:
-        """Why a clip of this scene at `fps` cannot be made (fewer than 2 frames), or None."""
+    def too_short(self, fps: float) -> tuple | None:
+        """Why a clip of this scene at `fps` cannot be made (fewer than 2 frames), as a message's parts, or None."""
         n = self.n_frames(fps)
         if n >= 2:
             return None
         return (f"duration_s = {self.duration_s:g} s at {fps:g} fps gives {n} frame(s) and a clip needs at least 2; "
-                "raise --fps or the scene's duration_s")
+                "raise ", Option("fps"), " or the scene's duration_s")
 
     def frame_times(self, fps: float) -> np.ndarray:
         """(T,) times of the frames, k / fps."""

@@ -9,7 +9,7 @@ import sys
 
 import click
 
-from gazeiga.errors import GazeigaError, RenderError
+from gazeiga.errors import GazeigaError, Need, Option, RenderError
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -41,11 +41,18 @@ NEXT_STEPS = {
 
 
 def worded(error: GazeigaError) -> str:
-    """The error's message, its workflow need (if any) worded as the command that meets it."""
-    need = error.need
-    if need is None or need.step not in NEXT_STEPS:
-        return str(error)
-    return need.worded(str(error), NEXT_STEPS[need.step].format(run=shlex.quote(need.run), text=need.text))
+    """The error's message, each setting it names as the option that gives it, a workflow need as the
+    command that meets it."""
+    return error.worded(cli_words)
+
+
+def cli_words(part: Need | Option) -> str:
+    """How the CLI words a part of a library message: an option as `--name`, a need as its command."""
+    if isinstance(part, Option):
+        return f"--{part.name}"
+    if part.step in NEXT_STEPS:
+        return NEXT_STEPS[part.step].format(run=shlex.quote(part.run), text=part.text)
+    return part.text
 
 
 def user_errors(fn):

@@ -46,7 +46,7 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, rate
     from gazeiga.ga.space import GenomeSpace
     from gazeiga.review.create import RunOptions, quorum_policy
 
-    quorum = quorum_policy(RunOptions(quorum=raters, max_votes=max_votes), "--raters")
+    quorum = quorum_policy(RunOptions(quorum=raters, max_votes=max_votes), "raters")
     if quorum.cap > 25:
         raise click.BadParameter(f"{quorum.cap} votes a match: at most 25", param_hint="--raters")
     scene = load_scene(scene_path)

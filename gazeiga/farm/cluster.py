@@ -11,7 +11,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from gazeiga.errors import FarmError
+from gazeiga.errors import FarmError, Option
 from gazeiga.farm.jobs import ClipJob, execute, one_line
 from gazeiga.farm.ledger import Ledger
 from gazeiga.farm.pool import cpu_count, llvmpipe_threads
@@ -31,7 +31,7 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
     try:
         import distributed
     except ImportError:
-        raise FarmError("--dask needs dask.distributed: pip install 'gazeiga[farm]'") from None
+        raise FarmError(Option("dask"), " needs dask.distributed: pip install 'gazeiga[farm]'") from None
     own = not isinstance(address, distributed.Client)
     client = _connect(distributed, address) if own else address
     try:
@@ -111,11 +111,11 @@ def _connect(distributed, address: str):
                         "`dask scheduler` or check the address") from None
 
 
-def _dask_error(future) -> str:
+def _dask_error(future) -> str | tuple:
     """One line for a task that did not finish: the worker's error, or why the scheduler gave up."""
     if future.status == "cancelled":
         return ("the Dask scheduler dropped the task (cancelled: it was stopped, or lost this client); the clips "
-                "finished so far are kept: render again once it is back, or with --workers")
+                "finished so far are kept: render again once it is back, or with ", Option("workers"))
     if future.status != "error":
         return f"the Dask scheduler dropped the task ({future.status})"
     error = future.exception()

@@ -52,7 +52,7 @@ def render_jobs(jobs: Iterable[ClipJob], *, workers: int | None = None, dask=Non
         full = next((f for f in sorted({Path(j.out_path).parent for j in todo}) if disk_full(f)), None)
         if full is not None:  # one line that says what to do, not the same error once per job
             raise FileError(f"{full}: {DISK_FULL}")
-        raise FarmError(ledger.failure_message())
+        raise FarmError(*ledger.failure_message())
     return [ledger.outcomes[j.out_path] for j in jobs]
 
 

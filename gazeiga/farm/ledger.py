@@ -19,7 +19,7 @@ class Ledger:
     def __init__(self, total: int, retries: int, progress: Callable[[int, int], None] | None):
         self.total, self.retries, self.progress = total, retries, progress
         self.outcomes: dict[str, JobOutcome] = {}
-        self.failures: dict[str, str] = {}
+        self.failures: dict[str, tuple] = {}   # out path -> the message's parts (`errors.GazeigaError`)
         self.attempts: dict[str, int] = {}
 
     def report(self) -> None:
@@ -39,14 +39,16 @@ class Ledger:
             self.report()
         return error
 
-    def failed(self, job: ClipJob, error: str) -> None:
-        self.failures[job.out_path] = error
+    def failed(self, job: ClipJob, error: str | tuple) -> None:
+        """`error`: a line, or a message's parts (text and the options it names)."""
+        self.failures[job.out_path] = error if isinstance(error, tuple) else (error,)
         self.report()
 
-    def failure_message(self) -> str:
-        lines = [f"{out}: {error}" for out, error in self.failures.items()]
-        return (f"{len(lines)} of {self.total} render jobs failed (each tried up to {self.retries + 1} "
-                "times):\n  " + "\n  ".join(lines))
+    def failure_message(self) -> tuple:
+        """The parts of one message listing every failed job."""
+        lines = [("\n  ", f"{out}: ", *error) for out, error in self.failures.items()]
+        return (f"{len(lines)} of {self.total} render jobs failed (each tried up to {self.retries + 1} times):",
+                *(part for line in lines for part in line))
 
 
 def verify_here(job: ClipJob, worker: str) -> str | None:

@@ -62,8 +62,11 @@ class OpenRound:
 
 
 def _ballot_error(message: str) -> BallotError:
-    """A BallotError; one whose fix is a fresh ballot carries that need (`FRESH`) for the front end to word."""
-    return BallotError(message, need=FRESH if FRESH.text in message else None)
+    """A BallotError; one whose fix is a fresh ballot carries that need (`FRESH`) for the front end to word.
+    The row checks write `FRESH_BALLOT` into their reasons (a row's first problem is kept as text until
+    the file's message is made): the message is split at it here, once, into its parts."""
+    before, found, after = message.partition(FRESH.text)
+    return BallotError(before, FRESH, after) if found else BallotError(message)
 
 
 def cell_out(value) -> str:

@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 
 from gazeiga.anim.genome import HOW_KEYS, JOINT_GROUPS, MAX_SHIFTS, SHIFT_KEYS, TIME_KEYS, Genome, Shift
-from gazeiga.errors import GenomeError
+from gazeiga.errors import GenomeError, Option
 from gazeiga.formats import shown
 from gazeiga.fsio import read_input
 from gazeiga.ga.space import GenomeSpace
@@ -159,10 +159,11 @@ def load_genome(path: str | Path, space: GenomeSpace, shifts: int | None = None)
         line = _json_key_line(text, e.key) if e.key else None
         if line is None:
             raise
-        raise GenomeError(e.reason, where=f"{path}:{line}", key=e.key) from None
+        raise GenomeError(*e.reason, where=f"{path}:{line}", key=e.key) from None
     if shifts is not None and genome.n_shifts != shifts:
-        raise GenomeError(f"the genome has {_count(genome.n_shifts)} and --shifts asks for {shifts}; give --shifts "
-                          f"{genome.n_shifts}, or a genome of {_count(shifts)}", where=str(path))
+        raise GenomeError(f"the genome has {_count(genome.n_shifts)} and ", Option("shifts"), f" asks for {shifts}; "
+                          "give ", Option("shifts"), f" {genome.n_shifts}, or a genome of {_count(shifts)}",
+                          where=str(path))
     return genome
 
 

@@ -25,7 +25,7 @@ import weakref
 
 import numpy as np
 
-from gazeiga.errors import RenderError
+from gazeiga.errors import Option, RenderError
 from gazeiga.render.settings import RenderSettings
 
 # "ours": the shim (uniform memo + Lambert shader) + colour-only read-back, the default. For the benchmark, each
@@ -33,8 +33,9 @@ from gazeiga.render.settings import RenderSettings
 # by pyrender's render(); "stock" is pyrender as installed.
 PIPELINES = ("ours", "pbr", "nomemo", "fullread", "stock")
 SHADER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
-GL_HINTS = {"osmesa": "install libosmesa6 (apt-get install libosmesa6) or use --gl egl",
-            "egl": "install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use --gl osmesa"}
+GL_HINTS = {"osmesa": ("install libosmesa6 (apt-get install libosmesa6) or use ", Option("gl"), " egl"),
+            "egl": ("install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use ", Option("gl"),
+                    " osmesa")}
 
 _BACKEND = None               # SimpleNamespace(gl, pyrender, GL, caches: pipeline -> cache class), set once
 _RENDERERS: dict = {}         # (width, height, pipeline) -> Offscreen
@@ -58,7 +59,7 @@ def load(gl: str):
         import pyrender
         from OpenGL import GL
     except Exception as e:  # missing shared library, broken PyOpenGL: one line and the fix
-        raise RenderError(f"cannot load OpenGL for gl={gl} ({type(e).__name__}: {e}); {GL_HINTS[gl]}") from None
+        raise RenderError(f"cannot load OpenGL for gl={gl} ({type(e).__name__}: {e}); ", *GL_HINTS[gl]) from None
     _BACKEND = types.SimpleNamespace(gl=gl, pyrender=pyrender, GL=GL, caches={
         "ours": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "fullread": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
@@ -227,7 +228,7 @@ def renderer(settings: RenderSettings, pipeline: str) -> Offscreen:
             r = b.pyrender.OffscreenRenderer(settings.width, settings.height)
         except Exception as e:
             raise RenderError(f"cannot create a {settings.gl} GL context "
-                              f"({type(e).__name__}: {e}); {GL_HINTS[settings.gl]}") from None
+                              f"({type(e).__name__}: {e}); ", *GL_HINTS[settings.gl]) from None
         offscreen = Offscreen(r, pipeline, settings.width, settings.height)
         if pipeline != "stock":
             offscreen.swap_program_cache(b.caches[pipeline]())   # a new context: nothing compiled yet

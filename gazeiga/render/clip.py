@@ -162,7 +162,7 @@ def snapshot(scene, motion: Motion, settings: RenderSettings, frame_index: int, 
 def preview(scene, genome, settings: RenderSettings, *, out=None, curves=None) -> list:
     """Animate one genome; write its curves CSV (no GL needed) and/or render its MP4. Returns the paths."""
     if (why := scene.too_short(settings.fps)) is not None:
-        raise RenderError(why)
+        raise RenderError(*why)
     result = animate(scene, genome, settings.fps)
     written = []
     if curves is not None:

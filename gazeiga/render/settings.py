@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from gazeiga.errors import RenderError
+from gazeiga.errors import Option, RenderError
 from gazeiga.values import is_number, is_whole
 
 RENDER_VERSION = 2            # bump when the look changes: it is part of every clip's content hash
@@ -75,8 +75,8 @@ class RenderSettings:
     def cli_args(self) -> list:
         """The command-line flags (`--size`, `--fps`, `--no-inset`, `--gl`, `--overlay`) that give these settings."""
         if self.fps != int(self.fps):
-            raise RenderError(f"render settings {self.key()} cannot be given on the command line "
-                              "(--fps takes whole numbers)")
+            raise RenderError(f"render settings {self.key()} cannot be given on the command line (",
+                              Option("fps"), " takes whole numbers)")
         return ["--size", f"{self.width}x{self.height}", "--fps", str(int(self.fps)),
                 *([] if self.inset else ["--no-inset"]), "--gl", self.gl,
                 *([] if self.overlay == "none" else ["--overlay", self.overlay])]

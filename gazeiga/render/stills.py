@@ -12,7 +12,7 @@ from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.camera import screen_points
 from gazeiga.anim.motion import Motion
 from gazeiga.anim.scene import Camera, Scene
-from gazeiga.errors import RenderError
+from gazeiga.errors import Option, RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
 from gazeiga.render.graph import closeup_corner
@@ -30,7 +30,7 @@ def frame_indices(motion: Motion, times_s) -> np.ndarray:
     last = motion.times[-1]
     outside = [f"{t:g}" for t in times if t < -1e-9 or t > last + 1e-9]
     if outside:
-        raise RenderError(f"--stills {', '.join(outside)}: outside the clip's 0-{last:g} s")
+        raise RenderError(Option("stills"), f" {', '.join(outside)}: outside the clip's 0-{last:g} s")
     return np.abs(motion.times[None, :] - times[:, None]).argmin(axis=1)
 
 

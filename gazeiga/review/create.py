@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gazeiga.anim.genome import MAX_SHIFTS
-from gazeiga.errors import FileError, Need, RunError
+from gazeiga.errors import FileError, Need, Option, RunError
 from gazeiga.formats.registry import input_format
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import (
@@ -41,6 +41,8 @@ from gazeiga.values import is_whole
 
 RUN_TOML_HEADER = ("# gazeiga run settings: a read-only snapshot for people. The run reads its settings from\n"
                    "# journal.jsonl (the first event), never from this file: editing it changes nothing.\n")
+
+SHIFTS = Option("shifts")
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     policy = quorum_policy(options)
     _check_sequences(scene_path, scene, options.shifts)
     if (why := scene.too_short(options.render.fps)) is not None:
-        raise RunError(f"{scene_path}: {why}")
+        raise RunError(f"{scene_path}: ", *why)
     for key, name, _, _ in _character_files(scene):
         if Path(name).is_absolute() or ".." in Path(name).parts:
             raise RunError(f"{scene_path}: {key} = {name!r}: a run keeps a copy of the file beside its scene, so "
@@ -112,7 +114,7 @@ def _run_path(run_dir: Path) -> Path:
     if not target.name or target == here or target in here.parents:
         need = Need("new-folder", "e.g. renders/trial")
         raise RunError(f"{run_dir}: is {'the current folder' if target == here else 'above the current folder'}; "
-                       f"name a new folder for the run, {need.text}", need=need)
+                       "name a new folder for the run, ", need)
     if target.exists() and not target.is_dir():
         raise RunError(f"{run_dir}: already exists and is not a folder; choose a new run directory")
     if target.exists() and any(target.iterdir()):
@@ -134,36 +136,37 @@ def _check_options(options: RunOptions, seed_genomes: tuple) -> None:
     if len(seed_genomes) > options.ga.population:
         raise RunError(f"{len(seed_genomes)} seed genomes but the population is {options.ga.population}")
     if not is_whole(options.shifts, minimum=1) or options.shifts > MAX_SHIFTS:
-        raise RunError(f"--shifts {options.shifts!r}: a clip holds 1 to {MAX_SHIFTS} gaze shifts")
+        raise RunError(SHIFTS, f" {options.shifts!r}: a clip holds 1 to {MAX_SHIFTS} gaze shifts")
     for k, genome in enumerate(seed_genomes):
         if genome.n_shifts != options.shifts:
-            raise RunError(f"seed genome {k + 1} has {genome.n_shifts} gaze shift(s) but the run has --shifts "
-                           f"{options.shifts}; give --shifts {genome.n_shifts} or a genome of {options.shifts}")
+            raise RunError(f"seed genome {k + 1} has {genome.n_shifts} gaze shift(s) but the run has ", SHIFTS,
+                           f" {options.shifts}; give ", SHIFTS, f" {genome.n_shifts} or a genome of {options.shifts}")
 
 
-def quorum_policy(options: RunOptions, option: str = "--quorum") -> Quorum:
+def quorum_policy(options: RunOptions, option: str = "quorum") -> Quorum:
     """The run's quorum from `options.quorum` (a number, or "auto") and `options.max_votes` (auto's cap);
-    RunError says what to give instead."""
+    RunError says what to give instead (`option`: the name of the setting that gave the quorum)."""
+    quorum, cap = Option(option), Option("max-votes")
     try:
         policy = Quorum.parse(options.quorum)
     except ValueError:
-        raise RunError(f"{option} {options.quorum}: give a whole number of votes a match (1 or more), or auto "
+        raise RunError(quorum, f" {options.quorum}: give a whole number of votes a match (1 or more), or auto "
                        "(another vote only where the answers so far are narrow or split)") from None
     if options.max_votes is None:
         return policy
     if not policy.auto:
-        raise RunError(f"--max-votes {options.max_votes}: a cap applies to {option} auto only; with {option} "
-                       f"{policy.votes} every match takes {policy.votes} votes (leave out --max-votes)")
+        raise RunError(cap, f" {options.max_votes}: a cap applies to ", quorum, " auto only; with ", quorum,
+                       f" {policy.votes} every match takes {policy.votes} votes (leave out ", cap, ")")
     if not is_whole(options.max_votes, minimum=1):
-        raise RunError(f"--max-votes {options.max_votes}: an auto quorum closes a match after 1 to --max-votes "
-                       f"votes, so the cap must be 1 or more (default {MAX_VOTES})")
+        raise RunError(cap, f" {options.max_votes}: an auto quorum closes a match after 1 to ", cap,
+                       f" votes, so the cap must be 1 or more (default {MAX_VOTES})")
     return Quorum.parse(options.quorum, options.max_votes)
 
 
 def _check_sequences(scene_path, scene, shifts: int) -> None:
     """A sequence needs a second target to look at next, unless the scene lets a shift repeat one."""
     if len(sequences.combinations(len(scene.targets), shifts, scene.repeat_targets)) == 0:
-        raise RunError(f"{scene_path}: --shifts {shifts} needs two targets to look at one after the other, and "
+        raise RunError(f"{scene_path}: ", SHIFTS, f" {shifts} needs two targets to look at one after the other, and "
                        f"the scene has one ({scene.target_names[0]}); add a target, or set repeat_targets = true")
 
 

@@ -101,7 +101,7 @@ def export_run(run, out_dir: Path, *, render_missing: bool = True) -> dict:
             best = run.best()
             if best is None:
                 need = Need("vote-and-advance", "vote and close the round first", str(run.dir))
-                raise RunError(f"{run.dir}: no generation has been fully rated yet; {need.text}", need=need)
+                raise RunError(f"{run.dir}: no generation has been fully rated yet; ", need)
             if render_missing and not run.clip_path(best[1]).exists():
                 continue  # a new champion came meanwhile: render its clip first
             tmp = partial_path(target)

@@ -61,7 +61,7 @@ def decode_line(text: str, where: str) -> dict:
 
 def _not_a_run(run_dir) -> RunError:
     need = Need("create-run", "create a run there first", str(run_dir))
-    return RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); {need.text}", need=need)
+    return RunError(f"{run_dir}: not a gazeiga run (no {JOURNAL}); ", need)
 
 
 def read_journal(run_dir: Path, warnings: list | None = None) -> list:
@@ -79,7 +79,7 @@ def read_journal(run_dir: Path, warnings: list | None = None) -> list:
         message = f"{path}:{len(lines)}: the last journal line is incomplete (an interrupted write)"
         if warnings is None:
             need = Need("set-aside", "the next change to the run sets it aside", str(run_dir))
-            raise RunError(f"{message}; {need.text}", need=need)
+            raise RunError(f"{message}; ", need)
         warnings.append(f"{message}: ignored; the next change to the run sets it aside")
     events = []
     for number, line in enumerate(lines[:-1], start=1):

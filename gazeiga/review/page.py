@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from gazeiga.errors import BallotError, Need, ReviewError
+from gazeiga.errors import BallotError, Need, Option, ReviewError
 from gazeiga.formats import ballot_csv
 from gazeiga.fsio import atomic_write_text, fsync_dir, partial_path, replace_folder
 from gazeiga.ga import votes
@@ -68,7 +68,7 @@ def check_rater(rater: str) -> str:
     try:
         return votes.rater_name(rater)
     except BallotError as e:
-        raise ReviewError(f"{e}: --rater NAME") from None
+        raise ReviewError(*e.parts, ": ", Option("rater"), " NAME") from None
 
 
 def page_data(open_round: ballot_csv.OpenRound, rater: str) -> dict:
@@ -130,7 +130,7 @@ def build_review(run, rater: str, out: str | Path | None = None) -> ReviewFolder
     if missing:
         need = Need("render", "render the open round's pairs first", str(run.dir))
         raise ReviewError(f"{sources[missing[0]]}: the pair of match {missing[0]} is not rendered yet "
-                          f"({len(missing)} of {len(sources)} missing); {need.text}", need=need)
+                          f"({len(missing)} of {len(sources)} missing); ", need)
     target = Path(out) if out is not None else run.layout.review / folder_name(open_round, rater)
     _check_replaceable(target, rater)
     data = page_data(open_round, rater)

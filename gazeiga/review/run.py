@@ -19,7 +19,7 @@ import numpy as np
 
 from gazeiga.anim.genome import Genome
 from gazeiga.anim.scene import Scene
-from gazeiga.errors import BallotError, Need, RunError
+from gazeiga.errors import BallotError, Need, Option, RunError
 from gazeiga.formats import ballot_csv
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.fsio import write_if_changed
@@ -107,8 +107,7 @@ class Run:
         (`only`: just these match numbers, in match order)."""
         rnd = self.state.open_round
         if rnd is None:
-            reason, need = self._no_open_round_reason()
-            raise RunError(f"{self.dir}: {reason}", need=need)
+            raise RunError(f"{self.dir}: ", *self._no_open_round_reason())
         numbers = sorted(rnd.matches if only is None else only)
         return ballot_csv.OpenRound(self.config.label, rnd.generation, rnd.number, {n: rnd.matches[n] for n in numbers},
                                     {n: self.layout.relative(self.pair_path(rnd.generation, rnd.matches[n]))
@@ -118,36 +117,31 @@ class Run:
         """The open round as a ballot for `rater` shows it: only the matches that still need that rater's vote
         (`state.matches_to_vote`), or with no rater every match that is not decided yet. RunError if none."""
         if self.state.open_round is None:
-            reason, need = self._no_open_round_reason()
-            raise RunError(f"{self.dir}: {reason}", need=need)
+            raise RunError(f"{self.dir}: ", *self._no_open_round_reason())
         rater = rater.strip() if rater else None
         numbers = self.matches_to_vote(rater) if rater else self.missing_quorum()
         if not numbers:
             rnd = self.state.open_round
             who = f"from {rater!r}" if rater else "from anyone"
-            reason, need = self._nothing_to_vote()
-            raise RunError(f"{self.dir}: generation {rnd.generation + 1} round {rnd.number} needs no vote {who}: "
-                           f"{reason}", need=need)
+            raise RunError(f"{self.dir}: generation {rnd.generation + 1} round {rnd.number} needs no vote {who}: ",
+                           *self._nothing_to_vote())
         return self.open_round(numbers)
 
     def matches_to_vote(self, rater: str) -> list:
         """The open matches `rater` should vote on next, the most needed first (`state.matches_to_vote`)."""
         return matches_to_vote(self.state, rater)
 
-    def _nothing_to_vote(self) -> tuple[str, Need | None]:
-        """(why no vote is needed, the step that comes next if it is the user's)."""
+    def _nothing_to_vote(self) -> tuple:
+        """The message's parts saying why no vote is needed (with the step that comes next if it is the user's)."""
         if self.missing_quorum():
             return (f"they answered every match that still waits ({', '.join(map(str, self.missing_quorum()))}); "
-                    "another rater's vote closes the round"), None
-        need = Need("advance", "close the round", str(self.dir))
-        return f"every match is decided; {need.text}", need
+                    "another rater's vote closes the round"),
+        return "every match is decided; ", Need("advance", "close the round", str(self.dir))
 
-    def _no_open_round_reason(self) -> tuple[str, Need]:
+    def _no_open_round_reason(self) -> tuple:
         if self.state.finished:
-            need = Need("see-export", "see its export/ folder", str(self.dir))
-            return f"the run is finished; {need.text}", need
-        need = Need("advance-to-open", "advance the run to open the next one", str(self.dir))
-        return f"no round is open; {need.text}", need
+            return "the run is finished; ", Need("see-export", "see its export/ folder", str(self.dir))
+        return "no round is open; ", Need("advance-to-open", "advance the run to open the next one", str(self.dir))
 
     def fitness(self, generation: int) -> dict:
         """id -> fitness of a fully rated generation (paper eq. 2-3), else {}."""
@@ -246,8 +240,8 @@ class Run:
                     before = existing
                     existing, added, same = votes.merge_votes(existing, new, replace=replace)
                 except votes.VoteConflict as e:
-                    raise BallotError(f"{e}; ingest with `--replace` to let the new vote replace the old one, "
-                                      "or fix the row") from None
+                    raise BallotError(f"{e}; ingest with `", Option("replace"), "` to let the new vote replace the "
+                                      "old one, or fix the row") from None
                 self._refuse_decided(before, existing[len(existing) - added:])
                 unchanged += same
                 if added:
@@ -272,10 +266,10 @@ class Run:
             if rnd is None or match not in rnd.matches:
                 raise RunError(f"{self.dir}: match {match} is not open")
             if shown is not None and (rnd.generation, rnd.matches[match]) != shown:
-                need = Need("vote-again", "vote again", str(self.dir))
                 raise RunError(f"{self.dir}: the round of match {match} closed while you watched it (match {match} "
                                f"is now A = individual {rnd.matches[match].a}, B = individual "
-                               f"{rnd.matches[match].b}); nothing was recorded: {need.text}", need=need)
+                               f"{rnd.matches[match].b}); nothing was recorded: ",
+                               Need("vote-again", "vote again", str(self.dir)))
             m = rnd.matches[match]
             self._refuse_decided(rnd.votes, [votes.Vote(self.config.label, rnd.generation, rnd.number, match, m.a, m.b,
                                                         rater, answer)])
@@ -324,11 +318,10 @@ class Run:
             on_match = [w for w in seen if w.match == v.match and w.rater != v.rater]
             if all(w.rater != v.rater for w in seen if w.match == v.match) and \
                     policy.decided([votes.VOTE_SCORE[w.vote] for w in on_match]):
-                need = Need("ballot-for-rater", f"{v.rater}'s vote", str(self.dir))
                 raise BallotError(f"{v.where + ': ' if v.source else ''}match {v.match} is decided already ({policy.why([w.vote for w in on_match])}"
                                   f", quorum {policy.label}) and takes no more votes; nothing was recorded: leave that "
-                                  f"row's vote empty, or get a fresh ballot with only the matches that still need "
-                                  f"{need.text}", need=need)
+                                  f"row's vote empty, or get a fresh ballot with only the matches that still need ",
+                                  Need("ballot-for-rater", f"{v.rater}'s vote", str(self.dir)))
             seen.append(v)
 
     # ------------------------------------------------------------------ the state machine

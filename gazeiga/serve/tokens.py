@@ -10,7 +10,7 @@ import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gazeiga.errors import BallotError, ReviewError
+from gazeiga.errors import BallotError, Option, ReviewError
 from gazeiga.fsio import atomic_write_text
 from gazeiga.ga.votes import rater_name
 from gazeiga.review.journal import locked
@@ -75,8 +75,8 @@ def read_links(run_dir: Path | str) -> Links | None:
 def update_links(run_dir: Path | str, add=(), remove=()) -> Links:
     """Add raters (a rater who has a link keeps it), remove others (their link stops working), and
     write the file; the run's lock orders two of these. Unknown names to remove are an error."""
-    add = [_name(n, "--rater") for n in add]
-    remove = [_name(n, "--remove-rater") for n in remove]
+    add = [_name(n, Option("rater")) for n in add]
+    remove = [_name(n, Option("remove-rater")) for n in remove]
     with locked(run_dir):
         links = read_links(run_dir) or Links(new_token())
         unknown = [n for n in remove if n not in links.raters]
@@ -98,8 +98,8 @@ def update_links(run_dir: Path | str, add=(), remove=()) -> Links:
     return links
 
 
-def _name(name: str, option: str) -> str:
+def _name(name: str, option: Option) -> str:
     try:
         return rater_name(name)
     except BallotError as e:
-        raise ReviewError(f"{e}: {option} NAME") from None
+        raise ReviewError(*e.parts, ": ", option, " NAME") from None

@@ -60,3 +60,24 @@ def test_the_library_says_what_is_needed_and_the_cli_names_the_command(tmp_path)
     result = invoke("ingest", run_dir, tmp_path / "bad.csv", ok=False)
     assert result.exit_code == 1 and "(get a fresh ballot with `gazeiga ballot RUN`)" in result.output
     assert FRESH.text not in result.output
+
+
+def test_a_library_error_carries_its_options_and_the_cli_words_them(tmp_path):
+    """`new --shifts 2` with a one-shift seed genome: the library names the setting (`errors.Option`), its own
+    words are the bare name, and the CLI's are the option; a need is worded from its step, not found in the text."""
+    from gazeiga.cli.common import worded
+    from gazeiga.errors import Need, Option, RunError
+    from gazeiga.review.create import RunOptions, create_run
+
+    with pytest.raises(RunError) as e:
+        create_run(tmp_path / "run", CROSSING, RunOptions(quorum="2", max_votes=3))
+    assert e.value.options == ("max-votes", "quorum", "quorum", "max-votes")
+    assert str(e.value).startswith("max-votes 3: a cap applies to quorum auto only") and "--" not in str(e.value)
+    assert worded(e.value) == ("--max-votes 3: a cap applies to --quorum auto only; with --quorum 2 every match "
+                               "takes 2 votes (leave out --max-votes)")
+    result = invoke("new", tmp_path / "run", "--scene", CROSSING, "--quorum", "2", "--max-votes", "3", ok=False)
+    assert result.exit_code == 1 and worded(e.value) in result.output and not (tmp_path / "run").exists()
+    need = Need("advance", "close the round", "r")
+    assert worded(RunError("every match is decided; ", need, " (close the round)")) == \
+        "every match is decided; run `gazeiga advance` (close the round)"   # only the need's part is worded
+    assert worded(RunError("a ", Option("gl"), " egl")) == "a --gl egl"

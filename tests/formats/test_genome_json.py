@@ -192,7 +192,8 @@ def test_a_scene_that_allows_repeats_accepts_them(tmp_path, scene, space):
 
 
 def test_a_genome_of_other_shifts_than_asked_is_refused(space):
-    with pytest.raises(GenomeError, match=r"demo-sequence.json: the genome has 2 gaze shifts and --shifts asks for 1; "
-                                          r"give --shifts 2, or a genome of 1 gaze shift$"):
+    with pytest.raises(GenomeError, match=r"demo-sequence.json: the genome has 2 gaze shifts and shifts asks for 1; "
+                                          r"give shifts 2, or a genome of 1 gaze shift$") as e:
         load_genome(DEMO_SEQUENCE, space, shifts=1)
+    assert e.value.options == ("shifts", "shifts")   # the CLI words them as --shifts
     assert load_genome(DEMO_SEQUENCE, space, shifts=2).n_shifts == 2

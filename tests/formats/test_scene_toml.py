@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import CROSSING, ROOT
-from gazeiga.errors import SceneError
+from gazeiga.errors import Option, SceneError, worded
 from gazeiga.formats.scene_toml import load_scene
 
 
@@ -139,7 +139,8 @@ def test_an_empty_path_names_the_toml_header_to_write(tmp_path):
 
 def test_a_clip_needs_two_frames(scene):
     assert scene.too_short(30.0) is None
-    assert "gives 0 frame(s)" in scene.too_short(0.01) and "raise --fps" in scene.too_short(0.01)
+    why = scene.too_short(0.01)
+    assert "gives 0 frame(s)" in worded(why) and "raise fps or" in worded(why) and Option("fps") in why
 
 
 @pytest.mark.parametrize("name", ["mocap-walk.toml", "character.toml", "crossing.toml"])
