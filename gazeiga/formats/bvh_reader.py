@@ -22,9 +22,9 @@ from gazeiga.anim import geometry
 from gazeiga.anim.motion import Skeleton
 from gazeiga.anim.take import Take, reference_pose_frame
 from gazeiga.errors import MotionError
+from gazeiga.formats import registry
 from gazeiga.fsio import read_input
 
-MAX_BVH_BYTES = 64 << 20        # a few minutes of 120 fps mocap; a longer take should be trimmed
 MAX_JOINTS = 1000
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 
@@ -62,7 +62,7 @@ class BvhFile:
 def load_bvh(path: str | Path) -> BvhFile:
     """Read and check a BVH file. MotionError naming file:line and the fix."""
     path = Path(path)
-    raw = read_input(path, "motion (BVH)", max_bytes=MAX_BVH_BYTES, error=MotionError)
+    raw = read_input(path, "motion (BVH)", max_bytes=registry.BVH.max_bytes, error=MotionError)
     if b"\0" in raw[:65536]:
         raise MotionError(f"{path}:1: this is a binary file, not a BVH; export the take as BVH text (FBX is not read)")
     try:

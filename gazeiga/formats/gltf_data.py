@@ -13,9 +13,9 @@ from urllib.parse import unquote
 import numpy as np
 
 from gazeiga.errors import MotionError
+from gazeiga.formats import registry
 from gazeiga.fsio import read_input
 
-MAX_GLTF_BYTES = 64 << 20
 GLB_MAGIC, JSON_CHUNK, BIN_CHUNK = b"glTF", 0x4E4F534A, 0x004E4942
 COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -72,12 +72,12 @@ def uri_bytes(path: Path, uri: str, what: str) -> bytes:
             return base64.b64decode(data, validate=True)
         except ValueError:
             raise MotionError(f"{path}: {what}: its data URI is not valid base64; export it again") from None
-    return read_input(resolve_uri(path, uri), f"glTF {what}", MAX_GLTF_BYTES, error=MotionError)
+    return read_input(resolve_uri(path, uri), f"glTF {what}", registry.GLTF.max_bytes, error=MotionError)
 
 
 def load_document(path: Path):
     """(the JSON document, the file's bytes, Buffers) of a .gltf, .glb or .vrm, checked."""
-    raw = read_input(path, "character (glTF)", MAX_GLTF_BYTES, error=MotionError)
+    raw = read_input(path, "character (glTF)", registry.GLTF.max_bytes, error=MotionError)
     if raw[:4] == GLB_MAGIC:
         text, glb_bin = _glb_chunks(raw, path)
     elif raw.lstrip()[:1] == b"{":

@@ -53,14 +53,12 @@ class ResultFormat:
         return _function(self.write)(scene, genome, fps)
 
 
-MAX_CHARACTER_BYTES = 64 << 20
-
-INPUTS = (
-    InputFormat("BVH", (".bvh",), "take", 64 << 20, "gazeiga.formats.bvh_reader:load_bvh",
-                "gazeiga.formats.registry:single_file"),
-    InputFormat("glTF 2.0", (".glb", ".gltf", ".vrm"), "character", MAX_CHARACTER_BYTES,
-                "gazeiga.formats.gltf_reader:load_gltf", "gazeiga.formats.gltf_reader:gltf_files"),
-)
+# max_bytes: the one size cap of each format, enforced by its reader (and by a run copying its files).
+BVH = InputFormat("BVH", (".bvh",), "take", 64 << 20,   # a few minutes of 120 fps mocap; trim a longer take
+                  "gazeiga.formats.bvh_reader:load_bvh", "gazeiga.formats.registry:single_file")
+GLTF = InputFormat("glTF 2.0", (".glb", ".gltf", ".vrm"), "character", 64 << 20,   # each file: the .gltf, .bin, image
+                   "gazeiga.formats.gltf_reader:load_gltf", "gazeiga.formats.gltf_reader:gltf_files")
+INPUTS = (BVH, GLTF)
 
 RESULTS = (
     ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:has_bvh", "gazeiga.formats.bvh:scene_bvh"),

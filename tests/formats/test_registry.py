@@ -32,3 +32,18 @@ def test_writers_by_what_the_character_is():
     assert registry.result_format("out.bvh", scene).suffix == ".bvh"
     with pytest.raises(GazeigaError, match="out.glb: this scene's character exports to .bvh"):
         registry.result_format("out.glb", scene)
+
+
+@pytest.mark.parametrize("entry, file", [("BVH", "scenes/motions/cmu-131_01-walk.bvh"),
+                                         ("GLTF", "scenes/characters/RobotExpressive.glb")])
+def test_each_reader_enforces_its_entry_s_size_cap(entry, file, monkeypatch):
+    """The cap is the registry's one number: the reader refuses a real file over it (by its size, before
+    reading it) and reads it again at the entry's own cap."""
+    import dataclasses
+
+    path = ROOT / file
+    fmt = getattr(registry, entry)
+    assert fmt.load(path) is not None and fmt.max_bytes == 64 << 20
+    monkeypatch.setattr(registry, entry, dataclasses.replace(fmt, max_bytes=path.stat().st_size - 1))
+    with pytest.raises(MotionError, match=rf"{path.name}: .* MB is too large for a .* \(at most 0 MB\)"):
+        fmt.load(path)
