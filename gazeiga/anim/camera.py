@@ -25,6 +25,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import base_motion, motion_source
+from gazeiga.anim.motion import REFERENCE_HEIGHT_M
 
 SOLVE_HZ = 10.0              # the auto camera is solved on this grid (s^-1), then interpolated: any fps alike
 SMOOTH_S = 0.6               # Gaussian sigma (s) of the auto camera's damping, and of the face's direction
@@ -103,7 +104,7 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
     chest and hips (the first n_his), then one per target (its middle, about its size)."""
     times = np.asarray(times, float)
     source = motion_source(scene)
-    s = source.height_m / 1.75
+    s = source.height_m / REFERENCE_HEIGHT_M
     motion = base_motion(scene, times=times)
     world = motion.world()
     rig = motion.gaze_rig

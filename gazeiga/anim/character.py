@@ -261,7 +261,7 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     height = top - floor
     how = "given" if scale is not None else "metres (glTF's unit)"
     if not HEIGHT_RANGE_M[0] <= height <= HEIGHT_RANGE_M[1]:
-        hint = f"give [character] scale = {1.75 / (height / k):.4g} to make it 1.75 m tall"
+        hint = f"give [character] scale = {REFERENCE_HEIGHT_M / (height / k):.4g} to make it 1.75 m tall"
         raise MotionError(f"{char.path}: the character is {height:.3g} m tall {'with scale = %g' % k if scale else 'in metres'}"
                           f", outside {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m; {hint}")
     given = {**char.vrm, **(joints or {})}

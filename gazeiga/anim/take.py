@@ -220,12 +220,12 @@ def _scale(raw_height: float, given: float | None) -> tuple[float, str]:
         if not SCALED_M[0] <= metres <= SCALED_M[1]:
             raise MotionError(f"scale = {given:g} makes him {metres:.2f} m tall (the take is {raw_height:.4g} units); "
                               f"give a scale that makes him {SCALED_M[0]}-{SCALED_M[1]} m tall, about "
-                              f"{1.75 / raw_height:.4g}, or leave scale out")
+                              f"{REFERENCE_HEIGHT_M / raw_height:.4g}, or leave scale out")
         return given, "given in the scene"
     for name, metres in KNOWN_UNITS:
         if STANDING_M[0] <= raw_height * metres <= STANDING_M[1]:
             return metres, f"{name}: that makes him {raw_height * metres:.2f} m tall"
-    return 1.75 / raw_height, f"no known unit makes him {STANDING_M[0]}-{STANDING_M[1]} m tall: scaled to 1.75 m"
+    return REFERENCE_HEIGHT_M / raw_height, f"no known unit makes him {STANDING_M[0]}-{STANDING_M[1]} m tall: scaled to 1.75 m"
 
 
 def _start_forward(axes: np.ndarray, up: np.ndarray, k0: int, dt: float) -> np.ndarray:

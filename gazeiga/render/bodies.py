@@ -19,7 +19,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
-from gazeiga.anim.motion import Motion, humanoid
+from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid
 from gazeiga.errors import RenderError
 from gazeiga.render.body import body_parts
 from gazeiga.render.meshes import DEFAULT_COLORS, face_parts, head_sphere, humanoid_parts
@@ -114,7 +114,7 @@ class GazeigaFace:
         self.roles = roles
         self.meshes = tuple(BodyMesh(p, lod, name=role) for detail, lod in ((0, "main"), (1, "closeup"))
                             for role, p in face_parts(s, colors, detail=detail).items() if role in roles)
-        man = humanoid(1.75 * s)
+        man = humanoid(REFERENCE_HEIGHT_M * s)
         ours = man.offsets[man.indices("eye_l", "eye_r")]            # our eyes' centres in the head's look frame
         self.sockets = ours if sockets is None else np.asarray(sockets, float).reshape(2, 3)
         self.head_sphere = head_sphere(s)                           # (centre in the head's look frame, radius)
@@ -166,7 +166,7 @@ class ProceduralBody(RigidBody):
     """The procedural man (`gazeiga.anim.motion.humanoid`): a rigid part per joint, gazeiga's face."""
 
     def __init__(self, height_m: float, colors: dict):
-        s = height_m / 1.75
+        s = height_m / REFERENCE_HEIGHT_M
         parts = {j: p for j, p in humanoid_parts(s, colors).items() if j not in FACE}
         super().__init__(parts, GazeigaFace(s, colors))
 
@@ -175,7 +175,7 @@ class CapsuleBody(RigidBody):
     """Capsules on a take's bones (`gazeiga.render.body.body_parts`), gazeiga's face on its head."""
 
     def __init__(self, skeleton, rig, height_m: float, colors: dict, mover: int = 0):
-        s = height_m / 1.75
+        s = height_m / REFERENCE_HEIGHT_M
         super().__init__(body_parts(skeleton, rig, s, colors, mover=mover), GazeigaFace(s, colors))
 
 

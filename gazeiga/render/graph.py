@@ -10,7 +10,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.camera import auto_corner, screen_points
-from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
+from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
@@ -87,7 +87,7 @@ class SceneGraph:
         for t in scene.targets:
             if t.body == "person":
                 h = float(t.size[1])
-                parts = humanoid_parts(h / 1.75, {**DEFAULT_COLORS, "shirt": tuple(t.color),
+                parts = humanoid_parts(h / REFERENCE_HEIGHT_M, {**DEFAULT_COLORS, "shirt": tuple(t.color),
                                                   "hair": (0.30, 0.20, 0.10)}, eyes_in_head=True, detail=0)
                 self.people.append((t, humanoid(h), {j: self._add(p) for j, p in parts.items()}))
             else:

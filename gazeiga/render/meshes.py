@@ -12,7 +12,7 @@ import numpy as np
 import trimesh
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import humanoid
+from gazeiga.anim.motion import REFERENCE_HEIGHT_M, humanoid
 from gazeiga.anim.scene import CHARACTER_COLORS
 
 DEFAULT_COLORS = {"skin": (0.87, 0.70, 0.56), "shirt": (0.22, 0.42, 0.72), "trousers": (0.20, 0.20, 0.24),
@@ -219,7 +219,7 @@ def head_parts(s: float, colors: dict, eyes: np.ndarray, *, eyes_in_head: bool, 
 
 def face_parts(s: float, colors: dict, detail: int) -> dict:
     """{"head", "eye_l", "eye_r"} -> part: the head and its eyeballs (each in its joint's frame)."""
-    sk = humanoid(1.75 * s)
+    sk = humanoid(REFERENCE_HEIGHT_M * s)
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
     eye = _eyeball(EYE_RADIUS_M * s * HEAD_SCALE, colors, (0.0, 0.0, 0.0), detail)
     return {"head": merge_parts(head_parts(s, colors, eyes, eyes_in_head=False, detail=detail)), "eye_l": eye, "eye_r": eye}
@@ -248,7 +248,7 @@ def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail
         parts[f"ankle_{side}"] = [box_part((0.10 * s, 0.07 * s, 0.25 * s), (0, -0.025 * s, 0.05 * s), c["shoes"])]
     out = {joint: merge_parts(p) for joint, p in parts.items()}
     if eyes_in_head:
-        sk = humanoid(1.75 * s)
+        sk = humanoid(REFERENCE_HEIGHT_M * s)
         return {**out, "head": merge_parts(head_parts(s, c, sk.offsets[sk.indices("eye_l", "eye_r")], eyes_in_head=True,
                                                  detail=detail))}
     return {**out, **face_parts(s, c, detail)}
@@ -257,7 +257,7 @@ def humanoid_parts(s: float, colors: dict, *, eyes_in_head: bool = False, detail
 def head_sphere(s: float) -> tuple:
     """(centre (3,), radius m) of a sphere around every part of the head, in the head joint's frame: the
     face close-up keeps it in view, so the whole head stays in frame however the head turns."""
-    sk = humanoid(1.75 * s)
+    sk = humanoid(REFERENCE_HEIGHT_M * s)
     eyes = sk.offsets[sk.indices("eye_l", "eye_r")]
     part = merge_parts(head_parts(s, DEFAULT_COLORS, eyes, eyes_in_head=True, detail=0))
     points = part[0]
