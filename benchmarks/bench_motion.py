@@ -31,8 +31,8 @@ GOAL_READ_S, GOAL_RENDER = 0.2, 0.8
 
 
 def read_times(repeats: int) -> tuple[list, int, int]:
-    from gazeiga.formats.bvh import resampled_bvh
     from gazeiga.formats.bvh_reader import load_bvh, take_of
+    from gazeiga.formats.bvh_writer import resampled_bvh
 
     text = resampled_bvh(load_bvh(TAKE), 0.0, 6.0, 999 / 6.0)
     with tempfile.TemporaryDirectory() as folder:

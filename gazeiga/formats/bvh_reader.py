@@ -6,7 +6,7 @@ by axis); zero-length joints; End Sites; any indentation or none; CRLF; tokens s
 way. Frame 0 is taken as a reference pose and skipped when it is one (see
 `gazeiga.anim.take.reference_pose_frame`). Every error is one line `file:line: what; what to do`.
 The HIERARCHY text and every frame's numbers are kept as written, for the export
-(`gazeiga.formats.bvh.take_to_bvh`), which rewrites only the values it must.
+(`gazeiga.formats.bvh_writer.take_to_bvh`), which rewrites only the values it must.
 """
 
 from __future__ import annotations

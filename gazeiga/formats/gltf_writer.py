@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion, motion_source
-from gazeiga.anim.gaze import animate
+from gazeiga.anim.base import motion_source
+from gazeiga.anim.motion import Motion
 from gazeiga.errors import GazeigaError
 from gazeiga.formats.gltf_data import BIN_CHUNK, GLB_MAGIC, JSON_CHUNK, load_document, uri_bytes
 
@@ -26,16 +26,20 @@ ANIMATION_NAME = "gazeiga gaze"
 ROLES = ("chest", "neck", "head", "eye_l", "eye_r")
 
 
-def scene_glb(scene, genome, fps: float) -> tuple[bytes, list]:
-    """(GLB bytes, notes) of `genome`'s gaze on the scene's mesh character."""
+def glb_motion(scene, fps: float) -> tuple:
+    """(the scene whose motion the GLB holds, its times): the clip's frames of the mesh character."""
+    return scene, scene.frame_times(fps)
+
+
+def scene_glb(scene, base: Motion, gazed: Motion, fps: float) -> tuple[bytes, list]:
+    """(GLB bytes, notes): the scene's mesh character with the gazed motion `gazed` (made from `base`, at
+    `glb_motion`'s times) added as one animation."""
     source = motion_source(scene)
     path = scene.character.mesh_path
     doc, raw, buffers = load_document(Path(path))
     if hashlib.sha256(raw).hexdigest() != source.file.digest:
         raise GazeigaError(f"{path}: the character file changed since the scene was read; run the command again")
-    times = scene.frame_times(fps)
-    base = base_motion(scene, times=times)
-    gazed = animate(scene, genome, fps, base=base).motion
+    times = base.times
     data = json.loads(json.dumps(doc.raw))        # a copy to add to
     blob = _one_buffer(data, doc, buffers, Path(path))
     channels = _channels(source, base, gazed, times)

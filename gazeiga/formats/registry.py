@@ -14,6 +14,8 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from gazeiga.anim.base import base_motion
+from gazeiga.anim.gaze import animate
 from gazeiga.errors import GazeigaError, MotionError
 
 
@@ -39,18 +41,24 @@ class InputFormat:
 @dataclass(frozen=True)
 class ResultFormat:
     """One result file a scene's character can be exported to: `applies(scene)` says whether this
-    character has it; write(scene, genome, fps) -> (bytes or str, notes)."""
+    character has it; motion(scene, fps) -> (the scene whose motion the file holds, its times or None
+    for the clip's frames); write(that scene, base, gazed, fps) -> (bytes or str, notes), given the base
+    motion and the gazed one: a writer writes a gazed motion, it does not gaze one."""
 
     name: str
     suffix: str
     applies: str
+    motion: str
     write: str
 
     def applies_to(self, scene) -> bool:
         return bool(_function(self.applies)(scene))
 
     def result(self, scene, genome, fps: float):
-        return _function(self.write)(scene, genome, fps)
+        """The file of `genome`'s gaze on the scene's character: the motion this file holds, gazed, written."""
+        shown, times = _function(self.motion)(scene, fps)
+        base = base_motion(shown, fps) if times is None else base_motion(shown, times=times)
+        return _function(self.write)(shown, base, animate(shown, genome, fps, base=base).motion, fps)
 
 
 # max_bytes: the one size cap of each format, enforced by its reader (and by a run copying its files).
@@ -60,10 +68,11 @@ GLTF = InputFormat("glTF 2.0", (".glb", ".gltf", ".vrm"), "character", 64 << 20,
                    "gazeiga.formats.gltf_reader:load_gltf", "gazeiga.formats.gltf_reader:gltf_files")
 INPUTS = (BVH, GLTF)
 
-RESULTS = (
-    ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:has_bvh", "gazeiga.formats.bvh:scene_bvh"),
-    ResultFormat("glTF binary", ".glb", "gazeiga.formats.registry:has_mesh", "gazeiga.formats.gltf_writer:scene_glb"),
-)
+BVH_RESULT = ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:has_bvh", "gazeiga.formats.bvh_writer:bvh_motion",
+                          "gazeiga.formats.bvh_writer:scene_bvh")
+GLB_RESULT = ResultFormat("glTF binary", ".glb", "gazeiga.formats.registry:has_mesh",
+                          "gazeiga.formats.gltf_writer:glb_motion", "gazeiga.formats.gltf_writer:scene_glb")
+RESULTS = (BVH_RESULT, GLB_RESULT)
 
 
 def _function(name: str):

@@ -21,7 +21,7 @@ from gazeiga.anim import geometry
 from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid
 from gazeiga.errors import RenderError
-from gazeiga.render.body import body_parts
+from gazeiga.render.bone_capsules import body_parts
 from gazeiga.render.meshes import DEFAULT_COLORS, face_parts, head_sphere, humanoid_parts
 
 FACE = ("head", "eye_l", "eye_r")
@@ -172,7 +172,7 @@ class ProceduralBody(RigidBody):
 
 
 class CapsuleBody(RigidBody):
-    """Capsules on a take's bones (`gazeiga.render.body.body_parts`), gazeiga's face on its head."""
+    """Capsules on a take's bones (`gazeiga.render.bone_capsules.body_parts`), gazeiga's face on its head."""
 
     def __init__(self, skeleton, rig, height_m: float, colors: dict, mover: int = 0):
         s = height_m / REFERENCE_HEIGHT_M

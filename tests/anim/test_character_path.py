@@ -12,7 +12,7 @@ from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
-from gazeiga.formats.gltf_writer import scene_glb
+from gazeiga.formats.registry import GLB_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -73,7 +73,7 @@ def test_its_head_turns_to_the_target_from_where_the_path_has_it(tmp_path):
 def test_the_glb_keeps_the_clip_in_place_and_says_so(tmp_path):
     scene = walker(tmp_path)
     genome = genome_from_dict(GENOME, GenomeSpace.from_scene(scene))
-    raw, notes = scene_glb(scene, genome, 10)
+    raw, notes = GLB_RESULT.result(scene, genome, 10)
     assert raw[:4] == b"glTF" and any("keeps its clip in place" in n for n in notes)
 
 

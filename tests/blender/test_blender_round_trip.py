@@ -20,7 +20,7 @@ from synthetic_bvh import make_take  # noqa: E402
 from test_bvh_export import fk, genome, scene_over  # noqa: E402
 
 from gazeiga.anim.base import motion_source
-from gazeiga.formats.bvh import scene_bvh  # noqa: E402
+from gazeiga.formats.registry import BVH_RESULT  # noqa: E402
 
 BLENDER = shutil.which("blender")
 pytestmark = [pytest.mark.blender, pytest.mark.timeout(1200), pytest.mark.skipif(BLENDER is None, reason="no blender (make test-blender installs it)")]
@@ -45,7 +45,7 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
     take = make_take(convention, mixed_orders=convention == "mixamo", turn_deg_s=10.0, positions_everywhere=False)
     scene = scene_over(tmp_path, take)
     # he looks down at the post's foot: a pitch tilts the head bone (a yaw turns it about its own length)
-    text, _ = scene_bvh(scene, genome(scene, head=1.0, chest=0.5, height=0.1), 30)
+    text, _ = BVH_RESULT.result(scene, genome(scene, head=1.0, chest=0.5, height=0.1), 30)
     exported = tmp_path / "export.bvh"
     exported.write_text(text)
     head = motion_source(scene).skeleton.names[motion_source(scene).rig.index("head")]

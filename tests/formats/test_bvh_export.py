@@ -12,9 +12,9 @@ from synthetic_bvh import euler, make_take, without_rotations
 from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.take import FRAME_SLACK
-from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.bvh_reader import parse_bvh
 from gazeiga.formats.genome_json import genome_from_dict
+from gazeiga.formats.registry import BVH_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -85,8 +85,24 @@ def fk(parsed, joint: str, frame: int) -> np.ndarray:
 def test_no_gaze_exports_the_input_unchanged(tmp_path, convention):
     take = make_take(convention, newline="\r\n" if convention == "unreal" else "\n")
     scene = scene_over(tmp_path, take)
-    text, _ = scene_bvh(scene, genome(scene), 30)
+    text, _ = BVH_RESULT.result(scene, genome(scene), 30)
     assert text == take.text
+
+
+def test_the_writer_writes_the_gazed_motion_it_is_handed(tmp_path):
+    """scene_bvh gazes nothing itself: handed the base motion as the gazed one it writes the file as it
+    came, handed the registry's gazed motion it writes the registry's export."""
+    from gazeiga.formats.bvh_writer import bvh_motion, scene_bvh
+
+    take = make_take("cmu-3dsmax", turn_deg_s=10.0)
+    scene = scene_over(tmp_path, take)
+    g = genome(scene, head=1.0)
+    shown, times = bvh_motion(scene, 30)
+    base = base_motion(shown, times=times)
+    assert scene_bvh(shown, base, base, 30)[0] == take.text
+    gazed = animate(shown, g, 30, base=base).motion
+    assert scene_bvh(shown, base, gazed, 30) == BVH_RESULT.result(scene, g, 30)
+    assert scene_bvh(shown, base, gazed, 30)[0] != take.text
 
 
 @pytest.mark.parametrize("convention, eyes", [("cmu-3dsmax", False), ("cmu-daz", True), ("mixamo", True),
@@ -96,7 +112,7 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
                      turn_deg_s=10.0)
     scene = scene_over(tmp_path, take)
     g = genome(scene, head=1.0, eye=1.0 if eyes else 0.0)
-    text, notes = scene_bvh(scene, g, 30)
+    text, notes = BVH_RESULT.result(scene, g, 30)
     assert bool(notes) == (not eyes)
     source = motion_source(scene)
     parsed, original = Bvh(text), Bvh(take.text)
@@ -139,7 +155,7 @@ def test_a_chest_without_rotation_channels_still_leaves_the_head_on_the_target(t
     (tmp_path / "scene.toml").write_text(SCENE)
     scene = load_scene(tmp_path / "scene.toml")
     g = genome(scene, head=1.0, chest=0.8)
-    text, notes = scene_bvh(scene, g, 30)
+    text, notes = BVH_RESULT.result(scene, g, 30)
     assert any("Chest2" in n for n in notes)
     source, parsed = motion_source(scene), Bvh(text)
     to_file = np.linalg.inv(source.placement)

@@ -18,7 +18,8 @@ from gazeiga.cli import cli
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.gltf_reader import load_gltf
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.gltf_writer import ANIMATION_NAME
+from gazeiga.formats.registry import GLB_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -57,7 +58,7 @@ def genome(scene):
 def test_the_export_is_the_character_plus_one_gaze_clip(tmp_path):
     write_glb(tmp_path / "hero.glb")
     scene = load_scene(scene_file(tmp_path))
-    raw, notes = scene_glb(scene, genome(scene), 30)
+    raw, notes = GLB_RESULT.result(scene, genome(scene), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     before, after = load_gltf(tmp_path / "hero.glb"), load_gltf(tmp_path / "out.glb")
     assert before.names == after.names and before.parents == after.parents
@@ -83,7 +84,7 @@ def test_the_export_is_the_character_plus_one_gaze_clip(tmp_path):
 def test_the_head_looks_at_the_target_in_the_keep_phase(tmp_path):
     write_glb(tmp_path / "hero.glb", odd_axes=True)
     scene = load_scene(scene_file(tmp_path))
-    raw, _ = scene_glb(scene, genome(scene), 30)
+    raw, _ = GLB_RESULT.result(scene, genome(scene), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     after = load_gltf(tmp_path / "out.glb")
     source = motion_source(scene)

@@ -18,10 +18,9 @@ from gazeiga.anim.character import place_character, rest_points
 from gazeiga.anim.gaze import animate
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
-from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.gltf_reader import load_gltf
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
-from gazeiga.formats.registry import has_bvh
+from gazeiga.formats.gltf_writer import ANIMATION_NAME
+from gazeiga.formats.registry import BVH_RESULT, GLB_RESULT, has_bvh
 from gazeiga.formats.scene_toml import load_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -73,7 +72,7 @@ def test_the_export_poses_the_character_as_the_scene_did(tmp_path):
     """The GLB's one added clip, read back and placed as the scene places the character, gives every node
     the world transform the gazed scene motion gave it (the take's path carried by the root nodes)."""
     scene = load_scene(character_scene(tmp_path, odd_axes=True))
-    raw, _ = scene_glb(scene, genome(scene), 30)
+    raw, _ = GLB_RESULT.result(scene, genome(scene), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     after = load_gltf(tmp_path / "out.glb")
     assert [c.name for c in after.clips] == ["Idle", ANIMATION_NAME]
@@ -136,10 +135,10 @@ def test_the_bvh_export_is_the_takes_own_file_with_the_take_alone_gaze(tmp_path)
     frames, the gaze on its own head (the issue's "the BVH export onto the take's skeleton stays")."""
     scene = load_scene(character_scene(tmp_path, odd_axes=True))
     assert has_bvh(scene)
-    text, _ = scene_bvh(scene, genome(scene), 30)
+    text, _ = BVH_RESULT.result(scene, genome(scene), 30)
     alone = tmp_path / "alone.toml"
     alone.write_text(scene_file(tmp_path, extra=KEYS).read_text().replace('mesh = "hero.glb"\n', ""))
     take_scene = load_scene(alone)
-    expected, _ = scene_bvh(take_scene, genome(take_scene), 30)
+    expected, _ = BVH_RESULT.result(take_scene, genome(take_scene), 30)
     assert text == expected
     assert text != (tmp_path / "walk.bvh").read_text()                     # the gaze is in it

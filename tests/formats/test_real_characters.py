@@ -15,7 +15,8 @@ from gazeiga.anim.base import motion_source
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.gltf_reader import gltf_files, load_gltf
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.gltf_writer import ANIMATION_NAME
+from gazeiga.formats.registry import GLB_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -51,7 +52,7 @@ def test_kenney_with_its_head_named_exports_its_gaze(tmp_path):
     g = dict(json.loads('{"target": "sign", "offset": [0, 1.4, 0], "t_start": 0.3, "t_in": 1.0, "t_out": 2.2, '
                         '"t_end": 2.8, "blend": {"eye": 1, "head": 1, "chest": 0.3}, "threshold": {"eye": 0, '
                         '"head": 0, "chest": 15}, "max": {"eye": 35, "head": 75, "chest": 30}}'))
-    raw, _ = scene_glb(scene, genome_from_dict(g, GenomeSpace.from_scene(scene)), 30)
+    raw, _ = GLB_RESULT.result(scene, genome_from_dict(g, GenomeSpace.from_scene(scene)), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     out = load_gltf(tmp_path / "out.glb")                     # the texture is inside it now
     assert [c.name for c in out.clips][-1] == ANIMATION_NAME

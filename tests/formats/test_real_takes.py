@@ -14,8 +14,8 @@ from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that rea
 from synthetic_bvh import euler
 
 from gazeiga.anim.base import motion_source
-from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.genome_json import genome_from_dict
+from gazeiga.formats.registry import BVH_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -75,7 +75,7 @@ def test_a_real_take_exports_its_own_values_and_the_face_turns_to_the_target(tmp
                           "t_end": 1.8, "blend": {"eye": 1.0, "head": 1.0, "chest": 0.4},
                           "threshold": {"eye": 0.0, "head": 0.0, "chest": 0.0},
                           "max": {"eye": 45.0, "head": 75.0, "chest": 40.0}}, GenomeSpace.from_scene(scene))
-    text, _ = scene_bvh(scene, g, 30)
+    text, _ = BVH_RESULT.result(scene, g, 30)
     original = (TAKES / take).read_bytes().decode()
     assert text.split("MOTION")[0] == original.split("MOTION")[0]
     ours, theirs = Bvh(text), Bvh(original)

@@ -17,7 +17,7 @@ def test_every_entry_resolves():
         assert callable(registry._function(f.read)) and callable(registry._function(f.files))
         assert all(s.startswith(".") and s == s.lower() for s in f.suffixes)
     for f in registry.RESULTS:
-        assert callable(registry._function(f.applies)) and callable(registry._function(f.write))
+        assert all(callable(registry._function(name)) for name in (f.applies, f.motion, f.write))
 
 
 def test_suffix_chooses_the_reader():

@@ -11,7 +11,7 @@ import pytest
 
 from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.formats.scene_toml import load_scene
-from gazeiga.render.body import body_parts, regions
+from gazeiga.render.bone_capsules import body_parts, regions
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.graph import SKY, closeup_corner
 from gazeiga.render.meshes import DEFAULT_COLORS

@@ -7,8 +7,8 @@ import pytest
 
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import forward_kinematics
-from gazeiga.formats.bvh import CM_PER_M, motion_to_bvh
 from gazeiga.formats.bvh_reader import parse_bvh, take_of
+from gazeiga.formats.bvh_writer import CM_PER_M, motion_to_bvh
 
 FPS = 15
 

@@ -15,8 +15,7 @@ import re
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion, motion_source
-from gazeiga.anim.gaze import animate
+from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import Motion, Skeleton
 from gazeiga.anim.take import Placement
 from gazeiga.errors import GazeigaError
@@ -112,11 +111,10 @@ def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
     return local
 
 
-def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
-    """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
-    with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
-    procedural man or a mesh character, its skeleton (`motion_to_bvh`); for a mesh character driven by
-    a take, the take's own file with the gaze the take alone would have (placed as the scene says)."""
+def bvh_motion(scene, fps: float) -> tuple:
+    """(the scene whose motion the BVH holds, the times it is sampled at or None for the clip's frames):
+    a take's own frames in the scene's window; for a mesh character driven by a take, the take alone
+    (placed as the scene says); for the procedural man or a mesh character, the clip's frames."""
     c = scene.character
     if c.mesh is not None and c.take is not None:
         alone = Placement(start_s=c.placement.start_s, position=c.placement.position,
@@ -124,15 +122,21 @@ def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
         c = dataclasses.replace(c, mesh=None, mesh_file="", mesh_path="", placement=alone)
         scene = dataclasses.replace(scene, character=c)
     if c.take is None or c.mesh is not None:
-        return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
-    source = motion_source(scene)
-    bvh = load_bvh(scene.character.motion_path)
-    if bvh.digest != scene.character.take.source_digest:
+        return scene, None
+    return scene, motion_source(scene).native_times(scene.duration_s)
+
+
+def scene_bvh(scene, base: Motion, gazed: Motion, fps: float) -> tuple[str, list]:
+    """(BVH text, notes) of the gazed motion `gazed` (made from `base`, both as `bvh_motion` chose, of its
+    `scene`): a take's own file with the gaze on its mapped joints at those frames (`take_to_bvh`); for
+    the procedural man or a mesh character, its skeleton (`motion_to_bvh`)."""
+    c = scene.character
+    if c.take is None or c.mesh is not None:
+        return motion_to_bvh(gazed, fps), []
+    bvh = load_bvh(c.motion_path)
+    if bvh.digest != c.take.source_digest:
         raise GazeigaError(f"{bvh.path}: the motion file changed since the scene was read; run the command again")
-    times = source.native_times(scene.duration_s)
-    base = base_motion(scene, times=times)
-    gazed = animate(scene, genome, fps, base=base).motion
-    return take_to_bvh(bvh, base, gazed, source.frames_of(times))
+    return take_to_bvh(bvh, base, gazed, motion_source(scene).frames_of(base.times))
 
 
 def resampled_bvh(bvh, start_s: float, duration_s: float, fps: float) -> str:
