@@ -84,7 +84,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
             raise RunError(f"{scene_path}: {key} = {name!r}: a run keeps a copy of the file beside its scene, so "
                            f"it must be in the scene's folder or below it (e.g. motions/walk.bvh)")
     rule = None if not policy.auto else {"max_votes": policy.max_votes, "boundary": policy.boundary,
-                                         "exponent": policy.exponent, "model_weight": policy.model_weight}
+                                         "exponent": policy.exponent}
     config = RunConfig(target.name, secrets.token_hex(4), str(scene_path), scene.digest, options.seed, policy.encode(),
                        options.engine, options.render, options.ga, options.shifts, rule)
     make_folder(target.parent, run_dir)

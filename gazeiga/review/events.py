@@ -105,7 +105,9 @@ class RunConfig:
     render: RenderSettings
     iga: IGAConfig
     shifts: int = 1          # gaze shifts a clip holds (1, the paper's, for runs made before sequences)
-    quorum_rule: dict | None = None  # "auto": {"max_votes", "boundary", "exponent", "model_weight"}
+    # "auto": {"max_votes", "boundary", "exponent"}. A run's quorum asks no engine for a prior, so its rule
+    # holds no model_weight (runs made before it was left out hold model_weight 0.0, dropped on reading).
+    quorum_rule: dict | None = None
 
     @property
     def policy(self) -> Quorum:
@@ -146,8 +148,12 @@ def _quorum(config: dict) -> tuple:
     """(quorum, quorum_rule) of a `created` event: a whole number >= 1 and no rule, or "auto" and its rule."""
     if config.get("quorum") != AUTO:
         return whole(config, "quorum", "config.", minimum=1), None
-    rule = table(config, "quorum_rule", "config.")
-    names = ("max_votes", "boundary", "exponent", "model_weight")
+    rule = dict(table(config, "quorum_rule", "config."))
+    names = ("max_votes", "boundary", "exponent")
+    weight = rule.pop("model_weight", 0.0)   # held by runs made before the rule left it out: always 0.0
+    if isinstance(weight, bool) or weight != 0.0:
+        raise BadEvent("config.quorum_rule.model_weight", f"must be 0.0 (a run's quorum asks no engine for a "
+                       f"prior), got {shown(weight)}")
     if sorted(rule) != sorted(names):
         raise BadEvent("config.quorum_rule", f"must hold exactly {', '.join(names)}, got {shown(sorted(rule))}")
     try:

@@ -19,6 +19,7 @@ from gazeiga.review.journal import read_journal
 from gazeiga.review.run import Run
 
 BEFORE = Path(__file__).resolve().parent.parent / "data" / "before-sequences"
+BEFORE_RULE = BEFORE.parent / "before-quorum-rule"   # auto quorum runs whose rule holds model_weight 0.0
 DEMO_SEQUENCE = DEMO_GENOME.parent / "demo-sequence.json"
 
 
@@ -147,6 +148,22 @@ def test_a_run_made_before_sequences_exports_the_same_files(tmp_path, engine):
     for name in ["history.csv", *(p.name for p in before.glob("best-*.json"))]:
         assert (tmp_path / "export" / name).read_bytes() == (before / name).read_bytes(), name
     assert done["id"] == json.loads((before / "export.json").read_text())["id"]
+
+
+@pytest.mark.parametrize("engine", ["paper", "assisted"])
+def test_an_auto_quorum_run_whose_rule_held_model_weight_replays_to_the_same_decisions(tmp_path, engine):
+    """A run's quorum rule no longer holds model_weight (no engine's prior reaches a run's quorum); a
+    journal from before, which holds 0.0, replays, and today's run of its votes decides the same."""
+    old_dir = shutil.copytree(BEFORE_RULE / engine, tmp_path / "old")
+    old = read_journal(old_dir)
+    assert old[0]["config"]["quorum_rule"]["model_weight"] == 0.0
+    run = Run(old_dir)
+    assert run.state.finished and run.config.policy.auto and run.config.policy.max_votes == 3
+    new = replay_votes(old_dir, tmp_path / "new")
+    assert sorted(new[0]["config"]["quorum_rule"]) == ["boundary", "exponent", "max_votes"]
+    strip = lambda events: [{k: v for k, v in e.items() if k not in ("crc", "seq")}  # noqa: E731
+                            for e in events if e["event"] in DECISIONS]
+    assert strip(new) == strip(old)
 
 
 def test_generation_zero_of_a_one_shift_run_is_drawn_as_before(tmp_path):
