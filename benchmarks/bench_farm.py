@@ -70,7 +70,7 @@ def timed_render(**executor) -> tuple[float, float, list]:
     with tempfile.TemporaryDirectory(prefix="bench-farm-") as tmp:
         jobs = generation0_jobs(Path(tmp))
         start = time.perf_counter()
-        outcomes = farm.render_jobs(jobs, **executor)
+        outcomes = farm.render_jobs(jobs, farm.Farm(**executor))
         wall = time.perf_counter() - start
         assert all(o.rendered for o in outcomes)
         return wall, overhead_s(wall, outcomes), [o.seconds for o in outcomes]
@@ -163,7 +163,7 @@ def time_advance(repeats: int) -> dict:
                 "now": [sys.executable, "-m", "gazeiga"]}
     with tempfile.TemporaryDirectory(prefix="bench-advance-") as tmp:
         base = Path(tmp) / "run"
-        render_round(create_run(base, ROOT / "scenes" / "crossing.toml", RunOptions(seed=SEED)), workers=2)
+        render_round(create_run(base, ROOT / "scenes" / "crossing.toml", RunOptions(seed=SEED)), farm.Farm(workers=2))
         for m in Run(base).state.open_round.matches:
             Run(base).record_vote("bench", m, "A-1")
         times: dict = {}
@@ -236,7 +236,7 @@ def print_executors(results: dict, repeats: int) -> tuple[float, float, float]:
 def print_pairs(repeats: int) -> tuple[dict, dict]:
     with tempfile.TemporaryDirectory(prefix="bench-pairs-") as tmp:
         jobs = generation0_jobs(Path(tmp) / "clips")
-        farm.render_jobs(jobs, workers=2)
+        farm.render_jobs(jobs, farm.Farm(workers=2))
         pairs = time_pairs([Path(j.out_path) for j in jobs], Path(tmp), repeats)
     print(f"\n{'compose pairs (cached clips)':<34} {'round 2 (2 pairs)':>18} {'final (1 pair)':>15}")
     for name, (round2, final) in pairs.items():

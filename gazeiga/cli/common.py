@@ -117,6 +117,8 @@ def render_options(fn):
 
 
 def farm_options(fn):
+    """--workers, --dask, --silent, handed to the command as one `farm: gazeiga.farm.Farm` whose progress
+    is a `Progress` bar (the command closes it)."""
     fn = _one_farm(fn)
     fn = click.option("--silent", is_flag=True, help="No progress bar.")(fn)
     fn = click.option("--dask", envvar="GAZEIGA_DASK", metavar="tcp://HOST:8786", callback=_dask_address,
@@ -143,13 +145,15 @@ def _one_farm(fn):
     GAZEIGA_DASK set in the environment."""
 
     @functools.wraps(fn)
-    def wrapper(*args, workers, dask, **kwargs):
+    def wrapper(*args, workers, dask, silent, **kwargs):
+        from gazeiga.farm import Farm
+
         if workers is not None and dask is not None:
             if click.get_current_context().get_parameter_source("dask").name == "ENVIRONMENT":
                 dask = None
             else:
                 raise click.UsageError("--workers is for local processes and --dask for a scheduler: give one of them")
-        return fn(*args, workers=workers, dask=dask, **kwargs)
+        return fn(*args, farm=Farm(workers, dask, Progress("rendering clips", silent)), **kwargs)
 
     return wrapper
 

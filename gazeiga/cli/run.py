@@ -11,7 +11,6 @@ import time
 import click
 
 from gazeiga.cli.common import (
-    Progress,
     cli,
     engine_option,
     farm_options,
@@ -26,16 +25,15 @@ from gazeiga.cli.common import (
 )
 
 
-def render_round(run, workers, dask, silent, quiet=False) -> None:
-    """Render what the open round lacks; say what was rendered (`quiet`: say nothing if nothing was)."""
+def render_round(run, farm, quiet=False) -> None:
+    """Render what the open round lacks on `farm`; say what was rendered (`quiet`: say nothing if nothing was)."""
     from gazeiga.review.rendering import render_round as render
 
-    progress = Progress("rendering clips", silent)
     start = time.perf_counter()
     try:
-        done = render(run, workers=workers, dask=dask, progress=progress)
+        done = render(run, farm)
     finally:
-        progress.close()
+        farm.progress.close()
     say_rendered(run, done, time.perf_counter() - start, quiet)
 
 
@@ -92,7 +90,7 @@ def _power_of_two(ctx, param, n: int) -> int:
 @farm_options
 @user_errors
 def new(run_dir, scene_path, seed, population, generations, quorum, max_votes, engine, shifts, settings,
-        seed_genomes, no_render, workers, dask, silent):
+        seed_genomes, no_render, farm):
     """Create a run: generation 0 (equal shares of each target, or of each target sequence with
     --shifts) with round 1 open.
 
@@ -121,7 +119,7 @@ def new(run_dir, scene_path, seed, population, generations, quorum, max_votes, e
     click.echo(f"created {run.dir}: {population} individuals, seed {seed}, {engine} engine{sequence}, clips "
                f"{settings.width}x{settings.height} at {settings.fps:g} fps ({settings.gl})")
     if not no_render:
-        render_round(run, workers, dask, silent)
+        render_round(run, farm)
     next_steps(run)
 
 
@@ -129,7 +127,7 @@ def new(run_dir, scene_path, seed, population, generations, quorum, max_votes, e
 @run_argument
 @farm_options
 @user_errors
-def render(run_dir, workers, dask, silent):
+def render(run_dir, farm):
     """Render the open round's missing clips and pairs with the run's render settings (idempotent:
     safe to re-run, safe to kill).
 
@@ -137,7 +135,7 @@ def render(run_dir, workers, dask, silent):
     Example:
       gazeiga render renders/demo --workers 2
     """
-    render_round(open_run(run_dir), workers, dask, silent)
+    render_round(open_run(run_dir), farm)
 
 
 def invoked_as() -> tuple:
@@ -227,7 +225,7 @@ def _ballot_back(ballot: dict, n_matches: int) -> str:
 @click.option("--no-render", is_flag=True, help="Do not render the next round's clips and pairs now.")
 @farm_options
 @user_errors
-def advance(run_dir, no_render, workers, dask, silent):
+def advance(run_dir, no_render, farm):
     """Close the round once every match is decided by its quorum; open the next round, breed the next
     generation, or (after the last) finish and export. Safe to re-run after a crash.
 
@@ -243,13 +241,11 @@ def advance(run_dir, no_render, workers, dask, silent):
         for step in done.steps:
             click.echo(step)
 
-    progress = Progress("rendering clips", silent)
     try:
         # advance writes the export before anything is printed: a closed standard output cannot stop it.
-        done = advance_and_render(run, render=not no_render, workers=workers, dask=dask, progress=progress,
-                                  advanced=say_steps)
+        done = advance_and_render(run, render=not no_render, farm=farm, advanced=say_steps)
     finally:
-        progress.close()
+        farm.progress.close()
     if done.advanced.exported:
         say_exported(done.advanced.exported)
     elif run.state.finished:

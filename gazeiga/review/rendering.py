@@ -28,18 +28,18 @@ def clip_jobs(run, idents) -> list:
     return [farm.ClipJob.create(run.scene, run.genome(i), run.settings, run.clip_path(i)) for i in idents]
 
 
-def render_clips(run, idents, *, workers=None, dask=None, progress=None) -> list:
-    """Render the clips of `idents` that are missing; the farm's outcomes, one per id."""
-    return farm.render_jobs(clip_jobs(run, idents), workers=workers, dask=dask, progress=progress)
+def render_clips(run, idents, on: farm.Farm = farm.Farm()) -> list:
+    """Render the clips of `idents` that are missing on the farm `on`; its outcomes, one per id."""
+    return farm.render_jobs(clip_jobs(run, idents), on)
 
 
-def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
+def render_round(run, on: farm.Farm = farm.Farm()) -> dict:
     """Render what the open round lacks: clips of the current generation, then its pairs and the
     generation's contact sheet. A pair is composed as soon as both its clips exist, in a thread of
     its own beside the clips still rendering (clips are rendered in match order, so the first pairs
     are ready first). Idempotent, and safe beside another render of the same run: each clip, pair and
     sheet is claimed (`gazeiga.fsio.claim`) by the process making it, the others wait and find it
-    done. Returns {"clips": rendered, "pairs": composed} by this process."""
+    done. Clips render on the farm `on`. Returns {"clips": rendered, "pairs": composed} by this process."""
     sweep_tree(run.dir)  # what killed writers left, whether or not there is anything to render
     rnd = run.state.open_round
     if rnd is None:
@@ -49,11 +49,10 @@ def render_round(run, *, workers=None, dask=None, progress=None) -> dict:
     missing = [i for i in everyone if not run.clip_path(i).exists()]
     with _Pairs(run, rnd) as pairs:
         pairs.start_ready()
-        outcomes = render_clips(run, missing, workers=workers, dask=dask,
-                                progress=pairs.settled(progress)) if missing else []
+        outcomes = render_clips(run, missing, on.reporting(pairs.settled(on.progress))) if missing else []
         pairs.start_ready()
     for match, out, match_id, error in pairs.mismatched:   # a clip of other settings: rendered again, once
-        _compose_again(run, match, out, match_id, error, workers, dask)
+        _compose_again(run, match, out, match_id, error, on.reporting(None))
     sheet = run.layout.contact_sheet(run.state.current.number)
     with claim(sheet):
         if compose.sheet_text(sheet).get(SHEET_KEY) != sheet_content(run):
@@ -118,13 +117,13 @@ def _compose(run, match, out, clips, match_id) -> None:
                          clips=clips, match_id=match_id)
 
 
-def _compose_again(run, match, out, match_id, error: ClipMismatch, workers, dask) -> None:
+def _compose_again(run, match, out, match_id, error: ClipMismatch, on: farm.Farm) -> None:
     """The pair whose clip `error` names is not of the run's settings (a farm job line run with other
     options wrote it): that clip is rendered again, once, and the pair composed from the new one."""
     paths = {run.clip_path(i): i for i in (match.a, match.b)}
     if Path(error.clip) not in paths:
         raise error
-    render_clips(run, [paths[Path(error.clip)]], workers=workers, dask=dask)
+    render_clips(run, [paths[Path(error.clip)]], on)
     s = run.settings
     with claim(out):
         if not out.exists():

@@ -8,6 +8,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from gazeiga.farm import Farm
 from gazeiga.review.rendering import render_round
 from gazeiga.review.run import Advanced
 
@@ -23,12 +24,11 @@ class Progressed:
     render_s: float = 0.0
 
 
-def advance_and_render(run, *, render: bool = True, workers: int | None = None, dask=None,
-                       progress: Callable[[int, int], None] | None = None,
+def advance_and_render(run, *, render: bool = True, farm: Farm = Farm(),
                        advanced: Callable[[Advanced], None] | None = None) -> Progressed:
     """Advance `run` (`Run.advance`; with `render` False the answer's clip is not rendered for the
-    export either), then render the open round's missing clips and pairs on the farm (`workers` local
-    processes or a `dask` scheduler; `progress(done, total)` as clips settle). `advanced(Advanced)` is
+    export either), then render the open round's missing clips and pairs on `farm` (its local
+    processes or Dask scheduler, reporting to its progress as clips settle). `advanced(Advanced)` is
     called between the two, so a front end can say what was done before the render starts. Safe to
     re-run after a crash: both halves are resumable."""
     done = run.advance(render_missing=render)
@@ -37,5 +37,5 @@ def advance_and_render(run, *, render: bool = True, workers: int | None = None, 
     if not render or done.exported or run.state.finished or run.state.open_round is None:
         return Progressed(done)
     start = time.perf_counter()
-    rendered = render_round(run, workers=workers, dask=dask, progress=progress)
+    rendered = render_round(run, farm)
     return Progressed(done, rendered, time.perf_counter() - start)

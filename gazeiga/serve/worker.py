@@ -27,15 +27,16 @@ def _die_with(server_pid: int) -> None:
 
 def main(argv: list) -> int:
     from gazeiga.errors import GazeigaError
+    from gazeiga.farm import Farm
     from gazeiga.review.run import Run
     from gazeiga.review.workflow import advance_and_render
 
     run_dir, server_pid = argv[0], int(argv[1])
-    workers = int(argv[2]) if len(argv) > 2 else None
+    farm = Farm(workers=int(argv[2]) if len(argv) > 2 else None)
     threading.Thread(target=_die_with, args=(server_pid,), daemon=True).start()
     os.nice(NICE)   # the renders (inherited by the farm's processes) yield the cores to the server's votes
     try:
-        done = advance_and_render(Run(run_dir), workers=workers)
+        done = advance_and_render(Run(run_dir), farm=farm)
     except GazeigaError as e:
         print(f"advance failed: {e}", file=sys.stderr, flush=True)
         return 1

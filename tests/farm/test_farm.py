@@ -175,7 +175,7 @@ def test_run_job_is_idempotent_and_rerenders_a_corrupt_file(scene, space, tmp_pa
 def test_local_pool_dedupes_and_matches_serial_bytes(scene, space, tmp_path, serial):
     jobs = make_jobs(scene, space, tmp_path)
     seen = []
-    outcomes = farm.render_jobs([*jobs, jobs[1]], workers=2, progress=lambda d, t: seen.append((d, t)))
+    outcomes = farm.render_jobs([*jobs, jobs[1]], farm.Farm(workers=2, progress=lambda d, t: seen.append((d, t))))
     assert len(outcomes) == 4 and outcomes[3] is outcomes[1]
     assert all(o.rendered and o.attempts == 1 and o.path == o.job.out_path for o in outcomes)
     assert len({o.worker for o in outcomes}) == 2  # both workers rendered
@@ -186,7 +186,7 @@ def test_local_pool_dedupes_and_matches_serial_bytes(scene, space, tmp_path, ser
 @pytest.mark.gl
 def test_dask_cluster_matches_serial_bytes(scene, space, tmp_path, serial, cluster):
     jobs = make_jobs(scene, space, tmp_path)
-    outcomes = farm.render_jobs([*jobs, jobs[0]], dask=cluster.scheduler_address)
+    outcomes = farm.render_jobs([*jobs, jobs[0]], farm.Farm(dask=cluster.scheduler_address))
     assert len(outcomes) == 4 and all(o.rendered for o in outcomes)
     assert clip_bytes(jobs) == serial
 
@@ -194,7 +194,7 @@ def test_dask_cluster_matches_serial_bytes(scene, space, tmp_path, serial, clust
 def test_dask_workers_split_the_cores_between_their_llvmpipe_threads(scene, space, tmp_path, cluster, monkeypatch):
     import distributed
 
-    farm.render_jobs(make_jobs(scene, space, tmp_path, n=1), dask=cluster.scheduler_address)
+    farm.render_jobs(make_jobs(scene, space, tmp_path, n=1), farm.Farm(dask=cluster.scheduler_address))
     with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
         seen = client.run(lambda: os.environ.get("LP_NUM_THREADS"))
     assert list(seen.values()) == [str(pool.llvmpipe_threads(pool.cpu_count(), 2))] * 2   # 2 x 1 thread here
@@ -206,7 +206,7 @@ def test_dask_workers_split_the_cores_between_their_llvmpipe_threads(scene, spac
 def test_pool_recovers_from_a_killed_worker(scene, space, tmp_path, serial):
     jobs = make_jobs(scene, space, tmp_path)
     with KillWhileWriting(jobs[0]) as killer:
-        outcomes = farm.render_jobs(jobs, workers=2)
+        outcomes = farm.render_jobs(jobs, farm.Farm(workers=2))
     assert len(killer.killed) == 1 and outcomes[0].attempts == 2
     assert clip_bytes(jobs) == serial
 
@@ -215,7 +215,7 @@ def test_pool_recovers_from_a_killed_worker(scene, space, tmp_path, serial):
 def test_pool_charges_a_crash_to_the_job_that_caused_it(scene, space, tmp_path, serial):
     jobs = make_jobs(scene, space, tmp_path)
     with KillWhileWriting(jobs[1], times=100) as killer, pytest.raises(FarmError) as err:
-        farm.render_jobs(jobs, workers=2, retries=1)
+        farm.render_jobs(jobs, farm.Farm(workers=2), retries=1)
     lines = str(err.value).splitlines()
     died = "its worker process died (killed, out of memory or crashed)"
     assert len(killer.killed) == 2 and len(lines) == 2 and lines[1] == f"  {jobs[1].out_path}: {died}"
@@ -226,7 +226,7 @@ def test_pool_charges_a_crash_to_the_job_that_caused_it(scene, space, tmp_path, 
 def test_dask_reschedules_a_killed_worker(scene, space, tmp_path, serial, cluster):
     jobs = make_jobs(scene, space, tmp_path)
     with KillWhileWriting(jobs[2]) as killer:
-        farm.render_jobs(jobs, dask=cluster.scheduler_address)
+        farm.render_jobs(jobs, farm.Farm(dask=cluster.scheduler_address))
     assert len(killer.killed) == 1
     assert clip_bytes(jobs) == serial
 
@@ -237,7 +237,7 @@ def test_dask_recomputes_a_clip_whose_worker_died_holding_the_result(scene, spac
     computes it again (run_job finds the clip there and returns at once); nothing fails."""
     jobs = make_jobs(scene, space, tmp_path)
     with KillWhileWriting(jobs[1], after_finishing=True) as killer:
-        outcomes = farm.render_jobs(jobs, dask=cluster.scheduler_address)
+        outcomes = farm.render_jobs(jobs, farm.Farm(dask=cluster.scheduler_address))
     assert len(killer.killed) == 1 and all(o.path == o.job.out_path for o in outcomes)
     assert clip_bytes(jobs) == serial
 
@@ -252,7 +252,7 @@ def test_a_job_that_always_fails_ends_in_farm_error(scene, space, tmp_path, exec
     else:
         where = {"dask": request.getfixturevalue("cluster").scheduler_address}
     with pytest.raises(FarmError) as err:
-        farm.render_jobs([good, bad], retries=1, **where)
+        farm.render_jobs([good, bad], farm.Farm(**where), retries=1)
     lines = str(err.value).splitlines()
     assert lines[0] == "1 of 2 render jobs failed (each tried up to 2 times):"
     assert len(lines) == 2 and lines[1].startswith(f"  {bad.out_path}: FarmError: ")
@@ -270,7 +270,7 @@ def test_pending_commands_run_by_a_shell_loop(scene, space, tmp_path, serial):
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     subprocess.run(["bash", "-c", loop], input="\n".join(lines) + "\n", text=True, env=env, check=True,
                    capture_output=True)
-    outcomes = farm.render_jobs(jobs, workers=2)
+    outcomes = farm.render_jobs(jobs, farm.Farm(workers=2))
     assert [o.rendered for o in outcomes] == [False, False]
     assert farm.pending_commands(jobs) == []
     assert clip_bytes(jobs) == {k: v for k, v in serial.items() if k in clip_bytes(jobs)}
@@ -298,7 +298,20 @@ def test_a_dask_render_whose_workers_all_left_says_so_instead_of_waiting_forever
         retirer.start()
         started = time.monotonic()
         with pytest.raises(FarmError, match="every Dask worker left .* and none joined for 2 s; start some"):
-            farm.render_jobs(jobs, dask=lone.scheduler_address)
+            farm.render_jobs(jobs, farm.Farm(dask=lone.scheduler_address))
         retirer.join()
     assert time.monotonic() - started < 90
     assert 1 <= sum(is_finished(j) for j in jobs) < 6
+
+
+def test_a_farm_is_one_value_handed_down_and_refuses_a_bad_worker_count():
+    """`Farm` carries workers, dask and progress together (cli -> workflow -> rendering -> farm)."""
+    seen = []
+    local = farm.Farm(workers=2)
+    reporting = local.reporting(lambda d, t: seen.append((d, t)))
+    assert (reporting.workers, reporting.dask, local.progress) == (2, None, None)
+    farm.render_jobs([], reporting)
+    assert seen == [(0, 0)]
+    for bad in (0, 1.5, True):
+        with pytest.raises(FarmError, match="workers must be a whole number >= 1"):
+            farm.Farm(workers=bad)

@@ -1,6 +1,7 @@
 """The library's workflow call (`advance_and_render`): what `advance` and the served review run."""
 
 from conftest import copy_run, fill_ballot, invoke, prefers_higher_id
+from gazeiga.farm import Farm
 from gazeiga.review.run import Run
 from gazeiga.review.workflow import advance_and_render
 
@@ -15,13 +16,13 @@ def test_advance_and_render_closes_the_round_and_renders_the_next_ones_pairs(ren
         rnd = run.state.open_round
         seen.append((advanced.steps, [run.pair_path(rnd.generation, m).exists() for m in rnd.matches.values()]))
 
-    done = advance_and_render(run, workers=1, advanced=before_render)
+    done = advance_and_render(run, farm=Farm(workers=1), advanced=before_render)
     assert seen == [(["closed generation 1 round 1", "opened generation 1 round 2"], [False, False])]
     rnd = run.state.open_round
     assert (rnd.generation, rnd.number) == (0, 2)
     assert all(run.pair_path(0, m).is_file() for m in rnd.matches.values())
     assert done.rendered == {"clips": 0, "pairs": 2} and done.advanced.exported is None
-    assert advance_and_render(run, workers=1).rendered == {"clips": 0, "pairs": 0}   # nothing due, nothing new
+    assert advance_and_render(run, farm=Farm(workers=1)).rendered == {"clips": 0, "pairs": 0}   # nothing due, nothing new
 
 
 def test_advance_and_render_without_rendering_leaves_the_pairs_to_a_later_render(rendered_round, tmp_path):
