@@ -14,16 +14,15 @@ from __future__ import annotations
 
 import csv
 import io
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
 from gazeiga.errors import BallotError, Need
-from gazeiga.formats import shown
+from gazeiga.formats import fields, shown
 from gazeiga.fsio import atomic_write_text, read_input
 from gazeiga.ga.tournament import Match
-from gazeiga.ga.votes import VOTE_SCORE, VOTES, Vote, rater_name
+from gazeiga.ga.votes import VOTES, Vote, rater_name
 
 HEADER = ("run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment")
 FRESH = Need("fresh-ballot", "get a fresh ballot of the open round")
@@ -32,7 +31,6 @@ _INT_COLUMNS = ("generation", "round", "match", "a", "b")
 # A cell that a spreadsheet would run as a formula is written with a leading apostrophe (shown as
 # text); reading a ballot takes that apostrophe off again.
 FORMULA_LEADS = ("=", "+", "-", "@", "\t", "\r")
-_WHOLE_NUMBER = re.compile(r"[0-9]{1,18}")   # longer is not an id or a count, and int() refuses 4300+ digits
 
 
 @dataclass(frozen=True)
@@ -246,19 +244,19 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
     row = dict(zip(HEADER, cells))
     if not row["vote"]:
         return None
-    vote = row["vote"].upper()
-    if vote not in VOTE_SCORE:
-        raise _BadRow(f"vote {row['vote']!r} is not one of {', '.join(VOTES)} "
-                      "(leave it empty to skip the match)")
+    try:
+        vote = fields.choice(row["vote"], VOTES, fold=str.upper)
+    except fields.Bad as e:
+        raise _BadRow(f"vote {e} (leave it empty to skip the match)") from None
     run = row["run"]
     if run != open_round.run:
         raise _BadRow(_other_run(run, open_round.run))
     n = {}
     for col in _INT_COLUMNS:
-        if not _WHOLE_NUMBER.fullmatch(row[col]):
-            raise _BadRow(f"{col} {shown(row[col])} is not a whole number; "
-                          f"copy the {col} column from a fresh ballot ({FRESH_BALLOT})")
-        n[col] = int(row[col])
+        try:
+            n[col] = fields.whole_text(row[col])
+        except fields.Bad as e:
+            raise _BadRow(f"{col} {e}; copy the {col} column from a fresh ballot ({FRESH_BALLOT})") from None
     here = (n["generation"], n["round"])
     if here != (open_round.generation, open_round.round):
         state = "closed" if here < (open_round.generation, open_round.round) else "not open yet"

@@ -11,10 +11,9 @@ from pathlib import Path
 
 from gazeiga.anim.genome import HOW_KEYS, JOINT_GROUPS, MAX_SHIFTS, SHIFT_KEYS, TIME_KEYS, Genome, Shift
 from gazeiga.errors import GenomeError, Option
-from gazeiga.formats import shown
+from gazeiga.formats import fields, shown
 from gazeiga.fsio import read_input
 from gazeiga.ga.space import GenomeSpace
-from gazeiga.values import is_number
 
 
 def _json_key_line(text: str, key: str) -> int | None:
@@ -59,10 +58,16 @@ def _top_level_key(text: str, name: str) -> int | None:
     return None
 
 
+def _checked(where: str, key: str, value, check, *args, **kwargs):
+    """`value` checked by `check` (a `gazeiga.formats.fields` check); GenomeError names the key."""
+    try:
+        return check(value, *args, **kwargs)
+    except fields.Bad as e:
+        raise GenomeError(f"{key} {e}", where=where, key=key) from None
+
+
 def _number(where: str, key: str, value) -> float:
-    if not is_number(value):
-        raise GenomeError(f"{key} must be a number, got {shown(value)}", where=where, key=key)
-    return float(value)
+    return float(_checked(where, key, value, fields.number))
 
 
 def _joints(where: str, data: dict, key: str) -> tuple:
@@ -90,9 +95,7 @@ def _shift(where: str, data: dict, prefix: str = "") -> Shift:
     if not isinstance(offset, list) or len(offset) != 3:
         raise GenomeError(f"{prefix}offset must be a list of 3 numbers [p_x, p_y, p_z] in metres, got {shown(offset)}",
                           where=where, key=f"{prefix}offset")
-    if not isinstance(data["target"], str):
-        raise GenomeError(f"{prefix}target must be a target name string, got {shown(data['target'])}", where=where,
-                          key=f"{prefix}target")
+    _checked(where, f"{prefix}target", data["target"], fields.text, called="a target name string")
     return Shift(data["target"], tuple(_number(where, f"{prefix}offset[{i}]", v) for i, v in enumerate(offset)),
                  *(_number(where, f"{prefix}{k}", data[k]) for k in TIME_KEYS))
 

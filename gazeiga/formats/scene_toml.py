@@ -38,11 +38,10 @@ from gazeiga.anim.scene import (
 from gazeiga.anim.take import Placement, Take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
-from gazeiga.formats import shown
+from gazeiga.formats import fields, shown
 from gazeiga.formats.bvh_reader import take_of
 from gazeiga.formats.registry import input_format
 from gazeiga.fsio import read_input
-from gazeiga.values import is_number
 
 NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 WORLD_M = 1000.0  # every position within a kilometre of the origin: a street, and float32 GL precision
@@ -99,14 +98,20 @@ class _Reader:
 
     def __init__(self, file: str, table: Any, where: str = "", lines: dict | None = None):
         self.file, self.where, self.lines = file, where, lines or {}
-        if not isinstance(table, dict):
-            self.fail("must be a table")
-        self.table = table
+        self.table = self.checked(table, fields.table, called="a table")
 
     def fail(self, message: str):
         key = f"{self.where}: " if self.where else ""
         line = _line_of(self.lines, self.where)
         raise SceneError(f"{self.file}:{line}: {key}{message}" if line else f"{self.file}: {key}{message}")
+
+    def checked(self, value, check, *args, name: str | None = None, **kwargs):
+        """`value` checked by `check` (a `gazeiga.formats.fields` check); the error names this key
+        (or its child `name`) with its line."""
+        try:
+            return check(value, *args, **kwargs)
+        except fields.Bad as e:
+            (self if name is None else self.child(name, {})).fail(str(e))
 
     def key(self, name: str) -> str:
         return f"{self.where}.{name}" if self.where else name
@@ -128,37 +133,25 @@ class _Reader:
 
     def number(self, name: str, default: Any = ..., lo: float = -np.inf, hi: float = np.inf,
                strict_lo: bool = False) -> float:
-        v = self.raw(name, default)
-        if not is_number(v):
-            self.child(name, {}).fail(f"must be a number, got {shown(v)}")
+        v = self.checked(self.raw(name, default), fields.number, name=name)
         if v < lo or v > hi or (strict_lo and v == lo):
             bound = f"> {lo}" if strict_lo else f">= {lo}"
             self.child(name, {}).fail(f"{v} is out of range; allowed: {bound} and <= {hi}")
         return float(v)
 
     def vector(self, name: str, default: Any = ..., lo: float = -np.inf, hi: float = np.inf) -> np.ndarray:
-        v = self.raw(name, default)
-        ok = isinstance(v, (list, tuple)) and len(v) == 3 and all(is_number(x) for x in v)
-        if not ok:
-            self.child(name, {}).fail(f"must be a list of 3 numbers like [0.0, 1.0, 2.0], got {shown(v)}")
+        v = self.checked(self.raw(name, default), fields.vector, name=name)
         arr = np.asarray(v, float)
         if np.any(arr < lo) or np.any(arr > hi):
             self.child(name, {}).fail(f"{v} is out of range; each value must be in [{lo}, {hi}]")
         return arr
 
     def text(self, name: str, default: Any = ..., choices: tuple = ()) -> str:
-        v = self.raw(name, default)
-        if not isinstance(v, str):
-            self.child(name, {}).fail(f"must be a string, got {v!r}")
-        if choices and v not in choices:
-            self.child(name, {}).fail(f"{v!r} is not allowed; choose one of {', '.join(choices)}")
-        return v
+        v = self.checked(self.raw(name, default), fields.text, called="a string", name=name)
+        return self.checked(v, fields.choice, choices, name=name) if choices else v
 
     def flag(self, name: str, default: bool) -> bool:
-        v = self.raw(name, default)
-        if not isinstance(v, bool):
-            self.child(name, {}).fail(f"must be true or false, got {shown(v)}")
-        return v
+        return self.checked(self.raw(name, default), fields.flag, name=name)
 
     def tables(self, name: str, required: bool = True) -> list:
         v = self.raw(name, ... if required else [])
@@ -286,8 +279,7 @@ def _mesh_key(message: str, table: dict) -> str:
 def _given_joints(r: _Reader) -> dict:
     given = r.child("joints", r.raw("joints", {}))
     for role, joint in given.table.items():
-        if not isinstance(joint, str):
-            given.child(role, {}).fail(f"must be a joint name (a string), got {shown(joint)}")
+        given.checked(joint, fields.text, called="a joint name (a string)", name=role)
     return given.table
 
 

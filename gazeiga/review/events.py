@@ -12,18 +12,19 @@ and replay never meets a KeyError: it raises `BadEvent("field matches[0].a: must
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+import dataclasses
+from dataclasses import asdict, dataclass
 
 from gazeiga.anim.genome import MAX_SHIFTS, Layout
 from gazeiga.errors import RenderError
-from gazeiga.formats import shown
+from gazeiga.formats import fields, shown
 from gazeiga.ga.config import IGAConfig
 from gazeiga.ga.evolution import ENGINES, Individual
 from gazeiga.ga.quorum import AUTO, Quorum
 from gazeiga.ga.tournament import Match, Result
 from gazeiga.ga.votes import VOTES, Vote
 from gazeiga.render.settings import RenderSettings
-from gazeiga.values import is_number, is_unit, is_whole
+from gazeiga.values import is_unit, is_whole
 
 CREATED, GENERATION, ROUND_OPENED, VOTES_CAST, ROUND_CLOSED, FINISHED = (
     "created", "generation", "round_opened", "votes", "round_closed", "finished")
@@ -44,42 +45,35 @@ def _get(data: dict, key: str, path: str):
     return data[key]
 
 
+def field(data: dict, key: str, path: str, check, *args, **kwargs):
+    """`data[key]` checked by `check` (a `gazeiga.formats.fields` check); BadEvent names the field."""
+    try:
+        return check(_get(data, key, path), *args, **kwargs)
+    except fields.Bad as e:
+        raise BadEvent(f"{path}{key}", str(e)) from None
+
+
 def whole(data: dict, key: str, path: str = "", minimum: int = 0) -> int:
-    value = _get(data, key, path)
-    if not is_whole(value, minimum):
-        raise BadEvent(f"{path}{key}", f"must be a whole number >= {minimum}, got {shown(value)}")
-    return value
+    return field(data, key, path, fields.whole, minimum)
 
 
 def text(data: dict, key: str, path: str = "", *, empty: bool = True) -> str:
-    value = _get(data, key, path)
-    if not isinstance(value, str) or (not empty and not value):
-        raise BadEvent(f"{path}{key}", f"must be text{'' if empty else ' (not empty)'}, got {shown(value)}")
-    return value
+    return field(data, key, path, fields.text, empty=empty)
 
 
 def flag(data: dict, key: str, path: str = "") -> bool:
-    value = _get(data, key, path)
-    if not isinstance(value, bool):
-        raise BadEvent(f"{path}{key}", f"must be true or false, got {shown(value)}")
-    return value
+    return field(data, key, path, fields.flag)
 
 
 def table(data: dict, key: str, path: str = "") -> dict:
-    value = _get(data, key, path)
-    if not isinstance(value, dict):
-        raise BadEvent(f"{path}{key}", f"must be an object, got {shown(value)}")
-    return value
+    return field(data, key, path, fields.table)
 
 
 def rows(data: dict, key: str, path: str = "") -> list:
     """A list of objects."""
-    value = _get(data, key, path)
-    if not isinstance(value, list):
-        raise BadEvent(f"{path}{key}", f"must be a list, got {shown(value)}")
+    value = field(data, key, path, fields.items)
     for k, item in enumerate(value):
-        if not isinstance(item, dict):
-            raise BadEvent(f"{path}{key}[{k}]", f"must be an object, got {shown(item)}")
+        field({f"[{k}]": item}, f"[{k}]", f"{path}{key}", fields.table)
     return value
 
 
@@ -127,14 +121,11 @@ class RunConfig:
 
     @classmethod
     def decode(cls, config) -> RunConfig:
-        if not isinstance(config, dict):
-            raise BadEvent("config", f"must be an object, got {shown(config)}")
+        field({"config": config}, "config", "", fields.table)
         where = "config."
         names = {key: text(config, key, where, empty=key != "run_id") for key in ("run", "run_id", "scene_source",
                                                                                   "scene_digest")}
-        engine = text(config, "engine", where)
-        if engine not in ENGINES:
-            raise BadEvent("config.engine", f"must be one of {', '.join(ENGINES)}, got {shown(engine)}")
+        engine = field(config, "engine", where, fields.choice, tuple(ENGINES))
         shifts = whole(config, "shifts", where, minimum=1) if "shifts" in config else 1
         if shifts > MAX_SHIFTS:
             raise BadEvent("config.shifts", f"must be 1 to {MAX_SHIFTS} gaze shifts, got {shifts}")
@@ -171,10 +162,10 @@ def _render(data: dict) -> RenderSettings:
 
 
 def _iga(data: dict) -> IGAConfig:
-    for f in fields(IGAConfig):
+    for f in dataclasses.fields(IGAConfig):
         _get(data, f.name, "config.iga.")
     try:
-        return IGAConfig(**{f.name: data[f.name] for f in fields(IGAConfig)}).validate()
+        return IGAConfig(**{f.name: data[f.name] for f in dataclasses.fields(IGAConfig)}).validate()
     except (ValueError, TypeError) as e:
         raise BadEvent("config.iga", str(e)) from None
 
@@ -298,15 +289,12 @@ def decode_votes(ev: dict, run: str, matches: dict) -> tuple:
         if number not in matches:
             raise BadEvent(f"{where}match", f"no match {number} is open")
         rater = text(v, "rater", where, empty=False)
-        if _get(v, "vote", where) not in VOTES:
-            raise BadEvent(f"{where}vote", f"must be one of {', '.join(VOTES)}, got {shown(v['vote'])}")
+        field(v, "vote", where, fields.choice, VOTES)
         comment = text(v, "comment", where) if "comment" in v else ""
         m = matches[number]
         votes.append(Vote(run, generation, rnd, number, m.a, m.b, rater, v["vote"], comment))
     names = [text(ev, key) if key in ev else "" for key in ("file", "sha256")]
-    source = text(ev, "source") if "source" in ev else "file" if names[0] else "terminal"
-    if source not in SOURCES:
-        raise BadEvent("source", f"must be one of {', '.join(SOURCES)}, got {shown(source)}")
+    source = field(ev, "source", "", fields.choice, SOURCES) if "source" in ev else "file" if names[0] else "terminal"
     return names[0], source, votes
 
 
@@ -335,9 +323,7 @@ def decode_round_closed(ev: dict, matches: dict) -> dict:
             raise BadEvent(f"{where}winner", f"must be one of the match's two individuals {pair}, with the "
                                              "other the loser")
         clearly, tie_broken = flag(o, "clearly", where), flag(o, "tie_broken", where)
-        mean = _get(o, "mean", where)
-        if not is_number(mean):
-            raise BadEvent(f"{where}mean", f"must be a number, got {shown(mean)}")
+        mean = field(o, "mean", where, fields.number)
         decoded[o["match"]] = Result(match, winner, loser, clearly, mean, whole(o, "n_votes", where), tie_broken)
     return decoded
 

@@ -149,7 +149,7 @@ def test_identical_duplicates_collapse(tmp_path):
 
 BAD_ROWS = {
     "bad vote": ([good_row(vote="A3")], 2,
-                 "vote 'A3' is not one of A-1, A-2, B-2, B-1 (leave it empty to skip the match)"),
+                 "vote must be one of A-1, A-2, B-2, B-1, got 'A3' (leave it empty to skip the match)"),
     "wrong run": ([good_row(run="other-run")], 2,
                   "ballot is for run 'other-run', this run is 'crossing-01'; "),
     "empty run": ([good_row(run="")], 2, "the run cell is empty"),
@@ -167,11 +167,11 @@ BAD_ROWS = {
                     "match 1 has a=3 (left) and b=6 (right), this row has them swapped; "),
     "wrong a/b": ([good_row(a="3", b="7")], 2, "match 1 is a=3 b=6, this row says a=3 b=7; "),
     "missing rater": ([good_row(rater=" ")], 2, "no rater; write your name in the rater column"),
-    "non-integer match": ([good_row(match="one")], 2, "match 'one' is not a whole number; "),
-    "non-integer a": ([good_row(a="3.0")], 2, "a '3.0' is not a whole number; "),
-    "empty generation": ([good_row(generation="")], 2, "generation '' is not a whole number; "),
+    "non-integer match": ([good_row(match="one")], 2, "match must be a whole number, got 'one'; "),
+    "non-integer a": ([good_row(a="3.0")], 2, "a must be a whole number, got '3.0'; "),
+    "empty generation": ([good_row(generation="")], 2, "generation must be a whole number, got ''; "),
     "5000-digit match": ([good_row(match="9" * 5000)], 2,
-                         f"match '{'9' * 24}'... (5000 characters) is not a whole number; "),
+                         f"match must be a whole number, got '{'9' * 24}'... (5000 characters); "),
     "another match's video": ([good_row(video="pairs/g001-r2-m2.mp4")], 2,
                               "the video cell 'pairs/g001-r2-m2.mp4' is not match 1's pair: it is "
                               "pairs/g001-r2-m1.mp4; copy the video column from a fresh ballot"),
@@ -235,7 +235,7 @@ def test_one_bad_row_among_good_rejects_the_whole_file(tmp_path):
     snapshot = list(recorded)
     with pytest.raises(BallotError) as e:
         recorded.extend(parse_votes(path, open_round()))
-    assert str(e.value).startswith(f"{path}:3: vote 'B-3' is not one of")
+    assert str(e.value).startswith(f"{path}:3: vote must be one of A-1, A-2, B-2, B-1, got 'B-3'")
     assert str(e.value).endswith("(leave it empty to skip the match)")
     assert recorded == snapshot and path.read_bytes() == before
 

@@ -39,7 +39,7 @@ def test_two_raters_take_a_run_through_two_generations(tmp_path):
             before = journal(run_dir)
             result = invoke("ingest", run_dir, ann, bad, ok=False)
             assert result.exit_code == 1 and result.output.count("\n") == 1
-            assert "bad.csv:" in result.output and "is not one of A-1, A-2, B-2, B-1" in result.output
+            assert "bad.csv:" in result.output and "must be one of A-1, A-2, B-2, B-1, got" in result.output
             assert journal(run_dir) == before
         invoke("ingest", run_dir, ann)
         waiting = invoke("advance", run_dir, "--no-render").output
