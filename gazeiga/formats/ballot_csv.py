@@ -25,8 +25,7 @@ from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTES, Vote, rater_name
 
 HEADER = ("run", "generation", "round", "match", "a", "b", "video", "rater", "vote", "comment")
-FRESH = Need("fresh-ballot", "get a fresh ballot of the open round")
-FRESH_BALLOT = FRESH.text
+FRESH = Need("fresh-ballot", "get a fresh ballot of the open round")   # the fix of most bad rows
 _INT_COLUMNS = ("generation", "round", "match", "a", "b")
 # A cell that a spreadsheet would run as a formula is written with a leading apostrophe (shown as
 # text); reading a ballot takes that apostrophe off again.
@@ -57,14 +56,6 @@ class OpenRound:
 
 # ---------------------------------------------------------------------------------------------
 # Ballot out
-
-
-def _ballot_error(message: str) -> BallotError:
-    """A BallotError; one whose fix is a fresh ballot carries that need (`FRESH`) for the front end to word.
-    The row checks write `FRESH_BALLOT` into their reasons (a row's first problem is kept as text until
-    the file's message is made): the message is split at it here, once, into its parts."""
-    before, found, after = message.partition(FRESH.text)
-    return BallotError(before, FRESH, after) if found else BallotError(message)
 
 
 def cell_out(value) -> str:
@@ -120,7 +111,7 @@ def write_ballot(path: Path | str, open_round: OpenRound, rater: str = "") -> No
 
 
 class _BadRow(Exception):
-    """The first problem of one row, as `reason; fix` (internal)."""
+    """The first problem of one row, as `reason; fix`: a message's parts (`errors.GazeigaError`; internal)."""
 
 
 def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str | None = None,
@@ -135,7 +126,7 @@ def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str |
     source = str(path)
     text = _decode(path, read_ballot(path) if data is None else data)
     reader = csv.reader(io.StringIO(text, newline=""), strict=True)
-    bad: list[str] = []
+    bad: list[tuple] = []    # each bad row's message, as its parts
     votes: list[Vote] = []
     seen: dict[tuple[str, int], Vote] = {}
     header_done = False
@@ -147,23 +138,23 @@ def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str |
             break
         except csv.Error as e:
             if "field larger than field limit" in str(e):
-                bad.append(f"{source}:{line}: a cell is longer than {csv.field_size_limit()} characters; "
-                           "shorten the comment (or the cell that ran on)")
+                bad.append((f"{source}:{line}: a cell is longer than {csv.field_size_limit()} characters; "
+                            "shorten the comment (or the cell that ran on)",))
             else:
-                bad.append(f"{source}:{reader.line_num}: not valid CSV ({e}); check the quotes around this cell")
+                bad.append((f"{source}:{reader.line_num}: not valid CSV ({e}); check the quotes around this cell",))
             break
         if not header_done:
             header_done = True
             problem = _header_problem(cells)
             if problem:
-                raise _ballot_error(f"{source}:{line}: {problem}")
+                raise BallotError(f"{source}:{line}: ", *problem)
             continue
         if not any(c.strip() for c in cells):
             continue  # empty rows: spreadsheets append them
         try:
             vote = _row_vote(cells, line, source, open_round, default_rater)
         except _BadRow as e:
-            bad.append(f"{source}:{line}: {e}")
+            bad.append((f"{source}:{line}: ", *e.args))
             continue
         if vote is None:
             continue
@@ -172,16 +163,14 @@ def parse_votes(path: Path | str, open_round: OpenRound, *, default_rater: str |
             seen[(vote.rater, vote.match)] = vote
             votes.append(vote)
         elif first.vote != vote.vote:
-            bad.append(f"{source}:{line}: rater {vote.rater!r} voted {first.vote} on match "
-                       f"{vote.match} at line {first.line} and {vote.vote} here; "
-                       "keep one of the two rows")
+            bad.append((f"{source}:{line}: rater {vote.rater!r} voted {first.vote} on match "
+                        f"{vote.match} at line {first.line} and {vote.vote} here; keep one of the two rows",))
     if not header_done:
-        raise _ballot_error(f"{source}:1: the file is empty; the header must be exactly "
-                          f"{','.join(HEADER)} ({FRESH_BALLOT})")
+        raise BallotError(f"{source}:1: the file is empty; ", *_EXACT)
     if bad:
         more = len(bad) - 1
         suffix = f" (and {more} more bad row{'s' if more > 1 else ''})" if more else ""
-        raise _ballot_error(bad[0] + suffix)
+        raise BallotError(*bad[0], suffix)
     return votes
 
 
@@ -199,19 +188,21 @@ def _decode(path: Path | str, data: bytes) -> str:
                           "save it as CSV with UTF-8 encoding") from None
 
 
-def _header_problem(cells: Sequence[str]) -> str | None:
-    """None if the header is the contract's (spaces and trailing empty cells aside), else why not."""
+_EXACT = (f"the header must be exactly {','.join(HEADER)} (", FRESH, ")")
+
+
+def _header_problem(cells: Sequence[str]) -> tuple | None:
+    """None if the header is the contract's (spaces and trailing empty cells aside), else why not (parts)."""
     names = [c.strip() for c in cells]
     while names and not names[-1]:
         names.pop()
     if names == list(HEADER):
         return None
-    exact = f"the header must be exactly {','.join(HEADER)} ({FRESH_BALLOT})"
     if len(names) == 1 and (";" in names[0] or "\t" in names[0]):
         sep = "';'" if ";" in names[0] else "tabs"
-        return f"cells are separated by {sep}, not commas; save as CSV with commas: {exact}"
+        return f"cells are separated by {sep}, not commas; save as CSV with commas: ", *_EXACT
     if not names:
-        return f"the header line is empty; {exact}"
+        return "the header line is empty; ", *_EXACT
 
     def listed(what: str, cols: list[str]) -> str:
         names_shown = ", ".join(repr(c) if c else "(empty)" for c in cols)
@@ -229,7 +220,7 @@ def _header_problem(cells: Sequence[str]) -> str | None:
         parts.append(listed("repeated", twice))
     if not parts:
         parts.append("columns in a different order")
-    return f"header has {' and '.join(parts)}; {exact}"
+    return f"header has {' and '.join(parts)}; ", *_EXACT
 
 
 def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
@@ -250,19 +241,19 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
         raise _BadRow(f"vote {e} (leave it empty to skip the match)") from None
     run = row["run"]
     if run != open_round.run:
-        raise _BadRow(_other_run(run, open_round.run))
+        raise _BadRow(*_other_run(run, open_round.run))
     n = {}
     for col in _INT_COLUMNS:
         try:
             n[col] = fields.whole_text(row[col])
         except fields.Bad as e:
-            raise _BadRow(f"{col} {e}; copy the {col} column from a fresh ballot ({FRESH_BALLOT})") from None
+            raise _BadRow(f"{col} {e}; copy the {col} column from a fresh ballot (", FRESH, ")") from None
     here = (n["generation"], n["round"])
     if here != (open_round.generation, open_round.round):
         state = "closed" if here < (open_round.generation, open_round.round) else "not open yet"
         raise _BadRow(f"this row's round is {state} (generation {here[0] + 1} round {here[1]}: generation cell "
                       f"{here[0]}, counted from 0 as in gen-000); the open round is generation "
-                      f"{open_round.generation + 1} round {open_round.round}: {FRESH_BALLOT}")
+                      f"{open_round.generation + 1} round {open_round.round}: ", FRESH)
     ref = open_round.matches.get(n["match"])
     if ref is None:
         open_list = ", ".join(str(m) for m in sorted(open_round.matches)) or "none"
@@ -290,15 +281,15 @@ def _row_vote(cells: list[str], line: int, source: str, open_round: OpenRound,
                 rater=rater, vote=vote, comment=row["comment"], line=line, source=source)
 
 
-def _other_run(cell: str, run: str) -> str:
+def _other_run(cell: str, run: str) -> tuple:
     """Why a run cell (`name#id`, the id made when the run was created) is not this run's."""
     if not cell:
-        return f"the run cell is empty, this run is {run!r}; copy the rows from a fresh ballot ({FRESH_BALLOT})"
+        return f"the run cell is empty, this run is {run!r}; copy the rows from a fresh ballot (", FRESH, ")"
     name, has_id, ident = cell.rpartition("#") if "#" in cell else (cell, "", "")
     our_name, _, our_id = run.rpartition("#") if "#" in run else (run, "", "")
     if name == our_name and has_id:
         return (f"ballot is from another run also named {name!r} (run id {ident}; this run's id is {our_id}); "
-                "ingest it into the run it came from")
+                "ingest it into the run it came from"),
     if name == our_name:
-        return f"the run cell {cell!r} lacks this run's id ({run!r}); copy the rows from a fresh ballot ({FRESH_BALLOT})"
-    return f"ballot is for run {shown(cell)}, this run is {run!r}; ingest it into run {shown(cell)}"
+        return f"the run cell {cell!r} lacks this run's id ({run!r}); copy the rows from a fresh ballot (", FRESH, ")"
+    return f"ballot is for run {shown(cell)}, this run is {run!r}; ingest it into run {shown(cell)}",

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gazeiga.errors import BallotError
-from gazeiga.formats.ballot_csv import HEADER, OpenRound, ballot_text, parse_votes, write_ballot
+from gazeiga.formats.ballot_csv import FRESH, HEADER, OpenRound, ballot_text, parse_votes, write_ballot
 from gazeiga.ga.tournament import Match
 from gazeiga.ga.votes import VOTES, Vote, merge_votes
 
@@ -190,6 +190,8 @@ def test_bad_row_message(tmp_path, rows, line, message):
     text = str(e.value)
     assert text.startswith(f"{path}:{line}: {message}")
     assert "\n" not in text and "more bad row" not in text
+    # a fix that is a fresh ballot is carried as that need (the CLI words it as its command), and only then
+    assert (e.value.need is FRESH) == (FRESH.text in text)
 
 
 def test_row_with_missing_cells(tmp_path):
