@@ -274,11 +274,10 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     height = top - floor
     how = "given" if scale is not None else "metres (glTF's unit)"
     if not HEIGHT_RANGE_M[0] <= height <= HEIGHT_RANGE_M[1]:
-        wanted = float(f"{1.75 / (height / k):.4g}")
+        wanted = float(f"{REFERENCE_HEIGHT_M / (height / k):.4g}")
         need = Need("character.scale", f"[character] scale = {wanted:g}", value=wanted)
         raise MotionError(f"{char.path}: the character is {height:.3g} m tall {'with scale = %g' % k if scale else 'in metres'}"
-                          f", outside {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m; give {need.text} to make it 1.75 m "
-                          "tall", need=need)
+                          f", outside {HEIGHT_RANGE_M[0]}-{HEIGHT_RANGE_M[1]} m; give ", need, " to make it 1.75 m tall")
     given = {**char.vrm, **(joints or {})}
     mapping, why = map_joints(skeleton, given)
     for role in char.vrm:

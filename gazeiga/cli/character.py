@@ -8,12 +8,18 @@ import functools
 import click
 import numpy as np
 
-from gazeiga.cli.common import cli, user_errors
+from gazeiga.cli.common import cli, cli_words, user_errors
 from gazeiga.cli.motion import ROLES, _joint_option
-from gazeiga.errors import GazeigaError
+from gazeiga.errors import GazeigaError, Need
 
 # The scene keys a library error may ask for (`errors.Need`), worded as this command's own options.
 OPTIONS = {"character.scale": "--scale {value:g}"}
+
+
+def _own_words(part) -> str:
+    if isinstance(part, Need) and part.step in OPTIONS:
+        return OPTIONS[part.step].format(value=part.value)
+    return cli_words(part)
 
 
 def own_options(fn):
@@ -27,7 +33,7 @@ def own_options(fn):
             need = e.need
             if need is None or need.step not in OPTIONS:
                 raise
-            raise click.ClickException(need.worded(str(e), OPTIONS[need.step].format(value=need.value))) from None
+            raise click.ClickException(e.worded(_own_words)) from None
 
     return wrapper
 

@@ -12,7 +12,7 @@ import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from gazeiga.errors import BallotError, Need, RunError
+from gazeiga.errors import BallotError, Need, Option, RunError
 from gazeiga.formats import ballot_csv
 from gazeiga.ga import votes
 from gazeiga.ga.tournament import Match
@@ -79,8 +79,8 @@ class VoteDesk:
                     before = existing
                     existing, added, same = votes.merge_votes(existing, new, replace=replace)
                 except votes.VoteConflict as e:
-                    raise BallotError(f"{e}; ingest with `--replace` to let the new vote replace the old one, "
-                                      "or fix the row") from None
+                    raise BallotError(f"{e}; ingest with `", Option("replace"), "` to let the new vote replace the "
+                                      "old one, or fix the row") from None
                 self.refuse_decided(before, existing[len(existing) - added:])
                 unchanged += same
                 if added:
@@ -105,10 +105,10 @@ class VoteDesk:
             if rnd is None or match not in rnd.matches:
                 raise RunError(f"{self.run.dir}: match {match} is not open")
             if shown is not None and (rnd.generation, rnd.matches[match]) != shown:
-                need = Need("vote-again", "vote again", str(self.run.dir))
                 raise RunError(f"{self.run.dir}: the round of match {match} closed while you watched it (match {match} "
                                f"is now A = individual {rnd.matches[match].a}, B = individual "
-                               f"{rnd.matches[match].b}); nothing was recorded: {need.text}", need=need)
+                               f"{rnd.matches[match].b}); nothing was recorded: ",
+                               Need("vote-again", "vote again", str(self.run.dir)))
             m = rnd.matches[match]
             self.refuse_decided(rnd.votes, [votes.Vote(self.run.config.label, rnd.generation, rnd.number, match, m.a, m.b,
                                                         rater, answer)])
@@ -159,9 +159,8 @@ class VoteDesk:
             on_match = [w for w in seen if w.match == v.match and w.rater != v.rater]
             if all(w.rater != v.rater for w in seen if w.match == v.match) and \
                     policy.decided([votes.VOTE_SCORE[w.vote] for w in on_match]):
-                need = Need("ballot-for-rater", f"{v.rater}'s vote", str(self.run.dir))
                 raise BallotError(f"{v.where + ': ' if v.source else ''}match {v.match} is decided already ({policy.why([w.vote for w in on_match])}"
                                   f", quorum {policy.label}) and takes no more votes; nothing was recorded: leave that "
-                                  f"row's vote empty, or get a fresh ballot with only the matches that still need "
-                                  f"{need.text}", need=need)
+                                  f"row's vote empty, or get a fresh ballot with only the matches that still need ",
+                                  Need("ballot-for-rater", f"{v.rater}'s vote", str(self.run.dir)))
             seen.append(v)

@@ -98,8 +98,7 @@ class Run:
         (`only`: just these match numbers, in match order)."""
         rnd = self.state.open_round
         if rnd is None:
-            reason, need = self._no_open_round_reason()
-            raise RunError(f"{self.dir}: {reason}", need=need)
+            raise RunError(f"{self.dir}: ", *self._no_open_round_reason())
         numbers = sorted(rnd.matches if only is None else only)
         return ballot_csv.OpenRound(self.config.label, rnd.generation, rnd.number, {n: rnd.matches[n] for n in numbers},
                                     {n: self.layout.relative(self.pair_path(rnd.generation, rnd.matches[n]))
@@ -109,36 +108,31 @@ class Run:
         """The open round as a ballot for `rater` shows it: only the matches that still need that rater's vote
         (`state.matches_to_vote`), or with no rater every match that is not decided yet. RunError if none."""
         if self.state.open_round is None:
-            reason, need = self._no_open_round_reason()
-            raise RunError(f"{self.dir}: {reason}", need=need)
+            raise RunError(f"{self.dir}: ", *self._no_open_round_reason())
         rater = rater.strip() if rater else None
         numbers = self.matches_to_vote(rater) if rater else self.missing_quorum()
         if not numbers:
             rnd = self.state.open_round
             who = f"from {rater!r}" if rater else "from anyone"
-            reason, need = self._nothing_to_vote()
-            raise RunError(f"{self.dir}: generation {rnd.generation + 1} round {rnd.number} needs no vote {who}: "
-                           f"{reason}", need=need)
+            raise RunError(f"{self.dir}: generation {rnd.generation + 1} round {rnd.number} needs no vote {who}: ",
+                           *self._nothing_to_vote())
         return self.open_round(numbers)
 
     def matches_to_vote(self, rater: str) -> list:
         """The open matches `rater` should vote on next, the most needed first (`state.matches_to_vote`)."""
         return matches_to_vote(self.state, rater)
 
-    def _nothing_to_vote(self) -> tuple[str, Need | None]:
-        """(why no vote is needed, the step that comes next if it is the user's)."""
+    def _nothing_to_vote(self) -> tuple:
+        """The message's parts saying why no vote is needed (with the step that comes next if it is the user's)."""
         if self.missing_quorum():
             return (f"they answered every match that still waits ({', '.join(map(str, self.missing_quorum()))}); "
-                    "another rater's vote closes the round"), None
-        need = Need("advance", "close the round", str(self.dir))
-        return f"every match is decided; {need.text}", need
+                    "another rater's vote closes the round"),
+        return "every match is decided; ", Need("advance", "close the round", str(self.dir))
 
-    def _no_open_round_reason(self) -> tuple[str, Need]:
+    def _no_open_round_reason(self) -> tuple:
         if self.state.finished:
-            need = Need("see-export", "see its export/ folder", str(self.dir))
-            return f"the run is finished; {need.text}", need
-        need = Need("advance-to-open", "advance the run to open the next one", str(self.dir))
-        return f"no round is open; {need.text}", need
+            return "the run is finished; ", Need("see-export", "see its export/ folder", str(self.dir))
+        return "no round is open; ", Need("advance-to-open", "advance the run to open the next one", str(self.dir))
 
     def fitness(self, generation: int) -> dict:
         """id -> fitness of a fully rated generation (paper eq. 2-3), else {}."""

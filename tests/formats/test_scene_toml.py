@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import CROSSING, ROOT
-from gazeiga.errors import SceneError
+from gazeiga.errors import Option, SceneError, worded
 from gazeiga.formats.scene_toml import load_scene
 
 
@@ -43,7 +43,7 @@ BAD = [
     ("duration_s = 6.0", "duration_s = \"six\"", r"duration_s: must be a number"),
     ('name = "crossing"', 'name = "crossing"\ncolour = 3', r"unknown key 'colour'; allowed here"),
     ("yfov_deg = 52.0", "yfov_deg = 52.0\nfov = 3", r"camera.fov: unknown key 'fov'"),
-    ('body = "car"', 'body = "truck"', r"target\[1\]\.body: 'truck' is not allowed; choose one of car, person"),
+    ('body = "car"', 'body = "truck"', r"target\[1\]\.body: must be one of car, person, .*got 'truck'"),
     ("t = 2.8", "t = 0.0", r"character\.path\[1\]\.t: 0.0 must be later than the previous keyframe"),
     ('name = "pedestrian"', 'name = "car"', r"'car' is used twice"),
     ('name = "pedestrian"', 'name = "Pedestrian X"', r"must be lower-case letters"),
@@ -52,7 +52,7 @@ BAD = [
     ("eye = 45.0, head", "eye = 145.0, head", r"character\.limits_deg\.eye: 145.0 is out of range"),
     ("[camera]", "[kamera]", r"unknown key 'kamera'"),
     ("duration_s = 6.0", "duration_s = 6.0\nduration_s = 7.0", r"invalid TOML"),
-    ('mode = "follow"', 'mode = "orbit"', r"camera\.mode: 'orbit' is not allowed; choose one of static, follow"),
+    ('mode = "follow"', 'mode = "orbit"', r"camera\.mode: must be one of static, follow.*, got 'orbit'"),
     ("offset = [1.8, 1.6, -1.5]", "position = [1.8, 1.6, -1.5]",
      r"camera\.position: is for mode = \"static\"; a follow camera takes offset and look_offset"),
     ("look_offset = [-2.0, 0.4, 1.0]", "look_offset = [1.8, 1.6, -1.5]", r"camera\.look_offset: must differ from offset"),
@@ -139,7 +139,8 @@ def test_an_empty_path_names_the_toml_header_to_write(tmp_path):
 
 def test_a_clip_needs_two_frames(scene):
     assert scene.too_short(30.0) is None
-    assert "gives 0 frame(s)" in scene.too_short(0.01) and "raise --fps" in scene.too_short(0.01)
+    why = scene.too_short(0.01)
+    assert "gives 0 frame(s)" in worded(why) and "raise fps or" in worded(why) and Option("fps") in why
 
 
 @pytest.mark.parametrize("name", ["mocap-walk.toml", "character.toml", "crossing.toml"])
