@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import compose_reference  # noqa: E402
 
 from gazeiga import farm  # noqa: E402
+from gazeiga.anim.placed import place  # noqa: E402
 from gazeiga.farm import pool as farm_pool  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 from gazeiga.ga.space import GenomeSpace  # noqa: E402
@@ -50,7 +51,7 @@ SEED = 2024
 
 def generation0_jobs(folder: Path) -> list:
     """8 random valid genomes, split equally among the scene's targets, as jobs into `folder`."""
-    scene = load_scene(ROOT / "scenes" / "crossing.toml")
+    scene = place(load_scene(ROOT / "scenes" / "crossing.toml"))
     space = GenomeSpace.from_scene(scene)
     units = space.random_unit(POPULATION, np.random.default_rng(SEED))
     genomes = [space.decode(i % space.n_targets, u) for i, u in enumerate(units)]

@@ -41,11 +41,11 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from gazeiga.anim.base import base_motion, motion_source  # noqa: E402
 from gazeiga.anim.camera import SOLVE_HZ, auto_poses  # noqa: E402
 from gazeiga.anim.gaze import animate  # noqa: E402
 from gazeiga.anim.genome import Genome, Shift  # noqa: E402
-from gazeiga.anim.scene import CLOSEUP_CORNERS  # noqa: E402
+from gazeiga.anim.placed import place  # noqa: E402
+from gazeiga.anim.scene import CLOSEUP_CORNERS, MeshCharacter  # noqa: E402
 from gazeiga.formats.bvh_reader import load_bvh, take_of  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 from gazeiga.render.clip import ClipRenderer  # noqa: E402
@@ -66,13 +66,13 @@ def coded_scene(scene):
         raise SystemExit(f"{scene.source}: more than {len(TARGET_CODES)} targets; add codes to TARGET_CODES")
     character = dataclasses.replace(scene.character, colors={**scene.character.colors, "shirt": SHIRT, "iris": IRIS})
     targets = tuple(dataclasses.replace(t, color=np.array(code)) for t, code in zip(scene.targets, TARGET_CODES))
-    return dataclasses.replace(scene, character=character, targets=targets, digest="")
+    return scene.replaced(character=character, targets=targets, digest="")
 
 
 def coded_body(scene):
     """The scene's body; a mesh character's own meshes (lod "all") recoloured to the shirt's code."""
     body = scene_body(scene)
-    if scene.character.mesh is not None:
+    if isinstance(scene.character, MeshCharacter):
         body.meshes = tuple(dataclasses.replace(m, part=(*m.part[:2], np.tile(SHIRT, (len(m.part[0]), 1)), m.part[3]))
                             if m.lod == "all" else m for m in body.meshes)
     return body
@@ -103,7 +103,7 @@ def head_led(scene) -> Genome:
 def measure(scene, size: tuple, fps: float, gaze: str) -> dict:
     """The figures of one scene and gaze ("none" | "head-led")."""
     coded = coded_scene(scene)
-    motion = base_motion(coded, fps) if gaze == "none" else animate(coded, head_led(coded), fps).motion
+    motion = coded.base_motion(fps) if gaze == "none" else animate(coded, head_led(coded), fps).motion
     body = coded_body(coded)
     plain = RenderSettings(width=size[0], height=size[1], fps=fps, inset=False)
     inset = dataclasses.replace(plain, inset=True)
@@ -130,7 +130,7 @@ def measure(scene, size: tuple, fps: float, gaze: str) -> dict:
         shown = px[c] >= MIN_PX
         return float(np.median(under[c][shown] / px[c][shown])) if has_closeup and shown.any() else float("nan")
 
-    painted = getattr(motion_source(coded), "eyes", None) == "none"   # a mesh whose eyes are painted on: no irises
+    painted = getattr(coded.motion_source, "eyes", None) == "none"   # a mesh whose eyes are painted on: no irises
     eyes = (float(((closeup[1] & in_rect).sum(axis=(1, 2)) >= MIN_PX).mean())
             if has_closeup and not painted else float("nan"))
     return {"frames": px.shape[1], "closeup": corner if has_closeup else "off", "main_px": main_px,
@@ -182,9 +182,9 @@ def main(argv=None) -> None:
     print("| --- | --- | ---: | ---: | ---: | ---: | --- | ---: |")
     solved = []
     for path in paths:
-        scene = load_scene(path)
+        scene = place(load_scene(path))
         if args.closeup:
-            scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, closeup=args.closeup))
+            scene = scene.replaced(camera=dataclasses.replace(scene.camera, closeup=args.closeup))
         if scene.camera.mode == "auto":
             solved.append((path.stem, scene.duration_s, solve_cpu_s(scene)))
         for gaze in ("none", "head-led"):
@@ -197,7 +197,7 @@ def solve_cpu_s(scene) -> float:
     """CPU seconds the auto camera takes to compose the scene's clip (median of 3; its base motion
     sampled once before, as a render has it)."""
     grid = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * SOLVE_HZ)) + 1))
-    base_motion(scene, times=grid)
+    scene.sample(grid)
     spent = []
     for _ in range(3):
         start = time.process_time()

@@ -73,6 +73,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from gazeiga.anim.genome import MAX_SHIFTS  # noqa: E402
+from gazeiga.anim.placed import place  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 from gazeiga.ga import assisted, evolution, sequences  # noqa: E402
 from gazeiga.ga import operators as iga  # noqa: E402
@@ -107,7 +108,7 @@ _rules = None   # --quorums: ({label: Quorum}, engines)
 
 def _init(acfg, panel, prior=None, measure=None, rules=None) -> None:
     global _scene, _space, _acfg, _panel, _prior, _measure, _rules
-    _scene = load_scene(SCENE)
+    _scene = place(load_scene(SCENE))
     _space = GenomeSpace.from_scene(_scene)
     _acfg, _panel = acfg, panel
     _prior, _measure, _rules = prior, measure, rules

@@ -73,8 +73,8 @@ def rss_mb(field: str = "VmRSS") -> float:
 def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE, body: str = "scene") -> None:
     """Answer one JSON line per request on stdin: `frames N`, `rss N`, `quit`. body "skinned": a synthetic
     skinned character (SKIN_TRIANGLES) on the scene's take, bound at its first frame, instead of the scene's."""
-    from gazeiga.anim.base import motion_source
     from gazeiga.anim.gaze import animate
+    from gazeiga.anim.placed import place
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.space import GenomeSpace
@@ -83,18 +83,20 @@ def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE, body: str = "
     from gazeiga.render.settings import RenderSettings
 
     t0 = time.perf_counter()
-    scene = load_scene(scene_path)
+    scene = place(load_scene(scene_path))
     settings = RenderSettings(width=480, height=360, fps=30, inset=True, gl=gl, overlay="gaze")
     gaze = animate(scene, load_genome(GENOME, GenomeSpace.from_scene(scene)), settings.fps)
     drawn = None
     if body == "skinned":
         from skin_character import skin_character
 
+        from gazeiga.anim.skin import head_sphere
         from gazeiga.render.skinned import SkinnedBody
         motion, rig = gaze.motion, gaze.motion.gaze_rig
         rest = motion.frames(slice(0, 1)).world()[0]
-        mesh = skin_character(motion.skeleton, rig.index("head"), rest, motion_source(scene).height_m, SKIN_TRIANGLES)
-        drawn = SkinnedBody(mesh, motion.skeleton, rig.index("head"), rest)
+        mesh = skin_character(motion.skeleton, rig.index("head"), rest, scene.motion_source.height_m, SKIN_TRIANGLES)
+        head = rig.index("head")
+        drawn = SkinnedBody(mesh, motion.skeleton, head, head_sphere(mesh, motion.skeleton, head, rest))
     clip = ClipRenderer(scene, settings, pipeline=pipeline, body=drawn)
 
     def frames():

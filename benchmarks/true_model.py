@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
 from gazeiga.ga import evolution
 from gazeiga.ga.rater import JOINT_WEIGHTS, TERM_WEIGHTS, SimulatedRater, look_terms
@@ -52,7 +51,7 @@ class Measure:
 
     def __init__(self, scene, fps: float = 10.0):
         self.scene, self.fps = scene, fps
-        self.base = base_motion(scene, fps)
+        self.base = scene.base_motion(fps)
         w = np.array([JOINT_WEIGHTS[j] for j in ("chest", "head", "eye_l", "eye_r")], float)
         self.joint_scale = np.sqrt(w / w.sum() / (len(self.base.times) * 2))  # per joint, per sample
 

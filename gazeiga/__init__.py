@@ -1,6 +1,6 @@
 """gazeiga: character gaze behaviour tuned by an interactive genetic algorithm (Mori, Toyama, Shoji).
 
-The package is grouped by pipeline stage: `anim` (scene, motion, gaze), `ga` (the IGA), `formats`
+The package is grouped by pipeline stage: `anim` (scene, placing, motion, gaze), `ga` (the IGA), `formats`
 (files), `render` (clips and pairs), `farm` (render jobs), `review` (run directories), `cli`.
 `import gazeiga` is light: the main types below are imported on first use, and GL only when a clip
 is rendered.
@@ -18,7 +18,7 @@ _EXPORTS = {
     "SimulatedRater": "gazeiga.ga.rater", "load_scene": "gazeiga.formats.scene_toml",
     "load_genome": "gazeiga.formats.genome_json", "RenderSettings": "gazeiga.render.settings",
     "Run": "gazeiga.review.run", "RunOptions": "gazeiga.review.create", "create_run": "gazeiga.review.create",
-    "simulate": "gazeiga.ga.simulate",
+    "simulate": "gazeiga.ga.simulate", "place": "gazeiga.anim.placed",
 }
 __all__ = sorted(_EXPORTS)
 

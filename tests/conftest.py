@@ -12,6 +12,7 @@ import pytest
 from click.testing import CliRunner
 from hypothesis import settings
 
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
@@ -30,7 +31,7 @@ TINY = ("--size", "96x72", "--fps", "5")  # render settings that keep real rende
 
 @pytest.fixture(scope="session")
 def scene():
-    return load_scene(CROSSING)
+    return place(load_scene(CROSSING))
 
 
 @pytest.fixture(scope="session")

@@ -15,16 +15,15 @@ target's path, never a genome), so both clips of a pair share them and raters co
   close-up's corner and the framing report.
 
 Frames: OpenGL camera poses (x right, y up, looking along -z); heading 0 faces +z, +x is his left.
+`scene` here is a placed scene (`gazeiga.anim.placed.PlacedScene`: his motion source, the solve kept).
 """
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion, motion_source
+from gazeiga.anim.scene import WalkCharacter
 
 SOLVE_HZ = 10.0              # the auto camera is solved on this grid (s^-1), then interpolated: any fps alike
 SMOOTH_S = 0.6               # Gaussian sigma (s) of the auto camera's damping, and of the face's direction
@@ -48,7 +47,6 @@ W_HIDDEN = 6.0               # his head or chest under the close-up
 W_FRONT = 1.0                # the view from his front (from his side: half)
 OUT_OF_REACH = 50.0          # him not whole in the frame, or the camera under the ground
 W_STEP_TURN, W_STEP_ZOOM, W_STEP_MOVE = 0.03, 0.03, 0.5
-_SOLVED: dict = {}           # id(scene) -> (grid times, poses): one solve per scene
 
 
 def main_poses(scene, times) -> np.ndarray:
@@ -56,25 +54,23 @@ def main_poses(scene, times) -> np.ndarray:
     times = np.asarray(times, float)
     camera = scene.camera
     if camera.mode != "auto":
-        ground = motion_source(scene).ground
+        ground = scene.motion_source.ground
         heading = ground.heading_deg(times) if camera.mode == "follow" else np.zeros(len(times))
         return camera.poses(ground.position(times), heading)
-    grid, poses, _ = _solved(scene)
+    grid, poses, _ = scene.camera_solve
     return _interpolate(grid, poses, times)
 
 
-def _solved(scene):
-    key = id(scene)
-    if key not in _SOLVED:
-        grid = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * SOLVE_HZ)) + 1))
-        _SOLVED[key] = (grid, *_auto(scene, grid))
-        weakref.finalize(scene, _SOLVED.pop, key, None)
-    return _SOLVED[key]
+def solve(scene) -> tuple:
+    """(grid times (K,), poses (K, 4, 4), the close-up's corner): the auto camera at SOLVE_HZ over the
+    scene (its placed scene keeps it: `PlacedScene.camera_solve`)."""
+    grid = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * SOLVE_HZ)) + 1))
+    return (grid, *_auto(scene, grid))
 
 
 def auto_corner(scene) -> str:
     """The face close-up's corner the auto camera composed the shot around (closeup = "auto")."""
-    return _solved(scene)[2]
+    return scene.camera_solve[2]
 
 
 def _interpolate(grid: np.ndarray, poses: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -102,21 +98,18 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
     """(points (T, N, 3) m, radii (N,) m, n_his): the spheres to keep in view: his head top, head,
     chest and hips (the first n_his), then one per target (its middle, about its size)."""
     times = np.asarray(times, float)
-    source = motion_source(scene)
+    source = scene.motion_source
     s = source.height_m / 1.75
-    motion = base_motion(scene, times=times)
+    motion = scene.sample(times)
     world = motion.world()
     rig = motion.gaze_rig
     head = rig.look_frames(world, "head")[:, :3, 3]
     up = np.array([0.0, 1.0, 0.0])
     chest = world[:, rig.index("chest"), :3, 3] if "chest" in rig.joints else head - 0.3 * s * up
-    if hasattr(source, "mover"):           # a take: its pelvis (the ground path lags it in a quick turn)
-        hips = world[:, source.mover, :3, 3]
-    else:
-        hips = source.ground.position(times) + 0.52 * source.height_m * up
+    hips = source.hips(times, world)       # a take's pelvis (the ground path lags it in a quick turn)
     his = [head + 0.14 * s * up, head, chest, hips]
     radii = [0.08 * s, 0.13 * s, 0.2 * s, 0.2 * s]
-    own = getattr(source, "head_sphere", None)      # a mesh character's (cached on its source)
+    own = scene.head_sphere                 # a mesh character's (fitted once)
     if own is not None:      # a mesh character: its own head (a voxel head twice a man's, a robot's helmet)
         centre, radius = own
         middle = geometry.apply(world[:, rig.index("head")], np.broadcast_to(centre, (len(times), 3)))
@@ -150,7 +143,7 @@ def _view_azimuths(scene, times, points: np.ndarray, n_his: int, sign: float) ->
     """(T,) rad: the preferred view heading: his (smoothed) heading turned towards the targets' mean
     direction from him (at most TURN_LIMIT_DEG; none when they are all around him), then SHOULDER_DEG across him, to his right when the camera is behind his
     left shoulder (sign +1) and to his left from behind his right (sign -1); smoothed over SMOOTH_S."""
-    heading = np.radians(motion_source(scene).ground.heading_deg(times))
+    heading = np.radians(scene.motion_source.ground.heading_deg(times))
     if points.shape[1] > n_his:
         d = (points[:, n_his:] - points[:, 1:2]) * np.array([1.0, 0.0, 1.0])
         d = (d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-6)).mean(axis=1)   # each alike, near or far
@@ -171,7 +164,7 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
     camera = scene.camera
     points, radii, n_his = group(scene, times)
     preferred = _view_azimuths(scene, times, points, n_his, sign)
-    heading = _smooth(np.unwrap(np.radians(motion_source(scene).ground.heading_deg(times)))[:, None], times)[:, 0]
+    heading = _smooth(np.unwrap(np.radians(scene.motion_source.ground.heading_deg(times)))[:, None], times)[:, 0]
     azimuths = np.radians(AZIMUTHS_DEG)
     tan_half = np.tan(np.radians(camera.yfov_deg) / 2)
     tilt = np.radians(TILTS_DEG[camera.height])
@@ -207,7 +200,7 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
         if camera.side != "auto":          # the side asked for: the camera stays on it all clip
             left = np.array([np.cos(heading[k]), 0.0, -np.sin(heading[k])])
             costs[k] += np.where(sign * ((eyes[k] - points[k, 1]) @ left) > 0.0, 0.0, OUT_OF_REACH)
-    height = motion_source(scene).height_m
+    height = scene.motion_source.height_m
     paths = []
     for c, corner in enumerate(corners):
         total, chosen = _path((costs + hidden[c]).reshape(len(times), -1), eyes.reshape(len(times), -1, 3) / height,
@@ -362,11 +355,11 @@ def face_forward(scene, times) -> np.ndarray:
     body's horizontal forward (root +z). A take or a mesh character: his head's forward in the base
     motion, smoothed over SMOOTH_S on the SOLVE_HZ grid (every genome alike)."""
     times = np.asarray(times, float)
-    if scene.character.take is None and scene.character.mesh is None:
-        forward = base_motion(scene, times=times).root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
+    if isinstance(scene.character, WalkCharacter):
+        forward = scene.sample(times).root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
         return forward / np.linalg.norm(forward, axis=1, keepdims=True)
     grid = np.linspace(0.0, scene.duration_s, max(2, int(round(scene.duration_s * SOLVE_HZ)) + 1))
-    motion = base_motion(scene, times=grid)
+    motion = scene.sample(grid)
     head = motion.gaze_rig.look_frames(motion.world(), "head")[:, :3, 2]
     smooth = _smooth(head, grid)
     out = np.stack([np.interp(times, grid, smooth[:, i]) for i in range(3)], axis=1)

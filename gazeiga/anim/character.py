@@ -20,7 +20,15 @@ from functools import cached_property
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
+from gazeiga.anim.motion import (
+    REFERENCE_HEIGHT_M,
+    GazeRig,
+    Motion,
+    Skeleton,
+    forward_kinematics,
+    humanoid,
+    standing_hips,
+)
 from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints
 from gazeiga.anim.skin import CharacterMesh, head_points, head_sphere, skin_positions
@@ -175,6 +183,10 @@ class CharacterSource:
         """(centre (3,) in the head joint's frame, radius m) around its head's vertices at time 0, or None
         (`gazeiga.anim.skin.head_sphere`): what the auto camera keeps in frame and the close-up frames."""
         return head_sphere(self.mesh, self.skeleton, self.rig.index("head"), self.sample([0.0]).world()[0])
+
+    def hips(self, times, world: np.ndarray) -> np.ndarray:
+        """(T, 3) where a camera keeps its hips: above its ground point (`standing_hips`)."""
+        return standing_hips(self.ground, self.height_m, times)
 
     @property
     def n_nodes(self) -> int:

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gazeiga.anim import geometry, sequence
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.genome import JOINT_GROUPS, Genome
 from gazeiga.anim.motion import Motion
-from gazeiga.anim.scene import Scene
+from gazeiga.anim.placed import PlacedScene
 
 
 @dataclass(frozen=True)
@@ -101,10 +100,10 @@ def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome:
                       motion, base)
 
 
-def animate(scene: Scene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
+def animate(scene: PlacedScene, genome: Genome, fps: float, base: Motion | None = None) -> GazeResult:
     """The scene character's motion at `fps` with `genome`'s gaze layered on (every shift in turn,
     `gazeiga.anim.sequence`)."""
-    base = base_motion(scene, fps) if base is None else base
+    base = scene.base_motion(fps) if base is None else base
     points = np.stack([scene.targets[scene.target_index(s.target)].gaze_point(base.times, s.offset)
                        for s in genome.shifts])
     head = base.gaze_rig.look_frames(base.world(), "head")[:, :3, 3]  # where a direct shift swings about
@@ -122,10 +121,10 @@ def shift_starts(genome: Genome) -> np.ndarray:
     return np.array([s.t_start for s in genome.shifts])
 
 
-def gaze_angles(scene: Scene, genomes, fps: float, base: Motion | None = None) -> np.ndarray:
+def gaze_angles(scene: PlacedScene, genomes, fps: float, base: Motion | None = None) -> np.ndarray:
     """`(N, T, 4, 2)` applied (yaw, pitch) in degrees of chest, head, eye_l, eye_r for N genomes at
     once: `animate(scene, g, fps).angles_deg` for each genome, without the full-body motion."""
-    base = base_motion(scene, fps) if base is None else base
+    base = scene.base_motion(fps) if base is None else base
     genomes = list(genomes)
     n, times = len(genomes), base.times
     head = base.gaze_rig.look_frames(base.world(), "head")

@@ -15,6 +15,7 @@ from gazeiga.anim import geometry
 from gazeiga.anim.trajectory import Trajectory
 
 REFERENCE_HEIGHT_M = 1.75
+HIPS_SHARE = 0.52          # his hips' height as a share of his standing height (where a camera aims without a pelvis)
 
 # (name, parent, rest offset in the parent's frame, metres for a 1.75 m man). +x is the LEFT.
 _HUMANOID = (
@@ -245,3 +246,8 @@ def pedestrian_motion(target, times, k: int) -> Motion:
     so people standing still do not breathe in step."""
     height_m = float(target.size[1])
     return procedural_walk(humanoid(height_m), target.path, times, height_m=height_m, idle_seed=1.7 * (k + 1))
+
+
+def standing_hips(ground: Trajectory, height_m: float, times) -> np.ndarray:
+    """(T, 3) the hips of a body `height_m` tall standing on his ground point at times (T,) s."""
+    return ground.position(times) + HIPS_SHARE * height_m * np.array([0.0, 1.0, 0.0])

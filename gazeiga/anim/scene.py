@@ -1,17 +1,19 @@
-"""The scene as plain data: camera, the character and his path, gaze targets, static props.
+"""The scene as plain data: camera, the character (walk | take | mesh) and his path, gaze targets,
+static props: what its file says, nothing derived.
 
-Built from a scene TOML file by `gazeiga.formats.scene_toml`; everything downstream (motion, gaze,
-rendering) reads only these values. Units: metres, seconds, degrees; frames: see `gazeiga.anim.geometry`.
+Built from a scene TOML file by `gazeiga.formats.scene_toml`; placed once by `gazeiga.anim.placed.place`
+(the base motion, the camera's solve, the head sphere), which everything downstream (motion, gaze,
+rendering, export) takes. Units: metres, seconds, degrees; frames: see `gazeiga.anim.geometry`. This
+module sits at the bottom of `anim/`: it imports geometry, trajectories and values only.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.camera import main_poses
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import SceneError
 
@@ -78,24 +80,105 @@ CHARACTER_COLORS = ("skin", "shirt", "trousers", "hair", "shoes", "sclera", "iri
 
 
 @dataclass(frozen=True)
-class Character:
-    """The gazing character as the scene file describes him (plain data): the procedural walk along
-    `path`, `height_m` tall; or a take (`take`: a `gazeiga.anim.take.Take` as read from its file), or a
-    character with its own mesh (`mesh`: a `gazeiga.anim.character.CharacterFile` as read), that
-    `placement` puts in the scene (then path and height_m are None: they come from the take or the
-    mesh once placed). `gazeiga.anim.base.motion_source` builds his base motion from this on demand."""
+class Placement:
+    """Where a scene puts its take or mesh character (its [character] keys, plain data): the window's
+    start in the take (s), his ground position (m) and heading (deg) there, the gaze joints the scene
+    names (role -> joint name, None: found), file units -> metres (None: found from his height); for a
+    mesh character its clip and eyes (None: the defaults of `gazeiga.anim.character.place_character`) and
+    how far to move added eyes from where they are found."""
 
-    path: Trajectory | None
-    height_m: float | None
+    start_s: float = 0.0
+    position: tuple = (0.0, 0.0, 0.0)
+    heading_deg: float = 0.0
+    joints: dict | None = None
+    scale: float | None = None
+    clip: str | None = None
+    eyes: str | None = None
+    eyes_offset_m: tuple = (0.0, 0.0, 0.0)   # eyes = "add": each eye moved out, up, forward
+    path: object = None          # a mesh character's Trajectory: its clip (a walk cycle in place) carried along it
+
+
+@dataclass(frozen=True)
+class KeyLines:
+    """Where a [character] table's keys are in its scene file, so that the placing step words its errors
+    (a take too short for the window, a mapping that fails) as the reader does: file:line: key."""
+
+    file: str = ""
+    line: int | None = None  # the [character] table's own line
+    keys: dict = field(default_factory=dict)   # key -> line, for the keys the table holds
+
+    def worded(self, key: str, message: str) -> str:
+        line = self.keys.get(key, self.line)
+        where = f"{self.file}:{line}" if line else self.file
+        return f"{where}: character.{key}: {message}"
+
+
+@dataclass(frozen=True)
+class WalkCharacter:
+    """The procedural man walking along `path` (the scene's [[character.path]]), `height_m` tall."""
+
+    path: Trajectory
+    height_m: float
     limits_deg: dict          # MA cap per joint group: eye, head, chest
     colors: dict              # name -> (3,) RGB in [0, 1]
-    take: object = None       # gazeiga.anim.take.Take | None
-    placement: object = None  # gazeiga.anim.take.Placement | None (with a take or a mesh)
-    mesh: object = None       # gazeiga.anim.character.CharacterFile | None
+
+    def files(self) -> tuple:
+        """((key, file as the scene names it, where it was read, reader kind), ...): none."""
+        return ()
+
+    @property
+    def files_digest(self) -> str:
+        """What a clip's hash adds for the files it reads: nothing."""
+        return ""
+
+
+@dataclass(frozen=True)
+class TakeCharacter:
+    """A BVH take as read (`take`: a `gazeiga.anim.take.Take`), which `placement` puts in the scene."""
+
+    take: object              # gazeiga.anim.take.Take
+    placement: Placement
+    limits_deg: dict
+    colors: dict
     motion_file: str = ""     # the take's file as the scene names it (relative to the scene file)
     motion_path: str = ""     # ... and where it was read from
-    mesh_file: str = ""       # a glTF character's file as the scene names it
+    lines: KeyLines = field(default_factory=KeyLines)   # where its keys are (no file: not read from one)
+
+    def files(self) -> tuple:
+        return (("motion", self.motion_file, self.motion_path, "take"),) if self.motion_file else ()
+
+    @property
+    def files_digest(self) -> str:
+        return self.take.source_digest
+
+
+@dataclass(frozen=True)
+class MeshCharacter:
+    """A character with its own mesh as read (`mesh`: a `gazeiga.anim.character.CharacterFile`), moved by
+    its clip or by a BVH take retargeted onto it (`take`, None: its clip), put in the scene by `placement`."""
+
+    mesh: object              # gazeiga.anim.character.CharacterFile
+    placement: Placement
+    limits_deg: dict
+    colors: dict
+    mesh_file: str = ""       # the character's file as the scene names it
     mesh_path: str = ""       # ... and where it was read from
+    take: object = None       # gazeiga.anim.take.Take | None: a take that drives it instead of its clip
+    motion_file: str = ""
+    motion_path: str = ""
+    lines: KeyLines = field(default_factory=KeyLines)
+
+    def files(self) -> tuple:
+        motion = (("motion", self.motion_file, self.motion_path, "take"),) if self.motion_file else ()
+        return motion + ((("mesh", self.mesh_file, self.mesh_path, "character"),) if self.mesh_file else ())
+
+    @property
+    def files_digest(self) -> str:
+        return self.mesh.digest + ("" if self.take is None else f":{self.take.source_digest}")
+
+
+# The gazing character, one kind per source of his base motion (`gazeiga.anim.sources.source_for`).
+Character = WalkCharacter | TakeCharacter | MeshCharacter
 
 
 @dataclass(frozen=True)
@@ -151,11 +234,6 @@ class Scene:
         except ValueError:
             raise SceneError(f"unknown target {name!r}; this scene has {', '.join(self.target_names)}") from None
 
-    def camera_poses(self, times) -> np.ndarray:
-        """(T, 4, 4) main camera poses at times (T,) s (`gazeiga.anim.camera.main_poses`): a follow
-        camera moves with the character's path; an auto camera frames him and the targets."""
-        return main_poses(self, times)
-
     def n_frames(self, fps: float) -> int:
         """Frame count of a clip: duration x fps."""
         return int(round(self.duration_s * fps))
@@ -181,7 +259,6 @@ def take_scene(take, placement, duration_s: float | None = None, name: str = "ta
     """A bare scene around a take (`gazeiga.anim.take.Take`) placed by `placement`: no targets, no
     props, SHEET_CAMERA; its window is the rest of the take after placement.start_s unless given."""
     duration = take.duration_s - placement.start_s if duration_s is None else duration_s
-    character = Character(path=None, height_m=None, limits_deg=dict(DEFAULT_LIMITS_DEG), colors={}, take=take,
-                          placement=placement)
+    character = TakeCharacter(take, placement, limits_deg=dict(DEFAULT_LIMITS_DEG), colors={})
     return Scene(name=name, duration_s=duration, camera=SHEET_CAMERA, character=character, targets=(), props=(),
                  source=name, digest="")

@@ -16,6 +16,7 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.rig import build_rig, file_up, map_joints
+from gazeiga.anim.scene import Placement
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
 
@@ -93,25 +94,6 @@ def _step_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Placement:
-    """Where a scene puts its take or mesh character (its [character] keys, plain data): the window's
-    start in the take (s), his ground position (m) and heading (deg) there, the gaze joints the scene
-    names (role -> joint name, None: found), file units -> metres (None: found from his height); for a
-    mesh character its clip and eyes (None: the defaults of `gazeiga.anim.character.place_character`) and
-    how far to move added eyes from where they are found."""
-
-    start_s: float = 0.0
-    position: tuple = (0.0, 0.0, 0.0)
-    heading_deg: float = 0.0
-    joints: dict | None = None
-    scale: float | None = None
-    clip: str | None = None
-    eyes: str | None = None
-    eyes_offset_m: tuple = (0.0, 0.0, 0.0)   # eyes = "add": each eye moved out, up, forward
-    path: object = None          # a mesh character's Trajectory: its clip (a walk cycle in place) carried along it
-
-
-@dataclass(frozen=True)
 class TakeSource:
     """A take placed in a scene: sample(times) gives the base Motion (metres, scene axes)."""
 
@@ -127,6 +109,16 @@ class TakeSource:
     up_file: np.ndarray        # (3,) the take's up and forward at the window's start, in the file's axes
     forward_file: np.ndarray
     mover: int = 0             # the joint whose path places him (`moving_joint`): the pelvis under a static root
+    head_sphere = None         # no mesh of its own: its head is gazeiga's (`gazeiga.anim.sources.MotionSource`)
+
+    @property
+    def bvh_take(self) -> "TakeSource":
+        """The take whose own file a BVH export rewrites: this one."""
+        return self
+
+    def hips(self, times, world: np.ndarray) -> np.ndarray:
+        """(T, 3) his hips in the world (T, J, 4, 4) at times: his pelvis (the ground path lags it in a quick turn)."""
+        return world[:, self.mover, :3, 3]
 
     def native_times(self, duration_s: float) -> np.ndarray:
         """(K,) scene times of the take's own frames within [0, duration_s]. A frame within a hundredth

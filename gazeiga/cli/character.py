@@ -37,8 +37,8 @@ def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offse
       gazeiga character scenes/characters/RobotExpressive.glb --scale 0.4
       gazeiga character hero.vrm --clip Idle --joint head=J_Bip_C_Head --sheet hero.png
     """
-    from gazeiga.anim.base import motion_source
-    from gazeiga.anim.take import Placement
+    from gazeiga.anim.placed import place
+    from gazeiga.anim.scene import Placement
     from gazeiga.formats.gltf_reader import load_gltf
 
     file = load_gltf(character_file)
@@ -46,8 +46,8 @@ def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offse
         click.echo(line)
     placement = Placement(heading_deg=heading_deg, joints=joints, scale=scale, clip=clip, eyes=eyes,
                           eyes_offset_m=tuple(eyes_offset))
-    scene = _bare_scene(file, placement, character_file)
-    source = motion_source(scene)
+    scene = place(_bare_scene(file, placement, character_file))
+    source = scene.motion_source
     for line in describe_placed(source):
         click.echo(line)
     if sheet:
@@ -101,10 +101,9 @@ def _added_eyes(source) -> str:
 
 def _bare_scene(file, placement, path):
     """A one-second scene around the character file as read, placed by `placement`."""
-    from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Character, Scene
+    from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, MeshCharacter, Scene
 
-    character = Character(path=None, height_m=None, limits_deg=dict(DEFAULT_LIMITS_DEG), colors={}, mesh=file,
-                          placement=placement, mesh_file=str(path), mesh_path=str(path))
+    character = MeshCharacter(file, placement, dict(DEFAULT_LIMITS_DEG), {}, mesh_file=str(path), mesh_path=str(path))
     camera = Camera(np.array([0.0, 1.5, 3.0]), np.array([0.0, 1.0, 0.0]), 45.0)
     return Scene(name="character", duration_s=1.0, camera=camera, character=character, targets=(), props=(),
                  source=str(path), digest="")

@@ -33,6 +33,7 @@ def _stills_option(ctx, param, value):
 
 
 def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stills=None, gltf=None):
+    from gazeiga.anim.placed import place
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.space import GenomeSpace
@@ -54,7 +55,7 @@ def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stil
         raise click.UsageError(f"-o and --curves are the same file ({out}); give the curves CSV a name of its own")
     from gazeiga.formats.registry import result_format
 
-    scene = load_scene(scene_path)
+    scene = place(load_scene(scene_path))
     for path in (p for p in (bvh, gltf) if p is not None):
         result_format(path, scene)   # before anything is written: a man without a mesh has no .glb
     genome = load_genome(genome_path, GenomeSpace.from_scene(scene), shifts=shifts)

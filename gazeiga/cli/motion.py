@@ -49,16 +49,16 @@ def motion(bvh_file, start_s, duration_s, heading_deg, scale, joints, sheet):
       gazeiga motion walk.bvh --joint head=Head --scale 0.01 --sheet walk.png
       gazeiga motion walk.bvh --start 1.0 --duration 4 --heading 90
     """
-    from gazeiga.anim.base import motion_source
-    from gazeiga.anim.scene import take_scene
-    from gazeiga.anim.take import Placement
+    from gazeiga.anim.placed import place
+    from gazeiga.anim.scene import Placement, take_scene
     from gazeiga.formats.bvh_reader import load_bvh, take_of
 
     bvh = load_bvh(bvh_file)
     take = take_of(bvh)
     window = max(0.0, take.duration_s - start_s) if duration_s is None else duration_s
-    scene = take_scene(take, Placement(start_s=start_s, heading_deg=heading_deg, joints=joints, scale=scale), window)
-    source = motion_source(scene)
+    scene = place(take_scene(take, Placement(start_s=start_s, heading_deg=heading_deg, joints=joints, scale=scale),
+                             window))
+    source = scene.motion_source
     for line in describe(bvh, take, source, heading_deg, duration_s):
         click.echo(line)
     if sheet:

@@ -106,13 +106,14 @@ def new(run_dir, scene_path, seed, population, generations, quorum, max_votes, e
       gazeiga new renders/panel --scene scenes/crossing.toml --quorum auto --max-votes 3
       gazeiga new renders/glances --scene scenes/crossing.toml --shifts 2
     """
+    from gazeiga.anim.placed import place
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.config import IGAConfig
     from gazeiga.ga.space import GenomeSpace
     from gazeiga.review.create import RunOptions, create_run
 
-    space = GenomeSpace.from_scene(load_scene(scene_path), shifts=shifts)
+    space = GenomeSpace.from_scene(place(load_scene(scene_path)), shifts=shifts)   # a bad window: before the genomes
     genomes = tuple(load_genome(g, space, shifts=shifts) for g in seed_genomes)
     options = RunOptions(seed=seed, quorum=quorum, max_votes=max_votes, engine=engine, shifts=shifts, render=settings,
                          ga=IGAConfig.for_population(population, generations=generations))

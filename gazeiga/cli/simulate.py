@@ -36,6 +36,7 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, rate
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-genome.json --raters auto
       gazeiga simulate --scene scenes/crossing.toml --ideal scenes/demo-sequence.json --shifts 2
     """
+    from gazeiga.anim.placed import place
     from gazeiga.formats.genome_json import load_genome
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.fsio import atomic_write_text
@@ -49,7 +50,7 @@ def simulate(scene_path, ideal_path, seed, generations, error_rate, engine, rate
     quorum = quorum_policy(RunOptions(quorum=raters, max_votes=max_votes), "--raters")
     if quorum.cap > 25:
         raise click.BadParameter(f"{quorum.cap} votes a match: at most 25", param_hint="--raters")
-    scene = load_scene(scene_path)
+    scene = place(load_scene(scene_path))
     ideal = load_genome(ideal_path, GenomeSpace.from_scene(scene), shifts=shifts)
     rater = SimulatedRater(scene, ideal, error_rate=error_rate)
     space = GenomeSpace.from_scene(scene, shifts=ideal.n_shifts)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.genome import Genome
-from gazeiga.anim.scene import Scene
+from gazeiga.anim.placed import PlacedScene, place
 from gazeiga.errors import FarmError, GenomeError, VideoError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
@@ -49,7 +49,7 @@ class ClipJob:
     n_frames: int
 
     @classmethod
-    def create(cls, scene: Scene, genome: Genome, settings: RenderSettings, out_path: str | Path) -> "ClipJob":
+    def create(cls, scene: PlacedScene, genome: Genome, settings: RenderSettings, out_path: str | Path) -> "ClipJob":
         """The job that renders `genome` in `scene` with `settings` to `out_path`."""
         return cls(scene_path=os.path.abspath(scene.source), scene_digest=scene.digest,
                    genome_json=genome.canonical_json(), settings=settings, out_path=os.path.abspath(out_path),
@@ -114,6 +114,7 @@ def _render(job: ClipJob) -> None:
         raise FarmError(f"{job.scene_path}: scene file changed since the run was created (sha256 "
                         f"{scene.digest[:12]}, the run has {job.scene_digest[:12]}); put the original "
                         "back or start a new run")
+    scene = place(scene)
     try:
         data = json.loads(job.genome_json)
     except json.JSONDecodeError as e:

@@ -9,16 +9,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import re
 
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import Motion, Skeleton
-from gazeiga.anim.take import Placement
 from gazeiga.errors import GazeigaError
 from gazeiga.formats.bvh_reader import load_bvh, take_of
 
@@ -113,26 +110,21 @@ def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
 
 
 def scene_bvh(scene, genome, fps: float) -> tuple[str, list]:
-    """(BVH text, notes) of `genome`'s gaze on the scene's character: for a take, the take's own file
-    with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
+    """(BVH text, notes) of `genome`'s gaze on the (placed) scene's character: for a take, the take's own
+    file with the gaze on its mapped joints at every frame of the scene's window (`take_to_bvh`); for the
     procedural man or a mesh character, its skeleton (`motion_to_bvh`); for a mesh character driven by
-    a take, the take's own file with the gaze the take alone would have (placed as the scene says)."""
-    c = scene.character
-    if c.mesh is not None and c.take is not None:
-        alone = Placement(start_s=c.placement.start_s, position=c.placement.position,
-                          heading_deg=c.placement.heading_deg)
-        c = dataclasses.replace(c, mesh=None, mesh_file="", mesh_path="", placement=alone)
-        scene = dataclasses.replace(scene, character=c)
-    if c.take is None or c.mesh is not None:
+    a take, the take's own file with the gaze the take alone would have (placed as the scene says: its
+    source's `bvh_take`)."""
+    take = scene.motion_source.bvh_take
+    if take is None:
         return motion_to_bvh(animate(scene, genome, fps).motion, fps), []
-    source = motion_source(scene)
     bvh = load_bvh(scene.character.motion_path)
-    if bvh.digest != scene.character.take.source_digest:
+    if bvh.digest != take.take.source_digest:
         raise GazeigaError(f"{bvh.path}: the motion file changed since the scene was read; run the command again")
-    times = source.native_times(scene.duration_s)
-    base = base_motion(scene, times=times)
+    times = take.native_times(scene.duration_s)
+    base = take.sample(times)
     gazed = animate(scene, genome, fps, base=base).motion
-    return take_to_bvh(bvh, base, gazed, source.frames_of(times))
+    return take_to_bvh(bvh, base, gazed, take.frames_of(times))
 
 
 def resampled_bvh(bvh, start_s: float, duration_s: float, fps: float) -> str:

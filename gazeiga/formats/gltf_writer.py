@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
 from gazeiga.errors import GazeigaError
 from gazeiga.formats.gltf_data import BIN_CHUNK, GLB_MAGIC, JSON_CHUNK, load_document, uri_bytes
@@ -27,14 +26,14 @@ ROLES = ("chest", "neck", "head", "eye_l", "eye_r")
 
 
 def scene_glb(scene, genome, fps: float) -> tuple[bytes, list]:
-    """(GLB bytes, notes) of `genome`'s gaze on the scene's mesh character."""
-    source = motion_source(scene)
+    """(GLB bytes, notes) of `genome`'s gaze on the (placed) scene's mesh character."""
+    source = scene.motion_source
     path = scene.character.mesh_path
     doc, raw, buffers = load_document(Path(path))
     if hashlib.sha256(raw).hexdigest() != source.file.digest:
         raise GazeigaError(f"{path}: the character file changed since the scene was read; run the command again")
     times = scene.frame_times(fps)
-    base = base_motion(scene, times=times)
+    base = scene.sample(times)
     gazed = animate(scene, genome, fps, base=base).motion
     data = json.loads(json.dumps(doc.raw))        # a copy to add to
     blob = _one_buffer(data, doc, buffers, Path(path))

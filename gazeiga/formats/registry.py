@@ -14,6 +14,7 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from gazeiga.anim.scene import MeshCharacter
 from gazeiga.errors import GazeigaError, MotionError
 
 
@@ -81,11 +82,11 @@ def has_bvh(scene) -> bool:
     """Every character but a mesh whose node tree has several roots (a BVH has one), unless a BVH take
     drives it (then the take's own file is written)."""
     c = scene.character
-    return not has_mesh(scene) or c.take is not None or c.mesh.parents.count(-1) == 1
+    return not isinstance(c, MeshCharacter) or c.take is not None or c.mesh.parents.count(-1) == 1
 
 
 def has_mesh(scene) -> bool:
-    return scene.character.mesh is not None
+    return isinstance(scene.character, MeshCharacter)
 
 
 def suffixes(kind: str) -> list:

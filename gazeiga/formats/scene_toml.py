@@ -1,4 +1,6 @@
-"""Scene TOML: schema, validation, and the `Scene` it describes (`gazeiga.anim.scene`).
+"""Scene TOML: schema, validation, and the `Scene` it describes (`gazeiga.anim.scene`): what the file
+tells, read and checked; placing its character is `gazeiga.anim.placed.place`'s (with the lines of the
+[character] keys kept in the scene, so that its errors name them too).
 
 Every mistake raises `SceneError("<file>:<line>: <key>: <what is wrong>; <what is allowed>")`. Unknown
 keys are errors too, so a typo never silently falls back to a default. The schema is in README.md.
@@ -14,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from gazeiga.anim.base import character_source
 from gazeiga.anim.character import EYES
 from gazeiga.anim.genome import JOINT_GROUPS, MIN_MAX_DEG
 from gazeiga.anim.scene import (
@@ -31,11 +32,16 @@ from gazeiga.anim.scene import (
     SHAPES,
     Camera,
     Character,
+    KeyLines,
+    MeshCharacter,
+    Placement,
     Prop,
     Scene,
+    TakeCharacter,
     Target,
+    WalkCharacter,
 )
-from gazeiga.anim.take import Placement, Take
+from gazeiga.anim.take import Take
 from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import shown
@@ -212,20 +218,20 @@ def _read_character(r: _Reader, duration: float, folder: Path | None) -> Charact
     limits, colors = _limits_and_colors(r)
     if "motion" in r.table:
         take, placement, file = _read_take(r, folder)
-        character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, take=take,
-                              placement=placement, motion_file=r.table["motion"], motion_path=file)
-        try:    # placed here once to check it fits (cached for whoever asks next)
-            character_source(character, duration)
-        except GazeigaError as e:
-            r.child(_take_key(str(e), r.table), {}).fail(f"{file}: {e}")
-        return character
+        return TakeCharacter(take, placement, limits, colors, motion_file=r.table["motion"], motion_path=file,
+                             lines=_key_lines(r))
     smoothing = r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0)
-    return Character(path=_read_path(r, "path", duration, smoothing),
-                     height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
-                     colors=colors)
+    return WalkCharacter(path=_read_path(r, "path", duration, smoothing),
+                         height_m=r.number("height_m", default=1.75, lo=0.5, hi=2.5), limits_deg=limits,
+                         colors=colors)
 
 
-def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+def _key_lines(r: _Reader) -> KeyLines:
+    """Where the [character] table and each of its keys are, for the placing step's errors."""
+    return KeyLines(r.file, _line_of(r.lines, r.where), {k: _line_of(r.lines, r.key(k)) for k in r.table})
+
+
+def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> MeshCharacter:
     """[character] mesh = "file.glb" (.gltf, .vrm; relative to the scene file), its clip and placement."""
     if "motion" in r.table and "clip" in r.table:
         r.child("motion", {}).fail("a mesh character moves by its own clip or by a BVH take, not both; remove "
@@ -263,24 +269,8 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0), position=position, heading_deg=heading,
                           joints=given or None, scale=scale, clip=clip, eyes=eyes,
                           eyes_offset_m=eyes_offset, path=along)
-    character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, mesh=reader.load(path),
-                          take=take, placement=placement, mesh_file=name, mesh_path=str(path),
-                          motion_file=r.table.get("motion", ""), motion_path=take_path)
-    try:    # placed here once to check it can be used (cached for whoever asks next)
-        character_source(character, duration)
-    except GazeigaError as e:
-        about_take = str(e).startswith("the take is")      # place_take's, which names no file
-        r.child(_mesh_key(str(e), r.table), {}).fail(f"{take_path}: {e}" if about_take else str(e))
-    return character
-
-
-def _mesh_key(message: str, table: dict) -> str:
-    """The [character] key a mesh character's error is about."""
-    for key, marks in (("eyes_offset_m", ("eyes_offset_m",)), ("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
-                       ("joints", ("joints",)), ("eyes", ("eyes =",)), ("scale", ("tall",))):
-        if any(m in message for m in marks) and (key in table or key == "scale"):
-            return key
-    return "motion" if "motion" in table and message.startswith(("the take is", "retargeting")) else "mesh"
+    return MeshCharacter(reader.load(path), placement, limits, colors, mesh_file=name, mesh_path=str(path),
+                         take=take, motion_file=r.table.get("motion", ""), motion_path=take_path, lines=_key_lines(r))
 
 
 def _given_joints(r: _Reader) -> dict:
@@ -316,16 +306,6 @@ def _read_take(r: _Reader, folder: Path | None) -> tuple[Take, Placement, str]:
                           heading_deg=r.number("heading_deg", 0.0, -360.0, 360.0), joints=given or None,
                           scale=r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None)
     return take, placement, path
-
-
-def _take_key(message: str, table: dict) -> str:
-    """The [character] key a take's error is about (its line is the one the error names)."""
-    for key in ("joints", "scale"):
-        if message.startswith(key):
-            return key
-    if message.startswith("the take is") and "start_s" in table:
-        return "start_s"
-    return "motion"
 
 
 def _limits_and_colors(r: _Reader) -> tuple[dict, dict]:
@@ -405,7 +385,7 @@ def _version(r: _Reader) -> int:
 
 
 def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = None, folder: Path | None = None) -> Scene:
-    """Validate a decoded TOML document and build the Scene; `lines` (from `key_lines`) lets errors
+    """Validate a decoded TOML document and build the Scene (plain data: nothing placed); `lines` (from `key_lines`) lets errors
     name the line of the offending key; `folder`: where a motion file's relative path starts."""
     r = _Reader(file, data, "", lines)
     r.only("name", "version", "duration_s", "repeat_targets", "camera", "character", "target", "prop", "ground")
@@ -419,12 +399,8 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
         if n in names[:i]:
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
-    if character.take is not None or character.mesh is not None:  # a clip's hash covers the take's (mesh's) bytes
-        if character.mesh is not None:
-            source = character.mesh.digest + ("" if character.take is None else f":{character.take.source_digest}")
-        else:
-            source = character.take.source_digest
-        digest = hashlib.sha256(f"{digest}:{source}".encode()).hexdigest()
+    if character.files_digest:  # a clip's hash covers the take's (mesh's) bytes
+        digest = hashlib.sha256(f"{digest}:{character.files_digest}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
                  source=file, digest=digest, ground=_read_ground(r),
@@ -442,7 +418,8 @@ def _read_ground(r: _Reader):
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Read and validate a scene TOML file. Raises SceneError naming the file and key."""
+    """Read and validate a scene TOML file (`gazeiga.anim.placed.place` places it). Raises SceneError
+    naming the file and key."""
     path = Path(path)
     raw = read_input(path, "scene", error=SceneError)
     try:

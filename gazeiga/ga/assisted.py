@@ -26,9 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import gaze_angles
-from gazeiga.anim.scene import Scene
+from gazeiga.anim.placed import PlacedScene
 from gazeiga.ga import operators, preference
 from gazeiga.ga.config import SELECTION_PRESSURE, IGAConfig
 from gazeiga.ga.rater import look_terms
@@ -88,14 +87,14 @@ class Features:
     individual is animated once (a run's archive is featurised again at every generation). With
     `summary_weight` > 0 the look summaries (`SUMMARY_SCALES`) times that weight follow the curves."""
 
-    def __init__(self, scene: Scene, space: GenomeSpace, fps: float, summary_weight: float = 0.0):
+    def __init__(self, scene: PlacedScene, space: GenomeSpace, fps: float, summary_weight: float = 0.0):
         self.scene, self.space, self.fps = scene, space, float(fps)
         self.summary_weight = float(summary_weight)
-        self.base = base_motion(scene, self.fps)
+        self.base = scene.base_motion(self.fps)
         self._cache: dict = {}
 
     @classmethod
-    def for_config(cls, scene: Scene, space: GenomeSpace, acfg: "AssistedConfig") -> "Features":
+    def for_config(cls, scene: PlacedScene, space: GenomeSpace, acfg: "AssistedConfig") -> "Features":
         return cls(scene, space, acfg.feature_fps, acfg.summary_weight)
 
     def __call__(self, targets: np.ndarray, U: np.ndarray) -> np.ndarray:

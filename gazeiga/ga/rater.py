@@ -40,10 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import CURVE_JOINTS, GazeResult, animate, gaze_angles
 from gazeiga.anim.genome import Genome
-from gazeiga.anim.scene import Scene
+from gazeiga.anim.placed import PlacedScene
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.ga.votes import vote_code
 
@@ -166,7 +165,7 @@ class SimulatedRater:
     so elites and repeated comparisons never re-animate.
     """
 
-    def __init__(self, scene: Scene, ideal: Genome, *, fps: float = RATER_FPS,
+    def __init__(self, scene: PlacedScene, ideal: Genome, *, fps: float = RATER_FPS,
                  error_rate: float = REALISTIC_ERROR_RATE, reference_gap_deg: float = REFERENCE_GAP_DEG,
                  clear_gap_deg: float = CLEAR_GAP_DEG, wrong_target_penalty_deg: float = WRONG_TARGET_PENALTY_DEG,
                  joint_weights: dict = JOINT_WEIGHTS, model: str = "curves"):
@@ -185,7 +184,7 @@ class SimulatedRater:
         self.wrong_target_penalty_deg = float(wrong_target_penalty_deg)
         self.joint_weights = dict(joint_weights)
         self.model = model
-        self._base = base_motion(scene, fps)
+        self._base = scene.base_motion(fps)
         self._ideal_angles = gaze_angles(scene, [ideal], fps, self._base)
         self._ideal_terms = look_terms(self._ideal_angles, self._base.times)
         self._losses: dict[str, float] = {}
@@ -246,7 +245,7 @@ class IdealDraw:
     rejected: int
 
 
-def random_ideal(scene: Scene, target, rng: np.random.Generator, *, fps: float = RATER_FPS,
+def random_ideal(scene: PlacedScene, target, rng: np.random.Generator, *, fps: float = RATER_FPS,
                  min_peak_deg: float = 5.0, max_tries: int = 1000) -> IdealDraw:
     """A random valid genome looking at `target` (an index; or a sequence of K indices, one per shift)
     whose behaviour a viewer can see: the head or an eye turns at least `min_peak_deg` somewhere
@@ -254,7 +253,7 @@ def random_ideal(scene: Scene, target, rng: np.random.Generator, *, fps: float =
     ignores every target. Genes from `GenomeSpace.random_unit`."""
     targets = tuple(int(j) for j in np.atleast_1d(target))
     space = GenomeSpace.from_scene(scene, shifts=len(targets))
-    base = base_motion(scene, fps)
+    base = scene.base_motion(fps)
     for tries in range(max_tries):
         genome = space.decode(target, space.random_unit(1, rng)[0])
         turn = np.abs(animate(scene, genome, fps, base=base).angles_deg[:, 1:]).max(axis=(1, 2))  # (T,)

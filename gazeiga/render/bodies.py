@@ -18,8 +18,8 @@ from typing import Callable
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import Motion, humanoid
+from gazeiga.anim.scene import TakeCharacter
 from gazeiga.errors import RenderError
 from gazeiga.render.body import body_parts
 from gazeiga.render.meshes import DEFAULT_COLORS, face_parts, head_sphere, humanoid_parts
@@ -151,7 +151,7 @@ class RigidBody(Body):
         missing = [j for j in self.joints if j not in motion.skeleton.names]
         if missing:
             raise RenderError(f"the motion's skeleton has no joint(s) {', '.join(missing)}; "
-                              "render the scene's own base motion (gazeiga.anim.base.base_motion)")
+                              "render the scene's own base motion (gazeiga.anim.placed.PlacedScene.base_motion)")
         super().check(motion)
 
     def pose(self, motion: Motion, world: np.ndarray) -> BodyPose:
@@ -185,9 +185,9 @@ def character_colors(scene) -> dict:
 
 
 def body_for(scene) -> Body:
-    """The body drawn for the scene's character: capsules on its take's bones, else the procedural man.
-    (A character with its own mesh: `gazeiga.render.skinned.scene_body`, which the renderer asks.)"""
-    source, colors = motion_source(scene), character_colors(scene)
-    if scene.character.take is None:
-        return ProceduralBody(source.height_m, colors)
-    return CapsuleBody(source.skeleton, source.rig, source.height_m, colors, source.mover)
+    """The body drawn for the (placed) scene's character: capsules on a take's bones, else the procedural
+    man. (A character with its own mesh: `gazeiga.render.skinned.scene_body`, which the renderer asks.)"""
+    source, colors = scene.motion_source, character_colors(scene)
+    if isinstance(scene.character, TakeCharacter):
+        return CapsuleBody(source.skeleton, source.rig, source.height_m, colors, source.mover)
+    return ProceduralBody(source.height_m, colors)

@@ -35,7 +35,7 @@ INSET_MARGIN_PX = 2           # between the head's bounding sphere and the close
 CORNER_HZ = 5.0               # closeup = "auto": the corner is chosen from the main view at this many frames a second
 AUTO_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left")
 REFERENCE_HEAD_RADIUS_M = head_sphere(1.0)[1]   # the 1.75 m procedural man's head sphere (m)
-_GRAPHS: dict = {}            # (scene key, width, height, pipeline) -> SceneGraph
+_GRAPHS: dict = {}            # (scene digest, width, height, inset, pipeline) -> SceneGraph
 _MAX_GRAPHS = 4
 
 
@@ -118,12 +118,15 @@ class SceneGraph:
 
 
 def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:
-    """The cached graph of `scene` at this size and pipeline; body: draw this one instead of the scene's
-    own (`gazeiga.render.skinned.scene_body`), cached as long as the same object is passed."""
-    scene_key = scene.digest or f"id{id(scene)}"
-    key = (scene_key, settings.width, settings.height, settings.inset, pipeline, None if body is None else id(body))
+    """The graph of the (placed) `scene` at this size and pipeline, kept per process by the scene's
+    digest (the sha256 of its files: equal digests draw the same graph); body: draw this one instead of
+    the scene's own (`gazeiga.render.skinned.scene_body`), and a scene without a digest (a take's or a
+    character's bare scene): a graph of their own, not kept."""
+    if body is not None or not scene.digest:
+        return SceneGraph(scene, settings, pyrender, body)
+    key = (scene.digest, settings.width, settings.height, settings.inset, pipeline)
     g = _GRAPHS.get(key)
-    if g is None or (not scene.digest and g.scene is not scene) or (body is not None and g.body is not body):
+    if g is None:
         while len(_GRAPHS) >= _MAX_GRAPHS:
             _GRAPHS.pop(next(iter(_GRAPHS)))
         g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body)

@@ -11,7 +11,8 @@ rigid meshes. gazeiga's eyeballs (or whole face) may be worn as well (`GazeigaFa
 Bounds without skinning every frame: a vertex is a convex blend of its skin joints' images
 M_s v = W_j (B_s v), each within |L_j| |B_s v| of joint j's origin (B_s its inverse bind, L_j the
 linear part of j's world transform, |L_j| its largest singular value), so each part lies in the union
-of one ball per skin joint; the head's sphere is fitted at the rest pose, in the head joint's frame.
+of one ball per skin joint; the head's sphere is the one its placed scene fitted once, at the base motion's
+first frame, in the head joint's frame (`gazeiga.anim.placed.PlacedScene.head_sphere`).
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion
-from gazeiga.anim.skin import CharacterMesh, SkinnedPart, dense_weights, head_sphere
+from gazeiga.anim.scene import MeshCharacter
+from gazeiga.anim.skin import CharacterMesh, SkinnedPart, dense_weights
 from gazeiga.errors import RenderError
 from gazeiga.render.bodies import (
     Body,
@@ -90,10 +91,11 @@ class SkinnedBody(Body):
     optionally gazeiga's face (`face`, e.g. GazeigaFace(s, colors, head=False): eyeballs only).
 
     mesh: the character's surface; joints index `skeleton` (the Motion's); head: the skeleton joint
-    of its head; rest_world (J, 4, 4): the joints' world transforms at a rest frame (the base motion's
-    first), where the head's sphere is fitted."""
+    of its head; head_sphere: (centre (3,) in the head joint's frame, radius m) around every vertex the
+    head carries (`gazeiga.anim.skin.head_sphere`), or None when none does (then gazeiga's head in
+    `face` is its head)."""
 
-    def __init__(self, mesh: CharacterMesh, skeleton, head: int, rest_world: np.ndarray,
+    def __init__(self, mesh: CharacterMesh, skeleton, head: int, head_sphere: tuple | None,
                  face: GazeigaFace | None = None):
         if not mesh.skinned and not mesh.rigid:
             raise RenderError("the character mesh has no parts to draw")
@@ -107,11 +109,10 @@ class SkinnedBody(Body):
                        + (face.meshes if face is not None else ()))
         self._face_spheres = [] if face is None else [local_sphere(m.part) for m in face.meshes]
         self.head = head
-        self._head_centre, self.head_radius_m = self._fit_head(np.asarray(rest_world, float))
+        self._head_centre, self.head_radius_m = self._head(head_sphere)
 
-    def _fit_head(self, rest: np.ndarray) -> tuple:
-        """(centre (3,) in the head joint's frame, radius m) around every vertex the head carries."""
-        sphere = head_sphere(self.mesh, self.skeleton, self.head, rest)
+    def _head(self, sphere: tuple | None) -> tuple:
+        """(centre (3,) in the head joint's frame or None: gazeiga's head, radius m)."""
         if sphere is None:
             if self.face is None or "head" not in self.face.roles:
                 raise RenderError("no vertex of the character mesh hangs on its head joint: nothing for the "
@@ -152,14 +153,14 @@ class SkinnedBody(Body):
 
 
 def scene_body(scene) -> Body:
-    """The body drawn for the scene's character: its own mesh when it has one (a glTF character, its
-    `gazeiga.anim.character.CharacterSource`; gazeiga's eyeballs in the sockets its virtual eyes were
-    placed in when eyes = "add"), else `gazeiga.render.bodies.body_for`."""
-    if scene.character.mesh is None:
+    """The body drawn for the (placed) scene's character: its own mesh when it has one (a glTF
+    character, its `gazeiga.anim.character.CharacterSource`; gazeiga's eyeballs in the sockets its virtual
+    eyes were placed in when eyes = "add"), else `gazeiga.render.bodies.body_for`."""
+    if not isinstance(scene.character, MeshCharacter):
         return body_for(scene)
-    source, face = motion_source(scene), None
+    source, face = scene.motion_source, None
     rig = source.rig
     if source.eyes == "add":
         sockets = source.skeleton.offsets[[rig.index("eye_l"), rig.index("eye_r")]] @ rig.look[rig.index("head")]
         face = GazeigaFace(source.height_m / REFERENCE_HEIGHT_M, character_colors(scene), head=False, sockets=sockets)
-    return SkinnedBody(source.mesh, source.skeleton, rig.index("head"), source.sample([0.0]).world()[0], face=face)
+    return SkinnedBody(source.mesh, source.skeleton, rig.index("head"), scene.head_sphere, face=face)

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.camera import screen_points
 from gazeiga.anim.motion import Motion
-from gazeiga.anim.scene import Camera, Scene
+from gazeiga.anim.placed import PlacedScene
+from gazeiga.anim.scene import Camera
 from gazeiga.errors import RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
@@ -34,7 +34,7 @@ def frame_indices(motion: Motion, times_s) -> np.ndarray:
     return np.abs(motion.times[None, :] - times[:, None]).argmin(axis=1)
 
 
-def write_stills(scene: Scene, motion: Motion, settings: RenderSettings, times_s, out_png, *, gaze=None,
+def write_stills(scene: PlacedScene, motion: Motion, settings: RenderSettings, times_s, out_png, *, gaze=None,
                  marks: bool = False) -> Path:
     """The frames of `motion` at `times_s` side by side in one PNG (4 a row), labelled with their times."""
     k = frame_indices(motion, times_s)
@@ -72,17 +72,17 @@ def _mark_joints(frame: np.ndarray, view: View, k: int, motion: Motion, world: n
         frame[max(0, y0 - r):max(0, y0 + r + 1), max(0, x0 - r):max(0, x0 + r + 1)] = rgb
 
 
-def take_sheet(scene: Scene, out_png, *, count: int = 8, size=(320, 240)) -> Path:
+def take_sheet(scene: PlacedScene, out_png, *, count: int = 8, size=(320, 240)) -> Path:
     """`count` frames spread over the rest of the take after the window's start (a bare take's scene,
     `gazeiga.anim.scene.take_scene`), its mapped gaze joints marked (MARKS), as one PNG."""
     take, placement = scene.character.take, scene.character.placement
     times = np.linspace(0.0, take.duration_s - placement.start_s, count)
-    motion = base_motion(scene, times=times)
+    motion = scene.sample(times)
     settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
     return write_stills(scene, motion, settings, times, out_png, marks=True)
 
 
-def framing(scene: Scene, settings: RenderSettings, fps: float = 10.0) -> dict:
+def framing(scene: PlacedScene, settings: RenderSettings, fps: float = 10.0) -> dict:
     """How the scene's main view frames him and the targets over the clip (from the scene alone):
     {"him": share of frames with his head and chest in view, "size": his median height as a share of
     the frame's, "targets": {name: share of frames in view}}. In view: inside the frame and, when the
@@ -99,7 +99,7 @@ def framing(scene: Scene, settings: RenderSettings, fps: float = 10.0) -> dict:
             "targets": {t.name: float(inside[:, 4 + i].mean()) for i, t in enumerate(scene.targets)}}
 
 
-def framing_lines(scene: Scene, settings: RenderSettings) -> list:
+def framing_lines(scene: PlacedScene, settings: RenderSettings) -> list:
     """The framing report as printed: him in view, his size, each target in view."""
     f = framing(scene, settings)
     targets = ", ".join(f"{name} {share:.0%}" for name, share in f["targets"].items())
@@ -111,10 +111,10 @@ def framing_lines(scene: Scene, settings: RenderSettings) -> list:
 SIDES = (("front", 0.0), ("left", 90.0), ("back", 180.0), ("right", 270.0))
 
 
-def character_sheet(scene: Scene, out_png, *, size=(320, 240)) -> Path:
+def character_sheet(scene: PlacedScene, out_png, *, size=(320, 240)) -> Path:
     """A mesh character (a scene with its mesh, at rest, no targets) from four sides, front, its left,
     back, its right, with its mapped gaze joints marked (MARKS), as one PNG."""
-    source = motion_source(scene)
+    source = scene.motion_source
     motion = source.sample([0.0])
     height = source.height_m
     settings = RenderSettings(width=size[0], height=size[1], fps=30, inset=False)
@@ -124,8 +124,7 @@ def character_sheet(scene: Scene, out_png, *, size=(320, 240)) -> Path:
         distance = 1.6 * height + 0.6
         eye = np.array([distance * np.sin(a), 0.65 * height, distance * np.cos(a)])
         camera = Camera(eye, np.array([0.0, 0.5 * height, 0.0]), 45.0, "follow", closeup="off")
-        seen = Scene(name=scene.name, duration_s=1.0, camera=camera, character=scene.character, targets=(),
-                     props=(), source=scene.source, digest="")
+        seen = scene.replaced(camera=camera, targets=(), props=(), digest="")
         frame = next(iter(ClipRenderer(seen, settings).render_frames(motion)))
         focal = (settings.height / 2) / np.tan(np.radians(camera.yfov_deg) / 2)
         view = View(seen.camera_poses(motion.times), focal, (settings.width / 2, settings.height / 2),

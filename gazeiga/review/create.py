@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gazeiga.anim.genome import MAX_SHIFTS
+from gazeiga.anim.placed import place
 from gazeiga.errors import FileError, Need, RunError
 from gazeiga.formats.registry import input_format
 from gazeiga.formats.scene_toml import load_scene
@@ -71,7 +72,7 @@ def create_run(run_dir: str | Path, scene_path: str | Path, options: RunOptions,
     is left behind (the run is built in a hidden sibling folder and renamed into place)."""
     run_dir = Path(run_dir)
     target = _run_path(run_dir)
-    scene = load_scene(scene_path)
+    scene = place(load_scene(scene_path))
     _check_options(options, seed_genomes)
     policy = quorum_policy(options)
     _check_sequences(scene_path, scene, options.shifts)
@@ -170,10 +171,7 @@ def _check_sequences(scene_path, scene, shifts: int) -> None:
 def _character_files(scene) -> list:
     """[(scene key, file name as the scene gives it, where it was read, kind)] of the character's motion and
     mesh files."""
-    c = scene.character
-    files = [("motion", c.motion_file, c.motion_path, "take")] if c.motion_file else []
-    mesh = getattr(c, "mesh_file", "")
-    return files + ([("mesh", mesh, c.mesh_path, "character")] if mesh else [])
+    return list(scene.character.files())
 
 
 def _build(folder: Path, scene_bytes: bytes, config: RunConfig, scene, seed_genomes: tuple) -> None:

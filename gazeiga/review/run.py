@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim.genome import Genome
-from gazeiga.anim.scene import Scene
+from gazeiga.anim.placed import PlacedScene, place
 from gazeiga.errors import BallotError, Need, RunError
 from gazeiga.formats import ballot_csv
 from gazeiga.formats.scene_toml import load_scene
@@ -49,10 +49,11 @@ class Run:
         self.layout = RunLayout(run_dir)
         self.dir = self.layout.root
         self.reload()
-        self.scene: Scene = load_scene(self.layout.scene_copy)
-        if self.scene.digest != self.config.scene_digest:
+        scene = load_scene(self.layout.scene_copy)
+        if scene.digest != self.config.scene_digest:
             raise RunError(f"{self.layout.scene_copy}: the run's scene copy was changed after the run was "
                            f"created; restore it (sha256 {self.config.scene_digest[:12]}...) or start a new run")
+        self.scene: PlacedScene = place(scene)
         self.space = GenomeSpace.from_scene(self.scene, shifts=self.config.shifts)
         self._check_targets()
         self.ga_config = self.config.iga

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gazeiga.anim import camera
-from gazeiga.anim.base import base_motion, motion_source
+from gazeiga.anim.placed import place
 from gazeiga.formats.scene_toml import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,7 +46,7 @@ position = [1.6, 0.0, 2.0]
 def office(tmp_path_factory):
     path = tmp_path_factory.mktemp("office") / "office.toml"
     path.write_text(OFFICE.format(take=BENT))
-    return load_scene(path)
+    return place(load_scene(path))
 
 
 def test_a_take_without_a_placed_camera_is_framed_automatically(office):
@@ -60,7 +60,7 @@ def test_the_auto_camera_keeps_him_and_every_target_in_frame_from_behind(office)
     assert inside[:, 4:].mean(axis=0).min() >= 0.9              # each target
     assert np.median(size) > 0.2
     poses = office.camera_poses(times)
-    ground = motion_source(office).ground
+    ground = office.motion_source.ground
     heading = np.radians(ground.heading_deg(times))
     forward = np.stack([np.sin(heading), np.zeros_like(heading), np.cos(heading)], axis=1)
     behind = ((poses[:, :3, 3] - ground.position(times)) * forward).sum(axis=1)
@@ -86,9 +86,9 @@ def test_side_and_distance_bias_the_auto_camera(office, tmp_path):
     text = OFFICE.format(take=BENT)
     right = tmp_path / "right.toml"
     right.write_text(text.replace("[character]", '[camera]\nside = "right"\ndistance = 1.6\n\n[character]'))
-    scene = load_scene(right)
+    scene = place(load_scene(right))
     t = np.array([0.0, 1.2, 2.4])
-    ground = motion_source(scene).ground
+    ground = scene.motion_source.ground
     heading = np.radians(ground.heading_deg(t))
     left = np.stack([np.cos(heading), np.zeros_like(heading), -np.sin(heading)], axis=1)
     rel = scene.camera_poses(t)[:, :3, 3] - ground.position(t)
@@ -102,15 +102,15 @@ def test_the_close_up_looks_at_where_his_face_points_not_his_trunk(office):
     forward = camera.face_forward(office, times)
     pitch = np.degrees(np.arcsin(forward[:, 1]))
     assert np.median(pitch) < -20                              # he looks down: the close-up sits below his face
-    head = base_motion(office, times=times)
+    head = office.sample(times)
     face = head.gaze_rig.look_frames(head.world(), "head")[:, :3, 2]
     assert np.median((face * forward).sum(axis=1)) > np.cos(np.radians(15))
 
 
 def test_the_procedural_man_keeps_the_body_forward_close_up(tmp_path):
-    scene = load_scene(ROOT / "scenes" / "crossing.toml")
+    scene = place(load_scene(ROOT / "scenes" / "crossing.toml"))
     times = scene.frame_times(30)
-    root = base_motion(scene, 30).root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
+    root = scene.base_motion(30).root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
     np.testing.assert_array_equal(camera.face_forward(scene, times), root / np.linalg.norm(root, axis=1, keepdims=True))
 
 
@@ -120,7 +120,7 @@ def follow_scene(tmp_path, axes_line: str, version: str = ""):
     text = text.replace('heading_deg = 0.0                        # which way', 'heading_deg = 90.0  # which way')
     path = tmp_path / "follow.toml"
     path.write_text(text)
-    return load_scene(path)
+    return place(load_scene(path))
 
 
 @pytest.mark.parametrize("axes_line, version", [('axes = "heading"', ""), ("", "version = 2")])
@@ -128,7 +128,7 @@ def test_follow_offsets_in_his_heading_s_axes_keep_the_camera_behind_him(tmp_pat
     scene = follow_scene(tmp_path, axes_line, version)
     assert scene.camera.axes == "heading"
     t = np.array([0.0])
-    ground = motion_source(scene).ground
+    ground = scene.motion_source.ground
     h = np.radians(ground.heading_deg(t)[0])
     forward = np.array([np.sin(h), 0.0, np.cos(h)])
     rel = scene.camera_poses(t)[0, :3, 3] - ground.position(t)[0]
@@ -139,7 +139,7 @@ def test_follow_offsets_of_a_version_1_scene_stay_in_world_axes(tmp_path):
     scene = follow_scene(tmp_path, "")
     assert scene.camera.axes == "world"
     t = np.array([0.0])
-    rel = scene.camera_poses(t)[0, :3, 3] - motion_source(scene).ground.position(t)[0]
+    rel = scene.camera_poses(t)[0, :3, 3] - scene.motion_source.ground.position(t)[0]
     np.testing.assert_allclose(rel, [1.8, 1.6, -1.5], atol=1e-12)
 
 
@@ -149,11 +149,11 @@ def test_a_bad_version_or_auto_key_names_its_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(OFFICE.format(take=BENT).replace('name = "office"', 'name = "office"\nversion = 3'))
     with pytest.raises(SceneError, match=r"bad.toml:3: version: 3 is not a scene format version"):
-        load_scene(path)
+        place(load_scene(path))
     path.write_text(OFFICE.format(take=BENT).replace("[character]", '[camera]\nside = "up"\n[character]'))
     with pytest.raises(SceneError, match=r"bad.toml:5: camera.side: 'up' is not allowed"):
-        load_scene(path)
+        place(load_scene(path))
     path.write_text(OFFICE.format(take=BENT).replace("[character]", '[camera]\nmode = "follow"\noffset = [1, 1, 1]\n'
                                                      'look_offset = [0, 1, 2]\nside = "left"\n[character]'))
     with pytest.raises(SceneError, match=r"camera.side: is for mode = \"auto\""):
-        load_scene(path)
+        place(load_scene(path))

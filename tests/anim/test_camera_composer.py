@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gazeiga.anim import camera
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.placed import place
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render.graph import closeup_corner
 from gazeiga.render.settings import RenderSettings
@@ -43,7 +43,7 @@ def scene(tmp_path, take, *targets, camera_lines=""):
         text += TARGET.format(name=name, body=body, size=size, start=start, end=end)
     path = tmp_path / "composed.toml"
     path.write_text(text)
-    return load_scene(path)
+    return place(load_scene(path))
 
 
 SIGN = ("sign", "marker", [0.35, 2.2, 0.35], [-2.0, 0.0, 5.0], [-2.0, 0.0, 5.0])
@@ -92,7 +92,7 @@ def test_beside_frames_the_narrower_view_it_leaves(tmp_path):
 def test_a_side_asked_for_is_kept_all_clip(tmp_path, side, sign):
     s = scene(tmp_path, BENT, SIGN, FRIEND, camera_lines=f'side = "{side}"')
     times = s.frame_times(10)
-    ground = motion_source(s).ground
+    ground = s.motion_source.ground
     h = np.radians(ground.heading_deg(times))
     left = np.stack([np.cos(h), np.zeros_like(h), -np.sin(h)], axis=1)
     rel = s.camera_poses(times)[:, :3, 3] - ground.position(times)
@@ -104,7 +104,7 @@ def test_the_camera_does_not_dolly_with_his_hops(tmp_path):
     the clip), and it only follows him forward."""
     s = scene(tmp_path, HOPS, SIGN, FRIEND)
     times = s.frame_times(30)
-    ground = motion_source(s).ground
+    ground = s.motion_source.ground
     distance = np.linalg.norm((s.camera_poses(times)[:, :3, 3] - ground.position(times))[:, [0, 2]], axis=1)
     assert np.ptp(distance) < 0.25
     _, size, inside = camera.screen_points(s, times)
@@ -114,13 +114,12 @@ def test_the_camera_does_not_dolly_with_his_hops(tmp_path):
 def test_a_characters_own_big_head_is_kept_whole_in_the_frame():
     """The bundled robot's head is 0.63 m across (a man's is 0.28 m): the composer frames the head the
     mesh has, not a man's head on its joints (before: the top of its head out of frame all clip)."""
-    from gazeiga.anim.base import base_motion
     from gazeiga.anim.skin import head_points
 
-    scene = load_scene(ROOT / "scenes" / "character.toml")
-    source = motion_source(scene)
+    scene = place(load_scene(ROOT / "scenes" / "character.toml"))
+    source = scene.motion_source
     times = np.arange(0.0, scene.duration_s, 0.25)
-    world = base_motion(scene, times=times).world()
+    world = scene.sample(times).world()
     poses = camera.main_poses(scene, times)
     whole = []
     for k in range(len(times)):

@@ -10,8 +10,8 @@ from click.testing import CliRunner
 from synthetic_gltf import sign_target, write_glb
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.character import _sockets, place_character
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
 from gazeiga.formats.gltf_reader import load_gltf
@@ -82,8 +82,8 @@ heading_deg = 30.0
 def added_eyes(tmp_path, extra):
     write_glb(tmp_path / "c.glb")
     (tmp_path / "s.toml").write_text(SCENE.format(extra=extra))
-    scene = load_scene(tmp_path / "s.toml")
-    source = motion_source(scene)
+    scene = place(load_scene(tmp_path / "s.toml"))
+    source = scene.motion_source
     world = source.sample([0.0]).world()[0]
     return world[[source.rig.index("eye_l"), source.rig.index("eye_r")], :3, 3]
 

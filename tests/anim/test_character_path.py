@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from synthetic_gltf import sign_target, write_glb
 
-from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.gltf_writer import scene_glb
@@ -40,20 +40,20 @@ GENOME = {"target": "sign", "offset": [0.0, 1.6, 0.0], "t_start": 0.2, "t_in": 0
 def walker(tmp_path, extra="smoothing_s = 0.0"):
     write_glb(tmp_path / "c.glb")
     (tmp_path / "s.toml").write_text(SCENE.format(extra=extra))
-    return load_scene(tmp_path / "s.toml")
+    return place(load_scene(tmp_path / "s.toml"))
 
 
 def test_the_clip_goes_along_the_path_facing_its_heading(tmp_path):
     scene = walker(tmp_path)
     times = np.array([0.0, 0.5, 1.0, 2.0])
-    motion = base_motion(scene, times=times)
+    motion = scene.sample(times)
     world = motion.world()
     hips = world[:, motion.skeleton.names.index("Hips"), :3, 3]
     np.testing.assert_allclose(hips[:, [0, 2]], [[0.0, 0.0], [0.75, 0.0], [1.5, 0.0], [3.0, 0.0]], atol=1e-6)
     np.testing.assert_allclose(hips[:, 1], 0.95, atol=1e-6)             # the soles on the ground all along
     chest = motion.gaze_rig.look_frames(world, "chest")[:, :3, 2]
     np.testing.assert_allclose(chest, np.broadcast_to([1.0, 0.0, 0.0], (4, 3)), atol=1e-6)   # heading 90: +x
-    assert motion_source(scene).ground.position([1.0])[0] == pytest.approx([1.5, 0.0, 0.0])
+    assert scene.motion_source.ground.position([1.0])[0] == pytest.approx([1.5, 0.0, 0.0])
 
 
 def test_its_head_turns_to_the_target_from_where_the_path_has_it(tmp_path):
@@ -94,7 +94,7 @@ def test_smoothing_without_a_path_is_refused(tmp_path):
     text = text[:text.index("[[character.path]]")] + text[text.index("[[target]]"):]
     (tmp_path / "s.toml").write_text(text)
     with pytest.raises(SceneError, match=r"s.toml:8: character.smoothing_s: smooths a \[\[character.path\]\]"):
-        load_scene(tmp_path / "s.toml")
+        place(load_scene(tmp_path / "s.toml"))
 
 
 @pytest.mark.gl

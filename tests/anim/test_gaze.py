@@ -8,7 +8,6 @@ from hypothesis import strategies as st
 
 from conftest import with_genes
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import (
     CURVE_JOINTS,
     STAGES,
@@ -20,6 +19,7 @@ from gazeiga.anim.gaze import (
     timeline_weight,
 )
 from gazeiga.anim.genome import JOINT_GROUPS
+from gazeiga.anim.placed import place
 from gazeiga.formats.genome_json import genome_from_dict
 
 FPS = 30
@@ -87,7 +87,7 @@ def test_outside_the_behaviour_the_pose_is_the_base_pose_exactly(scene, demo_gen
 
 def test_base_motion_is_the_characters_walk(scene, demo_genome):
     result = animate(scene, demo_genome, FPS)
-    assert np.array_equal(result.base.local, base_motion(scene, FPS).local)
+    assert np.array_equal(result.base.local, scene.base_motion(FPS).local)
 
 
 @pytest.mark.parametrize("times", [(1.0, 2.0, 3.0, 4.0), (1.0, 1.0, 3.0, 3.0), (0.0, 0.5, 0.5, 6.0)])
@@ -148,7 +148,7 @@ def test_gaze_angles_of_many_genomes_at_once_equal_animate(scene, space, demo_ge
     rng = np.random.default_rng(17)
     genomes = [space.decode(k % space.n_targets, u) for k, u in enumerate(space.random_unit(24, rng))]
     genomes += [demo_genome, with_genes(demo_genome, threshold={"eye": 30.0, "head": 59.0, "chest": 29.0})]
-    base = base_motion(scene, 10)
+    base = scene.base_motion(10)
     batch = gaze_angles(scene, genomes, 10, base)
     assert batch.shape == (len(genomes), len(base.times), 4, 2)
     for g, angles in zip(genomes, batch):
@@ -183,9 +183,9 @@ def test_the_chain_controller_equals_forward_kinematics_of_the_whole_turned_skel
     from gazeiga.formats.scene_toml import load_scene
     from gazeiga.ga.space import GenomeSpace
 
-    scene = load_scene(Path(__file__).resolve().parents[2] / "scenes" / f"{scene_name}.toml")
+    scene = place(load_scene(Path(__file__).resolve().parents[2] / "scenes" / f"{scene_name}.toml"))
     space = GenomeSpace.from_scene(scene)
-    base = base_motion(scene, 10)
+    base = scene.base_motion(10)
     for k, u in enumerate(space.random_unit(6, np.random.default_rng(3))):
         genome = space.decode(k % space.n_targets, u)
         result = animate(scene, genome, 10, base=base)

@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.motion import forward_kinematics, humanoid, pedestrian_motion, procedural_walk
 
 
@@ -17,7 +16,7 @@ def test_rest_skeleton_proportions():
 
 
 def test_walk_is_a_pure_function_of_time(scene):
-    a, b = base_motion(scene, 30), base_motion(scene, 30)
+    a, b = scene.base_motion(30), scene.base_motion(30)
     assert np.array_equal(a.local, b.local) and np.array_equal(a.root, b.root)
     sk = a.skeleton
     single = procedural_walk(sk, scene.character.path, a.times[[47]])
@@ -25,7 +24,7 @@ def test_walk_is_a_pure_function_of_time(scene):
 
 
 def test_legs_swing_while_walking_and_rest_while_waiting(scene):
-    m = base_motion(scene, 30)
+    m = scene.base_motion(30)
     hip = m.skeleton.index("hip_l")
     swing = np.degrees(np.arctan2(m.local[:, hip, 2, 1], m.local[:, hip, 1, 1]))
     walking, waiting = (m.times > 0.5) & (m.times < 2.2), (m.times > 3.4) & (m.times < 3.6)
@@ -35,7 +34,7 @@ def test_legs_swing_while_walking_and_rest_while_waiting(scene):
 
 
 def test_feet_do_not_slide_much(scene):
-    m = base_motion(scene, 60)
+    m = scene.base_motion(60)
     world = m.world()
     sk = m.skeleton
     for toe in ("toe_l", "toe_r"):

@@ -4,9 +4,9 @@ base motion between separated ones, a direct swing between overlapping ones, no 
 import numpy as np
 import pytest
 
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import CURVE_JOINTS, animate, apply_gaze, min_jerk, shift_weights
 from gazeiga.anim.genome import Genome, Shift
+from gazeiga.anim.placed import place
 from gazeiga.anim.sequence import current_shift, swing, track
 from gazeiga.formats.scene_toml import parse_scene
 from gazeiga.ga.space import GenomeSpace
@@ -31,7 +31,7 @@ WHOLE_CHAIN = {"blend": (1.0, 0.6, 0.3), "threshold": (0.0, 4.0, 10.0), "max": (
 
 @pytest.fixture(scope="module")
 def still():
-    return parse_scene(STILL, "still.toml")
+    return place(parse_scene(STILL, "still.toml"))
 
 
 def sequence(times_a, times_b, how=EYES_ONLY, targets=("left", "right"), offsets=((0.0, 1.6, 0.0),) * 2):
@@ -60,7 +60,7 @@ SAME_RAMP = ((0.5, 1.2, 2.4, 3.2), (2.4, 3.2, 4.6, 5.2))  # the switch takes exa
 
 
 def test_in_the_still_scene_his_head_hardly_moves(still):
-    base = base_motion(still, FPS)
+    base = still.base_motion(FPS)
     head = base.world()[:, base.skeleton.index("head"), :3, :3]
     cos = (np.einsum("tij,tij->t", head[1:], head[:-1]) - 1.0) / 2.0
     assert np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max() < IDLE_DEG
@@ -81,7 +81,7 @@ def test_the_bound_catches_a_jump(still):
     """The same sequence with the gaze point switched at once at the next t_start (no swing) and the
     weight the larger of the two: a jump of nearly the markers' angle, which the bound must refuse."""
     genome = sequence(*DIRECT)
-    base = base_motion(still, FPS)
+    base = still.base_motion(FPS)
     w = shift_weights(base.times, genome)
     points = np.stack([still.targets[still.target_index(s.target)].gaze_point(base.times, s.offset) for s in genome.shifts])
     now = current_shift(base.times, [s.t_start for s in genome.shifts])

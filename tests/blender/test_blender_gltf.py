@@ -20,7 +20,7 @@ from synthetic_gltf import write_glb  # noqa: E402
 from test_gltf_export import GENOME, genome, scene_file  # noqa: E402
 
 from gazeiga.anim import geometry  # noqa: E402
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.placed import place
 from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 
@@ -31,11 +31,11 @@ TO_BLENDER = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])   # glTF's y up 
 
 def test_blender_reads_the_gaze_clip_and_the_head_looks_at_the_target(tmp_path):
     write_glb(tmp_path / "hero.glb", odd_axes=True)
-    scene = load_scene(scene_file(tmp_path))
+    scene = place(load_scene(scene_file(tmp_path)))
     raw, _ = scene_glb(scene, genome(scene), 30)
     exported = tmp_path / "export.glb"
     exported.write_bytes(raw)
-    source = motion_source(scene)
+    source = scene.motion_source
     head = source.rig.index("head")
     times = [0.1, 1.2, 1.6, 2.0]           # before the shift, then its keep phase (t_in 1.0 to t_out 2.2)
     last = scene.frame_times(30)[-1]

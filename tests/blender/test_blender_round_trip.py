@@ -19,7 +19,6 @@ sys.path.insert(0, str(HERE.parent / "formats"))
 from synthetic_bvh import make_take  # noqa: E402
 from test_bvh_export import fk, genome, scene_over  # noqa: E402
 
-from gazeiga.anim.base import motion_source
 from gazeiga.formats.bvh import scene_bvh  # noqa: E402
 
 BLENDER = shutil.which("blender")
@@ -48,7 +47,7 @@ def test_blender_reads_the_head_where_we_put_it(tmp_path, convention):
     text, _ = scene_bvh(scene, genome(scene, head=1.0, chest=0.5, height=0.1), 30)
     exported = tmp_path / "export.bvh"
     exported.write_text(text)
-    head = motion_source(scene).skeleton.names[motion_source(scene).rig.index("head")]
+    head = scene.motion_source.skeleton.names[scene.motion_source.rig.index("head")]
     frames = [60, 90, 120, 150]
     out = tmp_path / "blender.json"
     done = subprocess.run([BLENDER, "-b", "--factory-startup", "--python-exit-code", "1", "--python",

@@ -10,7 +10,7 @@ import numpy as np
 from click.testing import CliRunner
 from PIL import Image
 
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -49,8 +49,8 @@ def test_the_bundled_scene_is_under_4_mb_with_its_licence():
     from gazeiga.formats.registry import result_formats
     from gazeiga.formats.scene_toml import load_scene
 
-    scene = load_scene(ROBOT.parents[1] / "character.toml")
-    source = motion_source(scene)
+    scene = place(load_scene(ROBOT.parents[1] / "character.toml"))
+    source = scene.motion_source
     assert source.skeleton.names[source.rig.index("head")] == "Head" and source.eyes == "none"
     assert [f.suffix for f in result_formats(scene)] == [".bvh", ".glb"]
     assert ROBOT.stat().st_size < 4 << 20

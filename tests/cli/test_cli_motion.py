@@ -14,6 +14,7 @@ from PIL import Image
 from synthetic_bvh import make_take
 
 from conftest import ROOT, TINY, invoke, play_to_the_end
+from gazeiga.anim.placed import place
 from gazeiga.formats.bvh_reader import load_bvh
 from gazeiga.formats.scene_toml import load_scene
 
@@ -142,7 +143,7 @@ def test_a_run_over_the_cmu_take_from_new_to_export(tmp_path):
            "--generations", 1, *TINY)
     assert (run / "motions" / TAKE.name).read_bytes() == TAKE.read_bytes()
     shutil.rmtree(folder)                                   # the run needs only its own copy now
-    assert load_scene(run / "scene.toml").character.take is not None
+    assert place(load_scene(run / "scene.toml")).character.take is not None
     out = play_to_the_end(run, tmp_path)
     assert "note: the skeleton has no eye joints" in out or json.loads((run / "export" / "export.json").read_text())["notes"]
     exported = next((run / "export").glob("best-*.bvh"))
@@ -167,9 +168,9 @@ def test_the_scenes_digest_covers_the_takes_bytes(tmp_path):
     """A clip's content hash has the scene's digest in it: another take under the same name is another scene."""
     shutil.copy(TAKE, tmp_path / "walk.bvh")
     (tmp_path / "s.toml").write_text(scene_text())
-    before = load_scene(tmp_path / "s.toml").digest
+    before = place(load_scene(tmp_path / "s.toml")).digest
     text = TAKE.read_text().splitlines(keepends=True)
     words = text[-1].split()
     text[-1] = " ".join(words[:-1] + ["12.3456" if words[-1] != "12.3456" else "0.0"]) + "\n"   # its last value
     (tmp_path / "walk.bvh").write_text("".join(text))
-    assert load_scene(tmp_path / "s.toml").digest != before
+    assert place(load_scene(tmp_path / "s.toml")).digest != before

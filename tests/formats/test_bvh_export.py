@@ -9,8 +9,8 @@ import pytest
 from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 from synthetic_bvh import euler, make_take, without_rotations
 
-from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.anim.take import FRAME_SLACK
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.bvh_reader import parse_bvh
@@ -44,7 +44,7 @@ position = [2.5, 0.0, 3.0]
 def scene_over(tmp_path, take):
     (tmp_path / "take.bvh").write_bytes(take.text.encode())
     (tmp_path / "scene.toml").write_text(SCENE)
-    return load_scene(tmp_path / "scene.toml")
+    return place(load_scene(tmp_path / "scene.toml"))
 
 
 def genome(scene, *, eye=0.0, head=0.0, chest=0.0, height=1.6):
@@ -98,7 +98,7 @@ def test_the_export_turns_only_the_gaze_joints_and_the_head_looks_at_the_target(
     g = genome(scene, head=1.0, eye=1.0 if eyes else 0.0)
     text, notes = scene_bvh(scene, g, 30)
     assert bool(notes) == (not eyes)
-    source = motion_source(scene)
+    source = scene.motion_source
     parsed, original = Bvh(text), Bvh(take.text)
     assert parsed.nframes == original.nframes and text.split("MOTION")[0] == take.text.split("MOTION")[0]
     rig, names = source.rig, source.skeleton.names
@@ -137,11 +137,11 @@ def test_a_chest_without_rotation_channels_still_leaves_the_head_on_the_target(t
     take = make_take("cmu-3dsmax", turn_deg_s=10.0)
     (tmp_path / "take.bvh").write_text(without_rotations(take.text, "Chest2"))
     (tmp_path / "scene.toml").write_text(SCENE)
-    scene = load_scene(tmp_path / "scene.toml")
+    scene = place(load_scene(tmp_path / "scene.toml"))
     g = genome(scene, head=1.0, chest=0.8)
     text, notes = scene_bvh(scene, g, 30)
     assert any("Chest2" in n for n in notes)
-    source, parsed = motion_source(scene), Bvh(text)
+    source, parsed = scene.motion_source, Bvh(text)
     to_file = np.linalg.inv(source.placement)
     target = scene.targets[0].gaze_point(np.zeros(1), g.shifts[0].offset)[0]
     target = (to_file[:3, :3] @ target + to_file[:3, 3]) / source.scale
@@ -183,7 +183,7 @@ def test_a_target_passing_behind_him_does_not_flip_the_turn(tmp_path):
     behind = SCENE.replace('position = [2.5, 0.0, 3.0]', 'position = [-3.0, 0.0, -8.0]\n[[target.path]]\nt = 1.5\n'
                            'position = [3.0, 0.0, -8.0]').replace('heading_deg = 30.0', 'heading_deg = 0.0')
     (tmp_path / "scene.toml").write_text(behind.replace("position = [1.0, 0.0, -2.0]", "position = [0.0, 0.0, 0.0]"))
-    scene = load_scene(tmp_path / "scene.toml")
+    scene = place(load_scene(tmp_path / "scene.toml"))
     result = animate(scene, genome(scene, head=1.0), 60)
     yaw = result.angles_deg[:, 1, 0]
     assert np.abs(np.diff(yaw)).max() < 10.0           # no jump from +75 to -75 degrees
@@ -193,8 +193,8 @@ def test_a_target_passing_behind_him_does_not_flip_the_turn(tmp_path):
 def test_base_motion_samples_the_window_of_the_take(tmp_path):
     take = make_take("smpl")
     scene = scene_over(tmp_path, take)
-    source = motion_source(scene)
-    native = base_motion(scene, times=source.native_times(scene.duration_s))
+    source = scene.motion_source
+    native = scene.sample(source.native_times(scene.duration_s))
     frames = source.frames_of(native.times)
     bvh = parse_bvh(take.text)
     # the take's first frame in the window: a written frame time is rounded (0.0083333 for 120 fps), so

@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
@@ -56,7 +56,7 @@ def genome(scene):
 
 def test_the_export_is_the_character_plus_one_gaze_clip(tmp_path):
     write_glb(tmp_path / "hero.glb")
-    scene = load_scene(scene_file(tmp_path))
+    scene = place(load_scene(scene_file(tmp_path)))
     raw, notes = scene_glb(scene, genome(scene), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     before, after = load_gltf(tmp_path / "hero.glb"), load_gltf(tmp_path / "out.glb")
@@ -69,7 +69,7 @@ def test_the_export_is_the_character_plus_one_gaze_clip(tmp_path):
         np.testing.assert_array_equal(a.faces, b.faces)
     gaze = after.clips[-1]
     assert gaze.duration_s == pytest.approx(scene.duration_s - 1 / 30, abs=1e-5)
-    source = motion_source(scene)
+    source = scene.motion_source
     times = scene.frame_times(30)
     base_t, base_q, _ = source.pose_arrays(times)
     t, q, _ = gaze.sample(times, before.rest())
@@ -82,11 +82,11 @@ def test_the_export_is_the_character_plus_one_gaze_clip(tmp_path):
 
 def test_the_head_looks_at_the_target_in_the_keep_phase(tmp_path):
     write_glb(tmp_path / "hero.glb", odd_axes=True)
-    scene = load_scene(scene_file(tmp_path))
+    scene = place(load_scene(scene_file(tmp_path)))
     raw, _ = scene_glb(scene, genome(scene), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     after = load_gltf(tmp_path / "out.glb")
-    source = motion_source(scene)
+    source = scene.motion_source
     times = np.array([1.2, 1.6, 2.0])
     trans, quats, _ = after.clips[-1].sample(times, after.rest())
     motion = source.sample(times)
@@ -107,15 +107,15 @@ def test_scene_keys_of_a_mesh_character(tmp_path):
              "scale = 0.01": ("0.0175 m tall", "scale =")}
     for extra, said in cases.items():
         with pytest.raises(SceneError) as e:
-            load_scene(scene_file(tmp_path, extra=extra))
+            place(load_scene(scene_file(tmp_path, extra=extra)))
         message = str(e.value)
         assert "\n" not in message and all(s in message for s in said), message
     with pytest.raises(SceneError, match="mesh: .*hero.fbx: gazeiga reads a character from .glb, .gltf, .vrm"):
-        load_scene(scene_file(tmp_path, mesh="hero.fbx"))
+        place(load_scene(scene_file(tmp_path, mesh="hero.fbx")))
     with pytest.raises(SceneError, match="clip.*is for a character with a mesh file"):
         path = tmp_path / "walk.toml"
         path.write_text(scene_file(tmp_path).read_text().replace('mesh = "hero.glb"\n', ""))
-        load_scene(path)
+        place(load_scene(path))
 
 
 def test_preview_writes_the_glb_and_new_copies_the_gltf_with_its_bin(tmp_path):

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.character import place_character, rest_points
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
 from gazeiga.formats.bvh import scene_bvh
@@ -48,8 +48,8 @@ def test_a_bvh_take_drives_the_character_the_same_whatever_its_files_axes_and_un
     for odd in (False, True):
         folder = tmp_path / str(odd)
         folder.mkdir()
-        scene = load_scene(character_scene(folder, odd_axes=odd))
-        source = motion_source(scene)
+        scene = place(load_scene(character_scene(folder, odd_axes=odd)))
+        source = scene.motion_source
         world = source.sample(times).world()
         worlds.append({n: world[:, j, :3, 3] for j, n in enumerate(source.skeleton.names)})
         worlds[-1]["face"] = source.rig.look_frames(world, "head")[:, :3, :3]
@@ -60,7 +60,7 @@ def test_a_bvh_take_drives_the_character_the_same_whatever_its_files_axes_and_un
     np.testing.assert_allclose(hips[0, [0, 2]], [1.0, 0.5], atol=1e-6)
     alone = tmp_path / "False" / "alone.toml"
     alone.write_text(scene_file(tmp_path / "False", extra=KEYS).read_text().replace('mesh = "hero.glb"\n', ""))
-    take = motion_source(load_scene(alone))
+    take = (place(load_scene(alone))).motion_source
     taken = take.sample(times).world()[:, 0, :3, 3]
     sk = take.take.skeleton
     leg = np.linalg.norm(sk.offsets[sk.indices("LeftKnee", "LeftAnkle")], axis=1).sum() * take.scale   # metres
@@ -72,7 +72,7 @@ def test_a_bvh_take_drives_the_character_the_same_whatever_its_files_axes_and_un
 def test_the_export_poses_the_character_as_the_scene_did(tmp_path):
     """The GLB's one added clip, read back and placed as the scene places the character, gives every node
     the world transform the gazed scene motion gave it (the take's path carried by the root nodes)."""
-    scene = load_scene(character_scene(tmp_path, odd_axes=True))
+    scene = place(load_scene(character_scene(tmp_path, odd_axes=True)))
     raw, _ = scene_glb(scene, genome(scene), 30)
     (tmp_path / "out.glb").write_bytes(raw)
     after = load_gltf(tmp_path / "out.glb")
@@ -93,13 +93,13 @@ def test_keys_of_a_mesh_character_driven_by_a_take(tmp_path):
     for extra, said in cases.items():
         path.write_text(scene_file(tmp_path, extra=extra).read_text())
         with pytest.raises(SceneError) as e:
-            load_scene(path)
+            place(load_scene(path))
         message = str(e.value)
         assert "\n" not in message and all(s in message for s in said), message
     write_glb(tmp_path / "hero.glb")                      # no arms below the shoulders, no shins or feet
     path.write_text(scene_file(tmp_path, extra=KEYS).read_text())
     with pytest.raises(SceneError, match=r"motion: retargeting: the character: cannot tell which joint is the forearm_l \(nor shin_l"):
-        load_scene(path)
+        place(load_scene(path))
 
 
 def test_new_copies_the_take_and_the_character_beside_the_scene(tmp_path):
@@ -118,7 +118,7 @@ def test_a_real_character_with_ik_feet_walks_the_take(tmp_path):
     robot = Path(__file__).resolve().parents[2] / "scenes" / "characters" / "RobotExpressive.glb"
     shutil.copy(WALK, tmp_path / "walk.bvh")
     path = scene_file(tmp_path, mesh=str(robot), extra=KEYS + "\nscale = 0.4")
-    source = motion_source(load_scene(path))
+    source = (place(load_scene(path))).motion_source
     names = source.skeleton.names
     times = np.linspace(0.0, 3.0, 31)
     world = source.sample(times).world()
@@ -134,12 +134,12 @@ def test_a_real_character_with_ik_feet_walks_the_take(tmp_path):
 def test_the_bvh_export_is_the_takes_own_file_with_the_take_alone_gaze(tmp_path):
     """Driving a mesh, the take's BVH export is what the take alone would export: its own HIERARCHY and
     frames, the gaze on its own head (the issue's "the BVH export onto the take's skeleton stays")."""
-    scene = load_scene(character_scene(tmp_path, odd_axes=True))
+    scene = place(load_scene(character_scene(tmp_path, odd_axes=True)))
     assert has_bvh(scene)
     text, _ = scene_bvh(scene, genome(scene), 30)
     alone = tmp_path / "alone.toml"
     alone.write_text(scene_file(tmp_path, extra=KEYS).read_text().replace('mesh = "hero.glb"\n', ""))
-    take_scene = load_scene(alone)
+    take_scene = place(load_scene(alone))
     expected, _ = scene_bvh(take_scene, genome(take_scene), 30)
     assert text == expected
     assert text != (tmp_path / "walk.bvh").read_text()                     # the gaze is in it

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.placed import place
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.gltf_reader import gltf_files, load_gltf
@@ -44,9 +44,9 @@ def test_kenney_reads_with_its_texture_baked():
 
 def test_kenney_with_its_head_named_exports_its_gaze(tmp_path):
     with pytest.raises(SceneError, match="head = 'nose' is not a joint of this skeleton; its joints are character"):
-        load_scene(_scene(tmp_path, 'joints = { head = "nose" }'))
-    scene = load_scene(_scene(tmp_path, 'joints = { head = "torso", chest = "root" }'))
-    source = motion_source(scene)
+        place(load_scene(_scene(tmp_path, 'joints = { head = "nose" }')))
+    scene = place(load_scene(_scene(tmp_path, 'joints = { head = "torso", chest = "root" }')))
+    source = scene.motion_source
     assert source.skeleton.names[source.rig.index("head")] == "torso" and 0.9 < source.height_m < 1.3
     g = dict(json.loads('{"target": "sign", "offset": [0, 1.4, 0], "t_start": 0.3, "t_in": 1.0, "t_out": 2.2, '
                         '"t_end": 2.8, "blend": {"eye": 1, "head": 1, "chest": 0.3}, "threshold": {"eye": 0, '

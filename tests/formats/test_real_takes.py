@@ -13,7 +13,7 @@ import pytest
 from bvh import Bvh  # PyPI bvh (the test extra): an independent parser that reads the exports back
 from synthetic_bvh import euler
 
-from gazeiga.anim.base import motion_source
+from gazeiga.anim.placed import place
 from gazeiga.formats.bvh import scene_bvh
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.scene_toml import load_scene
@@ -70,7 +70,7 @@ def test_a_real_take_exports_its_own_values_and_the_face_turns_to_the_target(tmp
     a = np.radians(heading + 50.0)             # ahead, on his left, 3 m away
     (tmp_path / "scene.toml").write_text(SCENE.format(motion=take, start=start, heading=heading,
                                                       x=1.0 + 3 * np.sin(a), z=-2.0 + 3 * np.cos(a)))
-    scene = load_scene(tmp_path / "scene.toml")
+    scene = place(load_scene(tmp_path / "scene.toml"))
     g = genome_from_dict({"target": "post", "offset": [0.0, 1.5, 0.0], "t_start": 0.2, "t_in": 0.7, "t_out": 1.5,
                           "t_end": 1.8, "blend": {"eye": 1.0, "head": 1.0, "chest": 0.4},
                           "threshold": {"eye": 0.0, "head": 0.0, "chest": 0.0},
@@ -80,7 +80,7 @@ def test_a_real_take_exports_its_own_values_and_the_face_turns_to_the_target(tmp
     assert text.split("MOTION")[0] == original.split("MOTION")[0]
     ours, theirs = Bvh(text), Bvh(original)
     assert ours.nframes == theirs.nframes and ours.frame_time == theirs.frame_time
-    source = motion_source(scene)
+    source = scene.motion_source
     window = set(int(k) for k in source.frames_of(source.native_times(scene.duration_s)))
     turned = set()
     for name in [chest, head, *eyes]:

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 
+from gazeiga.anim.placed import place
 from gazeiga.errors import GazeigaError, MotionError
 from gazeiga.formats import registry
 from gazeiga.formats.scene_toml import load_scene
@@ -27,7 +28,7 @@ def test_suffix_chooses_the_reader():
 
 
 def test_writers_by_what_the_character_is():
-    scene = load_scene(ROOT / "scenes" / "crossing.toml")
+    scene = place(load_scene(ROOT / "scenes" / "crossing.toml"))
     assert [f.suffix for f in registry.result_formats(scene)][0] == ".bvh"
     assert registry.result_format("out.bvh", scene).suffix == ".bvh"
     with pytest.raises(GazeigaError, match="out.glb: this scene's character exports to .bvh"):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import CROSSING, ROOT
+from gazeiga.anim.placed import place
 from gazeiga.errors import SceneError
 from gazeiga.formats.scene_toml import load_scene
 
@@ -70,7 +71,7 @@ BAD = [
 def test_bad_scene_names_file_and_key(tmp_path, old, new, message):
     path = edit(tmp_path, old, new)
     with pytest.raises(SceneError) as err:
-        load_scene(path)
+        place(load_scene(path))
     text = str(err.value)
     assert text.startswith(str(path) + ":") and "\n" not in text
     assert re.search(message, text), text
@@ -83,14 +84,14 @@ def test_bad_scene_names_file_and_key(tmp_path, old, new, message):
 def test_missing_key_and_missing_file(tmp_path):
     path = edit(tmp_path, "duration_s = 6.0\n", "")
     with pytest.raises(SceneError, match=r"bad.toml: missing key 'duration_s'"):
-        load_scene(path)
+        place(load_scene(path))
     with pytest.raises(SceneError, match=r"cannot read the scene file"):
-        load_scene(tmp_path / "nope.toml")
+        place(load_scene(tmp_path / "nope.toml"))
 
 
 def test_digest_changes_with_the_file(tmp_path, scene):
     path = edit(tmp_path, "yfov_deg = 52.0", "yfov_deg = 53.0")
-    assert load_scene(path).digest != scene.digest
+    assert place(load_scene(path)).digest != scene.digest
 
 
 def with_camera(tmp_path, camera: str):
@@ -115,7 +116,7 @@ def test_a_follow_camera_keeps_its_offset_from_the_walking_character(scene):
 
 
 def test_a_static_camera_does_not_move(tmp_path):
-    scene = load_scene(with_camera(tmp_path, "position = [14.0, 4.6, 2.2]\nlook_at = [-5.0, 0.2, 1.6]"))
+    scene = place(load_scene(with_camera(tmp_path, "position = [14.0, 4.6, 2.2]\nlook_at = [-5.0, 0.2, 1.6]")))
     poses = scene.camera_poses(np.array([0.0, 3.0, 5.9]))
     assert scene.camera.mode == "static" and np.array_equal(poses[0], poses[2])
     np.testing.assert_allclose(poses[0, :3, 3], [14.0, 4.6, 2.2])
@@ -125,16 +126,16 @@ def test_camera_keys_of_the_other_mode_are_errors_naming_the_line(tmp_path):
     path = with_camera(tmp_path, 'mode = "static"\nposition = [1, 2, 3]\nlook_at = [0, 0, 0]\noffset = [1, 1, 1]')
     with pytest.raises(SceneError, match=r"camera\.toml:11: camera\.offset: is for mode = \"follow\"; "
                                          r"a static camera takes position and look_at"):
-        load_scene(path)
+        place(load_scene(path))
     path = with_camera(tmp_path, 'mode = "follow"\nlook_offset = [1, 1, 1]')
     with pytest.raises(SceneError, match=r"camera\.toml:7: camera: missing key 'offset'"):
-        load_scene(path)
+        place(load_scene(path))
 
 
 def test_an_empty_path_names_the_toml_header_to_write(tmp_path):
     path = edit(tmp_path, "[[target.path]]\nt = 0.0\nposition = [-12.0, 0.0, -0.6]\n", "path = []\n")
     with pytest.raises(SceneError, match=r"target\[0\]\.path: must be one or more \[\[target\.path\]\] tables"):
-        load_scene(path)
+        place(load_scene(path))
 
 
 def test_a_clip_needs_two_frames(scene):
@@ -143,25 +144,27 @@ def test_a_clip_needs_two_frames(scene):
 
 
 @pytest.mark.parametrize("name", ["mocap-walk.toml", "character.toml", "crossing.toml"])
-def test_a_scene_is_plain_data_and_its_base_motion_is_built_on_demand_once(name):
-    """Parsing holds what the files say (a take or a character as read, where the scene puts it), never
-    a placed rig or a motion; `gazeiga.anim.base` builds the base motion when asked, once per scene and
-    rate, read-only."""
+def test_a_scene_is_plain_data_and_placing_it_builds_its_base_motion_once(name):
+    """Reading holds what the files say (a take or a character as read, where the scene puts it), never
+    a placed rig or a motion; `place` builds the character's source once, and its placed scene the base
+    motion once per rate, read-only; a second placing is a placed scene of its own (no hidden cache)."""
     import dataclasses
 
-    from gazeiga.anim.base import base_motion, motion_source
     from gazeiga.anim.character import CharacterSource
     from gazeiga.anim.motion import Motion
     from gazeiga.anim.take import Take, TakeSource
 
-    scene = load_scene(ROOT / "scenes" / name)
-    character = scene.character
+    plain = load_scene(ROOT / "scenes" / name)
     built = (Motion, TakeSource, CharacterSource)
-    for holder in (scene, character):
+    for holder in (plain, plain.character):
         for field in dataclasses.fields(holder):
             assert not isinstance(getattr(holder, field.name), built), f"{name}: {field.name} holds a built motion"
-    assert character.take is None or isinstance(character.take, Take)
-    motion = base_motion(scene, 30)
-    assert base_motion(scene, 30) is motion and motion_source(scene) is motion_source(scene)
-    assert len(base_motion(scene, 15).times) == len(motion.times) // 2
+    assert getattr(plain.character, "take", None) is None or isinstance(plain.character.take, Take)
+    scene = place(plain)
+    motion = scene.base_motion(30)
+    assert scene.base_motion(30) is motion and scene.motion_source is scene.motion_source
+    assert len(scene.base_motion(15).times) == len(motion.times) // 2
     assert not motion.local.flags.writeable and not motion.root.flags.writeable
+    again = place(plain)
+    assert again.motion_source is not scene.motion_source and again.base_motion(30) is not motion
+    np.testing.assert_array_equal(again.base_motion(30).local, motion.local)

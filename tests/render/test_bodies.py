@@ -15,6 +15,7 @@ import pytest
 
 from gazeiga.anim import geometry
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
@@ -35,7 +36,7 @@ SCENE_FILES = {"crossing": ROOT / "scenes" / "crossing.toml",
 
 
 def _gaze(name: str):
-    scene = load_scene(SCENE_FILES[name])
+    scene = place(load_scene(SCENE_FILES[name]))
     return scene, animate(scene, load_genome(ROOT / "scenes" / "demo-genome.json", GenomeSpace.from_scene(scene)),
                           SETTINGS.fps)
 

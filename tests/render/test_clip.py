@@ -11,9 +11,9 @@ import pytest
 
 from conftest import ROOT
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.motion import Motion
+from gazeiga.anim.placed import place
 from gazeiga.errors import RenderError
 from gazeiga.formats.genome_json import load_genome
 from gazeiga.formats.scene_toml import load_scene
@@ -29,12 +29,12 @@ INSET_BORDER_RGB = np.array(render.INSET_BORDER, np.uint8)
 
 @pytest.fixture(scope="module")
 def scene():
-    return load_scene(SCENE)
+    return place(load_scene(SCENE))
 
 
 @pytest.fixture(scope="module")
 def base(scene):
-    return base_motion(scene, SMALL.fps)
+    return scene.base_motion(SMALL.fps)
 
 
 def _gaze_motion(scene, fps, base):
@@ -268,7 +268,7 @@ def _close_up(frames: np.ndarray, settings=FULL) -> np.ndarray:
 
 @pytest.mark.gl
 def test_a_20_degree_eye_turn_is_plain_in_the_close_up(scene):
-    base = base_motion(scene, 10)
+    base = scene.base_motion(10)
     k = int(np.argmin(np.abs(base.times - 3.0)))                        # waiting at the kerb
     eyes = lambda yaw, pitch: {"eye_l": (yaw, pitch), "eye_r": (yaw, pitch)}   # noqa: E731
     frames = _close_up(_frames(scene, _posed(base, k, [{}, eyes(20, 0), eyes(-20, 0), eyes(0, 20)]), FULL))
@@ -282,7 +282,7 @@ def test_the_close_up_eyes_show_pupil_iris_and_white_apart(scene):
     from gazeiga.render.bodies import GazeigaFace
     from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
     from gazeiga.render.meshes import DEFAULT_COLORS, EYE_RADIUS_M, HEAD_SCALE, head_sphere
-    base = base_motion(scene, 10)
+    base = scene.base_motion(10)
     one = _posed(base, 0, [{}])
     frame = _frames(scene, one, FULL)[0].astype(int)
     sphere = head_sphere(1.0)
@@ -307,7 +307,7 @@ def test_the_whole_head_stays_in_the_close_up_at_the_scenes_limits(scene):
     """At the corners of the head and chest limits, no hair or skin touches the close-up's top or the upper
     half of its sides (below, his neck may; test_meshes checks every head vertex exactly)."""
     lim = scene.character.limits_deg
-    base = base_motion(scene, 10)
+    base = scene.base_motion(10)
     turns = [{"chest": (c * lim["chest"], 0), "head": (yaw, pitch)} for c in (-1, 1)
              for yaw, pitch in ((lim["head"], 0), (0, lim["head"]), (0, -lim["head"]), (-lim["head"], -lim["head"]))]
     frames = _close_up(_frames(scene, _posed(base, 30, turns), FULL))

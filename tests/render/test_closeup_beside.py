@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from gazeiga.anim.base import base_motion
+from gazeiga.anim.placed import place
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render import clip as render
 from gazeiga.render.graph import SKY
@@ -26,10 +26,10 @@ def scenes():
     path = ROOT / "scenes" / ".test-beside.toml"
     try:
         path.write_text(text.replace('mode = "follow"', 'mode = "follow"\ncloseup = "beside"', 1))
-        beside = load_scene(path)
+        beside = place(load_scene(path))
     finally:
         path.unlink()
-    return load_scene(ROOT / "scenes" / "crossing.toml"), beside
+    return place(load_scene(ROOT / "scenes" / "crossing.toml")), beside
 
 
 def test_beside_is_a_strip_right_of_a_narrower_main_view():
@@ -44,13 +44,13 @@ def test_beside_is_a_strip_right_of_a_narrower_main_view():
 def test_beside_frames_show_the_whole_main_view_and_the_face_beside_it(scenes):
     shipped, beside = scenes
     assert beside.camera.closeup == "beside"
-    motion = base_motion(beside, SMALL.fps)
+    motion = beside.base_motion(SMALL.fps)
     frames = np.stack(list(render.ClipRenderer(beside, SMALL).render_frames(motion)))
     assert frames.shape == (len(motion.times), SMALL.height, SMALL.width, 3)
     left, _, w, _ = SMALL.inset_rect("beside")
     # The main view is the shipped scene's without the close-up, rendered at the narrower width: not cropped.
     narrow = dataclasses.replace(SMALL, width=left, inset=False)
-    alone = np.stack(list(render.ClipRenderer(shipped, narrow).render_frames(base_motion(shipped, SMALL.fps))))
+    alone = np.stack(list(render.ClipRenderer(shipped, narrow).render_frames(shipped.base_motion(SMALL.fps))))
     b = SMALL.border_px()
     diff = np.abs(frames[:, :, :left - b].astype(int) - alone[:, :, :left - b].astype(int))
     assert (diff.max(axis=-1) <= 2).mean() > 0.99
@@ -61,7 +61,7 @@ def test_beside_frames_show_the_whole_main_view_and_the_face_beside_it(scenes):
     skin = (strip[..., 0] > strip[..., 2] + 40) & (strip[..., 0] > 120)
     assert ((~sky).reshape(len(frames), -1).mean(axis=1) > 0.25).all()
     assert (skin.reshape(len(frames), -1).mean(axis=1) > 0.02).all()
-    over = np.stack(list(render.ClipRenderer(shipped, SMALL).render_frames(base_motion(shipped, SMALL.fps))))
+    over = np.stack(list(render.ClipRenderer(shipped, SMALL).render_frames(shipped.base_motion(SMALL.fps))))
     assert not np.array_equal(over[:, :, left:], frames[:, :, left:])
 
 
@@ -99,13 +99,13 @@ def test_bench_framing_measures_the_beside_main_view_as_composed(scenes):
     # pedestrian on his far left is out of view most of the clip (the full-width frame shows him).
     coded = bench.coded_scene(beside)
     narrow = RenderSettings(width=left, height=SMALL.height, fps=fps, inset=False)
-    motion = base_motion(coded, fps)
+    motion = coded.base_motion(fps)
     masks = bench.code_masks(np.stack(list(render.ClipRenderer(coded, narrow, body=bench.coded_body(coded))
                                            .render_frames(motion))), (bench.SHIRT, *bench.TARGET_CODES[:3]))
     shown = (masks.sum(axis=(2, 3)) >= bench.MIN_PX).mean(axis=1)
     assert m["him"] == pytest.approx(shown[0], abs=0.1)
     for i, (name, (share, _)) in enumerate(m["targets"].items()):
         assert share == pytest.approx(shown[1 + i], abs=0.1), name
-    full = bench.measure(dataclasses.replace(beside, camera=dataclasses.replace(beside.camera, closeup="bottom-right")),
+    full = bench.measure(beside.replaced(camera=dataclasses.replace(beside.camera, closeup="bottom-right")),
                          size, fps, "none")
     assert m["targets"]["pedestrian"][0] < full["targets"]["pedestrian"][0] - 0.5

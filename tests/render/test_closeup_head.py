@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from gazeiga.anim.base import base_motion
+from gazeiga.anim.placed import place
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render.bodies import FACE, GazeigaFace, RigidBody
 from gazeiga.render.clip import ClipRenderer
@@ -49,8 +49,8 @@ def test_the_distance_is_as_many_head_radii_for_every_body():
 
 @pytest.mark.gl
 def test_a_big_head_fills_the_closeup_as_a_normal_one_does():
-    scene = load_scene(ROOT / "scenes" / "crossing.toml")
-    motion = base_motion(scene, SMALL.fps).frames(slice(0, 6))
+    scene = place(load_scene(ROOT / "scenes" / "crossing.toml"))
+    motion = scene.base_motion(SMALL.fps).frames(slice(0, 6))
     left, top, w, h = SMALL.inset_rect(scene.camera.closeup, scene.camera.closeup_size)
     faces = {}
     for head_scale in (1.0, 4.0):

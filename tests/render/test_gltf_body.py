@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.settings import RenderSettings
@@ -22,7 +23,7 @@ from test_gltf_export import genome, scene_file  # noqa: E402
 
 def test_the_scene_draws_the_characters_own_mesh(tmp_path):
     write_glb(tmp_path / "hero.glb")
-    scene = load_scene(scene_file(tmp_path, extra='clip = "Idle"\neyes = "add"'))
+    scene = place(load_scene(scene_file(tmp_path, extra='clip = "Idle"\neyes = "add"')))
     body = scene_body(scene)
     assert isinstance(body, SkinnedBody) and body.face is not None        # its mesh, and gazeiga's eyeballs
     settings = RenderSettings(width=96, height=72, fps=10)

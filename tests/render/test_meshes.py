@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import base_motion, motion_source
 from gazeiga.anim.motion import Motion, humanoid
 from gazeiga.render import meshes
 from gazeiga.render.bodies import GazeigaFace
@@ -31,7 +30,7 @@ def skin_inside(points_head: np.ndarray, s: float = 1.0) -> np.ndarray:
 def turned_motions(scene) -> Motion:
     """One frame of his base motion (standing at the kerb) per combination of chest, head and eye turns at
     the corners of the scene's limits (yaw and pitch, degrees): (T, ...) with T combinations."""
-    base = base_motion(scene, 10)
+    base = scene.base_motion(10)
     k = int(np.argmin(np.abs(base.times - 3.5)))
     lim = scene.character.limits_deg
     corners = lambda L: [(0, 0), (L, 0), (-L, 0), (0, L), (0, -L), (L, L), (-L, -L), (L, -L), (-L, L)]  # noqa: E731
@@ -106,7 +105,7 @@ def test_no_eye_is_outside_the_head_outline_at_any_allowed_turn(scene):
     every eyeball vertex meets the skin: no eye sticks out past the head's outline."""
     motion = turned_motions(scene)
     world = motion.world()
-    s = motion_source(scene).height_m / 1.75
+    s = scene.motion_source.height_m / 1.75
     cams = inset_camera_poses(motion, GazeigaFace(s, meshes.DEFAULT_COLORS).head_spheres(motion, world), INSET_DISTANCE_M * s)
     head = world[:, motion.skeleton.index("head")]
     eye = meshes.face_parts(s, meshes.DEFAULT_COLORS, 1)["eye_l"][0]
@@ -124,7 +123,7 @@ def test_no_eye_is_outside_the_head_outline_at_any_allowed_turn(scene):
 def test_the_close_up_keeps_the_whole_head_in_frame_at_every_allowed_turn(scene):
     motion = turned_motions(scene)
     world = motion.world()
-    s = motion_source(scene).height_m / 1.75
+    s = scene.motion_source.height_m / 1.75
     sphere = meshes.head_sphere(s)
     cams = inset_camera_poses(motion, GazeigaFace(s, meshes.DEFAULT_COLORS).head_spheres(motion, world), INSET_DISTANCE_M * s)
     rect = SETTINGS.inset_rect()
@@ -143,7 +142,7 @@ def test_the_close_up_keeps_the_whole_head_in_frame_at_every_allowed_turn(scene)
 def test_eyes_are_big_enough_that_a_20_degree_turn_moves_the_iris_several_pixels(scene):
     """In the default 480x360 close-up, the iris (a ring of IRIS_DEG on the eyeball) moves by more than
     a third of its own radius for a 20 degree eye turn, and is several pixels across."""
-    s = motion_source(scene).height_m / 1.75
+    s = scene.motion_source.height_m / 1.75
     sphere = meshes.head_sphere(s)
     px_per_m = inset_focal_px(SETTINGS.inset_rect()[2], sphere[1], INSET_DISTANCE_M * s) / (INSET_DISTANCE_M * s)
     r_px = meshes.EYE_RADIUS_M * meshes.HEAD_SCALE * s * px_per_m

@@ -12,8 +12,9 @@ import trimesh
 
 from gazeiga.anim import geometry
 from gazeiga.anim.motion import Motion, Skeleton
-from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Character, Scene, Trajectory
-from gazeiga.anim.skin import CharacterMesh, RigidPart, SkinnedPart, skin_positions
+from gazeiga.anim.placed import PlacedScene, place
+from gazeiga.anim.scene import DEFAULT_LIMITS_DEG, Camera, Scene, Trajectory, WalkCharacter
+from gazeiga.anim.skin import CharacterMesh, RigidPart, SkinnedPart, head_sphere, skin_positions
 from gazeiga.errors import RenderError
 from gazeiga.render.bodies import Body, BodyMesh, BodyPose, GazeigaFace
 from gazeiga.render.clip import ClipRenderer
@@ -100,14 +101,17 @@ def character() -> CharacterMesh:
     return CharacterMesh(skinned=(skinned,), rigid=(rigid,))
 
 
-def scene() -> Scene:
+def scene() -> PlacedScene:
     path = Trajectory.build([0.0, 10.0], np.zeros((2, 3)), [0.0, 0.0])
-    return Scene(name="skinned", duration_s=1.0, camera=CAMERA, character=Character(path, 1.75, dict(DEFAULT_LIMITS_DEG), {}),
-                 targets=(), props=(), source="", digest="", ground=None)
+    walk = WalkCharacter(path, 1.75, dict(DEFAULT_LIMITS_DEG), {})
+    return place(Scene(name="skinned", duration_s=1.0, camera=CAMERA, character=walk, targets=(), props=(), source="",
+                       digest="", ground=None))
 
 
 def body(mesh=None) -> SkinnedBody:
-    return SkinnedBody(mesh or character(), SKELETON, NAMES.index("head"), motion([0.0]).world()[0])
+    mesh = mesh or character()
+    head = NAMES.index("head")
+    return SkinnedBody(mesh, SKELETON, head, head_sphere(mesh, SKELETON, head, motion([0.0]).world()[0]))
 
 
 def _render(b: Body, m: Motion) -> np.ndarray:
@@ -216,7 +220,7 @@ def test_the_skinned_body_may_wear_gazeigas_eyes_and_refuses_a_motion_too_small(
     mesh = character()
     eyes = GazeigaFace(1.0, {k: (0.5, 0.5, 0.5) for k in ("skin", "hair", "sclera", "iris", "pupil", "lips")},
                        head=False)
-    b = SkinnedBody(mesh, SKELETON, 2, motion([0.0]).world()[0], face=eyes)
+    b = SkinnedBody(mesh, SKELETON, 2, head_sphere(mesh, SKELETON, 2, motion([0.0]).world()[0]), face=eyes)
     assert [x.name for x in b.meshes][2:] == ["eye_l", "eye_r", "eye_l", "eye_r"]
     small = Motion(Skeleton(NAMES[:3], PARENTS[:3], SKELETON.offsets[:3]), np.zeros(1), np.eye(4)[None],
                    np.eye(3)[None, None].repeat(3, axis=1))
@@ -233,7 +237,7 @@ def test_the_close_up_frames_the_skinned_characters_head():
     from gazeiga.render.graph import INSET_DISTANCE_M, inset_camera_poses, inset_focal_px
     settings = dataclasses.replace(SETTINGS, inset=True)
     mesh, m = character(), motion([0.0, 90.0])
-    sc = dataclasses.replace(scene(), camera=dataclasses.replace(CAMERA, closeup="bottom-right"))
+    sc = scene().replaced(camera=dataclasses.replace(CAMERA, closeup="bottom-right"))
     b = body(mesh)
     frames = np.stack(list(ClipRenderer(sc, settings, body=b).render_frames(m)))
     pose = b.pose(m, m.world())

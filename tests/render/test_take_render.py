@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gazeiga.anim.base import base_motion, motion_source
+from gazeiga.anim.placed import place
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.render.body import body_parts, regions
 from gazeiga.render.clip import ClipRenderer
@@ -26,16 +26,16 @@ SMALL = RenderSettings(width=160, height=120, fps=10)
 
 @pytest.fixture(scope="module")
 def mocap():
-    return load_scene(MOCAP)
+    return place(load_scene(MOCAP))
 
 
 def frame(scene, settings=SMALL, k=10):
-    motion = base_motion(scene, settings.fps)
+    motion = scene.base_motion(settings.fps)
     return next(ClipRenderer(scene, settings).render_frames(motion.frames(slice(k, k + 1)))).astype(int)
 
 
 def test_every_bone_of_the_take_is_a_part_in_the_scenes_colours(mocap):
-    source = motion_source(mocap)
+    source = mocap.motion_source
     parts = body_parts(source.skeleton, source.rig, source.height_m / 1.75, DEFAULT_COLORS)
     region = dict(zip(source.skeleton.names, regions(source.skeleton, source.rig)))
     assert {"LeftKnee", "RightElbow", "Chest2", "Neck"} <= set(parts)
@@ -63,9 +63,9 @@ def test_the_take_is_drawn_where_it_walks_and_the_closeup_shows_its_face(mocap):
 @pytest.mark.gl
 @pytest.mark.parametrize("corner", ["top-left", "bottom-left", "top-right"])
 def test_the_closeup_goes_where_the_scene_says(mocap, corner):
-    scene = dataclasses.replace(mocap, camera=dataclasses.replace(mocap.camera, closeup=corner, closeup_size=0.4),
-                                digest=f"{mocap.digest}-{corner}")
-    off = dataclasses.replace(mocap, camera=dataclasses.replace(mocap.camera, closeup="off"), digest=f"{mocap.digest}-off")
+    scene = mocap.replaced(camera=dataclasses.replace(mocap.camera, closeup=corner, closeup_size=0.4),
+                           digest=f"{mocap.digest}-{corner}")
+    off = mocap.replaced(camera=dataclasses.replace(mocap.camera, closeup="off"), digest=f"{mocap.digest}-off")
     with_it, without = frame(scene), frame(off)
     left, top, w, h = SMALL.inset_rect(corner, 0.4)
     assert w == h == 48 and (left == 0) == corner.endswith("left") and (top == 0) == corner.startswith("top")
