@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import shutil
@@ -50,6 +51,43 @@ def test_a_forbidden_import_breaks_its_contract(tmp_path, module, line, broken):
     result = lint(tmp_path, tmp_path / "pyproject.toml")
     assert result.returncode != 0
     assert broken in result.stdout.replace("\n", " ") and "BROKEN" in result.stdout
+
+
+# What the plain scene may import: it sits at the bottom of anim/ (issue 33), under everything that places,
+# animates or frames it.
+SCENE_MAY_IMPORT = {"__future__", "dataclasses", "numpy", "gazeiga.anim.geometry", "gazeiga.anim.trajectory",
+                    "gazeiga.errors", "gazeiga.values"}
+
+
+def imported(source: str) -> set:
+    """The modules a Python source imports (`from gazeiga.anim import geometry` -> gazeiga.anim.geometry)."""
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            package = node.module or ""
+            found |= {f"{package}.{a.name}" if package == "gazeiga.anim" else package for a in node.names}
+    return found
+
+
+def id_calls(source: str) -> list:
+    """Lines calling the builtin id(): a cache keyed by an object's identity (issue 33: the placed scene
+    owns what was derived from it instead)."""
+    return [n.lineno for n in ast.walk(ast.parse(source))
+            if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "id"]
+
+
+def test_the_scene_is_plain_data_at_the_bottom_of_anim():
+    assert imported((ROOT / "gazeiga/anim/scene.py").read_text()) <= SCENE_MAY_IMPORT
+    planted = "from __future__ import annotations\nfrom gazeiga.anim.camera import main_poses\n"
+    assert not imported(planted) <= SCENE_MAY_IMPORT
+
+
+def test_no_module_keeps_a_cache_keyed_by_identity():
+    found = {str(p.relative_to(ROOT)): id_calls(p.read_text()) for p in (ROOT / "gazeiga").rglob("*.py")}
+    assert {p: lines for p, lines in found.items() if lines} == {}
+    assert id_calls("_SOLVED = {}\ndef solved(scene):\n    return _SOLVED.setdefault(id(scene), 1)\n") == [3]
 
 
 def test_importing_the_library_loads_no_gl_meshes_or_plotting():
