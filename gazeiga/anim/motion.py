@@ -15,7 +15,7 @@ from gazeiga.anim import geometry
 from gazeiga.anim.trajectory import Trajectory
 
 REFERENCE_HEIGHT_M = 1.75
-HIPS_SHARE = 0.52          # his hips' height as a share of his standing height (where a camera aims without a pelvis)
+HIPS_SHARE = 0.52          # his hips' height over his standing height: where a camera aims without a pelvis
 
 # (name, parent, rest offset in the parent's frame, metres for a 1.75 m man). +x is the LEFT.
 _HUMANOID = (
