@@ -32,14 +32,15 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from fetch_characters import CORPUS, FOLDER  # noqa: E402
 
 from gazeiga.anim import geometry  # noqa: E402
-from gazeiga.anim.base import motion_source  # noqa: E402
 from gazeiga.anim.character import place_character, rest_points  # noqa: E402
 from gazeiga.anim.motion import Skeleton  # noqa: E402
+from gazeiga.anim.placed import place  # noqa: E402
 from gazeiga.anim.rig import side_pairs, trunk_pairs  # noqa: E402
 from gazeiga.errors import GazeigaError  # noqa: E402
 from gazeiga.formats.genome_json import genome_from_dict  # noqa: E402
 from gazeiga.formats.gltf_reader import load_gltf  # noqa: E402
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb  # noqa: E402
+from gazeiga.formats.gltf_writer import ANIMATION_NAME  # noqa: E402
+from gazeiga.formats.registry import GLB_RESULT  # noqa: E402
 from gazeiga.formats.scene_toml import load_scene  # noqa: E402
 from gazeiga.ga.space import GenomeSpace  # noqa: E402
 
@@ -162,13 +163,13 @@ def measure(entry, work: Path, sheets: bool) -> dict:
     a = np.radians(ASIDE_DEG)
     text = SCENE.format(mesh=entry.file, keys=keys, x=DISTANCE_M * np.sin(a), y=head_y, z=DISTANCE_M * np.cos(a))
     (work / "s.toml").write_text(text)
-    scene = load_scene(work / "s.toml")
-    source = motion_source(scene)
+    scene = place(load_scene(work / "s.toml"))
+    source = scene.motion_source
     rig, (carrier, share) = source.rig, head_share(source)
     row.update(said=said, scale=scale, clip=clip_of(file) or "-", eyes=source.eyes,
                head=source.skeleton.names[rig.index("head")], chest=source.skeleton.names[rig.index("chest")],
                share=share)
-    raw, _ = scene_glb(scene, genome_from_dict(GENOME, GenomeSpace.from_scene(scene)), FPS)
+    raw, _ = GLB_RESULT.result(scene, genome_from_dict(GENOME, GenomeSpace.from_scene(scene)), FPS)
     names, parents, world, times = export_fk(raw, work)
     head = list(names).index(source.file.names[carrier])
     body = body_forward(names, parents, world[0])
@@ -197,7 +198,7 @@ def measure(entry, work: Path, sheets: bool) -> dict:
 def _head_height(path: Path, keys: str, work: Path) -> float:
     """The head joint's height in the scene at time 0, from a scene with a target anywhere."""
     (work / "s.toml").write_text(SCENE.format(mesh=path, keys=keys, x=0.0, y=1.0, z=3.0))
-    source = motion_source(load_scene(work / "s.toml"))
+    source = place(load_scene(work / "s.toml")).motion_source
     return float(source.sample([0.0]).world()[0, source.rig.index("head"), 1, 3])
 
 

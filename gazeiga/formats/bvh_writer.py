@@ -9,15 +9,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 import re
 
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import Motion, Skeleton
-from gazeiga.anim.take import Placement
 from gazeiga.errors import GazeigaError
 from gazeiga.formats.bvh_reader import load_bvh, take_of
 
@@ -111,32 +108,27 @@ def _writable_locals(bvh, base, gazed, joints: list) -> np.ndarray:
     return local
 
 
-def bvh_motion(scene, fps: float) -> tuple:
-    """(the scene whose motion the BVH holds, the times it is sampled at or None for the clip's frames):
-    a take's own frames in the scene's window; for a mesh character driven by a take, the take alone
-    (placed as the scene says); for the procedural man or a mesh character, the clip's frames."""
-    c = scene.character
-    if c.mesh is not None and c.take is not None:
-        alone = Placement(start_s=c.placement.start_s, position=c.placement.position,
-                          heading_deg=c.placement.heading_deg)
-        c = dataclasses.replace(c, mesh=None, mesh_file="", mesh_path="", placement=alone)
-        scene = dataclasses.replace(scene, character=c)
-    if c.take is None or c.mesh is not None:
-        return scene, None
-    return scene, motion_source(scene).native_times(scene.duration_s)
+def bvh_motion(scene, fps: float) -> Motion:
+    """The base motion the BVH of the (placed) scene's character holds: a take's own frames in the scene's
+    window; for a mesh character driven by a take, the take alone (placed as the scene says: its source's
+    `bvh_take`); for the procedural man or a mesh character, the clip's frames."""
+    take = scene.motion_source.bvh_take
+    if take is None:
+        return scene.base_motion(fps)
+    return take.sample(take.native_times(scene.duration_s))
 
 
 def scene_bvh(scene, base: Motion, gazed: Motion, fps: float) -> tuple[str, list]:
-    """(BVH text, notes) of the gazed motion `gazed` (made from `base`, both as `bvh_motion` chose, of its
-    `scene`): a take's own file with the gaze on its mapped joints at those frames (`take_to_bvh`); for
-    the procedural man or a mesh character, its skeleton (`motion_to_bvh`)."""
-    c = scene.character
-    if c.take is None or c.mesh is not None:
+    """(BVH text, notes) of the gazed motion `gazed` (made from `base`, as `bvh_motion` chose it, of the
+    placed `scene`): a take's own file with the gaze on its mapped joints at those frames (`take_to_bvh`);
+    for the procedural man or a mesh character, its skeleton (`motion_to_bvh`)."""
+    take = scene.motion_source.bvh_take
+    if take is None:
         return motion_to_bvh(gazed, fps), []
-    bvh = load_bvh(c.motion_path)
-    if bvh.digest != c.take.source_digest:
+    bvh = load_bvh(scene.character.motion_path)
+    if bvh.digest != take.take.source_digest:
         raise GazeigaError(f"{bvh.path}: the motion file changed since the scene was read; run the command again")
-    return take_to_bvh(bvh, base, gazed, motion_source(scene).frames_of(base.times))
+    return take_to_bvh(bvh, base, gazed, take.frames_of(base.times))
 
 
 def resampled_bvh(bvh, start_s: float, duration_s: float, fps: float) -> str:

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.motion import Motion
 from gazeiga.errors import GazeigaError
 from gazeiga.formats.gltf_data import BIN_CHUNK, GLB_MAGIC, JSON_CHUNK, load_document, uri_bytes
@@ -26,15 +25,15 @@ ANIMATION_NAME = "gazeiga gaze"
 ROLES = ("chest", "neck", "head", "eye_l", "eye_r")
 
 
-def glb_motion(scene, fps: float) -> tuple:
-    """(the scene whose motion the GLB holds, its times): the clip's frames of the mesh character."""
-    return scene, scene.frame_times(fps)
+def glb_motion(scene, fps: float) -> Motion:
+    """The base motion the GLB of the (placed) scene's mesh character holds: the clip's frames."""
+    return scene.sample(scene.frame_times(fps))
 
 
 def scene_glb(scene, base: Motion, gazed: Motion, fps: float) -> tuple[bytes, list]:
-    """(GLB bytes, notes): the scene's mesh character with the gazed motion `gazed` (made from `base`, at
-    `glb_motion`'s times) added as one animation."""
-    source = motion_source(scene)
+    """(GLB bytes, notes): the placed scene's mesh character with the gazed motion `gazed` (made from `base`,
+    at `glb_motion`'s times) added as one animation."""
+    source = scene.motion_source
     path = scene.character.mesh_path
     doc, raw, buffers = load_document(Path(path))
     if hashlib.sha256(raw).hexdigest() != source.file.digest:

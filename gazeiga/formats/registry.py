@@ -14,8 +14,8 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from gazeiga.anim.base import base_motion
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.scene import MeshCharacter
 from gazeiga.errors import GazeigaError, MotionError
 
 
@@ -41,9 +41,9 @@ class InputFormat:
 @dataclass(frozen=True)
 class ResultFormat:
     """One result file a scene's character can be exported to: `applies(scene)` says whether this
-    character has it; motion(scene, fps) -> (the scene whose motion the file holds, its times or None
-    for the clip's frames); write(that scene, base, gazed, fps) -> (bytes or str, notes), given the base
-    motion and the gazed one: a writer writes a gazed motion, it does not gaze one."""
+    character has it; motion(placed scene, fps) -> the base Motion the file holds (the clip's frames, or a
+    take's own); write(placed scene, base, gazed, fps) -> (bytes or str, notes), given the base motion and
+    the gazed one: a writer writes a gazed motion, it does not gaze one."""
 
     name: str
     suffix: str
@@ -56,9 +56,8 @@ class ResultFormat:
 
     def result(self, scene, genome, fps: float):
         """The file of `genome`'s gaze on the scene's character: the motion this file holds, gazed, written."""
-        shown, times = _function(self.motion)(scene, fps)
-        base = base_motion(shown, fps) if times is None else base_motion(shown, times=times)
-        return _function(self.write)(shown, base, animate(shown, genome, fps, base=base).motion, fps)
+        base = _function(self.motion)(scene, fps)
+        return _function(self.write)(scene, base, animate(scene, genome, fps, base=base).motion, fps)
 
 
 # max_bytes: the one size cap of each format, enforced by its reader (and by a run copying its files).
@@ -88,11 +87,11 @@ def has_bvh(scene) -> bool:
     """Every character but a mesh whose node tree has several roots (a BVH has one), unless a BVH take
     drives it (then the take's own file is written)."""
     c = scene.character
-    return not has_mesh(scene) or c.take is not None or c.mesh.parents.count(-1) == 1
+    return not isinstance(c, MeshCharacter) or c.take is not None or c.mesh.parents.count(-1) == 1
 
 
 def has_mesh(scene) -> bool:
-    return scene.character.mesh is not None
+    return isinstance(scene.character, MeshCharacter)
 
 
 def suffixes(kind: str) -> list:
