@@ -1,7 +1,8 @@
 """Synthetic glTF characters for the tests, written byte by byte (no exporter): a few bones (hips, spine,
 chest, neck, head, shoulders, legs), a skinned box body, a rigid hat on the head, an optional matrix node,
-an armature with odd axes and units (rotated -90 degrees about x, scaled 0.01 over centimetre bones), and
-joints/weights in every accessor component type glTF allows."""
+an armature with odd axes and units (rotated -90 degrees about x, scaled 0.01 over centimetre bones),
+joints/weights in every accessor component type glTF allows, the whole character turned about in its file
+(facing -z, as VRM 0.x), and a head node whose rest rotation is not the pose its skin and clip show."""
 
 from __future__ import annotations
 
@@ -58,16 +59,21 @@ def _box(lo, hi):
 
 def make_character(*, odd_axes: bool = False, weights: str = "float", joints: str = "u8", matrix_node: bool = False,
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
-                   extra: dict | None = None, limbs: bool = False) -> tuple[dict, bytes]:
-    """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: facing -z, as VRM
-    0.x), standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y."""
+                   extra: dict | None = None, limbs: bool = False, turned: bool = False, head_rest_deg: float = 0.0,
+                   idle_yaw_deg: float = 0.0) -> tuple[dict, bytes]:
+    """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: its head's nose
+    at -z; turned: the whole character half a turn about up, facing -z with its left at -x, as VRM 0.x),
+    standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y (about
+    idle_yaw_deg). head_rest_deg: the head node's rest rotation turned so far about up from the pose its
+    skin (inverse bind matrices) and clip show (a re-exported robot's)."""
     blob = _Blob()
     bones = BONES + (LIMB_BONES if limbs else ())
     names = [b[0] for b in bones]
     unit = 100.0 if odd_axes else 1.0             # bones in centimetres under an armature scaled 0.01
     nodes = []
+    flip = np.array([-1.0, 1.0, -1.0]) if turned else np.ones(3)      # half a turn about up
     for name, parent, t in bones:
-        nodes.append({"name": name, "translation": [v * unit for v in t]})
+        nodes.append({"name": name, "translation": [float(v) * unit for v in np.asarray(t) * flip]})
     for name, parent, _ in bones:
         if parent is not None:
             nodes[names.index(parent)].setdefault("children", []).append(names.index(name))
@@ -84,7 +90,7 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     hcorners, hfaces = _box((-0.1, 1.5, -0.1), (0.1, 1.75, 0.12 if nose_z > 0 else 0.1))
     if nose_z < 0:
         hcorners[:, 2] *= -1.0
-    positions = np.concatenate([corners, hcorners]).astype(np.float32)
+    positions = (np.concatenate([corners, hcorners]) * flip).astype(np.float32)
     all_faces = np.concatenate([faces, hfaces + 8]).astype(np.uint16)
     skin_joints = [names.index(n) for n in ("Hips", "Chest", "Head", "Neck", "Spine")]
     j = np.zeros((16, 4), int)
@@ -106,11 +112,14 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     prims = [{"attributes": attrs, "indices": blob.add(all_faces.ravel(), "SCALAR", 5123), "material": 0}]
     # A hat hanging rigidly off the head: a box in the head's frame (the file's units there).
     hat, hat_faces = _box((-0.12, 0.1, -0.12), (0.12, 0.15, 0.12))
-    hat = hat * unit if odd_axes else hat
+    hat = hat * unit if odd_axes else hat * flip
     if odd_axes:
         hat = hat[:, [0, 2, 1]] * np.array([1, 1, -1], np.float32)
     hat_prim = {"attributes": {"POSITION": blob.add(hat.astype(np.float32), "VEC3", 5126, minmax=True)},
                 "indices": blob.add(hat_faces.astype(np.uint8).ravel(), "SCALAR", 5121), "material": 1}
+    if head_rest_deg:     # after the inverse binds: they (and the clip's keys) keep the head facing forward
+        q = geometry.quaternions(geometry.rot_y(np.radians(head_rest_deg)))
+        nodes[names.index("Head")]["rotation"] = [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
     n = len(nodes)
     nodes.append({"name": "Body", "mesh": 0, "skin": 0})
     nodes.append({"name": "Hat", "mesh": 1})
@@ -123,7 +132,7 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
         nodes.append({"name": "Root", "children": roots, "matrix": np.eye(4).ravel().tolist()})
         roots = [len(nodes) - 1]
     times = np.linspace(0.0, clip_s, 5).astype(np.float32)
-    yaw = np.radians([0.0, 20.0, 0.0, -20.0, 0.0])
+    yaw = np.radians(np.array([0.0, 20.0, 0.0, -20.0, 0.0]) + idle_yaw_deg)
     turn = geometry.rot_x(np.radians(90.0)) if odd_axes else np.eye(3)   # the head's frame in the world's
     q = geometry.quaternions(turn.T @ geometry.rot_y(yaw) @ turn)[:, [1, 2, 3, 0]].astype(np.float32)
     if interpolation == "CUBICSPLINE":

@@ -69,6 +69,7 @@ def _build_source(character, duration_s: float):
     if character.mesh is not None:
         return place_character(character.mesh, clip=p.clip, position=p.position, heading_deg=p.heading_deg,
                                scale=p.scale, joints=p.joints, eyes=p.eyes, eyes_offset_m=p.eyes_offset_m, path=p.path,
+                               face_forward=p.face_forward,
                                take=character.take,
                                start_s=p.start_s, duration_s=duration_s)
     if character.take is not None:

@@ -2,9 +2,10 @@
 metres, its clips sampled (looped) at any times, its gaze rig and its surface. Pure numpy; the reader
 (`gazeiga.formats.gltf_reader`) hands this module a `CharacterFile`.
 
-Axes: glTF's character faces +Z with +Y up (VRM 0.x faces -Z), so the face's axes come from the rest
-pose in the file's root frame, not from the motion (a glTF joint's rest rotation is not the world's,
-unlike BVH's). Units: metres by the spec; node scales (an armature scaled 100 over centimetre bones)
+Axes: glTF's character faces +Z with +Y up (VRM 0.x faces -Z); the face's axes are that forward read in
+the skin's bind pose, not the nodes' rest TRS (a glTF joint's rest rotation is not the world's, unlike
+BVH's, and need not be the pose its skin shows), cross-checked against where the body faces there and
+at the base motion's first frame (`gazeiga.anim.facing`). Units: metres by the spec; node scales (an armature scaled 100 over centimetre bones)
 are baked into the skeleton's offsets, so the character lives in metres; the scene's `scale` multiplies.
 Placement: the file's origin stands at the scene's `position`, its lowest rest vertex on the ground,
 facing `heading_deg`. Driven by a BVH take instead (`[character] motion`), the take is retargeted onto
@@ -19,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from gazeiga.anim import geometry
+from gazeiga.anim import facing, geometry
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints
@@ -169,6 +170,9 @@ class CharacterSource:
     take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
     bvh_take: object = None       # TakeSource | None: that take on its own skeleton, for the BVH export
     path: Trajectory | None = None  # the clip carried along it (`placement` then puts the file at its ground point)
+    facing: object = None         # `gazeiga.anim.facing.Facing`: where its face points, checked against its body
+    rest_pose: tuple | None = None  # the nodes' (translations, rotations, scales) where no channel is: a skin
+                                    # joint's bind pose (None: the nodes' rest TRS)
 
     @cached_property
     def head_sphere(self) -> tuple | None:
@@ -183,7 +187,7 @@ class CharacterSource:
     def pose_arrays(self, times) -> tuple:
         """The base motion's (translations, rotations (w, x, y, z), scales) of every node at scene times
         (T,), in the file's units and root frame: its clip's, or the retargeted take's."""
-        rest = self.file.rest()
+        rest = self.file.rest() if self.rest_pose is None else self.rest_pose
         if self.take is not None:
             rot, trans = self._take_locals(np.asarray(times, float))
             return trans / self.translation_scale[None, :, None], geometry.quaternions(rot), \
@@ -201,7 +205,11 @@ class CharacterSource:
             roots = {j for j, p in enumerate(self.file.parents) if p < 0}    # they carry the placement
             return ({(int(j), "rotation") for j in set(np.flatnonzero(turning)) | roots}
                     | {(int(j), "translation") for j in set(np.flatnonzero(moving)) | roots})
-        return set() if self.clip is None else {(node, p) for node, p, *_ in self.clip.channels}
+        rebound = set()     # the nodes shown in their bind pose, not their rest TRS: an export must say so
+        if self.rest_pose is not None:
+            turned = np.abs(np.abs(np.sum(self.rest_pose[1] * self.file.rest()[1], axis=1)) - 1.0) > 1e-9
+            rebound = {(int(j), "rotation") for j in np.flatnonzero(turned)}
+        return rebound | (set() if self.clip is None else {(node, p) for node, p, *_ in self.clip.channels})
 
     def _take_locals(self, times: np.ndarray) -> tuple:
         """(rotations (T, N, 3, 3), translations (T, N, 3) metres) of the retargeted take at scene times,
@@ -236,12 +244,14 @@ class CharacterSource:
 def place_character(char: CharacterFile, *, clip: str | None = None, position=(0.0, 0.0, 0.0),
                     heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
                     eyes: str | None = None, eyes_offset_m=(0.0, 0.0, 0.0), take=None, start_s: float = 0.0,
-                    duration_s: float | None = None, path: Trajectory | None = None) -> CharacterSource:
+                    duration_s: float | None = None, path: Trajectory | None = None,
+                    face_forward=None) -> CharacterSource:
     """Map the character's gaze joints, find its axes and size, and place it in the scene. take: a BVH
     `Take` to drive it instead of a clip, retargeted onto its nodes (`gazeiga.anim.retarget`), its window
     [start_s, start_s + duration_s] placed at `position` facing `heading_deg`, the soles on the ground.
     eyes_offset_m: (out, up, forward) metres each added eye (eyes = "add") moves from where it is found.
     path: a `Trajectory` that carries its clip (a walk cycle in place), instead of `position` and `heading_deg`.
+    face_forward: (3,) the face's forward in the head's frame, when the file's forward is not (`anim.facing`).
     MotionError (one line) when it cannot be used."""
     if not char.mesh.skinned and not char.mesh.rigid:
         raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
@@ -255,8 +265,9 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     k = 1.0 if scale is None else float(scale)
     rest_t, rest_q, _ = char.rest()
     skeleton = Skeleton(char.names, char.parents, rest_t * (k * parent_scale)[:, None])
-    rest_world = forward_kinematics(skeleton, np.eye(4)[None], geometry.quaternion_matrix(rest_q)[None])[0]
     mesh = _in_metres(char.mesh, k * c)
+    reference, skin, _ = facing.reference_rotations(skeleton, geometry.quaternion_matrix(rest_q), mesh.skinned)
+    rest_world = forward_kinematics(skeleton, np.eye(4)[None], reference[None])[0]    # the face's reference pose
     floor, top = _vertical_extent(mesh, rest_world)
     height = top - floor
     how = "given" if scale is not None else "metres (glTF's unit)"
@@ -269,9 +280,9 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     for role in char.vrm:
         if role not in (joints or {}):
             why[role] = "VRM humanoid map"
-    axes = _file_axes(char)
-    look = np.swapaxes(rest_world[:, :3, :3], 1, 2) @ axes
-    rig = GazeRig({r: j for r, j in mapping.items() if j is not None}, look, how=why)
+    found = {r: j for r, j in mapping.items() if j is not None}
+    axes, look, faced = _face_axes(char, skeleton, rest_world, found, skin, face_forward)
+    rig = GazeRig(found, look, how=why)
     eyes = _eyes_mode(eyes, rig, char)
     offset = np.asarray(eyes_offset_m, float)
     if np.any(offset != 0) and eyes != "add":
@@ -294,8 +305,54 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
         placed = place_retargeted(take, nodes, geometry.quaternion_matrix(rest_q), sole_m=floor, joints=given or None,
                                   **window)
         alone, ground = place_take(take, **window), placed.ground
-    return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
-                           k * parent_scale, placed, alone, path)
+    source = CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
+                             k * parent_scale, placed, alone, path, faced,
+                             (rest_t, geometry.quaternions(reference), char.rest()[2]))
+    return replace(source, facing=_first_frame_check(source, face_forward is not None))
+
+
+def _face_axes(char: CharacterFile, skeleton: Skeleton, reference: np.ndarray, joints: dict, skin: set,
+               face_forward) -> tuple:
+    """(axes (3, 3) left, up, forward in the file's root frame, look (N, 3, 3) each joint's look axes in
+    its own frame, `facing.Facing` at the reference pose (J, 4, 4)): the file's forward carried into each
+    joint's frame (or the scene's face_forward in the head's), refused when it is not where the body faces."""
+    head, rotations = joints["head"], reference[:, :3, :3]
+    axes = _file_axes(char)
+    declared = {"0": "-Z (VRM 0.x)", "1": "+Z (VRM 1.0)"}.get(char.vrm_version, "+Z (glTF's convention)")
+    how = f"the file's forward {declared}, carried by " + ("the skin's bind pose" if head in skin else
+                                                           "its nodes' rest pose")
+    if face_forward is not None:
+        axes, head_look = facing.given_face_axes(face_forward, rotations[head], axes[:, 1])
+        how = "[character] face_forward"
+    look = np.swapaxes(rotations, 1, 2) @ axes
+    if face_forward is not None:
+        for j in {head} | {joints[e] for e in ("eye_l", "eye_r") if e in joints}:
+            look[j] = rotations[j].T @ rotations[head] @ head_look
+    forward = rotations[head] @ look[head][:, 2]
+    cues = facing.body_cues(reference, skeleton, joints, axes[:, 1])
+    angle = facing.angle_to_body(forward, cues, axes[:, 1])
+    if face_forward is None and angle > facing.AGREE_DEG:
+        raise facing.refusal(f"{char.path}: its face (forward {facing.vector(forward)} in the file: {how}) is "
+                             f"{angle:.0f} deg from where its body faces", cues,
+                             rotations[head].T @ geometry.unit(sum(cues.values())))
+    return axes, look, facing.Facing(forward, how, cues, angle)
+
+
+def _first_frame_check(source: CharacterSource, given: bool) -> facing.Facing:
+    """The face at the base motion's first frame against the body's facing there: a look aside within a
+    neck's reach is said; further is refused (unless the scene gave face_forward)."""
+    world = source.sample([0.0]).world()[0]
+    head, up = source.rig.index("head"), np.array([0.0, 1.0, 0.0])
+    cues = facing.body_cues(world, source.skeleton, source.rig.joints, up)
+    angle = facing.angle_to_body(world[head, :3, :3] @ source.rig.look[head][:, 2], cues, up)
+    if not angle > facing.AGREE_DEG:
+        return source.facing
+    start = f"its base motion starts with the face turned {angle:.0f} deg from its body"
+    if angle > facing.NECK_REACH_DEG and not given:
+        raise facing.refusal(f"{source.file.path}: {start}, beyond a neck's reach", cues,
+                             world[head, :3, :3].T @ geometry.unit(sum(cues.values())))
+    note = f"{start}: a clip or take that looks aside (the face's axes are from {source.facing.how}, not that frame)"
+    return replace(source.facing, notes=source.facing.notes + (note,))
 
 
 def _file_axes(char: CharacterFile) -> np.ndarray:

@@ -109,6 +109,7 @@ class Placement:
     eyes: str | None = None
     eyes_offset_m: tuple = (0.0, 0.0, 0.0)   # eyes = "add": each eye moved out, up, forward
     path: object = None          # a mesh character's Trajectory: its clip (a walk cycle in place) carried along it
+    face_forward: tuple | None = None   # a mesh character's face forward in its head's frame (None: derived)
 
 
 @dataclass(frozen=True)

@@ -3,11 +3,14 @@ height, axes and gaze mapping, and what it ignores), before a scene is built on 
 
 from __future__ import annotations
 
+import re
+
 import click
 import numpy as np
 
 from gazeiga.cli.common import cli, user_errors
 from gazeiga.cli.motion import ROLES, _joint_option
+from gazeiga.errors import MotionError
 
 
 @cli.command()
@@ -24,13 +27,17 @@ from gazeiga.cli.motion import ROLES, _joint_option
 @click.option("--eyes-offset", "eyes_offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar="OUT UP FORWARD",
               help="Move the added eyes (--eyes add): metres each eye moves out from the middle, up and forward "
                    "(as [character] eyes_offset_m).")
+@click.option("--face-forward", "face_forward", type=float, nargs=3, default=None, metavar="X Y Z",
+              help="The face's forward in the head's frame, when the file's forward is not where it looks (as "
+                   "[character] face_forward).")
 @click.option("--sheet", type=click.Path(dir_okay=False),
               help="Also write a PNG of it from four sides with the mapped joints marked.")
 @user_errors
-def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offset, sheet):
+def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offset, face_forward, sheet):
     """Print what gazeiga finds in a glTF character (.glb, .gltf or .vrm): meshes, triangles, materials,
-    skins and joints, clips (name, length), height and units, up and forward, the gaze mapping (chest,
-    neck, head, eyes) and how each was decided, and what it ignores.
+    skins and joints, clips (name, length), height and units, up and forward, the face's forward in the
+    file's axes and its angle to where the body faces, the gaze mapping (chest, neck, head, eyes) and how
+    each was decided, and what it ignores.
 
     \b
     Examples:
@@ -45,9 +52,12 @@ def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offse
     for line in describe_file(file):
         click.echo(line)
     placement = Placement(heading_deg=heading_deg, joints=joints, scale=scale, clip=clip, eyes=eyes,
-                          eyes_offset_m=tuple(eyes_offset))
+                          eyes_offset_m=tuple(eyes_offset), face_forward=face_forward)
     scene = _bare_scene(file, placement, character_file)
-    source = motion_source(scene)
+    try:
+        source = motion_source(scene)
+    except MotionError as e:        # the library names the scene's key; here it is an option
+        raise MotionError(_as_options(str(e))) from None
     for line in describe_placed(source):
         click.echo(line)
     if sheet:
@@ -75,7 +85,8 @@ def describe_placed(source) -> list:
     rig = source.rig
     lines = [f"height:    {source.height_m:.2f} m (scale {source.scale:g}: {source.scale_how})",
              "axes:      up +y, forward " + ("-z (VRM 0.x)" if source.file.vrm_version == "0" else "+z") +
-             " in the file (glTF's convention); the face's axes from its rest pose",
+             " in the file (glTF's convention)",
+             _face(source.facing),
              f"base:      {'clip ' + repr(source.clip.name) if source.clip else 'its rest pose (no clip given)'}",
              f"eyes:      {source.eyes}{_added_eyes(source)}"]
     for role in ROLES:
@@ -85,6 +96,22 @@ def describe_placed(source) -> list:
             lines.append(f"  {role:<6} {'-':<24} {(rig.how or {}).get(role, 'none')}")
     lines += [f"warning:   {w}" for w in source.file.warnings]
     return lines
+
+
+def _face(facing) -> str:
+    """The face's forward in the file's axes, how it was found and its angle to the body's facing."""
+    x, y, z = facing.forward
+    body = (f"{facing.angle_deg:.0f} deg from where its body faces ({', '.join(facing.cues)})" if facing.cues
+            else "not checked: no hips, shoulders or toes to tell where its body faces")
+    notes = "".join(f"; {n}" for n in facing.notes)
+    return f"face:      forward ({x:+.2f}, {y:+.2f}, {z:+.2f}) in the file's axes ({facing.how}), {body}{notes}"
+
+
+def _as_options(message: str) -> str:
+    """A library message's [character] keys as this command's options."""
+    message = re.sub(r"\[character\] face_forward = \[([^\]]*)\]",
+                     lambda m: "--face-forward " + " ".join(v.strip() for v in m.group(1).split(",")), message)
+    return message.replace('joints = { head = "..." }', "--joint head=...")
 
 
 def _added_eyes(source) -> str:

@@ -188,14 +188,14 @@ def _read_path(r: _Reader, name: str, duration: float, smoothing: float) -> Traj
 
 TAKE_KEYS = ("motion", "start_s", "position", "heading_deg", "joints", "scale")
 MESH_KEYS = ("mesh", "clip", "motion", "start_s", "eyes", "eyes_offset_m", "position", "heading_deg", "joints",
-             "scale")
+             "scale", "face_forward")
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
 def _read_character(r: _Reader, duration: float, folder: Path | None) -> Character:
     if "mesh" in r.table:
         return _read_mesh_character(r, duration, folder)
-    for k in ("clip", "eyes", "eyes_offset_m"):
+    for k in ("clip", "eyes", "eyes_offset_m", "face_forward"):
         if k in r.table:
             r.child(k, {}).fail("is for a character with a mesh file; add mesh = \"file.glb\" or remove it")
     if "motion" in r.table:
@@ -257,12 +257,13 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
     heading = r.number("heading_deg", 0.0, -360.0, 360.0)
     scale = r.number("scale", None, 1e-6, 1e6, strict_lo=True) if "scale" in r.table else None
+    face = _face_forward(r) if "face_forward" in r.table else None
     take, take_path = _read_bvh(r, folder) if "motion" in r.table else (None, "")
     along = (_read_path(r, "path", duration, r.number("smoothing_s", default=0.3, lo=0.0, hi=2.0))
              if "path" in r.table else None)
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0), position=position, heading_deg=heading,
                           joints=given or None, scale=scale, clip=clip, eyes=eyes,
-                          eyes_offset_m=eyes_offset, path=along)
+                          eyes_offset_m=eyes_offset, path=along, face_forward=face)
     character = Character(path=None, height_m=None, limits_deg=limits, colors=colors, mesh=reader.load(path),
                           take=take, placement=placement, mesh_file=name, mesh_path=str(path),
                           motion_file=r.table.get("motion", ""), motion_path=take_path)
@@ -274,8 +275,19 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Ch
     return character
 
 
+def _face_forward(r: _Reader) -> tuple:
+    """[character] face_forward: the face's forward in the head's frame (any length but zero)."""
+    v = r.vector("face_forward", lo=-WORLD_M, hi=WORLD_M)
+    if np.linalg.norm(v) < 1e-9:
+        r.child("face_forward", {}).fail("must not be zero: it is the direction the face looks in the head's frame, "
+                                         "like [0.0, 0.0, 1.0]")
+    return tuple(float(x) for x in v)
+
+
 def _mesh_key(message: str, table: dict) -> str:
     """The [character] key a mesh character's error is about."""
+    if "face_forward =" in message:     # the face disagrees with the body: the key that settles it
+        return "face_forward" if "face_forward" in table else "mesh"
     for key, marks in (("eyes_offset_m", ("eyes_offset_m",)), ("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
                        ("joints", ("joints",)), ("eyes", ("eyes =",)), ("scale", ("tall",))):
         if any(m in message for m in marks) and (key in table or key == "scale"):

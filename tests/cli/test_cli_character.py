@@ -25,7 +25,7 @@ def test_the_robot_as_found(tmp_path):
     assert done.exit_code == 0, done.output
     out = done.output
     for said in ("4 skinned and 15 rigid primitive(s), 3237 triangles, 3 material(s)", "Idle (3.33 s)",
-                 "height:    1.78 m", "forward +z", "head   Head", "by name", "eyes:      none",
+                 "height:    1.79 m", "forward +z", "head   Head", "by name", "eyes:      none",
                  "morph targets (blend shapes) are ignored"):
         assert said in out, out
     sheet = np.asarray(Image.open(tmp_path / "s.png").convert("RGB"))
@@ -35,7 +35,7 @@ def test_the_robot_as_found(tmp_path):
 
 def test_errors_are_one_line_with_what_to_do(tmp_path):
     done = CliRunner().invoke(cli, ["character", str(ROBOT)])
-    assert done.exit_code == 1 and "4.46 m tall" in done.output and "scale = 0.3923" in done.output
+    assert done.exit_code == 1 and "4.47 m tall" in done.output and "scale = 0.3919" in done.output
     write_glb(tmp_path / "c.glb")
     done = CliRunner().invoke(cli, ["character", str(tmp_path / "c.glb"), "--clip", "Run"])
     assert done.exit_code == 1 and "clip 'Run' is not in" in done.output and "'Idle'" in done.output

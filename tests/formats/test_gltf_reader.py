@@ -126,7 +126,7 @@ def test_vrm_humanoid_map_comes_first(tmp_path, version):
     bones = {"head": neck, "chest": 1, "neck": 0}
     ext = ({"VRM": {"humanoid": {"humanBones": [{"bone": b, "node": n} for b, n in bones.items()]}}} if version == "0"
            else {"VRMC_vrm": {"humanoid": {"humanBones": {b: {"node": n} for b, n in bones.items()}}}})
-    write_glb(tmp_path / "a.vrm", extra={"extensions": ext}, nose_z=-1.0 if version == "0" else 1.0)
+    write_glb(tmp_path / "a.vrm", extra={"extensions": ext}, turned=version == "0")    # VRM 0.x: facing -z, left at -x
     c = load_gltf(tmp_path / "a.vrm")
     s = place_character(c)
     assert s.skeleton.names[s.rig.index("head")] == "Neck" and s.rig.how["head"] == "VRM humanoid map"

@@ -1,0 +1,131 @@
+"""Where a glTF character's face points, derived from what its file shows and cross-checked against where
+its body faces. Pure numpy.
+
+Derive: a node's rest TRS need not be the pose its skin and clip show (a re-exported robot's head node
+rest is turned half a turn about up, its inverse bind matrix and its clip's first key are not). So the
+reference pose that the face's axes are read in is the skin's bind pose (the mesh as it was modelled,
+facing the file's forward: glTF +Z, VRM 0.x -Z), and the rest TRS of a node outside every skin. Not the
+base motion's first frame itself: a clip's root carries its path and heading, and a take may start
+looking aside.
+
+Cross-check, in that pose and again at the base motion's first frame: the body's own facing (forward =
+left x up from its hips and shoulders; its toes). A face more than AGREE_DEG from it is an error naming
+the key that settles it ([character] face_forward or joints), never used silently; at the first frame a
+face turned from the body by up to a neck's reach (NECK_REACH_DEG) is a clip or take that starts
+looking aside: said, and used. A head outside every skin whose rest TRS is turned from what its clip
+shows is caught there, and face_forward (the error gives it) settles it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gazeiga.anim import geometry
+from gazeiga.anim.motion import Skeleton, forward_kinematics
+from gazeiga.anim.rig import character_axes, side_pairs, words
+from gazeiga.errors import MotionError
+
+AGREE_DEG = 45.0          # the face and the body's facing agree within this
+NECK_REACH_DEG = 90.0     # a head turned further from the trunk than this is not a look aside
+SAME_BIND = 1e-3          # two skin joints' mesh-to-root maps are one within this (a rotation's entries)
+
+
+@dataclass(frozen=True)
+class Facing:
+    """What the cross-check found: the face's forward (3,) in the file's root frame at the reference
+    pose, how it was derived, the body's cues {name: forward (3,)}, the angle (deg) between the face and
+    the cues' mean (nan when there is no cue), and notes (a clip that starts looking aside)."""
+
+    forward: np.ndarray
+    how: str
+    cues: dict
+    angle_deg: float
+    notes: tuple = ()
+
+
+def reference_rotations(skeleton: Skeleton, rest: np.ndarray, parts) -> tuple:
+    """((N, 3, 3) local rotations of the reference pose, {the skin joints}, {the skin joints whose rest is
+    not their bind pose}). rest: (N, 3, 3) the nodes' rest local rotations; parts: skinned parts
+    (`joint_index`, `inverse_bind`). A skin's mesh-to-root map is the one most of its joints agree on
+    (rest world @ inverse bind), so a joint whose rest is not its bind pose is outvoted, not trusted: it
+    takes the rotation its inverse bind gives; every other node keeps its rest."""
+    n = len(skeleton.names)
+    rest_world = forward_kinematics(skeleton, np.eye(4)[None], rest[None])[0][:, :3, :3]
+    skin, rebound = set(), {}
+    for part in parts:
+        maps = [geometry.nearest_rotation(rest_world[j] @ ibm[:3, :3]) for j, ibm in
+                zip(part.joint_index, part.inverse_bind)]
+        votes = [sum(np.abs(m - other).max() < SAME_BIND for other in maps) for m in maps]
+        mesh_to_root = maps[int(np.argmax(votes))]
+        for j, ibm, m in zip(part.joint_index, part.inverse_bind, maps):
+            if int(j) not in skin and np.abs(m - mesh_to_root).max() >= SAME_BIND:
+                rebound[int(j)] = geometry.nearest_rotation(mesh_to_root @ np.linalg.inv(ibm[:3, :3]))
+            skin.add(int(j))
+    world, local = np.empty((n, 3, 3)), np.empty((n, 3, 3))
+    for j, p in enumerate(skeleton.parents):
+        above = np.eye(3) if p < 0 else world[p]
+        local[j] = above.T @ rebound[j] if j in rebound else rest[j]
+        world[j] = above @ local[j]
+    return local, skin, rebound
+
+
+def body_cues(world: np.ndarray, skeleton: Skeleton, joints: dict, up: np.ndarray) -> dict:
+    """{cue: unit horizontal forward (3,)} of the body in a pose (world (J, 4, 4)): "hips and shoulders"
+    (left x up, left from its left/right pairs where the limbs leave the trunk) and "toes" (from each
+    foot to its toes), each where the skeleton has it."""
+    cues = {}
+    try:
+        axes = character_axes(world[None], skeleton, joints, side_pairs(skeleton))[0]
+        cues["hips and shoulders"] = axes[:, 2]
+    except (MotionError, KeyError, ValueError):
+        pass
+    toes = [j for j, name in enumerate(skeleton.names) if {"toe", "toes", "toebase"} & set(words(name))
+            and skeleton.parents[j] >= 0]
+    if toes:
+        cues["toes"] = sum(world[j, :3, 3] - world[skeleton.parents[j], :3, 3] for j in toes)
+    out = {}
+    for name, v in cues.items():
+        flat = v - (v @ up) * up
+        if np.linalg.norm(flat) > 1e-6:
+            out[name] = geometry.unit(flat)
+    return out
+
+
+def angle_to_body(face: np.ndarray, cues: dict, up: np.ndarray) -> float:
+    """Degrees between the face's horizontal forward and the mean of the body's cues (nan: no cue)."""
+    if not cues:
+        return float("nan")
+    body = geometry.unit(sum(cues.values()))
+    flat = geometry.unit(face - (face @ up) * up)
+    return float(np.degrees(np.arccos(np.clip(flat @ body, -1.0, 1.0))))
+
+
+def given_face_axes(face_forward, head_reference: np.ndarray, up: np.ndarray) -> tuple:
+    """((3, 3) the character's axes (left, up, forward) in the root frame, (3, 3) the head's look axes in
+    its own frame) from [character] face_forward (3,): the face's forward in the head's frame at the
+    reference pose (head_reference (3, 3)); the body faces its horizontal part."""
+    f = geometry.unit(np.asarray(face_forward, float))
+    in_root = head_reference @ f
+    flat = in_root - (in_root @ up) * up
+    if np.linalg.norm(flat) < 1e-6:
+        raise MotionError(f"face_forward = {vector(face_forward)} points straight up or down in the head's frame; "
+                          "give the direction the face looks, in the head's frame")
+    forward = geometry.unit(flat)
+    axes = np.stack([np.cross(up, forward), up, forward], axis=1)
+    head_up = geometry.unit(head_reference.T @ up - (head_reference.T @ up @ f) * f)
+    return axes, np.stack([np.cross(head_up, f), head_up, f], axis=1)
+
+
+def refusal(lead: str, cues: dict, head_frame_face: np.ndarray) -> MotionError:
+    """The one-line error of a face that disagrees with the body: what was found (lead), the body's cues,
+    and the keys that settle it (face_forward: the body's forward in the head's frame)."""
+    return MotionError(f"{lead} ({', '.join(cues)}), so a gaze would turn it the wrong way; give [character] "
+                       f"face_forward = {vector(head_frame_face)} (the face's forward in the head's frame: here the "
+                       "body's) if the head is right, or name the head in joints = { head = \"...\" } if it is not")
+
+
+def vector(v) -> str:
+    """[x, y, z] rounded to 2 decimals, as a scene file would give it (no -0)."""
+    return "[" + ", ".join(f"{round(float(x), 2) + 0.0:g}" for x in v) + "]"

@@ -1,0 +1,196 @@
+"""Where a glTF character's face points (`gazeiga.anim.facing`): from its skin's bind pose and the pose its
+base motion starts from, not its nodes' rest TRS, and cross-checked against where its body faces. The
+failing case of issue 34: a re-exported robot whose head node rest is turned half a turn about up from the
+pose its skin and clip show; its head-led gaze turned 75 deg away from the target (the face ended 114 deg
+off), and its added eyes sat in the back of its head. Measured here on what is drawn (the skinned head's
+vertices) and on the GLB export by a forward kinematics of this file's own (not gazeiga's code path)."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from synthetic_gltf import write_glb
+
+from gazeiga.anim.base import motion_source
+from gazeiga.anim.character import posed_mesh
+from gazeiga.anim.gaze import animate
+from gazeiga.cli import cli
+from gazeiga.errors import SceneError
+from gazeiga.formats.genome_json import genome_from_dict
+from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.scene_toml import load_scene
+from gazeiga.ga.space import GenomeSpace
+
+ASIDE_DEG = 40.0
+TARGET = np.array([3.0 * np.sin(np.radians(ASIDE_DEG)), 1.6, 3.0 * np.cos(np.radians(ASIDE_DEG))])
+SCENE = """name = "robot"
+duration_s = 3.0
+[camera]
+position = [0.0, 1.6, 4.0]
+look_at = [0.0, 1.2, 0.0]
+yfov_deg = 45.0
+[character]
+mesh = "r.glb"
+clip = "Idle"
+{keys}
+[[target]]
+name = "sign"
+body = "marker"
+size = [0.3, 2.0, 0.3]
+offset_min = [0.0, 1.6, 0.0]
+offset_max = [0.0, 1.6, 0.0]
+[[target.path]]
+t = 0.0
+position = [{x}, 0.0, {z}]
+"""
+HEAD_LED = {"target": "sign", "offset": [0.0, 1.6, 0.0], "t_start": 0.3, "t_in": 1.0, "t_out": 2.2, "t_end": 2.8,
+            "blend": {"eye": 1.0, "head": 1.0, "chest": 0.0}, "threshold": {"eye": 0.0, "head": 0.0, "chest": 15.0},
+            "max": {"eye": 35.0, "head": 75.0, "chest": 30.0}}
+KEEP = (1.2, 2.0)
+
+
+def robot(tmp_path, keys="", **kwargs):
+    write_glb(tmp_path / "r.glb", **kwargs)
+    (tmp_path / "s.toml").write_text(SCENE.format(keys=keys, x=TARGET[0], z=TARGET[2]))
+    return tmp_path / "s.toml"
+
+
+def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def drawn_face(source, motion, frame: int, nose: float = 1.0) -> tuple:
+    """(the head box's centre, its face's direction) as drawn: its skinned vertices (the synthetic head is
+    a box skinned to the head alone, its front at z = +0.12 in the bind pose, its back at -0.1; nose -1:
+    the file turned about, its front at -0.12)."""
+    bind = source.mesh.skinned[0].positions[8:]
+    posed = posed_mesh(source, motion, frame)[0][8:]
+    front, back = bind[:, 2] * nose > 0.0, bind[:, 2] * nose < 0.0
+    return posed.mean(axis=0), posed[front].mean(axis=0) - posed[back].mean(axis=0)
+
+
+def export_faces(raw: bytes, head: str = "Head") -> tuple:
+    """(key times, head positions (K, 3), face directions (K, 3)) in the file's frame, from a GLB's
+    "gazeiga gaze" clip by this test's own forward kinematics: each node's TRS (its channel's key where
+    the clip has one), parents first, the head's world transform times its inverse bind matrix (the
+    bind space, where the synthetic face looks along +z)."""
+    length = struct.unpack("<I", raw[12:16])[0]
+    doc = json.loads(raw[20:20 + length])
+    blob = raw[20 + length + 8:]
+
+    def read(k):
+        acc = doc["accessors"][k]
+        view = doc["bufferViews"][acc["bufferView"]]
+        width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc["type"]]
+        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        return np.frombuffer(blob, np.float32, acc["count"] * width, start).reshape(acc["count"], width)
+
+    anim = next(a for a in doc["animations"] if a["name"] == ANIMATION_NAME)
+    keys = read(anim["samplers"][0]["input"])[:, 0]
+    channels = {(c["target"]["node"], c["target"]["path"]): read(anim["samplers"][c["sampler"]]["output"])
+                for c in anim["channels"]}
+    parent = {c: n for n, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
+    h = next(n for n, node in enumerate(doc["nodes"]) if node.get("name") == head)
+    skin = doc["skins"][0]
+    ibm = read(skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
+    positions, faces = [], []
+    for k in range(len(keys)):
+        def world(n):
+            node = doc["nodes"][n]
+            t = channels.get((n, "translation"), [node.get("translation", [0, 0, 0])] * len(keys))[k]
+            x, y, z, w = channels.get((n, "rotation"), [node.get("rotation", [0, 0, 0, 1])] * len(keys))[k]
+            s = channels.get((n, "scale"), [node.get("scale", [1, 1, 1])] * len(keys))[k]
+            r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                          [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                          [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+            m = np.eye(4)
+            m[:3, :3], m[:3, 3] = r * np.asarray(s), t
+            return m if n not in parent else world(parent[n]) @ m
+        head_world = world(h)
+        positions.append(head_world[:3, 3])
+        faces.append((head_world @ ibm)[:3, :3] @ [0.0, 0.0, 1.0])
+    return keys, np.array(positions), np.array(faces)
+
+
+def test_a_head_whose_rest_node_is_turned_about_looks_at_the_target_as_drawn_and_as_exported(tmp_path):
+    scene = load_scene(robot(tmp_path, head_rest_deg=180.0))
+    source = motion_source(scene)
+    np.testing.assert_allclose(source.placement, np.eye(4), atol=1e-6)       # file frame = scene world here
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    drawn = [drawn_face(source, gazed, k) for k in keep]
+    misses = angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn]))
+    assert misses.max() < 5.0, misses                                       # before: 114 deg
+    raw, _ = scene_glb(scene, genome, 10)
+    keys, heads, faces = export_faces(raw)
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    misses = angle_deg(faces[kept], TARGET - heads[kept])
+    assert kept.sum() >= 5 and misses.max() < 5.0, misses
+
+
+def test_its_added_eyes_sit_in_its_face(tmp_path):
+    scene = load_scene(robot(tmp_path, 'eyes = "add"', head_rest_deg=180.0))
+    source = motion_source(scene)
+    world = source.sample([0.0]).world()[0]
+    eyes = world[[source.rig.index("eye_l"), source.rig.index("eye_r")], :3, 3]
+    assert np.all(eyes[:, 2] > 0.05), eyes                    # the head box spans z -0.1 .. 0.12; before: -0.09
+    assert eyes[0, 0] > eyes[1, 0]                            # his left eye on his left (+x)
+
+
+def test_a_body_facing_away_from_the_files_forward_is_refused_naming_face_forward(tmp_path):
+    path = robot(tmp_path, turned=True)       # a VRM 0.x's -z facing kept, its VRM extension lost: glTF says +z
+    with pytest.raises(SceneError) as e:
+        load_scene(path)
+    message = str(e.value)
+    assert "\n" not in message and message.startswith(f"{path}:8: character.mesh:") and "face_forward = [0, 0, -1]" in message
+    assert "180" in message and "joints" in message, message
+    scene = load_scene(robot(tmp_path, "face_forward = [0.0, 0.0, -1.0]", turned=True))
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    source, gazed = motion_source(scene), animate(scene, genome, 10).motion
+    start = drawn_face(source, gazed, 0, nose=-1.0)
+    assert angle_deg(start[1], [0.0, 0.0, 1.0])[0] < 2.0     # placed facing heading 0 (+z), as the scene says
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    drawn = [drawn_face(source, gazed, k, nose=-1.0) for k in keep]
+    assert angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn])).max() < 5.0
+
+
+def test_a_vrm0_facing_minus_z_as_declared_is_accepted(tmp_path):
+    ext = {"VRM": {"humanoid": {"humanBones": [{"bone": "head", "node": 4}]}}}
+    scene = load_scene(robot(tmp_path, turned=True, extra={"extensions": ext}))
+    assert motion_source(scene).facing.angle_deg < 1.0
+
+
+def test_a_clip_that_starts_looking_aside_is_explained_and_one_looking_back_refused(tmp_path):
+    scene = load_scene(robot(tmp_path, idle_yaw_deg=60.0))
+    facing = motion_source(scene).facing
+    assert facing.angle_deg < 1.0 and any("looks aside" in n and "60" in n for n in facing.notes), facing.notes
+    with pytest.raises(SceneError, match=r"turned 150 deg from its body.*face_forward.*joints"):
+        load_scene(robot(tmp_path, idle_yaw_deg=150.0))
+
+
+@pytest.mark.parametrize("value, said", [("[0.0, 0.0, 0.0]", "must not be zero"), ('"up"', "must be a list"),
+                                         ("[0.0, 1.0]", "3 numbers")])
+def test_bad_face_forward_is_refused_with_its_line(tmp_path, value, said):
+    path = robot(tmp_path, f"face_forward = {value}")
+    with pytest.raises(SceneError, match=rf"s.toml:10: character.face_forward: .*{said}"):
+        load_scene(path)
+
+
+def test_gazeiga_character_prints_the_face_and_takes_face_forward(tmp_path):
+    write_glb(tmp_path / "r.glb", head_rest_deg=180.0)
+    out = CliRunner().invoke(cli, ["character", str(tmp_path / "r.glb")])
+    assert out.exit_code == 0, out.output
+    assert "face:      forward (+0.00, +0.00, +1.00) in the file's axes" in out.output
+    assert "0 deg from where its body faces" in out.output
+    write_glb(tmp_path / "t.glb", turned=True)
+    out = CliRunner().invoke(cli, ["character", str(tmp_path / "t.glb")])
+    assert out.exit_code == 1 and "--face-forward 0 0 -1" in out.output and "--joint head=" in out.output, out.output
+    out = CliRunner().invoke(cli, ["character", str(tmp_path / "t.glb"), "--face-forward", "0", "0", "-1"])
+    assert out.exit_code == 0 and "forward (+0.00, +0.00, -1.00)" in out.output, out.output
