@@ -26,6 +26,8 @@ LIMB_BONES = (("UpperArmL", "ShoulderL", (0.12, 0.0, 0.0)), ("LowerArmL", "Upper
               ("LowerLegL", "UpperLegL", (0.0, -0.43, 0.0)), ("FootL", "LowerLegL", (0.0, -0.42, 0.0)),
               ("ToesL", "FootL", (0.0, -0.05, 0.12)), ("LowerLegR", "UpperLegR", (0.0, -0.43, 0.0)),
               ("FootR", "LowerLegR", (0.0, -0.42, 0.0)), ("ToesR", "FootR", (0.0, -0.05, 0.12)))
+# eye_bones=True: VRM-style eye bones in the head (no mesh on them), for a VRM's look-at range maps.
+EYE_BONES = (("LeftEye", "Head", (0.035, 0.07, 0.09)), ("RightEye", "Head", (-0.035, 0.07, 0.09)))
 WEIGHTS = {"float": (5126, np.float32, False), "u8": (5121, np.uint8, True), "u16": (5123, np.uint16, True)}
 JOINTS = {"u8": (5121, np.uint8), "u16": (5123, np.uint16)}
 
@@ -60,14 +62,14 @@ def _box(lo, hi):
 def make_character(*, odd_axes: bool = False, weights: str = "float", joints: str = "u8", matrix_node: bool = False,
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
                    extra: dict | None = None, limbs: bool = False, turned: bool = False, head_rest_deg: float = 0.0,
-                   idle_yaw_deg: float = 0.0) -> tuple[dict, bytes]:
+                   idle_yaw_deg: float = 0.0, eye_bones: bool = False) -> tuple[dict, bytes]:
     """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: its head's nose
     at -z; turned: the whole character half a turn about up, facing -z with its left at -x, as VRM 0.x),
     standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y (about
     idle_yaw_deg). head_rest_deg: the head node's rest rotation turned so far about up from the pose its
     skin (inverse bind matrices) and clip show (a re-exported robot's)."""
     blob = _Blob()
-    bones = BONES + (LIMB_BONES if limbs else ())
+    bones = BONES + (LIMB_BONES if limbs else ()) + (EYE_BONES if eye_bones else ())
     names = [b[0] for b in bones]
     unit = 100.0 if odd_axes else 1.0             # bones in centimetres under an armature scaled 0.01
     nodes = []

@@ -128,6 +128,7 @@ class CharacterFile:
     n_skins: int = 0
     node_index: tuple = ()
     vrm_version: str = ""
+    look_at: tuple = ("", None)   # a VRM's look-at: ("bone" | "expression" | "", `anim.lookat.EyeRanges` | None)
 
     def clip(self, name: str | None) -> Clip | None:
         if name is None:
@@ -284,6 +285,8 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     axes, look, faced = _face_axes(char, skeleton, rest_world, found, skin, face_forward)
     rig = GazeRig(found, look, how=why)
     eyes = _eyes_mode(eyes, rig, char)
+    if eyes == "bones" and char.look_at[1] is not None:
+        rig = replace(rig, eye_ranges=char.look_at[1])
     offset = np.asarray(eyes_offset_m, float)
     if np.any(offset != 0) and eyes != "add":
         raise MotionError(f"{char.path}: eyes_offset_m moves gazeiga's added eyes, but its eyes are \"{eyes}\"; give "

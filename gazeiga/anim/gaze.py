@@ -85,14 +85,17 @@ def apply_gaze(base: Motion, gaze_point: np.ndarray, weight: np.ndarray, genome:
     """Layer the gaze of `genome` on `base` (T frames), aiming at gaze_point (T, 3) with weight (T,):
     the controller's angles (`chain_angles`), each joint turned by its own in its look frame (`base.gaze_rig`:
     the character's left, up and forward carried by that joint's animated pose), on top of its animated
-    local rotation."""
+    local rotation; a VRM's eye bones by what its range maps give for their angles (`anim.lookat`)."""
     rig = base.gaze_rig
     applied = chain_angles(base, gaze_point[None], weight[None], [genome])[0]  # (T, joints, 2) rad
     local = base.local.copy()
     for c, joint in enumerate(CURVE_JOINTS):
         j = rig.index(joint)
         moving = np.any(applied[:, c] != 0.0, axis=1)  # dead zone or w = 0: the joint keeps its base pose
-        turn = rig.look[j] @ geometry.yaw_pitch_rotation(applied[moving, c, 0], applied[moving, c, 1]) @ rig.look[j].T
+        angles = applied[moving, c]
+        if rig.eye_ranges is not None and joint in ("eye_l", "eye_r"):    # a VRM's eye bones turn as it says
+            angles = rig.eye_ranges.bone_turn(angles, joint == "eye_l")
+        turn = rig.look[j] @ geometry.yaw_pitch_rotation(angles[:, 0], angles[:, 1]) @ rig.look[j].T
         local[moving, j] = local[moving, j] @ turn
     motion = base.with_local(local)
     world = motion.world()

@@ -103,12 +103,14 @@ class GazeRig:
     columns (left, up, forward) = inverse(R_ref) x the character's axes at a reference pose, so a joint
     whose rest orientation is anything at all still turns about the character's up and left. Identity
     for the procedural man (his joints' +z is his forward). virtual_eyes: the eye joints were added
-    (the skeleton had none). how: role -> how it was decided (for `gazeiga motion`)."""
+    (the skeleton had none). how: role -> how it was decided (for `gazeiga motion`). eye_ranges: a VRM's
+    range maps, which turn the eyes' look (eq. 1) into their bones' turn (None: the bones turn by the look)."""
 
     joints: dict
     look: np.ndarray
     virtual_eyes: bool = False
     how: dict | None = None
+    eye_ranges: object = None   # `gazeiga.anim.lookat.EyeRanges`: how far a VRM's eye bones turn for a look
 
     def index(self, role: str) -> int:
         return self.joints[role]

@@ -88,7 +88,7 @@ def describe_placed(source) -> list:
              " in the file (glTF's convention)",
              _face(source.facing),
              f"base:      {'clip ' + repr(source.clip.name) if source.clip else 'its rest pose (no clip given)'}",
-             f"eyes:      {source.eyes}{_added_eyes(source)}"]
+             f"eyes:      {source.eyes}{_added_eyes(source)}{_look_at(source)}"]
     for role in ROLES:
         if role in rig.joints:
             lines.append(f"  {role:<6} {source.skeleton.names[rig.index(role)]:<24} {(rig.how or {}).get(role, '')}")
@@ -96,6 +96,16 @@ def describe_placed(source) -> list:
             lines.append(f"  {role:<6} {'-':<24} {(rig.how or {}).get(role, 'none')}")
     lines += [f"warning:   {w}" for w in source.file.warnings]
     return lines
+
+
+def _look_at(source) -> str:
+    """How its VRM says its eyes look: the bones' range maps gazeiga turns them by, or expressions."""
+    kind, ranges = source.file.look_at
+    if kind == "expression":
+        return "; its VRM looks by expressions (morph weights), which gazeiga does not drive yet"
+    if source.rig.eye_ranges is not None:
+        return f"; the bones turn by its {ranges.describe()} (the look in, the bone's turn out)"
+    return ""
 
 
 def _face(facing) -> str:

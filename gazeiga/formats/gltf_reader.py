@@ -19,6 +19,7 @@ import numpy as np
 
 from gazeiga.anim import geometry
 from gazeiga.anim.character import CharacterFile, Clip, Node
+from gazeiga.anim.lookat import LINEAR_CURVE, EyeRanges, RangeMap
 from gazeiga.anim.skin import CharacterMesh, RigidPart, SkinnedPart
 from gazeiga.errors import MotionError
 from gazeiga.formats.gltf_data import Buffers, accessor, load_document, resolve_uri
@@ -52,7 +53,8 @@ def _character(doc, raw: bytes, buffers: Buffers, path: Path) -> CharacterFile:
     return CharacterFile(path=str(path), names=names, parents=tuple(parents), nodes=nodes, mesh=mesh, clips=clips,
                          vrm=_vrm(doc, position, names), warnings=tuple(warnings),
                          digest=hashlib.sha256(raw).hexdigest(), n_materials=len(doc.materials or []),
-                         n_skins=len(doc.skins or []), node_index=tuple(order), vrm_version=_vrm_version(doc))
+                         n_skins=len(doc.skins or []), node_index=tuple(order), vrm_version=_vrm_version(doc),
+                         look_at=_look_at(doc, path))
 
 
 def gltf_files(path: Path) -> list:
@@ -300,3 +302,48 @@ def _vrm_version(doc) -> str:
     """"1" (VRMC_vrm), "0" (VRM 0.x) or ""."""
     ext = doc.raw.get("extensions") or {}
     return "1" if "VRMC_vrm" in ext else "0" if "VRM" in ext else ""
+
+
+_RANGE_MAPS_1 = ("rangeMapHorizontalInner", "rangeMapHorizontalOuter", "rangeMapVerticalDown", "rangeMapVerticalUp")
+_RANGE_MAPS_0 = ("lookAtHorizontalInner", "lookAtHorizontalOuter", "lookAtVerticalDown", "lookAtVerticalUp")
+
+
+def _look_at(doc, path: Path) -> tuple:
+    """(kind "bone" | "expression" | "", EyeRanges or None): a VRM's look-at type and, for bones, its
+    range maps (VRM 1.0 `VRMC_vrm.lookAt`, VRM 0.x `VRM.firstPerson`; a map left out: 90 -> 10 deg, as
+    three-vrm and UniVRM take it)."""
+    ext = doc.raw.get("extensions") or {}
+    if isinstance(ext.get("VRMC_vrm"), dict):
+        look, where, names = ext["VRMC_vrm"].get("lookAt"), "VRMC_vrm.lookAt", _RANGE_MAPS_1
+        kind = look.get("type", "bone") if isinstance(look, dict) else "bone"
+        source = "VRM 1.0"
+    elif isinstance(ext.get("VRM"), dict):
+        look, where, names = ext["VRM"].get("firstPerson"), "VRM.firstPerson", _RANGE_MAPS_0
+        kind = {"BlendShape": "expression"}.get(look.get("lookAtTypeName"), "bone") if isinstance(look, dict) else "bone"
+        source = "VRM 0.x"
+    else:
+        return "", None
+    look = look if isinstance(look, dict) else {}
+    if kind != "bone":
+        return "expression", None
+    maps = [_range_map(look.get(n), f"{where}.{n}", path, source == "VRM 0.x") for n in names]
+    return "bone", EyeRanges(*maps, source=source)
+
+
+def _range_map(raw, where: str, path: Path, vrm0: bool) -> RangeMap:
+    """One range map: VRM 1.0's {inputMaxValue, outputScale}; VRM 0.x's {curve, xRange, yRange}."""
+    raw = raw if isinstance(raw, dict) else {}
+    names = ("xRange", "yRange") if vrm0 else ("inputMaxValue", "outputScale")
+    into, out = (raw.get(n, d) for n, d in zip(names, (90.0, 10.0)))
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in (into, out)) \
+            or into <= 0:
+        raise MotionError(f"{path}: {where}: {names[0]} must be a positive number of degrees and {names[1]} a number "
+                          f"(got {into!r}, {out!r}); export the VRM again")
+    curve = LINEAR_CURVE
+    if vrm0 and raw.get("curve") is not None:
+        flat = np.asarray(raw["curve"], float) if isinstance(raw["curve"], list) else np.zeros(0)
+        if flat.size == 0 or flat.size % 4 or not np.all(np.isfinite(flat)) or np.any(np.diff(flat[::4]) < 0):
+            raise MotionError(f"{path}: {where}.curve must be keys of 4 numbers (time, value, in, out tangents) in "
+                              "time order; export the VRM again")
+        curve = tuple(tuple(k) for k in flat.reshape(-1, 4).tolist())
+    return RangeMap(float(into), float(out), curve)
