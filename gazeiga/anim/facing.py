@@ -55,20 +55,30 @@ def reference_rotations(skeleton: Skeleton, rest: np.ndarray, parts) -> tuple:
     rest_world = forward_kinematics(skeleton, np.eye(4)[None], rest[None])[0][:, :3, :3]
     skin, rebound = set(), {}
     for part in parts:
-        maps = [geometry.nearest_rotation(rest_world[j] @ ibm[:3, :3]) for j, ibm in
-                zip(part.joint_index, part.inverse_bind)]
-        votes = [sum(np.abs(m - other).max() < SAME_BIND for other in maps) for m in maps]
+        maps = _rotations(rest_world[part.joint_index] @ part.inverse_bind[:, :3, :3])        # (S, 3, 3)
+        votes = (np.abs(maps[:, None] - maps[None]).max(axis=(2, 3)) < SAME_BIND).sum(axis=1)
         mesh_to_root = maps[int(np.argmax(votes))]
-        for j, ibm, m in zip(part.joint_index, part.inverse_bind, maps):
-            if int(j) not in skin and np.abs(m - mesh_to_root).max() >= SAME_BIND:
-                rebound[int(j)] = geometry.nearest_rotation(mesh_to_root @ np.linalg.inv(ibm[:3, :3]))
-            skin.add(int(j))
+        outvoted = np.abs(maps - mesh_to_root).max(axis=(1, 2)) >= SAME_BIND
+        if outvoted.any():
+            binds = _rotations(mesh_to_root @ np.linalg.inv(part.inverse_bind[outvoted, :3, :3]))
+            for j, bind in zip(part.joint_index[outvoted], binds):
+                if int(j) not in skin:            # a joint of several skins: the first one says
+                    rebound[int(j)] = bind
+        skin.update(int(j) for j in part.joint_index)
     world, local = np.empty((n, 3, 3)), np.empty((n, 3, 3))
     for j, p in enumerate(skeleton.parents):
         above = np.eye(3) if p < 0 else world[p]
         local[j] = above.T @ rebound[j] if j in rebound else rest[j]
         world[j] = above @ local[j]
     return local, skin, rebound
+
+
+def _rotations(m: np.ndarray) -> np.ndarray:
+    """(S, 3, 3) the rotation nearest each of (S, 3, 3) matrices (scale taken out), by SVD."""
+    u, _, vt = np.linalg.svd(m)
+    d = np.sign(np.linalg.det(u @ vt))
+    u[:, :, 2] *= d[:, None]
+    return u @ vt
 
 
 def body_cues(world: np.ndarray, skeleton: Skeleton, joints: dict, up: np.ndarray) -> dict:
