@@ -62,12 +62,14 @@ def _box(lo, hi):
 def make_character(*, odd_axes: bool = False, weights: str = "float", joints: str = "u8", matrix_node: bool = False,
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
                    extra: dict | None = None, limbs: bool = False, turned: bool = False, head_rest_deg: float = 0.0,
-                   idle_yaw_deg: float = 0.0, eye_bones: bool = False) -> tuple[dict, bytes]:
+                   idle_yaw_deg: float = 0.0, eye_bones: bool = False, eye_shapes: str = "") -> tuple[dict, bytes]:
     """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: its head's nose
     at -z; turned: the whole character half a turn about up, facing -z with its left at -x, as VRM 0.x),
     standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y (about
     idle_yaw_deg). head_rest_deg: the head node's rest rotation turned so far about up from the pose its
-    skin (inverse bind matrices) and clip show (a re-exported robot's)."""
+    skin (inverse bind matrices) and clip show (a re-exported robot's). eye_shapes: two blue irises on
+    the head's front, moved by morph targets: "vrm1" / "vrm0" (a VRM's look-at expressions, its
+    extensions written here), "arkit" (eyeLook* shapes by name)."""
     blob = _Blob()
     bones = BONES + (LIMB_BONES if limbs else ()) + (EYE_BONES if eye_bones else ())
     names = [b[0] for b in bones]
@@ -130,6 +132,9 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     if odd_axes:
         nodes.append({"name": "Armature", "children": [hips], "scale": [0.01, 0.01, 0.01]})
         roots = [n + 2, n]
+    if eye_shapes:
+        roots.append(len(nodes))
+        nodes.append({"name": "Irises", "mesh": 2, "skin": 0})
     if matrix_node:   # the whole character under a matrix node (a pure translation of 0)
         nodes.append({"name": "Root", "children": roots, "matrix": np.eye(4).ravel().tolist()})
         roots = [len(nodes) - 1]
@@ -141,8 +146,11 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
         q = np.stack([np.zeros_like(q), q, np.zeros_like(q)], axis=1).reshape(-1, 4)
     sampler = {"input": blob.add(times, "SCALAR", 5126, minmax=True), "output": blob.add(q, "VEC4", 5126),
                "interpolation": interpolation}
+    meshes = [{"name": "body", "primitives": prims}, {"name": "hat", "primitives": [hat_prim]}]
+    if eye_shapes:
+        meshes.append(_irises(blob, eye_shapes, flip))
     doc = {"asset": {"version": "2.0", "generator": "gazeiga tests"}, "scene": 0, "scenes": [{"nodes": roots}],
-           "nodes": nodes, "meshes": [{"name": "body", "primitives": prims}, {"name": "hat", "primitives": [hat_prim]}],
+           "nodes": nodes, "meshes": meshes,
            "skins": [skin], "materials": [{"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.6, 0.5, 1]}},
                                           {"name": "hat", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.2, 0.7, 1]}}],
            "animations": [{"name": "Idle", "samplers": [sampler],
@@ -152,8 +160,53 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     doc["buffers"] = [{"byteLength": len(data)}]
     if data_uri:
         doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
+    if eye_shapes.startswith("vrm"):
+        doc["extensions"] = _vrm_look_expressions(eye_shapes, len(nodes) - 1 - bool(matrix_node))
     doc.update(extra or {})
     return doc, data
+
+
+IRIS_SHIFT_M = 0.02       # how far a full look-at weight moves an iris
+VRM_LOOKS = {"lookLeft": (1.0, 0.0), "lookRight": (-1.0, 0.0), "lookUp": (0.0, 1.0), "lookDown": (0.0, -1.0)}
+ARKIT_LOOKS = {"eyeLookOutLeft": (0, 1.0, 0.0), "eyeLookInLeft": (0, -1.0, 0.0), "eyeLookInRight": (1, 1.0, 0.0),
+               "eyeLookOutRight": (1, -1.0, 0.0), "eyeLookUpLeft": (0, 0.0, 1.0), "eyeLookDownLeft": (0, 0.0, -1.0),
+               "eyeLookUpRight": (1, 0.0, 1.0), "eyeLookDownRight": (1, 0.0, -1.0)}
+
+
+def _irises(blob: _Blob, kind: str, flip: np.ndarray) -> dict:
+    """A mesh of two 3 cm square irises just in front of the head (his left one at +x), skinned to the
+    head, with morph targets moving them by IRIS_SHIFT_M: VRM's four (both eyes) or ARKit's eight."""
+    quads = [np.array([[x - 0.015, 1.635, 0.1205], [x + 0.015, 1.635, 0.1205], [x + 0.015, 1.665, 0.1205],
+                       [x - 0.015, 1.665, 0.1205]]) for x in (0.04, -0.04)]
+    positions = (np.concatenate(quads) * flip).astype(np.float32)
+    faces = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]], np.uint16)
+    looks = VRM_LOOKS if kind.startswith("vrm") else ARKIT_LOOKS
+    targets = []
+    for name, look in looks.items():
+        delta = np.zeros((8, 3), np.float32)
+        eyes, dx, dy = ((0, 1), *look) if len(look) == 2 else ((look[0],), look[1], look[2])
+        for e in eyes:
+            delta[4 * e:4 * e + 4] = np.array([dx, dy, 0.0]) * IRIS_SHIFT_M * flip
+        targets.append({"POSITION": blob.add(delta, "VEC3", 5126, minmax=True)})
+    attrs = {"POSITION": blob.add(positions, "VEC3", 5126, minmax=True),
+             "JOINTS_0": blob.add(np.tile([2, 0, 0, 0], (8, 1)).astype(np.uint8), "VEC4", 5121),
+             "WEIGHTS_0": blob.add(np.tile([1.0, 0, 0, 0], (8, 1)).astype(np.float32), "VEC4", 5126)}
+    prim = {"attributes": attrs, "indices": blob.add(faces.ravel(), "SCALAR", 5123), "material": 1, "targets": targets}
+    return {"name": "irises", "primitives": [prim], "weights": [0.0] * len(targets),
+            "extras": {"targetNames": list(looks)}}
+
+
+def _vrm_look_expressions(kind: str, irises: int) -> dict:
+    """A VRM 1.0 or 0.x extension: the head mapped, look-at by expressions bound to the irises' targets."""
+    names = list(VRM_LOOKS)
+    if kind == "vrm1":
+        preset = {n: {"morphTargetBinds": [{"node": irises, "index": k, "weight": 1.0}]} for k, n in enumerate(names)}
+        return {"VRMC_vrm": {"specVersion": "1.0", "humanoid": {"humanBones": {"head": {"node": 4}}},
+                             "lookAt": {"type": "expression"}, "expressions": {"preset": preset}}}
+    groups = [{"name": n, "presetName": n.lower(), "binds": [{"mesh": 2, "index": k, "weight": 100}]}
+              for k, n in enumerate(names)]
+    return {"VRM": {"humanoid": {"humanBones": [{"bone": "head", "node": 4}]},
+                    "firstPerson": {"lookAtTypeName": "BlendShape"}, "blendShapeMaster": {"blendShapeGroups": groups}}}
 
 
 def _rest_world(nodes, bones, odd_axes) -> list:

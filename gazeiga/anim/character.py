@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from gazeiga.anim import facing, geometry
+from gazeiga.anim import facing, geometry, lookat
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, GazeRig, Motion, Skeleton, forward_kinematics, humanoid
 from gazeiga.anim.retarget import place_retargeted
 from gazeiga.anim.rig import map_joints
@@ -30,7 +30,7 @@ from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError
 
 HEIGHT_RANGE_M = (0.5, 2.5)
-EYES = ("bones", "add", "none")
+EYES = ("bones", "add", "none", "expressions")
 EYE_DEPTH_M = 0.013          # eyes = "add": an eyeball's centre this far behind the head's surface (x height / REFERENCE_HEIGHT_M):
                              # half of gazeiga's eyeball (render.meshes.EYE_RADIUS_M) shows
 VIRTUAL_EYES = ("gazeiga:eye_l", "gazeiga:eye_r")
@@ -129,6 +129,7 @@ class CharacterFile:
     node_index: tuple = ()
     vrm_version: str = ""
     look_at: tuple = ("", None)   # a VRM's look-at: ("bone" | "expression" | "", `anim.lookat.EyeRanges` | None)
+    look_expressions: tuple = ()  # ((lookLeft | lookRight | lookUp | lookDown, ((mesh, target, weight), ...)), ...)
 
     def clip(self, name: str | None) -> Clip | None:
         if name is None:
@@ -174,6 +175,22 @@ class CharacterSource:
     facing: object = None         # `gazeiga.anim.facing.Facing`: where its face points, checked against its body
     rest_pose: tuple | None = None  # the nodes' (translations, rotations, scales) where no channel is: a skin
                                     # joint's bind pose (None: the nodes' rest TRS)
+    eye_shapes: object = None     # `anim.lookat.EyeShapes` when eyes = "expressions": eq. 1's eyes as morph weights
+
+    def morph_weights(self, motion: Motion) -> list:
+        """[(T, M) float32 weights or None] per skinned part: its morph targets' weights at the motion's
+        frames (the eyes' looks as expressions; 0 otherwise; None: the part has no targets)."""
+        parts = self.mesh.skinned
+        out = [None if p.morph is None else np.zeros((len(motion.times), len(p.morph)), np.float32) for p in parts]
+        if self.eye_shapes is None:
+            return out
+        eyes = [self.rig.index("eye_l"), self.rig.index("eye_r")]
+        looks = lookat.eye_looks(motion.local[:, eyes], self.rig.look[eyes])
+        for mesh, target, weight in self.eye_shapes.contributions(looks):
+            for p, w in zip(parts, out):
+                if p.mesh == mesh and w is not None and 0 <= target < w.shape[1]:
+                    w[:, target] += weight
+        return [None if w is None else np.clip(w, 0.0, 1.0) for w in out]
 
     @cached_property
     def head_sphere(self) -> tuple | None:
@@ -284,8 +301,9 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     found = {r: j for r, j in mapping.items() if j is not None}
     axes, look, faced = _face_axes(char, skeleton, rest_world, found, skin, face_forward)
     rig = GazeRig(found, look, how=why)
-    eyes = _eyes_mode(eyes, rig, char)
-    if eyes == "bones" and char.look_at[1] is not None:
+    shapes = _eye_shapes(char, mesh)
+    eyes = _eyes_mode(eyes, rig, char, shapes)
+    if eyes == "bones" and char.look_at[0] == "bone":
         rig = replace(rig, eye_ranges=char.look_at[1])
     offset = np.asarray(eyes_offset_m, float)
     if np.any(offset != 0) and eyes != "add":
@@ -310,7 +328,8 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
         alone, ground = place_take(take, **window), placed.ground
     source = CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
                              k * parent_scale, placed, alone, path, faced,
-                             (rest_t, geometry.quaternions(reference), char.rest()[2]))
+                             (rest_t, geometry.quaternions(reference), char.rest()[2]),
+                             shapes if eyes == "expressions" else None)
     return replace(source, facing=_first_frame_check(source, face_forward is not None))
 
 
@@ -389,10 +408,26 @@ def _vertical_extent(mesh: CharacterMesh, world: np.ndarray) -> tuple[float, flo
     return float(ys.min()), float(ys.max())
 
 
-def _eyes_mode(eyes: str | None, rig: GazeRig, char: CharacterFile) -> str:
+def _eye_shapes(char: CharacterFile, mesh: CharacterMesh) -> lookat.EyeShapes | None:
+    """Its eyes by morph weights: a VRM's look-at expressions (weights by its range maps when it looks
+    by expressions, else 90 deg -> 1), or ARKit eyeLook* shapes on its skinned parts; None."""
+    if char.look_expressions:
+        kind, ranges = char.look_at
+        if kind != "expression" or ranges is None:
+            full = lookat.RangeMap(90.0, 1.0)
+            ranges = lookat.EyeRanges(full, full, full, full, source="VRM")
+        return lookat.vrm_expressions(char.look_expressions, ranges, f"VRM {char.vrm_version}.x"
+                                      if char.vrm_version == "0" else "VRM 1.0")
+    return lookat.arkit_shapes(mesh.skinned)
+
+
+def _eyes_mode(eyes: str | None, rig: GazeRig, char: CharacterFile, shapes) -> str:
     has = "eye_l" in rig.joints
     if eyes is None:
-        return "bones" if has else "add"
+        return "bones" if has else "expressions" if shapes is not None else "add"
+    if eyes == "expressions" and shapes is None:
+        raise MotionError(f"{char.path}: eyes = \"expressions\" but it has no VRM look-at expressions (lookLeft, ...) "
+                          "nor ARKit eye shapes (eyeLookInLeft, ...) on a skinned mesh; give eyes = \"add\" or \"none\"")
     if eyes == "bones" and not has:
         raise MotionError(f"{char.path}: eyes = \"bones\" but the character has no eye bones; give eyes = \"add\" "
                           "(gazeiga's eyeballs in its head), \"none\", or name them in joints = { eye_l = ..., eye_r = ... }")

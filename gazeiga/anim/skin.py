@@ -24,7 +24,9 @@ class SkinnedPart:
     joints (V, 4) int indices into `joint_index`; weights (V, 4) float32 summing to 1 per vertex;
     joint_index (S,) int: the skeleton joint of each skin joint; inverse_bind (S, 4, 4) float (the
     file's). The skeleton's world transforms carry the placement (scale, heading, position), so
-    world @ inverse_bind takes a bind-space vertex to scene metres."""
+    world @ inverse_bind takes a bind-space vertex to scene metres. morph (M, V, 3) float32: its morph
+    targets' position offsets in the bind space (None: none), applied before skinning; mesh, node: its
+    mesh's and node's index in the file (its morph weights are the mesh's); target_names: the mesh's."""
 
     positions: np.ndarray
     normals: np.ndarray
@@ -35,6 +37,10 @@ class SkinnedPart:
     joint_index: np.ndarray
     inverse_bind: np.ndarray
     name: str = ""
+    morph: np.ndarray | None = None
+    mesh: int = -1
+    node: int = -1
+    target_names: tuple = ()
 
 
 @dataclass(frozen=True)

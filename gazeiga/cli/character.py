@@ -22,8 +22,10 @@ from gazeiga.errors import MotionError
               help="Which way it faces in the scene, degrees (0 = +z; as [character] heading_deg).")
 @click.option("--joint", "joints", multiple=True, callback=_joint_option,
               help="ROLE=JOINT, to override the mapping (roles: chest, neck, head, eye_l, eye_r; repeatable).")
-@click.option("--eyes", type=click.Choice(("bones", "add", "none")), default=None,
-              help="Its eye bones, gazeiga's eyeballs in its head, or none [default: bones if it has them, else add].")
+@click.option("--eyes", type=click.Choice(("bones", "add", "none", "expressions")), default=None,
+              help="Its eye bones, gazeiga's eyeballs in its head, none, or its expressions (VRM look-at "
+                   "expressions, ARKit eye shapes) [default: bones if it has them, else expressions if it has those, "
+                   "else add].")
 @click.option("--eyes-offset", "eyes_offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar="OUT UP FORWARD",
               help="Move the added eyes (--eyes add): metres each eye moves out from the middle, up and forward "
                    "(as [character] eyes_offset_m).")
@@ -101,8 +103,10 @@ def describe_placed(source) -> list:
 def _look_at(source) -> str:
     """How its VRM says its eyes look: the bones' range maps gazeiga turns them by, or expressions."""
     kind, ranges = source.file.look_at
+    if source.eye_shapes is not None:
+        return f"; its {source.eye_shapes.kind} as morph weights"
     if kind == "expression":
-        return "; its VRM looks by expressions (morph weights), which gazeiga does not drive yet"
+        return "; its VRM looks by expressions, but none of them binds a morph target of a skinned mesh"
     if source.rig.eye_ranges is not None:
         return f"; the bones turn by its {ranges.describe()} (the look in, the bone's turn out)"
     return ""

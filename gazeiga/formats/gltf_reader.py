@@ -54,7 +54,7 @@ def _character(doc, raw: bytes, buffers: Buffers, path: Path) -> CharacterFile:
                          vrm=_vrm(doc, position, names), warnings=tuple(warnings),
                          digest=hashlib.sha256(raw).hexdigest(), n_materials=len(doc.materials or []),
                          n_skins=len(doc.skins or []), node_index=tuple(order), vrm_version=_vrm_version(doc),
-                         look_at=_look_at(doc, path))
+                         look_at=_look_at(doc, path), look_expressions=_look_expressions(doc))
 
 
 def gltf_files(path: Path) -> list:
@@ -146,9 +146,9 @@ def _mesh(doc, buffers: Buffers, order, position, nodes, path: Path, warnings: l
             if prim.mode not in (None, 4):
                 warnings.append(f"{where}: mode {prim.mode} (points or lines) is not drawn")
                 continue
-            morphs |= bool(prim.targets)
             arrays, baked = _primitive(doc, prim, buffers, path, where)
             textured |= baked
+            morphs |= bool(prim.targets)
             if skin is not None and "joints" in arrays:
                 joint_index, inverse_bind = skin
                 if arrays["joints"].max(initial=0) >= len(joint_index):
@@ -156,15 +156,39 @@ def _mesh(doc, buffers: Buffers, order, position, nodes, path: Path, warnings: l
                                       f"skin has {len(joint_index)}; export it again")
                 skinned.append(SkinnedPart(arrays["positions"], arrays["normals"], arrays["colors"], arrays["faces"],
                                            arrays["joints"], arrays["weights"], joint_index, inverse_bind,
-                                           name=doc.meshes[node.mesh].name or where))
+                                           name=doc.meshes[node.mesh].name or where,
+                                           morph=_morph(doc, prim, buffers, len(arrays["positions"]), path, where),
+                                           mesh=node.mesh, node=n, target_names=_target_names(doc.meshes[node.mesh])))
             else:
                 rigid.append(RigidPart(arrays["positions"], arrays["normals"], arrays["colors"], arrays["faces"],
                                        position[n], name=doc.meshes[node.mesh].name or where))
     if morphs:
-        warnings.append("morph targets (blend shapes) are ignored: the face keeps its base shape")
+        warnings.append("morph targets (blend shapes) are ignored but for eyes by expressions on a skinned mesh: the "
+                        "face keeps its base shape")
     if textured:
         warnings.append("base colour textures are baked into vertex colours")
     return CharacterMesh(tuple(skinned), tuple(rigid))
+
+
+def _morph(doc, prim, buffers: Buffers, v: int, path: Path, where: str) -> np.ndarray | None:
+    """(M, V, 3) float32 the primitive's morph targets' POSITION offsets (a target without one: zeros)."""
+    if not prim.targets:
+        return None
+    out = np.zeros((len(prim.targets), v, 3), np.float32)
+    for k, target in enumerate(prim.targets):
+        if target.POSITION is not None:
+            d = accessor(doc, buffers, target.POSITION, path, f"{where}.targets[{k}].POSITION")
+            if d.shape != (v, 3):
+                raise MotionError(f"{path}: {where}.targets[{k}].POSITION must be VEC3 for each of {v} vertices; "
+                                  "export the mesh again")
+            out[k] = d
+    return out
+
+
+def _target_names(mesh) -> tuple:
+    """The mesh's morph target names (extras.targetNames, as Blender and three.js write them), or ()."""
+    names = mesh.extras.targetNames if mesh.extras is not None else None
+    return tuple(str(n) for n in names) if isinstance(names, list) else ()
 
 
 def _skin(doc, k: int, buffers: Buffers, position: dict, path: Path):
@@ -309,9 +333,9 @@ _RANGE_MAPS_0 = ("lookAtHorizontalInner", "lookAtHorizontalOuter", "lookAtVertic
 
 
 def _look_at(doc, path: Path) -> tuple:
-    """(kind "bone" | "expression" | "", EyeRanges or None): a VRM's look-at type and, for bones, its
-    range maps (VRM 1.0 `VRMC_vrm.lookAt`, VRM 0.x `VRM.firstPerson`; a map left out: 90 -> 10 deg, as
-    three-vrm and UniVRM take it)."""
+    """(kind "bone" | "expression" | "", EyeRanges or None): a VRM's look-at type and its range maps
+    (VRM 1.0 `VRMC_vrm.lookAt`, VRM 0.x `VRM.firstPerson`; a map left out: 90 deg -> 10 deg for bones,
+    -> weight 1 for expressions, as three-vrm takes it)."""
     ext = doc.raw.get("extensions") or {}
     if isinstance(ext.get("VRMC_vrm"), dict):
         look, where, names = ext["VRMC_vrm"].get("lookAt"), "VRMC_vrm.lookAt", _RANGE_MAPS_1
@@ -324,17 +348,18 @@ def _look_at(doc, path: Path) -> tuple:
     else:
         return "", None
     look = look if isinstance(look, dict) else {}
-    if kind != "bone":
-        return "expression", None
-    maps = [_range_map(look.get(n), f"{where}.{n}", path, source == "VRM 0.x") for n in names]
-    return "bone", EyeRanges(*maps, source=source)
+    kind = "bone" if kind == "bone" else "expression"
+    maps = [_range_map(look.get(n), f"{where}.{n}", path, source == "VRM 0.x", 10.0 if kind == "bone" else 1.0)
+            for n in names]
+    return kind, EyeRanges(*maps, source=source)
 
 
-def _range_map(raw, where: str, path: Path, vrm0: bool) -> RangeMap:
-    """One range map: VRM 1.0's {inputMaxValue, outputScale}; VRM 0.x's {curve, xRange, yRange}."""
+def _range_map(raw, where: str, path: Path, vrm0: bool, output: float) -> RangeMap:
+    """One range map: VRM 1.0's {inputMaxValue, outputScale}; VRM 0.x's {curve, xRange, yRange}
+    (left out: 90 deg in, `output` out: degrees for bones, a weight for expressions)."""
     raw = raw if isinstance(raw, dict) else {}
     names = ("xRange", "yRange") if vrm0 else ("inputMaxValue", "outputScale")
-    into, out = (raw.get(n, d) for n, d in zip(names, (90.0, 10.0)))
+    into, out = (raw.get(n, d) for n, d in zip(names, (90.0, output)))
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in (into, out)) \
             or into <= 0:
         raise MotionError(f"{path}: {where}: {names[0]} must be a positive number of degrees and {names[1]} a number "
@@ -347,3 +372,31 @@ def _range_map(raw, where: str, path: Path, vrm0: bool) -> RangeMap:
                               "time order; export the VRM again")
         curve = tuple(tuple(k) for k in flat.reshape(-1, 4).tolist())
     return RangeMap(float(into), float(out), curve)
+
+
+LOOK_EXPRESSIONS = ("lookLeft", "lookRight", "lookUp", "lookDown")
+
+
+def _look_expressions(doc) -> tuple:
+    """((expression, ((mesh, morph target, weight 0-1), ...)), ...) of a VRM's look-at expressions: VRM
+    1.0 `VRMC_vrm.expressions.preset` lookLeft/Right/Up/Down's morphTargetBinds (by node), VRM 0.x
+    `blendShapeMaster.blendShapeGroups` presets lookleft/... (binds by mesh, weights 0-100)."""
+    ext = doc.raw.get("extensions") or {}
+    out = {}
+    if isinstance(ext.get("VRMC_vrm"), dict):
+        preset = ((ext["VRMC_vrm"].get("expressions") or {}).get("preset") or {})
+        for name in LOOK_EXPRESSIONS:
+            for b in (preset.get(name) or {}).get("morphTargetBinds") or []:
+                node = b.get("node") if isinstance(b, dict) else None
+                if isinstance(node, int) and 0 <= node < len(doc.nodes) and doc.nodes[node].mesh is not None:
+                    out.setdefault(name, []).append((doc.nodes[node].mesh, int(b.get("index", 0)),
+                                                     float(b.get("weight", 1.0))))
+    elif isinstance(ext.get("VRM"), dict):
+        groups = (ext["VRM"].get("blendShapeMaster") or {}).get("blendShapeGroups") or []
+        by_preset = {n.lower(): n for n in LOOK_EXPRESSIONS}
+        for g in groups:
+            name = by_preset.get(str(g.get("presetName", "")).lower()) if isinstance(g, dict) else None
+            for b in (g.get("binds") or []) if name else []:
+                if isinstance(b, dict) and isinstance(b.get("mesh"), int):
+                    out.setdefault(name, []).append((b["mesh"], int(b.get("index", 0)), float(b.get("weight", 100)) / 100))
+    return tuple((n, tuple(out[n])) for n in LOOK_EXPRESSIONS if n in out)

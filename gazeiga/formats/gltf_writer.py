@@ -1,7 +1,8 @@
 """A result as the user's own character: the input glTF (every node, skin, mesh, material, image and clip
 kept) as one GLB with ONE added animation, "gazeiga gaze", covering the scene's window from time 0 at
 the clip's frame rate: the base motion (its own clip, resampled) with the gaze layered on the mapped
-joints, so only those joints' rotations differ from the base clip.
+joints, so only those joints' rotations differ from the base clip (and, with eyes = "expressions", a
+weights channel on each mesh node whose morph targets the eyes move).
 
 A .gltf's buffers and images beside it are embedded: all buffers become the GLB's one BIN chunk (each
 bufferView moved by its buffer's offset), each image a bufferView of it.
@@ -41,7 +42,9 @@ def scene_glb(scene, genome, fps: float) -> tuple[bytes, list]:
     channels = _channels(source, base, gazed, times)
     _add_animation(data, blob, times, channels)
     notes = []
-    if gazed.gaze_rig.virtual_eyes:
+    if source.eyes == "expressions":
+        notes.append("the eyes' gaze is in the GLB as its meshes' morph weights (a weights channel)")
+    elif gazed.gaze_rig.virtual_eyes:
         notes.append("the character has no eye bones: the eyes' gaze is not in the GLB (the chest, neck and head "
                      "turns are)")
     if source.path is not None:
@@ -63,7 +66,19 @@ def _channels(source, base, gazed, times) -> list:
     animated = source.animated() | {(j, "rotation") for j in gaze}
     arrays = {"translation": trans, "rotation": quats[..., [1, 2, 3, 0]], "scale": scales}   # -> (x, y, z, w)
     order = sorted(animated, key=lambda c: (c[0], ("translation", "rotation", "scale").index(c[1])))
-    return [(source.file.node_index[n], p, arrays[p][:, n].astype(np.float32)) for n, p in order]
+    return [(source.file.node_index[n], p, arrays[p][:, n].astype(np.float32)) for n, p in order] \
+        + _weights_channels(source, gazed)
+
+
+def _weights_channels(source, gazed) -> list:
+    """[(file node index, "weights", (T, M) float32)]: eyes = "expressions" as each mesh node's morph weights."""
+    if getattr(source, "eye_shapes", None) is None:
+        return []
+    nodes = {}
+    for part, weights in zip(source.mesh.skinned, source.morph_weights(gazed)):
+        if weights is not None:
+            nodes.setdefault(part.node, weights)
+    return [(node, "weights", w.astype(np.float32)) for node, w in sorted(nodes.items())]
 
 
 def _one_buffer(data: dict, doc, buffers, path) -> bytearray:
@@ -111,7 +126,10 @@ def _add_animation(data: dict, blob: bytearray, times: np.ndarray, channels: lis
     inputs = _append_accessor(data, blob, np.asarray(times, np.float32)[:, None], "SCALAR")
     samplers, targets = [], []
     for node, path, values in channels:
-        out = _append_accessor(data, blob, values, "VEC4" if path == "rotation" else "VEC3")
+        if path == "weights":          # glTF: one scalar per morph target per key
+            out = _append_accessor(data, blob, values.reshape(-1, 1), "SCALAR")
+        else:
+            out = _append_accessor(data, blob, values, "VEC4" if path == "rotation" else "VEC3")
         samplers.append({"input": inputs, "output": out, "interpolation": "LINEAR"})
         targets.append({"sampler": len(samplers) - 1, "target": {"node": int(node), "path": path}})
     data.setdefault("animations", []).append({"name": ANIMATION_NAME, "samplers": samplers, "channels": targets})

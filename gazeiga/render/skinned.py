@@ -6,7 +6,8 @@ per vertex, (V, S) weights @ (S, 12) top rows of world @ inverse_bind, and the b
 moves its bind position and turns its normal (renormalised); the renderer writes both in place into
 the part's GL vertex buffer. Measured here (20k vertices, 60 joints) that costs less than a new
 primitive a frame or a skinning vertex shader under llvmpipe. Rigid parts hang off their joint as
-rigid meshes. gazeiga's eyeballs (or whole face) may be worn as well (`GazeigaFace`).
+rigid meshes. gazeiga's eyeballs (or whole face) may be worn as well (`GazeigaFace`). A part's morph
+targets (eyes = "expressions": the eyes' looks as weights) move its bind vertices first, on the CPU.
 
 Bounds without skinning every frame: a vertex is a convex blend of its skin joints' images
 M_s v = W_j (B_s v), each within |L_j| |B_s v| of joint j's origin (B_s its inverse bind, L_j the
@@ -54,7 +55,12 @@ class SkinnedPose:
         self.positions = np.ascontiguousarray(part.positions, np.float32)
         self.normals = np.ascontiguousarray(part.normals, np.float32)
         bound = np.einsum("sab,vb->sva", part.inverse_bind[:, :3, :3], part.positions) + part.inverse_bind[:, None, :3, 3]
-        reach = np.where(weights.T > 0, np.linalg.norm(bound, axis=2), 0.0)               # (S, V)
+        distance = np.linalg.norm(bound, axis=2)                                              # (S, V)
+        self.morph = None if part.morph is None else np.ascontiguousarray(part.morph, np.float32)
+        if self.morph is not None:   # weights in [0, 1]: a vertex moves at most the sum of its offsets
+            slack = np.linalg.norm(self.morph, axis=2).sum(axis=0)                              # (V,)
+            distance = distance + np.linalg.norm(part.inverse_bind[:, :3, :3], ord=2, axis=(1, 2))[:, None] * slack
+        reach = np.where(weights.T > 0, distance, 0.0)                                        # (S, V)
         self.used = weights.any(axis=0)      # (S,) skin joints that move a vertex
         self.reach = reach.max(axis=1)[self.used]   # their farthest vertex, in their joint's frame before scale
 
@@ -63,13 +69,17 @@ class SkinnedPose:
         m = world[:, self.part.joint_index] @ self.part.inverse_bind
         return np.ascontiguousarray(m[:, :, :3, :].reshape(len(world), -1, 12), np.float32)
 
-    def vertices(self, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and unit normals (V, 3) float32 posed by one frame's matrices (S, 12)."""
+    def vertices(self, matrices: np.ndarray, morph: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and unit normals (V, 3) float32 posed by one frame's matrices (S, 12), its morph
+        targets first weighted by morph (M,) (None: its base shape; normals keep the base's)."""
         for rows in self._blocks:               # small enough that OpenBLAS runs each on one thread
             np.matmul(self.weights[rows], matrices, out=self._blended[rows])
         blended = self._blended.reshape(-1, 3, 4)                                             # (V, 3, 4)
         linear = blended[:, :, :3]
-        positions = np.einsum("vab,vb->va", linear, self.positions) + blended[:, :, 3]
+        shape = self.positions
+        if morph is not None and self.morph is not None and np.any(morph):
+            shape = shape + np.tensordot(morph.astype(np.float32), self.morph, axes=1)
+        positions = np.einsum("vab,vb->va", linear, shape) + blended[:, :, 3]
         normals = np.einsum("vab,vb->va", linear, self.normals)
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         return positions, normals
@@ -94,10 +104,11 @@ class SkinnedBody(Body):
     first), where the head's sphere is fitted."""
 
     def __init__(self, mesh: CharacterMesh, skeleton, head: int, rest_world: np.ndarray,
-                 face: GazeigaFace | None = None):
+                 face: GazeigaFace | None = None, morph_weights=None):
         if not mesh.skinned and not mesh.rigid:
             raise RenderError("the character mesh has no parts to draw")
         self.skeleton, self.mesh, self.face = skeleton, mesh, face
+        self.morph_weights = morph_weights     # motion -> [(T, M) or None] per skinned part (None: base shapes)
         self._skins = [SkinnedPose(p) for p in mesh.skinned]
         self._rigid_spheres = [local_sphere((p.positions,)) for p in mesh.rigid]
         self.meshes = (tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), dynamic=True, name=p.name)
@@ -144,9 +155,11 @@ class SkinnedBody(Body):
             centre = geometry.apply(world[:, self.head], np.broadcast_to(self._head_centre, (T, 3)))
             head = np.concatenate([centre, np.full((T, 1), self.head_radius_m)], axis=1)
         matrices = [s.matrices(world) for s in self._skins]
+        morphs = self.morph_weights(motion) if self.morph_weights is not None else [None] * len(self._skins)
 
         def vertices(k: int) -> list:
-            return [(m, *s.vertices(matrices[m][k])) for m, s in enumerate(self._skins)]
+            return [(m, *s.vertices(matrices[m][k], None if morphs[m] is None else morphs[m][k]))
+                    for m, s in enumerate(self._skins)]
 
         return BodyPose(poses, spheres, enclosing_sphere(spheres), head, vertices)
 
@@ -162,4 +175,5 @@ def scene_body(scene) -> Body:
     if source.eyes == "add":
         sockets = source.skeleton.offsets[[rig.index("eye_l"), rig.index("eye_r")]] @ rig.look[rig.index("head")]
         face = GazeigaFace(source.height_m / REFERENCE_HEIGHT_M, character_colors(scene), head=False, sockets=sockets)
-    return SkinnedBody(source.mesh, source.skeleton, rig.index("head"), source.sample([0.0]).world()[0], face=face)
+    return SkinnedBody(source.mesh, source.skeleton, rig.index("head"), source.sample([0.0]).world()[0], face=face,
+                       morph_weights=source.morph_weights if source.eye_shapes is not None else None)

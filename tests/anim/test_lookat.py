@@ -116,7 +116,8 @@ def test_gazeiga_reads_the_range_maps_and_refuses_a_broken_one(tmp_path):
         load_gltf(tmp_path / "b.vrm")
     ext["VRM"]["firstPerson"] = {"lookAtTypeName": "BlendShape"}
     write_glb(tmp_path / "c.vrm", eye_bones=True, turned=True, extra={"extensions": ext})
-    assert load_gltf(tmp_path / "c.vrm").look_at == ("expression", None)
+    kind, maps = load_gltf(tmp_path / "c.vrm").look_at
+    assert kind == "expression" and maps.outer.output_deg == 1.0          # a weight, 1 unless given
 
 
 def test_gazeiga_character_says_how_the_eyes_look(tmp_path):
