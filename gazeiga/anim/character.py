@@ -2,9 +2,10 @@
 metres, its clips sampled (looped) at any times, its gaze rig and its surface. Pure numpy; the reader
 (`gazeiga.formats.gltf_reader`) hands this module a `CharacterFile`.
 
-Axes: glTF's character faces +Z with +Y up (VRM 0.x faces -Z), so the face's axes come from the rest
-pose in the file's root frame, not from the motion (a glTF joint's rest rotation is not the world's,
-unlike BVH's). Units: metres by the spec; node scales (an armature scaled 100 over centimetre bones)
+Axes: glTF's character faces +Z with +Y up (VRM 0.x faces -Z); the face's axes are that forward read in
+the skin's bind pose, not the nodes' rest TRS (a glTF joint's rest rotation is not the world's, unlike
+BVH's, and need not be the pose its skin shows), cross-checked against where the body faces there and
+at the base motion's first frame (`gazeiga.anim.facing`). Units: metres by the spec; node scales (an armature scaled 100 over centimetre bones)
 are baked into the skeleton's offsets, so the character lives in metres; the scene's `scale` multiplies.
 Placement: the file's origin stands at the scene's `position`, its lowest rest vertex on the ground,
 facing `heading_deg`. Driven by a BVH take instead (`[character] motion`), the take is retargeted onto
@@ -19,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from gazeiga.anim import geometry
+from gazeiga.anim import facing, geometry, lookat
 from gazeiga.anim.motion import (
     REFERENCE_HEIGHT_M,
     GazeRig,
@@ -37,7 +38,7 @@ from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import MotionError, Need
 
 HEIGHT_RANGE_M = (0.5, 2.5)
-EYES = ("bones", "add", "none")
+EYES = ("bones", "add", "none", "expressions")
 EYE_DEPTH_M = 0.013          # eyes = "add": an eyeball's centre this far behind the head's surface (x height / REFERENCE_HEIGHT_M):
                              # half of gazeiga's eyeball (render.meshes.EYE_RADIUS_M) shows
 VIRTUAL_EYES = ("gazeiga:eye_l", "gazeiga:eye_r")
@@ -136,6 +137,8 @@ class CharacterFile:
     node_index: tuple = ()
     vrm_version: str = ""
     mesh_nodes: tuple = ()        # positions of the nodes that carry a mesh
+    look_at: tuple = ("", None)   # a VRM's look-at: ("bone" | "expression" | "", `anim.lookat.EyeRanges` | None)
+    look_expressions: tuple = ()  # ((lookLeft | lookRight | lookUp | lookDown, ((mesh, target, weight), ...)), ...)
 
     def clip(self, name: str | None) -> Clip | None:
         if name is None:
@@ -190,6 +193,25 @@ class CharacterSource:
     take: object = None           # TakeSource | None: a BVH take retargeted onto the nodes (`anim.retarget`)
     bvh_take: object = None       # TakeSource | None: that take on its own skeleton, for the BVH export
     path: Trajectory | None = None  # the clip carried along it (`placement` then puts the file at its ground point)
+    facing: object = None         # `gazeiga.anim.facing.Facing`: where its face points, checked against its body
+    rest_pose: tuple | None = None  # the nodes' (translations, rotations, scales) where no channel is: a skin
+                                    # joint's bind pose (None: the nodes' rest TRS)
+    eye_shapes: object = None     # `anim.lookat.EyeShapes` when eyes = "expressions": eq. 1's eyes as morph weights
+
+    def morph_weights(self, motion: Motion) -> list:
+        """[(T, M) float32 weights or None] per skinned part: its morph targets' weights at the motion's
+        frames (the eyes' looks as expressions; 0 otherwise; None: the part has no targets)."""
+        parts = self.mesh.skinned
+        out = [None if p.morph is None else np.zeros((len(motion.times), len(p.morph)), np.float32) for p in parts]
+        if self.eye_shapes is None:
+            return out
+        eyes = [self.rig.index("eye_l"), self.rig.index("eye_r")]
+        looks = lookat.eye_looks(motion.local[:, eyes], self.rig.look[eyes])
+        for mesh, target, weight in self.eye_shapes.contributions(looks):
+            for p, w in zip(parts, out):
+                if p.mesh == mesh and w is not None and 0 <= target < w.shape[1]:
+                    w[:, target] += weight
+        return [None if w is None else np.clip(w, 0.0, 1.0) for w in out]
 
     @cached_property
     def head_sphere(self) -> tuple | None:
@@ -208,7 +230,7 @@ class CharacterSource:
     def pose_arrays(self, times) -> tuple:
         """The base motion's (translations, rotations (w, x, y, z), scales) of every node at scene times
         (T,), in the file's units and root frame: its clip's, or the retargeted take's."""
-        rest = self.file.rest()
+        rest = self.file.rest() if self.rest_pose is None else self.rest_pose
         if self.take is not None:
             rot, trans = self._take_locals(np.asarray(times, float))
             return trans / self.translation_scale[None, :, None], geometry.quaternions(rot), \
@@ -226,7 +248,11 @@ class CharacterSource:
             roots = {j for j, p in enumerate(self.file.parents) if p < 0}    # they carry the placement
             return ({(int(j), "rotation") for j in set(np.flatnonzero(turning)) | roots}
                     | {(int(j), "translation") for j in set(np.flatnonzero(moving)) | roots})
-        return set() if self.clip is None else {(node, p) for node, p, *_ in self.clip.channels}
+        rebound = set()     # the nodes shown in their bind pose, not their rest TRS: an export must say so
+        if self.rest_pose is not None:
+            turned = np.abs(np.abs(np.sum(self.rest_pose[1] * self.file.rest()[1], axis=1)) - 1.0) > 1e-9
+            rebound = {(int(j), "rotation") for j in np.flatnonzero(turned)}
+        return rebound | (set() if self.clip is None else {(node, p) for node, p, *_ in self.clip.channels})
 
     def _take_locals(self, times: np.ndarray) -> tuple:
         """(rotations (T, N, 3, 3), translations (T, N, 3) metres) of the retargeted take at scene times,
@@ -261,12 +287,14 @@ class CharacterSource:
 def place_character(char: CharacterFile, *, clip: str | None = None, position=(0.0, 0.0, 0.0),
                     heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
                     eyes: str | None = None, eyes_offset_m=(0.0, 0.0, 0.0), take=None, start_s: float = 0.0,
-                    duration_s: float | None = None, path: Trajectory | None = None) -> CharacterSource:
+                    duration_s: float | None = None, path: Trajectory | None = None,
+                    face_forward=None) -> CharacterSource:
     """Map the character's gaze joints, find its axes and size, and place it in the scene. take: a BVH
     `Take` to drive it instead of a clip, retargeted onto its nodes (`gazeiga.anim.retarget`), its window
     [start_s, start_s + duration_s] placed at `position` facing `heading_deg`, the soles on the ground.
     eyes_offset_m: (out, up, forward) metres each added eye (eyes = "add") moves from where it is found.
     path: a `Trajectory` that carries its clip (a walk cycle in place), instead of `position` and `heading_deg`.
+    face_forward: (3,) the face's forward in the head's frame, when the file's forward is not (`anim.facing`).
     MotionError (one line) when it cannot be used."""
     if not char.mesh.skinned and not char.mesh.rigid:
         raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
@@ -280,8 +308,9 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     k = 1.0 if scale is None else float(scale)
     rest_t, rest_q, _ = char.rest()
     skeleton = Skeleton(char.names, char.parents, rest_t * (k * parent_scale)[:, None], bones=char.bones())
-    rest_world = forward_kinematics(skeleton, np.eye(4)[None], geometry.quaternion_matrix(rest_q)[None])[0]
     mesh = _in_metres(char.mesh, k * c)
+    reference, skin, _ = facing.reference_rotations(skeleton, geometry.quaternion_matrix(rest_q), mesh.skinned)
+    rest_world = forward_kinematics(skeleton, np.eye(4)[None], reference[None])[0]    # the face's reference pose
     floor, top = _vertical_extent(mesh, rest_world)
     height = top - floor
     how = "given" if scale is not None else "metres (glTF's unit)"
@@ -295,10 +324,13 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
     for role in char.vrm:
         if role not in (joints or {}):
             why[role] = "VRM humanoid map"
-    axes = _file_axes(char)
-    look = np.swapaxes(rest_world[:, :3, :3], 1, 2) @ axes
-    rig = GazeRig({r: j for r, j in mapping.items() if j is not None}, look, how=why)
-    eyes = _eyes_mode(eyes, rig, char)
+    found = {r: j for r, j in mapping.items() if j is not None}
+    axes, look, faced = _face_axes(char, skeleton, rest_world, found, skin, face_forward)
+    rig = GazeRig(found, look, how=why)
+    shapes = _eye_shapes(char, mesh)
+    eyes = _eyes_mode(eyes, rig, char, shapes)
+    if eyes == "bones" and char.look_at[0] == "bone":
+        rig = replace(rig, eye_ranges=char.look_at[1])
     offset = np.asarray(eyes_offset_m, float)
     if np.any(offset != 0) and eyes != "add":
         raise MotionError(f"{char.path}: eyes_offset_m moves gazeiga's added eyes, but its eyes are \"{eyes}\"; give "
@@ -320,8 +352,55 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
         placed = place_retargeted(take, nodes, geometry.quaternion_matrix(rest_q), sole_m=floor, joints=given or None,
                                   **window)
         alone, ground = place_take(take, **window), placed.ground
-    return CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
-                           k * parent_scale, placed, alone, path)
+    source = CharacterSource(char, chosen, skeleton, rig, mesh, k, how, float(height), placement, ground, eyes,
+                             k * parent_scale, placed, alone, path, faced,
+                             (rest_t, geometry.quaternions(reference), char.rest()[2]),
+                             shapes if eyes == "expressions" else None)
+    return replace(source, facing=_first_frame_check(source, face_forward is not None))
+
+
+def _face_axes(char: CharacterFile, skeleton: Skeleton, reference: np.ndarray, joints: dict, skin: set,
+               face_forward) -> tuple:
+    """(axes (3, 3) left, up, forward in the file's root frame, look (N, 3, 3) each joint's look axes in
+    its own frame, `facing.Facing` at the reference pose (J, 4, 4)): the file's forward carried into each
+    joint's frame (or the scene's face_forward in the head's), refused when it is not where the body faces."""
+    head, rotations = joints["head"], reference[:, :3, :3]
+    axes = _file_axes(char)
+    declared = {"0": "-Z (VRM 0.x)", "1": "+Z (VRM 1.0)"}.get(char.vrm_version, "+Z (glTF's convention)")
+    how = f"the file's forward {declared}, carried by " + ("the skin's bind pose" if head in skin else
+                                                           "its nodes' rest pose")
+    if face_forward is not None:
+        axes, head_look = facing.given_face_axes(face_forward, rotations[head], axes[:, 1])
+        how = "[character] face_forward"
+    look = np.swapaxes(rotations, 1, 2) @ axes
+    if face_forward is not None:
+        for j in {head} | {joints[e] for e in ("eye_l", "eye_r") if e in joints}:
+            look[j] = rotations[j].T @ rotations[head] @ head_look
+    forward = rotations[head] @ look[head][:, 2]
+    cues = facing.body_cues(reference, skeleton, joints, axes[:, 1])
+    angle = facing.angle_to_body(forward, cues, axes[:, 1])
+    if face_forward is None and angle > facing.AGREE_DEG:
+        raise facing.refusal(f"{char.path}: its face (forward {facing.vector(forward)} in the file: {how}) is "
+                             f"{angle:.0f} deg from where its body faces", cues,
+                             rotations[head].T @ geometry.unit(sum(cues.values())))
+    return axes, look, facing.Facing(forward, how, cues, angle)
+
+
+def _first_frame_check(source: CharacterSource, given: bool) -> facing.Facing:
+    """The face at the base motion's first frame against the body's facing there: a look aside within a
+    neck's reach is said; further is refused (unless the scene gave face_forward)."""
+    world = source.sample([0.0]).world()[0]
+    head, up = source.rig.index("head"), np.array([0.0, 1.0, 0.0])
+    cues = facing.body_cues(world, source.skeleton, source.rig.joints, up)
+    angle = facing.angle_to_body(world[head, :3, :3] @ source.rig.look[head][:, 2], cues, up)
+    if not angle > facing.AGREE_DEG:
+        return source.facing
+    start = f"its base motion starts with the face turned {angle:.0f} deg from its body"
+    if angle > facing.NECK_REACH_DEG and not given:
+        raise facing.refusal(f"{source.file.path}: {start}, beyond a neck's reach", cues,
+                             world[head, :3, :3].T @ geometry.unit(sum(cues.values())))
+    note = f"{start}: a clip or take that looks aside (the face's axes are from {source.facing.how}, not that frame)"
+    return replace(source.facing, notes=source.facing.notes + (note,))
 
 
 def _file_axes(char: CharacterFile) -> np.ndarray:
@@ -355,10 +434,26 @@ def _vertical_extent(mesh: CharacterMesh, world: np.ndarray) -> tuple[float, flo
     return float(ys.min()), float(ys.max())
 
 
-def _eyes_mode(eyes: str | None, rig: GazeRig, char: CharacterFile) -> str:
+def _eye_shapes(char: CharacterFile, mesh: CharacterMesh) -> lookat.EyeShapes | None:
+    """Its eyes by morph weights: a VRM's look-at expressions (weights by its range maps when it looks
+    by expressions, else 90 deg -> 1), or ARKit eyeLook* shapes on its skinned parts; None."""
+    if char.look_expressions:
+        kind, ranges = char.look_at
+        if kind != "expression" or ranges is None:
+            full = lookat.RangeMap(90.0, 1.0)
+            ranges = lookat.EyeRanges(full, full, full, full, source="VRM")
+        return lookat.vrm_expressions(char.look_expressions, ranges, f"VRM {char.vrm_version}.x"
+                                      if char.vrm_version == "0" else "VRM 1.0")
+    return lookat.arkit_shapes(mesh.skinned)
+
+
+def _eyes_mode(eyes: str | None, rig: GazeRig, char: CharacterFile, shapes) -> str:
     has = "eye_l" in rig.joints
     if eyes is None:
-        return "bones" if has else "add"
+        return "bones" if has else "expressions" if shapes is not None else "add"
+    if eyes == "expressions" and shapes is None:
+        raise MotionError(f"{char.path}: eyes = \"expressions\" but it has no VRM look-at expressions (lookLeft, ...) "
+                          "nor ARKit eye shapes (eyeLookInLeft, ...) on a skinned mesh; give eyes = \"add\" or \"none\"")
     if eyes == "bones" and not has:
         raise MotionError(f"{char.path}: eyes = \"bones\" but the character has no eye bones; give eyes = \"add\" "
                           "(gazeiga's eyeballs in its head), \"none\", or name them in joints = { eye_l = ..., eye_r = ... }")

@@ -116,6 +116,8 @@ def _worded(character: TakeCharacter | MeshCharacter, lines: KeyLines, message: 
 
 def _mesh_key(message: str, given: dict) -> str:
     """The [character] key a mesh character's error is about."""
+    if "face_forward =" in message:     # the face disagrees with the body: the key that settles it
+        return "face_forward" if "face_forward" in given else "mesh"
     for key, marks in (("eyes_offset_m", ("eyes_offset_m",)), ("motion", ("retargeting: the take",)), ("start_s", ("the take is",)), ("clip", ("clip ",)),
                        ("joints", ("joints",)), ("eyes", ("eyes =",)), ("scale", ("tall",))):
         if any(m in message for m in marks) and (key in given or key == "scale"):

@@ -89,5 +89,6 @@ def source_for(character: Character, duration_s: float) -> MotionSource:
             p = character.placement
             return place_character(character.mesh, clip=p.clip, position=p.position, heading_deg=p.heading_deg,
                                    scale=p.scale, joints=p.joints, eyes=p.eyes, eyes_offset_m=p.eyes_offset_m,
-                                   path=p.path, take=character.take, start_s=p.start_s, duration_s=duration_s)
+                                   path=p.path, face_forward=p.face_forward, take=character.take, start_s=p.start_s,
+                                   duration_s=duration_s)
     raise TypeError(f"not a kind of character: {type(character).__name__}")

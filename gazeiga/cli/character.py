@@ -13,12 +13,14 @@ from gazeiga.cli.motion import ROLES, _joint_option
 from gazeiga.errors import GazeigaError, Need
 
 # The scene keys a library error may ask for (`errors.Need`), worded as this command's own options.
-OPTIONS = {"character.scale": "--scale {value:g}"}
+OPTIONS = {"character.scale": lambda v: f"--scale {v:g}",
+           "character.face_forward": lambda v: "--face-forward " + " ".join(f"{x:g}" for x in v),
+           "character.joints": lambda v: "--joint head=..."}
 
 
 def _own_words(part) -> str:
     if isinstance(part, Need) and part.step in OPTIONS:
-        return OPTIONS[part.step].format(value=part.value)
+        return OPTIONS[part.step](part.value)
     return cli_words(part)
 
 
@@ -30,8 +32,7 @@ def own_options(fn):
         try:
             return fn(*args, **kwargs)
         except GazeigaError as e:
-            need = e.need
-            if need is None or need.step not in OPTIONS:
+            if not any(isinstance(p, Need) and p.step in OPTIONS for p in e.parts):
                 raise
             raise click.ClickException(e.worded(_own_words)) from None
 
@@ -47,19 +48,25 @@ def own_options(fn):
               help="Which way it faces in the scene, degrees (0 = +z; as [character] heading_deg).")
 @click.option("--joint", "joints", multiple=True, callback=_joint_option,
               help="ROLE=JOINT, to override the mapping (roles: chest, neck, head, eye_l, eye_r; repeatable).")
-@click.option("--eyes", type=click.Choice(("bones", "add", "none")), default=None,
-              help="Its eye bones, gazeiga's eyeballs in its head, or none [default: bones if it has them, else add].")
+@click.option("--eyes", type=click.Choice(("bones", "add", "none", "expressions")), default=None,
+              help="Its eye bones, gazeiga's eyeballs in its head, none, or its expressions (VRM look-at "
+                   "expressions, ARKit eye shapes) [default: bones if it has them, else expressions if it has those, "
+                   "else add].")
 @click.option("--eyes-offset", "eyes_offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar="OUT UP FORWARD",
               help="Move the added eyes (--eyes add): metres each eye moves out from the middle, up and forward "
                    "(as [character] eyes_offset_m).")
+@click.option("--face-forward", "face_forward", type=float, nargs=3, default=None, metavar="X Y Z",
+              help="The face's forward in the head's frame, when the file's forward is not where it looks (as "
+                   "[character] face_forward).")
 @click.option("--sheet", type=click.Path(dir_okay=False),
               help="Also write a PNG of it from four sides with the mapped joints marked.")
 @user_errors
 @own_options
-def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offset, sheet):
+def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offset, face_forward, sheet):
     """Print what gazeiga finds in a glTF character (.glb, .gltf or .vrm): meshes, triangles, materials,
-    skins and joints, clips (name, length), height and units, up and forward, the gaze mapping (chest,
-    neck, head, eyes) and how each was decided, and what it ignores.
+    skins and joints, clips (name, length), height and units, up and forward, the face's forward in the
+    file's axes and its angle to where the body faces, the gaze mapping (chest, neck, head, eyes) and how
+    each was decided, and what it ignores.
 
     \b
     Examples:
@@ -74,7 +81,7 @@ def character(character_file, clip, scale, heading_deg, joints, eyes, eyes_offse
     for line in describe_file(file):
         click.echo(line)
     placement = Placement(heading_deg=heading_deg, joints=joints, scale=scale, clip=clip, eyes=eyes,
-                          eyes_offset_m=tuple(eyes_offset))
+                          eyes_offset_m=tuple(eyes_offset), face_forward=face_forward)
     scene = place(_bare_scene(file, placement, character_file))
     source = scene.motion_source
     for line in describe_placed(source):
@@ -104,9 +111,10 @@ def describe_placed(source) -> list:
     rig = source.rig
     lines = [f"height:    {source.height_m:.2f} m (scale {source.scale:g}: {source.scale_how})",
              "axes:      up +y, forward " + ("-z (VRM 0.x)" if source.file.vrm_version == "0" else "+z") +
-             " in the file (glTF's convention); the face's axes from its rest pose",
+             " in the file (glTF's convention)",
+             _face(source.facing),
              f"base:      {'clip ' + repr(source.clip.name) if source.clip else 'its rest pose (no clip given)'}",
-             f"eyes:      {source.eyes}{_added_eyes(source)}"]
+             f"eyes:      {source.eyes}{_added_eyes(source)}{_look_at(source)}"]
     for role in ROLES:
         if role in rig.joints:
             lines.append(f"  {role:<6} {source.skeleton.names[rig.index(role)]:<24} {(rig.how or {}).get(role, '')}")
@@ -114,6 +122,27 @@ def describe_placed(source) -> list:
             lines.append(f"  {role:<6} {'-':<24} {(rig.how or {}).get(role, 'none')}")
     lines += [f"warning:   {w}" for w in source.file.warnings]
     return lines
+
+
+def _look_at(source) -> str:
+    """How its VRM says its eyes look: the bones' range maps gazeiga turns them by, or expressions."""
+    kind, ranges = source.file.look_at
+    if source.eye_shapes is not None:
+        return f"; its {source.eye_shapes.kind} as morph weights"
+    if kind == "expression":
+        return "; its VRM looks by expressions, but none of them binds a morph target of a skinned mesh"
+    if source.rig.eye_ranges is not None:
+        return f"; the bones turn by its {ranges.describe()} (the look in, the bone's turn out)"
+    return ""
+
+
+def _face(facing) -> str:
+    """The face's forward in the file's axes, how it was found and its angle to the body's facing."""
+    x, y, z = facing.forward
+    body = (f"{facing.angle_deg:.0f} deg from where its body faces ({', '.join(facing.cues)})" if facing.cues
+            else "not checked: no hips, shoulders or toes to tell where its body faces")
+    notes = "".join(f"; {n}" for n in facing.notes)
+    return f"face:      forward ({x:+.2f}, {y:+.2f}, {z:+.2f}) in the file's axes ({facing.how}), {body}{notes}"
 
 
 def _added_eyes(source) -> str:
