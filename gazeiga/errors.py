@@ -76,11 +76,11 @@ class SceneError(GazeigaError):
 class GenomeError(GazeigaError):
     """A genome (JSON file or value) is malformed or out of range. `where` names what was read, `key`
     the genome key at fault ("blend.head", "offset[1]"), so a file reader can add that key's line;
-    `reason` the message's parts after `where`."""
+    `reason` the message after `where` in the library's words, `reason_parts` its parts."""
 
     def __init__(self, *reason, where: str = "", key: str = ""):
         super().__init__(*((f"{where}: ",) if where else ()), *reason)
-        self.reason, self.where, self.key = reason, where, key
+        self.reason, self.reason_parts, self.where, self.key = worded(reason), reason, where, key
 
 
 class BallotError(GazeigaError):

@@ -162,7 +162,7 @@ def load_genome(path: str | Path, space: GenomeSpace, shifts: int | None = None)
         line = _json_key_line(text, e.key) if e.key else None
         if line is None:
             raise
-        raise GenomeError(*e.reason, where=f"{path}:{line}", key=e.key) from None
+        raise GenomeError(*e.reason_parts, where=f"{path}:{line}", key=e.key) from None
     if shifts is not None and genome.n_shifts != shifts:
         raise GenomeError(f"the genome has {_count(genome.n_shifts)} and ", Option("shifts"), f" asks for {shifts}; "
                           "give ", Option("shifts"), f" {genome.n_shifts}, or a genome of {_count(shifts)}",

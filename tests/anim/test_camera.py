@@ -151,7 +151,7 @@ def test_a_bad_version_or_auto_key_names_its_line(tmp_path):
     with pytest.raises(SceneError, match=r"bad.toml:3: version: 3 is not a scene format version"):
         load_scene(path)
     path.write_text(OFFICE.format(take=BENT).replace("[character]", '[camera]\nside = "up"\n[character]'))
-    with pytest.raises(SceneError, match=r"bad.toml:5: camera.side: 'up' is not allowed"):
+    with pytest.raises(SceneError, match=r"bad.toml:5: camera.side: must be one of auto, left, right, got 'up'"):
         load_scene(path)
     path.write_text(OFFICE.format(take=BENT).replace("[character]", '[camera]\nmode = "follow"\noffset = [1, 1, 1]\n'
                                                      'look_offset = [0, 1, 2]\nside = "left"\n[character]'))

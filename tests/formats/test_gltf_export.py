@@ -102,7 +102,7 @@ def test_the_head_looks_at_the_target_in_the_keep_phase(tmp_path):
 
 def test_scene_keys_of_a_mesh_character(tmp_path):
     write_glb(tmp_path / "hero.glb")
-    cases = {'clip = "Walk"': ("clip 'Walk' is not in", ":11:"), 'eyes = "glued"': ("eyes", "choose one of bones"),
+    cases = {'clip = "Walk"': ("clip 'Walk' is not in", ":11:"), 'eyes = "glued"': ("eyes", "must be one of bones"),
              'eyes = "bones"': ("no eye bones", "add"), 'clip = "Idle"\nmotion = "walk.bvh"': ("motion", "not both"),
              "height_m = 1.8": ("height_m", "not for a character with a mesh file"),
              "scale = 0.01": ("0.0175 m tall", "scale =")}

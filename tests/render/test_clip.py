@@ -83,9 +83,10 @@ def test_missing_gl_library_is_a_render_error_with_the_fix():
     code = ("import sys; sys.modules['OpenGL'] = None\n"
             "from gazeiga.render import backend\n"
             "from gazeiga.errors import RenderError\n"
-            "try:\n    backend.load('osmesa')\nexcept RenderError as e:\n    print(e)\n")
+            "from gazeiga.cli.common import worded\n"
+            "try:\n    backend.load('osmesa')\nexcept RenderError as e:\n    print(worded(e))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
-    assert "apt-get install libosmesa6" in out.stdout and "--gl egl" in out.stdout
+    assert "apt-get install libosmesa6" in out.stdout and "--gl egl" in out.stdout   # as the CLI words it
 
 
 # ------------------------------------------------------------------------------------------ GL
