@@ -160,7 +160,7 @@ def test_binary_and_deeply_nested_genome_files(tmp_path):
 
 
 @pytest.mark.parametrize("row, column, value, says", [
-    (2, 3, "9" * 5000, ":3: match must be a whole number, got '9999"),  # a 5000-digit number
+    (2, 3, "9" * 5000, ":3: match must be a whole number, got '9999"),                                            # a 5000-digit number
     (3, 9, "a quoted, long comment " * 6000, ":4: a cell is longer than"),         # over csv's cell limit
 ])
 def test_a_ballot_cell_too_long_is_a_one_line_error(tmp_path, row, column, value, says):
