@@ -15,13 +15,14 @@ import pytest
 from click.testing import CliRunner
 from synthetic_gltf import write_glb
 
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.character import posed_mesh
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.gltf_writer import ANIMATION_NAME
+from gazeiga.formats.registry import GLB_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -119,8 +120,8 @@ def export_faces(raw: bytes, head: str = "Head") -> tuple:
 
 
 def test_a_head_whose_rest_node_is_turned_about_looks_at_the_target_as_drawn_and_as_exported(tmp_path):
-    scene = load_scene(robot(tmp_path, head_rest_deg=180.0))
-    source = motion_source(scene)
+    scene = place(load_scene(robot(tmp_path, head_rest_deg=180.0)))
+    source = scene.motion_source
     np.testing.assert_allclose(source.placement, np.eye(4), atol=1e-6)       # file frame = scene world here
     genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
     gazed = animate(scene, genome, 10).motion
@@ -128,7 +129,7 @@ def test_a_head_whose_rest_node_is_turned_about_looks_at_the_target_as_drawn_and
     drawn = [drawn_face(source, gazed, k) for k in keep]
     misses = angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn]))
     assert misses.max() < 5.0, misses                                       # before: 114 deg
-    raw, _ = scene_glb(scene, genome, 10)
+    raw, _ = GLB_RESULT.result(scene, genome, 10)
     keys, heads, faces = export_faces(raw)
     kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
     misses = angle_deg(faces[kept], TARGET - heads[kept])
@@ -136,8 +137,8 @@ def test_a_head_whose_rest_node_is_turned_about_looks_at_the_target_as_drawn_and
 
 
 def test_its_added_eyes_sit_in_its_face(tmp_path):
-    scene = load_scene(robot(tmp_path, 'eyes = "add"', head_rest_deg=180.0))
-    source = motion_source(scene)
+    scene = place(load_scene(robot(tmp_path, 'eyes = "add"', head_rest_deg=180.0)))
+    source = scene.motion_source
     world = source.sample([0.0]).world()[0]
     eyes = world[[source.rig.index("eye_l"), source.rig.index("eye_r")], :3, 3]
     assert np.all(eyes[:, 2] > 0.05), eyes                    # the head box spans z -0.1 .. 0.12; before: -0.09
@@ -147,13 +148,13 @@ def test_its_added_eyes_sit_in_its_face(tmp_path):
 def test_a_body_facing_away_from_the_files_forward_is_refused_naming_face_forward(tmp_path):
     path = robot(tmp_path, turned=True)       # a VRM 0.x's -z facing kept, its VRM extension lost: glTF says +z
     with pytest.raises(SceneError) as e:
-        load_scene(path)
+        place(load_scene(path))
     message = str(e.value)
     assert "\n" not in message and message.startswith(f"{path}:8: character.mesh:") and "face_forward = [0, 0, -1]" in message
     assert "180" in message and "joints" in message, message
-    scene = load_scene(robot(tmp_path, "face_forward = [0.0, 0.0, -1.0]", turned=True))
+    scene = place(load_scene(robot(tmp_path, "face_forward = [0.0, 0.0, -1.0]", turned=True)))
     genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
-    source, gazed = motion_source(scene), animate(scene, genome, 10).motion
+    source, gazed = scene.motion_source, animate(scene, genome, 10).motion
     start = drawn_face(source, gazed, 0, nose=-1.0)
     assert angle_deg(start[1], [0.0, 0.0, 1.0])[0] < 2.0     # placed facing heading 0 (+z), as the scene says
     keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
@@ -163,16 +164,16 @@ def test_a_body_facing_away_from_the_files_forward_is_refused_naming_face_forwar
 
 def test_a_vrm0_facing_minus_z_as_declared_is_accepted(tmp_path):
     ext = {"VRM": {"humanoid": {"humanBones": [{"bone": "head", "node": 4}]}}}
-    scene = load_scene(robot(tmp_path, turned=True, extra={"extensions": ext}))
-    assert motion_source(scene).facing.angle_deg < 1.0
+    scene = place(load_scene(robot(tmp_path, turned=True, extra={"extensions": ext})))
+    assert scene.motion_source.facing.angle_deg < 1.0
 
 
 def test_a_clip_that_starts_looking_aside_is_explained_and_one_looking_back_refused(tmp_path):
-    scene = load_scene(robot(tmp_path, idle_yaw_deg=60.0))
-    facing = motion_source(scene).facing
+    scene = place(load_scene(robot(tmp_path, idle_yaw_deg=60.0)))
+    facing = scene.motion_source.facing
     assert facing.angle_deg < 1.0 and any("looks aside" in n and "60" in n for n in facing.notes), facing.notes
     with pytest.raises(SceneError, match=r"turned 150 deg from its body.*face_forward.*joints"):
-        load_scene(robot(tmp_path, idle_yaw_deg=150.0))
+        place(load_scene(robot(tmp_path, idle_yaw_deg=150.0)))
 
 
 @pytest.mark.parametrize("value, said", [("[0.0, 0.0, 0.0]", "must not be zero"), ('"up"', "must be a list"),
@@ -180,7 +181,7 @@ def test_a_clip_that_starts_looking_aside_is_explained_and_one_looking_back_refu
 def test_bad_face_forward_is_refused_with_its_line(tmp_path, value, said):
     path = robot(tmp_path, f"face_forward = {value}")
     with pytest.raises(SceneError, match=rf"s.toml:10: character.face_forward: .*{said}"):
-        load_scene(path)
+        place(load_scene(path))
 
 
 def test_gazeiga_character_prints_the_face_and_takes_face_forward(tmp_path):

@@ -16,11 +16,13 @@ from synthetic_gltf import write_glb
 
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.lookat import EyeRanges, RangeMap
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import MotionError
 from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.gltf_reader import load_gltf
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.gltf_writer import ANIMATION_NAME
+from gazeiga.formats.registry import GLB_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 
@@ -84,10 +86,10 @@ def test_the_exported_eye_bones_turn_as_the_files_range_maps_say(tmp_path, versi
 
     write_glb(tmp_path / "r.glb", eye_bones=True, turned=version == "0", extra={"extensions": vrm_extension(version)})
     (tmp_path / "s.toml").write_text(SCENE.format(keys="", x=TARGET[0], z=TARGET[2]))
-    scene = load_scene(tmp_path / "s.toml")
+    scene = place(load_scene(tmp_path / "s.toml"))
     genome = genome_from_dict(EYES_ONLY, GenomeSpace.from_scene(scene))
     look = animate(scene, genome, 10).angles_deg                   # eq. 1's angles: chest, head, eye_l, eye_r
-    raw, _ = scene_glb(scene, genome, 10)
+    raw, _ = GLB_RESULT.result(scene, genome, 10)
     keys, rotations = gaze_keys(raw)
     keep = (keys >= 1.2) & (keys <= 2.0)
     facing_z, his_left_x = (-1.0, -1.0) if version == "0" else (1.0, 1.0)     # VRM 0.x faces -z, his left -x

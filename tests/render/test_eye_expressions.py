@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gazeiga.anim.base import motion_source
 from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import SceneError
 from gazeiga.formats.genome_json import genome_from_dict
-from gazeiga.formats.gltf_writer import ANIMATION_NAME, scene_glb
+from gazeiga.formats.gltf_writer import ANIMATION_NAME
+from gazeiga.formats.registry import GLB_RESULT
 from gazeiga.formats.scene_toml import load_scene
 from gazeiga.ga.space import GenomeSpace
 from gazeiga.render.clip import ClipRenderer
@@ -56,7 +57,7 @@ EYES_ONLY = {"target": "sign", "offset": [0.0, 1.6, 0.0], "t_start": 0.3, "t_in"
 def scene_of(tmp_path, shapes: str, keys: str = ""):
     write_glb(tmp_path / "c.glb", eye_shapes=shapes, turned=shapes == "vrm0")
     (tmp_path / "s.toml").write_text(SCENE.format(keys=keys))
-    return load_scene(tmp_path / "s.toml")
+    return place(load_scene(tmp_path / "s.toml"))
 
 
 def genome(scene, eye_blend: float = 1.0):
@@ -84,9 +85,9 @@ def exported_weights(raw: bytes) -> tuple:
 @pytest.mark.parametrize("shapes", ["vrm1", "vrm0", "arkit"])
 def test_the_export_carries_the_eyes_as_morph_weights(tmp_path, shapes):
     scene = scene_of(tmp_path, shapes)
-    assert motion_source(scene).eyes == "expressions"                # no eye bones: its expressions by default
+    assert scene.motion_source.eyes == "expressions"                # no eye bones: its expressions by default
     look = animate(scene, genome(scene), 10).angles_deg[:, 2:]       # eq. 1's (yaw, pitch) of each eye
-    raw, notes = scene_glb(scene, genome(scene), 10)
+    raw, notes = GLB_RESULT.result(scene, genome(scene), 10)
     keys, weights = exported_weights(raw)
     keep = (keys >= 1.2) & (keys <= 2.0)
     yaw = look[keep, :, 0]
