@@ -168,8 +168,16 @@ def main(argv=None) -> None:
     parser.add_argument("--closeup", choices=CLOSEUP_CORNERS, help="measure the scenes with this close-up instead of their own")
     parser.add_argument("--takes", action="store_true",
                         help="also takes of other conventions under the bundled mocap scene's targets (`take_scenes`)")
+    parser.add_argument("--layouts", type=int, metavar="N",
+                        help="instead: N seeded layouts of 2-4 targets around his path (benchmarks/layouts.py)")
+    parser.add_argument("--genomes", type=int, default=4, help="generation-0 genomes a layout (default 4)")
+    parser.add_argument("--seed", type=int, default=35, help="the layouts' and genomes' seed (default 35)")
+    parser.add_argument("--take", type=Path, action="append", default=[], help="a take to lay out over too")
+    parser.add_argument("--check", action="store_true", help="with --layouts: compare layout 0's figures with a render")
     args = parser.parse_args(argv)
     size = tuple(int(v) for v in args.size.split("x"))
+    if args.layouts:
+        return layouts_main(args, size)
     paths = args.scenes or sorted((ROOT / "scenes").glob("*.toml"))
     folder = tempfile.TemporaryDirectory()
     if args.takes:
@@ -191,6 +199,65 @@ def main(argv=None) -> None:
             print(rows(path.stem, scene.camera.mode, gaze, measure(scene, size, args.fps, gaze)), flush=True)
     for name, duration, cpu in solved:
         print(f"{name}: the auto camera composed its {duration:g} s in {cpu:.2f} s CPU (median of 3)")
+
+
+LAYOUT_TAKES = (ROOT / "scenes" / "motions" / "cmu-131_01-walk.bvh",
+                *sorted((ROOT / "tests" / "data" / "takes").glob("*.bvh")))
+
+
+def layouts_main(args, size: tuple) -> None:
+    """The layouts' table (issue 35): per base motion and over all cases, at `size`, 10 fps."""
+    from benchmarks import layouts
+
+    folder = tempfile.TemporaryDirectory()
+    takes = [*LAYOUT_TAKES, *args.take]
+    paths = layouts.layout_scenes(args.layouts, args.seed, Path(folder.name), takes)
+    settings = RenderSettings(width=size[0], height=size[1], fps=10.0, inset=True)
+    rows, start = {}, time.time()
+    for path, scene, genome in layouts.cases(paths, args.genomes, args.seed):
+        motion = scene.name.split("-", 2)[2]
+        rows.setdefault(motion, []).append(layouts.measure_case(scene, genome, settings))
+    print(f"layouts: {args.layouts} x {args.genomes} generation-0 genomes (seed {args.seed}), {size[0]}x{size[1]}, "
+          f"10 fps, {time.time() - start:.0f} s wall")
+    print("| motion | cases (with a keep phase) | gazed target in view, clear of the close-up: median / 10th pct | "
+          "both eyes in the close-up: gen 0 / head-led <= 75 deg aside (cases): median / 10th pct | "
+          "him in view: median / least | his height share: median / 10th pct |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: |")
+    for motion, r in [*rows.items(), ("all", [x for v in rows.values() for x in v])]:
+        f = layouts.summary(r)
+        print(f"| {motion} | {f['cases']} ({f['with_keep']}) | {f['target_median']:.0%} / {f['target_p10']:.0%} | "
+              f"{f['eyes_median']:.0%} / {f['eyes_led_median']:.0%} ({f['eyes_led_cases']}): p10 {f['eyes_led_p10']:.0%} | "
+              f"{f['him_median']:.0%} / {f['him_min']:.0%} | {f['size_median']:.0%} / {f['size_p10']:.0%} |", flush=True)
+    if args.check:
+        check_layout(paths[0], args, size)
+
+
+def check_layout(path: Path, args, size: tuple) -> None:
+    """Layout 0's first case, rendered coded at `size`: the geometric figures beside the pixels' (the
+    gazed target shows in the main view outside the close-up's rectangle; irises show in it)."""
+    from benchmarks import layouts
+    from gazeiga.render.stills import _in_main_view, eyes_seen
+
+    _, scene, genome = next(layouts.cases([path], 1, args.seed))
+    coded = coded_scene(scene)
+    gaze = animate(coded, layouts.head_led(genome), 10.0)
+    inset = RenderSettings(width=size[0], height=size[1], fps=10.0, inset=True)
+    plain = dataclasses.replace(inset, inset=False)
+    j = scene.target_names.index(genome.shifts[0].target)
+    codes = (SHIRT, IRIS, TARGET_CODES[j])
+    body = coded_body(coded)
+    main = code_masks(np.stack(list(ClipRenderer(coded, plain, body=body).render_frames(gaze.motion))), codes)
+    closeup = code_masks(np.stack(list(ClipRenderer(coded, inset, body=body).render_frames(gaze.motion))), codes)
+    left, top, w, h = inset.inset_rect(closeup_corner(coded, inset), coded.camera.closeup_size)
+    rect = np.zeros(size[::-1], bool)
+    rect[top:top + h, left:left + w] = True
+    shown_px = (main[2] & ~rect).sum(axis=(1, 2)) >= MIN_PX
+    eyes_px = (closeup[1] & rect).sum(axis=(1, 2)) >= MIN_PX
+    shown_geo = _in_main_view(coded, inset, gaze.times)[:, 4 + j]
+    eyes_geo = eyes_seen(coded, gaze.motion)
+    print(f"check {scene.name}, target {genome.shifts[0].target}, head-led, {len(gaze.times)} frames: "
+          f"target shown: geometry {shown_geo.mean():.0%}, pixels {shown_px.mean():.0%}, agree {np.mean(shown_geo == shown_px):.0%}; "
+          f"eyes: geometry {eyes_geo.mean():.0%}, pixels {eyes_px.mean():.0%}, agree {np.mean(eyes_geo == eyes_px):.0%}")
 
 
 def solve_cpu_s(scene) -> float:

@@ -11,7 +11,6 @@ from typing import Iterator
 
 import numpy as np
 
-from gazeiga.anim.camera import face_forward
 from gazeiga.anim.gaze import GazeResult, animate
 from gazeiga.anim.motion import Motion
 from gazeiga.errors import RenderError
@@ -19,7 +18,7 @@ from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output
 from gazeiga.render import backend, video
 from gazeiga.render.bodies import Body
-from gazeiga.render.graph import in_view, inset_camera_poses, rigid_node_spheres, scene_graph
+from gazeiga.render.graph import closeup_poses, in_view, rigid_node_spheres, scene_graph
 from gazeiga.render.overlay import draw_gaze, gaze_lines
 from gazeiga.render.settings import RenderSettings
 from gazeiga.render.view import View
@@ -60,7 +59,7 @@ class ClipRenderer:
         views = [View(main, g.main_focal, g.main_centre, g.main_rect, g.main_camera,
                       in_view(spheres, main, g.main_tan) & ~closeup_lod)]
         if settings.inset and self.scene.camera.closeup != "off":
-            inset = inset_camera_poses(motion, body.head, g.inset_distance, face_forward(self.scene, motion.times))
+            inset = closeup_poses(self.scene, motion, body.head, g.inset_distance)
             left, top, w, h = rect = g.inset_rect
             views.append(View(inset, g.inset_focal, (left + w / 2, top + h / 2), rect, g.inset_camera,
                               in_view(spheres, inset, g.inset_tan) & ~main_lod))

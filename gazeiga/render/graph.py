@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.camera import auto_corner, screen_points
+from gazeiga.anim.camera import auto_corner, face_forward, screen_points
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import (
@@ -180,6 +180,12 @@ def inset_camera_poses(motion: Motion, head: np.ndarray, distance_m: float, forw
         forward = motion.root[:, :3, 2] * np.array([1.0, 0.0, 1.0])
         forward /= np.linalg.norm(forward, axis=1, keepdims=True)
     return np.stack([geometry.look_at(c + distance_m * f, c) for c, f in zip(head[:, :3], forward)])
+
+
+def closeup_poses(scene, motion: Motion, head: np.ndarray, distance_m: float) -> np.ndarray:
+    """(T, 4, 4) the face close-up of `scene` for the posed `motion` (head (T, 4): its head spheres),
+    as the renderer draws it and the framing report measures it."""
+    return inset_camera_poses(motion, head, distance_m, face_forward(scene, motion.times))
 
 
 def rigid_node_spheres(dynamic: list, spheres: dict) -> np.ndarray:

@@ -15,8 +15,10 @@ from gazeiga.anim.scene import Camera, Scene
 from gazeiga.errors import RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
-from gazeiga.render.graph import closeup_corner
+from gazeiga.render.graph import closeup_corner, closeup_poses, inset_distance_m
+from gazeiga.render.meshes import EYE_RADIUS_M, HEAD_SCALE, head_sphere
 from gazeiga.render.settings import RenderSettings
+from gazeiga.render.skinned import scene_body
 from gazeiga.render.view import View
 
 # Marks of the mapped joints on a take's sheet (RGB): chest, neck, head, eyes.
@@ -82,19 +84,72 @@ def take_sheet(scene: Scene, out_png, *, count: int = 8, size=(320, 240)) -> Pat
     return write_stills(scene, motion, settings, times, out_png, marks=True)
 
 
+IRIS_SEEN_DEG = 70.0    # an iris turned further than this from the close-up camera is hard to read: at
+                        # 320x240 both irises then show ~70 px in the close-up, ~390 px facing it
+                        # (coded renders; any pixel at all shows up to ~100 deg: bench_framing.py --check)
+
+
+def _in_main_view(scene: Scene, settings: RenderSettings, times: np.ndarray) -> np.ndarray:
+    """(T, N) bool: the group's points (`gazeiga.anim.camera.group`) inside the main view and, when
+    the close-up is drawn over it, not under it."""
+    corner = closeup_corner(scene, settings)
+    main_width = settings.main_rect(corner, scene.camera.closeup_size)[2]
+    uv, _, inside = screen_points(scene, times, main_width / settings.height)
+    if settings.inset and scene.camera.closeup not in ("off", "beside"):
+        left, top, w, h = settings.inset_rect(corner, scene.camera.closeup_size)
+        u, v = uv[..., 0] * settings.width, uv[..., 1] * settings.height
+        inside = inside & ~((u >= left) & (u <= left + w) & (v >= top) & (v <= top + h))
+    return inside
+
+
+def eyes_seen(scene: Scene, motion: Motion) -> np.ndarray | None:
+    """(T,) bool: both his irises face the face close-up's camera (each within IRIS_SEEN_DEG of the
+    line to it, on the side of his head it sees); None for a body without gazeiga's eyeballs."""
+    body = scene_body(scene)
+    face = getattr(body, "face", None)
+    if face is None:
+        return None
+    world = motion.world()
+    pose = body.pose(motion, world)
+    camera = closeup_poses(scene, motion, pose.head, inset_distance_m(body.head_radius_m))[:, :3, 3]
+    eyes = face.poses(motion, world)[:, [i for i, m in enumerate(face.meshes) if m.name.startswith("eye")][-2:]]
+    radius = EYE_RADIUS_M * HEAD_SCALE * face.head_sphere[1] / head_sphere(1.0)[1]     # his eyeball's (m)
+    iris = eyes[..., :3, 3] + radius * eyes[..., :3, 2]
+    to_camera = camera[:, None] - iris
+    to_camera /= np.linalg.norm(to_camera, axis=-1, keepdims=True)
+    facing = (to_camera * eyes[..., :3, 2]).sum(axis=-1) > np.cos(np.radians(IRIS_SEEN_DEG))
+    return facing.all(axis=1)
+
+
+def keep_framing(scene: Scene, settings: RenderSettings, gaze, genome) -> dict:
+    """The keep phases' figures of one clip (gaze: its `gazeiga.anim.gaze.GazeResult`, genome: its
+    Genome): {"frames": keep-phase frames, "target": share of them with the shift's target (its
+    middle) in the main view and clear of the close-up, "eyes": share with both his irises facing the
+    close-up (nan: no close-up, or no eyeballs of ours)}."""
+    times = np.asarray(gaze.times, float)
+    names = scene.target_names
+    shown = np.full(len(times), -1)
+    for s in genome.shifts:                     # each keep phase: the frames its target is held
+        shown[(times >= s.t_in) & (times <= s.t_out)] = names.index(s.target)
+    keep = shown >= 0
+    if not keep.any():
+        return {"frames": 0, "target": float("nan"), "eyes": float("nan")}
+    inside = _in_main_view(scene, settings, times[keep])
+    target = float(inside[np.arange(keep.sum()), 4 + shown[keep]].mean())
+    eyes = eyes_seen(scene, gaze.motion) if settings.inset and scene.camera.closeup != "off" else None
+    return {"frames": int(keep.sum()), "target": target,
+            "eyes": float("nan") if eyes is None else float(eyes[keep].mean())}
+
+
 def framing(scene: Scene, settings: RenderSettings, fps: float = 10.0) -> dict:
     """How the scene's main view frames him and the targets over the clip (from the scene alone):
     {"him": share of frames with his head and chest in view, "size": his median height as a share of
     the frame's, "targets": {name: share of frames in view}}. In view: inside the frame and, when the
     close-up is drawn, not under it."""
     times = scene.frame_times(fps) if scene.n_frames(fps) >= 2 else np.array([0.0, scene.duration_s])
-    corner = closeup_corner(scene, settings)
-    main_width = settings.main_rect(corner, scene.camera.closeup_size)[2]
-    uv, size, inside = screen_points(scene, times, main_width / settings.height)
-    if settings.inset and scene.camera.closeup not in ("off", "beside"):
-        left, top, w, h = settings.inset_rect(closeup_corner(scene, settings), scene.camera.closeup_size)
-        u, v = uv[..., 0] * settings.width, uv[..., 1] * settings.height
-        inside = inside & ~((u >= left) & (u <= left + w) & (v >= top) & (v <= top + h))
+    _, size, _ = screen_points(scene, times, settings.main_rect(closeup_corner(scene, settings),
+                                                                 scene.camera.closeup_size)[2] / settings.height)
+    inside = _in_main_view(scene, settings, times)
     return {"him": float((inside[:, 1] & inside[:, 2]).mean()), "size": float(np.median(size)),
             "targets": {t.name: float(inside[:, 4 + i].mean()) for i, t in enumerate(scene.targets)}}
 
