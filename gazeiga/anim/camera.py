@@ -11,6 +11,8 @@ target's path, never a genome), so both clips of a pair share them and raters co
 - `face_forward(scene, times)`: the direction the face close-up looks back from: where his face points
   in the base motion, smoothed (a take that looks down keeps eyes and mouth in the close-up); for the
   procedural man his body's horizontal forward (his face's, by construction).
+- `closeup_forward(scene, motion)`: the same turned with a damped share of his head's turn in the clip,
+  so the close-up sees his eyes while he looks aside.
 - `screen_points(scene, times, aspect)`: where he and each target are in the main view, for the
   close-up's corner and the framing report.
 
@@ -42,12 +44,16 @@ TURN_MOST_DEG = 120.0        # ... at most this far from the preferred view
 PATH_SMOOTH_S = 0.4          # Gaussian sigma (s) smoothing the composed path's grid steps
 SIZES = (0.6, 0.5, 0.42, 0.36, 0.3, 0.25, 0.2, 0.16, 0.12, 0.09)   # his height shares tried (head top to hips x 1.3)
 GOAL_SIZE = 1.0 / 3.0        # him at least this share of the frame's height where the targets allow
+FLOOR_SIZE = 0.2             # ... and never much under this (a fifth: still readable)
 MARGIN = 0.02                # a point this near the frame's edge (a share of it) is not counted in view
-W_MISS, W_SMALL, W_BIG, W_OVER, W_TURNED = 1.0, 16.0, 0.15, 0.4, 0.6
+W_MISS, W_SMALL, W_BIG, W_OVER, W_TURNED = 1.0, 8.0, 0.15, 0.4, 0.3
+W_SHRINK = 0.5               # him at FLOOR_SIZE rather than GOAL_SIZE: half a target (a target is worth it)
 W_HIDDEN = 6.0               # his head or chest under the close-up
-W_FRONT = 1.0                # the view from his front (from his side: half)
+W_FRONT = 0.5                # the view from his front (from his side: half)
 OUT_OF_REACH = 50.0          # him not whole in the frame, or the camera under the ground
 W_STEP_TURN, W_STEP_ZOOM, W_STEP_MOVE = 0.03, 0.03, 0.5
+CLOSEUP_SHARE = 0.6          # the close-up turns with this share of his head's turn from the base motion
+CLOSEUP_SMOOTH_S = 0.25      # ... smoothed with this Gaussian sigma (s): no jolt with a quick glance
 _SOLVED: dict = {}           # id(scene) -> (grid times, poses): one solve per scene
 
 
@@ -200,7 +206,8 @@ def _composed(scene, times, sign: float, corners: tuple) -> list:
         poses[..., :3, :3] = looks[:, None]
         poses[..., :3, 3] = eyes[k]
         turned = np.angle(np.exp(1j * (azimuths - preferred[k])))                    # (A,)
-        costs[k], u, v = _state_costs(points[k], n_his, poses, eyes[k], camera.yfov_deg, aspect, turned, extent)
+        costs[k], u, v = _state_costs(points[k], n_his, poses, eyes[k], camera.yfov_deg, aspect, turned, extent,
+                                      1.0 / max(1.0, camera.distance))
         for c, corner in enumerate(corners):
             hidden[c, k] = _hidden_costs(u, v, n_his, corner, camera.closeup_size, aspect)
         costs[k] += W_FRONT * ((1.0 - np.cos(azimuths - heading[k])) / 2.0)[:, None]   # behind him 0, his front 1
@@ -287,18 +294,21 @@ def _stab(u: np.ndarray, forward: np.ndarray, radii: np.ndarray, n_his: int, w_c
 
 
 def _state_costs(points: np.ndarray, n_his: int, poses: np.ndarray, eyes: np.ndarray, yfov_deg: float,
-                 aspect: float, turned: np.ndarray, extent: float) -> tuple:
+                 aspect: float, turned: np.ndarray, extent: float, scale: float = 1.0) -> tuple:
     """(cost (A, S), u, v (A, S, N)): the cost of each candidate camera poses (A, S, 4, 4) at one time, from where it shows the
-    group points (N, 3): a target out of the frame W_MISS; him smaller than GOAL_SIZE: W_SMALL x the
-    shortfall's share squared (a quarter of the frame high costs as much as a target)
+    group points (N, 3): a target out of the frame W_MISS; him smaller than GOAL_SIZE: up to W_SHRINK at
+    FLOOR_SIZE (linearly: half a target, so a target is worth shrinking him to a fifth), below it W_SMALL
+    x the shortfall's share squared (both sizes x `scale`: [camera] distance > 1 shows him smaller)
     (larger, up to W_BIG); a target over him on screen up to W_OVER; the view turned (A,) rad from the
     preferred one up to W_TURNED at 90 degrees (his size: `extent` m at his head's depth); him not whole, the camera under the ground or the view
     turned more than TURN_MOST_DEG: OUT_OF_REACH."""
     u, v, depth = project(poses, points, yfov_deg, aspect)                          # (A, S, N)
     inside = (depth > 0.1) & (u >= MARGIN) & (u <= 1 - MARGIN) & (v >= MARGIN) & (v <= 1 - MARGIN)
     size = extent / (2.0 * np.tan(np.radians(yfov_deg) / 2) * np.maximum(depth[..., 1], 1e-3))   # his share
-    cost = W_SMALL * np.clip((GOAL_SIZE - size) / GOAL_SIZE, 0.0, 1.0) ** 2   # a little smaller is cheap
-    cost += W_BIG * np.clip((size - GOAL_SIZE) / GOAL_SIZE, 0.0, 1.0)
+    goal, floor = GOAL_SIZE * scale, FLOOR_SIZE * scale
+    cost = W_SHRINK * np.clip((goal - size) / (goal - floor), 0.0, 1.0)            # to a fifth: cheaper than a target
+    cost += W_SMALL * np.clip((floor - size) / floor, 0.0, 1.0) ** 2               # under it: dear
+    cost += W_BIG * np.clip((size - goal) / goal, 0.0, 1.0)
     cost += W_TURNED * (1.0 - np.cos(turned))[:, None]
     reach = inside[..., :n_his].all(axis=-1) & (eyes[..., 1] > 0.15) & (np.abs(turned) <= np.radians(TURN_MOST_DEG))[:, None]
     cost += np.where(reach, 0.0, OUT_OF_REACH)
@@ -371,6 +381,29 @@ def face_forward(scene, times) -> np.ndarray:
     smooth = _smooth(head, grid)
     out = np.stack([np.interp(times, grid, smooth[:, i]) for i in range(3)], axis=1)
     return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def closeup_forward(scene, motion) -> np.ndarray:
+    """(T, 3) unit vectors: where the close-up camera sits from his head in the posed `motion` (a
+    clip's, gaze and all): `face_forward` turned by CLOSEUP_SHARE of his head's turn away from the base
+    motion's (its yaw and pitch), smoothed over CLOSEUP_SMOOTH_S. The same rule for every clip: it
+    follows most of a head turn, so his eyes stay in the close-up while he looks aside, and lags the
+    rest, so the turn still shows as a turn."""
+    times = np.asarray(motion.times, float)
+    base = base_motion(scene, times=times)
+    turned = [m.gaze_rig.look_frames(m.world(), "head")[:, :3, 2] for m in (base, motion)]
+    (yaw0, pitch0), (yaw1, pitch1) = (_yaw_pitch(f) for f in turned)
+    turn = np.stack([np.angle(np.exp(1j * (yaw1 - yaw0))), pitch1 - pitch0], axis=1)
+    near = np.exp(-0.5 * ((times[:, None] - times[None, :]) / CLOSEUP_SMOOTH_S) ** 2)   # any times: a still's too
+    turn = CLOSEUP_SHARE * (near @ turn) / near.sum(axis=1, keepdims=True)
+    yaw, pitch = _yaw_pitch(face_forward(scene, times))
+    yaw, pitch = yaw + turn[:, 0], np.clip(pitch + turn[:, 1], -1.2, 1.2)
+    return np.stack([np.cos(pitch) * np.sin(yaw), np.sin(pitch), np.cos(pitch) * np.cos(yaw)], axis=1)
+
+
+def _yaw_pitch(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(yaw, pitch) rad of unit vectors (T, 3): yaw about up from +z towards +x, pitch up from the horizon."""
+    return np.arctan2(forward[:, 0], forward[:, 2]), np.arcsin(np.clip(forward[:, 1], -1.0, 1.0))
 
 
 def _smooth(values: np.ndarray, times: np.ndarray, sigma_s: float = SMOOTH_S) -> np.ndarray:

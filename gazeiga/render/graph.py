@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.camera import auto_corner, face_forward, screen_points
+from gazeiga.anim.camera import auto_corner, closeup_forward, screen_points
 from gazeiga.anim.motion import Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import (
@@ -185,7 +185,7 @@ def inset_camera_poses(motion: Motion, head: np.ndarray, distance_m: float, forw
 def closeup_poses(scene, motion: Motion, head: np.ndarray, distance_m: float) -> np.ndarray:
     """(T, 4, 4) the face close-up of `scene` for the posed `motion` (head (T, 4): its head spheres),
     as the renderer draws it and the framing report measures it."""
-    return inset_camera_poses(motion, head, distance_m, face_forward(scene, motion.times))
+    return inset_camera_poses(motion, head, distance_m, closeup_forward(scene, motion))
 
 
 def rigid_node_spheres(dynamic: list, spheres: dict) -> np.ndarray:

@@ -51,16 +51,25 @@ FRIEND = ("friend", "person", [0.5, 1.7, 0.3], [1.8, 0.0, 4.5], [1.8, 0.0, 4.5])
 FAR_CAR = ("car", "car", [1.8, 1.45, 4.2], [-40.0, 0.0, 45.0], [-10.0, 0.0, 45.0])   # 45 m ahead, far to his right
 
 
-def test_a_far_target_does_not_shrink_him_the_near_ones_stay(tmp_path):
-    """Fitting the car 40 m to his right into the frame would show him a tenth of the frame high (the
-    tightest fit of every target did): the composer keeps him at least about a third and the near ones."""
+def test_a_far_target_is_worth_shrinking_him_to_a_fifth_not_further(tmp_path):
+    """The car 40 m to his right fits in the frame with him a fifth of its height (issue 35: a target is
+    worth that much of his size); the composer keeps it and the near ones, and him no smaller."""
     s = scene(tmp_path, BENT, SIGN, FRIEND, FAR_CAR)
     times = s.frame_times(10)
     uv, size, inside = camera.screen_points(s, times)
     assert inside[:, :4].all()
-    assert np.median(size) >= 0.3
-    assert inside[:, 4].mean() >= 0.9 and inside[:, 5].mean() >= 0.9          # the sign and the friend
-    assert inside[:, 6].mean() < 0.5                                        # the far car lets go, not him
+    assert size.min() >= 0.19 and np.median(size) < 0.3                     # traded, down to a fifth
+    assert inside[:, 4:].mean(axis=0).min() >= 0.9                          # the sign, the friend and the car
+
+
+def test_a_target_that_needs_him_under_a_fifth_is_let_go(tmp_path):
+    """A car 30 m to his right (70 degrees off his way) fits only with him a tenth of the frame high (the
+    tightest fit of every target did that): the composer keeps him a third high and lets it go."""
+    wide = ("car", "car", [1.8, 1.45, 4.2], [-30.0, 0.0, 8.0], [-30.0, 0.0, 8.0])
+    s = scene(tmp_path, BENT, SIGN, FRIEND, wide)
+    uv, size, inside = camera.screen_points(s, s.frame_times(10))
+    assert inside[:, :4].all() and size.min() >= 0.3
+    assert inside[:, 4].mean() >= 0.9 and inside[:, 5].mean() >= 0.9 and inside[:, 6].mean() < 0.5
 
 
 def test_the_close_up_corner_is_the_one_composed_for_and_hides_none_of_his_face(tmp_path):
