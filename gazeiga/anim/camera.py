@@ -11,7 +11,7 @@ target's path, never a genome), so both clips of a pair share them and raters co
 - `face_forward(scene, times)`: the direction the face close-up looks back from: where his face points
   in the base motion, smoothed (a take that looks down keeps eyes and mouth in the close-up); for the
   procedural man his body's horizontal forward (his face's, by construction).
-- `closeup_forward(scene, motion)`: the same turned with a damped share of his head's turn in the clip,
+- `closeup_forward(scene, motion)`: the same turned with a share of his head's turn in the clip,
   so the close-up sees his eyes while he looks aside.
 - `screen_points(scene, times, aspect)`: where he and each target are in the main view, for the
   close-up's corner and the framing report.
@@ -53,7 +53,9 @@ W_FRONT = 0.5                # the view from his front (from his side: half)
 OUT_OF_REACH = 50.0          # him not whole in the frame, or the camera under the ground
 W_STEP_TURN, W_STEP_ZOOM, W_STEP_MOVE = 0.03, 0.03, 0.5
 CLOSEUP_SHARE = 0.6          # the close-up turns with this share of his head's turn from the base motion
-CLOSEUP_SMOOTH_S = 0.25      # ... smoothed with this Gaussian sigma (s): no jolt with a quick glance
+                             # (the controller eases the turn in and out: no smoothing needed, and a frame
+                             # without gaze weight is seen from the base motion's direction exactly)
+CLOSEUP_BELOW_DEG = 20.0     # ... and it sinks at most this far below where the face points
 _SOLVED: dict = {}           # id(scene) -> (grid times, poses): one solve per scene
 
 
@@ -385,19 +387,24 @@ def face_forward(scene, times) -> np.ndarray:
 
 def closeup_forward(scene, motion) -> np.ndarray:
     """(T, 3) unit vectors: where the close-up camera sits from his head in the posed `motion` (a
-    clip's, gaze and all): `face_forward` turned by CLOSEUP_SHARE of his head's turn away from the base
-    motion's (its yaw and pitch), smoothed over CLOSEUP_SMOOTH_S. The same rule for every clip: it
-    follows most of a head turn, so his eyes stay in the close-up while he looks aside, and lags the
-    rest, so the turn still shows as a turn."""
+    clip's, gaze and all): `face_forward` turned by CLOSEUP_SHARE of the turn taking the base motion's
+    head forward to the clip's (about their common perpendicular), and never more than CLOSEUP_BELOW_DEG
+    further below his face than `face_forward` is (from low down his chest comes between the camera and
+    his face). The same rule for every clip: it follows most of a head turn, so his eyes stay in the
+    close-up while he looks aside, and not all of it, so the turn still shows as a turn; where the gaze
+    has no weight it is `face_forward`."""
     times = np.asarray(motion.times, float)
     base = base_motion(scene, times=times)
-    turned = [m.gaze_rig.look_frames(m.world(), "head")[:, :3, 2] for m in (base, motion)]
-    (yaw0, pitch0), (yaw1, pitch1) = (_yaw_pitch(f) for f in turned)
-    turn = np.stack([np.angle(np.exp(1j * (yaw1 - yaw0))), pitch1 - pitch0], axis=1)
-    near = np.exp(-0.5 * ((times[:, None] - times[None, :]) / CLOSEUP_SMOOTH_S) ** 2)   # any times: a still's too
-    turn = CLOSEUP_SHARE * (near @ turn) / near.sum(axis=1, keepdims=True)
-    yaw, pitch = _yaw_pitch(face_forward(scene, times))
-    yaw, pitch = yaw + turn[:, 0], np.clip(pitch + turn[:, 1], -1.2, 1.2)
+    before, after = (m.gaze_rig.look_frames(m.world(), "head")[:, :3, 2] for m in (base, motion))
+    axis = np.cross(before, after)
+    norm = np.linalg.norm(axis, axis=1, keepdims=True)
+    angle = CLOSEUP_SHARE * np.arctan2(norm[:, 0], (before * after).sum(axis=1))[:, None]
+    axis = axis / np.maximum(norm, 1e-12)
+    face = face_forward(scene, times)
+    turned = (face * np.cos(angle) + np.cross(axis, face) * np.sin(angle)
+              + axis * (axis * face).sum(axis=1, keepdims=True) * (1.0 - np.cos(angle)))   # Rodrigues
+    yaw, pitch = _yaw_pitch(turned)
+    pitch = np.maximum(pitch, np.minimum(_yaw_pitch(face)[1], 0.0) - np.radians(CLOSEUP_BELOW_DEG))
     return np.stack([np.cos(pitch) * np.sin(yaw), np.sin(pitch), np.cos(pitch) * np.cos(yaw)], axis=1)
 
 

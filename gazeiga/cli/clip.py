@@ -66,24 +66,25 @@ def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stil
         click.echo(curves_csv(animate(scene, genome, settings.fps)), nl=False)
     written = preview(scene, genome, settings, out=None if stills else out, curves=None if to_stdout else curves)
     if stills is not None:
-        written.append(_write_stills(scene, genome, settings, stills, out))
+        from gazeiga.anim.gaze import animate
+
+        gaze = animate(scene, genome, settings.fps)
+        written.append(_write_stills(scene, gaze, settings, stills, out))
     for path in written:
         click.echo(f"wrote {path}", err=to_stdout)
-    if stills is not None:       # the scene's framing over the whole clip, to see a bad one before a run
+    if stills is not None:       # the scene's framing over the whole clip and in this genome's keep phases
         from gazeiga.render.stills import framing_lines
 
-        for line in framing_lines(scene, settings):
+        for line in framing_lines(scene, settings, gaze, genome):
             click.echo(line, err=to_stdout)
     for path in (p for p in (bvh, gltf) if p is not None):
         _write_result(scene, genome, settings.fps, path, to_stdout)
 
 
-def _write_stills(scene, genome, settings, times, out):
-    from gazeiga.anim.gaze import animate
+def _write_stills(scene, gaze, settings, times, out):
     from gazeiga.render.stills import write_stills
 
-    result = animate(scene, genome, settings.fps)
-    return write_stills(scene, result.motion, settings, times, out, gaze=result)
+    return write_stills(scene, gaze.motion, settings, times, out, gaze=gaze)
 
 
 def _write_result(scene, genome, fps, path, to_stderr: bool):

@@ -154,13 +154,22 @@ def framing(scene: Scene, settings: RenderSettings, fps: float = 10.0) -> dict:
             "targets": {t.name: float(inside[:, 4 + i].mean()) for i, t in enumerate(scene.targets)}}
 
 
-def framing_lines(scene: Scene, settings: RenderSettings) -> list:
-    """The framing report as printed: him in view, his size, each target in view."""
+def framing_lines(scene: Scene, settings: RenderSettings, gaze=None, genome=None) -> list:
+    """The framing report as printed: him in view, his size, each target in view; given the clip's
+    gaze (`gazeiga.anim.gaze.GazeResult`) and genome, its keep phases' figures (`keep_framing`)."""
     f = framing(scene, settings)
     targets = ", ".join(f"{name} {share:.0%}" for name, share in f["targets"].items())
-    return [f"framing ({scene.camera.mode} camera{', close-up ' + closeup_corner(scene, settings) if settings.inset and scene.camera.closeup != 'off' else ''}): "
-            f"him in view {f['him']:.0%} of frames, {f['size']:.0%} of the frame's height (median)"
-            + (f"; targets in view: {targets}" if targets else "")]
+    lines = [f"framing ({scene.camera.mode} camera{', close-up ' + closeup_corner(scene, settings) if settings.inset and scene.camera.closeup != 'off' else ''}): "
+             f"him in view {f['him']:.0%} of frames, {f['size']:.0%} of the frame's height (median)"
+             + (f"; targets in view: {targets}" if targets else "")]
+    if gaze is not None and genome is not None:
+        k = keep_framing(scene, settings, gaze, genome)
+        gazed = " then ".join(dict.fromkeys(s.target for s in genome.shifts))
+        eyes = "" if k["eyes"] != k["eyes"] else f", both his eyes in the close-up {k['eyes']:.0%}"
+        lines.append(f"keep phase ({k['frames']} frames at {settings.fps:g} fps): the gazed target ({gazed}) in view "
+                     f"{k['target']:.0%} of them{eyes}" if k["frames"] else
+                     "keep phase: none in this genome (t_in = t_out)")
+    return lines
 
 
 SIDES = (("front", 0.0), ("left", 90.0), ("back", 180.0), ("right", 270.0))

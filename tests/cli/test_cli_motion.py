@@ -114,6 +114,10 @@ def test_preview_writes_stills_and_the_bvh_on_the_takes_skeleton(tmp_path):
     assert found, out
     him, size, *targets = (int(v) for v in found.groups())
     assert him == 100 and size >= 33 and min(targets) >= 90, out
+    # and the genome shown in its keep phase (2.9 to 4.3 s: 43 frames at 30 fps): the car, his eyes
+    kept = re.search(r"keep phase \((\d+) frames at 30 fps\): the gazed target \(car\) in view (\d+)% of them, "
+                     r"both his eyes in the close-up (\d+)%", out)
+    assert kept and [int(v) for v in kept.groups()] == [43, 100, 100], out
     assert Image.open(stills).size == (2 * 160 + 2, 120)
     exported, original = load_bvh(bvh), load_bvh(TAKE)
     assert exported.header == original.header and len(exported.lines) == len(original.lines)
