@@ -22,6 +22,17 @@ vertical field of view: it sees less across than the full-width frame). `--close
 corner, or off) measures the scenes with that close-up instead of their own.
 
 "Shows": at least MIN_PX pixels of its code.
+
+    .venv/bin/python benchmarks/bench_framing.py --layouts 50 [--genomes 4] [--seed 35] [--take T.bvh] [--check]
+
+measures layouts we did not choose instead (issue 35, `benchmarks/layouts.py`): N seeded scenes over the
+procedural walk, mocap-walk's take and tests/data/takes (and any --take), 2-4 targets around his path,
+and for each the first --genomes genomes of generation 0. By projection, at 10 fps: the gazed target's
+middle in the main view and clear of the close-up's rectangle in the keep phase (t_in to t_out); both
+irises facing the close-up's camera (`gazeiga.render.stills.eyes_seen`), as drawn and head-led (head
+blend 1) where he looks at most 75 degrees aside; him (head and chest) in view and his height share, all
+frames. `--check` renders layout 0's first case (coded, head-led) and sets the projection's figures
+beside the pixels'.
 """
 
 from __future__ import annotations
