@@ -209,4 +209,5 @@ def test_the_left_half_of_every_pair_is_match_a_and_the_right_half_match_b(tmp_p
         left, right_half = pair[:, top:top + h, :w], pair[:, top:top + h, right:right + w]
         for half, own, other in ((left, a, b), (right_half, b, a)):
             near, far = np.abs(half - own).mean(), np.abs(half - other).mean()
-            assert near < 0.5 * far, (m, near, far)
+            assert near < 0.7 * far, (m, near, far)   # swapped halves: near ~1.9x far (the close-up turns
+            # with 0.6 of his head's turn, so the two clips' close-ups differ less than when it stood still)
