@@ -77,7 +77,7 @@ def test_the_closeup_goes_where_the_scene_says(mocap, corner):
 
 @pytest.mark.gl
 def test_ground_off_shows_the_sky_below_the_horizon(mocap):
-    bare = dataclasses.replace(mocap, ground=None, props=(), digest=f"{mocap.digest}-bare")
+    bare = mocap.replaced(ground=None, props=(), digest=f"{mocap.digest}-bare")
     image = frame(bare, dataclasses.replace(SMALL, inset=False))
     sky = np.asarray(SKY) * 255
     assert (np.abs(image[-10:] - sky).sum(axis=2) < 30).mean() > 0.5   # the bottom rows: no ground
