@@ -13,7 +13,7 @@ import struct
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import write_glb
+from synthetic_gltf import sign_target, write_glb
 
 from gazeiga.anim.character import posed_mesh
 from gazeiga.anim.gaze import animate
@@ -38,16 +38,7 @@ yfov_deg = 45.0
 mesh = "r.glb"
 clip = "Idle"
 {keys}
-[[target]]
-name = "sign"
-body = "marker"
-size = [0.3, 2.0, 0.3]
-offset_min = [0.0, 1.6, 0.0]
-offset_max = [0.0, 1.6, 0.0]
-[[target.path]]
-t = 0.0
-position = [{x}, 0.0, {z}]
-"""
+""" + sign_target(1.6, ("{x}", 0.0, "{z}"))
 HEAD_LED = {"target": "sign", "offset": [0.0, 1.6, 0.0], "t_start": 0.3, "t_in": 1.0, "t_out": 2.2, "t_end": 2.8,
             "blend": {"eye": 1.0, "head": 1.0, "chest": 0.0}, "threshold": {"eye": 0.0, "head": 0.0, "chest": 15.0},
             "max": {"eye": 35.0, "head": 75.0, "chest": 30.0}}

@@ -27,7 +27,7 @@ from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.settings import RenderSettings
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from synthetic_gltf import ARKIT_LOOKS, VRM_LOOKS, write_glb  # noqa: E402
+from synthetic_gltf import ARKIT_LOOKS, VRM_LOOKS, sign_target, write_glb  # noqa: E402
 
 SCENE = """name = "eyes"
 duration_s = 3.0
@@ -39,16 +39,7 @@ closeup = "off"
 [character]
 mesh = "c.glb"
 {keys}
-[[target]]
-name = "sign"
-body = "marker"
-size = [0.3, 2.0, 0.3]
-offset_min = [0.0, 1.6, 0.0]
-offset_max = [0.0, 1.6, 0.0]
-[[target.path]]
-t = 0.0
-position = [1.93, 0.0, 2.3]
-"""
+""" + sign_target(1.6, (1.93, 0.0, 2.3))
 EYES_ONLY = {"target": "sign", "offset": [0.0, 1.6, 0.0], "t_start": 0.3, "t_in": 1.0, "t_out": 2.2, "t_end": 2.8,
              "blend": {"eye": 1.0, "head": 0.0, "chest": 0.0}, "threshold": {"eye": 0.0, "head": 30.0, "chest": 20.0},
              "max": {"eye": 35.0, "head": 75.0, "chest": 30.0}}
