@@ -288,3 +288,30 @@ offset_max = [0.0, {height}, 0.0]
 t = 0.0
 position = [{x}, {y}, {z}]
 """
+
+
+WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+def read_glb(raw: bytes) -> tuple:
+    """(JSON, binary chunk) of a GLB, read here (not by gazeiga's reader): the tests' own view of an export."""
+    length = struct.unpack("<I", raw[12:16])[0]
+    return json.loads(raw[20:20 + length]), raw[20 + length + 8:]
+
+
+def float_accessor(doc: dict, blob: bytes, k: int) -> np.ndarray:
+    """(count, width) float32 of a tightly packed float accessor, as gazeiga's writer lays them out."""
+    acc = doc["accessors"][k]
+    width = WIDTHS[acc["type"]]
+    start = doc["bufferViews"][acc["bufferView"]].get("byteOffset", 0) + acc.get("byteOffset", 0)
+    return np.frombuffer(blob, np.float32, acc["count"] * width, start).reshape(acc["count"], width)
+
+
+def gaze_clip(raw: bytes, name: str) -> tuple:
+    """(JSON, blob, key times (K,), {(node, path): (count, width) output}) of the GLB's animation `name`."""
+    doc, blob = read_glb(raw)
+    anim = next(a for a in doc["animations"] if a["name"] == name)
+    keys = float_accessor(doc, blob, anim["samplers"][0]["input"])[:, 0]
+    channels = {(c["target"]["node"], c["target"]["path"]): float_accessor(doc, blob, anim["samplers"][c["sampler"]]["output"])
+                for c in anim["channels"]}
+    return doc, blob, keys, channels

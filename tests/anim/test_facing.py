@@ -7,13 +7,10 @@ vertices) and on the GLB export by a forward kinematics of this file's own (not 
 
 from __future__ import annotations
 
-import json
-import struct
-
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import sign_target, write_glb
+from synthetic_gltf import float_accessor, gaze_clip, sign_target, write_glb
 
 from gazeiga.anim.character import posed_mesh
 from gazeiga.anim.gaze import animate
@@ -72,25 +69,11 @@ def export_faces(raw: bytes, head: str = "Head") -> tuple:
     "gazeiga gaze" clip by this test's own forward kinematics: each node's TRS (its channel's key where
     the clip has one), parents first, the head's world transform times its inverse bind matrix (the
     bind space, where the synthetic face looks along +z)."""
-    length = struct.unpack("<I", raw[12:16])[0]
-    doc = json.loads(raw[20:20 + length])
-    blob = raw[20 + length + 8:]
-
-    def read(k):
-        acc = doc["accessors"][k]
-        view = doc["bufferViews"][acc["bufferView"]]
-        width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc["type"]]
-        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-        return np.frombuffer(blob, np.float32, acc["count"] * width, start).reshape(acc["count"], width)
-
-    anim = next(a for a in doc["animations"] if a["name"] == ANIMATION_NAME)
-    keys = read(anim["samplers"][0]["input"])[:, 0]
-    channels = {(c["target"]["node"], c["target"]["path"]): read(anim["samplers"][c["sampler"]]["output"])
-                for c in anim["channels"]}
+    doc, blob, keys, channels = gaze_clip(raw, ANIMATION_NAME)
     parent = {c: n for n, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
     h = next(n for n, node in enumerate(doc["nodes"]) if node.get("name") == head)
     skin = doc["skins"][0]
-    ibm = read(skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
+    ibm = float_accessor(doc, blob, skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
     positions, faces = [], []
     for k in range(len(keys)):
         def world(n):

@@ -6,13 +6,10 @@ export, read back here by this file's own quaternion arithmetic."""
 
 from __future__ import annotations
 
-import json
-import struct
-
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import write_glb
+from synthetic_gltf import gaze_clip, write_glb
 
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.lookat import EyeRanges, RangeMap
@@ -64,20 +61,9 @@ def test_range_maps_per_direction_and_eye():
 
 
 def gaze_keys(raw: bytes) -> tuple:
-    """(key times, {node: (K, 4) (x, y, z, w) rotations}) of the export's gaze clip, read here."""
-    length = struct.unpack("<I", raw[12:16])[0]
-    doc, blob = json.loads(raw[20:20 + length]), raw[20 + length + 8:]
-
-    def read(k):
-        acc = doc["accessors"][k]
-        start = doc["bufferViews"][acc["bufferView"]].get("byteOffset", 0) + acc.get("byteOffset", 0)
-        width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc["type"]]
-        return np.frombuffer(blob, np.float32, acc["count"] * width, start).reshape(acc["count"], width)
-
-    anim = next(a for a in doc["animations"] if a["name"] == ANIMATION_NAME)
-    rotations = {c["target"]["node"]: read(anim["samplers"][c["sampler"]]["output"]) for c in anim["channels"]
-                 if c["target"]["path"] == "rotation"}
-    return read(anim["samplers"][0]["input"])[:, 0], rotations
+    """(key times, {node: (K, 4) (x, y, z, w) rotations}) of the export's gaze clip, read by the tests' reader."""
+    _, _, keys, channels = gaze_clip(raw, ANIMATION_NAME)
+    return keys, {node: out for (node, path), out in channels.items() if path == "rotation"}
 
 
 @pytest.mark.parametrize("version", ["0", "1"])

@@ -5,8 +5,6 @@ GLB export's gaze clip carries a weights channel. Issue 34: such characters kept
 
 from __future__ import annotations
 
-import json
-import struct
 import sys
 from pathlib import Path
 
@@ -27,7 +25,7 @@ from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.settings import RenderSettings
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from synthetic_gltf import ARKIT_LOOKS, VRM_LOOKS, sign_target, write_glb  # noqa: E402
+from synthetic_gltf import ARKIT_LOOKS, VRM_LOOKS, gaze_clip, sign_target, write_glb  # noqa: E402
 
 SCENE = """name = "eyes"
 duration_s = 3.0
@@ -58,19 +56,10 @@ def genome(scene, eye_blend: float = 1.0):
 
 def exported_weights(raw: bytes) -> tuple:
     """(key times, (K, M) weights) of the gaze clip's one weights channel, read from the GLB here."""
-    length = struct.unpack("<I", raw[12:16])[0]
-    doc, blob = json.loads(raw[20:20 + length]), raw[20 + length + 8:]
-
-    def read(k):
-        acc = doc["accessors"][k]
-        start = doc["bufferViews"][acc["bufferView"]].get("byteOffset", 0) + acc.get("byteOffset", 0)
-        return np.frombuffer(blob, np.float32, acc["count"], start)
-
-    anim = next(a for a in doc["animations"] if a["name"] == ANIMATION_NAME)
-    [channel] = [c for c in anim["channels"] if c["target"]["path"] == "weights"]
-    assert doc["nodes"][channel["target"]["node"]]["name"] == "Irises"
-    keys = read(anim["samplers"][channel["sampler"]]["input"])
-    return keys, read(anim["samplers"][channel["sampler"]]["output"]).reshape(len(keys), -1)
+    doc, _, keys, channels = gaze_clip(raw, ANIMATION_NAME)
+    [(node, weights)] = [(n, out) for (n, path), out in channels.items() if path == "weights"]
+    assert doc["nodes"][node]["name"] == "Irises"
+    return keys, weights.reshape(len(keys), -1)
 
 
 @pytest.mark.parametrize("shapes", ["vrm1", "vrm0", "arkit"])
