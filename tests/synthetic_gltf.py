@@ -315,3 +315,98 @@ def gaze_clip(raw: bytes, name: str) -> tuple:
     channels = {(c["target"]["node"], c["target"]["path"]): float_accessor(doc, blob, anim["samplers"][c["sampler"]]["output"])
                 for c in anim["channels"]}
     return doc, blob, keys, channels
+
+
+# A shot's set (metres, y up): a ground quad, an empty "Street" 6 m back holding an animated box "Car" that drives
+# along +x from x = -10 to 10 over 0-4 s (LINEAR), a static "Door" placed by a matrix (turned 30 degrees about y),
+# a "Camera" (perspective) that dollies along +x over 0-3 s (CUBICSPLINE) and turns 10 degrees at 2 s (STEP), and a
+# light. One animation per object, as Blender writes them.
+CAR_BOX = ((-2.1, 0.0, -0.9), (2.1, 1.4, 0.9))
+CAR_KEYS = ((0.0, -10.0), (4.0, 10.0))       # (t s, x m) in Street's frame
+STREET_Z = -6.0
+DOOR_BOX = ((-0.5, 0.0, -0.05), (0.5, 2.1, 0.05))
+DOOR_AT, DOOR_YAW_DEG = (4.0, 0.0, -3.0), 30.0
+CAMERA_FROM, CAMERA_TO, CAMERA_YAW_DEG = (0.0, 1.6, 8.0), (2.0, 1.6, 8.0), 10.0
+SET_YFOV, SET_ASPECT = 0.8, 1.5
+
+
+def _matrix(rotation: np.ndarray, translation) -> list:
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = rotation, translation
+    return m.T.ravel().tolist()                      # column-major
+
+
+def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = False) -> tuple[dict, bytes]:
+    """(glTF JSON, binary buffer) of the synthetic set; units: a root node scaling everything (100: a set
+    in centimetres read as metres); orphan: a node "Lost" in nodes[] that no scene holds."""
+    blob = _Blob()
+
+    def box_mesh(lo, hi, rgba) -> dict:
+        c, f = _box(lo, hi)
+        return {"primitives": [{"attributes": {"POSITION": blob.add(c, "VEC3", 5126, minmax=True)},
+                                "indices": blob.add(f.ravel(), "SCALAR", 5123), "material": len(materials)}]}, \
+            materials.append({"pbrMetallicRoughness": {"baseColorFactor": rgba}})
+
+    materials: list = []
+    ground = np.array([[-20, 0, -20], [20, 0, -20], [20, 0, 20], [-20, 0, 20]], np.float32)
+    meshes = [{"primitives": [{"attributes": {"POSITION": blob.add(ground, "VEC3", 5126, minmax=True),
+                                              "NORMAL": blob.add(np.tile([0, 1, 0], (4, 1)).astype(np.float32),
+                                                                 "VEC3", 5126)},
+                               "indices": blob.add(np.array([0, 2, 1, 0, 3, 2], np.uint16), "SCALAR", 5123),
+                               "material": 0}]}]
+    materials.append({"pbrMetallicRoughness": {"baseColorFactor": [0.45, 0.45, 0.42, 1.0]}})
+    meshes.append(box_mesh(*CAR_BOX, [0.9, 0.1, 0.1, 1.0])[0])
+    meshes.append(box_mesh(*DOOR_BOX, [0.2, 0.3, 0.8, 1.0])[0])
+    yaw = geometry.rot_y(np.radians(DOOR_YAW_DEG))
+    nodes = [{"name": "Ground", "mesh": 0}, {"name": "Street", "translation": [0, 0, STREET_Z], "children": [2]},
+             {"name": "Car", "mesh": 1, "translation": [CAR_KEYS[0][1], 0, 0]},
+             {"name": "Door", "mesh": 2, "matrix": _matrix(yaw, DOOR_AT)},
+             {"name": "Camera", "camera": 0, "translation": list(CAMERA_FROM)},
+             {"name": "Sun", "extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [3, 10, 2]}]
+    roots = list(range(len(nodes)))
+    roots.remove(2)
+    if units != 1.0:
+        nodes.append({"name": "Root", "scale": [units] * 3, "children": roots})
+        roots = [len(nodes) - 1]
+    if orphan:
+        nodes.append({"name": "Lost", "mesh": 2})
+    cam = ({"type": "perspective", "perspective": {"yfov": SET_YFOV, "aspectRatio": SET_ASPECT, "znear": 0.1}}
+           if camera == "perspective" else {"type": "orthographic",
+                                           "orthographic": {"xmag": 5, "ymag": 5, "znear": 0.1, "zfar": 100}})
+
+    def sampler(times, values, kind="LINEAR") -> dict:
+        return {"input": blob.add(np.asarray(times, np.float32), "SCALAR", 5126, minmax=True),
+                "output": blob.add(np.asarray(values, np.float32), "VEC3" if np.shape(values)[1] == 3 else "VEC4",
+                                   5126), "interpolation": kind}
+
+    (t0, x0), (t1, x1) = CAR_KEYS
+    car = {"name": "CarAction", "samplers": [sampler([t0, t1], [[x0, 0, 0], [x1, 0, 0]])],
+           "channels": [{"sampler": 0, "target": {"node": 2, "path": "translation"}}]}
+    a, b = np.array(CAMERA_FROM), np.array(CAMERA_TO)
+    zero = np.zeros(3)
+    q = geometry.quaternions(geometry.rot_y(np.radians(CAMERA_YAW_DEG)))      # (w, x, y, z)
+    camera_anim = {"name": "CameraAction", "samplers": [
+        sampler([0.0, 3.0], [zero, a, zero, zero, b, zero], "CUBICSPLINE"),
+        sampler([0.0, 2.0], [[0, 0, 0, 1], [q[1], q[2], q[3], q[0]]], "STEP")],
+        "channels": [{"sampler": 0, "target": {"node": 4, "path": "translation"}},
+                     {"sampler": 1, "target": {"node": 4, "path": "rotation"}}]}
+    doc = {"asset": {"version": "2.0", "generator": "gazeiga tests"}, "scene": 0, "scenes": [{"nodes": roots}],
+           "nodes": nodes, "meshes": meshes, "materials": materials, "cameras": [cam],
+           "extensionsUsed": ["KHR_lights_punctual"],
+           "extensions": {"KHR_lights_punctual": {"lights": [{"type": "directional", "intensity": 3.0}]}},
+           "animations": [car, camera_anim], "accessors": blob.accessors, "bufferViews": blob.views,
+           "buffers": [{"byteLength": len(blob.data)}]}
+    return doc, bytes(blob.data)
+
+
+def write_set(path, **kwargs) -> bytes:
+    raw = glb(*make_set(**kwargs))
+    path.write_bytes(raw)
+    return raw
+
+
+def car_position(t) -> np.ndarray:
+    """(T, 3) the car node's world origin at times t, from the constants above (hold after the last key)."""
+    (t0, x0), (t1, x1) = CAR_KEYS
+    x = np.interp(np.asarray(t, float), [t0, t1], [x0, x1])
+    return np.stack([x, np.zeros_like(x), np.full_like(x, STREET_Z)], axis=1)

@@ -76,9 +76,9 @@ def uri_bytes(path: Path, uri: str, what: str) -> bytes:
     return read_input(resolve_uri(path, uri), f"glTF {what}", registry.GLTF.max_bytes, error=MotionError)
 
 
-def load_document(path: Path):
-    """(the JSON document, the file's bytes, Buffers) of a .gltf, .glb or .vrm, checked."""
-    raw = read_input(path, "character (glTF)", registry.GLTF.max_bytes, error=MotionError)
+def load_document(path: Path, what: str = "character (glTF)"):
+    """(the JSON document, the file's bytes, Buffers) of a .gltf, .glb or .vrm (a `what`), checked."""
+    raw = read_input(path, what, registry.GLTF.max_bytes, error=MotionError)
     if raw[:4] == GLB_MAGIC:
         text, glb_bin = _glb_chunks(raw, path)
     elif raw.lstrip()[:1] == b"{":
