@@ -410,3 +410,34 @@ def car_position(t) -> np.ndarray:
     (t0, x0), (t1, x1) = CAR_KEYS
     x = np.interp(np.asarray(t, float), [t0, t1], [x0, x1])
     return np.stack([x, np.zeros_like(x), np.full_like(x, STREET_Z)], axis=1)
+
+
+SET_SCENE = """name = "shot"
+duration_s = 4.0
+[set]
+file = "set.glb"
+[camera]
+mode = "static"
+position = [0.0, 3.0, 10.0]
+look_at = [0.0, 1.0, -4.0]
+yfov_deg = 50.0
+closeup = "off"
+[character]
+height_m = 1.75
+[[character.path]]
+t = 0.0
+position = [0.0, 0.0, 2.0]
+heading_deg = 180.0
+"""
+CAR_TARGET = """[[target]]
+name = "car"
+node = "Car"
+"""
+
+
+def write_set_scene(folder, targets: str = CAR_TARGET, head: str = SET_SCENE, **set_kwargs):
+    """folder/set.glb (`make_set`) and folder/shot.toml: the procedural man at z = 2 facing the street (-z),
+    a static camera behind him, `targets` (default: the car by its node)."""
+    write_set(folder / "set.glb", **set_kwargs)
+    (folder / "shot.toml").write_text(head + targets)
+    return folder / "shot.toml"

@@ -124,9 +124,8 @@ def group(scene, times) -> tuple[np.ndarray, np.ndarray, int]:
         middle = geometry.apply(world[:, rig.index("head")], np.broadcast_to(centre, (len(times), 3)))
         his[:2], radii[:2] = [middle + 0.6 * radius * up, middle], [0.4 * radius, radius]
     for t in scene.targets:
-        middle = geometry.apply(t.pose(times), np.broadcast_to([0.0, t.size[1] / 2, 0.0], (len(times), 3)))
-        his.append(middle)
-        radii.append(0.5 * float(np.linalg.norm(t.size)))
+        his.append(t.middle(times))
+        radii.append(t.radius_m)
     return np.stack(his, axis=1), np.array(radii), 4
 
 

@@ -42,6 +42,7 @@ class PlacedScene:
     source = property(lambda self: self.scene.source)            # the scene file
     digest = property(lambda self: self.scene.digest)
     repeat_targets = property(lambda self: self.scene.repeat_targets)
+    set = property(lambda self: self.scene.set)                  # the shot's set, or None
     target_names = property(lambda self: self.scene.target_names)
 
     def target_index(self, name: str) -> int:

@@ -1,5 +1,5 @@
-"""The scene as plain data: camera, the character (walk | take | mesh) and his path, gaze targets,
-static props: what its file says, nothing derived.
+"""The scene as plain data: camera, the character (walk | take | mesh) and his path, gaze targets (on a
+path, or a node of the set), static props, the shot's set: what its file says, nothing derived.
 
 Built from a scene TOML file by `gazeiga.formats.scene_toml`; placed once by `gazeiga.anim.placed.place`
 (the base motion, the camera's solve, the head sphere), which everything downstream (motion, gaze,
@@ -201,6 +201,60 @@ class Target:
         poses = self.pose(t)
         return geometry.apply(poses, np.broadcast_to(np.asarray(offset, float), (len(poses), 3)))
 
+    def middle(self, t) -> np.ndarray:
+        """(T, 3) the middle of its body in the world (what a camera frames)."""
+        return self.gaze_point(t, [0.0, self.size[1] / 2, 0.0])
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * float(np.linalg.norm(self.size))
+
+
+@dataclass(frozen=True)
+class NodeTarget:
+    """A target that is a node of the scene's set (`[[target]] node = "Taxi"`): its object frame is the node's
+    world rotation and position (`SetFile.rigid`, its scale left out, so offsets are metres along its axes);
+    the set draws it. extent (2, 3): the box of its meshes in that frame (min, max)."""
+
+    name: str
+    node: str                 # its name in the set file
+    index: int                # its position in the set's nodes
+    file: object              # gazeiga.anim.shot_set.SetFile
+    extent: np.ndarray
+    offset_min: np.ndarray
+    offset_max: np.ndarray
+    body: str = "node"        # drawn by the set, not as a body
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.extent[1] - self.extent[0]
+
+    def pose(self, t) -> np.ndarray:
+        """(T, 4, 4) object-to-world at times t (T,)."""
+        return self.file.rigid(self.index, np.atleast_1d(np.asarray(t, float)))
+
+    def gaze_point(self, t, offset) -> np.ndarray:
+        poses = self.pose(t)
+        return geometry.apply(poses, np.broadcast_to(np.asarray(offset, float), (len(poses), 3)))
+
+    def middle(self, t) -> np.ndarray:
+        return self.gaze_point(t, self.extent.mean(axis=0))
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * float(np.linalg.norm(self.size))
+
+
+@dataclass(frozen=True)
+class ShotSet:
+    """The scene's [set]: the file as read (a `gazeiga.anim.shot_set.SetFile`), as the scene names it
+    (relative to the scene file) and where it was read from. Drawn at its own coordinates: its frame is
+    the scene's (metres, y up)."""
+
+    file: object
+    file_name: str
+    path: str
+
 
 @dataclass(frozen=True)
 class Prop:
@@ -224,6 +278,7 @@ class Scene:
     digest: str               # sha256 of the file bytes: part of every clip's content hash
     ground: tuple | None = GROUND_RGB   # the ground plane's colour, None: no ground plane
     repeat_targets: bool = False  # may a gaze shift look at the same target as the one before it
+    set: ShotSet | None = None    # the shot's own set ([set] file = ...), drawn around everything else
 
     @property
     def target_names(self) -> tuple:

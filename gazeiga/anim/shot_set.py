@@ -150,11 +150,16 @@ class SetFile:
         under, world = set(self.subtree(node)), self.worlds(times)
         out = [geometry.apply(world[:, p.joint][:, None], p.positions[None].astype(float))
                for p in self.mesh.rigid if p.joint in under]
-        for p in self.mesh.skinned:
-            if p.node in under:
-                m = np.einsum("vk,tvkab->tvab", p.weights, (world[:, p.joint_index] @ p.inverse_bind)[:, p.joints])
-                out.append(np.einsum("tvab,vb->tva", m[..., :3, :3], p.positions.astype(float)) + m[..., :3, 3])
+        out.extend(self.skinned(p, world)[0] for p in self.mesh.skinned if p.node in under)
         return out
+
+    def skinned(self, part, world: np.ndarray) -> tuple:
+        """((T, V, 3) positions, (T, V, 3) unit normals) of a skinned part posed by the nodes' world
+        transforms (T, N, 4, 4) (`worlds`): linear blend skinning."""
+        m = np.einsum("vk,tvkab->tvab", part.weights, (world[:, part.joint_index] @ part.inverse_bind)[:, part.joints])
+        positions = np.einsum("tvab,vb->tva", m[..., :3, :3], part.positions.astype(float)) + m[..., :3, 3]
+        normals = np.einsum("tvab,vb->tva", m[..., :3, :3], part.normals.astype(float))
+        return positions, normals / np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-12)
 
     def bounds(self, node: int, times) -> np.ndarray:
         """(T, 2, 3) the world box (min, max) of node `node`'s meshes and its descendants' at times (T,) s;

@@ -26,7 +26,7 @@ class InputFormat:
 
     name: str
     suffixes: tuple
-    kind: str                # "take" (a motion for a skeleton) | "character" (a mesh with its skeleton)
+    kind: str                # "take" (a motion for a skeleton) | "character" (a mesh with its skeleton) | "set"
     max_bytes: int
     read: str
     files: str
@@ -65,7 +65,9 @@ BVH = InputFormat("BVH", (".bvh",), "take", 64 << 20,   # a few minutes of 120 f
                   "gazeiga.formats.bvh_reader:load_bvh", "gazeiga.formats.registry:single_file")
 GLTF = InputFormat("glTF 2.0", (".glb", ".gltf", ".vrm"), "character", 64 << 20,   # each file: the .gltf, .bin, image
                    "gazeiga.formats.gltf_reader:load_gltf", "gazeiga.formats.gltf_reader:gltf_files")
-INPUTS = (BVH, GLTF)
+SET = InputFormat("glTF 2.0 set", (".glb", ".gltf"), "set", 64 << 20,      # a shot's set: [set] file = ...
+                  "gazeiga.formats.gltf_set:load_set", "gazeiga.formats.gltf_reader:gltf_files")
+INPUTS = (BVH, GLTF, SET)
 
 BVH_RESULT = ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:has_bvh", "gazeiga.formats.bvh_writer:bvh_motion",
                           "gazeiga.formats.bvh_writer:scene_bvh")

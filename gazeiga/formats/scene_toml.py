@@ -34,9 +34,11 @@ from gazeiga.anim.scene import (
     Character,
     KeyLines,
     MeshCharacter,
+    NodeTarget,
     Placement,
     Prop,
     Scene,
+    ShotSet,
     TakeCharacter,
     Target,
     WalkCharacter,
@@ -321,17 +323,71 @@ def _limits_and_colors(r: _Reader) -> tuple[dict, dict]:
     return limits, {k: cr.vector(k, lo=0.0, hi=1.0) for k in cr.table}
 
 
-def _read_target(r: _Reader, duration: float) -> Target:
+PATH_TARGET_KEYS = ("body", "size", "color", "smoothing_s", "path")
+
+
+def _read_target(r: _Reader, duration: float, shot: ShotSet | None) -> Target | NodeTarget:
+    if "node" in r.table:
+        return _read_node_target(r, shot)
     r.only("name", "body", "size", "color", "offset_min", "offset_max", "smoothing_s", "path")
-    name = r.text("name")
-    if not NAME_RE.match(name):
-        r.child("name", {}).fail(f"{name!r} must be lower-case letters, digits and _ (it is used in file names)")
-    lo, hi = r.vector("offset_min"), r.vector("offset_max")
-    if np.any(lo > hi):
-        r.child("offset_min", {}).fail(f"{lo.tolist()} must be <= offset_max {hi.tolist()} on every axis")
+    name = _target_name(r)
+    lo, hi = _offsets(r, None)
     return Target(name=name, body=r.text("body", choices=BODIES), size=r.vector("size", lo=0.01, hi=50.0),
                   color=r.vector("color", default=[0.8, 0.8, 0.8], lo=0.0, hi=1.0), offset_min=lo,
                   offset_max=hi, path=_read_path(r, "path", duration, r.number("smoothing_s", 0.0, 0.0, 2.0)))
+
+
+def _target_name(r: _Reader) -> str:
+    name = r.text("name")
+    if not NAME_RE.match(name):
+        r.child("name", {}).fail(f"{name!r} must be lower-case letters, digits and _ (it is used in file names)")
+    return name
+
+
+def _offsets(r: _Reader, default) -> tuple:
+    """(offset_min, offset_max) (3,) each, given or the `default` (2, 3) box (None: both required)."""
+    lo = r.vector("offset_min", ... if default is None else default[0].tolist())
+    hi = r.vector("offset_max", ... if default is None else default[1].tolist())
+    if np.any(lo > hi):
+        r.child("offset_min", {}).fail(f"{lo.tolist()} must be <= offset_max {hi.tolist()} on every axis")
+    return lo, hi
+
+
+def _read_node_target(r: _Reader, shot: ShotSet | None) -> NodeTarget:
+    """[[target]] node = "Taxi": a node of the set; its animated world pose is the path, its meshes' box in
+    its frame the default offset range (offset_min / offset_max override either side)."""
+    if shot is None:
+        r.child("node", {}).fail("names a node of the scene's set, and the scene has none; add [set] file = "
+                                 "\"set.glb\", or give the target a body, size and path instead")
+    for k in PATH_TARGET_KEYS:
+        if k in r.table:
+            r.child(k, {}).fail("is for a target on a path; a node target moves and is drawn as its node in the set: "
+                                "remove it (offset_min and offset_max may stay)")
+    r.only("name", "node", "offset_min", "offset_max")
+    name, node = _target_name(r), r.text("node")
+    try:
+        index = shot.file.index(node)
+    except GazeigaError as e:
+        r.child("node", {}).fail(str(e))
+    extent = shot.file.extent(index)
+    lo, hi = _offsets(r, extent)
+    return NodeTarget(name=name, node=node, index=index, file=shot.file, extent=extent, offset_min=lo, offset_max=hi)
+
+
+def _read_set(r: _Reader, folder: Path | None) -> ShotSet:
+    """[set] file = "set.glb" (.gltf with its .bin and images; relative to the scene file)."""
+    r.only("file")
+    name = r.text("file")
+    try:
+        reader = input_format(name, "set")
+    except GazeigaError as e:
+        r.child("file", {}).fail(str(e))
+    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    set_file = reader.load(path)
+    problem = set_file.units_problem()
+    if problem:
+        r.child("file", {}).fail(problem)
+    return ShotSet(set_file, name, str(path))
 
 
 def _read_prop(r: _Reader) -> Prop:
@@ -390,12 +446,14 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     """Validate a decoded TOML document and build the Scene (plain data: nothing placed); `lines` (from `key_lines`) lets errors
     name the line of the offending key; `folder`: where a motion file's relative path starts."""
     r = _Reader(file, data, "", lines)
-    r.only("name", "version", "duration_s", "repeat_targets", "camera", "character", "target", "prop", "ground")
+    r.only("name", "version", "duration_s", "repeat_targets", "camera", "character", "target", "prop", "ground",
+           "set")
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
+    shot = _read_set(r.child("set", r.raw("set")), folder) if "set" in r.table else None
     raw_character = r.raw("character", {})
     moving = isinstance(raw_character, dict) and ("motion" in raw_character or "mesh" in raw_character)
     camera = _read_camera(r.child("camera", r.raw("camera", ... if not moving else {})), moving, _version(r))
-    targets = tuple(_read_target(t, duration) for t in r.tables("target"))
+    targets = tuple(_read_target(t, duration, shot) for t in r.tables("target"))
     names = [t.name for t in targets]
     for i, n in enumerate(names):
         if n in names[:i]:
@@ -403,15 +461,18 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     character = _read_character(r.child("character", r.raw("character")), duration, folder)
     if character.files_digest:  # a clip's hash covers the take's (mesh's) bytes
         digest = hashlib.sha256(f"{digest}:{character.files_digest}".encode()).hexdigest()
+    if shot is not None:        # ... and the set's
+        digest = hashlib.sha256(f"{digest}:set:{shot.file.digest}".encode()).hexdigest()
     return Scene(name=r.text("name"), duration_s=duration, camera=camera, character=character,
                  targets=targets, props=tuple(_read_prop(p) for p in r.tables("prop", required=False)),
-                 source=file, digest=digest, ground=_read_ground(r),
-                 repeat_targets=r.flag("repeat_targets", False))
+                 source=file, digest=digest, ground=_read_ground(r, shot is None),
+                 repeat_targets=r.flag("repeat_targets", False), set=shot)
 
 
-def _read_ground(r: _Reader):
-    """ground = [r, g, b] (its colour) or "off" (no ground plane: a stage of props, or the sky)."""
-    value = r.raw("ground", list(GROUND_RGB))
+def _read_ground(r: _Reader, default_on: bool = True):
+    """ground = [r, g, b] (its colour) or "off" (no ground plane: a stage of props, or the sky); a scene with
+    a set has none unless it gives a colour (the set has its own ground)."""
+    value = r.raw("ground", list(GROUND_RGB) if default_on else "off")
     if value == "off":
         return None
     if isinstance(value, str):

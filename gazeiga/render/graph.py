@@ -19,6 +19,7 @@ from gazeiga.render.meshes import (
     head_sphere,
     humanoid_parts,
     marker_part,
+    merge_parts,
     static_part,
 )
 from gazeiga.render.settings import RenderSettings
@@ -84,7 +85,10 @@ class SceneGraph:
                          np.tan(np.radians(cam.yfov_deg) / 2))
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
+        self.set_static, self.set_moving = self._add_set(getattr(scene, "set", None))
         for t in scene.targets:
+            if t.body == "node":            # drawn by the set
+                continue
             if t.body == "person":
                 h = float(t.size[1])
                 parts = humanoid_parts(h / REFERENCE_HEIGHT_M, {**DEFAULT_COLORS, "shirt": tuple(t.color),
@@ -105,16 +109,53 @@ class SceneGraph:
         self.spheres[node] = local_sphere(part)
         return node
 
+    def _add_set(self, shot) -> tuple:
+        """(the set's still meshes as one node, main view only, or None; [(node, set node position)] of its
+        moving ones). A still mesh is drawn at its t = 0 world pose, baked into its vertices."""
+        if shot is None:
+            return None, []
+        f = shot.file
+        moving, still, world = set(f.animated()), [], f.worlds([0.0])
+        out = []
+        for p in f.mesh.rigid:
+            part = (p.positions, p.normals, p.colors.astype(float) / 255.0, p.faces)
+            if p.joint in moving:
+                out.append((self._add(part), p.joint))
+            else:
+                still.append(_posed(part, world[0, p.joint]))
+        for p in f.mesh.skinned:           # a character in the set stands as its skin has it at t = 0
+            positions, normals = f.skinned(p, world)
+            still.append((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces))
+        node = self._add(merge_parts(still)) if still else None
+        if node is not None:
+            self.main_only.add(node)         # as the ground: the close-up shows his head against the sky
+        return node, out
+
     def target_poses(self, times: np.ndarray) -> list:
-        """[(node, (T, 4, 4) world poses)] of every target node at these times (cached per times)."""
+        """[(node, (T, 4, 4) world poses)] of every target node and set mesh at these times (cached per times)."""
         key = times.tobytes()
         if key != self._times_key:
             out = [(node, t.pose(times)) for node, t in self.rigid]
+            if self.set_moving:
+                world = self.scene.set.file.worlds(times)
+                out.extend((node, world[:, j]) for node, j in self.set_moving)
+            if self.set_static is not None:
+                out.append((self.set_static, np.broadcast_to(np.eye(4), (len(times), 4, 4))))
             for i, (t, skeleton, nodes) in enumerate(self.people):
                 world = pedestrian_motion(t, times, i).world()
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses
+
+
+def _posed(part: tuple, world: np.ndarray) -> tuple:
+    """A part (positions, normals, colours, faces) moved by one (4, 4) transform (normals by its inverse
+    transpose, so a scaled node keeps them true)."""
+    positions, normals, colors, faces = part
+    normal = np.linalg.inv(world[:3, :3]).T
+    n = normals @ normal.T
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    return geometry.apply(world, positions.astype(float)), n, colors, faces
 
 
 def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:

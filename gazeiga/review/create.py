@@ -174,8 +174,9 @@ def _check_sequences(scene_path, scene, shifts: int) -> None:
 
 def _character_files(scene) -> list:
     """[(scene key, file name as the scene gives it, where it was read, kind)] of the character's motion and
-    mesh files."""
-    return list(scene.character.files())
+    mesh files, and of the set's."""
+    own = [("set.file", scene.set.file_name, scene.set.path, "set")] if scene.set is not None else []
+    return list(scene.character.files()) + own
 
 
 def _build(folder: Path, scene_bytes: bytes, config: RunConfig, scene, seed_genomes: tuple) -> None:
