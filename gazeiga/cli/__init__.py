@@ -13,7 +13,7 @@ import os
 for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
-from gazeiga.cli import character, clip, motion, run, serve, simulate, votes  # noqa: E402, F401 - registers the commands
+from gazeiga.cli import character, clip, motion, run, serve, shot, simulate, votes  # noqa: E402, F401 - registers the commands
 from gazeiga.cli.common import cli  # noqa: E402
 
 

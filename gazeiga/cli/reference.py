@@ -20,7 +20,7 @@ WIDTH = 100  # the width the help texts are wrapped to, whatever the terminal th
 # The groups of commands in the order a user meets them: one module of gazeiga/cli per group.
 GROUPS = (("gazeiga.cli.run", "Running a study"), ("gazeiga.cli.votes", "Rating"),
           ("gazeiga.cli.clip", "Single clips"), ("gazeiga.cli.motion", "Motion takes (BVH)"),
-          ("gazeiga.cli.character", "Characters (glTF)"),
+          ("gazeiga.cli.character", "Characters (glTF)"), ("gazeiga.cli.shot", "Your own shot (a set in glTF)"),
           ("gazeiga.cli.simulate", "Simulated raters"))
 BEGIN = "<!-- commands: made by `make docs` from the --help texts; change those, not this list -->"
 END = "<!-- end of commands -->"
