@@ -36,8 +36,12 @@ def shot(set_file, scene_out):
         click.echo(line)
     if scene_out:
         out = Path(scene_out)
-        name = os.path.relpath(Path(set_file).resolve(), out.resolve().parent)
-        atomic_write_text(out, starter_scene(f, Path(name).as_posix(), _scene_name(Path(set_file).stem)))
+        name = Path(os.path.relpath(Path(set_file).resolve(), out.resolve().parent))
+        if ".." in name.parts:          # a run copies only what is in its scene's folder or below
+            name = Path(set_file).resolve()
+            click.echo(f"note:      {set_file} is not in {out.resolve().parent} or below it: the scene names it by its "
+                       "full path, and a run needs it beside the scene (move both into one folder)")
+        atomic_write_text(out, starter_scene(f, name.as_posix(), _scene_name(Path(set_file).stem)))
         click.echo(f"wrote {out}: edit it, then start a run on it: gazeiga new RUN --scene {out}")
 
 

@@ -41,7 +41,7 @@ def test_the_starter_scene_loads_with_its_camera_and_every_animated_node_a_targe
     said = invoke("shot", tmp_path / "kerb set.glb", "--scene-out", out).output
     assert f"wrote {out}" in said and not list((tmp_path / "scenes").glob(".*"))     # no temp file left
     text = out.read_text()
-    assert 'file = "../kerb set.glb"' in text
+    assert f'file = "{tmp_path / "kerb set.glb"}"' in text and "note:      " in said     # outside: by its full path
     assert ('mode = "file"\nnode = "Camera"' in text) == ("file" in CAMERA_MODES)     # shotcam's keys, once read
     scene = place(load_scene(out))
     assert scene.target_names == ("car",) and scene.targets[0].node == "Car"        # not the camera

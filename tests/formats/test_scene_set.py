@@ -108,3 +108,20 @@ def test_a_run_copies_the_set_beside_its_scene(tmp_path):
     create_run(tmp_path / "run", scene_path, RunOptions(seed=3, ga=IGAConfig(generations=2)))
     assert (tmp_path / "run" / "set.glb").read_bytes() == (tmp_path / "in" / "set.glb").read_bytes()
     assert Run(tmp_path / "run").scene.set.file.names[2] == "Car"     # the copy reads back, with its digest
+
+
+def test_the_example_shot_is_the_scripts_set_and_loads(tmp_path):
+    """scenes/shot.toml reads scenes/sets/kerb-set.glb, which its script writes byte for byte (the file is
+    generated, not hand-edited)."""
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("make_kerb_set", root / "scenes" / "sets" / "make_kerb_set.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.kerb_set() == (root / "scenes" / "sets" / "kerb-set.glb").read_bytes()
+    scene = place(load_scene(root / "scenes" / "shot.toml"))
+    assert scene.target_names == ("taxi", "pedestrian", "sign", "door")
+    taxi = scene.targets[0]
+    np.testing.assert_allclose(taxi.gaze_point([0.0, 3.0, 6.0, 7.0], [0, 0, 0]),
+                               [[-25, 0, 1.75], [-2.5, 0, 1.75], [20, 0, 1.75], [20, 0, 1.75]], atol=1e-5)
