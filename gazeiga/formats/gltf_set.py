@@ -74,9 +74,9 @@ def _camera(doc, n: int, at: int, name: str, path: Path) -> SetCamera:
                           "it perspective in your editor (Blender: Camera > Lens > Type), or delete it, and export again")
     p = cam.perspective
     yfov, znear = p.yfov, p.znear
-    if not _positive(yfov) or yfov >= np.pi or not _positive(znear) or not (p.aspectRatio is None or
-                                                                         _positive(p.aspectRatio)) \
-            or not (p.zfar is None or (_positive(p.zfar) and p.zfar > znear)):
+    fine = (_positive(yfov) and yfov < np.pi and _positive(znear) and (p.aspectRatio is None or _positive(p.aspectRatio))
+            and (p.zfar is None or (_positive(p.zfar) and p.zfar > znear)))
+    if not fine:
         raise MotionError(f"{where}: yfov must be in (0, pi) rad, znear, aspectRatio and zfar positive, zfar > znear "
                           f"(got yfov {yfov!r}, znear {znear!r}, aspectRatio {p.aspectRatio!r}, zfar {p.zfar!r}); "
                           "export it again")

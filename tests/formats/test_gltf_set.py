@@ -130,3 +130,11 @@ def test_bad_input_is_one_line_naming_the_file_and_the_fix(tmp_path, edit, messa
     with pytest.raises(MotionError, match=message) as e:
         load_set(_gltf(tmp_path, edit))
     assert "\n" not in str(e.value)
+
+
+def test_a_set_over_the_size_cap_is_refused_unread(tmp_path):
+    path = tmp_path / "huge.glb"
+    with open(path, "wb") as f:
+        f.truncate((64 << 20) + 1)              # sparse: nothing is written, nor read
+    with pytest.raises(MotionError, match=r"huge\.glb: 64\.0 MB is too large for a set \(glTF\) \(at most 64 MB\)"):
+        load_set(path)

@@ -69,3 +69,15 @@ def test_the_still_set_is_drawn_and_the_procedural_ground_is_not(frames):
     door = project(np.array(sg.DOOR_AT) + np.array([[0.0, 1.0, 0.0]]))[0]
     r, g, b = frame[int(door[1]), int(door[0])]
     assert b > r + 40 and b > g + 30                           # the blue door
+
+
+def test_the_auto_camera_frames_him_and_the_node_targets_over_a_set():
+    """scenes/shot.toml (an auto camera, four node targets): the composer's framing report, from the scene alone."""
+    from gazeiga.render.stills import framing
+
+    root = Path(__file__).resolve().parents[2]
+    scene = place(load_scene(root / "scenes" / "shot.toml"))
+    report = framing(scene, RenderSettings(width=160, height=120, fps=10))
+    assert report["him"] == 1.0
+    assert set(report["targets"]) == {"taxi", "pedestrian", "sign", "door"}
+    assert min(report["targets"].values()) > 0.15         # each one in view for part of the clip, the taxi passing
