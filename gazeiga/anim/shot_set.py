@@ -144,10 +144,11 @@ class SetFile:
             out.add(k)
         return sorted(out)
 
-    def points(self, node: int, times) -> list:
-        """[(T, V, 3) world vertices of each mesh part on node `node` or under it] at times (T,) s (a skinned
-        part by its skin)."""
-        under, world = set(self.subtree(node)), self.worlds(times)
+    def points(self, node: int | None, times) -> list:
+        """[(T, V, 3) world vertices of each mesh part on node `node` or under it (None: every part)] at
+        times (T,) s (a skinned part by its skin)."""
+        world = self.worlds(times)
+        under = set(range(len(self.names))) if node is None else set(self.subtree(node))
         out = [geometry.apply(world[:, p.joint][:, None], p.positions[None].astype(float))
                for p in self.mesh.rigid if p.joint in under]
         out.extend(self.skinned(p, world)[0] for p in self.mesh.skinned if p.node in under)
@@ -182,8 +183,7 @@ class SetFile:
 
     def size_m(self) -> np.ndarray:
         """(3,) the world size (x, y, z) of all its meshes at t = 0 (zeros: no mesh)."""
-        roots = [k for k, p in enumerate(self.parents) if p < 0]
-        pts = [x for k in roots for x in self.points(k, [0.0])]
+        pts = self.points(None, [0.0])
         if not pts:
             return np.zeros(3)
         allp = np.concatenate(pts, axis=1)[0]
