@@ -182,8 +182,22 @@ class MeshCharacter:
 Character = WalkCharacter | TakeCharacter | MeshCharacter
 
 
+class _Aimed:
+    """What every kind of target answers from its `pose(t)` and `size`: a gaze point at an offset in its own
+    frame, and its bounding radius (what a camera frames)."""
+
+    def gaze_point(self, t, offset) -> np.ndarray:
+        """(T, 3) world position of `offset` (3,) given in this target's object frame."""
+        poses = self.pose(t)
+        return geometry.apply(poses, np.broadcast_to(np.asarray(offset, float), (len(poses), 3)))
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * float(np.linalg.norm(self.size))
+
+
 @dataclass(frozen=True)
-class Target:
+class Target(_Aimed):
     name: str
     body: str                 # car | person | marker | box
     size: np.ndarray          # (3,) m: x (width), y (height), z (length) in its own frame
@@ -196,22 +210,13 @@ class Target:
         """(T, 4, 4) object-to-world at times t (T,)."""
         return self.path.transforms(t)
 
-    def gaze_point(self, t, offset) -> np.ndarray:
-        """(T, 3) world position of `offset` (3,) given in this target's object frame."""
-        poses = self.pose(t)
-        return geometry.apply(poses, np.broadcast_to(np.asarray(offset, float), (len(poses), 3)))
-
     def middle(self, t) -> np.ndarray:
         """(T, 3) the middle of its body in the world (what a camera frames)."""
         return self.gaze_point(t, [0.0, self.size[1] / 2, 0.0])
 
-    @property
-    def radius_m(self) -> float:
-        return 0.5 * float(np.linalg.norm(self.size))
-
 
 @dataclass(frozen=True)
-class NodeTarget:
+class NodeTarget(_Aimed):
     """A target that is a node of the scene's set (`[[target]] node = "Taxi"`): its object frame is the node's
     world rotation and position (`SetFile.rigid`, its scale left out, so offsets are metres along its axes);
     the set draws it. extent (2, 3): the box of its meshes in that frame (min, max)."""
@@ -233,16 +238,8 @@ class NodeTarget:
         """(T, 4, 4) object-to-world at times t (T,)."""
         return self.file.rigid(self.index, np.atleast_1d(np.asarray(t, float)))
 
-    def gaze_point(self, t, offset) -> np.ndarray:
-        poses = self.pose(t)
-        return geometry.apply(poses, np.broadcast_to(np.asarray(offset, float), (len(poses), 3)))
-
     def middle(self, t) -> np.ndarray:
         return self.gaze_point(t, self.extent.mean(axis=0))
-
-    @property
-    def radius_m(self) -> float:
-        return 0.5 * float(np.linalg.norm(self.size))
 
 
 @dataclass(frozen=True)

@@ -85,7 +85,7 @@ class SceneGraph:
                          np.tan(np.radians(cam.yfov_deg) / 2))
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
-        self.set_static, self.set_moving = self._add_set(getattr(scene, "set", None))
+        self.set_static, self.set_moving = self._add_set(scene.set)
         for t in scene.targets:
             if t.body == "node":            # drawn by the set
                 continue
