@@ -125,3 +125,15 @@ def test_the_example_shot_is_the_scripts_set_and_loads(tmp_path):
     taxi = scene.targets[0]
     np.testing.assert_allclose(taxi.gaze_point([0.0, 3.0, 6.0, 7.0], [0, 0, 0]),
                                [[-25, 0, 1.75], [-2.5, 0, 1.75], [20, 0, 1.75], [20, 0, 1.75]], atol=1e-5)
+
+
+def test_a_node_with_no_mesh_is_a_point_target_at_its_origin(tmp_path):
+    """A node with no mesh in or under it (an empty, a light) is looked at at its origin: its offset range is
+    that point; one with meshes under it (Street holds the car) takes their box."""
+    scene = load_scene(sg.write_set_scene(tmp_path, sg.CAR_TARGET.replace('"Car"', '"Sun"')
+                                          + sg.CAR_TARGET.replace('"car"', '"street"').replace('"Car"', '"Street"')))
+    sun, street = scene.targets
+    np.testing.assert_array_equal([sun.offset_min, sun.offset_max], np.zeros((2, 3)))
+    np.testing.assert_allclose(sun.gaze_point([0.0, 3.0], [0, 0, 0]), [[3, 10, 2]] * 2)
+    np.testing.assert_allclose([street.offset_min, street.offset_max],
+                               np.array(sg.CAR_BOX) + [sg.CAR_KEYS[0][1], 0, 0], atol=1e-6)   # the car at t = 0
