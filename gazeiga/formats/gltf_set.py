@@ -19,6 +19,8 @@ from gazeiga.errors import MotionError
 from gazeiga.formats.gltf_data import load_document, uri_bytes
 from gazeiga.formats.gltf_reader import _clip, _mesh, _node, _scene_roots, _tree, _unique
 
+MORPHS = "morph targets (blend shapes) are ignored: each mesh keeps its base shape"
+
 
 def load_set(path: str | Path) -> SetFile:
     """Read a set file. MotionError (one line) when it cannot be used."""
@@ -39,6 +41,7 @@ def _set(doc, raw: bytes, buffers, path: Path) -> SetFile:
     nodes = tuple(_node(doc.nodes[n], n, path) for n in order)
     warnings: list = []
     mesh = _mesh(doc, buffers, order, position, nodes, path, warnings)
+    warnings = [MORPHS if w.startswith("morph targets") else w for w in warnings]   # no eyes by expressions here
     clip_notes: list = []               # the character reader's notes on scale keys: a set shows them
     clips = tuple(_clip(doc, a, k, buffers, position, path, clip_notes) for k, a in enumerate(doc.animations or []))
     kinds = tuple(_kind(doc, n) for n in order)

@@ -138,3 +138,18 @@ def test_a_set_over_the_size_cap_is_refused_unread(tmp_path):
         f.truncate((64 << 20) + 1)              # sparse: nothing is written, nor read
     with pytest.raises(MotionError, match=r"huge\.glb: 64\.0 MB is too large for a set \(glTF\) \(at most 64 MB\)"):
         load_set(path)
+
+
+def test_a_skinned_mesh_in_a_set_stands_as_its_skin_poses_it(tmp_path):
+    """A set holding a skinned character (the synthetic one): its skin at t = 0 as the reference linear blend
+    skinning (`anim.skin.skin_positions`) poses it, and the box of its node the box of those vertices."""
+    from gazeiga.anim.skin import skin_positions
+
+    sg.write_glb(tmp_path / "hero.glb")
+    s = load_set(tmp_path / "hero.glb")
+    part = s.mesh.skinned[0]
+    world = s.worlds([0.0])
+    positions, normals = s.skinned(part, world)
+    np.testing.assert_allclose(positions[0], skin_positions(part, world[0]), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(normals[0], axis=1), 1.0, atol=1e-9)
+    assert "skinned meshes are drawn in the pose their skin has at t = 0" in s.warnings
