@@ -392,7 +392,7 @@ def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = 
                      {"sampler": 1, "target": {"node": 4, "path": "rotation"}}]}
     doc = {"asset": {"version": "2.0", "generator": "gazeiga tests"}, "scene": 0, "scenes": [{"nodes": roots}],
            "nodes": nodes, "meshes": meshes, "materials": materials, "cameras": [cam],
-           "extensionsUsed": ["KHR_lights_punctual"],
+           "extensionsUsed": ["KHR_lights_punctual"], "extensionsRequired": ["KHR_lights_punctual"],   # as Blender
            "extensions": {"KHR_lights_punctual": {"lights": [{"type": "directional", "intensity": 3.0}]}},
            "animations": [car, camera_anim], "accessors": blob.accessors, "bufferViews": blob.views,
            "buffers": [{"byteLength": len(blob.data)}]}

@@ -20,8 +20,10 @@ GLB_MAGIC, JSON_CHUNK, BIN_CHUNK = b"glTF", 0x4E4F534A, 0x004E4942
 COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 MATRIX = {"MAT2": 2, "MAT3": 3, "MAT4": 4}     # columns
-# Extensions a file may require that change nothing we read.
-HARMLESS = {"KHR_materials_unlit", "KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_mesh_quantization"}
+# Extensions a file may require that change nothing we read (lights: a set's are listed and ignored; Blender's
+# exporter marks KHR_lights_punctual required).
+HARMLESS = {"KHR_materials_unlit", "KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_mesh_quantization",
+            "KHR_lights_punctual"}
 
 
 class Buffers:
