@@ -64,7 +64,7 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
                    extra: dict | None = None, limbs: bool = False, skin_all: bool = False, turned: bool = False,
                    head_rest_deg: float = 0.0, idle_yaw_deg: float = 0.0, eye_bones: bool = False,
-                   eye_shapes: str = "") -> tuple[dict, bytes]:
+                   eye_shapes: str = "", bound_yaw_deg: float = 0.0) -> tuple[dict, bytes]:
     """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: its head's nose
     at -z; turned: the whole character half a turn about up, facing -z with its left at -x, as VRM 0.x),
     standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y (about
@@ -72,7 +72,9 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     skin (inverse bind matrices) and clip show (a re-exported robot's). eye_shapes: two blue irises on
     the head's front, moved by morph targets: "vrm1" / "vrm0" (a VRM's look-at expressions, its
     extensions written here), "arkit" (eyeLook* shapes by name). skin_all: every bone is a joint of the
-    skin (as exporters list the deform bones), not only five."""
+    skin (as exporters list the deform bones), not only five. bound_yaw_deg: the character modelled and
+    bound turned so far about up from the file's +z (its mesh, its hips' rest and bind with it: a Ready
+    Player Me avatar's bind pose faces 9 deg off +Z)."""
     blob = _Blob()
     bones = BONES + (LIMB_BONES if limbs else ()) + (EYE_BONES if eye_bones else ())
     names = [b[0] for b in bones]
@@ -91,13 +93,18 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
         for k, (name, parent, t) in enumerate(bones):   # children in the rotated frame: y -> -z, z -> y
             if parent is not None:
                 nodes[k]["translation"] = [t[0] * unit, t[2] * unit, -t[1] * unit]
+    bound = geometry.rot_y(np.radians(bound_yaw_deg))
+    if bound_yaw_deg:
+        q = geometry.quaternions(bound)
+        nodes[hips]["rotation"] = [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
+        nodes[hips]["translation"] = (bound @ nodes[hips]["translation"]).tolist()
     world = _rest_world(nodes, bones, odd_axes)
     # The body: one box from the feet to the neck, its top on the chest; the head a box on the head.
     corners, faces = _box((-0.15, 0.0, -0.1), (0.15, 1.5, 0.1))
     hcorners, hfaces = _box((-0.1, 1.5, -0.1), (0.1, 1.75, 0.12 if nose_z > 0 else 0.1))
     if nose_z < 0:
         hcorners[:, 2] *= -1.0
-    positions = (np.concatenate([corners, hcorners]) * flip).astype(np.float32)
+    positions = (np.concatenate([corners, hcorners]) * flip @ bound.T).astype(np.float32)
     all_faces = np.concatenate([faces, hfaces + 8]).astype(np.uint16)
     skin_joints = [names.index(n) for n in ("Hips", "Chest", "Head", "Neck", "Spine")]
     skin_joints += [k for k in range(len(bones)) if skin_all and k not in skin_joints]
@@ -185,6 +192,26 @@ def parts_rig(name: str = "Robot") -> tuple[dict, bytes]:
     nodes += [{"name": f"{name}_{part}", "mesh": 0, "skin": 0} for part in ("Head", "ArmLeft", "ArmRight")]
     nodes.append({"name": "Armature", "children": [0, body, *parts]})
     doc["scenes"] = [{"nodes": [len(nodes) - 1]}]
+    return doc, data
+
+
+def posed_rest(arm_deg: float = 30.0, **kwargs) -> tuple[dict, bytes]:
+    """make_character(limbs=True, skin_all=True) whose nodes' rest TRS is a pose over its T-pose bind, as a
+    Ready Player Me "pose-standing" avatar's is: the hips rest in their bind pose, every other bone is
+    turned from its bind by a few degrees of its own, and the left shoulder by `arm_deg` about up, the arm
+    below it resting as bound. So the joints' mesh-to-root maps (rest world x inverse bind) agree on
+    nothing but the left arm's four (the shoulder's map, `arm_deg` off), while the skin's root, the hips,
+    says the mesh's frame is the file's."""
+    doc, data = make_character(limbs=True, skin_all=True, **kwargs)
+    names = [n["name"] for n in doc["nodes"]]
+    at_bind = {"Hips", "UpperArmL", "LowerArmL", "HandL"}
+    for k, (name, _, _) in enumerate(BONES + LIMB_BONES):
+        if name in at_bind:
+            continue
+        turn = (geometry.rot_y(np.radians(arm_deg)) if name == "ShoulderL" else
+                geometry.rot_y(np.radians(1.0 + k % 7)) @ geometry.rot_x(np.radians(1.0 + k % 3)))
+        q = geometry.quaternions(turn)
+        doc["nodes"][names.index(name)]["rotation"] = [float(q[1]), float(q[2]), float(q[3]), float(q[0])]
     return doc, data
 
 

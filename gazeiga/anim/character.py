@@ -367,8 +367,11 @@ def _face_axes(char: CharacterFile, skeleton: Skeleton, reference: np.ndarray, j
     head, rotations = joints["head"], reference[:, :3, :3]
     axes = _file_axes(char)
     declared = {"0": "-Z (VRM 0.x)", "1": "+Z (VRM 1.0)"}.get(char.vrm_version, "+Z (glTF's convention)")
-    how = f"the file's forward {declared}, carried by " + ("the skin's bind pose" if head in skin else
-                                                           "its nodes' rest pose")
+    how = f"the file's forward {declared}"
+    eyes = facing.eye_axes(reference, joints, axes)
+    if eyes is not None:
+        axes, how = eyes, f"its eye bones' left to right, within {facing.AGREE_DEG:.0f} deg of {how}"
+    how += ", carried by " + ("the skin's bind pose" if head in skin else "its nodes' rest pose")
     if face_forward is not None:
         axes, head_look = facing.given_face_axes(face_forward, rotations[head], axes[:, 1])
         how = "[character] face_forward"

@@ -48,16 +48,15 @@ class Facing:
 def reference_rotations(skeleton: Skeleton, rest: np.ndarray, parts) -> tuple:
     """((N, 3, 3) local rotations of the reference pose, {the skin joints}, {the skin joints whose rest is
     not their bind pose}). rest: (N, 3, 3) the nodes' rest local rotations; parts: skinned parts
-    (`joint_index`, `inverse_bind`). A skin's mesh-to-root map is the one most of its joints agree on
-    (rest world @ inverse bind), so a joint whose rest is not its bind pose is outvoted, not trusted: it
-    takes the rotation its inverse bind gives; every other node keeps its rest."""
+    (`joint_index`, `inverse_bind`). A skin's mesh-to-root map (rest world @ inverse bind) is its root
+    joint's (`_skin_root`), so a joint whose rest is not its bind pose is not trusted: it takes the
+    rotation its inverse bind gives under that map; every other node keeps its rest."""
     n = len(skeleton.names)
     rest_world = forward_kinematics(skeleton, np.eye(4)[None], rest[None])[0][:, :3, :3]
     skin, rebound = set(), {}
     for part in parts:
         maps = _rotations(rest_world[part.joint_index] @ part.inverse_bind[:, :3, :3])        # (S, 3, 3)
-        votes = (np.abs(maps[:, None] - maps[None]).max(axis=(2, 3)) < SAME_BIND).sum(axis=1)
-        mesh_to_root = maps[int(np.argmax(votes))]
+        mesh_to_root = maps[_skin_root(skeleton, part.joint_index)]
         outvoted = np.abs(maps - mesh_to_root).max(axis=(1, 2)) >= SAME_BIND
         if outvoted.any():
             binds = _rotations(mesh_to_root @ np.linalg.inv(part.inverse_bind[outvoted, :3, :3]))
@@ -71,6 +70,18 @@ def reference_rotations(skeleton: Skeleton, rest: np.ndarray, parts) -> tuple:
         local[j] = above.T @ rebound[j] if j in rebound else rest[j]
         world[j] = above @ local[j]
     return local, skin, rebound
+
+
+def _skin_root(skeleton: Skeleton, joint_index: np.ndarray) -> int:
+    """The position in joint_index of the skin's root: of its joints with no ancestor in the skin (the hips;
+    a mech's feet may be roots too), the one with the most skin joints below it. Its map says where the
+    mesh's frame is: a joint posed in the rest TRS moves its whole subtree's map, so the map most joints
+    agree on is a subtree's, and a posed arm's hand of 21 fingers outvotes the trunk's 7 joints (a Ready
+    Player Me avatar's rest pose over its T-pose bind), while the root rests where the mesh was bound."""
+    inside = {int(j) for j in joint_index}
+    above = [set(skeleton.ancestors(int(j))[1:]) & inside for j in joint_index]
+    roots = [k for k, a in enumerate(above) if not a]
+    return max(roots, key=lambda k: sum(int(joint_index[k]) in a for a in above))
 
 
 def _rotations(m: np.ndarray) -> np.ndarray:
@@ -101,6 +112,23 @@ def body_cues(world: np.ndarray, skeleton: Skeleton, joints: dict, up: np.ndarra
         if np.linalg.norm(flat) > 1e-6:
             out[name] = geometry.unit(flat)
     return out
+
+
+def eye_axes(world: np.ndarray, joints: dict, axes: np.ndarray) -> np.ndarray | None:
+    """(3, 3) the character's axes (left, up, forward) with left from its right eye bone to its left one
+    (world (J, 4, 4) the reference pose; axes: the file's, whose up is kept), or None: no eye bones, or
+    their left is not within AGREE_DEG of the file's (then the file's forward and the body's cross-check
+    decide). The eyes are the face's own cue: a mesh bound turned a few degrees from the file's forward
+    (a Ready Player Me avatar's bind pose faces 9 deg off +Z, its eyes and hips with it) faces with them."""
+    if "eye_l" not in joints or "eye_r" not in joints:
+        return None
+    up = axes[:, 1]
+    left = world[joints["eye_l"], :3, 3] - world[joints["eye_r"], :3, 3]
+    left = left - (left @ up) * up
+    if np.linalg.norm(left) < 1e-6 or geometry.unit(left) @ axes[:, 0] < np.cos(np.radians(AGREE_DEG)):
+        return None
+    left = geometry.unit(left)
+    return np.stack([left, up, np.cross(left, up)], axis=1)
 
 
 def angle_to_body(face: np.ndarray, cues: dict, up: np.ndarray) -> float:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import float_accessor, gaze_clip, sign_target, write_glb
+from synthetic_gltf import float_accessor, gaze_clip, glb, posed_rest, sign_target, write_glb
 
 from gazeiga.anim.character import posed_mesh
 from gazeiga.anim.gaze import animate
@@ -64,11 +64,11 @@ def drawn_face(source, motion, frame: int, nose: float = 1.0) -> tuple:
     return posed.mean(axis=0), posed[front].mean(axis=0) - posed[back].mean(axis=0)
 
 
-def export_faces(raw: bytes, head: str = "Head") -> tuple:
+def export_faces(raw: bytes, head: str = "Head", face=(0.0, 0.0, 1.0)) -> tuple:
     """(key times, head positions (K, 3), face directions (K, 3)) in the file's frame, from a GLB's
     "gazeiga gaze" clip by this test's own forward kinematics: each node's TRS (its channel's key where
     the clip has one), parents first, the head's world transform times its inverse bind matrix (the
-    bind space, where the synthetic face looks along +z)."""
+    bind space, where the synthetic face looks along `face`: +z unless it was bound turned)."""
     doc, blob, keys, channels = gaze_clip(raw, ANIMATION_NAME)
     parent = {c: n for n, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
     h = next(n for n, node in enumerate(doc["nodes"]) if node.get("name") == head)
@@ -89,7 +89,7 @@ def export_faces(raw: bytes, head: str = "Head") -> tuple:
             return m if n not in parent else world(parent[n]) @ m
         head_world = world(h)
         positions.append(head_world[:3, 3])
-        faces.append((head_world @ ibm)[:3, :3] @ [0.0, 0.0, 1.0])
+        faces.append((head_world @ ibm)[:3, :3] @ face)
     return keys, np.array(positions), np.array(faces)
 
 
@@ -108,6 +108,47 @@ def test_a_head_whose_rest_node_is_turned_about_looks_at_the_target_as_drawn_and
     kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
     misses = angle_deg(faces[kept], TARGET - heads[kept])
     assert kept.sum() >= 5 and misses.max() < 5.0, misses
+
+
+def test_a_rest_pose_over_a_t_pose_bind_faces_as_its_skin_root_says(tmp_path):
+    # A Ready Player Me "pose-standing" avatar's layout: every joint's rest is posed over its bind but the
+    # hips', and an arm turned 30 deg carries the largest group of joints that agree on a mesh-to-root map
+    # (there, a hand's 21 fingers). Taking the map most joints agree on turned the bind pose 30 deg from the
+    # file's +z while the face stayed on +z: a silent 30 deg miss, under the 45 deg the cross-check refuses.
+    (tmp_path / "r.glb").write_bytes(glb(*posed_rest(30.0)))
+    (tmp_path / "s.toml").write_text(SCENE.replace('clip = "Idle"\n', "").format(keys="", x=TARGET[0], z=TARGET[2]))
+    scene = place(load_scene(tmp_path / "s.toml"))
+    source = scene.motion_source
+    assert source.facing.angle_deg < 2.0, source.facing            # before: 30 deg
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    drawn = [drawn_face(source, gazed, k) for k in keep]
+    misses = angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn]))
+    assert misses.max() < 5.0, misses
+    keys, heads, faces = export_faces(GLB_RESULT.result(scene, genome, 10)[0])
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    assert angle_deg(faces[kept], TARGET - heads[kept]).max() < 5.0
+
+
+def test_a_character_bound_turned_from_plus_z_faces_where_its_eye_bones_say(tmp_path):
+    # A Ready Player Me avatar's mesh and bind pose face 9 deg off the file's +Z (its eyes and hips with
+    # them): the file's forward was taken as the face's, a silent miss of the turn (20 deg here), under the
+    # 45 deg the cross-check against the body refuses. The eye bones' left to right is the face's own cue.
+    scene = place(load_scene(robot(tmp_path, bound_yaw_deg=20.0, eye_bones=True, limbs=True)))
+    source = scene.motion_source
+    assert source.facing.angle_deg < 2.0 and "eye bones" in source.facing.how, source.facing   # before: 20 deg
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    drawn = [drawn_face(source, gazed, k) for k in keep]
+    misses = angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn]))
+    assert misses.max() < 5.0, misses
+    bound_face = [np.sin(np.radians(20.0)), 0.0, np.cos(np.radians(20.0))]
+    keys, heads, faces = export_faces(GLB_RESULT.result(scene, genome, 10)[0], face=bound_face)
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    place_r, place_t = source.placement[:3, :3], source.placement[:3, 3]     # the file's frame -> the scene's
+    assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 5.0
 
 
 def test_its_added_eyes_sit_in_its_face(tmp_path):
