@@ -7,9 +7,13 @@ the controller turns about; the target at its height, so no pitch).
     .venv/bin/python benchmarks/fetch_characters.py      # once: copies the corpus from local mirrors
     .venv/bin/python benchmarks/bench_characters.py [--sheets] [NAME ...]
 
-The face's forward in the head's frame is taken from the export's own first frame, independently of
-gazeiga's rig: the body's forward there (left from its left/right joints, up +y: forward = left x up),
-carried into the head's frame. A character is right when that face ends within 5 degrees of the target in
+The face's forward in the head's frame is taken from the pose the export's mesh was modelled in,
+independently of gazeiga's rig: each skin joint's bind pose (the inverse of its inverse bind matrix, in the
+mesh's frame), a node outside every skin at its rest TRS; there the body's forward (left from its left/right
+joints where the limbs leave the trunk, up the axis of that frame nearest its hips-to-head: forward = left x
+up), carried into the head's frame. Not a clip's first frame: an idle that starts with the head pitched
+(Kenney's leans its torso, which holds its head, 5 deg; the robot's Idle 3.3 deg) would count as a miss of a
+face that aims true. A character is right when that face ends within 5 degrees of the target in
 the keep phase (median over its frames), wrong when it does not (a silent wrong-way gaze), refused when
 gazeiga says in one line what to set; a refusal that names a scale is followed (the scale it gives) and
 the character measured with it. --sheets also writes each one's contact sheet (`gazeiga character FILE
@@ -94,8 +98,8 @@ def placed(file):
 
 
 def export_fk(raw: bytes, folder: Path):
-    """(names, parents, world (T, N, 4, 4) in the file's units, times (T,)) of the export's gaze clip, by a
-    forward kinematics of its own: each key's TRS (the clip has a key a frame) down the node tree."""
+    """(names, parents, world (T, N, 4, 4) in the file's units, times (T,), the export as read) of the
+    export's gaze clip, by a forward kinematics of its own: each key's TRS (a key a frame) down the tree."""
     (folder / "export.glb").write_bytes(raw)
     file = load_gltf(folder / "export.glb")
     clip = file.clip(ANIMATION_NAME)
@@ -111,19 +115,60 @@ def export_fk(raw: bytes, folder: Path):
     for j, p in enumerate(file.parents):
         if p >= 0:
             world[:, j] = world[:, p] @ local[:, j]
-    return file.names, file.parents, world, times
+    return file.names, file.parents, world, times, file
 
 
-def body_forward(names, parents, world0: np.ndarray) -> np.ndarray:
-    """(3,) the body's forward at one frame from where its limbs leave the trunk (its hips and shoulders:
-    the left/right joint pairs by name with no pair above them), up +y: left x up."""
-    skeleton = Skeleton(tuple(names), tuple(parents), np.zeros((len(names), 3)))
-    pairs = side_pairs(skeleton)
+def modelled_pose(file) -> np.ndarray:
+    """(N, 4, 4) every node as the mesh was modelled: a skin joint at its bind pose (inverse of its inverse
+    bind matrix: the mesh's frame), any other node at its rest TRS under its parent's modelled pose."""
+    t, q, sc = file.rest()
+    local = np.broadcast_to(np.eye(4), (len(file.nodes), 4, 4)).copy()
+    local[:, :3, :3] = geometry.quaternion_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)) * sc[:, None, :]
+    local[:, :3, 3] = t
+    bind = {}
+    for part in file.mesh.skinned:
+        for j, ibm in zip(part.joint_index, part.inverse_bind):
+            bind.setdefault(int(j), np.linalg.inv(ibm))
+    world = local.copy()
+    for j, p in enumerate(file.parents):
+        world[j] = bind[j] if j in bind else world[p] @ local[j] if p >= 0 else local[j]
+    return world
+
+
+def modelled_face(file, head: int) -> np.ndarray:
+    """(3,) the face's forward in the head's frame: the body's forward in the modelled pose (left from the
+    left/right pairs where the limbs leave the trunk, not the head's own; up the axis nearest from them
+    to the head), carried into the head's frame."""
+    world = modelled_pose(file)
+    skeleton = Skeleton(tuple(file.names), tuple(file.parents), np.zeros((len(file.names), 3)))
+    pairs = [p for p in side_pairs(skeleton) if head not in skeleton.ancestors(p[0])]
+    pairs = trunk_pairs(world[None], skeleton, pairs) if pairs else []
     if not pairs:
-        return np.array([0.0, 0.0, 1.0])
-    left = sum(geometry.unit(world0[a, :3, 3] - world0[b, :3, 3]) for a, b in trunk_pairs(world0[None], skeleton,
-                                                                                          pairs))
-    return geometry.unit(np.cross(left - left[1] * np.array([0, 1.0, 0]), [0.0, 1.0, 0.0]))
+        return geometry.unit(np.linalg.inv(world[head, :3, :3]) @ [0.0, 0.0, 1.0])
+    at = world[:, :3, 3]
+    left = sum(geometry.unit(at[a] - at[b]) for a, b in pairs)
+    rise = _head_rise(file, world, skeleton, head)
+    rise[np.argmax(np.abs(left))] = 0.0             # up: of the other two axes, the one the head rises along
+    up = np.zeros(3)
+    up[np.argmax(np.abs(rise))] = np.sign(rise[np.argmax(np.abs(rise))])
+    forward = geometry.unit(np.cross(left - (left @ up) * up, up))
+    return geometry.unit(np.linalg.inv(world[head, :3, :3]) @ forward)
+
+
+def _head_rise(file, world: np.ndarray, skeleton: Skeleton, head: int) -> np.ndarray:
+    """(3,) from the middle of the modelled mesh to the middle of the vertices the head (or a node below it)
+    carries most: the way up (a head joint may sit at the bottom of its head, Kenney's at its legs' height)."""
+    below = {j for j in range(len(file.names)) if head in skeleton.ancestors(j)}
+    points, on_head = [], []
+    for part in file.mesh.skinned:
+        points.append(part.positions)
+        on_head.append(np.isin(part.joint_index[part.joints[np.arange(len(part.joints)), part.weights.argmax(1)]],
+                               list(below)))
+    for part in file.mesh.rigid:
+        points.append(geometry.apply(world[part.joint], part.positions))
+        on_head.append(np.full(len(part.positions), part.joint in below))
+    points, on_head = np.concatenate(points), np.concatenate(on_head)
+    return points[on_head].mean(axis=0) - points.mean(axis=0)
 
 
 def head_share(source) -> tuple:
@@ -170,12 +215,11 @@ def measure(entry, work: Path, sheets: bool) -> dict:
                head=source.skeleton.names[rig.index("head")], chest=source.skeleton.names[rig.index("chest")],
                share=share)
     raw, _ = GLB_RESULT.result(scene, genome_from_dict(GENOME, GenomeSpace.from_scene(scene)), FPS)
-    names, parents, world, times = export_fk(raw, work)
+    names, parents, world, times, exported = export_fk(raw, work)
     head = list(names).index(source.file.names[carrier])
-    body = body_forward(names, parents, world[0])
-    face = world[0, head, :3, :3].T @ body                                    # the face in the head's frame
-    ours = source.rig.look_frames(source.sample([0.0]).world(), "head")[0, :3, 2]   # gazeiga's face, in the scene
-    ours_deg = np.degrees(np.arccos(np.clip(ours @ geometry.unit(source.placement[:3, :3] @ body), -1.0, 1.0)))
+    face = modelled_face(exported, head)                                   # the face in the head's frame
+    ours = source.rig.look[carrier][:, 2]                                  # gazeiga's, in the head's frame
+    ours_deg = np.degrees(np.arccos(np.clip(geometry.unit(ours) @ face, -1.0, 1.0)))
     target = np.linalg.inv(source.placement) @ np.array([*scene.targets[0].gaze_point(np.array([0.0]),
                                                                                    GENOME["offset"])[0], 1.0])
     target = target[:3] / source.scale
@@ -203,7 +247,7 @@ def _head_height(path: Path, keys: str, work: Path) -> float:
 
 
 def table(rows: list) -> str:
-    lines = ["| character | source | licence | clip | scale said | head / chest | eyes | gazeiga's face vs body deg "
+    lines = ["| character | source | licence | clip | scale said | head / chest | eyes | gazeiga's face vs the modelled body's deg "
              "| start, keep (max) deg | verdict |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["verdict"] == "refused":
