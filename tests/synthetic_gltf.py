@@ -215,6 +215,38 @@ def posed_rest(arm_deg: float = 30.0, **kwargs) -> tuple[dict, bytes]:
     return doc, data
 
 
+def rigid_parts(lean_deg: float = 5.0) -> tuple[dict, bytes]:
+    """(JSON, buffer) of a character of rigid parts animated node by node, as Kenney's platformer one: no
+    skin; boxes on `leg-left`/`leg-right` and `arm-left`/`arm-right`, its head part of the `torso` box (the
+    torso joint at its bottom, at the legs' height), modelled facing +z: its front at z = +0.2, its back at
+    -0.15. Its clip "idle" leans the torso forward `lean_deg` about its left (+x) at every key."""
+    blob = _Blob()
+    parts = {"leg-left": ((0.05, -0.2, -0.08), (0.2, 0.0, 0.08)), "leg-right": ((-0.2, -0.2, -0.08), (-0.05, 0.0, 0.08)),
+             "torso": ((-0.25, 0.0, -0.15), (0.25, 0.9, 0.2)), "arm-left": ((0.0, -0.3, -0.05), (0.1, 0.0, 0.05)),
+             "arm-right": ((-0.1, -0.3, -0.05), (0.0, 0.0, 0.05))}
+    at = {"leg-left": (0.12, 0.2, 0.0), "leg-right": (-0.12, 0.2, 0.0), "torso": (0.0, 0.2, 0.0),
+          "arm-left": (0.25, 0.5, 0.0), "arm-right": (-0.25, 0.5, 0.0)}
+    nodes = [{"name": "character", "children": [1]}, {"name": "root", "translation": [0.0, 0.0, 0.0], "children": [2, 3, 4]}]
+    meshes = []
+    for name in ("leg-left", "leg-right", "torso", "arm-left", "arm-right"):
+        corners, faces = _box(*parts[name])
+        meshes.append({"name": name, "primitives": [{"attributes": {"POSITION": blob.add(corners, "VEC3", 5126, minmax=True)},
+                                                     "indices": blob.add(faces.ravel(), "SCALAR", 5123)}]})
+        nodes.append({"name": name, "translation": list(at[name]), "mesh": len(meshes) - 1})
+    nodes[4]["children"] = [5, 6]
+    q = geometry.quaternions(geometry.rot_x(np.radians(lean_deg)))
+    keys = np.array([0.0, 0.5, 1.0], np.float32)
+    sampler = {"input": blob.add(keys, "SCALAR", 5126, minmax=True),
+               "output": blob.add(np.tile([q[1], q[2], q[3], q[0]], (3, 1)).astype(np.float32), "VEC4", 5126)}
+    data = bytes(blob.data) + b"\0" * (-len(blob.data) % 4)
+    doc = {"asset": {"version": "2.0", "generator": "gazeiga tests"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": nodes, "meshes": meshes, "accessors": blob.accessors, "bufferViews": blob.views,
+           "animations": [{"name": "idle", "samplers": [sampler],
+                           "channels": [{"sampler": 0, "target": {"node": 4, "path": "rotation"}}]}],
+           "buffers": [{"byteLength": len(data)}]}
+    return doc, data
+
+
 IRIS_SHIFT_M = 0.02       # how far a full look-at weight moves an iris
 VRM_LOOKS = {"lookLeft": (1.0, 0.0), "lookRight": (-1.0, 0.0), "lookUp": (0.0, 1.0), "lookDown": (0.0, -1.0)}
 ARKIT_LOOKS = {"eyeLookOutLeft": (0, 1.0, 0.0), "eyeLookInLeft": (0, -1.0, 0.0), "eyeLookInRight": (1, 1.0, 0.0),

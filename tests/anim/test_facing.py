@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import float_accessor, gaze_clip, glb, posed_rest, sign_target, write_glb
+from synthetic_gltf import float_accessor, gaze_clip, glb, posed_rest, rigid_parts, sign_target, write_glb
 
 from gazeiga.anim.character import posed_mesh
 from gazeiga.anim.gaze import animate
@@ -68,12 +68,14 @@ def export_faces(raw: bytes, head: str = "Head", face=(0.0, 0.0, 1.0)) -> tuple:
     """(key times, head positions (K, 3), face directions (K, 3)) in the file's frame, from a GLB's
     "gazeiga gaze" clip by this test's own forward kinematics: each node's TRS (its channel's key where
     the clip has one), parents first, the head's world transform times its inverse bind matrix (the
-    bind space, where the synthetic face looks along `face`: +z unless it was bound turned)."""
+    bind space, where the synthetic face looks along `face`: +z unless it was bound turned; a head
+    outside every skin: its own frame, as modelled)."""
     doc, blob, keys, channels = gaze_clip(raw, ANIMATION_NAME)
     parent = {c: n for n, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
     h = next(n for n, node in enumerate(doc["nodes"]) if node.get("name") == head)
-    skin = doc["skins"][0]
-    ibm = float_accessor(doc, blob, skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
+    skin = doc.get("skins", [{"joints": []}])[0]
+    ibm = np.eye(4) if h not in skin["joints"] else \
+        float_accessor(doc, blob, skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
     positions, faces = [], []
     for k in range(len(keys)):
         def world(n):
@@ -149,6 +151,32 @@ def test_a_character_bound_turned_from_plus_z_faces_where_its_eye_bones_say(tmp_
     kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
     place_r, place_t = source.placement[:3, :3], source.placement[:3, 3]     # the file's frame -> the scene's
     assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 5.0
+
+
+def test_rigid_parts_whose_clip_leans_the_head_aim_the_face_as_modelled(tmp_path):
+    # Kenney's platformer character: rigid parts, its head part of the torso, its idle leaning the torso
+    # 5 deg at its first key. The face is the torso's +z as modelled, not the first frame's level forward
+    # (the corpus measure that took the latter read 5.0 deg here; gazeiga's face ends on the target).
+    (tmp_path / "r.glb").write_bytes(glb(*rigid_parts(lean_deg=5.0)))
+    (tmp_path / "s.toml").write_text(SCENE.replace('clip = "Idle"', 'clip = "idle"').format(keys="", x=TARGET[0],
+                                                                                            z=TARGET[2]))
+    scene = place(load_scene(tmp_path / "s.toml"))
+    source = scene.motion_source
+    torso = source.rig.index("head")
+    assert source.skeleton.names[torso] == "torso" and source.facing.angle_deg < 0.5
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    misses = []
+    for k in keep:                       # as drawn: the torso box's front (z = 0.2) minus its back (-0.15)
+        box = posed_mesh(source, gazed, k)[2]
+        front, back = source.mesh.rigid[2].positions[:, 2] > 0, source.mesh.rigid[2].positions[:, 2] < 0
+        misses.append(angle_deg(box[front].mean(0) - box[back].mean(0), TARGET - gazed.world()[k, torso, :3, 3])[0])
+    assert max(misses) < 0.5, misses
+    keys, heads, faces = export_faces(GLB_RESULT.result(scene, genome, 10)[0], head="torso")
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    place_r, place_t = source.placement[:3, :3], source.placement[:3, 3]
+    assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 0.5
 
 
 def test_its_added_eyes_sit_in_its_face(tmp_path):
