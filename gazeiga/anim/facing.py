@@ -4,9 +4,10 @@ its body faces. Pure numpy.
 Derive: a node's rest TRS need not be the pose its skin and clip show (a re-exported robot's head node
 rest is turned half a turn about up, its inverse bind matrix and its clip's first key are not). So the
 reference pose that the face's axes are read in is the skin's bind pose (the mesh as it was modelled,
-facing the file's forward: glTF +Z, VRM 0.x -Z), and the rest TRS of a node outside every skin. Not the
-base motion's first frame itself: a clip's root carries its path and heading, and a take may start
-looking aside.
+facing the file's forward: glTF +Z, VRM 0.x -Z, or where its eye bones say, `eye_axes`), under the map
+its root joint gives (`_skin_root`), and the rest TRS of a node outside every skin. Not the base
+motion's first frame itself: a clip's root carries its path and heading, a take may start looking aside,
+and an idle may lean the head (Kenney's torso, which holds its head, 5 deg).
 
 Cross-check, in that pose and again at the base motion's first frame: the body's own facing (forward =
 left x up from its hips and shoulders; its toes). A face more than AGREE_DEG from it is an error naming
