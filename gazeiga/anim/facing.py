@@ -31,6 +31,7 @@ from gazeiga.errors import MotionError, Need
 AGREE_DEG = 45.0          # the face and the body's facing agree within this
 NECK_REACH_DEG = 90.0     # a head turned further from the trunk than this is not a look aside
 SAME_BIND = 1e-3          # two skin joints' mesh-to-root maps are one within this (a rotation's entries)
+EYES_APART_M = 0.005      # eye bones closer than this (horizontally, metres) say nothing of the face's left
 
 
 @dataclass(frozen=True)
@@ -117,16 +118,16 @@ def body_cues(world: np.ndarray, skeleton: Skeleton, joints: dict, up: np.ndarra
 
 def eye_axes(world: np.ndarray, joints: dict, axes: np.ndarray) -> np.ndarray | None:
     """(3, 3) the character's axes (left, up, forward) with left from its right eye bone to its left one
-    (world (J, 4, 4) the reference pose; axes: the file's, whose up is kept), or None: no eye bones, or
-    their left is not within AGREE_DEG of the file's (then the file's forward and the body's cross-check
-    decide). The eyes are the face's own cue: a mesh bound turned a few degrees from the file's forward
+    (world (J, 4, 4) the reference pose, metres; axes: the file's, whose up is kept), or None: no eye
+    bones, bones under EYES_APART_M apart, or their left not within AGREE_DEG of the file's (eyes mapped
+    the wrong way round: the file's forward and the body's cross-check decide then). The eyes are the face's own cue: a mesh bound turned a few degrees from the file's forward
     (a Ready Player Me avatar's bind pose faces 9 deg off +Z, its eyes and hips with it) faces with them."""
     if "eye_l" not in joints or "eye_r" not in joints:
         return None
     up = axes[:, 1]
     left = world[joints["eye_l"], :3, 3] - world[joints["eye_r"], :3, 3]
     left = left - (left @ up) * up
-    if np.linalg.norm(left) < 1e-6 or geometry.unit(left) @ axes[:, 0] < np.cos(np.radians(AGREE_DEG)):
+    if np.linalg.norm(left) < EYES_APART_M or geometry.unit(left) @ axes[:, 0] < np.cos(np.radians(AGREE_DEG)):
         return None
     left = geometry.unit(left)
     return np.stack([left, up, np.cross(left, up)], axis=1)

@@ -153,6 +153,12 @@ def test_a_character_bound_turned_from_plus_z_faces_where_its_eye_bones_say(tmp_
     assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 5.0
 
 
+def test_eye_bones_mapped_the_wrong_way_round_leave_the_face_to_the_files_forward(tmp_path):
+    keys = 'joints = { eye_l = "RightEye", eye_r = "LeftEye" }'
+    facing = place(load_scene(robot(tmp_path, keys, eye_bones=True, limbs=True))).motion_source.facing
+    assert "eye bones" not in facing.how and facing.angle_deg < 1.0, facing    # not turned half a turn, refused
+
+
 def test_rigid_parts_whose_clip_leans_the_head_aim_the_face_as_modelled(tmp_path):
     # Kenney's platformer character: rigid parts, its head part of the torso, its idle leaning the torso
     # 5 deg at its first key. The face is the torso's +z as modelled, not the first frame's level forward
