@@ -382,10 +382,11 @@ def _face_axes(char: CharacterFile, skeleton: Skeleton, reference: np.ndarray, j
     forward = rotations[head] @ look[head][:, 2]
     cues = facing.body_cues(reference, skeleton, joints, axes[:, 1])
     angle = facing.angle_to_body(forward, cues, axes[:, 1])
-    if face_forward is None and angle > facing.AGREE_DEG:
+    if face_forward is None and angle > facing.SQUARE_DEG:
         raise facing.refusal(f"{char.path}: its face (forward {facing.vector(forward)} in the file: {how}) is "
                              f"{angle:.0f} deg from where its body faces", cues,
-                             rotations[head].T @ geometry.unit(sum(cues.values())))
+                             rotations[head].T @ geometry.unit(sum(cues.values())),
+                             "turn it the wrong way" if angle > facing.AGREE_DEG else f"miss by up to {angle:.0f} deg")
     return axes, look, facing.Facing(forward, how, cues, angle)
 
 

@@ -10,8 +10,8 @@ motion's first frame itself: a clip's root carries its path and heading, a take 
 and an idle may lean the head (Kenney's torso, which holds its head, 5 deg).
 
 Cross-check, in that pose and again at the base motion's first frame: the body's own facing (forward =
-left x up from its hips and shoulders; its toes). A face more than AGREE_DEG from it is an error naming
-the key that settles it ([character] face_forward or joints), never used silently; at the first frame a
+left x up from its hips and shoulders; its toes). A face more than AGREE_DEG from it (SQUARE_DEG in
+the reference pose, which stands square) is an error naming the key that settles it ([character] face_forward or joints), never used silently; at the first frame a
 face turned from the body by up to a neck's reach (NECK_REACH_DEG) is a clip or take that starts
 looking aside: said, and used. A head outside every skin whose rest TRS is turned from what its clip
 shows is caught there, and face_forward (the error gives it) settles it.
@@ -29,6 +29,9 @@ from gazeiga.anim.rig import character_axes, side_pairs, words
 from gazeiga.errors import MotionError, Need
 
 AGREE_DEG = 45.0          # the face and the body's facing agree within this
+SQUARE_DEG = 5.0          # ... and within this in the pose the mesh was modelled in (a T- or A-pose, a rigid
+                          # model's rest stands square): more is a file's forward that is not its model's (a
+                          # mesh bound turned 9 deg), a miss of as much (the corpus bar: 5 deg)
 NECK_REACH_DEG = 90.0     # a head turned further from the trunk than this is not a look aside
 SAME_BIND = 1e-3          # two skin joints' mesh-to-root maps are one within this (a rotation's entries)
 EYES_APART_M = 0.005      # eye bones closer than this (horizontally, metres) say nothing of the face's left
@@ -158,11 +161,12 @@ def given_face_axes(face_forward, head_reference: np.ndarray, up: np.ndarray) ->
     return axes, np.stack([np.cross(head_up, f), head_up, f], axis=1)
 
 
-def refusal(lead: str, cues: dict, head_frame_face: np.ndarray) -> MotionError:
+def refusal(lead: str, cues: dict, head_frame_face: np.ndarray, miss: str = "turn it the wrong way") -> MotionError:
     """The one-line error of a face that disagrees with the body: what was found (lead), the body's cues,
-    and the keys that settle it (face_forward: the body's forward in the head's frame)."""
+    what a gaze would do (miss), and the keys that settle it (face_forward: the body's forward in the
+    head's frame)."""
     value = tuple(round(float(x), 2) + 0.0 for x in head_frame_face)
-    return MotionError(f"{lead} ({', '.join(cues)}), so a gaze would turn it the wrong way; give ",
+    return MotionError(f"{lead} ({', '.join(cues)}), so a gaze would {miss}; give ",
                        Need("character.face_forward", f"[character] face_forward = {vector(value)}", value=value),
                        " (the face's forward in the head's frame: here the body's) if the head is right, or name the "
                        "head in ", Need("character.joints", 'joints = { head = "..." }'), " if it is not")

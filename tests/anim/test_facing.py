@@ -153,6 +153,17 @@ def test_a_character_bound_turned_from_plus_z_faces_where_its_eye_bones_say(tmp_
     assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 5.0
 
 
+def test_a_character_bound_turned_without_eye_bones_is_refused_naming_face_forward(tmp_path):
+    # The same 20 deg, no eye bones to say so: the file's +z is 20 deg from its hips, shoulders and toes in
+    # its bind pose (which stands square), a silent 20 deg miss before; now refused, face_forward settles it.
+    path = robot(tmp_path, bound_yaw_deg=20.0, limbs=True)
+    with pytest.raises(SceneError, match=r"is 20 deg from where its body faces .*miss by up to 20 deg; give "
+                                         r"\[character\] face_forward = \[0, 0, 1\]"):        # in the head's frame
+        place(load_scene(path))
+    scene = place(load_scene(robot(tmp_path, "face_forward = [0.0, 0.0, 1.0]", bound_yaw_deg=20.0, limbs=True)))
+    assert scene.motion_source.facing.how == "[character] face_forward" and scene.motion_source.facing.angle_deg < 1.0
+
+
 def test_eye_bones_mapped_the_wrong_way_round_leave_the_face_to_the_files_forward(tmp_path):
     keys = 'joints = { eye_l = "RightEye", eye_r = "LeftEye" }'
     facing = place(load_scene(robot(tmp_path, keys, eye_bones=True, limbs=True))).motion_source.facing
