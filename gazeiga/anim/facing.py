@@ -10,10 +10,11 @@ motion's first frame itself: a clip's root carries its path and heading, a take 
 and an idle may lean the head (Kenney's torso, which holds its head, 5 deg).
 
 Cross-check, in that pose and again at the base motion's first frame: the body's own facing (forward =
-left x up from its hips and shoulders; its toes). A face more than AGREE_DEG from it (SQUARE_DEG in
-the reference pose, which stands square) is an error naming the key that settles it ([character] face_forward or joints), never used silently; at the first frame a
-face turned from the body by up to a neck's reach (NECK_REACH_DEG) is a clip or take that starts
-looking aside: said, and used. A head outside every skin whose rest TRS is turned from what its clip
+left x up from its hips and shoulders; its toes). A face more than SQUARE_DEG from it in the
+reference pose (which stands square), AGREE_DEG at the first frame, is an error naming the key that
+settles it ([character] face_forward or joints), never used silently; at the first frame a face turned
+from the body by up to a neck's reach (NECK_REACH_DEG) is a clip or take that starts looking aside:
+said, and used. A head outside every skin whose rest TRS is turned from what its clip
 shows is caught there, and face_forward (the error gives it) settles it.
 """
 
@@ -62,10 +63,10 @@ def reference_rotations(skeleton: Skeleton, rest: np.ndarray, parts) -> tuple:
     for part in parts:
         maps = _rotations(rest_world[part.joint_index] @ part.inverse_bind[:, :3, :3])        # (S, 3, 3)
         mesh_to_root = maps[_skin_root(skeleton, part.joint_index)]
-        outvoted = np.abs(maps - mesh_to_root).max(axis=(1, 2)) >= SAME_BIND
-        if outvoted.any():
-            binds = _rotations(mesh_to_root @ np.linalg.inv(part.inverse_bind[outvoted, :3, :3]))
-            for j, bind in zip(part.joint_index[outvoted], binds):
+        posed = np.abs(maps - mesh_to_root).max(axis=(1, 2)) >= SAME_BIND     # resting off their bind pose
+        if posed.any():
+            binds = _rotations(mesh_to_root @ np.linalg.inv(part.inverse_bind[posed, :3, :3]))
+            for j, bind in zip(part.joint_index[posed], binds):
                 if int(j) not in skin:            # a joint of several skins: the first one says
                     rebound[int(j)] = bind
         skin.update(int(j) for j in part.joint_index)
@@ -123,8 +124,9 @@ def eye_axes(world: np.ndarray, joints: dict, axes: np.ndarray) -> np.ndarray | 
     """(3, 3) the character's axes (left, up, forward) with left from its right eye bone to its left one
     (world (J, 4, 4) the reference pose, metres; axes: the file's, whose up is kept), or None: no eye
     bones, bones under EYES_APART_M apart, or their left not within AGREE_DEG of the file's (eyes mapped
-    the wrong way round: the file's forward and the body's cross-check decide then). The eyes are the face's own cue: a mesh bound turned a few degrees from the file's forward
-    (a Ready Player Me avatar's bind pose faces 9 deg off +Z, its eyes and hips with it) faces with them."""
+    the wrong way round: the file's forward and the body's cross-check decide then). The eyes are the
+    face's own cue: a mesh bound turned a few degrees from the file's forward (a Ready Player Me avatar's
+    bind pose faces 9 deg off +Z, its eyes and hips with it) faces with them."""
     if "eye_l" not in joints or "eye_r" not in joints:
         return None
     up = axes[:, 1]
