@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from synthetic_gltf import float_accessor, gaze_clip, sign_target, write_glb
+from synthetic_gltf import float_accessor, gaze_clip, glb, posed_rest, rigid_parts, sign_target, write_glb
 
 from gazeiga.anim.character import posed_mesh
 from gazeiga.anim.gaze import animate
@@ -64,16 +64,18 @@ def drawn_face(source, motion, frame: int, nose: float = 1.0) -> tuple:
     return posed.mean(axis=0), posed[front].mean(axis=0) - posed[back].mean(axis=0)
 
 
-def export_faces(raw: bytes, head: str = "Head") -> tuple:
+def export_faces(raw: bytes, head: str = "Head", face=(0.0, 0.0, 1.0)) -> tuple:
     """(key times, head positions (K, 3), face directions (K, 3)) in the file's frame, from a GLB's
     "gazeiga gaze" clip by this test's own forward kinematics: each node's TRS (its channel's key where
     the clip has one), parents first, the head's world transform times its inverse bind matrix (the
-    bind space, where the synthetic face looks along +z)."""
+    bind space, where the synthetic face looks along `face`: +z unless it was bound turned; a head
+    outside every skin: its own frame, as modelled)."""
     doc, blob, keys, channels = gaze_clip(raw, ANIMATION_NAME)
     parent = {c: n for n, node in enumerate(doc["nodes"]) for c in node.get("children", [])}
     h = next(n for n, node in enumerate(doc["nodes"]) if node.get("name") == head)
-    skin = doc["skins"][0]
-    ibm = float_accessor(doc, blob, skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
+    skin = doc.get("skins", [{"joints": []}])[0]
+    ibm = np.eye(4) if h not in skin["joints"] else \
+        float_accessor(doc, blob, skin["inverseBindMatrices"])[skin["joints"].index(h)].reshape(4, 4).T
     positions, faces = [], []
     for k in range(len(keys)):
         def world(n):
@@ -89,7 +91,7 @@ def export_faces(raw: bytes, head: str = "Head") -> tuple:
             return m if n not in parent else world(parent[n]) @ m
         head_world = world(h)
         positions.append(head_world[:3, 3])
-        faces.append((head_world @ ibm)[:3, :3] @ [0.0, 0.0, 1.0])
+        faces.append((head_world @ ibm)[:3, :3] @ face)
     return keys, np.array(positions), np.array(faces)
 
 
@@ -108,6 +110,90 @@ def test_a_head_whose_rest_node_is_turned_about_looks_at_the_target_as_drawn_and
     kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
     misses = angle_deg(faces[kept], TARGET - heads[kept])
     assert kept.sum() >= 5 and misses.max() < 5.0, misses
+
+
+def test_a_rest_pose_over_a_t_pose_bind_faces_as_its_skin_root_says(tmp_path):
+    # A Ready Player Me "pose-standing" avatar's layout: every joint's rest is posed over its bind but the
+    # hips', and an arm turned 30 deg carries the largest group of joints that agree on a mesh-to-root map
+    # (there, a hand's 21 fingers). Taking the map most joints agree on turned the bind pose 30 deg from the
+    # file's +z while the face stayed on +z: a silent 30 deg miss, under the 45 deg the cross-check refuses.
+    (tmp_path / "r.glb").write_bytes(glb(*posed_rest(30.0)))
+    (tmp_path / "s.toml").write_text(SCENE.replace('clip = "Idle"\n', "").format(keys="", x=TARGET[0], z=TARGET[2]))
+    scene = place(load_scene(tmp_path / "s.toml"))
+    source = scene.motion_source
+    assert source.facing.angle_deg < 2.0, source.facing            # before: 30 deg
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    drawn = [drawn_face(source, gazed, k) for k in keep]
+    misses = angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn]))
+    assert misses.max() < 5.0, misses
+    keys, heads, faces = export_faces(GLB_RESULT.result(scene, genome, 10)[0])
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    assert angle_deg(faces[kept], TARGET - heads[kept]).max() < 5.0
+
+
+def test_a_character_bound_turned_from_plus_z_faces_where_its_eye_bones_say(tmp_path):
+    # A Ready Player Me avatar's mesh and bind pose face 9 deg off the file's +Z (its eyes and hips with
+    # them): the file's forward was taken as the face's, a silent miss of the turn (20 deg here), under the
+    # 45 deg the cross-check against the body refuses. The eye bones' left to right is the face's own cue.
+    scene = place(load_scene(robot(tmp_path, bound_yaw_deg=20.0, eye_bones=True, limbs=True)))
+    source = scene.motion_source
+    assert source.facing.angle_deg < 2.0 and "eye bones" in source.facing.how, source.facing   # before: 20 deg
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    drawn = [drawn_face(source, gazed, k) for k in keep]
+    misses = angle_deg(np.array([f for _, f in drawn]), TARGET - np.array([c for c, _ in drawn]))
+    assert misses.max() < 5.0, misses
+    bound_face = [np.sin(np.radians(20.0)), 0.0, np.cos(np.radians(20.0))]
+    keys, heads, faces = export_faces(GLB_RESULT.result(scene, genome, 10)[0], face=bound_face)
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    place_r, place_t = source.placement[:3, :3], source.placement[:3, 3]     # the file's frame -> the scene's
+    assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 5.0
+
+
+def test_a_character_bound_turned_without_eye_bones_is_refused_naming_face_forward(tmp_path):
+    # The same 20 deg, no eye bones to say so: the file's +z is 20 deg from its hips, shoulders and toes in
+    # its bind pose (which stands square), a silent 20 deg miss before; now refused, face_forward settles it.
+    path = robot(tmp_path, bound_yaw_deg=20.0, limbs=True)
+    with pytest.raises(SceneError, match=r"is 20 deg from where its body faces .*miss by up to 20 deg; give "
+                                         r"\[character\] face_forward = \[0, 0, 1\]"):        # in the head's frame
+        place(load_scene(path))
+    scene = place(load_scene(robot(tmp_path, "face_forward = [0.0, 0.0, 1.0]", bound_yaw_deg=20.0, limbs=True)))
+    assert scene.motion_source.facing.how == "[character] face_forward" and scene.motion_source.facing.angle_deg < 1.0
+
+
+def test_eye_bones_mapped_the_wrong_way_round_leave_the_face_to_the_files_forward(tmp_path):
+    keys = 'joints = { eye_l = "RightEye", eye_r = "LeftEye" }'
+    facing = place(load_scene(robot(tmp_path, keys, eye_bones=True, limbs=True))).motion_source.facing
+    assert "eye bones" not in facing.how and facing.angle_deg < 1.0, facing    # not turned half a turn, refused
+
+
+def test_rigid_parts_whose_clip_leans_the_head_aim_the_face_as_modelled(tmp_path):
+    # Kenney's platformer character: rigid parts, its head part of the torso, its idle leaning the torso
+    # 5 deg at its first key. The face is the torso's +z as modelled, not the first frame's level forward
+    # (the corpus measure that took the latter read 5.0 deg here; gazeiga's face ends on the target).
+    (tmp_path / "r.glb").write_bytes(glb(*rigid_parts(lean_deg=5.0)))
+    (tmp_path / "s.toml").write_text(SCENE.replace('clip = "Idle"', 'clip = "idle"').format(keys="", x=TARGET[0],
+                                                                                            z=TARGET[2]))
+    scene = place(load_scene(tmp_path / "s.toml"))
+    source = scene.motion_source
+    torso = source.rig.index("head")
+    assert source.skeleton.names[torso] == "torso" and source.facing.angle_deg < 0.5
+    genome = genome_from_dict(HEAD_LED, GenomeSpace.from_scene(scene))
+    gazed = animate(scene, genome, 10).motion
+    keep = [k for k, t in enumerate(gazed.times) if KEEP[0] <= t <= KEEP[1]]
+    misses = []
+    for k in keep:                       # as drawn: the torso box's front (z = 0.2) minus its back (-0.15)
+        box = posed_mesh(source, gazed, k)[2]
+        front, back = source.mesh.rigid[2].positions[:, 2] > 0, source.mesh.rigid[2].positions[:, 2] < 0
+        misses.append(angle_deg(box[front].mean(0) - box[back].mean(0), TARGET - gazed.world()[k, torso, :3, 3])[0])
+    assert max(misses) < 0.5, misses
+    keys, heads, faces = export_faces(GLB_RESULT.result(scene, genome, 10)[0], head="torso")
+    kept = (keys >= KEEP[0]) & (keys <= KEEP[1])
+    place_r, place_t = source.placement[:3, :3], source.placement[:3, 3]
+    assert angle_deg(faces[kept] @ place_r.T, TARGET - (heads[kept] @ place_r.T + place_t)).max() < 0.5
 
 
 def test_its_added_eyes_sit_in_its_face(tmp_path):
