@@ -34,6 +34,12 @@ def glb_motion(scene, fps: float) -> Motion:
 def scene_glb(scene, base: Motion, gazed: Motion, fps: float) -> tuple[bytes, list]:
     """(GLB bytes, notes): the placed scene's mesh character with the gazed motion `gazed` (made from `base`,
     at `glb_motion`'s times) added as one animation."""
+    data, blob, notes = scene_gltf(scene, base, gazed, fps)
+    return glb_bytes(data, bytes(blob)), notes
+
+
+def scene_gltf(scene, base: Motion, gazed: Motion, fps: float) -> tuple[dict, bytearray, list]:
+    """(glTF JSON, its one buffer, notes) of `scene_glb`'s file (the shot export adds it to a set)."""
     source = scene.motion_source
     path = scene.character.mesh_path
     doc, raw, buffers = load_document(Path(path))
@@ -41,7 +47,7 @@ def scene_glb(scene, base: Motion, gazed: Motion, fps: float) -> tuple[bytes, li
         raise GazeigaError(f"{path}: the character file changed since the scene was read; run the command again")
     times = base.times
     data = json.loads(json.dumps(doc.raw))        # a copy to add to
-    blob = _one_buffer(data, doc, buffers, Path(path))
+    blob = one_buffer(data, doc, buffers, Path(path))
     channels = _channels(source, base, gazed, times)
     _add_animation(data, blob, times, channels)
     notes = []
@@ -53,7 +59,7 @@ def scene_glb(scene, base: Motion, gazed: Motion, fps: float) -> tuple[bytes, li
     if source.path is not None:
         notes.append("the scene's [[character.path]] carries it in the clips; the GLB keeps its clip in place, as "
                      "it came (the engine moves the character)")
-    return glb_bytes(data, bytes(blob)), notes
+    return data, blob, notes
 
 
 def _channels(source, base, gazed, times) -> list:
@@ -84,12 +90,12 @@ def _weights_channels(source, gazed) -> list:
     return [(node, "weights", w.astype(np.float32)) for node, w in sorted(nodes.items())]
 
 
-def _one_buffer(data: dict, doc, buffers, path) -> bytearray:
+def one_buffer(data: dict, doc, buffers, path) -> bytearray:
     """Every buffer into one (buffer 0, the GLB's BIN chunk), every image into a bufferView of it."""
     blob = bytearray()
     offsets = []
     for k in range(len(data.get("buffers") or [])):
-        _pad(blob)
+        pad(blob)
         offsets.append(len(blob))
         blob += buffers[k]
     for view in data.get("bufferViews") or []:
@@ -104,18 +110,18 @@ def _one_buffer(data: dict, doc, buffers, path) -> bytearray:
     return blob
 
 
-def _pad(blob: bytearray, fill: bytes = b"\0") -> None:
+def pad(blob: bytearray, fill: bytes = b"\0") -> None:
     blob += fill * (-len(blob) % 4)
 
 
 def _append_view(data: dict, blob: bytearray, payload: bytes) -> int:
-    _pad(blob)
+    pad(blob)
     data.setdefault("bufferViews", []).append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(payload)})
     blob += payload
     return len(data["bufferViews"]) - 1
 
 
-def _append_accessor(data: dict, blob: bytearray, values: np.ndarray, kind: str) -> int:
+def append_accessor(data: dict, blob: bytearray, values: np.ndarray, kind: str) -> int:
     values = np.ascontiguousarray(values, np.float32)
     view = _append_view(data, blob, values.tobytes())
     flat = values.reshape(len(values), -1)
@@ -126,26 +132,26 @@ def _append_accessor(data: dict, blob: bytearray, values: np.ndarray, kind: str)
 
 
 def _add_animation(data: dict, blob: bytearray, times: np.ndarray, channels: list) -> None:
-    inputs = _append_accessor(data, blob, np.asarray(times, np.float32)[:, None], "SCALAR")
+    inputs = append_accessor(data, blob, np.asarray(times, np.float32)[:, None], "SCALAR")
     samplers, targets = [], []
     for node, path, values in channels:
         if path == "weights":          # glTF: one scalar per morph target per key
-            out = _append_accessor(data, blob, values.reshape(-1, 1), "SCALAR")
+            out = append_accessor(data, blob, values.reshape(-1, 1), "SCALAR")
         else:
-            out = _append_accessor(data, blob, values, "VEC4" if path == "rotation" else "VEC3")
+            out = append_accessor(data, blob, values, "VEC4" if path == "rotation" else "VEC3")
         samplers.append({"input": inputs, "output": out, "interpolation": "LINEAR"})
         targets.append({"sampler": len(samplers) - 1, "target": {"node": int(node), "path": path}})
     data.setdefault("animations", []).append({"name": ANIMATION_NAME, "samplers": samplers, "channels": targets})
-    _pad(blob)
+    pad(blob)
     data["buffers"][0]["byteLength"] = len(blob)
 
 
 def glb_bytes(data: dict, blob: bytes) -> bytes:
     """A GLB of a JSON document and its one buffer."""
     text = bytearray(json.dumps(data, separators=(",", ":")).encode())
-    _pad(text, b" ")
+    pad(text, b" ")
     body = bytearray(blob)
-    _pad(body)
+    pad(body)
     chunks = struct.pack("<II", len(text), JSON_CHUNK) + bytes(text)
     if body:
         chunks += struct.pack("<II", len(body), BIN_CHUNK) + bytes(body)

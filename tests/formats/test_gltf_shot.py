@@ -1,0 +1,119 @@
+"""The shot export: the set made in Blender (tests/data/shots/kerb-shot.glb) with a character from another
+file placed in it and his gaze clip added, as one GLB, read back with gazeiga's own glTF reader and posed
+by a forward kinematics written here (TRS with scales, parents first), not by gazeiga's."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gazeiga.anim import geometry
+from gazeiga.anim.character import sample_channel
+from gazeiga.anim.gaze import animate
+from gazeiga.anim.placed import place
+from gazeiga.formats.gltf_reader import load_gltf
+from gazeiga.formats.gltf_shot import CHARACTER_ROOT, SHOT_ANIMATION, scene_shot_glb
+from gazeiga.formats.gltf_writer import ANIMATION_NAME, glb_motion
+from gazeiga.formats.scene_toml import load_scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from synthetic_gltf import read_glb, write_glb  # noqa: E402
+from test_gltf_export import GENOME, genome, scene_file  # noqa: E402
+
+SET = Path(__file__).resolve().parents[1] / "data" / "shots" / "kerb-shot.glb"
+FPS = 30
+
+
+def shot(tmp_path, extra='clip = "Idle"\nheading_deg = 30.0\nposition = [1.0, 0.0, 2.0]', **hero):
+    write_glb(tmp_path / "hero.glb", **hero)
+    scene = place(load_scene(scene_file(tmp_path, extra=extra)))
+    base = glb_motion(scene, FPS)
+    gazed = animate(scene, genome(scene), FPS, base=base).motion
+    raw, notes = scene_shot_glb(scene, SET, base, gazed, FPS)
+    (tmp_path / "shot.glb").write_bytes(raw)
+    return scene, raw, notes
+
+
+def worlds(char, clip, times) -> np.ndarray:
+    """(T, N, 4, 4) every node's world matrix (its scale in) at times, the clip's channels on the rest TRS,
+    each channel holding its last key after it (a shot plays once: no looping)."""
+    t = np.asarray(times, float)
+    trans, quats, scales = (np.broadcast_to(r, (len(t),) + r.shape).copy() for r in char.rest())
+    for node, path, kind, keys, values in clip.channels:
+        slot = {"translation": trans, "rotation": quats, "scale": scales}[path]
+        slot[:, node] = sample_channel(keys, values, kind, t, path == "rotation")
+    local = np.zeros(trans.shape[:2] + (4, 4))
+    local[..., :3, :3] = geometry.quaternion_matrix(quats) * scales[..., None, :]
+    local[..., :3, 3], local[..., 3, 3] = trans, 1.0
+    out = local.copy()
+    for k, p in enumerate(char.parents):      # parents come first
+        if p >= 0:
+            out[:, k] = out[:, p] @ local[:, k]
+    return out
+
+
+def test_the_shot_keeps_the_set_and_places_the_character(tmp_path):
+    scene, raw, notes = shot(tmp_path)
+    doc, _ = read_glb(raw)
+    before, _ = read_glb(SET.read_bytes())
+    assert doc["cameras"] == before["cameras"] and len(doc["images"]) == len(before["images"])
+    assert [a["name"] for a in doc["animations"]] == [SHOT_ANIMATION, "CarAction", "CameraAction", ANIMATION_NAME]
+    assert doc["nodes"][:len(before["nodes"])] == before["nodes"]
+    assert doc["scenes"][0]["nodes"][:-1] == before["scenes"][0]["nodes"]
+    the_set, out = load_gltf(SET), load_gltf(tmp_path / "shot.glb")
+    times = [0.0, 2.0, 3.0, 5.5]
+    set_world = worlds(the_set, [c for c in the_set.clips if c.name == "CarAction"][0], times)
+    shot_world = worlds(out, out.clips[0], times)
+    car = the_set.names.index("Car")
+    np.testing.assert_allclose(shot_world[:, out.names.index("Car"), :3, 3], set_world[:, car, :3, 3], atol=1e-5)
+    # The make_shot.py script's car: x -10 -> +10 over 0-4 s at z = 5, then parked.
+    np.testing.assert_allclose(shot_world[:, out.names.index("Car"), :3, 3],
+                               [[-10, 0.7, 5], [0, 0.7, 5], [5, 0.7, 5], [10, 0.7, 5]], atol=1e-4)
+    camera = shot_world[:, out.names.index("Camera"), :3, 3]
+    np.testing.assert_allclose(camera[0], [4.0, 1.7, -4.0], atol=1e-4)
+    assert np.linalg.norm(camera[-1] - camera[0]) > 1.0            # the camera's own clip plays in the shot
+    # His root stands where the scene's placement puts him: the hips over the scene's position.
+    hips = scene.motion_source.skeleton.names.index("Hips")
+    ours = scene.sample(times).world()[:, hips, :3, 3]
+    np.testing.assert_allclose(shot_world[:, out.names.index("Hips"), :3, 3], ours, atol=1e-4)
+    assert out.names[out.parents[out.names.index("Hips")]] == CHARACTER_ROOT
+    hero = load_gltf(tmp_path / "hero.glb")       # his surface and skin, their indices moved, read back the same
+    for a, b in zip(hero.mesh.skinned, out.mesh.skinned):
+        np.testing.assert_array_equal(a.positions, b.positions)
+        np.testing.assert_array_equal(a.faces, b.faces)
+        assert [hero.names[j] for j in a.joint_index] == [out.names[j] for j in b.joint_index]
+    assert len(out.mesh.skinned) == len(hero.mesh.skinned) and out.n_materials == hero.n_materials + 3
+    assert any("plays the set's animations and the gaze together" in n for n in notes)
+
+
+@pytest.mark.parametrize("odd_axes, scale", [(False, ""), (True, ""), (False, "scale = 1.2")])
+def test_the_face_in_the_shot_turns_to_the_target_in_the_keep_phase(tmp_path, odd_axes, scale):
+    """odd_axes: centimetre bones under an armature scaled 0.01, turned; scale: the scene's: the root node's
+    scale and the placement both in the FK."""
+    scene, raw, _ = shot(tmp_path, extra=f'clip = "Idle"\nheading_deg = 30.0\n{scale}', odd_axes=odd_axes)
+    out = load_gltf(tmp_path / "shot.glb")
+    source = scene.motion_source
+    head = source.rig.index("head")
+    times = np.array([0.1, 1.2, 1.6, 2.0])          # before the shift, then its keep phase (1.0 to 2.2 s)
+    m = worlds(out, out.clips[0], times)[:, out.names.index(source.skeleton.names[head])]
+    face = np.array([geometry.unit(r[:3, :3] @ source.rig.look[head][:, 2]) for r in m])
+    to = geometry.unit(scene.targets[0].gaze_point(times, GENOME["offset"]) - m[:, :3, 3])
+    angles = np.degrees(np.arccos(np.clip(np.sum(face * to, axis=1), -1, 1)))
+    assert angles[0] > 10.0 and angles[1:].max() < 2.0, angles
+
+
+def test_a_character_carried_by_a_path_gets_an_animated_root(tmp_path):
+    path = '[[character.path]]\nt = 0.0\nposition = [0.0, 0.0, 0.0]\n[[character.path]]\nt = 3.0\nposition = [2.0, 0.0, 0.0]'
+    scene, raw, _ = shot(tmp_path, extra=f'clip = "Idle"\n{path}')
+    out = load_gltf(tmp_path / "shot.glb")
+    times = [0.0, 1.5, 2.9]
+    hips = scene.motion_source.skeleton.names.index("Hips")
+    np.testing.assert_allclose(worlds(out, out.clips[0], times)[:, out.names.index("Hips"), :3, 3],
+                               scene.sample(times).world()[:, hips, :3, 3], atol=1e-4)
+    gaze = next(c for c in out.clips if c.name == ANIMATION_NAME)
+    root = out.names.index(CHARACTER_ROOT)
+    assert {(n, p) for n, p, *_ in gaze.channels if n == root} == {(root, "translation"), (root, "rotation")}
