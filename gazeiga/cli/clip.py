@@ -4,6 +4,7 @@ render-farm job)."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import click
 
@@ -80,6 +81,11 @@ def _clip(scene_path, genome_path, shifts, out, curves, settings, bvh=None, stil
             click.echo(line, err=to_stdout)
     for path in (p for p in (bvh, gltf) if p is not None):
         _write_result(scene, genome, settings.fps, path, to_stdout)
+    if gltf is not None and scene.set is not None:      # the shot too: the set with him and his gaze in it
+        from gazeiga.formats.registry import SHOT_RESULT
+
+        shot = Path(gltf).with_name(Path(gltf).name[:-len(".glb")] + SHOT_RESULT.suffix)
+        _write_result(scene, genome, settings.fps, shot, to_stdout, SHOT_RESULT)
 
 
 def _write_stills(scene, gaze, settings, times, out):
@@ -88,11 +94,11 @@ def _write_stills(scene, gaze, settings, times, out):
     return write_stills(scene, gaze.motion, settings, times, out, gaze=gaze)
 
 
-def _write_result(scene, genome, fps, path, to_stderr: bool):
+def _write_result(scene, genome, fps, path, to_stderr: bool, fmt=None):
     from gazeiga.formats.registry import result_format
     from gazeiga.fsio import atomic_write_bytes, atomic_write_text
 
-    data, notes = result_format(path, scene).result(scene, genome, fps)
+    data, notes = (fmt or result_format(path, scene)).result(scene, genome, fps)
     (atomic_write_text if isinstance(data, str) else atomic_write_bytes)(path, data)
     click.echo(f"wrote {path}", err=to_stderr)
     for note in notes:
@@ -108,7 +114,8 @@ def _write_result(scene, genome, fps, path, to_stderr: bool):
               help="Also export the result as BVH: a take's own skeleton with the gaze on its mapped joints "
                    "(or gazeiga's man for the procedural walk).")
 @click.option("--gltf", type=click.Path(dir_okay=False),
-              help="Also export a mesh character's own GLB with the gaze added as one animation.")
+              help="Also export a mesh character's own GLB with the gaze added as one animation (and, when the "
+                   "scene has a [set], the shot beside it: OUT-shot.glb, the set with him and his gaze in it).")
 @click.option("--stills", callback=_stills_option, metavar="T1,T2,...",
               help="Write the frames at these times (s) as one PNG to -o, instead of a clip: to check a framing.")
 @render_options

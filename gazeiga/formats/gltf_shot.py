@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from gazeiga.anim import geometry
+from gazeiga.errors import GazeigaError
 from gazeiga.formats.gltf_data import load_document
+from gazeiga.formats.gltf_set import _digest
 from gazeiga.formats.gltf_writer import ANIMATION_NAME, append_accessor, glb_bytes, one_buffer, pad, scene_gltf
 
 SHOT_ANIMATION = "gazeiga shot"
@@ -39,7 +41,7 @@ def shot_glb(set_path, character: tuple, root_times, root_poses, scale: float) -
     under a root node posed by `root_poses` (T, 4, 4) rigid at `root_times` (T,) s (one distinct pose: a
     static node), scaled by `scale` (his file's units -> metres)."""
     set_path = Path(set_path)
-    doc, _, buffers = load_document(set_path)
+    doc, _, buffers = load_document(set_path, "set (glTF)")
     data = json.loads(json.dumps(doc.raw))
     blob = one_buffer(data, doc, buffers, set_path)
     own, own_blob = character
@@ -175,9 +177,13 @@ def _together(animations: list) -> dict:
             "channels": [{"sampler": i, "target": dict(t)} for i, (_, t) in enumerate(by_target.values())]}
 
 
-def scene_shot_glb(scene, set_path, base, gazed, fps: float) -> tuple[bytes, list]:
-    """(GLB bytes, notes): the shot of the placed scene's mesh character (`scene_gltf`'s result of the gazed
-    motion `gazed`, made from `base`) in the set file at `set_path`, placed as his motion's root says."""
+def scene_shot_glb(scene, base, gazed, fps: float) -> tuple[bytes, list]:
+    """(GLB bytes, notes): the shot of the placed scene: its [set] file with his `scene_gltf` result of the
+    gazed motion `gazed` (made from `base`, at `glb_motion`'s times), placed as his motion's root says."""
+    path = Path(scene.set.path)
+    doc, raw, _ = load_document(path, "set (glTF)")
+    if _digest(doc, raw, path) != scene.set.file.digest:
+        raise GazeigaError(f"{path}: the set file changed since the scene was read; run the command again")
     data, blob, notes = scene_gltf(scene, base, gazed, fps)
-    raw, said = shot_glb(set_path, (data, blob), base.times, gazed.root, scene.motion_source.scale)
+    raw, said = shot_glb(path, (data, blob), base.times, gazed.root, scene.motion_source.scale)
     return raw, [n for n in notes if "[[character.path]]" not in n] + said

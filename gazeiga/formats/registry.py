@@ -5,7 +5,8 @@ suffix and by what the character is (as trimesh's `exchange/` loader and exporte
 Readers (`INPUTS`): a scene's `motion = "..."` is a take (kind "take"), its `mesh = "..."` a character
 with its own surface (kind "character"). Each reader says which files a run must copy beside its scene
 (a .gltf's .bin and images too). Writers (`RESULTS`): every scene exports a BVH (a mesh character with one root node too:
-its node tree); a mesh character also its own glTF binary with the gaze added as one animation.
+its node tree); a mesh character also its own glTF binary with the gaze added as one animation, and in a scene
+with a [set] the shot: the set file with him placed in it (`-shot.glb`).
 """
 
 from __future__ import annotations
@@ -73,7 +74,9 @@ BVH_RESULT = ResultFormat("BVH", ".bvh", "gazeiga.formats.registry:has_bvh", "ga
                           "gazeiga.formats.bvh_writer:scene_bvh")
 GLB_RESULT = ResultFormat("glTF binary", ".glb", "gazeiga.formats.registry:has_mesh",
                           "gazeiga.formats.gltf_writer:glb_motion", "gazeiga.formats.gltf_writer:scene_glb")
-RESULTS = (BVH_RESULT, GLB_RESULT)
+SHOT_RESULT = ResultFormat("glTF binary shot", "-shot.glb", "gazeiga.formats.registry:has_set_and_mesh",
+                           "gazeiga.formats.gltf_writer:glb_motion", "gazeiga.formats.gltf_shot:scene_shot_glb")
+RESULTS = (BVH_RESULT, GLB_RESULT, SHOT_RESULT)
 
 
 def _function(name: str):
@@ -94,6 +97,11 @@ def has_bvh(scene) -> bool:
 
 def has_mesh(scene) -> bool:
     return isinstance(scene.character, MeshCharacter)
+
+
+def has_set_and_mesh(scene) -> bool:
+    """The shot (the set with the character and his gaze) needs a [set] and a character with a mesh file."""
+    return scene.set is not None and has_mesh(scene)
 
 
 def suffixes(kind: str) -> list:

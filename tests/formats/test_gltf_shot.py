@@ -4,19 +4,26 @@ by a forward kinematics written here (TRS with scales, parents first), not by ga
 
 from __future__ import annotations
 
+import json
+import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 from gazeiga.anim import geometry
 from gazeiga.anim.character import sample_channel
 from gazeiga.anim.gaze import animate
 from gazeiga.anim.placed import place
+from gazeiga.cli import cli
+from gazeiga.errors import GazeigaError
 from gazeiga.formats.gltf_reader import load_gltf
+from gazeiga.formats.gltf_set import load_set
 from gazeiga.formats.gltf_shot import CHARACTER_ROOT, SHOT_ANIMATION, scene_shot_glb
 from gazeiga.formats.gltf_writer import ANIMATION_NAME, glb_motion
+from gazeiga.formats.registry import SHOT_RESULT
 from gazeiga.formats.scene_toml import load_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -28,12 +35,20 @@ SET = Path(__file__).resolve().parents[1] / "data" / "shots" / "kerb-shot.glb"
 FPS = 30
 
 
-def shot(tmp_path, extra='clip = "Idle"\nheading_deg = 30.0\nposition = [1.0, 0.0, 2.0]', **hero):
+def shot_scene(tmp_path, extra='clip = "Idle"\nheading_deg = 30.0\nposition = [1.0, 0.0, 2.0]', **hero) -> Path:
+    """A scene of the hero (synthetic_gltf's) and the sign in the Blender set."""
     write_glb(tmp_path / "hero.glb", **hero)
-    scene = place(load_scene(scene_file(tmp_path, extra=extra)))
+    shutil.copyfile(SET, tmp_path / SET.name)
+    path = scene_file(tmp_path, extra=extra)
+    path.write_text(path.read_text() + f'\n[set]\nfile = "{SET.name}"\n')
+    return path
+
+
+def shot(tmp_path, extra='clip = "Idle"\nheading_deg = 30.0\nposition = [1.0, 0.0, 2.0]', **hero):
+    scene = place(load_scene(shot_scene(tmp_path, extra, **hero)))
     base = glb_motion(scene, FPS)
     gazed = animate(scene, genome(scene), FPS, base=base).motion
-    raw, notes = scene_shot_glb(scene, SET, base, gazed, FPS)
+    raw, notes = scene_shot_glb(scene, base, gazed, FPS)
     (tmp_path / "shot.glb").write_bytes(raw)
     return scene, raw, notes
 
@@ -117,3 +132,30 @@ def test_a_character_carried_by_a_path_gets_an_animated_root(tmp_path):
     gaze = next(c for c in out.clips if c.name == ANIMATION_NAME)
     root = out.names.index(CHARACTER_ROOT)
     assert {(n, p) for n, p, *_ in gaze.channels if n == root} == {(root, "translation"), (root, "rotation")}
+
+
+def test_preview_gltf_writes_the_shot_beside_the_character_glb(tmp_path):
+    scene_path = shot_scene(tmp_path)
+    (tmp_path / "g.json").write_text(json.dumps(GENOME))
+    done = CliRunner().invoke(cli, ["preview", "--scene", str(scene_path), "--genome", str(tmp_path / "g.json"),
+                                    "--gltf", str(tmp_path / "o.glb")])
+    assert done.exit_code == 0, done.output
+    assert f"wrote {tmp_path / 'o-shot.glb'}" in done.output
+    assert [c.name for c in load_gltf(tmp_path / "o.glb").clips] == ["Idle", ANIMATION_NAME]
+    shot_set = load_set(tmp_path / "o-shot.glb")          # the set reader plays every animation together
+    the_set = load_set(SET)
+    times = [0.0, 2.0, 5.0]
+    for name in ("Car", "Door", "Camera"):
+        np.testing.assert_allclose(shot_set.world(shot_set.index(name), times),
+                                   the_set.world(the_set.index(name), times), atol=1e-5)
+    assert [c.name for c in shot_set.cameras] == ["Camera"]
+
+
+def test_a_set_changed_since_the_scene_was_read_is_refused(tmp_path):
+    scene = place(load_scene(shot_scene(tmp_path)))
+    raw = bytearray((tmp_path / SET.name).read_bytes())
+    raw[-1] ^= 1
+    (tmp_path / SET.name).write_bytes(bytes(raw))
+    with pytest.raises(GazeigaError, match=r"kerb-shot.glb: the set file changed since the scene was read; run the "
+                                           r"command again$"):
+        SHOT_RESULT.result(scene, genome(scene), FPS)
