@@ -1,7 +1,8 @@
 """The cameras a scene is seen through, computed from the scene alone (his base motion and every
 target's path, never a genome), so both clips of a pair share them and raters compare gaze, not framing.
 
-- `main_poses(scene, times)`: the main view. "static" and "follow" as the scene gives them; "auto"
+- `main_poses(scene, times)`: the main view. "static" and "follow" as the scene gives them, "file" its
+  set's camera node's animated pose; "auto"
   composes the shot (after Cinemachine's group framing and composer): at SOLVE_HZ every view azimuth x
   his size in the frame is placed to keep him whole and the most targets in frame, and costed (a target
   out of frame, him under a third of the frame's height, a target over him, the close-up's corner over
@@ -14,7 +15,7 @@ target's path, never a genome), so both clips of a pair share them and raters co
 - `closeup_forward(scene, motion)`: the same turned with a share of his head's turn in the clip,
   so the close-up sees his eyes while he looks aside.
 - `screen_points(scene, times, aspect)`: where he and each target are in the main view, for the
-  close-up's corner and the framing report.
+  close-up's corner and the framing report (a file camera's view letterboxed into the area: `letterbox`).
 
 Frames: OpenGL camera poses (x right, y up, looking along -z); heading 0 faces +z, +x is his left.
 `scene` here is a placed scene (`gazeiga.anim.placed.PlacedScene`: his motion source, the solve kept).
@@ -62,6 +63,8 @@ def main_poses(scene, times) -> np.ndarray:
     """(T, 4, 4) main camera poses at times (T,) s (auto: framed for a frame ASPECT wide)."""
     times = np.asarray(times, float)
     camera = scene.camera
+    if camera.mode == "file":             # the set's camera node: it looks down its -z, as OpenGL's does
+        return camera.shot.rigid(camera.index, times)
     if camera.mode != "auto":
         ground = scene.motion_source.ground
         heading = ground.heading_deg(times) if camera.mode == "follow" else np.zeros(len(times))
@@ -356,10 +359,19 @@ def screen_points(scene, times, aspect: float = ASPECT, poses: np.ndarray | None
     times = np.asarray(times, float)
     poses = main_poses(scene, times) if poses is None else poses
     points, _, _ = group(scene, times)
-    u, v, depth = project(poses, points, scene.camera.yfov_deg, aspect)
+    view = scene.camera.view_aspect(aspect)
+    u, v, depth = project(poses, points, scene.camera.yfov_deg, view)
     inside = (depth > 0.05) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
+    wide, tall = letterbox(view, aspect)        # a view of another aspect sits inside the area, bars around it
+    u, v = 0.5 + (u - 0.5) * wide, 0.5 + (v - 0.5) * tall
     size = np.abs(v[:, 3] - v[:, 0]) * 1.3
     return np.stack([u, v], axis=-1), size, inside
+
+
+def letterbox(view_aspect: float, area_aspect: float) -> tuple[float, float]:
+    """(width, height) shares of an area `area_aspect` wide (width / height) that a view `view_aspect` wide
+    fills, centred and never stretched: bars above and below a wider view, beside a narrower one."""
+    return min(1.0, view_aspect / area_aspect), min(1.0, area_aspect / view_aspect)
 
 
 def face_forward(scene, times) -> np.ndarray:

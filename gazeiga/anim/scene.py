@@ -24,7 +24,7 @@ DEFAULT_LIMITS_DEG = {"eye": 45.0, "head": 75.0, "chest": 40.0}
 HARD_CAPS_DEG = {"eye": 60.0, "head": 100.0, "chest": 70.0}
 
 
-CAMERA_MODES = ("static", "follow", "auto")
+CAMERA_MODES = ("static", "follow", "auto", "file")
 CLOSEUP_CORNERS = ("bottom-right", "bottom-left", "top-right", "top-left", "off", "auto", "beside")
 CAMERA_SIDES = ("auto", "left", "right")
 CAMERA_HEIGHTS = ("low", "medium", "high")
@@ -38,7 +38,9 @@ class Camera:
     character's ground position + `position`, looking at his ground position + `look_at` (offsets in
     world axes, or with axes = "heading" in his heading's: x his left, y up, z his forward), so he stays
     framed, at the same size, wherever he walks. "auto": computed from the scene (`gazeiga.anim.camera`):
-    position and look_at unused; side, distance and height bias it."""
+    position and look_at unused; side, distance and height bias it. "file": the set's own camera on node
+    `node` (position `index` of the set file `shot`): its node's animated world pose, its yfov_deg, and
+    its `aspect` (width / height; None: the frame's), letterboxed inside the frame, never stretched."""
 
     position: np.ndarray   # (3,) m: world point (static) or offset from the character (follow)
     look_at: np.ndarray    # (3,) m: likewise
@@ -50,6 +52,10 @@ class Camera:
     side: str = "auto"              # auto: behind his "left" or "right" shoulder, or whichever sees more
     distance: float = 1.0           # auto: x the distance that just fits the group (> 1: farther)
     height: str = "medium"          # auto: how far down the view looks (low, medium, high)
+    node: str = ""                  # file: the set's camera node it looks through
+    shot: object = None             # file: the set (a `gazeiga.anim.shot_set.SetFile`) that node is in
+    index: int = -1                 # file: that node's position in the set
+    aspect: float | None = None     # file: the view's width / height (None: the frame's)
 
     def main_aspect(self, frame_aspect: float = 4.0 / 3.0) -> float:
         """The main view's width / height in a frame `frame_aspect` wide with the close-up drawn: the
@@ -60,6 +66,10 @@ class Camera:
         if self.closeup != "beside":
             return frame_aspect
         return frame_aspect - min(self.closeup_size, frame_aspect / 2)
+
+    def view_aspect(self, area_aspect: float) -> float:
+        """The main view's width / height in an area `area_aspect` wide: the file camera's own, else the area's."""
+        return area_aspect if self.aspect is None else self.aspect
 
     def poses(self, anchor: np.ndarray, heading_deg=None) -> np.ndarray:
         """(T, 4, 4) camera-to-world, OpenGL convention; anchor (T, 3): the character's ground position

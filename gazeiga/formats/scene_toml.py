@@ -398,18 +398,23 @@ def _read_prop(r: _Reader) -> Prop:
 
 
 # The keys of each camera mode: (where the camera is, what it looks at); auto's bias keys.
-_CAMERA_KEYS = {"static": ("position", "look_at"), "follow": ("offset", "look_offset"), "auto": ()}
+_CAMERA_KEYS = {"static": ("position", "look_at"), "follow": ("offset", "look_offset"), "auto": (), "file": ()}
 _AUTO_KEYS = ("side", "distance", "height")
 VERSIONS = (1, 2)   # 2: follow offsets in his heading's axes by default (1: world axes, as written before)
 
 
-def _read_camera(r: _Reader, moving: bool, version: int) -> Camera:
+def _read_camera(r: _Reader, moving: bool, version: int, shot: ShotSet | None = None) -> Camera:
     """[camera]: mode "static" (position, look_at: world points), "follow" (offset, look_offset: from
     the character's ground position, in world axes or his heading's: `axes`, default by the format's
-    version) or "auto" (side, distance, height); yfov_deg, closeup, closeup_size for all. The default
-    mode: "auto" for a take or a mesh character (`moving`) with no placed camera, else "static"."""
+    version), "auto" (side, distance, height) or "file" (the set's camera: node, optional when the set
+    has one); yfov_deg (but "file"), closeup, closeup_size for all. The default mode: "auto" for a take or
+    a mesh character (`moving`) with no placed camera, else "static"."""
     placed = any(k in r.table for keys in _CAMERA_KEYS.values() for k in keys)
     mode = r.text("mode", default="auto" if moving and not placed else "static", choices=CAMERA_MODES)
+    if mode == "file":
+        return _read_file_camera(r, shot)
+    if "node" in r.table:
+        r.child("node", {}).fail(f"is for mode = \"file\" (the set's own camera); a {mode} camera does not take it")
     keys = _CAMERA_KEYS[mode]
     takes = " and ".join(keys) if keys else ", ".join(_AUTO_KEYS)
     for other, other_keys in _CAMERA_KEYS.items():
@@ -433,6 +438,46 @@ def _read_camera(r: _Reader, moving: bool, version: int) -> Camera:
     return camera
 
 
+def _read_file_camera(r: _Reader, shot: ShotSet | None) -> Camera:
+    """mode = "file": the set's camera on `node` (optional when the set has one camera); its pose, yfov
+    and aspect are the file's, the close-up's keys as for any mode."""
+    others = ('choose mode = "static" (position, look_at), "follow" or "auto"')
+    if shot is None:
+        r.child("mode", {}).fail(f"\"file\" looks through the set's own camera, and the scene has no [set]; add "
+                                 f"[set] file = \"set.glb\" (with a camera in it), or {others}")
+    for k in r.table:
+        if k not in ("mode", "node", "closeup", "closeup_size"):
+            why = "the file's camera has its own field of view" if k == "yfov_deg" else f"unknown key {k!r}"
+            r.child(k, {}).fail(f"{why}; a file camera takes node, closeup and closeup_size: remove it")
+    f, cameras = shot.file, shot.file.cameras
+    names = ", ".join(f.names[c.node] for c in cameras)
+    if "node" in r.table:
+        name = r.text("node")
+        try:
+            index = f.index(name)
+        except GazeigaError as e:
+            r.child("node", {}).fail(str(e))
+        camera = next((c for c in cameras if c.node == index), None)
+        if camera is None:
+            fix = (f"give node = one of its cameras: {names}" if cameras else
+                   f"the file has no camera: add one in your editor and export again, or {others}")
+            r.child("node", {}).fail(f"{f.path}: node {name!r} is {_a(f.kinds[index])} node, not a camera; {fix}")
+    elif not cameras:
+        r.child("mode", {}).fail(f"{f.path} has no camera; add one in your editor and export the set again, or "
+                                 f"{others}")
+    elif len(cameras) > 1:
+        r.child("mode", {}).fail(f"{f.path} has {len(cameras)} cameras ({names}); give node = one of them")
+    else:
+        camera = cameras[0]
+    return Camera(np.zeros(3), np.zeros(3), camera.yfov_deg, "file",
+                  r.text("closeup", "auto", CLOSEUP_CORNERS), r.number("closeup_size", 0.6, 0.2, 0.9),
+                  node=f.names[camera.node], shot=f, index=camera.node, aspect=camera.aspect)
+
+
+def _a(kind: str) -> str:
+    return f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+
+
 def _version(r: _Reader) -> int:
     """version = 1 (the default: scenes written before it) or 2."""
     v = r.raw("version", 1)
@@ -452,7 +497,7 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     shot = _read_set(r.child("set", r.raw("set")), folder) if "set" in r.table else None
     raw_character = r.raw("character", {})
     moving = isinstance(raw_character, dict) and ("motion" in raw_character or "mesh" in raw_character)
-    camera = _read_camera(r.child("camera", r.raw("camera", ... if not moving else {})), moving, _version(r))
+    camera = _read_camera(r.child("camera", r.raw("camera", ... if not moving else {})), moving, _version(r), shot)
     targets = tuple(_read_target(t, duration, shot) for t in r.tables("target"))
     names = [t.name for t in targets]
     for i, n in enumerate(names):

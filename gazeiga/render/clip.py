@@ -56,7 +56,7 @@ class ClipRenderer:
         # light face, and the ground and props (the close-up shows his head against the sky, alone)
         closeup_lod = np.array([n in g.closeup_only for n, _ in dynamic])   # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
-        views = [View(main, g.main_focal, g.main_centre, g.main_rect, g.main_camera,
+        views = [View(main, g.main_focal, g.main_centre, g.view_rect, g.main_camera,
                       in_view(spheres, main, g.main_tan) & ~closeup_lod)]
         if settings.inset and self.scene.camera.closeup != "off":
             inset = closeup_poses(self.scene, motion, body.head, g.inset_distance)
@@ -91,9 +91,22 @@ class ClipRenderer:
             for node, _ in dynamic:
                 node.mesh.is_visible = True
         frame = np.ascontiguousarray(gl.read_colour() if colour is None else colour)
+        if self._graph.view_rect != self._graph.main_rect:
+            _draw_bars(frame, self._graph.main_rect, self._graph.view_rect, views[1].rect if len(views) > 1 else None)
         if len(views) > 1:
             _draw_border(frame, self.settings, self._graph.inset_rect)
         return frame
+
+
+def _draw_bars(frame: np.ndarray, area: tuple, view: tuple, keep: tuple | None) -> None:
+    """Black bars over the main view's `area` outside its letterboxed `view` (the main pass never draws
+    there), but for the close-up's rectangle `keep` drawn over them."""
+    bars = np.zeros(frame.shape[:2], bool)
+    bars[area[1]:area[1] + area[3], area[0]:area[0] + area[2]] = True
+    bars[view[1]:view[1] + view[3], view[0]:view[0] + view[2]] = False
+    if keep is not None:
+        bars[keep[1]:keep[1] + keep[3], keep[0]:keep[0] + keep[2]] = False
+    frame[bars] = 0
 
 
 def _draw_border(frame: np.ndarray, settings: RenderSettings, rect: tuple) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.anim import geometry
-from gazeiga.anim.camera import auto_corner, closeup_forward, screen_points
+from gazeiga.anim.camera import auto_corner, closeup_forward, letterbox, screen_points
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
 from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
 from gazeiga.render.meshes import (
@@ -53,9 +53,8 @@ class SceneGraph:
         cam = scene.camera
         corner = closeup_corner(scene, settings)
         self.main_rect = settings.main_rect(corner, cam.closeup_size)   # narrower than the frame: close-up beside
-        self.main_focal = (settings.height / 2) / np.tan(np.radians(cam.yfov_deg) / 2)
-        self.main_centre = (self.main_rect[2] / 2, settings.height / 2)
-        if self.main_rect[2] == settings.width:
+        self.view_rect, self.main_focal, self.main_centre = main_view(scene, settings, self.main_rect)
+        if self.view_rect == (0, 0, settings.width, settings.height):
             main = pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0)
         else:                               # the same vertical field of view, centred in the narrower view
             main = pyrender.IntrinsicsCamera(fx=self.main_focal, fy=self.main_focal, cx=self.main_centre[0],
@@ -81,8 +80,8 @@ class SceneGraph:
                                    enumerate(zip(self.body_nodes, self.body.meshes)) if m.dynamic}
         self.main_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "main"}
         self.closeup_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "closeup"}
-        self.main_tan = (np.tan(np.radians(cam.yfov_deg) / 2) * self.main_rect[2] / settings.height,
-                         np.tan(np.radians(cam.yfov_deg) / 2))
+        tan = np.tan(np.radians(cam.yfov_deg) / 2)
+        self.main_tan = (tan * self.view_rect[2] / self.view_rect[3], tan)
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
         self.set_static, self.set_moving = self._add_set(getattr(scene, "set", None))
@@ -172,6 +171,19 @@ def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: 
             _GRAPHS.pop(next(iter(_GRAPHS)))
         g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body)
     return g
+
+
+def main_view(scene, settings: RenderSettings, area: tuple) -> tuple:
+    """(rect (left, top, w, h) px, focal px, centre (x, y) px) of the main view inside its `area` of the
+    frame (`RenderSettings.main_rect`): the area itself, or a file camera's view of another aspect
+    letterboxed into it (`gazeiga.anim.camera.letterbox`: bars, never stretched), its focal length from
+    its yfov over the view's exact height."""
+    left, top, w, h = area
+    wide, tall = letterbox(scene.camera.view_aspect(w / h), w / h)
+    vw, vh = (w if wide == 1.0 else 2 * round(w * wide / 2)), (h if tall == 1.0 else 2 * round(h * tall / 2))
+    rect = (left + (w - vw) // 2, top + (h - vh) // 2, vw, vh)
+    focal = (h * tall / 2) / np.tan(np.radians(scene.camera.yfov_deg) / 2)
+    return rect, focal, (left + w / 2, top + h / 2)
 
 
 def closeup_corner(scene, settings: RenderSettings) -> str:

@@ -15,7 +15,7 @@ from gazeiga.anim.scene import Camera
 from gazeiga.errors import Option, RenderError
 from gazeiga.render.clip import ClipRenderer
 from gazeiga.render.compose import contact_sheet
-from gazeiga.render.graph import closeup_corner, closeup_poses, inset_distance_m
+from gazeiga.render.graph import closeup_corner, closeup_poses, inset_distance_m, main_view
 from gazeiga.render.meshes import EYE_RADIUS_M, HEAD_SCALE, head_sphere
 from gazeiga.render.settings import RenderSettings
 from gazeiga.render.skinned import scene_body
@@ -42,9 +42,9 @@ def write_stills(scene: PlacedScene, motion: Motion, settings: RenderSettings, t
     k = frame_indices(motion, times_s)
     frames = list(ClipRenderer(scene, settings).render_frames(motion.frames(k), _gaze_frames(gaze, k)))
     if marks:
-        focal = (settings.height / 2) / np.tan(np.radians(scene.camera.yfov_deg) / 2)
-        view = View(scene.camera_poses(motion.times[k]), focal, (settings.width / 2, settings.height / 2),
-                    (0, 0, settings.width, settings.height))
+        area = settings.main_rect(closeup_corner(scene, settings), scene.camera.closeup_size)
+        rect, focal, centre = main_view(scene, settings, area)
+        view = View(scene.camera_poses(motion.times[k]), focal, centre, rect)
         world = motion.frames(k).world()
         for i, frame in enumerate(frames):
             _mark_joints(frame, view, i, motion, world[i])

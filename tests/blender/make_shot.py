@@ -1,7 +1,7 @@
 """Run inside Blender (`blender -b --factory-startup --python-exit-code 1 --python make_shot.py -- OUT.glb`):
 build a small shot and export it with Blender's own glTF exporter, as a user would make one: a textured ground
-(a 64x64 checker, packed), a car driving along the road (glTF +x, 0-4 s, then parked), a static door behind the
-kerb, an animated camera (16:9) and nothing else. The GLB it writes is tests/data/shots/kerb-shot.glb (CC0, ours);
+(a 64x64 checker, packed), a car driving along the road (glTF +x, 0-4 s, then parked), a static door across the
+road, an animated camera (16:9) and nothing else. The GLB it writes is tests/data/shots/kerb-shot.glb (CC0, ours);
 `make test` reads that copy, so Blender is needed only to make it again.
 
 Positions here are Blender's (z up); glTF's are (x, z, -y). What the tests rely on is in SHOT below."""
@@ -18,8 +18,8 @@ from mathutils import Vector  # noqa: E402
 
 FPS = 30
 # glTF frame (metres, y up): the car's centre drives from x -10 to +10 at z = 5 over 0-4 s; the door stands at
-# x -3, z -1.5; the camera moves from (4, 1.7, -4) to (5, 1.9, -2.5), looking at (0, 1.2, 2).
-SHOT = {"car_from": (-10.0, 0.7, 5.0), "car_to": (10.0, 0.7, 5.0), "car_end_s": 4.0, "door": (-3.0, 1.05, -1.5),
+# x -5, z 7.5 (across the road); the camera moves from (4, 1.7, -4) to (5, 1.9, -2.5), looking at (0, 1.2, 2).
+SHOT = {"car_from": (-10.0, 0.7, 5.0), "car_to": (10.0, 0.7, 5.0), "car_end_s": 4.0, "door": (-5.0, 1.05, 7.5),
         "camera_from": (4.0, 1.7, -4.0), "camera_to": (5.0, 1.9, -2.5), "look_at": (0.0, 1.2, 2.0),
         "camera_end_s": 6.0}
 
