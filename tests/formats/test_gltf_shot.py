@@ -19,12 +19,14 @@ from gazeiga.anim.gaze import animate
 from gazeiga.anim.placed import place
 from gazeiga.cli import cli
 from gazeiga.errors import GazeigaError
+from gazeiga.formats.genome_json import genome_from_dict
 from gazeiga.formats.gltf_reader import load_gltf
 from gazeiga.formats.gltf_set import load_set
 from gazeiga.formats.gltf_shot import CHARACTER_ROOT, SHOT_ANIMATION, scene_shot_glb
 from gazeiga.formats.gltf_writer import ANIMATION_NAME, glb_motion
 from gazeiga.formats.registry import SHOT_RESULT
 from gazeiga.formats.scene_toml import load_scene
+from gazeiga.ga.space import GenomeSpace
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -159,3 +161,30 @@ def test_a_set_changed_since_the_scene_was_read_is_refused(tmp_path):
     with pytest.raises(GazeigaError, match=r"kerb-shot.glb: the set file changed since the scene was read; run the "
                                            r"command again$"):
         SHOT_RESULT.result(scene, genome(scene), FPS)
+
+
+def test_a_head_led_genome_at_the_car_turns_the_exported_face_to_the_cars_animated_position(tmp_path):
+    """The issue's measure: a target by node (the Blender car, driving past at 5 m/s), a head-led genome at
+    it; in the shot's keep phase the face (an FK of the export) points at the car where make_shot.py
+    drives it, within 20 degrees."""
+    path = shot_scene(tmp_path, extra='clip = "Idle"\nposition = [1.0, 0.0, 0.5]\nheading_deg = 20.0')
+    text = path.read_text()
+    path.write_text(text[:text.index("[[target]]")] + '[[target]]\nname = "car"\nnode = "Car"\n'
+                    + text[text.index("[set]"):])
+    scene = place(load_scene(path))
+    head_led = {**GENOME, "target": "car", "offset": [0.0, 0.0, 0.0], "threshold": {"eye": 0.0, "head": 0.0,
+                                                                                   "chest": 15.0}}
+    base = glb_motion(scene, FPS)
+    gazed = animate(scene, genome_from_dict(head_led, GenomeSpace.from_scene(scene)), FPS, base=base).motion
+    raw, _ = scene_shot_glb(scene, base, gazed, FPS)
+    (tmp_path / "shot.glb").write_bytes(raw)
+    out = load_gltf(tmp_path / "shot.glb")
+    source = scene.motion_source
+    head = source.rig.index("head")
+    times = np.linspace(1.0, 2.2, 7)               # the keep phase: the car from x = -5 to x = +1
+    m = worlds(out, out.clips[0], times)[:, out.names.index(source.skeleton.names[head])]
+    face = np.array([geometry.unit(r[:3, :3] @ source.rig.look[head][:, 2]) for r in m])
+    car = np.stack([-10.0 + 5.0 * times, np.full_like(times, 0.7), np.full_like(times, 5.0)], axis=1)
+    angles = np.degrees(np.arccos(np.clip(np.sum(face * geometry.unit(car - m[:, :3, 3]), axis=1), -1, 1)))
+    assert angles.max() <= 20.0, angles
+    print("face to the car in the keep phase (deg):", np.round(angles, 2))
