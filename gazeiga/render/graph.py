@@ -84,7 +84,7 @@ class SceneGraph:
         self.main_tan = (tan * self.view_rect[2] / self.view_rect[3], tan)
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
-        self.set_static, self.set_moving = self._add_set(getattr(scene, "set", None))
+        self.set_static, self.set_moving = self._add_set(scene.set)
         for t in scene.targets:
             if t.body == "node":            # drawn by the set
                 continue
