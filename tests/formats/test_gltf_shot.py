@@ -30,7 +30,7 @@ from gazeiga.ga.space import GenomeSpace
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from synthetic_gltf import read_glb, write_glb  # noqa: E402
+from synthetic_gltf import make_set, read_glb, write_glb  # noqa: E402
 from test_gltf_export import GENOME, genome, scene_file  # noqa: E402
 
 SET = Path(__file__).resolve().parents[1] / "data" / "shots" / "kerb-shot.glb"
@@ -188,3 +188,28 @@ def test_a_head_led_genome_at_the_car_turns_the_exported_face_to_the_cars_animat
     angles = np.degrees(np.arccos(np.clip(np.sum(face * geometry.unit(car - m[:, :3, 3]), axis=1), -1, 1)))
     assert angles.max() <= 20.0, angles
     print("face to the car in the keep phase (deg):", np.round(angles, 2))
+
+
+def test_a_gltf_set_with_its_bin_and_image_beside_it_is_embedded_whole(tmp_path):
+    doc, blob = make_set()
+    png = (Path(__file__).resolve().parents[1] / "data" / "golden" / "crossing-96x72.png").read_bytes()
+    doc["buffers"][0]["uri"] = "set.bin"
+    doc["images"], doc["textures"] = [{"uri": "tex.png"}], [{"source": 0}]
+    (tmp_path / "set.bin").write_bytes(blob)
+    (tmp_path / "tex.png").write_bytes(png)
+    (tmp_path / "set.gltf").write_text(json.dumps(doc))
+    write_glb(tmp_path / "hero.glb")
+    path = scene_file(tmp_path)
+    path.write_text(path.read_text() + '\n[set]\nfile = "set.gltf"\n')
+    scene = place(load_scene(path))
+    raw, _ = SHOT_RESULT.result(scene, genome(scene), FPS)
+    (tmp_path / "shot.glb").write_bytes(raw)
+    out, out_blob = read_glb(raw)
+    assert "uri" not in out["buffers"][0] and len(out["buffers"]) == 1
+    view = out["bufferViews"][out["images"][0]["bufferView"]]
+    assert out_blob[view["byteOffset"]:view["byteOffset"] + view["byteLength"]] == png
+    assert out["images"][0]["mimeType"] == "image/png" and out["textures"][0]["source"] == 0
+    shot_set, the_set = load_set(tmp_path / "shot.glb"), load_set(tmp_path / "set.gltf")
+    for name in the_set.names:
+        np.testing.assert_allclose(shot_set.world(shot_set.index(name), [0.0, 1.5, 3.5]),
+                                   the_set.world(the_set.index(name), [0.0, 1.5, 3.5]), atol=1e-5)
