@@ -213,3 +213,23 @@ def test_a_gltf_set_with_its_bin_and_image_beside_it_is_embedded_whole(tmp_path)
     for name in the_set.names:
         np.testing.assert_allclose(shot_set.world(shot_set.index(name), [0.0, 1.5, 3.5]),
                                    the_set.world(the_set.index(name), [0.0, 1.5, 3.5]), atol=1e-5)
+
+
+def test_a_textured_character_in_a_textured_set_keeps_both_textures(tmp_path):
+    """Kenney's platformer character (CC0, its colour map beside it) in the Blender set (its checker packed):
+    his materials' textures moved past the set's still sample his colour map, the ground its checker."""
+    from test_real_characters import DATA, KENNEY
+
+    shutil.copy(KENNEY, tmp_path / "k.glb")
+    shutil.copytree(DATA / "Textures", tmp_path / "Textures")
+    shutil.copyfile(SET, tmp_path / SET.name)
+    path = scene_file(tmp_path, mesh="k.glb", extra='clip = "idle"\njoints = { head = "torso", chest = "root" }')
+    path.write_text(path.read_text() + f'\n[set]\nfile = "{SET.name}"\n')
+    scene = place(load_scene(path))
+    raw, _ = SHOT_RESULT.result(scene, genome(scene), FPS)
+    (tmp_path / "shot.glb").write_bytes(raw)
+    out = load_gltf(tmp_path / "shot.glb")
+    parts = {p.name: p.colors for p in out.mesh.rigid}
+    for before in (load_gltf(KENNEY), load_gltf(SET)):
+        for p in before.mesh.rigid:
+            np.testing.assert_array_equal(parts[p.name], p.colors, err_msg=p.name)
