@@ -56,6 +56,7 @@ class Camera:
     shot: object = None             # file: the set (a `gazeiga.anim.shot_set.SetFile`) that node is in
     index: int = -1                 # file: that node's position in the set
     aspect: float | None = None     # file: the view's width / height (None: the frame's)
+    depth_m: tuple = (0.1, 300.0)   # the main view's near and far planes (file: the camera's znear, zfar)
 
     def main_aspect(self, frame_aspect: float = 4.0 / 3.0) -> float:
         """The main view's width / height in a frame `frame_aspect` wide with the close-up drawn: the

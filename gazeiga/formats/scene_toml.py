@@ -438,6 +438,9 @@ def _read_camera(r: _Reader, moving: bool, version: int, shot: ShotSet | None = 
     return camera
 
 
+FAR_M = 2000.0     # the far plane of a file camera that leaves it infinite (2 km of set in view)
+
+
 def _read_file_camera(r: _Reader, shot: ShotSet | None) -> Camera:
     """mode = "file": the set's camera on `node` (optional when the set has one camera); its pose, yfov
     and aspect are the file's, the close-up's keys as for any mode."""
@@ -471,7 +474,8 @@ def _read_file_camera(r: _Reader, shot: ShotSet | None) -> Camera:
         camera = cameras[0]
     return Camera(np.zeros(3), np.zeros(3), camera.yfov_deg, "file",
                   r.text("closeup", "auto", CLOSEUP_CORNERS), r.number("closeup_size", 0.6, 0.2, 0.9),
-                  node=f.names[camera.node], shot=f, index=camera.node, aspect=camera.aspect)
+                  node=f.names[camera.node], shot=f, index=camera.node, aspect=camera.aspect,
+                  depth_m=(camera.znear, camera.zfar or FAR_M))
 
 
 def _a(kind: str) -> str:

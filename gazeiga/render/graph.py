@@ -54,11 +54,12 @@ class SceneGraph:
         corner = closeup_corner(scene, settings)
         self.main_rect = settings.main_rect(corner, cam.closeup_size)   # narrower than the frame: close-up beside
         self.view_rect, self.main_focal, self.main_centre = main_view(scene, settings, self.main_rect)
+        near, far = cam.depth_m
         if self.view_rect == (0, 0, settings.width, settings.height):
-            main = pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=0.1, zfar=300.0)
+            main = pyrender.PerspectiveCamera(yfov=np.radians(cam.yfov_deg), znear=near, zfar=far)
         else:                               # the same vertical field of view, centred in the narrower view
             main = pyrender.IntrinsicsCamera(fx=self.main_focal, fy=self.main_focal, cx=self.main_centre[0],
-                                             cy=self.main_centre[1], znear=0.1, zfar=300.0)
+                                             cy=self.main_centre[1], znear=near, zfar=far)
         self.main_camera = self.graph.add(main, pose=scene.camera_poses([0.0])[0])
         self.inset_distance = inset_distance_m(self.body.head_radius_m)
         self.inset_rect = settings.inset_rect(corner, cam.closeup_size)

@@ -101,6 +101,7 @@ def projected(t: float, names, size) -> dict:
 def test_stills_through_the_files_camera_put_the_targets_where_its_projection_does(tmp_path):
     scene = place(load_scene(scene_path(tmp_path)))
     assert (scene.camera.node, scene.camera.aspect) == ("Camera", pytest.approx(16 / 9))
+    assert scene.camera.depth_m == pytest.approx((0.1, 1000.0))          # the file's znear and zfar
     settings = RenderSettings(width=320, height=240, fps=10, inset=False)
     times = [0.3, 1.5, 2.0]                    # the car at x -8.5, -2.5 and 0: clear of the door at x -5
     motion = scene.sample(times)
