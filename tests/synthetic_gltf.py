@@ -64,7 +64,7 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
                    interpolation: str = "LINEAR", nose_z: float = 1.0, clip_s: float = 1.0, data_uri: bool = False,
                    extra: dict | None = None, limbs: bool = False, skin_all: bool = False, turned: bool = False,
                    head_rest_deg: float = 0.0, idle_yaw_deg: float = 0.0, eye_bones: bool = False,
-                   eye_shapes: str = "") -> tuple[dict, bytes]:
+                   eye_shapes: str = "", panel: dict | None = None) -> tuple[dict, bytes]:
     """(the glTF JSON, its one buffer) of a 1.75 m character facing +z (nose_z = -1: its head's nose
     at -z; turned: the whole character half a turn about up, facing -z with its left at -x, as VRM 0.x),
     standing at the origin, with an idle clip "Idle" turning the head +-20 degrees about y (about
@@ -72,7 +72,8 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     skin (inverse bind matrices) and clip show (a re-exported robot's). eye_shapes: two blue irises on
     the head's front, moved by morph targets: "vrm1" / "vrm0" (a VRM's look-at expressions, its
     extensions written here), "arkit" (eyeLook* shapes by name). skin_all: every bone is a joint of the
-    skin (as exporters list the deform bones), not only five."""
+    skin (as exporters list the deform bones), not only five. panel: a textured quad on his chest
+    (`textured_panel`'s keywords)."""
     blob = _Blob()
     bones = BONES + (LIMB_BONES if limbs else ()) + (EYE_BONES if eye_bones else ())
     names = [b[0] for b in bones]
@@ -153,6 +154,12 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
     meshes = [{"name": "body", "primitives": prims}, {"name": "hat", "primitives": [hat_prim]}]
     if eye_shapes:
         meshes.append(_irises(blob, eye_shapes, flip))
+    textures = {}
+    if panel is not None:
+        roots.append(len(nodes))
+        nodes.append({"name": "Panel", "mesh": len(meshes), "skin": 0})
+        mesh, textures = textured_panel(blob, **panel)
+        meshes.append(mesh)
     doc = {"asset": {"version": "2.0", "generator": "gazeiga tests"}, "scene": 0, "scenes": [{"nodes": roots}],
            "nodes": nodes, "meshes": meshes,
            "skins": [skin], "materials": [{"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.6, 0.5, 1]}},
@@ -166,8 +173,70 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
         doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
     if eye_shapes.startswith("vrm"):
         doc["extensions"] = _vrm_look_expressions(eye_shapes, len(nodes) - 1 - bool(matrix_node))
+    if textures:
+        doc["materials"].append(textures.pop("material"))
+        doc.update(textures)
     doc.update(extra or {})
     return doc, data
+
+
+PANEL = (-0.15, 0.15, 1.0, 1.4, 0.102)    # the panel: x from, to; y from, to; z (just in front of his chest)
+
+
+def checker_png(n: int = 4, texels: int = 1, colours=((40, 200, 60), (40, 80, 220)), corner=(220, 40, 40)) -> bytes:
+    """A PNG of an n x n checker of `colours` (each cell texels x texels), its top-left cell `corner` (None: the
+    checker's own colour there)."""
+    cells = (np.add.outer(np.arange(n), np.arange(n)) % 2).astype(int)
+    rgb = np.asarray(colours, np.uint8)[cells]
+    if corner is not None:
+        rgb[0, 0] = corner
+    return png(np.repeat(np.repeat(rgb, texels, axis=0), texels, axis=1))
+
+
+def png(rgb: np.ndarray) -> bytes:
+    import io
+
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(np.asarray(rgb, np.uint8)).save(out, format="PNG")
+    return out.getvalue()
+
+
+def textured_panel(blob: _Blob, image: bytes | None = None, sampler: dict | None = None, uv_max=(1.0, 1.0),
+                   transform: dict | None = None, colors=None, tex_coord: int = 0, texture_index: int = 0) -> tuple:
+    """(a mesh, the JSON it adds: material, textures, images, samplers) of a quad on his chest (PANEL), skinned to
+    his chest, facing +z, its base colour texture `image` (a PNG; default checker_png()) at UVs from (0, 0) at its
+    top left to uv_max at its bottom right (glTF's v runs down the image), in TEXCOORD_`tex_coord` (the other
+    set, if any, all zeros); sampler: the texture's sampler (None: none, glTF's default); transform: the
+    KHR_texture_transform on the material's textureInfo; colors: (4, 3) COLOR_0 at the corners (None: none);
+    texture_index: the index the material names (a wrong one for the bad-input tests)."""
+    x0, x1, y0, y1, z = PANEL
+    positions = np.array([[x0, y1, z], [x1, y1, z], [x0, y0, z], [x1, y0, z]], np.float32)   # TL, TR, BL, BR
+    uv = (np.array([[0, 0], [1, 0], [0, 1], [1, 1]], float) * np.asarray(uv_max, float)).astype(np.float32)
+    attrs = {"POSITION": blob.add(positions, "VEC3", 5126, minmax=True),
+             "NORMAL": blob.add(np.tile([0.0, 0.0, 1.0], (4, 1)).astype(np.float32), "VEC3", 5126),
+             "JOINTS_0": blob.add(np.tile([1, 0, 0, 0], (4, 1)).astype(np.uint8), "VEC4", 5121),
+             "WEIGHTS_0": blob.add(np.tile([1.0, 0, 0, 0], (4, 1)).astype(np.float32), "VEC4", 5126)}
+    for k in range(tex_coord + 1):
+        attrs[f"TEXCOORD_{k}"] = blob.add(uv if k == tex_coord else np.zeros_like(uv), "VEC2", 5126)
+    if colors is not None:
+        attrs["COLOR_0"] = blob.add(np.asarray(colors, np.float32), "VEC3", 5126)
+    faces = np.array([0, 2, 1, 1, 2, 3], np.uint16)
+    data = image if image is not None else checker_png()
+    blob.data += b"\0" * (-len(blob.data) % 4)
+    blob.views.append({"buffer": 0, "byteOffset": len(blob.data), "byteLength": len(data)})
+    blob.data += data
+    info = {"index": texture_index, "texCoord": tex_coord}
+    if transform is not None:
+        info["extensions"] = {"KHR_texture_transform": transform}
+    texture = {"source": 0} if sampler is None else {"source": 0, "sampler": 0}
+    out = {"material": {"name": "panel", "pbrMetallicRoughness": {"baseColorTexture": info}},
+           "textures": [texture], "images": [{"bufferView": len(blob.views) - 1, "mimeType": "image/png"}]}
+    if sampler is not None:
+        out["samplers"] = [sampler]
+    prim = {"attributes": attrs, "indices": blob.add(faces, "SCALAR", 5123), "material": 2}
+    return {"name": "panel", "primitives": [prim]}, out
 
 
 def parts_rig(name: str = "Robot") -> tuple[dict, bytes]:

@@ -14,13 +14,31 @@ import numpy as np
 
 from gazeiga.anim import geometry
 
+REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT = 10497, 33071, 33648     # glTF's (OpenGL's) wrap modes
+NEAREST, LINEAR = 9728, 9729                                       # and filters; the mipmapped ones:
+MIN_FILTERS = (NEAREST, LINEAR, 9984, 9985, 9986, 9987)           # NEAREST/LINEAR_MIPMAP_NEAREST/LINEAR
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    """A base colour texture as its file gives it: image (H, W, 4) uint8 sRGB, row 0 the image's top
+    (glTF's v = 0); its sampler's wrap (s, t) and filters as glTF's enums (None where the file leaves
+    the choice: linear magnification, trilinear mipmaps). eq=False: parts that use one texture share
+    the object, so the renderer uploads it once."""
+
+    image: np.ndarray
+    wrap: tuple = (REPEAT, REPEAT)
+    mag_filter: int | None = None
+    min_filter: int | None = None
+    name: str = ""
+
 
 @dataclass(frozen=True)
 class SkinnedPart:
     """One skinned primitive in its bind pose.
 
     positions, normals (V, 3) float32 in the bind space (the space `inverse_bind` maps into a joint's
-    frame); colors (V, 4) uint8 (material and baked texture colours); faces (F, 3) uint32;
+    frame); colors (V, 4) uint8 (the material's base colour factor x COLOR_0); faces (F, 3) uint32;
     joints (V, 4) int indices into `joint_index`; weights (V, 4) float32 summing to 1 per vertex;
     joint_index (S,) int: the skeleton joint of each skin joint; inverse_bind (S, 4, 4) float (the
     file's). The skeleton's world transforms carry the placement (scale, heading, position), so
@@ -41,12 +59,14 @@ class SkinnedPart:
     mesh: int = -1
     node: int = -1
     target_names: tuple = ()
+    uv: np.ndarray | None = None
+    texture: Texture | None = None
 
 
 @dataclass(frozen=True)
 class RigidPart:
     """A primitive that moves with one joint: positions, normals (V, 3) in that joint's frame
-    (scene metres), colors (V, 4) uint8, faces (F, 3) uint32."""
+    (scene metres), colors (V, 4) uint8, faces (F, 3) uint32; uv, texture as a SkinnedPart's."""
 
     positions: np.ndarray
     normals: np.ndarray
@@ -54,6 +74,8 @@ class RigidPart:
     faces: np.ndarray
     joint: int
     name: str = ""
+    uv: np.ndarray | None = None
+    texture: Texture | None = None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ are decoded with numpy (trimesh's loader keeps no skins, weights or animations).
 Reads .gltf (JSON + .bin and images beside it, or data URIs), .glb and .vrm (a GLB with VRM 0.x or 1.0's
 humanoid map); nodes with TRS or a matrix; JOINTS_0/WEIGHTS_0 in every allowed component type
 (weights renormalised); meshes with a skin, and meshes hanging rigidly off a node; LINEAR, STEP and
-CUBICSPLINE samplers. Base colour textures are baked into vertex colours (`gltf_images`). Every error
+CUBICSPLINE samplers. Base colour textures (`gltf_images`) reach the renderer with their UVs and sampler. Every error
 is one line naming the file (and the JSON's line or the glTF object) and what to do; nothing outside
 the file's folder is ever read.
 """
@@ -23,7 +23,7 @@ from gazeiga.anim.lookat import LINEAR_CURVE, EyeRanges, RangeMap
 from gazeiga.anim.skin import CharacterMesh, RigidPart, SkinnedPart
 from gazeiga.errors import MotionError
 from gazeiga.formats.gltf_data import Buffers, accessor, load_document, resolve_uri
-from gazeiga.formats.gltf_images import vertex_colors
+from gazeiga.formats.gltf_images import base_color
 
 # VRM bone names of the gaze roles, in preference order.
 VRM_ROLES = {"chest": ("upperChest", "chest", "spine"), "neck": ("neck",), "head": ("head",),
@@ -132,7 +132,7 @@ def _unique(names: list) -> tuple:
 
 def _mesh(doc, buffers: Buffers, order, position, nodes, path: Path, warnings: list) -> CharacterMesh:
     skinned, rigid = [], []
-    morphs = textured = False
+    morphs = False
     for n in order:
         node = doc.nodes[n]
         if node.mesh is None:
@@ -147,8 +147,7 @@ def _mesh(doc, buffers: Buffers, order, position, nodes, path: Path, warnings: l
             if prim.mode not in (None, 4):
                 warnings.append(f"{where}: mode {prim.mode} (points or lines) is not drawn")
                 continue
-            arrays, baked = _primitive(doc, prim, buffers, path, where)
-            textured |= baked
+            arrays = primitive_arrays(doc, prim, buffers, path, where)
             morphs |= bool(prim.targets)
             if skin is not None and "joints" in arrays:
                 joint_index, inverse_bind = skin
@@ -159,15 +158,15 @@ def _mesh(doc, buffers: Buffers, order, position, nodes, path: Path, warnings: l
                                            arrays["joints"], arrays["weights"], joint_index, inverse_bind,
                                            name=doc.meshes[node.mesh].name or where,
                                            morph=_morph(doc, prim, buffers, len(arrays["positions"]), path, where),
-                                           mesh=node.mesh, node=n, target_names=_target_names(doc.meshes[node.mesh])))
+                                           mesh=node.mesh, node=n, target_names=_target_names(doc.meshes[node.mesh]),
+                                           uv=arrays["uv"], texture=arrays["texture"]))
             else:
                 rigid.append(RigidPart(arrays["positions"], arrays["normals"], arrays["colors"], arrays["faces"],
-                                       position[n], name=doc.meshes[node.mesh].name or where))
+                                       position[n], name=doc.meshes[node.mesh].name or where, uv=arrays["uv"],
+                                       texture=arrays["texture"]))
     if morphs:
         warnings.append("morph targets (blend shapes) are ignored but for eyes by expressions on a skinned mesh: the "
                         "face keeps its base shape")
-    if textured:
-        warnings.append("base colour textures are baked into vertex colours")
     return CharacterMesh(tuple(skinned), tuple(rigid))
 
 
@@ -212,8 +211,11 @@ def _skin(doc, k: int, buffers: Buffers, position: dict, path: Path):
     return np.array([position[j] for j in joints]), ibm.astype(float)
 
 
-def _primitive(doc, prim, buffers: Buffers, path: Path, where: str) -> tuple[dict, bool]:
-    """Positions, normals, colours (baked), faces, joints, weights of one triangle primitive."""
+def primitive_arrays(doc, prim, buffers: Buffers, path: Path, where: str) -> dict:
+    """One triangle primitive as plain arrays: positions, normals (V, 3) float32, colors (V, 4) uint8
+    (base colour factor x COLOR_0), faces (F, 3) uint32, uv (V, 2) float32 and texture (its base colour
+    texture, `gazeiga.anim.skin.Texture`) or None, and joints, weights (V, 4) when it has them. The set
+    reader reads its primitives here too, so both draw the same materials."""
     attrs = prim.attributes
     if attrs.POSITION is None:
         raise MotionError(f"{path}: {where} has no POSITION; export the mesh again")
@@ -229,15 +231,15 @@ def _primitive(doc, prim, buffers: Buffers, path: Path, where: str) -> tuple[dic
         raise MotionError(f"{path}: {where}.indices must be triangles of vertices 0-{v - 1}; export the mesh again")
     faces = idx.reshape(-1, 3).astype(np.uint32)
     normals = _normals(doc, buffers, attrs, pos, faces, path, where)
-    colors, baked = vertex_colors(doc, buffers, prim, v, path, where)
-    out = {"positions": pos, "normals": normals, "colors": colors, "faces": faces}
+    colors, uv, texture = base_color(doc, buffers, prim, v, path, where)
+    out = {"positions": pos, "normals": normals, "colors": colors, "faces": faces, "uv": uv, "texture": texture}
     if attrs.JOINTS_0 is not None and attrs.WEIGHTS_0 is not None:
         joints = accessor(doc, buffers, attrs.JOINTS_0, path, f"{where}.JOINTS_0", normalize=False)
         weights = accessor(doc, buffers, attrs.WEIGHTS_0, path, f"{where}.WEIGHTS_0")
         if joints.shape != (v, 4) or weights.shape != (v, 4):
             raise MotionError(f"{path}: {where}: JOINTS_0 and WEIGHTS_0 must be VEC4 for each of {v} vertices")
         out["joints"], out["weights"] = joints.astype(np.int64), _renormalised(weights)
-    return out, baked
+    return out
 
 
 def _normals(doc, buffers, attrs, pos, faces, path, where) -> np.ndarray:

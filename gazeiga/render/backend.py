@@ -72,8 +72,11 @@ def load(gl: str):
 # shader costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame;
 # our faces are flat or finely tessellated, so lighting vertices loses nothing visible. Like pyrender,
 # the colour is (colour x light)^(1/2.2), so scene colours look as they did under pyrender's shader.
+# A base colour texture is its textured variant (the HAS_BASE_COLOR_TEX define): one texel fetch a pixel
+# times the lit vertex colour, still no per-pixel lighting.
 _LAMBERT_SHADERS = {"mesh.vert": "gazeiga_lambert.vert", "mesh.frag": "gazeiga_lambert.frag"}
 _PBR_ONLY_DEFINES = ("HAS_", "SHADOWS", "USE_GLOSSY", "TANGENT_LOC", "TEXCOORD")
+_LAMBERT_TEXTURED = {"HAS_BASE_COLOR_TEX", "TEXCOORD_0_LOC"}
 
 
 def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
@@ -121,16 +124,17 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
     class LeanProgramCache(ShaderProgramCache):
         """Programs keyed by shader files and defines, without pyrender's per-call GL context id
         (which never compares equal under OSMesa). One cache per renderer, one context per renderer.
-        With lambert=True, the PBR program for textureless, shadowless, vertex-coloured primitives
-        with normals is our Lambert one (pyrender loads it and substitutes its defines as for its own;
-        it resolves #ifdef before that, so ours uses none). memo=False (benchmark only): pyrender's
+        With lambert=True, the PBR program for shadowless, vertex-coloured primitives with normals and
+        no texture but a base colour one on TEXCOORD_0 is our Lambert one (pyrender loads it, resolves its
+        #ifdef lines and substitutes its defines as for its own). memo=False (benchmark only): pyrender's
         ShaderProgram, which sends every uniform every time."""
 
         def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
             defines = dict(defines or {})
             folder = self.shader_dir
             if (lambert and (vertex_shader, fragment_shader) == ("mesh.vert", "mesh.frag")
-                    and {"NORMAL_LOC", "COLOR_0_LOC"} <= defines.keys() and not any(d.startswith(_PBR_ONLY_DEFINES) for d in defines)):
+                    and {"NORMAL_LOC", "COLOR_0_LOC"} <= defines.keys()
+                    and not any(d.startswith(_PBR_ONLY_DEFINES) for d in defines.keys() - _LAMBERT_TEXTURED)):
                 vertex_shader, fragment_shader, folder = _LAMBERT_SHADERS[vertex_shader], _LAMBERT_SHADERS[fragment_shader], SHADER_DIR
             key = (vertex_shader, fragment_shader, geometry_shader, tuple(sorted(defines.items())))
             program = self._program_cache.get(key)
@@ -194,18 +198,18 @@ class Offscreen:
     def write_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray) -> None:
         """New vertex positions and normals (V, 3) for a pyrender Primitive, written in place into its GL
         vertex buffer (glBufferSubData: the buffer, the colours and the indices stay); before its first
-        draw, into its arrays (pyrender uploads them then). pyrender interleaves position, normal and
-        colour per vertex; we keep that layout in one host array per primitive."""
+        draw, into its arrays (pyrender uploads them then). pyrender interleaves position, normal, UV (a
+        textured one) and colour per vertex; we keep that layout in one host array per primitive."""
         if primitive._vaid is None:
             primitive.positions, primitive.normals = positions, normals
             return
         host = self._vertex_data.get(primitive)
         if host is None:
-            if primitive.color_0 is None or any(getattr(primitive, a) is not None for a in
-                                                ("tangents", "texcoord_0", "texcoord_1")):
-                raise RenderError("only primitives of positions, normals and colours take new vertices")
+            if primitive.color_0 is None or any(getattr(primitive, a) is not None for a in ("tangents", "texcoord_1")):
+                raise RenderError("only primitives of positions, normals, colours and one UV set take new vertices")
+            uv = [] if primitive.texcoord_0 is None else [primitive.texcoord_0]
             host = self._vertex_data[primitive] = np.hstack(
-                [primitive.positions, primitive.normals, primitive.color_0]).astype(np.float32)
+                [primitive.positions, primitive.normals, *uv, primitive.color_0]).astype(np.float32)
         host[:, 0:3], host[:, 3:6] = positions, normals
         GL = _BACKEND.GL
         self.make_current()

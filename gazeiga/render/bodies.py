@@ -33,12 +33,15 @@ class BodyMesh:
     """One mesh drawn for the character. part: positions (V, 3), normals (V, 3), colours (V, 3) RGB or
     (V, 4) RGBA in [0, 1], faces (F, 3), in its node's frame (world for a dynamic mesh, at its bind or
     first pose). lod: drawn in "all" views, the "main" view only or the "closeup" only. dynamic: its
-    vertices change every frame (`BodyPose.vertices`) and its pose is the identity."""
+    vertices change every frame (`BodyPose.vertices`) and its pose is the identity. texture: a base
+    colour texture (`gazeiga.anim.skin.Texture`) sampled at uv (V, 2) (glTF's convention), or None."""
 
     part: tuple
     lod: str = "all"
     dynamic: bool = False
     name: str = ""
+    uv: np.ndarray | None = None
+    texture: object = None
 
 
 @dataclass(frozen=True)

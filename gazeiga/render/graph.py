@@ -75,7 +75,8 @@ class SceneGraph:
         static = static_part(scene)
         self.static = None if static is None else self._add(static)  # ground, road, props: the main view's only
         # The character's meshes, a node each, in the body's order; dynamic ones take new vertices per frame.
-        self.body_nodes = [self._add(m.part) for m in self.body.meshes]
+        self._textured = {}                 # Texture -> its pyrender material (a texture shared is uploaded once)
+        self.body_nodes = [self._add(m.part, m.uv, m.texture) for m in self.body.meshes]
         self.dynamic_primitives = {i: node.mesh.primitives[0] for i, (node, m) in
                                    enumerate(zip(self.body_nodes, self.body.meshes)) if m.dynamic}
         self.main_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "main"}
@@ -96,11 +97,19 @@ class SceneGraph:
                 self.rigid.append((self._add(part), t))
         self._times_key, self._target_poses = None, []
 
-    def _add(self, part):
+    def _add(self, part, uv=None, texture=None):
+        """A node of one mesh: part (positions, normals, colours, faces), its colours multiplied by `texture`
+        (a `gazeiga.anim.skin.Texture`) sampled at uv (V, 2) in glTF's convention (None: no texture)."""
         positions, normals, rgb, faces = part
         colors = rgb if rgb.shape[1] == 4 else np.concatenate([rgb, np.ones((len(rgb), 1))], axis=1)
-        primitive = self.pr.Primitive(positions=positions, normals=normals, color_0=colors,
-                                      indices=faces, material=self.material, mode=4)
+        material, texcoord = self.material, None
+        if texture is not None:
+            material = self._textured.get(texture)
+            if material is None:
+                material = self._textured[texture] = textured_material(self.pr, texture)
+            texcoord = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])   # pyrender uploads the image bottom row first
+        primitive = self.pr.Primitive(positions=positions, normals=normals, color_0=colors, texcoord_0=texcoord,
+                                      indices=faces, material=material, mode=4)
         node = self.graph.add(self.pr.Mesh([primitive]))
         self.spheres[node] = local_sphere(part)
         return node
@@ -115,6 +124,16 @@ class SceneGraph:
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses
+
+
+def textured_material(pyrender, texture):
+    """The pyrender material of a base colour texture (`gazeiga.anim.skin.Texture`): its image and sampler;
+    pyrender builds its mipmaps, and a filter the file leaves open is linear (trilinear when minifying)."""
+    sampler = pyrender.Sampler(magFilter=texture.mag_filter, minFilter=texture.min_filter, wrapS=texture.wrap[0],
+                               wrapT=texture.wrap[1])
+    image = pyrender.Texture(source=texture.image, source_channels="RGBA", sampler=sampler)
+    return pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), baseColorTexture=image,
+                                              metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
 
 
 def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:

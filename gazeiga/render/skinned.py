@@ -113,10 +113,10 @@ class SkinnedBody(Body):
         self.morph_weights = morph_weights     # motion -> [(T, M) or None] per skinned part (None: base shapes)
         self._skins = [SkinnedPose(p) for p in mesh.skinned]
         self._rigid_spheres = [local_sphere((p.positions,)) for p in mesh.rigid]
-        self.meshes = (tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), dynamic=True, name=p.name)
-                             for p in mesh.skinned)
-                       + tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), name=p.name)
-                               for p in mesh.rigid)
+        self.meshes = (tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), dynamic=True, name=p.name,
+                                      uv=p.uv, texture=p.texture) for p in mesh.skinned)
+                       + tuple(BodyMesh((p.positions, p.normals, _colours(p.colors), p.faces), name=p.name, uv=p.uv,
+                                        texture=p.texture) for p in mesh.rigid)
                        + (face.meshes if face is not None else ()))
         self._face_spheres = [] if face is None else [local_sphere(m.part) for m in face.meshes]
         self.head = head

@@ -1,8 +1,17 @@
 #version 330 core
 struct DirectionalLight { vec3 color; float intensity; vec3 direction; };
-struct Material { vec4 base_color_factor; };
+struct Material {
+    vec4 base_color_factor;
+#ifdef HAS_BASE_COLOR_TEX
+    sampler2D base_color_texture;
+#endif
+};
 layout(location = 0) in vec3 position;
 layout(location = NORMAL_LOC) in vec3 normal;
+#ifdef HAS_BASE_COLOR_TEX
+layout(location = TEXCOORD_0_LOC) in vec2 texcoord_0;
+out vec2 uv_0;
+#endif
 layout(location = COLOR_0_LOC) in vec4 color_0;
 layout(location = INST_M_LOC) in mat4 inst_m;
 uniform mat4 M;
@@ -25,4 +34,7 @@ void main()
     }
     vec4 base = material.base_color_factor * color_0;
     lit_color = vec4(pow(clamp(base.rgb * light, 0.0, 1.0), vec3(1.0 / 2.2)), base.a);
+#ifdef HAS_BASE_COLOR_TEX
+    uv_0 = texcoord_0;
+#endif
 }
