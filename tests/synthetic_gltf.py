@@ -181,6 +181,7 @@ def make_character(*, odd_axes: bool = False, weights: str = "float", joints: st
 
 
 PANEL = (-0.15, 0.15, 1.0, 1.4, 0.102)    # the panel: x from, to; y from, to; z (just in front of his chest)
+FACE_PANEL = (-0.08, 0.08, 1.52, 1.68, 0.125)   # one on his face (in front of the head box)
 
 
 def checker_png(n: int = 4, texels: int = 1, colours=((40, 200, 60), (40, 80, 220)), corner=(220, 40, 40)) -> bytes:
@@ -204,19 +205,20 @@ def png(rgb: np.ndarray) -> bytes:
 
 
 def textured_panel(blob: _Blob, image: bytes | None = None, sampler: dict | None = None, uv_max=(1.0, 1.0),
-                   transform: dict | None = None, colors=None, tex_coord: int = 0, texture_index: int = 0) -> tuple:
-    """(a mesh, the JSON it adds: material, textures, images, samplers) of a quad on his chest (PANEL), skinned to
-    his chest, facing +z, its base colour texture `image` (a PNG; default checker_png()) at UVs from (0, 0) at its
+                   transform: dict | None = None, colors=None, tex_coord: int = 0, texture_index: int = 0,
+                   corners=PANEL, joint: int = 1) -> tuple:
+    """(a mesh, the JSON it adds: material, textures, images, samplers) of a quad at `corners` (PANEL: on his
+    chest; FACE_PANEL: on his face) skinned to skin joint `joint` (1 his chest, 2 his head), facing +z, its base colour texture `image` (a PNG; default checker_png()) at UVs from (0, 0) at its
     top left to uv_max at its bottom right (glTF's v runs down the image), in TEXCOORD_`tex_coord` (the other
     set, if any, all zeros); sampler: the texture's sampler (None: none, glTF's default); transform: the
     KHR_texture_transform on the material's textureInfo; colors: (4, 3) COLOR_0 at the corners (None: none);
     texture_index: the index the material names (a wrong one for the bad-input tests)."""
-    x0, x1, y0, y1, z = PANEL
+    x0, x1, y0, y1, z = corners
     positions = np.array([[x0, y1, z], [x1, y1, z], [x0, y0, z], [x1, y0, z]], np.float32)   # TL, TR, BL, BR
     uv = (np.array([[0, 0], [1, 0], [0, 1], [1, 1]], float) * np.asarray(uv_max, float)).astype(np.float32)
     attrs = {"POSITION": blob.add(positions, "VEC3", 5126, minmax=True),
              "NORMAL": blob.add(np.tile([0.0, 0.0, 1.0], (4, 1)).astype(np.float32), "VEC3", 5126),
-             "JOINTS_0": blob.add(np.tile([1, 0, 0, 0], (4, 1)).astype(np.uint8), "VEC4", 5121),
+             "JOINTS_0": blob.add(np.tile([joint, 0, 0, 0], (4, 1)).astype(np.uint8), "VEC4", 5121),
              "WEIGHTS_0": blob.add(np.tile([1.0, 0, 0, 0], (4, 1)).astype(np.float32), "VEC4", 5126)}
     for k in range(tex_coord + 1):
         attrs[f"TEXCOORD_{k}"] = blob.add(uv if k == tex_coord else np.zeros_like(uv), "VEC2", 5126)

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 from gazeiga.errors import Option, RenderError
 from gazeiga.values import is_number, is_whole
 
-RENDER_VERSION = 2            # bump when the look changes: it is part of every clip's content hash
+RENDER_VERSION = 3            # bump when the look changes: it is part of every clip's content hash (3: textures sampled)
 GL_BACKENDS = ("osmesa", "egl")
 OVERLAYS = ("none", "gaze")   # "gaze": a line from his eyes to the gaze point, for operators (not raters)
 INSET_FRACTION = 0.6          # the face close-up is a square this fraction of the frame height (at most half
