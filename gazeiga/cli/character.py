@@ -101,9 +101,13 @@ def describe_file(file) -> list:
     return [f"file:      {file.path}",
             f"nodes:     {len(file.names)} ({', '.join(file.names[:10])}{', ...' if len(file.names) > 10 else ''})",
             f"meshes:    {len(mesh.skinned)} skinned and {len(mesh.rigid)} rigid primitive(s), "
-            f"{mesh.n_triangles} triangles, {file.n_materials} material(s)",
+            f"{mesh.n_triangles} triangles, {file.n_materials} material(s), {_textures(mesh)} base colour texture(s)",
             f"skins:     {file.n_skins}, {len(skin_joints)} joint(s); {vrm}",
             f"clips:     {clips}"]
+
+
+def _textures(mesh) -> int:
+    return len({p.texture for p in (*mesh.skinned, *mesh.rigid) if p.texture is not None})
 
 
 def describe_placed(source) -> list:

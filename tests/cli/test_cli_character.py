@@ -24,7 +24,8 @@ def test_the_robot_as_found(tmp_path):
                                     "--sheet", str(tmp_path / "s.png"), "--eyes", "none"])
     assert done.exit_code == 0, done.output
     out = done.output
-    for said in ("4 skinned and 15 rigid primitive(s), 3237 triangles, 3 material(s)", "Idle (3.33 s)",
+    for said in ("4 skinned and 15 rigid primitive(s), 3237 triangles, 3 material(s), 0 base colour texture(s)",
+                 "Idle (3.33 s)",
                  "height:    1.79 m", "forward +z", "head   Head", "by name", "eyes:      none",
                  "morph targets (blend shapes) are ignored"):
         assert said in out, out

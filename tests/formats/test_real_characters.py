@@ -1,5 +1,5 @@
 """A second real CC0 character of another convention than the bundled robot (Kenney's platformer
-character: rigid parts only, animated node by node, an external texture): read, its texture baked,
+character: rigid parts only, animated node by node, an external texture): read with its texture and UVs,
 mapped with the scene's joints, its gaze exported onto its own nodes."""
 
 from __future__ import annotations
@@ -34,12 +34,14 @@ def _scene(tmp_path, joints: str):
     return path
 
 
-def test_kenney_reads_with_its_texture_baked():
+def test_kenney_reads_with_its_texture_and_uvs():
     c = load_gltf(KENNEY)
     assert not c.mesh.skinned and len(c.mesh.rigid) == 6 and [x.name for x in c.clips][:2] == ["static", "idle"]
-    colours = np.concatenate([p.colors for p in c.mesh.rigid])
-    assert len(np.unique(colours[:, :3], axis=0)) > 3          # the colour map's texels, not one factor
-    assert any("textures are baked" in w for w in c.warnings)
+    textures = {p.texture for p in c.mesh.rigid}
+    assert len(textures) == 1 and None not in textures             # one colour map, shared by every part
+    image = next(iter(textures)).image
+    assert image.dtype == np.uint8 and image.shape[2] == 4 and len(np.unique(image.reshape(-1, 4), axis=0)) > 3
+    assert all(p.uv.shape == (len(p.positions), 2) for p in c.mesh.rigid)
     assert gltf_files(KENNEY) == [KENNEY, (DATA / "Textures" / "colormap.png").resolve()]
 
 
@@ -56,5 +58,6 @@ def test_kenney_with_its_head_named_exports_its_gaze(tmp_path):
     (tmp_path / "out.glb").write_bytes(raw)
     out = load_gltf(tmp_path / "out.glb")                     # the texture is inside it now
     assert [c.name for c in out.clips][-1] == ANIMATION_NAME
-    np.testing.assert_array_equal(np.concatenate([p.colors for p in out.mesh.rigid]),
-                                  np.concatenate([p.colors for p in load_gltf(KENNEY).mesh.rigid]))
+    for a, b in zip(out.mesh.rigid, load_gltf(KENNEY).mesh.rigid):
+        np.testing.assert_array_equal(a.uv, b.uv)
+        np.testing.assert_array_equal(a.texture.image, b.texture.image)
