@@ -5,12 +5,14 @@ by default, "egl" for GPUs and Mesa >= 25.1); the explicit setting wins over an 
 variable, and the backend is fixed per process. One `pyrender.OffscreenRenderer` is kept per process,
 frame size and pipeline, and reused across clips.
 
-The shim (`LeanProgramCache`) replaces pyrender's program cache. Its programs remember uniform locations
+The shim (`LeanProgramCache`) replaces pyrender's program cache, and `_lean_renderer` three methods of
+pyrender's draw loop (which meshes a pass draws and in what order, the light limits, the lights' uniforms). Its programs remember uniform locations
 and skip re-sending unchanged uniforms (pyrender sets V, P and every light again for every primitive),
 and it swaps pyrender's PBR shader for a per-vertex Lambert one (`shaders/gazeiga_lambert.*`); under OSMesa
 the clip reads back only the colour buffer. Each of the three still pays with PyOpenGL 4.0, which fixed the
 cache key that made stock pyrender recompile every program every frame under OSMesa (measured in
-`benchmarks/bench_render.py`, whose reference pipelines switch each one off: "pbr", "nomemo", "fullread";
+`benchmarks/bench_render.py`, whose reference pipelines switch each one off: "pbr", "nomemo", "fullread",
+"pydraw";
 "stock" is pyrender as installed). Its programs are keyed by shader names and defines (one cache per
 renderer, one context per renderer), so they are compiled once under any PyOpenGL.
 """
@@ -28,10 +30,10 @@ import numpy as np
 from gazeiga.errors import Option, RenderError
 from gazeiga.render.settings import RenderSettings
 
-# "ours": the shim (uniform memo + Lambert shader) + colour-only read-back, the default. For the benchmark, each
-# switches one part off: "pbr" pyrender's shader, "nomemo" no uniform memo, "fullread" colour and depth read back
-# by pyrender's render(); "stock" is pyrender as installed.
-PIPELINES = ("ours", "pbr", "nomemo", "fullread", "stock")
+# "ours": the shim (uniform memo + Lambert shader + the lean draw loop) + colour-only read-back, the default. For
+# the benchmark, each switches one part off: "pbr" pyrender's shader, "nomemo" no uniform memo, "fullread" colour
+# and depth read back by pyrender's render(), "pydraw" pyrender's draw loop; "stock" is pyrender as installed.
+PIPELINES = ("ours", "pbr", "nomemo", "fullread", "pydraw", "stock")
 SHADER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
 GL_HINTS = {"osmesa": ("install libosmesa6 (apt-get install libosmesa6) or use ", Option("gl"), " egl"),
             "egl": ("install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use ", Option("gl"),
@@ -63,6 +65,7 @@ def load(gl: str):
     _BACKEND = types.SimpleNamespace(gl=gl, pyrender=pyrender, GL=GL, caches={
         "ours": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "fullread": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
+        "pydraw": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "pbr": _lean_cache_class(pyrender, GL, lambert=False, memo=True),
         "nomemo": _lean_cache_class(pyrender, GL, lambert=True, memo=False)})
     return _BACKEND
@@ -91,11 +94,11 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
             self._sent, self._locations = {}, {}
 
         def _add_to_context(self):
-            self._sent, self._locations = {}, {}
+            self._sent, self._locations, self._lit = {}, {}, None
             super()._add_to_context()
 
         def _remove_from_context(self):
-            self._sent, self._locations = {}, {}
+            self._sent, self._locations, self._lit = {}, {}, None
             super()._remove_from_context()
 
         def set_uniform(self, name, value, unsigned=False):
@@ -146,6 +149,39 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
             return program
 
     return LeanProgramCache
+
+
+def _lean_renderer(r) -> None:
+    """pyrender's per-primitive Python, lean, on one renderer (r: its pyrender Renderer): the mesh nodes a pass
+    draws are the visible ones, nearest first (pyrender poses every node, seen or not, and sorts opaque ones
+    farthest first, so every hidden fragment is shaded before it is covered; nearest first, the depth test
+    rejects them unshaded); the light count limits (a GL query twice a primitive) are asked once a flag set;
+    a program's lights are bound once while the scene, its lights' poses and the flags stay (the uniform memo
+    then skipped every value anyway)."""
+    from pyrender.renderer import Renderer
+
+    limits = {}
+
+    def sorted_mesh_nodes(scene):
+        eye = scene.get_pose(scene.main_camera_node)[:3, 3]
+        nodes = [n for n in scene.mesh_nodes if n.mesh.is_visible]
+        poses = [scene.get_pose(n) for n in nodes]
+        far = [float(np.linalg.norm(p[:3, :3] @ n.mesh.centroid + p[:3, 3] - eye)) for n, p in zip(nodes, poses)]
+        return [nodes[i] for i in np.argsort(far, kind="stable")]
+
+    def compute_max_n_lights(flags):
+        if flags not in limits:
+            limits[flags] = Renderer._compute_max_n_lights(r, flags)
+        return list(limits[flags])
+
+    def bind_lighting(scene, program, node, flags):
+        key = (weakref.ref(scene), flags, tuple(n.matrix.tobytes() for n in scene.light_nodes))
+        if getattr(program, "_lit", None) != key:
+            Renderer._bind_lighting(r, scene, program, node, flags)
+            program._lit = key
+
+    r._sorted_mesh_nodes, r._compute_max_n_lights, r._bind_lighting = \
+        sorted_mesh_nodes, compute_max_n_lights, bind_lighting
 
 
 class Offscreen:
@@ -236,6 +272,8 @@ def renderer(settings: RenderSettings, pipeline: str) -> Offscreen:
         offscreen = Offscreen(r, pipeline, settings.width, settings.height)
         if pipeline != "stock":
             offscreen.swap_program_cache(b.caches[pipeline]())   # a new context: nothing compiled yet
+        if pipeline not in ("stock", "pydraw"):
+            _lean_renderer(r._renderer)
         _RENDERERS[key] = offscreen
     return _RENDERERS[key]
 

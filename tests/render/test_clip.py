@@ -338,3 +338,15 @@ def test_the_gaze_overlay_draws_only_a_magenta_line_and_only_while_the_gaze_has_
     assert changed[on][:, :top, :left].any() and changed[on][:, top:, left:].any()   # in both views
     with pytest.raises(RenderError, match="needs the gaze"):
         next(render.ClipRenderer(scene, dataclasses.replace(SMALL, overlay="gaze")).render_frames(result.motion))
+
+
+@pytest.mark.gl
+def test_the_lean_draw_loop_draws_what_pyrenders_draws(scene, base):
+    """Ours (only the visible meshes, nearest first, a program's lights bound once) against pyrender's own
+    draw loop ("pydraw") on the crossing with the close-up, at four times: the same pixels (a dropped mesh, a
+    program left without its lights, a light bound for another scene would show; meshes of equal depth may
+    draw in either order, and the crossing has none)."""
+    motion = base.frames([0, 20, 40, 55])
+    ours, theirs = (np.stack(list(render.ClipRenderer(scene, SMALL, pipeline=p).render_frames(motion)))
+                    for p in ("ours", "pydraw"))
+    assert len(np.unique(ours.reshape(-1, 3), axis=0)) > 50 and np.array_equal(ours, theirs)

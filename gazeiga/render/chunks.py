@@ -1,0 +1,63 @@
+"""Static meshes regrouped for drawing: merged by texture and level of detail, then split in space into
+chunks of at most MAX_TRIANGLES, so that the views' sphere test skips what a camera cannot see and a
+set of many small objects costs a few draw calls. Plain numpy: no GL.
+
+Why: llvmpipe spends ~0.3 us a triangle on geometry whatever is visible, and a set's big meshes (a
+200 m ground, a block of buildings) straddle the view, so culling whole meshes drew 40-48% of a 114k
+triangle set while 15% of its triangles were in view (benchmarks/textured_set.py in the crossing).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gazeiga.render.bodies import BodyMesh
+
+MAX_TRIANGLES = 2048
+
+
+def chunks(meshes, max_triangles: int = MAX_TRIANGLES) -> list:
+    """[BodyMesh] of the static `meshes` (BodyMesh, in world metres, posed by the identity), each group of
+    one texture and lod merged and split at the median of its triangles' centres along the longest axis
+    of their box until a chunk holds at most max_triangles. Deterministic (stable sorts)."""
+    groups: dict = {}                      # (texture, lod) -> meshes, in order (a texture by its object)
+    for m in meshes:
+        if m.dynamic:
+            raise ValueError(f"mesh {m.name!r} is dynamic: only static meshes are chunked")
+        groups.setdefault((m.texture, m.lod), []).append(m)
+    out = []
+    for (texture, lod), group in groups.items():
+        positions, normals, colours, uv, faces = _merged(group, texture is not None)
+        centres = positions[faces].mean(axis=1)
+        for k, triangles in enumerate(_split(centres, max_triangles)):
+            used, local = np.unique(faces[triangles], return_inverse=True)
+            part = (positions[used], normals[used], colours[used], local.reshape(-1, 3))
+            out.append(BodyMesh(part, lod=lod, name=f"{group[0].name}+{len(group) - 1}#{k}",
+                                uv=None if uv is None else uv[used], texture=texture))
+    return out
+
+
+def _merged(group: list, textured: bool) -> tuple:
+    """positions, normals, RGBA colours, uv (or None) and faces of meshes merged into one."""
+    parts = [m.part for m in group]
+    rgba = [c if c.shape[1] == 4 else np.concatenate([c, np.ones((len(c), 1))], axis=1) for _, _, c, _ in parts]
+    start = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
+    faces = np.concatenate([np.asarray(p[3], np.int64) + s for p, s in zip(parts, start)])
+    uv = np.concatenate([m.uv for m in group]) if textured else None
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), np.concatenate(rgba),
+            uv, faces)
+
+
+def _split(centres: np.ndarray, max_n: int) -> list:
+    """[triangle indices] of at most max_n each: halved at the median along the longest side of their box."""
+    out, stack = [], [np.arange(len(centres))]
+    while stack:
+        index = stack.pop()
+        if len(index) <= max_n:
+            out.append(index)
+            continue
+        c = centres[index]
+        order = np.argsort(c[:, np.argmax(np.ptp(c, axis=0))], kind="stable")
+        half = len(index) // 2
+        stack += [index[order[half:]], index[order[:half]]]
+    return out
