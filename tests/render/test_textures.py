@@ -142,3 +142,16 @@ def test_vertex_colours_multiply_the_texture(tmp_path):
     np.testing.assert_allclose(ratio[:, 1], 0.25 ** (1 / 2.2), atol=0.05)
     odd = EXPECTED % 2 == 1
     assert np.abs(b[odd].mean(axis=0) - b[~odd].mean(axis=0)).max() > 30    # the two cells' colours differ
+
+
+@pytest.mark.gl
+def test_a_textured_part_is_drawn_by_the_textured_lambert_variant(tmp_path):
+    """The speed of the Lambert path: the textured primitive's program is gazeiga_lambert with its
+    HAS_BASE_COLOR_TEX variant, and no primitive fell back to pyrender's PBR mesh shader."""
+    scene = _scene(tmp_path)
+    clip = ClipRenderer(scene, SETTINGS)
+    next(clip.render_frames(scene.base_motion(SETTINGS.fps).frames([0])))
+    keys = clip._offscreen._r._renderer._program_cache._program_cache.keys()
+    ours = [dict(k[3]) for k in keys if k[0] == "gazeiga_lambert.vert"]
+    assert any("HAS_BASE_COLOR_TEX" in d and "TEXCOORD_0_LOC" in d for d in ours)
+    assert any("HAS_BASE_COLOR_TEX" not in d for d in ours) and not any(k[0] == "mesh.vert" for k in keys)
