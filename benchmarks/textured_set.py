@@ -1,7 +1,7 @@
 """A textured set for the render benchmark, generated (no file is committed): a paved ground of 20k
 triangles under one tiled texture, blocks of buildings along both sides of the crossing's road (each
 block one mesh of subdivided boxes sharing a facade texture of windows), and textured crates on the
-sidewalks; ~110k triangles in ~40 meshes, written as a GLB (`write_set`) and read back through gazeiga's
+sidewalks; 114,080 triangles in 81 meshes, written as a GLB (`write_set`) and read back through gazeiga's
 own glTF code (`gltf_reader.primitive_arrays`: the materials, textures and samplers the renderer draws).
 
     .venv/bin/python benchmarks/textured_set.py renders/textured-set.glb
