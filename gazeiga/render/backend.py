@@ -5,12 +5,14 @@ by default, "egl" for GPUs and Mesa >= 25.1); the explicit setting wins over an 
 variable, and the backend is fixed per process. One `pyrender.OffscreenRenderer` is kept per process,
 frame size and pipeline, and reused across clips.
 
-The shim (`LeanProgramCache`) replaces pyrender's program cache. Its programs remember uniform locations
+The shim (`LeanProgramCache`) replaces pyrender's program cache, and `_lean_renderer` three methods of
+pyrender's draw loop (which meshes a pass draws and in what order, the light limits, the lights' uniforms). Its programs remember uniform locations
 and skip re-sending unchanged uniforms (pyrender sets V, P and every light again for every primitive),
 and it swaps pyrender's PBR shader for a per-vertex Lambert one (`shaders/gazeiga_lambert.*`); under OSMesa
 the clip reads back only the colour buffer. Each of the three still pays with PyOpenGL 4.0, which fixed the
 cache key that made stock pyrender recompile every program every frame under OSMesa (measured in
-`benchmarks/bench_render.py`, whose reference pipelines switch each one off: "pbr", "nomemo", "fullread";
+`benchmarks/bench_render.py`, whose reference pipelines switch each one off: "pbr", "nomemo", "fullread",
+"pydraw";
 "stock" is pyrender as installed). Its programs are keyed by shader names and defines (one cache per
 renderer, one context per renderer), so they are compiled once under any PyOpenGL.
 """
@@ -28,10 +30,10 @@ import numpy as np
 from gazeiga.errors import Option, RenderError
 from gazeiga.render.settings import RenderSettings
 
-# "ours": the shim (uniform memo + Lambert shader) + colour-only read-back, the default. For the benchmark, each
-# switches one part off: "pbr" pyrender's shader, "nomemo" no uniform memo, "fullread" colour and depth read back
-# by pyrender's render(); "stock" is pyrender as installed.
-PIPELINES = ("ours", "pbr", "nomemo", "fullread", "stock")
+# "ours": the shim (uniform memo + Lambert shader + the lean draw loop) + colour-only read-back, the default. For
+# the benchmark, each switches one part off: "pbr" pyrender's shader, "nomemo" no uniform memo, "fullread" colour
+# and depth read back by pyrender's render(), "pydraw" pyrender's draw loop; "stock" is pyrender as installed.
+PIPELINES = ("ours", "pbr", "nomemo", "fullread", "pydraw", "stock")
 SHADER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
 GL_HINTS = {"osmesa": ("install libosmesa6 (apt-get install libosmesa6) or use ", Option("gl"), " egl"),
             "egl": ("install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use ", Option("gl"),
@@ -63,6 +65,7 @@ def load(gl: str):
     _BACKEND = types.SimpleNamespace(gl=gl, pyrender=pyrender, GL=GL, caches={
         "ours": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "fullread": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
+        "pydraw": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "pbr": _lean_cache_class(pyrender, GL, lambert=False, memo=True),
         "nomemo": _lean_cache_class(pyrender, GL, lambert=True, memo=False)})
     return _BACKEND
@@ -72,8 +75,11 @@ def load(gl: str):
 # shader costs several times as much per pixel in llvmpipe, and the ground and road cover most of every frame;
 # our faces are flat or finely tessellated, so lighting vertices loses nothing visible. Like pyrender,
 # the colour is (colour x light)^(1/2.2), so scene colours look as they did under pyrender's shader.
+# A base colour texture is its textured variant (the HAS_BASE_COLOR_TEX define): one texel fetch a pixel
+# times the lit vertex colour, still no per-pixel lighting.
 _LAMBERT_SHADERS = {"mesh.vert": "gazeiga_lambert.vert", "mesh.frag": "gazeiga_lambert.frag"}
 _PBR_ONLY_DEFINES = ("HAS_", "SHADOWS", "USE_GLOSSY", "TANGENT_LOC", "TEXCOORD")
+_LAMBERT_TEXTURED = {"HAS_BASE_COLOR_TEX", "TEXCOORD_0_LOC"}
 
 
 def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
@@ -88,11 +94,11 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
             self._sent, self._locations = {}, {}
 
         def _add_to_context(self):
-            self._sent, self._locations = {}, {}
+            self._sent, self._locations, self._lit = {}, {}, None
             super()._add_to_context()
 
         def _remove_from_context(self):
-            self._sent, self._locations = {}, {}
+            self._sent, self._locations, self._lit = {}, {}, None
             super()._remove_from_context()
 
         def set_uniform(self, name, value, unsigned=False):
@@ -121,16 +127,17 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
     class LeanProgramCache(ShaderProgramCache):
         """Programs keyed by shader files and defines, without pyrender's per-call GL context id
         (which never compares equal under OSMesa). One cache per renderer, one context per renderer.
-        With lambert=True, the PBR program for textureless, shadowless, vertex-coloured primitives
-        with normals is our Lambert one (pyrender loads it and substitutes its defines as for its own;
-        it resolves #ifdef before that, so ours uses none). memo=False (benchmark only): pyrender's
+        With lambert=True, the PBR program for shadowless, vertex-coloured primitives with normals and
+        no texture but a base colour one on TEXCOORD_0 is our Lambert one (pyrender loads it, resolves its
+        #ifdef lines and substitutes its defines as for its own). memo=False (benchmark only): pyrender's
         ShaderProgram, which sends every uniform every time."""
 
         def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
             defines = dict(defines or {})
             folder = self.shader_dir
             if (lambert and (vertex_shader, fragment_shader) == ("mesh.vert", "mesh.frag")
-                    and {"NORMAL_LOC", "COLOR_0_LOC"} <= defines.keys() and not any(d.startswith(_PBR_ONLY_DEFINES) for d in defines)):
+                    and {"NORMAL_LOC", "COLOR_0_LOC"} <= defines.keys()
+                    and not any(d.startswith(_PBR_ONLY_DEFINES) for d in defines.keys() - _LAMBERT_TEXTURED)):
                 vertex_shader, fragment_shader, folder = _LAMBERT_SHADERS[vertex_shader], _LAMBERT_SHADERS[fragment_shader], SHADER_DIR
             key = (vertex_shader, fragment_shader, geometry_shader, tuple(sorted(defines.items())))
             program = self._program_cache.get(key)
@@ -142,6 +149,39 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
             return program
 
     return LeanProgramCache
+
+
+def _lean_renderer(r) -> None:
+    """pyrender's per-primitive Python, lean, on one renderer (r: its pyrender Renderer): the mesh nodes a pass
+    draws are the visible ones, nearest first (pyrender poses every node, seen or not, and sorts opaque ones
+    farthest first, so every hidden fragment is shaded before it is covered; nearest first, the depth test
+    rejects them unshaded); the light count limits (a GL query twice a primitive) are asked once a flag set;
+    a program's lights are bound once while the scene, its lights' poses and the flags stay (the uniform memo
+    then skipped every value anyway)."""
+    from pyrender.renderer import Renderer
+
+    limits = {}
+
+    def sorted_mesh_nodes(scene):
+        eye = scene.get_pose(scene.main_camera_node)[:3, 3]
+        nodes = [n for n in scene.mesh_nodes if n.mesh.is_visible]
+        poses = [scene.get_pose(n) for n in nodes]
+        far = [float(np.linalg.norm(p[:3, :3] @ n.mesh.centroid + p[:3, 3] - eye)) for n, p in zip(nodes, poses)]
+        return [nodes[i] for i in np.argsort(far, kind="stable")]
+
+    def compute_max_n_lights(flags):
+        if flags not in limits:
+            limits[flags] = Renderer._compute_max_n_lights(r, flags)
+        return list(limits[flags])
+
+    def bind_lighting(scene, program, node, flags):
+        key = (weakref.ref(scene), flags, tuple(n.matrix.tobytes() for n in scene.light_nodes))
+        if getattr(program, "_lit", None) != key:
+            Renderer._bind_lighting(r, scene, program, node, flags)
+            program._lit = key
+
+    r._sorted_mesh_nodes, r._compute_max_n_lights, r._bind_lighting = \
+        sorted_mesh_nodes, compute_max_n_lights, bind_lighting
 
 
 class Offscreen:
@@ -194,18 +234,18 @@ class Offscreen:
     def write_vertices(self, primitive, positions: np.ndarray, normals: np.ndarray) -> None:
         """New vertex positions and normals (V, 3) for a pyrender Primitive, written in place into its GL
         vertex buffer (glBufferSubData: the buffer, the colours and the indices stay); before its first
-        draw, into its arrays (pyrender uploads them then). pyrender interleaves position, normal and
-        colour per vertex; we keep that layout in one host array per primitive."""
+        draw, into its arrays (pyrender uploads them then). pyrender interleaves position, normal, UV (a
+        textured one) and colour per vertex; we keep that layout in one host array per primitive."""
         if primitive._vaid is None:
             primitive.positions, primitive.normals = positions, normals
             return
         host = self._vertex_data.get(primitive)
         if host is None:
-            if primitive.color_0 is None or any(getattr(primitive, a) is not None for a in
-                                                ("tangents", "texcoord_0", "texcoord_1")):
-                raise RenderError("only primitives of positions, normals and colours take new vertices")
+            if primitive.color_0 is None or any(getattr(primitive, a) is not None for a in ("tangents", "texcoord_1")):
+                raise RenderError("only primitives of positions, normals, colours and one UV set take new vertices")
+            uv = [] if primitive.texcoord_0 is None else [primitive.texcoord_0]
             host = self._vertex_data[primitive] = np.hstack(
-                [primitive.positions, primitive.normals, primitive.color_0]).astype(np.float32)
+                [primitive.positions, primitive.normals, *uv, primitive.color_0]).astype(np.float32)
         host[:, 0:3], host[:, 3:6] = positions, normals
         GL = _BACKEND.GL
         self.make_current()
@@ -232,6 +272,8 @@ def renderer(settings: RenderSettings, pipeline: str) -> Offscreen:
         offscreen = Offscreen(r, pipeline, settings.width, settings.height)
         if pipeline != "stock":
             offscreen.swap_program_cache(b.caches[pipeline]())   # a new context: nothing compiled yet
+        if pipeline not in ("stock", "pydraw"):
+            _lean_renderer(r._renderer)
         _RENDERERS[key] = offscreen
     return _RENDERERS[key]
 

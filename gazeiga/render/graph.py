@@ -11,7 +11,8 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.camera import auto_corner, closeup_forward, letterbox, screen_points
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
-from gazeiga.render.bodies import Body, local_sphere, rigid_spheres
+from gazeiga.render.bodies import Body, BodyMesh, local_sphere, rigid_spheres
+from gazeiga.render.chunks import chunks
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
     box_part,
@@ -76,7 +77,8 @@ class SceneGraph:
         static = static_part(scene)
         self.static = None if static is None else self._add(static)  # ground, road, props: the main view's only
         # The character's meshes, a node each, in the body's order; dynamic ones take new vertices per frame.
-        self.body_nodes = [self._add(m.part) for m in self.body.meshes]
+        self._textured = {}                 # Texture -> its pyrender material (a texture shared is uploaded once)
+        self.body_nodes = [self._add(m.part, m.uv, m.texture) for m in self.body.meshes]
         self.dynamic_primitives = {i: node.mesh.primitives[0] for i, (node, m) in
                                    enumerate(zip(self.body_nodes, self.body.meshes)) if m.dynamic}
         self.main_only = {n for n, m in zip(self.body_nodes, self.body.meshes) if m.lod == "main"}
@@ -100,36 +102,45 @@ class SceneGraph:
                 self.rigid.append((self._add(part), t))
         self._times_key, self._target_poses = None, []
 
-    def _add(self, part):
+    def _add(self, part, uv=None, texture=None):
+        """A node of one mesh: part (positions, normals, colours, faces), its colours multiplied by `texture`
+        (a `gazeiga.anim.skin.Texture`) sampled at uv (V, 2) in glTF's convention (None: no texture)."""
         positions, normals, rgb, faces = part
         colors = rgb if rgb.shape[1] == 4 else np.concatenate([rgb, np.ones((len(rgb), 1))], axis=1)
-        primitive = self.pr.Primitive(positions=positions, normals=normals, color_0=colors,
-                                      indices=faces, material=self.material, mode=4)
+        material, texcoord = self.material, None
+        if texture is not None:
+            material = self._textured.get(texture)
+            if material is None:
+                material = self._textured[texture] = textured_material(self.pr, texture)
+            texcoord = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])   # pyrender uploads the image bottom row first
+        primitive = self.pr.Primitive(positions=positions, normals=normals, color_0=colors, texcoord_0=texcoord,
+                                      indices=faces, material=material, mode=4)
         node = self.graph.add(self.pr.Mesh([primitive]))
         self.spheres[node] = local_sphere(part)
         return node
 
     def _add_set(self, shot) -> tuple:
-        """(the set's still meshes as one node, main view only, or None; [(node, set node position)] of its
-        moving ones). A still mesh is drawn at its t = 0 world pose, baked into its vertices."""
+        """([nodes] of the set's still meshes, main view only: baked at their t = 0 world pose, merged by
+        texture and split in space (`chunks`), so the views skip what they cannot see; [(node, set node
+        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are."""
         if shot is None:
-            return None, []
+            return [], []
         f = shot.file
         moving, still, world = set(f.animated()), [], f.worlds([0.0])
         out = []
         for p in f.mesh.rigid:
             part = (p.positions, p.normals, p.colors.astype(float) / 255.0, p.faces)
             if p.joint in moving:
-                out.append((self._add(part), p.joint))
+                out.append((self._add(part, p.uv, p.texture), p.joint))
             else:
-                still.append(_posed(part, world[0, p.joint]))
+                still.append(BodyMesh(_posed(part, world[0, p.joint]), lod="main", uv=p.uv, texture=p.texture))
         for p in f.mesh.skinned:           # a character in the set stands as its skin has it at t = 0
             positions, normals = f.skinned(p, world)
-            still.append((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces))
-        node = self._add(merge_parts(still)) if still else None
-        if node is not None:
-            self.main_only.add(node)         # as the ground: the close-up shows his head against the sky
-        return node, out
+            still.append(BodyMesh((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces), lod="main",
+                                  uv=p.uv, texture=p.texture))
+        nodes = [self._add(m.part, m.uv, m.texture) for m in chunks(still)]
+        self.main_only.update(nodes)        # as the ground: the close-up shows his head against the sky
+        return nodes, out
 
     def target_poses(self, times: np.ndarray) -> list:
         """[(node, (T, 4, 4) world poses)] of every target node and set mesh at these times (cached per times)."""
@@ -139,8 +150,8 @@ class SceneGraph:
             if self.set_moving:
                 world = self.scene.set.file.worlds(times)
                 out.extend((node, world[:, j]) for node, j in self.set_moving)
-            if self.set_static is not None:
-                out.append((self.set_static, np.broadcast_to(np.eye(4), (len(times), 4, 4))))
+            still = np.broadcast_to(np.eye(4), (len(times), 4, 4))
+            out.extend((node, still) for node in self.set_static)
             for i, (t, skeleton, nodes) in enumerate(self.people):
                 world = pedestrian_motion(t, times, i).world()
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
@@ -156,6 +167,16 @@ def _posed(part: tuple, world: np.ndarray) -> tuple:
     n = normals @ normal.T
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
     return geometry.apply(world, positions.astype(float)), n, colors, faces
+
+
+def textured_material(pyrender, texture):
+    """The pyrender material of a base colour texture (`gazeiga.anim.skin.Texture`): its image and sampler;
+    pyrender builds its mipmaps, and a filter the file leaves open is linear (trilinear when minifying)."""
+    sampler = pyrender.Sampler(magFilter=texture.mag_filter, minFilter=texture.min_filter, wrapS=texture.wrap[0],
+                               wrapT=texture.wrap[1])
+    image = pyrender.Texture(source=texture.image, source_channels="RGBA", sampler=sampler)
+    return pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), baseColorTexture=image,
+                                              metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
 
 
 def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:
