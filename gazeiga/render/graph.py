@@ -20,7 +20,6 @@ from gazeiga.render.meshes import (
     head_sphere,
     humanoid_parts,
     marker_part,
-    merge_parts,
     static_part,
 )
 from gazeiga.render.settings import RenderSettings
