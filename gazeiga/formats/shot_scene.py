@@ -8,7 +8,6 @@ import re
 
 import numpy as np
 
-from gazeiga.anim.scene import CAMERA_MODES
 from gazeiga.anim.shot_set import SetFile
 
 MAX_LISTED = 40             # nodes listed one a line; the rest counted
@@ -88,22 +87,15 @@ def target_names(f: SetFile, nodes: list) -> list:
 
 
 def starter_scene(f: SetFile, set_file: str, name: str) -> str:
-    """A scene TOML around set `f` (named `set_file` relative to the scene): its first camera (mode = "file"
-    where this gazeiga reads it; else an auto camera, the file's camera lines left as comments), the
-    procedural man standing STAND_M in front of that camera facing it, every animated node a target."""
+    """A scene TOML around set `f` (named `set_file` relative to the scene): its first camera (mode = "file";
+    an auto camera when it has none), the procedural man standing STAND_M in front of that camera facing it, every animated node a target."""
     nodes = target_nodes(f)
     duration = min(MAX_DURATION_S, f.duration_s or DEFAULT_DURATION_S)
     at, heading = _stand(f)
     out = [f"# A starter scene for {set_file} (written by gazeiga shot): put the character where he stands in the",
            "# shot, and keep the targets he may look at.", f'name = "{name}"', f"duration_s = {duration:g}", "",
            "[set]", f'file = "{_escaped(set_file)}"', "", "[camera]"]
-    if f.cameras and "file" in CAMERA_MODES:
-        out += ['mode = "file"', f'node = "{_escaped(f.cameras[0].name)}"']
-    else:
-        if f.cameras:
-            out += ["# The shot's own camera (needs a gazeiga that reads [camera] mode = \"file\"):",
-                    '# mode = "file"', f'# node = "{_escaped(f.cameras[0].name)}"']
-        out += ['mode = "auto"']
+    out += ['mode = "file"', f'node = "{_escaped(f.cameras[0].name)}"'] if f.cameras else ['mode = "auto"']
     out += ["", "[character]", "height_m = 1.75", "[[character.path]]", "t = 0.0",
             f"position = [{at[0]:.2f}, {at[1]:.2f}, {at[2]:.2f}]", f"heading_deg = {heading:.1f}"]
     for k, target in zip(nodes, target_names(f, nodes)):

@@ -10,7 +10,6 @@ import numpy as np
 
 from conftest import invoke
 from gazeiga.anim.placed import place
-from gazeiga.anim.scene import CAMERA_MODES
 from gazeiga.formats.scene_toml import load_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -42,8 +41,9 @@ def test_the_starter_scene_loads_with_its_camera_and_every_animated_node_a_targe
     assert f"wrote {out}" in said and not list((tmp_path / "scenes").glob(".*"))     # no temp file left
     text = out.read_text()
     assert f'file = "{tmp_path / "kerb set.glb"}"' in text and "note:      " in said     # outside: by its full path
-    assert ('mode = "file"\nnode = "Camera"' in text) == ("file" in CAMERA_MODES)     # shotcam's keys, once read
+    assert 'mode = "file"\nnode = "Camera"' in text                                  # the shot's own camera
     scene = place(load_scene(out))
+    assert scene.camera.mode == "file" and scene.camera.node == "Camera"
     assert scene.target_names == ("car",) and scene.targets[0].node == "Car"        # not the camera
     assert scene.duration_s == 4.0
     man = scene.character.path.position([0.0])[0]

@@ -176,3 +176,14 @@ def test_a_file_camera_needs_a_set_with_a_camera(tmp_path):
     with pytest.raises(SceneError, match=r"camera.mode: .*set.glb has no camera; add one in your editor and export "
                                          r"the set again, or choose mode"):
         load_scene(scene_path(tmp_path, set_file=glb(doc, blob)))
+
+
+def test_the_sets_ground_shows_its_texture_through_the_files_camera(tmp_path):
+    """The ground Blender packed a two-colour 64x64 texture into (light 0.85 and dark 0.25-0.30 cells): the
+    ground's pixels under the view show both colours, each on a good share of them, not one blend."""
+    scene = place(load_scene(scene_path(tmp_path)))
+    settings = RenderSettings(width=320, height=240, fps=10, inset=False)
+    frame = next(iter(ClipRenderer(scene, settings).render_frames(scene.sample([0.3])))).astype(int)
+    ground = frame[150:240 - 30 - 2].reshape(-1, 3).mean(axis=1)    # under the horizon, above the bottom bar
+    light, dark = (ground > 170).mean(), (ground < 110).mean()
+    assert light > 0.15 and dark > 0.15, f"light {light:.0%}, dark {dark:.0%} of the ground's pixels"

@@ -71,12 +71,18 @@ def test_the_still_set_is_drawn_and_the_procedural_ground_is_not(frames):
     assert b > r + 40 and b > g + 30                           # the blue door
 
 
-def test_the_auto_camera_frames_him_and_the_node_targets_over_a_set():
-    """scenes/shot.toml (an auto camera, four node targets): the composer's framing report, from the scene alone."""
+def test_the_auto_camera_frames_him_and_the_node_targets_over_a_set(tmp_path):
+    """scenes/shot.toml with an auto camera instead of the file's (four node targets): the composer's framing
+    report, from the scene alone."""
     from gazeiga.render.stills import framing
 
     root = Path(__file__).resolve().parents[2]
-    scene = place(load_scene(root / "scenes" / "shot.toml"))
+    text = (root / "scenes" / "shot.toml").read_text()
+    camera = text[text.index("[camera]"):text.index("[character]")]
+    text = text.replace(camera, '[camera]\nmode = "auto"\n\n').replace('"sets/', f'"{root}/scenes/sets/')
+    (tmp_path / "shot.toml").write_text(text)
+    scene = place(load_scene(tmp_path / "shot.toml"))
+    assert scene.camera.mode == "auto"
     report = framing(scene, RenderSettings(width=160, height=120, fps=10))
     assert report["him"] == 1.0
     assert set(report["targets"]) == {"taxi", "pedestrian", "sign", "door"}
