@@ -19,6 +19,7 @@ from gazeiga.farm.pool import cpu_count, llvmpipe_threads
 DASK_CONNECT_TIMEOUT_S = 30
 DASK_WORKER_WAIT_S = 120           # how long to wait for a worker (a first one, or after all left)
 POLL_S = 0.1                       # how often to look for finished tasks and workers
+RESULT_WAIT_S = 30                 # how long to wait for a finished task's result to arrive
 
 
 def dask_key(job: ClipJob) -> str:
@@ -54,7 +55,14 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
                 ledger.submitted(job)
                 settled.add(future)
             elif future.status == "finished":
-                why = ledger.succeeded(job, future.result())
+                result = _fetched(future)
+                if result is _GONE:
+                    # Its worker left with the result before it reached us: the scheduler computes it again,
+                    # or, with no worker left, `_as_they_settle` says so (fetching would wait forever).
+                    ledger.submitted(job)
+                    settled.add(future)
+                    continue
+                why = ledger.succeeded(job, result)
                 if why is not None:
                     ledger.failed(job, why)
             else:
@@ -62,6 +70,17 @@ def run_dask(todo: list[ClipJob], address, ledger: Ledger) -> None:
     finally:
         if own:
             client.close()
+
+
+_GONE = object()
+
+
+def _fetched(future):
+    """A finished task's result, or _GONE when it does not arrive within RESULT_WAIT_S."""
+    try:
+        return future.result(timeout=RESULT_WAIT_S)
+    except TimeoutError:
+        return _GONE
 
 
 def split_llvmpipe_threads(client) -> dict:

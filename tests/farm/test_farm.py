@@ -315,3 +315,25 @@ def test_a_farm_is_one_value_handed_down_and_refuses_a_bad_worker_count():
     for bad in (0, 1.5, True):
         with pytest.raises(FarmError, match="workers must be a whole number >= 1"):
             farm.Farm(workers=bad)
+
+
+def test_a_result_whose_worker_left_before_it_was_fetched_is_given_up_not_waited_for(monkeypatch):
+    """A task finished, then its only worker left holding the result: fetching it would wait forever
+    (the render hung under load). `_fetched` gives it up after RESULT_WAIT_S, so the loop hands the task
+    back to the scheduler and, with no worker left, says so."""
+    distributed = pytest.importorskip("distributed")
+    from gazeiga.farm import cluster as dask_farm
+
+    monkeypatch.setattr(dask_farm, "RESULT_WAIT_S", 1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as lone, distributed.Client(lone) as client:
+        future = client.submit(sum, [1, 2], key="gazeiga-test-sum")
+        distributed.wait(future)
+        assert dask_farm._fetched(future) == 3                 # there: fetched at once
+        lone.scale(0)
+        deadline = time.monotonic() + 60
+        while client.scheduler_info()["workers"] and time.monotonic() < deadline:
+            time.sleep(0.05)
+        started = time.monotonic()
+        assert dask_farm._fetched(future) is dask_farm._GONE
+        assert time.monotonic() - started < 10
