@@ -467,9 +467,64 @@ def _matrix(rotation: np.ndarray, translation) -> list:
     return m.T.ravel().tolist()                      # column-major
 
 
-def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = False) -> tuple[dict, bytes]:
+# hero=True: make_character's skinned man inside the set: an empty "Kerb" (turned KERB_YAW_DEG about up, at
+# KERB_AT) holding "Hero" (the armature: at HERO_AT in Kerb's frame, turned HERO_YAW_DEG) whose children are his
+# hips and his skinned "Body"; his "Idle" clip is the set's "HeroAction".
+# His mesh and inverse bind matrices are his file's (in the armature's frame): the skin follows Hero's transform.
+KERB_AT, KERB_YAW_DEG = (1.0, 0.0, 1.0), 90.0
+HERO_AT, HERO_YAW_DEG = (1.0, 0.15, 0.0), 90.0        # world: at (1, 0.15, 0), facing -z (the street)
+
+
+def _trs(yaw_deg: float, at) -> dict:
+    q = geometry.quaternions(geometry.rot_y(np.radians(yaw_deg)))
+    return {"translation": list(map(float, at)), "rotation": [float(q[1]), float(q[2]), float(q[3]), float(q[0])]}
+
+
+def _add_hero(blob: _Blob, nodes: list, meshes: list, materials: list, skins: list, animations: list) -> int:
+    """Append make_character's objects to the set's lists (every index moved, his buffer after the set's);
+    the index of the "Kerb" node that holds him."""
+    own, data = make_character()
+    blob.data += b"\0" * (-len(blob.data) % 4)
+    start, views, accessors = len(blob.data), len(blob.views), len(blob.accessors)
+    at_nodes, at_meshes, at_materials = len(nodes), len(meshes), len(materials)
+    blob.data += data
+    blob.views += [{**v, "byteOffset": v.get("byteOffset", 0) + start} for v in own["bufferViews"]]
+    blob.accessors += [{**a, "bufferView": a["bufferView"] + views} for a in own["accessors"]]
+    for mesh in own["meshes"]:
+        for prim in mesh["primitives"]:
+            prim["attributes"] = {k: v + accessors for k, v in prim["attributes"].items()}
+            prim["indices"] += accessors
+            prim["material"] += at_materials
+    for node in own["nodes"]:
+        if "children" in node:
+            node["children"] = [c + at_nodes for c in node["children"]]
+        for key, by in (("mesh", at_meshes), ("skin", len(skins))):
+            if key in node:
+                node[key] += by
+    skin = own["skins"][0]
+    skins.append({"joints": [j + at_nodes for j in skin["joints"]], "skeleton": skin["skeleton"] + at_nodes,
+                  "inverseBindMatrices": skin["inverseBindMatrices"] + accessors})
+    idle = own["animations"][0]
+    animations.append({"name": "HeroAction",
+                       "samplers": [{**s, "input": s["input"] + accessors, "output": s["output"] + accessors}
+                                    for s in idle["samplers"]],
+                       "channels": [{"sampler": c["sampler"], "target": {**c["target"],
+                                                                         "node": c["target"]["node"] + at_nodes}}
+                                    for c in idle["channels"]]})
+    nodes += own["nodes"]
+    meshes += own["meshes"]
+    materials += own["materials"]
+    roots = [r + at_nodes for r in own["scenes"][0]["nodes"]]
+    nodes.append({"name": "Hero", "children": roots, **_trs(HERO_YAW_DEG, HERO_AT)})
+    nodes.append({"name": "Kerb", "children": [len(nodes) - 1], **_trs(KERB_YAW_DEG, KERB_AT)})
+    return len(nodes) - 1
+
+
+def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = False,
+             hero: bool = False) -> tuple[dict, bytes]:
     """(glTF JSON, binary buffer) of the synthetic set; units: a root node scaling everything (100: a set
-    in centimetres read as metres); orphan: a node "Lost" in nodes[] that no scene holds."""
+    in centimetres read as metres); orphan: a node "Lost" in nodes[] that no scene holds; hero: the skinned
+    man inside it (`_add_hero`)."""
     blob = _Blob()
 
     def box_mesh(lo, hi, rgba) -> dict:
@@ -496,6 +551,9 @@ def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = 
              {"name": "Sun", "extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [3, 10, 2]}]
     roots = list(range(len(nodes)))
     roots.remove(2)
+    skins, animations = [], []
+    if hero:
+        roots.append(_add_hero(blob, nodes, meshes, materials, skins, animations))
     if units != 1.0:
         nodes.append({"name": "Root", "scale": [units] * 3, "children": roots})
         roots = [len(nodes) - 1]
@@ -525,8 +583,10 @@ def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = 
            "nodes": nodes, "meshes": meshes, "materials": materials, "cameras": [cam],
            "extensionsUsed": ["KHR_lights_punctual"], "extensionsRequired": ["KHR_lights_punctual"],   # as Blender
            "extensions": {"KHR_lights_punctual": {"lights": [{"type": "directional", "intensity": 3.0}]}},
-           "animations": [car, camera_anim], "accessors": blob.accessors, "bufferViews": blob.views,
+           "animations": [car, camera_anim, *animations], "accessors": blob.accessors, "bufferViews": blob.views,
            "buffers": [{"byteLength": len(blob.data)}]}
+    if skins:
+        doc["skins"] = skins
     return doc, bytes(blob.data)
 
 

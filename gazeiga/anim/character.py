@@ -139,6 +139,7 @@ class CharacterFile:
     mesh_nodes: tuple = ()        # positions of the nodes that carry a mesh
     look_at: tuple = ("", None)   # a VRM's look-at: ("bone" | "expression" | "", `anim.lookat.EyeRanges` | None)
     look_expressions: tuple = ()  # ((lookLeft | lookRight | lookUp | lookDown, ((mesh, target, weight), ...)), ...)
+    frame_node: int = -1          # a character inside a set: the root node whose own axes face as glTF's (-1: the file's)
 
     def clip(self, name: str | None) -> Clip | None:
         if name is None:
@@ -288,13 +289,15 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
                     heading_deg: float = 0.0, scale: float | None = None, joints: dict | None = None,
                     eyes: str | None = None, eyes_offset_m=(0.0, 0.0, 0.0), take=None, start_s: float = 0.0,
                     duration_s: float | None = None, path: Trajectory | None = None,
-                    face_forward=None) -> CharacterSource:
+                    face_forward=None, root_pose: np.ndarray | None = None) -> CharacterSource:
     """Map the character's gaze joints, find its axes and size, and place it in the scene. take: a BVH
     `Take` to drive it instead of a clip, retargeted onto its nodes (`gazeiga.anim.retarget`), its window
     [start_s, start_s + duration_s] placed at `position` facing `heading_deg`, the soles on the ground.
     eyes_offset_m: (out, up, forward) metres each added eye (eyes = "add") moves from where it is found.
     path: a `Trajectory` that carries its clip (a walk cycle in place), instead of `position` and `heading_deg`.
     face_forward: (3,) the face's forward in the head's frame, when the file's forward is not (`anim.facing`).
+    root_pose: (4, 4) his root frame -> world as a set places him (his parent's world transform at t = 0, its
+    scale his units), instead of `position`, `heading_deg` and `scale`: he stands where the set has him.
     MotionError (one line) when it cannot be used."""
     if not char.mesh.skinned and not char.mesh.rigid:
         raise MotionError(f"{char.path}: the file has no mesh, so there is nothing to draw; export the character "
@@ -303,9 +306,13 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
         raise MotionError(f"{char.path}: no skin and no mesh on a bone: the character cannot move; export it with its "
                           "armature (a skinned mesh)")
     chosen = char.clip(clip)
+    if root_pose is not None:
+        char = _bind_in_root(char)
     c = char.cumulative_scale()
     parent_scale = np.array([c[p] if p >= 0 else 1.0 for p in char.parents])
     k = 1.0 if scale is None else float(scale)
+    if root_pose is not None:
+        k = float(np.mean(np.linalg.norm(root_pose[:3, :3], axis=0)))
     rest_t, rest_q, _ = char.rest()
     skeleton = Skeleton(char.names, char.parents, rest_t * (k * parent_scale)[:, None], bones=char.bones())
     mesh = _in_metres(char.mesh, k * c)
@@ -342,8 +349,11 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
             raise MotionError(f"{char.path}: a BVH take brings its own path; give [[character.path]] only with "
                               "its own clip (a walk cycle in place), or remove it")
         position, heading_deg = (0.0, 0.0, 0.0), 0.0
-    align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
-    placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
+    if root_pose is None:
+        align = geometry.rot_y(np.radians(heading_deg)) @ axes.T
+        placement = geometry.rigid(align, np.asarray(position, float) - np.array([0.0, floor, 0.0]))
+    else:
+        placement, position, heading_deg = _set_placement(root_pose, k, axes, rest_world[found["head"], :3, 3], floor)
     ground = path if path is not None else Trajectory.build([0.0], [np.asarray(position, float)], [heading_deg])
     placed = alone = None
     if take is not None:
@@ -357,6 +367,41 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
                              (rest_t, geometry.quaternions(reference), char.rest()[2]),
                              shapes if eyes == "expressions" else None)
     return replace(source, facing=_first_frame_check(source, face_forward is not None))
+
+
+def _bind_in_root(char: CharacterFile) -> CharacterFile:
+    """A character inside a set with each skin's bind space moved into his root frame (his parent's), as the
+    face's axes read the bind pose there: a set's exporter may bind his skin in his armature's frame or in the
+    set's world. The move M is the one that puts the skin's topmost joint's bind on its rest pose; the drawn
+    skin is unchanged (vertices by M, inverse binds by M^-1)."""
+    t, q, s = char.rest()
+    local = np.zeros((len(t), 4, 4))
+    local[:, :3, :3] = geometry.quaternion_matrix(q) * s[:, None, :]
+    local[:, :3, 3], local[:, 3, 3] = t, 1.0
+    world, depth = local.copy(), np.zeros(len(t), int)
+    for j, p in enumerate(char.parents):
+        if p >= 0:
+            world[j], depth[j] = world[p] @ local[j], depth[p] + 1
+    parts = []
+    for p in char.mesh.skinned:
+        k = int(np.argmin(depth[p.joint_index]))
+        m = world[p.joint_index[k]] @ p.inverse_bind[k]
+        n = p.normals @ np.linalg.inv(m[:3, :3])
+        parts.append(replace(p, positions=geometry.apply(m, p.positions.astype(float)).astype(np.float32),
+                             normals=(n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)).astype(np.float32),
+                             inverse_bind=p.inverse_bind @ np.linalg.inv(m)))
+    return replace(char, mesh=replace(char.mesh, skinned=tuple(parts)))
+
+
+def _set_placement(root_pose: np.ndarray, k: float, axes: np.ndarray, head: np.ndarray, floor: float) -> tuple:
+    """(placement (4, 4) rigid, ground position (3,), heading deg) of a character a set places: his root frame
+    is his parent's (its scale k already in his metres); his ground point is under his head at his soles'
+    height, his heading his forward's (axes (3, 3) left, up, forward in the root frame) about up."""
+    placement = root_pose.copy()
+    placement[:3, :3] /= k
+    ground = geometry.apply(placement, np.array([head[0], floor, head[2]]))
+    forward = placement[:3, :3] @ axes[:, 2]
+    return placement, ground, float(np.degrees(np.arctan2(forward[0], forward[2])))
 
 
 def _face_axes(char: CharacterFile, skeleton: Skeleton, reference: np.ndarray, joints: dict, skin: set,
@@ -409,10 +454,12 @@ def _first_frame_check(source: CharacterSource, given: bool) -> facing.Facing:
 
 def _file_axes(char: CharacterFile) -> np.ndarray:
     """(3, 3) columns (left, up, forward) of the character in its file's root frame: +X, +Y, +Z by glTF's
-    spec; VRM 0.x faces -Z (Unity's convention, kept by its exporters)."""
-    if char.vrm_version == "0":
-        return np.diag([-1.0, 1.0, -1.0])
-    return np.eye(3)
+    spec; VRM 0.x faces -Z (Unity's convention, kept by its exporters); a character inside a set: those of
+    his own node's frame (`frame_node`), turned as the set turns him."""
+    base = np.diag([-1.0, 1.0, -1.0]) if char.vrm_version == "0" else np.eye(3)
+    if char.frame_node >= 0:       # a character in a set faces +Z in his own node's frame (Blender's armature)
+        return geometry.quaternion_matrix(char.nodes[char.frame_node].rotation) @ base
+    return base
 
 
 def _in_metres(mesh: CharacterMesh, scale: np.ndarray) -> CharacterMesh:

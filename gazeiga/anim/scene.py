@@ -189,8 +189,20 @@ class MeshCharacter:
         return self.mesh.digest + ("" if self.take is None else f":{self.take.source_digest}")
 
 
+@dataclass(frozen=True)
+class NodeCharacter(MeshCharacter):
+    """A mesh character inside the scene's set ([character] node = "Hero"): `mesh` read from the set file
+    (`mesh_path`), standing where the set has him: `stand` (4, 4) his parent's world transform at t = 0.
+    `set_nodes`: his nodes' positions in the set, which the set does not draw (he is drawn as the character)
+    and no target may name."""
+
+    node: str = ""
+    set_nodes: tuple = ()
+    stand: np.ndarray | None = None
+
+
 # The gazing character, one kind per source of his base motion (`gazeiga.anim.sources.source_for`).
-Character = WalkCharacter | TakeCharacter | MeshCharacter
+Character = WalkCharacter | TakeCharacter | MeshCharacter | NodeCharacter
 
 
 class _Aimed:

@@ -5,7 +5,7 @@ scene once; `gazeiga.anim.placed.place` calls it and keeps what it gives:
 - a `WalkCharacter`: a `WalkSource` (the procedural walk along the scene's path);
 - a `TakeCharacter`: a `gazeiga.anim.take.TakeSource` (the take placed in the scene);
 - a `MeshCharacter`: a `gazeiga.anim.character.CharacterSource` (its mesh placed, moved by its clip or
-  by a take retargeted onto it).
+  by a take retargeted onto it); a `NodeCharacter` (one inside the set) the same, standing where the set has him.
 
 A new kind of character is a plain-data kind in `gazeiga.anim.scene`, a source class with the protocol's
 members, and a case in `source_for`."""
@@ -19,7 +19,7 @@ import numpy as np
 
 from gazeiga.anim.character import place_character
 from gazeiga.anim.motion import GazeRig, Motion, Skeleton, humanoid, named_rig, procedural_walk, standing_hips
-from gazeiga.anim.scene import Character, MeshCharacter, TakeCharacter, WalkCharacter
+from gazeiga.anim.scene import Character, MeshCharacter, NodeCharacter, TakeCharacter, WalkCharacter
 from gazeiga.anim.take import TakeSource, placed
 from gazeiga.anim.trajectory import Trajectory
 
@@ -85,10 +85,11 @@ def source_for(character: Character, duration_s: float) -> MotionSource:
             return WalkSource(character.path, character.height_m)
         case TakeCharacter():
             return placed(character.take, character.placement, duration_s)
-        case MeshCharacter():
+        case MeshCharacter():       # a NodeCharacter too: `stand` is where the set has him
             p = character.placement
             return place_character(character.mesh, clip=p.clip, position=p.position, heading_deg=p.heading_deg,
                                    scale=p.scale, joints=p.joints, eyes=p.eyes, eyes_offset_m=p.eyes_offset_m,
                                    path=p.path, face_forward=p.face_forward, take=character.take, start_s=p.start_s,
-                                   duration_s=duration_s)
+                                   duration_s=duration_s,
+                                   root_pose=character.stand if isinstance(character, NodeCharacter) else None)
     raise TypeError(f"not a kind of character: {type(character).__name__}")

@@ -13,6 +13,7 @@ the file's folder is ever read.
 from __future__ import annotations
 
 import hashlib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -41,14 +42,76 @@ def load_gltf(path: str | Path) -> CharacterFile:
                           "export it again") from None
 
 
-def _character(doc, raw: bytes, buffers: Buffers, path: Path) -> CharacterFile:
-    scene_nodes = _scene_roots(doc, path)
-    order, parents = _tree(doc, scene_nodes, path)
+def load_set_character(path: str | Path, name: str) -> tuple[CharacterFile, tuple, int]:
+    """([character] node = name: the skinned character inside a set file, his nodes' positions in the set's
+    depth-first order, his parent's position there (-1: a root)). He is the node's subtree and, when a skin
+    under it has joints outside it (the node is an armature's mesh), the subtree of each top joint, which
+    must hang from the same parent (Blender: the armature's mesh beside its bones). His clips: the set's
+    animations that key his nodes (their other channels dropped); several are merged into one first clip,
+    "A + B", as the set plays them together. MotionError (one line) when the node holds no skin."""
+    path = Path(path)
+    doc, raw, buffers = load_document(path, "set (glTF)")
+    try:
+        order, parents = _tree(doc, _scene_roots(doc, path), path)
+        at = _unique([doc.nodes[n].name or f"node{n}" for n in order]).index(name)
+        mine = _his_nodes(doc, order, parents, at, name, path)
+        char = _character(doc, raw, buffers, path, [order[k] for k in mine if parents[k] not in mine])
+        return replace(char, frame_node=char.node_index.index(order[at])), tuple(mine), parents[at]
+    except (TypeError, ValueError, AttributeError, KeyError, IndexError) as e:   # a field of the wrong type
+        raise MotionError(f"{path}: its JSON does not follow the glTF schema ({type(e).__name__}: {str(e)[:80]}); "
+                          "export it again") from None
+
+
+def _his_nodes(doc, order: list, parents: list, at: int, name: str, path: Path) -> list:
+    """Set positions of the character at position `at`: its subtree, plus its skins' joints' subtrees."""
+    position = {n: i for i, n in enumerate(order)}
+    mine = set(_subtree(parents, at))
+    skins = {doc.nodes[order[k]].skin for k in mine if doc.nodes[order[k]].mesh is not None} - {None}
+    if not skins:
+        holders = [doc.nodes[n].name or f"node{n}" for n in order
+                   if doc.nodes[n].mesh is not None and doc.nodes[n].skin is not None]
+        node = doc.nodes[order[at]]
+        kind = "a mesh" if node.mesh is not None else "a camera" if node.camera is not None else "an empty"
+        raise MotionError(f"{path}: node {name!r} is {kind} with no skinned mesh on or under it, so no character; "
+                          "give node = " + (f"one of the nodes that hold skins: {', '.join(holders[:10])}" if holders
+                                            else "a skinned character's node (this set holds no skin)"))
+    for s in sorted(skins):
+        joints = {position[j] for j in doc.skins[s].joints or [] if j in position}
+        for top in sorted(j for j in joints - mine if parents[j] not in joints):
+            if parents[top] != parents[at]:
+                raise MotionError(f"{path}: node {name!r}'s skin has joints under {_name(doc, order, parents[top])}, "
+                                  "not beside it; give node = the node that holds both (the armature)")
+            mine |= set(_subtree(parents, top))
+    return sorted(mine)
+
+
+def _subtree(parents: list, at: int) -> list:
+    """[at, then every position under it] (depth-first order: its descendants follow it)."""
+    out = {at}
+    for k in range(at + 1, len(parents)):
+        if parents[k] not in out:
+            break
+        out.add(k)
+    return sorted(out)
+
+
+def _name(doc, order: list, k: int) -> str:
+    return "the scene's root" if k < 0 else repr(doc.nodes[order[k]].name or f"node{order[k]}")
+
+
+def _character(doc, raw: bytes, buffers: Buffers, path: Path, roots: list | None = None) -> CharacterFile:
+    """The character of the scene's node trees, or of the trees under `roots` (node indices; a character in a
+    set: his clips only the animations that key his nodes, several merged)."""
+    order, parents = _tree(doc, _scene_roots(doc, path) if roots is None else roots, path)
     position = {n: i for i, n in enumerate(order)}
     nodes = tuple(_node(doc.nodes[n], n, path) for n in order)
     warnings = []
     mesh = _mesh(doc, buffers, order, position, nodes, path, warnings)
     clips = tuple(_clip(doc, a, k, buffers, position, path, warnings) for k, a in enumerate(doc.animations or []))
+    if roots is not None:
+        clips = tuple(c for c in clips if c.channels)
+        if len(clips) > 1:
+            clips = (Clip(" + ".join(c.name for c in clips), tuple(ch for c in clips for ch in c.channels)), *clips)
     names = _unique([n.name for n in nodes])
     return CharacterFile(path=str(path), names=names, parents=tuple(parents), nodes=nodes, mesh=mesh, clips=clips,
                          vrm=_vrm(doc, position, names), warnings=tuple(warnings),

@@ -12,6 +12,9 @@ Animations: the first is "gazeiga shot": every channel of every set animation (a
 t = 0, as gazeiga plays them, a later one keying the same node and path winning) and the gaze clip's, sharing
 their accessors, because importers show one animation at a time (Blender's restores the first); then the
 set's own animations as they were, then "gazeiga gaze" (his channels alone).
+
+A character inside the set ([character] node = "Hero") is not appended: the set file gets his gaze clip on
+his own nodes (`node_shot_glb`), the animations ordered as above.
 """
 
 from __future__ import annotations
@@ -185,5 +188,20 @@ def scene_shot_glb(scene, base, gazed, fps: float) -> tuple[bytes, list]:
     if _digest(doc, raw, path) != scene.set.file.digest:
         raise GazeigaError(f"{path}: the set file changed since the scene was read; run the command again")
     data, blob, notes = scene_gltf(scene, base, gazed, fps)
+    if getattr(scene.character, "set_nodes", ()):    # a character inside the set: his clip is on his own nodes
+        return node_shot_glb(data, blob), notes + [NODE_NOTE]
     raw, said = shot_glb(path, (data, blob), base.times, gazed.root, scene.motion_source.scale)
     return raw, [n for n in notes if "[[character.path]]" not in n] + said
+
+
+NODE_NOTE = ("the shot GLB's first animation, \"gazeiga shot\", plays the set's animations and the gaze together "
+             "(his gaze clip keys his own nodes in the set)")
+
+
+def node_shot_glb(data: dict, blob: bytearray) -> bytes:
+    """The GLB of `scene_gltf`'s result for a character inside the set (the set file with "gazeiga gaze" last,
+    keying his nodes): "gazeiga shot" first (the set's animations and the gaze together, the gaze winning on
+    his nodes), then the set's own, then the gaze alone."""
+    *set_animations, gaze = data["animations"]
+    data["animations"] = [_together(set_animations + [gaze]), *set_animations, gaze]
+    return glb_bytes(data, bytes(blob))

@@ -34,6 +34,7 @@ from gazeiga.anim.scene import (
     Character,
     KeyLines,
     MeshCharacter,
+    NodeCharacter,
     NodeTarget,
     Placement,
     Prop,
@@ -48,6 +49,7 @@ from gazeiga.anim.trajectory import Trajectory
 from gazeiga.errors import GazeigaError, SceneError
 from gazeiga.formats import fields, shown
 from gazeiga.formats.bvh_reader import take_of
+from gazeiga.formats.gltf_reader import load_set_character
 from gazeiga.formats.registry import input_format
 from gazeiga.fsio import read_input
 
@@ -193,7 +195,9 @@ MESH_KEYS = ("mesh", "clip", "motion", "start_s", "eyes", "eyes_offset_m", "posi
 WALK_KEYS = ("height_m", "smoothing_s", "path")
 
 
-def _read_character(r: _Reader, duration: float, folder: Path | None) -> Character:
+def _read_character(r: _Reader, duration: float, folder: Path | None, shot: ShotSet | None = None) -> Character:
+    if "node" in r.table:
+        return _read_node_character(r, duration, folder, shot)
     if "mesh" in r.table:
         return _read_mesh_character(r, duration, folder)
     for k in ("clip", "eyes", "eyes_offset_m", "face_forward"):
@@ -251,8 +255,15 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Me
     except GazeigaError as e:
         r.child("mesh", {}).fail(str(e))
     path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    placement, take, take_path = _mesh_placement(r, duration, folder)
+    return MeshCharacter(reader.load(path), placement, limits, colors, mesh_file=name, mesh_path=str(path),
+                         take=take, motion_file=r.table.get("motion", ""), motion_path=take_path, lines=_key_lines(r))
+
+
+def _mesh_placement(r: _Reader, duration: float, folder: Path | None, clip: str | None = None) -> tuple:
+    """(Placement, its take or None, where the take was read) of a mesh character's keys; clip: the default."""
     given = _given_joints(r)
-    clip = r.text("clip") if "clip" in r.table else None
+    clip = r.text("clip") if "clip" in r.table else clip
     eyes = r.text("eyes", choices=EYES) if "eyes" in r.table else None
     eyes_offset = tuple(r.vector("eyes_offset_m", [0.0, 0.0, 0.0], -EYES_OFFSET_M, EYES_OFFSET_M))
     position = r.vector("position", [0.0, 0.0, 0.0], -WORLD_M, WORLD_M)
@@ -265,8 +276,45 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Me
     placement = Placement(start_s=r.number("start_s", 0.0, 0.0, 3600.0), position=position, heading_deg=heading,
                           joints=given or None, scale=scale, clip=clip, eyes=eyes,
                           eyes_offset_m=eyes_offset, path=along, face_forward=face)
-    return MeshCharacter(reader.load(path), placement, limits, colors, mesh_file=name, mesh_path=str(path),
-                         take=take, motion_file=r.table.get("motion", ""), motion_path=take_path, lines=_key_lines(r))
+    return placement, take, take_path
+
+
+NODE_KEYS = ("node", "clip", "motion", "start_s", "eyes", "eyes_offset_m", "joints", "face_forward", "limits_deg",
+             "colors")
+
+
+def _read_node_character(r: _Reader, duration: float, folder: Path | None, shot: ShotSet | None) -> NodeCharacter:
+    """[character] node = "Hero": a skinned character inside the set file, standing where the set has him
+    (his parent's world transform at t = 0); his clip by default the set's animations that key his nodes."""
+    if shot is None:
+        r.child("node", {}).fail("names a character inside the scene's set, and the scene has none; add [set] file = "
+                                 "\"set.glb\", or give mesh = \"hero.glb\" instead")
+    if "mesh" in r.table:
+        r.child("mesh", {}).fail("the character is read from his own file (mesh) or from the set (node), not both; "
+                                 "remove one")
+    for k in ("position", "heading_deg", "path", "smoothing_s", "scale", "height_m"):
+        if k in r.table:
+            r.child(k, {}).fail(f"the set places him and gives his size; move him in the set or use mesh = "
+                                f"\"hero.glb\" (remove {k})")
+    if "motion" in r.table and "clip" in r.table:
+        r.child("motion", {}).fail("a mesh character moves by its own clip or by a BVH take, not both; remove "
+                                   "clip or motion")
+    if "start_s" in r.table and "motion" not in r.table:
+        r.child("start_s", {}).fail("is for a BVH take (motion = \"file.bvh\"); a clip starts at 0 and loops")
+    r.only(*NODE_KEYS)
+    name = r.text("node")
+    f = shot.file
+    try:
+        f.index(name)
+        char, nodes, parent = load_set_character(shot.path, name)
+    except GazeigaError as e:
+        r.child("node", {}).fail(str(e))
+    limits, colors = _limits_and_colors(r)
+    placement, take, take_path = _mesh_placement(r, duration, folder, char.clips[0].name if char.clips else None)
+    stand = f.world(parent, [0.0])[0] if parent >= 0 else np.eye(4)
+    return NodeCharacter(char, placement, limits, colors, mesh_path=shot.path, take=take,
+                         motion_file=r.table.get("motion", ""), motion_path=take_path, lines=_key_lines(r),
+                         node=name, set_nodes=nodes, stand=stand)
 
 
 def _face_forward(r: _Reader) -> tuple:
@@ -500,14 +548,19 @@ def parse_scene(data: dict, file: str, digest: str = "", lines: dict | None = No
     duration = r.number("duration_s", lo=0.0, hi=120.0, strict_lo=True)
     shot = _read_set(r.child("set", r.raw("set")), folder) if "set" in r.table else None
     raw_character = r.raw("character", {})
-    moving = isinstance(raw_character, dict) and ("motion" in raw_character or "mesh" in raw_character)
+    moving = isinstance(raw_character, dict) and any(k in raw_character for k in ("motion", "mesh", "node"))
     camera = _read_camera(r.child("camera", r.raw("camera", ... if not moving else {})), moving, _version(r), shot)
     targets = tuple(_read_target(t, duration, shot) for t in r.tables("target"))
     names = [t.name for t in targets]
     for i, n in enumerate(names):
         if n in names[:i]:
             r.child(f"target[{i}]", {}).child("name", {}).fail(f"{n!r} is used twice; target names must be unique")
-    character = _read_character(r.child("character", r.raw("character")), duration, folder)
+    character = _read_character(r.child("character", r.raw("character")), duration, folder, shot)
+    for i, t in enumerate(targets):
+        if isinstance(character, NodeCharacter) and isinstance(t, NodeTarget) and t.index in character.set_nodes:
+            r.child(f"target[{i}]", {}).child("node", {}).fail(
+                f"{t.node!r} is part of the character (node = {character.node!r}), who cannot look at himself; "
+                "give a node of the set outside him")
     if character.files_digest:  # a clip's hash covers the take's (mesh's) bytes
         digest = hashlib.sha256(f"{digest}:{character.files_digest}".encode()).hexdigest()
     if shot is not None:        # ... and the set's

@@ -86,7 +86,7 @@ class SceneGraph:
         self.main_tan = (tan * self.view_rect[2] / self.view_rect[3], tan)
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
-        self.set_static, self.set_moving = self._add_set(scene.set)
+        self.set_static, self.set_moving = self._add_set(scene.set, scene.character)
         for t in scene.targets:
             if t.body == "node":            # drawn by the set
                 continue
@@ -118,22 +118,27 @@ class SceneGraph:
         self.spheres[node] = local_sphere(part)
         return node
 
-    def _add_set(self, shot) -> tuple:
+    def _add_set(self, shot, character) -> tuple:
         """([nodes] of the set's still meshes, main view only: baked at their t = 0 world pose, merged by
         texture and split in space (`chunks`), so the views skip what they cannot see; [(node, set node
-        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are."""
+        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are. A character inside the
+        set (`NodeCharacter`) is drawn as the character, not here."""
         if shot is None:
             return [], []
+        his = set(getattr(character, "set_nodes", ()))               # set positions (a rigid part's joint)
+        his_files = set(character.mesh.node_index) if his else set()  # file indices (a skinned part's node)
         f = shot.file
         moving, still, world = set(f.animated()), [], f.worlds([0.0])
         out = []
         for p in f.mesh.rigid:
+            if p.joint in his:
+                continue
             part = (p.positions, p.normals, p.colors.astype(float) / 255.0, p.faces)
             if p.joint in moving:
                 out.append((self._add(part, p.uv, p.texture), p.joint))
             else:
                 still.append(BodyMesh(_posed(part, world[0, p.joint]), lod="main", uv=p.uv, texture=p.texture))
-        for p in f.mesh.skinned:           # a character in the set stands as its skin has it at t = 0
+        for p in (p for p in f.mesh.skinned if p.node not in his_files):   # others stand as their skin has them at t = 0
             positions, normals = f.skinned(p, world)
             still.append(BodyMesh((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces), lod="main",
                                   uv=p.uv, texture=p.texture))
