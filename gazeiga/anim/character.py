@@ -306,8 +306,6 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
         raise MotionError(f"{char.path}: no skin and no mesh on a bone: the character cannot move; export it with its "
                           "armature (a skinned mesh)")
     chosen = char.clip(clip)
-    if root_pose is not None:
-        char = _bind_in_root(char)
     c = char.cumulative_scale()
     parent_scale = np.array([c[p] if p >= 0 else 1.0 for p in char.parents])
     k = 1.0 if scale is None else float(scale)
@@ -367,30 +365,6 @@ def place_character(char: CharacterFile, *, clip: str | None = None, position=(0
                              (rest_t, geometry.quaternions(reference), char.rest()[2]),
                              shapes if eyes == "expressions" else None)
     return replace(source, facing=_first_frame_check(source, face_forward is not None))
-
-
-def _bind_in_root(char: CharacterFile) -> CharacterFile:
-    """A character inside a set with each skin's bind space moved into his root frame (his parent's), as the
-    face's axes read the bind pose there: a set's exporter may bind his skin in his armature's frame or in the
-    set's world. The move M is the one that puts the skin's topmost joint's bind on its rest pose; the drawn
-    skin is unchanged (vertices by M, inverse binds by M^-1)."""
-    t, q, s = char.rest()
-    local = np.zeros((len(t), 4, 4))
-    local[:, :3, :3] = geometry.quaternion_matrix(q) * s[:, None, :]
-    local[:, :3, 3], local[:, 3, 3] = t, 1.0
-    world, depth = local.copy(), np.zeros(len(t), int)
-    for j, p in enumerate(char.parents):
-        if p >= 0:
-            world[j], depth[j] = world[p] @ local[j], depth[p] + 1
-    parts = []
-    for p in char.mesh.skinned:
-        k = int(np.argmin(depth[p.joint_index]))
-        m = world[p.joint_index[k]] @ p.inverse_bind[k]
-        n = p.normals @ np.linalg.inv(m[:3, :3])
-        parts.append(replace(p, positions=geometry.apply(m, p.positions.astype(float)).astype(np.float32),
-                             normals=(n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)).astype(np.float32),
-                             inverse_bind=p.inverse_bind @ np.linalg.inv(m)))
-    return replace(char, mesh=replace(char.mesh, skinned=tuple(parts)))
 
 
 def _set_placement(root_pose: np.ndarray, k: float, axes: np.ndarray, head: np.ndarray, floor: float) -> tuple:
