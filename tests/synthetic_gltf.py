@@ -480,10 +480,11 @@ def _trs(yaw_deg: float, at) -> dict:
     return {"translation": list(map(float, at)), "rotation": [float(q[1]), float(q[2]), float(q[3]), float(q[0])]}
 
 
-def _add_hero(blob: _Blob, nodes: list, meshes: list, materials: list, skins: list, animations: list) -> int:
-    """Append make_character's objects to the set's lists (every index moved, his buffer after the set's);
-    the index of the "Kerb" node that holds him."""
-    own, data = make_character()
+def _add_hero(blob: _Blob, nodes: list, meshes: list, materials: list, skins: list, animations: list,
+              **kwargs) -> int:
+    """Append make_character(**kwargs)'s objects to the set's lists (every index moved, his buffer after the
+    set's); the index of the "Kerb" node that holds him."""
+    own, data = make_character(**kwargs)
     blob.data += b"\0" * (-len(blob.data) % 4)
     start, views, accessors = len(blob.data), len(blob.views), len(blob.accessors)
     at_nodes, at_meshes, at_materials = len(nodes), len(meshes), len(materials)
@@ -521,10 +522,10 @@ def _add_hero(blob: _Blob, nodes: list, meshes: list, materials: list, skins: li
 
 
 def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = False,
-             hero: bool = False) -> tuple[dict, bytes]:
+             hero: bool | dict = False) -> tuple[dict, bytes]:
     """(glTF JSON, binary buffer) of the synthetic set; units: a root node scaling everything (100: a set
     in centimetres read as metres); orphan: a node "Lost" in nodes[] that no scene holds; hero: the skinned
-    man inside it (`_add_hero`)."""
+    man inside it (`_add_hero`; a dict: make_character's keywords for him)."""
     blob = _Blob()
 
     def box_mesh(lo, hi, rgba) -> dict:
@@ -553,7 +554,8 @@ def make_set(*, camera: str = "perspective", units: float = 1.0, orphan: bool = 
     roots.remove(2)
     skins, animations = [], []
     if hero:
-        roots.append(_add_hero(blob, nodes, meshes, materials, skins, animations))
+        roots.append(_add_hero(blob, nodes, meshes, materials, skins, animations,
+                               **(hero if isinstance(hero, dict) else {})))
     if units != 1.0:
         nodes.append({"name": "Root", "scale": [units] * 3, "children": roots})
         roots = [len(nodes) - 1]

@@ -4,6 +4,7 @@ gaze exported on his own nodes of the set file, and the bad keys refused in one 
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -142,3 +143,26 @@ def test_a_node_character_needs_a_set(tmp_path):
     with pytest.raises(SceneError, match=rf"^{path}:6: character.node: names a character inside the scene's set, "
                                          r"and the scene has none; add \[set\] file = \"set.glb\", or give mesh = "):
         load_scene(path)
+
+
+def test_a_take_drives_him_from_where_the_set_has_him(tmp_path):
+    """motion = "walk.bvh" on a node character: the take placed at his ground point and heading in the set,
+    every joint where the same character from his own file, placed there by position and heading_deg, has it."""
+    from test_gltf_retarget import WALK
+    shutil.copy(WALK, tmp_path / "walk.bvh")
+    node = place(load_scene(hero_scene(tmp_path, 'node = "Hero"\nmotion = "walk.bvh"\nstart_s = 0.5',
+                                       hero={"limbs": True})))
+    sg.write_glb(tmp_path / "hero.glb", limbs=True)
+    text = (tmp_path / "shot.toml").read_text()
+    (tmp_path / "own.toml").write_text(text.replace('node = "Hero"', 'mesh = "hero.glb"\nposition = [1.0, 0.15, 0.0]'
+                                                    '\nheading_deg = 180.0'))
+    own = place(load_scene(tmp_path / "own.toml"))
+    times = np.linspace(0.0, 3.0, 7)
+    a, b = node.sample(times).world(), own.sample(times).world()
+    names = own.motion_source.skeleton.names
+    for j, name in enumerate(names):
+        if name == "Body":             # a skinned mesh's node: its transform poses nothing (glTF ignores it)
+            continue
+        np.testing.assert_allclose(a[:, node.motion_source.skeleton.names.index(name), :3, 3], b[:, j, :3, 3],
+                                   atol=1e-6, err_msg=name)
+    assert np.ptp(b[:, names.index("Hips"), 0]) > 0.5          # he walks
