@@ -48,9 +48,11 @@ def _set(doc, raw: bytes, buffers, path: Path) -> SetFile:
     lights = [k for k, kind in enumerate(kinds) if kind == "light"]
     if lights:
         warnings.append(f"{len(lights)} light(s) ignored: gazeiga lights the set with its own sun and ambient light")
-    if mesh.skinned:
-        warnings.append("skinned meshes are drawn in the pose their skin has at t = 0")
     names = _unique([n.name for n in nodes])
+    if mesh.skinned:
+        holders = [names[k] for k, n in enumerate(order) if doc.nodes[n].skin is not None and doc.nodes[n].mesh is not None]
+        warnings.append("skinned meshes are drawn in the pose their skin has at t = 0 (one is the gazing character "
+                        f"with [character] node = \"{holders[0]}\")")
     unplaced = tuple(doc.nodes[n].name or f"node{n}" for n in range(len(doc.nodes)) if n not in position)
     return SetFile(path=str(path), digest=_digest(doc, raw, path), names=names, parents=tuple(parents),
                    nodes=nodes, kinds=kinds, mesh=mesh, clips=clips,

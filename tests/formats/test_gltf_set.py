@@ -152,4 +152,5 @@ def test_a_skinned_mesh_in_a_set_stands_as_its_skin_poses_it(tmp_path):
     positions, normals = s.skinned(part, world)
     np.testing.assert_allclose(positions[0], skin_positions(part, world[0]), atol=1e-6)
     np.testing.assert_allclose(np.linalg.norm(normals[0], axis=1), 1.0, atol=1e-9)
-    assert "skinned meshes are drawn in the pose their skin has at t = 0" in s.warnings
+    assert any(w.startswith("skinned meshes are drawn in the pose their skin has at t = 0 (one is the gazing "
+                            "character with [character] node = ") for w in s.warnings), s.warnings
