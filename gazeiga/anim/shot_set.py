@@ -66,6 +66,7 @@ class SetFile:
     mesh: CharacterMesh
     clips: tuple
     cameras: tuple
+    node_index: tuple         # each node's index in the file (a skinned part's `node` is one)
     warnings: tuple = ()
     unplaced: tuple = ()
 
@@ -151,7 +152,8 @@ class SetFile:
         under = set(range(len(self.names))) if node is None else set(self.subtree(node))
         out = [geometry.apply(world[:, p.joint][:, None], p.positions[None].astype(float))
                for p in self.mesh.rigid if p.joint in under]
-        out.extend(self.skinned(p, world)[0] for p in self.mesh.skinned if p.node in under)
+        files = {self.node_index[k] for k in under}
+        out.extend(self.skinned(p, world)[0] for p in self.mesh.skinned if p.node in files)
         return out
 
     def skinned(self, part, world: np.ndarray) -> tuple:

@@ -58,7 +58,7 @@ def _set(doc, raw: bytes, buffers, path: Path) -> SetFile:
                    nodes=nodes, kinds=kinds, mesh=mesh, clips=clips,
                    cameras=tuple(_camera(doc, n, position[n], names[position[n]], path)
                                  for n in order if doc.nodes[n].camera is not None),
-                   warnings=tuple(warnings), unplaced=unplaced)
+                   warnings=tuple(warnings), unplaced=unplaced, node_index=tuple(order))
 
 
 def _kind(doc, n: int) -> str:

@@ -154,3 +154,17 @@ def test_a_skinned_mesh_in_a_set_stands_as_its_skin_poses_it(tmp_path):
     np.testing.assert_allclose(np.linalg.norm(normals[0], axis=1), 1.0, atol=1e-9)
     assert any(w.startswith("skinned meshes are drawn in the pose their skin has at t = 0 (one is the gazing "
                             "character with [character] node = ") for w in s.warnings), s.warnings
+
+
+def test_a_skinned_node_s_box_holds_its_skinned_mesh_whatever_the_file_s_node_order(tmp_path):
+    """The skinned man inside the set, his "Kerb" listed as the scene's first root though his nodes come last in
+    the file (so depth-first positions and file indices differ, as in Blender's files): the box of "Hero" is
+    his body's, 1.75 m tall, where the set stands him (x 1, z 0 in the world), not his armature's origin alone."""
+    doc, blob = sg.make_set(hero=True)
+    roots = doc["scenes"][0]["nodes"]
+    doc["scenes"][0]["nodes"] = roots[-1:] + roots[:-1]
+    (tmp_path / "set.glb").write_bytes(sg.glb(doc, blob))
+    f = load_set(tmp_path / "set.glb")
+    lo, hi = f.bounds(f.index("Hero"), [0.0])[0]
+    assert hi[1] - lo[1] == pytest.approx(1.75, abs=0.1)
+    np.testing.assert_allclose((lo + hi)[[0, 2]] / 2, [1.0, 0.0], atol=0.3)
