@@ -32,8 +32,9 @@ from gazeiga.render.settings import RenderSettings
 
 # "ours": the shim (uniform memo + Lambert shader + the lean draw loop) + colour-only read-back, the default. For
 # the benchmark, each switches one part off: "pbr" pyrender's shader, "nomemo" no uniform memo, "fullread" colour
-# and depth read back by pyrender's render(), "pydraw" pyrender's draw loop; "stock" is pyrender as installed.
-PIPELINES = ("ours", "pbr", "nomemo", "fullread", "pydraw", "stock")
+# and depth read back by pyrender's render(), "pydraw" pyrender's draw loop, "chunkdraw" a draw call a chunk of a
+# set (no batches); "stock" is pyrender as installed.
+PIPELINES = ("ours", "pbr", "nomemo", "fullread", "pydraw", "chunkdraw", "stock")
 SHADER_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
 GL_HINTS = {"osmesa": ("install libosmesa6 (apt-get install libosmesa6) or use ", Option("gl"), " egl"),
             "egl": ("install libegl1 libegl-mesa0 (apt-get install libegl1 libegl-mesa0) or use ", Option("gl"),
@@ -66,6 +67,7 @@ def load(gl: str):
         "ours": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "fullread": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "pydraw": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
+        "chunkdraw": _lean_cache_class(pyrender, GL, lambert=True, memo=True),
         "pbr": _lean_cache_class(pyrender, GL, lambert=False, memo=True),
         "nomemo": _lean_cache_class(pyrender, GL, lambert=True, memo=False)})
     return _BACKEND
@@ -151,23 +153,65 @@ def _lean_cache_class(pyrender, GL, lambert: bool, memo: bool):
     return LeanProgramCache
 
 
-def _lean_renderer(r) -> None:
+def _lean_renderer(r, GL) -> types.SimpleNamespace:
     """pyrender's per-primitive Python, lean, on one renderer (r: its pyrender Renderer): the mesh nodes a pass
     draws are the visible ones, nearest first (pyrender poses every node, seen or not, and sorts opaque ones
     farthest first, so every hidden fragment is shaded before it is covered; nearest first, the depth test
     rejects them unshaded); the light count limits (a GL query twice a primitive) are asked once a flag set;
     a program's lights are bound once while the scene, its lights' poses and the flags stay (the uniform memo
-    then skipped every value anyway)."""
+    then skipped every value anyway). A batch (`Batch`: static chunks of one material in one buffer) is drawn
+    as one glMultiDrawElements over the index ranges of its visible chunks, nearest first, in place of a draw
+    per chunk: pyrender's Python and llvmpipe's state checks are paid once a batch, not once a chunk.
+    Returns the namespace whose `batches` {batch node: Batch} the next pass draws so."""
     from pyrender.renderer import Renderer
 
-    limits = {}
+    limits, lean = {}, types.SimpleNamespace(batches={}, ranges={})
 
     def sorted_mesh_nodes(scene):
         eye = scene.get_pose(scene.main_camera_node)[:3, 3]
-        nodes = [n for n in scene.mesh_nodes if n.mesh.is_visible]
+        batches, nodes, chunks = lean.batches, [], {}
+        chunk_of = {c: (b, k) for b, batch in batches.items() for k, c in enumerate(batch.chunks)}
+        for n in scene.mesh_nodes:
+            if n in batches or not n.mesh.is_visible:
+                continue
+            if n in chunk_of:
+                chunks.setdefault(chunk_of[n][0], []).append(n)
+            else:
+                nodes.append(n)
         poses = [scene.get_pose(n) for n in nodes]
         far = [float(np.linalg.norm(p[:3, :3] @ n.mesh.centroid + p[:3, 3] - eye)) for n, p in zip(nodes, poses)]
+        lean.ranges = {}
+        for b, seen in chunks.items():          # a static chunk's pose is the identity
+            near = [float(np.linalg.norm(c.mesh.centroid - eye)) for c in seen]
+            order = np.argsort(near, kind="stable")
+            index = np.array([chunk_of[seen[i]][1] for i in order])
+            lean.ranges[b.mesh.primitives[0]] = (batches[b].counts[index], batches[b].offsets[index])
+            nodes.append(b)
+            far.append(near[order[0]])
         return [nodes[i] for i in np.argsort(far, kind="stable")]
+
+    def bind_and_draw_primitive(primitive, pose, program, flags):
+        ranges = lean.ranges.get(primitive)
+        if ranges is None:
+            return Renderer._bind_and_draw_primitive(r, primitive, pose, program, flags)
+        # A batch's material is ours (opaque, one-sided, at most a base colour texture): pyrender's binding of it.
+        material = primitive.material
+        program.set_uniform("M", pose)
+        primitive._bind()
+        if material.baseColorTexture is not None:
+            r._bind_texture(material.baseColorTexture, "material.base_color_texture", program)
+        for name, value in (("emissive_factor", material.emissiveFactor), ("base_color_factor", material.baseColorFactor),
+                            ("metallic_factor", material.metallicFactor), ("roughness_factor", material.roughnessFactor)):
+            program.set_uniform(f"material.{name}", value)
+        GL.glEnable(GL.GL_BLEND)
+        GL.glBlendFunc(GL.GL_ONE, GL.GL_ZERO)
+        GL.glPolygonMode(GL.GL_FRONT_AND_BACK, GL.GL_FILL)
+        GL.glEnable(GL.GL_CULL_FACE)
+        GL.glCullFace(GL.GL_BACK)
+        GL.glDisable(GL.GL_PROGRAM_POINT_SIZE)
+        counts, offsets = ranges
+        GL.glMultiDrawElements(GL.GL_TRIANGLES, counts, GL.GL_UNSIGNED_INT, offsets, len(counts))
+        primitive._unbind()
 
     def compute_max_n_lights(flags):
         if flags not in limits:
@@ -180,8 +224,20 @@ def _lean_renderer(r) -> None:
             Renderer._bind_lighting(r, scene, program, node, flags)
             program._lit = key
 
-    r._sorted_mesh_nodes, r._compute_max_n_lights, r._bind_lighting = \
-        sorted_mesh_nodes, compute_max_n_lights, bind_lighting
+    r._sorted_mesh_nodes, r._compute_max_n_lights, r._bind_lighting, r._bind_and_draw_primitive = \
+        sorted_mesh_nodes, compute_max_n_lights, bind_lighting, bind_and_draw_primitive
+    return lean
+
+
+class Batch:
+    """Static chunks drawn as one: `chunks` [pyrender Node] (each its own mesh, for the views' sphere test and the
+    pipelines that draw a node each) and the (count, byte offset) of each one's indices in the batch node's
+    one primitive, which holds them all in that order."""
+
+    def __init__(self, chunks: list, triangles: list):
+        self.chunks = list(chunks)
+        self.counts = 3 * np.asarray(triangles, np.int32)
+        self.offsets = (4 * np.concatenate([[0], np.cumsum(self.counts[:-1])])).astype(np.uintp)   # uint32 indices
 
 
 class Offscreen:
@@ -193,6 +249,12 @@ class Offscreen:
         self._r, self.pipeline, self.width, self.height = renderer, pipeline, width, height
         self.pyrender = _BACKEND.pyrender     # the module, to build scene graphs with (graph.py)
         self._vertex_data = weakref.WeakKeyDictionary()   # primitive -> (V, 10) float32 interleaved vertices
+        self._lean = None                     # the lean draw loop's namespace (None: pyrender's own loop)
+
+    @property
+    def batches(self) -> bool:
+        """Does this renderer draw a `Batch` in one call (else a graph leaves batches out: a node a chunk)?"""
+        return self._lean is not None and self.pipeline != "chunkdraw"
 
     def make_current(self) -> None:
         self._r._platform.make_current()
@@ -214,11 +276,14 @@ class Offscreen:
             self.make_current()                 # pyrender's render() may have switched context
             GL.glDisable(GL.GL_SCISSOR_TEST)
 
-    def draw(self, scene) -> np.ndarray | None:
-        """One forward pass of `scene` (a pyrender.Scene) over what the frame holds already; the colour
+    def draw(self, scene, batches: dict | None = None) -> np.ndarray | None:
+        """One forward pass of `scene` (a pyrender.Scene) over what the frame holds already, its `batches`
+        {batch node: Batch} (only where `self.batches`) drawn a call each over their visible chunks; the colour
         buffer (H, W, 3) uint8 if this pass read it back (EGL, and the benchmark's "stock"/"fullread"),
         else None: read it once with read_colour() after the frame's last pass."""
         flags = _BACKEND.pyrender.RenderFlags
+        if self._lean is not None:
+            self._lean.batches = batches or {}
         if self.pipeline in ("stock", "fullread"):
             return self._r.render(scene)[0]          # pyrender as installed: reads colour and depth back
         self.make_current()
@@ -273,7 +338,7 @@ def renderer(settings: RenderSettings, pipeline: str) -> Offscreen:
         if pipeline != "stock":
             offscreen.swap_program_cache(b.caches[pipeline]())   # a new context: nothing compiled yet
         if pipeline not in ("stock", "pydraw"):
-            _lean_renderer(r._renderer)
+            offscreen._lean = _lean_renderer(r._renderer, b.GL)
         _RENDERERS[key] = offscreen
     return _RENDERERS[key]
 

@@ -38,7 +38,7 @@ class ClipRenderer:
             raise RenderError(f"unknown render pipeline {pipeline!r}; choose one of {', '.join(backend.PIPELINES)}")
         self.scene, self.settings, self.pipeline = scene, settings, pipeline
         self._offscreen = backend.renderer(settings, pipeline)
-        self._graph = scene_graph(scene, settings, pipeline, self._offscreen.pyrender, body)
+        self._graph = scene_graph(scene, settings, pipeline, self._offscreen.pyrender, body, self._offscreen.batches)
 
     def render_frames(self, motion: Motion, gaze: GazeResult | None = None) -> Iterator[np.ndarray]:
         """Yield one (H, W, 3) uint8 RGB frame per time of `motion` (the character's posed motion).
@@ -86,7 +86,7 @@ class ClipRenderer:
                 for (node, _), visible in zip(dynamic, view.seen[k]):
                     node.mesh.is_visible = bool(visible)
                 with gl.scissor(view.rect):
-                    colour = gl.draw(g)
+                    colour = gl.draw(g, self._graph.batches)
         finally:
             for node, _ in dynamic:
                 node.mesh.is_visible = True

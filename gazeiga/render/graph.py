@@ -11,6 +11,7 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.camera import auto_corner, closeup_forward, letterbox, screen_points
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
+from gazeiga.render.backend import Batch
 from gazeiga.render.bodies import Body, BodyMesh, local_sphere, rigid_spheres
 from gazeiga.render.chunks import chunks
 from gazeiga.render.meshes import (
@@ -43,7 +44,7 @@ _MAX_GRAPHS = 4
 class SceneGraph:
     """The pyrender scene for one Scene at one frame size: nodes made once, posed per frame."""
 
-    def __init__(self, scene, settings: RenderSettings, pyrender, body: Body | None = None):
+    def __init__(self, scene, settings: RenderSettings, pyrender, body: Body | None = None, batches: bool = False):
         self.scene = scene
         self.body = scene_body(scene) if body is None else body     # what is drawn for the character
         self.pr = pyrender
@@ -86,7 +87,8 @@ class SceneGraph:
         self.main_tan = (tan * self.view_rect[2] / self.view_rect[3], tan)
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
-        self.set_static, self.set_moving = self._add_set(scene.set)
+        self.batches = {}                   # batch node -> backend.Batch of the set's chunks (with `batches`)
+        self.set_static, self.set_moving = self._add_set(scene.set, batches)
         for t in scene.targets:
             if t.body == "node":            # drawn by the set
                 continue
@@ -118,10 +120,12 @@ class SceneGraph:
         self.spheres[node] = local_sphere(part)
         return node
 
-    def _add_set(self, shot) -> tuple:
+    def _add_set(self, shot, batches: bool) -> tuple:
         """([nodes] of the set's still meshes, main view only: baked at their t = 0 world pose, merged by
         texture and split in space (`chunks`), so the views skip what they cannot see; [(node, set node
-        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are."""
+        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are. batches:
+        the chunks of one texture also in one batch node (`self.batches`), which the renderer draws in one
+        call over the chunks the view sees instead of a call a chunk."""
         if shot is None:
             return [], []
         f = shot.file
@@ -137,8 +141,18 @@ class SceneGraph:
             positions, normals = f.skinned(p, world)
             still.append(BodyMesh((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces), lod="main",
                                   uv=p.uv, texture=p.texture))
-        nodes = [self._add(m.part, m.uv, m.texture) for m in chunks(still)]
+        parts = chunks(still)
+        nodes = [self._add(m.part, m.uv, m.texture) for m in parts]
         self.main_only.update(nodes)        # as the ground: the close-up shows his head against the sky
+        if batches:
+            start = 0
+            for end in range(1, len(parts) + 1):    # chunks() keeps a texture's chunks together
+                if end == len(parts) or parts[end].texture is not parts[start].texture:
+                    group = parts[start:end]
+                    merged = self._add(_merged_parts([m.part for m in group]), _concat([m.uv for m in group]),
+                                       group[0].texture)
+                    self.batches[merged] = Batch(nodes[start:end], [len(m.part[3]) for m in group])
+                    start = end
         return nodes, out
 
     def target_poses(self, times: np.ndarray) -> list:
@@ -156,6 +170,17 @@ class SceneGraph:
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses
+
+
+def _merged_parts(parts: list) -> tuple:
+    """One part (positions, normals, colours, faces) of several, their faces in order."""
+    start = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
+    return (*(np.concatenate([p[i] for p in parts]) for i in range(3)),
+            np.concatenate([np.asarray(p[3], np.int64) + s for p, s in zip(parts, start)]))
+
+
+def _concat(arrays: list):
+    return None if arrays[0] is None else np.concatenate(arrays)
 
 
 def _posed(part: tuple, world: np.ndarray) -> tuple:
@@ -178,19 +203,21 @@ def textured_material(pyrender, texture):
                                               metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
 
 
-def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:
+def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None,
+                batches: bool = False) -> SceneGraph:
     """The graph of the (placed) `scene` at this size and pipeline, kept per process by the scene's
     digest (the sha256 of its files: equal digests draw the same graph); body: draw this one instead of
     the scene's own (`gazeiga.render.skinned.scene_body`), and a scene without a digest (a take's or a
-    character's bare scene): a graph of their own, not kept."""
+    character's bare scene): a graph of their own, not kept. batches: the renderer draws batches (its
+    `Offscreen.batches`; the same for every graph of a pipeline)."""
     if body is not None or not scene.digest:
-        return SceneGraph(scene, settings, pyrender, body)
+        return SceneGraph(scene, settings, pyrender, body, batches)
     key = (scene.digest, settings.width, settings.height, settings.inset, pipeline)
     g = _GRAPHS.get(key)
     if g is None:
         while len(_GRAPHS) >= _MAX_GRAPHS:
             _GRAPHS.pop(next(iter(_GRAPHS)))
-        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body)
+        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body, batches)
     return g
 
 
