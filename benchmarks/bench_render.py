@@ -126,7 +126,8 @@ def worker(pipeline: str, gl: str, scene_path: str | Path = SCENE, body: str = "
     next(stream)
     info = backend.gl_info(settings) if pipeline == "ours" else {}
     triangles = sum(len(p.indices) for n in clip._graph.graph.mesh_nodes for p in n.mesh.primitives)
-    reply({"ready": True, "setup_s": time.perf_counter() - t0, "gl": info, "triangles": triangles})
+    reply({"ready": True, "setup_s": time.perf_counter() - t0, "gl": info, "triangles": triangles,
+           "code": str(Path(backend.__file__).parents[2])})
     for line in sys.stdin:
         cmd, *arg = line.split()
         if cmd == "frames":
@@ -153,10 +154,15 @@ def reply(obj: dict) -> None:
 # ------------------------------------------------------------------------------------------ parent
 
 class Worker:
-    def __init__(self, name: str, scene: Path = SCENE, label: str | None = None, body: str = "scene"):
+    def __init__(self, name: str, scene: Path = SCENE, label: str | None = None, body: str = "scene",
+                 code: Path | None = None):
+        """code: a folder holding another version's `gazeiga` package (`git archive REV gazeiga | tar -x -C
+        DIR`), imported by this worker instead of the installed one (the benchmark's own code stays)."""
         pipeline, gl, self.share = WORKERS[name]
         self.name, self.gl = label or name, gl
         env = {**os.environ, "PYOPENGL_PLATFORM": gl}
+        if code is not None:
+            env.update(PYTHONPATH=str(Path(code).resolve()), PYTHONDONTWRITEBYTECODE="1")
         self.proc = subprocess.Popen([sys.executable, __file__, "--worker", pipeline, gl, str(scene), body], cwd=ROOT,
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
         self.ready = self.receive()
@@ -211,6 +217,8 @@ def main() -> int:
     ap.add_argument("--rss-frames", type=int, default=2000)
     ap.add_argument("--bodies-only", action="store_true", help="only the skinned body against the capsule body")
     ap.add_argument("--textured-only", action="store_true", help="only the textured set against stock and the crossing")
+    ap.add_argument("--before", type=Path, help="a folder with another version's gazeiga package (git archive REV "
+                    "gazeiga | tar -x -C DIR): the textured set drawn by it too, side by side")
     args = ap.parse_args()
 
     if not args.textured_only:
@@ -257,6 +265,8 @@ def textured(args) -> None:
     specs = {"crossing": {"name": "ours"}, **{label: {"name": name, "label": label, "scene": SET_SCENE}
              for label, name in (("set", "ours"), ("set-chunkdraw", "chunkdraw"), ("set-pbr", "pbr"),
                                  ("set-pydraw", "pydraw"), ("set-stock", "stock"))}}
+    if args.before is not None:
+        specs["set-before"] = {"name": "ours", "label": "set-before", "scene": SET_SCENE, "code": args.before}
     with interleaved(specs, args.repeats, args.frames) as workers:
         pass
     fps = {n: statistics.median(w.fps) for n, w in workers.items()}
@@ -276,7 +286,12 @@ def textured(args) -> None:
     print(f"  set: chunkdraw / ours {cpu['set-chunkdraw'] / cpu['set']:.2f}x CPU per frame, "
           f"{fps['set'] / fps['set-chunkdraw']:.2f}x fps (a batch a texture, not a draw call a chunk)")
     print(f"  set: pydraw / ours {cpu['set-pydraw'] / cpu['set']:.2f}x CPU per frame (the lean draw loop: visible "
-          "meshes nearest first, lights bound once)\n")
+          "meshes nearest first, lights bound once)")
+    if "set-before" in workers:
+        w = workers["set-before"]
+        print(f"  set: before / ours {cpu['set-before'] / cpu['set']:.2f}x CPU per frame, {fps['set'] / fps['set-before']:.2f}x "
+              f"fps (set-before: gazeiga from {w.ready['code']}; its set / crossing {fps['set-before'] / fps['crossing']:.2f}x fps)")
+    print()
 
 
 def report(workers: dict, memory: dict, args) -> None:

@@ -159,35 +159,29 @@ def _lean_renderer(r, GL) -> types.SimpleNamespace:
     farthest first, so every hidden fragment is shaded before it is covered; nearest first, the depth test
     rejects them unshaded); the light count limits (a GL query twice a primitive) are asked once a flag set;
     a program's lights are bound once while the scene, its lights' poses and the flags stay (the uniform memo
-    then skipped every value anyway). A batch (`Batch`: static chunks of one material in one buffer) is drawn
-    as one glMultiDrawElements over the index ranges of its visible chunks, nearest first, in place of a draw
-    per chunk: pyrender's Python and llvmpipe's state checks are paid once a batch, not once a chunk.
-    Returns the namespace whose `batches` {batch node: Batch} the next pass draws so."""
+    then skipped every value anyway). A batch (`Batch`: still chunks of one material in one buffer) is drawn
+    as one glMultiDrawElements over the index ranges of its chunks in view, nearest first, in place of a
+    node and a draw a chunk: pyrender's Python and llvmpipe's state checks are paid once a batch, not once a
+    chunk. Returns the namespace whose `batches` {batch node: Batch} and `seen` (N,) bool mask of the chunks
+    in view (None: no batch drawn) the next pass draws so."""
     from pyrender.renderer import Renderer
 
-    limits, lean = {}, types.SimpleNamespace(batches={}, ranges={})
+    limits, lean = {}, types.SimpleNamespace(batches={}, seen=None, ranges={})
 
     def sorted_mesh_nodes(scene):
         eye = scene.get_pose(scene.main_camera_node)[:3, 3]
-        batches, nodes, chunks = lean.batches, [], {}
-        chunk_of = {c: (b, k) for b, batch in batches.items() for k, c in enumerate(batch.chunks)}
-        for n in scene.mesh_nodes:
-            if n in batches or not n.mesh.is_visible:
-                continue
-            if n in chunk_of:
-                chunks.setdefault(chunk_of[n][0], []).append(n)
-            else:
-                nodes.append(n)
+        nodes = [n for n in scene.mesh_nodes if n.mesh.is_visible and n not in lean.batches]
         poses = [scene.get_pose(n) for n in nodes]
         far = [float(np.linalg.norm(p[:3, :3] @ n.mesh.centroid + p[:3, 3] - eye)) for n, p in zip(nodes, poses)]
         lean.ranges = {}
-        for b, seen in chunks.items():          # a static chunk's pose is the identity
-            near = [float(np.linalg.norm(c.mesh.centroid - eye)) for c in seen]
-            order = np.argsort(near, kind="stable")
-            index = np.array([chunk_of[seen[i]][1] for i in order])
-            lean.ranges[b.mesh.primitives[0]] = (batches[b].counts[index], batches[b].offsets[index])
-            nodes.append(b)
-            far.append(near[order[0]])
+        for node, batch in lean.batches.items() if lean.seen is not None else ():
+            seen = np.flatnonzero(lean.seen[batch.first:batch.first + len(batch.counts)])
+            if len(seen):                       # its chunks in view, nearest first (a still chunk's pose is the identity)
+                near = np.linalg.norm(batch.centres[seen] - eye, axis=1)
+                order = seen[np.argsort(near, kind="stable")]
+                lean.ranges[node.mesh.primitives[0]] = (batch.counts[order], batch.offsets[order])
+                nodes.append(node)
+                far.append(float(near.min()))
         return [nodes[i] for i in np.argsort(far, kind="stable")]
 
     def bind_and_draw_primitive(primitive, pose, program, flags):
@@ -230,12 +224,12 @@ def _lean_renderer(r, GL) -> types.SimpleNamespace:
 
 
 class Batch:
-    """Static chunks drawn as one: `chunks` [pyrender Node] (each its own mesh, for the views' sphere test and the
-    pipelines that draw a node each) and the (count, byte offset) of each one's indices in the batch node's
-    one primitive, which holds them all in that order."""
+    """Still chunks drawn as one: chunks first, first + 1, ... of a set's chunks (the views' (N,) seen masks
+    count them so), their centres (n, 3) world m, and the (count, byte offset) of each one's indices in the
+    batch node's one primitive, which holds them all in that order."""
 
-    def __init__(self, chunks: list, triangles: list):
-        self.chunks = list(chunks)
+    def __init__(self, first: int, triangles: list, centres: np.ndarray):
+        self.first, self.centres = first, np.asarray(centres, float)
         self.counts = 3 * np.asarray(triangles, np.int32)
         self.offsets = (4 * np.concatenate([[0], np.cumsum(self.counts[:-1])])).astype(np.uintp)   # uint32 indices
 
@@ -276,14 +270,15 @@ class Offscreen:
             self.make_current()                 # pyrender's render() may have switched context
             GL.glDisable(GL.GL_SCISSOR_TEST)
 
-    def draw(self, scene, batches: dict | None = None) -> np.ndarray | None:
+    def draw(self, scene, batches: dict | None = None, seen: np.ndarray | None = None) -> np.ndarray | None:
         """One forward pass of `scene` (a pyrender.Scene) over what the frame holds already, its `batches`
-        {batch node: Batch} (only where `self.batches`) drawn a call each over their visible chunks; the colour
+        {batch node: Batch} (only where `self.batches`) drawn a call each over their chunks in view (seen (N,)
+        bool by chunk; None: none); the colour
         buffer (H, W, 3) uint8 if this pass read it back (EGL, and the benchmark's "stock"/"fullread"),
         else None: read it once with read_colour() after the frame's last pass."""
         flags = _BACKEND.pyrender.RenderFlags
         if self._lean is not None:
-            self._lean.batches = batches or {}
+            self._lean.batches, self._lean.seen = batches or {}, seen
         if self.pipeline in ("stock", "fullread"):
             return self._r.render(scene)[0]          # pyrender as installed: reads colour and depth back
         self.make_current()

@@ -18,7 +18,7 @@ from gazeiga.formats.curves_csv import write_curves
 from gazeiga.fsio import atomic_output
 from gazeiga.render import backend, video
 from gazeiga.render.bodies import Body
-from gazeiga.render.graph import closeup_poses, in_view, rigid_node_spheres, scene_graph
+from gazeiga.render.graph import closeup_poses, in_view, nodes_back_facing, rigid_node_spheres, scene_graph
 from gazeiga.render.overlay import draw_gaze, gaze_lines
 from gazeiga.render.settings import RenderSettings
 from gazeiga.render.view import View
@@ -57,7 +57,8 @@ class ClipRenderer:
         closeup_lod = np.array([n in g.closeup_only for n, _ in dynamic])   # his fine face: close-up only
         main = self.scene.camera_poses(motion.times)                     # a follow camera moves with him
         views = [View(main, g.main_focal, g.main_centre, g.view_rect, g.main_camera,
-                      in_view(spheres, main, g.main_tan) & ~closeup_lod)]
+                      in_view(spheres, main, g.main_tan) & ~closeup_lod & ~nodes_back_facing(dynamic, g.cones, spheres, main),
+                      None if g.chunks is None else g.chunks.seen(main, g.main_tan))]   # the set: main view only
         if settings.inset and self.scene.camera.closeup != "off":
             inset = closeup_poses(self.scene, motion, body.head, g.inset_distance)
             left, top, w, h = rect = g.inset_rect
@@ -86,7 +87,7 @@ class ClipRenderer:
                 for (node, _), visible in zip(dynamic, view.seen[k]):
                     node.mesh.is_visible = bool(visible)
                 with gl.scissor(view.rect):
-                    colour = gl.draw(g, self._graph.batches)
+                    colour = gl.draw(g, self._graph.batches, None if view.chunks is None else view.chunks[k])
         finally:
             for node, _ in dynamic:
                 node.mesh.is_visible = True

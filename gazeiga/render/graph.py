@@ -13,7 +13,7 @@ from gazeiga.anim.camera import auto_corner, closeup_forward, letterbox, screen_
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
 from gazeiga.render.backend import Batch
 from gazeiga.render.bodies import Body, BodyMesh, local_sphere, rigid_spheres
-from gazeiga.render.chunks import chunks
+from gazeiga.render.chunks import chunks, normal_cone
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
     box_part,
@@ -88,6 +88,8 @@ class SceneGraph:
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
         self.batches = {}                   # batch node -> backend.Batch of the set's chunks (with `batches`)
+        self.chunks = None                  # with batches: the set's still chunks as arrays (`Chunks`), no node each
+        self.cones = {}                     # without: a set chunk's node -> (axis (3,), half angle rad) of its normals
         self.set_static, self.set_moving = self._add_set(scene.set, batches)
         for t in scene.targets:
             if t.body == "node":            # drawn by the set
@@ -122,10 +124,10 @@ class SceneGraph:
 
     def _add_set(self, shot, batches: bool) -> tuple:
         """([nodes] of the set's still meshes, main view only: baked at their t = 0 world pose, merged by
-        texture and split in space (`chunks`), so the views skip what they cannot see; [(node, set node
-        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are. batches:
-        the chunks of one texture also in one batch node (`self.batches`), which the renderer draws in one
-        call over the chunks the view sees instead of a call a chunk."""
+        texture and split in space and by facing (`chunks`), so the views skip what they cannot see or see
+        only the back of; [(node, set node index)] of its moving meshes, posed per frame). Textures are drawn
+        as the character's are. batches: no node a chunk but a node a texture (`self.batches`, its chunks in
+        `self.chunks`), which the renderer draws in one call over the chunks the main view sees."""
         if shot is None:
             return [], []
         f = shot.file
@@ -142,18 +144,20 @@ class SceneGraph:
             still.append(BodyMesh((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces), lod="main",
                                   uv=p.uv, texture=p.texture))
         parts = chunks(still)
-        nodes = [self._add(m.part, m.uv, m.texture) for m in parts]
-        self.main_only.update(nodes)        # as the ground: the close-up shows his head against the sky
-        if batches:
-            start = 0
-            for end in range(1, len(parts) + 1):    # chunks() keeps a texture's chunks together
-                if end == len(parts) or parts[end].texture is not parts[start].texture:
-                    group = parts[start:end]
-                    merged = self._add(_merged_parts([m.part for m in group]), _concat([m.uv for m in group]),
-                                       group[0].texture)
-                    self.batches[merged] = Batch(nodes[start:end], [len(m.part[3]) for m in group])
-                    start = end
-        return nodes, out
+        if not batches:
+            nodes = [self._add(m.part, m.uv, m.texture) for m in parts]
+            self.cones = {n: cone for n, m in zip(nodes, parts) if (cone := normal_cone(m.part))[1] < np.pi / 2}
+            self.main_only.update(nodes)    # as the ground: the close-up shows his head against the sky
+            return nodes, out
+        self.chunks = Chunks(parts)
+        start = 0
+        for end in range(1, len(parts) + 1):        # chunks() keeps a texture's chunks together
+            if end == len(parts) or parts[end].texture is not parts[start].texture:
+                group = parts[start:end]
+                node = self._add(_merged_parts([m.part for m in group]), _concat([m.uv for m in group]), group[0].texture)
+                self.batches[node] = Batch(start, [len(m.part[3]) for m in group], self.chunks.spheres[start:end, :3])
+                start = end
+        return [], out
 
     def target_poses(self, times: np.ndarray) -> list:
         """[(node, (T, 4, 4) world poses)] of every target node and set mesh at these times (cached per times)."""
@@ -170,6 +174,24 @@ class SceneGraph:
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses
+
+
+class Chunks:
+    """A set's still chunks (BodyMesh, world metres, main view only) as arrays for the views' tests: spheres
+    (N, 4) (centre, radius m), and the axis (N, 3) and half angle (N,) rad of their faces' normal cones (pi:
+    none)."""
+
+    def __init__(self, parts: list):
+        spheres = [local_sphere(m.part) for m in parts]
+        cones = [normal_cone(m.part) for m in parts]
+        self.spheres = np.array([[*c, r] for c, r in spheres], float).reshape(-1, 4)
+        self.axis = np.array([a for a, _ in cones], float).reshape(-1, 3)
+        self.half = np.array([h for _, h in cones], float)
+
+    def seen(self, cameras: np.ndarray, tan_xy: tuple) -> np.ndarray:
+        """(T, N) bool: the chunks camera poses (T, 4, 4) draw (in view, and not only their backs seen)."""
+        spheres = np.broadcast_to(self.spheres, (len(cameras), *self.spheres.shape))
+        return in_view(spheres, cameras, tan_xy) & ~back_facing(self.axis, self.half, spheres, cameras)
 
 
 def _merged_parts(parts: list) -> tuple:
@@ -309,3 +331,26 @@ def in_view(spheres: np.ndarray, cameras: np.ndarray, tan_xy: tuple) -> np.ndarr
     for axis, tan in enumerate(tan_xy):
         ok &= np.abs(local[..., axis]) <= depth * tan + radii * np.hypot(1.0, tan)
     return ok
+
+
+def back_facing(axis: np.ndarray, half: np.ndarray, spheres: np.ndarray, cameras: np.ndarray) -> np.ndarray:
+    """(T, N) bool: does camera pose cameras[t] (T, 4, 4) see only the back of mesh n (the axis (N, 3) and half
+    angle (N,) rad of a cone holding its faces' normals, spheres (T, N, 4) its world spheres)? Every face of
+    such a mesh is culled by GL (our materials are one-sided), so skipping its draw changes no pixel: for
+    every point p of the sphere and normal n of the cone, n . (p - eye) >= |c - eye| cos(angle(axis, c - eye)
+    + half) - radius > 0."""
+    v = spheres[..., :3] - cameras[:, None, :3, 3]
+    d = np.linalg.norm(v, axis=-1)
+    angle = np.arccos(np.clip(np.einsum("tnj,nj->tn", v, axis) / np.maximum(d, 1e-12), -1.0, 1.0)) + half
+    return (angle < np.pi / 2) & (d * np.cos(angle) > spheres[..., 3])
+
+
+def nodes_back_facing(nodes: list, cones: dict, spheres: np.ndarray, cameras: np.ndarray) -> np.ndarray:
+    """(T, N) bool `back_facing` of nodes [(node, ...)] with spheres (T, N, 4), for those with a cone in cones
+    {node: (axis, half angle)}; False for the others."""
+    out = np.zeros(spheres.shape[:2], bool)
+    index = [i for i, (node, *_) in enumerate(nodes) if node in cones]
+    if index:
+        axis, half = (np.array([cones[nodes[i][0]][k] for i in index]) for k in (0, 1))
+        out[:, index] = back_facing(axis, half, spheres[:, index], cameras)
+    return out

@@ -14,7 +14,8 @@ class View:
     """One camera's view of a clip, in frame pixels: camera-to-world poses (T, 4, 4) (OpenGL: it looks
     down its -z), focal length, principal point (cx, cy), and the rectangle (left, top, w, h) of the
     frame it fills. For drawing it: the scene graph's camera node, and seen (T, N) bool, which of the
-    clip's moving nodes it draws at each frame (those in its view, at its level of detail)."""
+    clip's moving nodes it draws at each frame (those in its view, at its level of detail); chunks (T, N)
+    bool, which of the set's still chunks it draws (drawn by batch, `gazeiga.render.graph.Chunks`), or None."""
 
     poses: np.ndarray
     focal_px: float
@@ -22,6 +23,7 @@ class View:
     rect: tuple
     camera: object = None
     seen: np.ndarray | None = None
+    chunks: np.ndarray | None = None
 
     def project(self, points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """At frame k: (N, 2) frame pixels (x right, y down) and (N,) depths in front of the camera of
