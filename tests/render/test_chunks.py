@@ -63,3 +63,36 @@ def test_only_static_meshes_are_chunked():
     moving = BodyMesh(_grid(0.0, 2).part, dynamic=True, name="skin")
     with pytest.raises(ValueError, match="'skin' is dynamic"):
         chunks([moving])
+
+
+def test_chunks_face_one_way_and_a_camera_behind_them_skips_them():
+    """A closed box's chunks each face one way (a cone of half angle 0 around its side's normal by winding);
+    back_facing is True exactly for the sides whose back the eye sees (planting a flipped sign or a cone
+    that ignores the sphere's radius fails), and a grid seen edge-on or from its front is never skipped."""
+    from gazeiga.render.chunks import normal_cone
+    from gazeiga.render.graph import back_facing
+
+    s = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])   # corner k = 4x + 2y + z
+    quads = {(1, 0, 0): (4, 6, 7, 5), (-1, 0, 0): (0, 1, 3, 2), (0, 1, 0): (2, 3, 7, 6), (0, -1, 0): (0, 4, 5, 1),
+             (0, 0, 1): (1, 5, 7, 3), (0, 0, -1): (0, 2, 6, 4)}     # counter-clockwise seen from outside
+    faces = np.array([t for a, b, c, d in quads.values() for t in ((a, b, c), (a, c, d))])
+    box = BodyMesh((s, np.zeros_like(s), np.ones((8, 3)), faces))
+    out = chunks([box], max_triangles=100)
+    assert len(out) == 6
+    cones = [normal_cone(m.part) for m in out]
+    axes = {tuple(np.round(a).astype(int)) for a, _ in cones}
+    assert axes == set(quads) and all(h < 1e-6 for _, h in cones)
+    axis, half = np.array([a for a, _ in cones]), np.array([h for _, h in cones])
+    spheres = np.array([[*m.part[0].mean(axis=0), 0.71] for m in out])[None]        # (1, 6, 4)
+    eye = np.eye(4)
+    eye[:3, 3] = (3.0, 0.5, 0.5)                                                    # out along +x
+    skipped = back_facing(axis, half, spheres, eye[None])[0]
+    # From +x: the -x side is seen from its back; the +x side from its front; the other four have the eye
+    # between their plane and the opposite side's, but their spheres reach past it, so they are kept.
+    assert [bool(v) for v in skipped] == [tuple(np.round(a).astype(int)) == (-1, 0, 0) for a in axis], skipped
+    far = eye.copy()
+    far[:3, 3] = (0.5, 0.5, 40.0)                                                   # far out along +z
+    skipped = back_facing(axis, half, spheres, far[None])[0]
+    assert [bool(v) for v in skipped] == [tuple(np.round(a).astype(int)) == (0, 0, -1) for a in axis]
+    axis, half = normal_cone(_grid(0.0, 4).part)
+    assert np.allclose(np.abs(axis), [0, 1, 0]) and half < 1e-6
