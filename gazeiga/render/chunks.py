@@ -13,7 +13,8 @@ import numpy as np
 
 from gazeiga.render.bodies import BodyMesh
 
-MAX_TRIANGLES = 2048
+MAX_TRIANGLES = 1024          # with batches (a draw a texture) the set cost 48.7-50.6 CPU ms a frame in chunks of 1024, 2048:
+                              # 54.5-55.7, 512: 66.5-71.3, 4096: 57.3-59.4 (benchmarks/README.md)
 
 
 def chunks(meshes, max_triangles: int = MAX_TRIANGLES) -> list:

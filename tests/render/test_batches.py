@@ -49,8 +49,8 @@ def test_batches_draw_what_a_draw_a_chunk_draws(scene):
     batches, drawn = main_only._graph.batches, main_only._offscreen._lean.ranges   # the main pass's ranges
     assert len(batches) == 3 and not render.ClipRenderer(scene, SMALL, pipeline="chunkdraw")._graph.batches
     counts = {len(b.counts): len(drawn[n.mesh.primitives[0]][0]) for n, b in batches.items()}
-    assert sorted(counts) == [5, 16, 80], counts           # crates, ground, facades (a chunk a facing at least)
-    assert all(0 < seen <= n for n, seen in counts.items()) and counts[16] < 16 and counts[80] < 80, counts
+    assert sorted(counts) == [5, 32, 160], counts          # crates, ground, facades (a chunk a facing at least)
+    assert all(0 < seen <= n for n, seen in counts.items()) and counts[32] < 32 and counts[160] < 160, counts
     assert len(np.unique(frames["ours"].reshape(-1, 3), axis=0)) > 200      # the textures, not flat colours
     for reference in ("chunkdraw", "pydraw"):      # pixel for pixel but a few far-off ones where two of the
         # set's walls less than a depth step apart z-fight: which shows there depends on the order they are drawn in
