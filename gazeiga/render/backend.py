@@ -5,14 +5,15 @@ by default, "egl" for GPUs and Mesa >= 25.1); the explicit setting wins over an 
 variable, and the backend is fixed per process. One `pyrender.OffscreenRenderer` is kept per process,
 frame size and pipeline, and reused across clips.
 
-The shim (`LeanProgramCache`) replaces pyrender's program cache, and `_lean_renderer` three methods of
-pyrender's draw loop (which meshes a pass draws and in what order, the light limits, the lights' uniforms). Its programs remember uniform locations
+The shim (`LeanProgramCache`) replaces pyrender's program cache, and `_lean_renderer` four methods of
+pyrender's draw loop (which meshes a pass draws and in what order, the light limits, the lights' uniforms, and
+a `Batch` of a set's still chunks drawn in one call over those in view). Its programs remember uniform locations
 and skip re-sending unchanged uniforms (pyrender sets V, P and every light again for every primitive),
 and it swaps pyrender's PBR shader for a per-vertex Lambert one (`shaders/gazeiga_lambert.*`); under OSMesa
 the clip reads back only the colour buffer. Each of the three still pays with PyOpenGL 4.0, which fixed the
 cache key that made stock pyrender recompile every program every frame under OSMesa (measured in
 `benchmarks/bench_render.py`, whose reference pipelines switch each one off: "pbr", "nomemo", "fullread",
-"pydraw";
+"pydraw", "chunkdraw";
 "stock" is pyrender as installed). Its programs are keyed by shader names and defines (one cache per
 renderer, one context per renderer), so they are compiled once under any PyOpenGL.
 """
