@@ -11,8 +11,9 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.camera import auto_corner, closeup_forward, letterbox, screen_points
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
+from gazeiga.render.backend import Batch
 from gazeiga.render.bodies import Body, BodyMesh, local_sphere, rigid_spheres
-from gazeiga.render.chunks import chunks
+from gazeiga.render.chunks import chunks, normal_cone
 from gazeiga.render.meshes import (
     DEFAULT_COLORS,
     box_part,
@@ -43,7 +44,7 @@ _MAX_GRAPHS = 4
 class SceneGraph:
     """The pyrender scene for one Scene at one frame size: nodes made once, posed per frame."""
 
-    def __init__(self, scene, settings: RenderSettings, pyrender, body: Body | None = None):
+    def __init__(self, scene, settings: RenderSettings, pyrender, body: Body | None = None, batches: bool = False):
         self.scene = scene
         self.body = scene_body(scene) if body is None else body     # what is drawn for the character
         self.pr = pyrender
@@ -86,7 +87,10 @@ class SceneGraph:
         self.main_tan = (tan * self.view_rect[2] / self.view_rect[3], tan)
         self.rigid = []                     # (node, target)
         self.people = []                    # (target, skeleton, {joint: node})
-        self.set_static, self.set_moving = self._add_set(scene.set, scene.character)
+        self.batches = {}                   # batch node -> backend.Batch of the set's chunks (with `batches`)
+        self.chunks = None                  # with batches: the set's still chunks as arrays (`Chunks`), no node each
+        self.cones = {}                     # without: a set chunk's node -> (axis (3,), half angle rad) of its normals
+        self.set_static, self.set_moving = self._add_set(scene.set, scene.character, batches)
         for t in scene.targets:
             if t.body == "node":            # drawn by the set
                 continue
@@ -118,11 +122,13 @@ class SceneGraph:
         self.spheres[node] = local_sphere(part)
         return node
 
-    def _add_set(self, shot, character) -> tuple:
+    def _add_set(self, shot, character, batches: bool) -> tuple:
         """([nodes] of the set's still meshes, main view only: baked at their t = 0 world pose, merged by
-        texture and split in space (`chunks`), so the views skip what they cannot see; [(node, set node
-        index)] of its moving meshes, posed per frame). Textures are drawn as the character's are. A character inside the
-        set (`NodeCharacter`) is drawn as the character, not here."""
+        texture and split in space and by facing (`chunks`), so the views skip what they cannot see or see
+        only the back of; [(node, set node index)] of its moving meshes, posed per frame). Textures are drawn
+        as the character's are. batches: no node a chunk but a node a texture (`self.batches`, its chunks in
+        `self.chunks`), which the renderer draws in one call over the chunks the main view sees. A character
+        inside the set (`NodeCharacter`) is drawn as the character, not here."""
         if shot is None:
             return [], []
         his = set(getattr(character, "set_nodes", ()))               # set positions (a rigid part's joint)
@@ -142,9 +148,21 @@ class SceneGraph:
             positions, normals = f.skinned(p, world)
             still.append(BodyMesh((positions[0], normals[0], p.colors.astype(float) / 255.0, p.faces), lod="main",
                                   uv=p.uv, texture=p.texture))
-        nodes = [self._add(m.part, m.uv, m.texture) for m in chunks(still)]
-        self.main_only.update(nodes)        # as the ground: the close-up shows his head against the sky
-        return nodes, out
+        parts = chunks(still)
+        if not batches:
+            nodes = [self._add(m.part, m.uv, m.texture) for m in parts]
+            self.cones = {n: cone for n, m in zip(nodes, parts) if (cone := normal_cone(m.part))[1] < np.pi / 2}
+            self.main_only.update(nodes)    # as the ground: the close-up shows his head against the sky
+            return nodes, out
+        self.chunks = Chunks(parts)
+        start = 0
+        for end in range(1, len(parts) + 1):        # chunks() keeps a texture's chunks together
+            if end == len(parts) or parts[end].texture is not parts[start].texture:
+                group = parts[start:end]
+                node = self._add(_merged_parts([m.part for m in group]), _concat([m.uv for m in group]), group[0].texture)
+                self.batches[node] = Batch(start, [len(m.part[3]) for m in group], self.chunks.spheres[start:end, :3])
+                start = end
+        return [], out
 
     def target_poses(self, times: np.ndarray) -> list:
         """[(node, (T, 4, 4) world poses)] of every target node and set mesh at these times (cached per times)."""
@@ -161,6 +179,35 @@ class SceneGraph:
                 out.extend((node, world[:, skeleton.index(j)]) for j, node in nodes.items())
             self._times_key, self._target_poses = key, out
         return self._target_poses
+
+
+class Chunks:
+    """A set's still chunks (BodyMesh, world metres, main view only) as arrays for the views' tests: spheres
+    (N, 4) (centre, radius m), and the axis (N, 3) and half angle (N,) rad of their faces' normal cones (pi:
+    none)."""
+
+    def __init__(self, parts: list):
+        spheres = [local_sphere(m.part) for m in parts]
+        cones = [normal_cone(m.part) for m in parts]
+        self.spheres = np.array([[*c, r] for c, r in spheres], float).reshape(-1, 4)
+        self.axis = np.array([a for a, _ in cones], float).reshape(-1, 3)
+        self.half = np.array([h for _, h in cones], float)
+
+    def seen(self, cameras: np.ndarray, tan_xy: tuple) -> np.ndarray:
+        """(T, N) bool: the chunks camera poses (T, 4, 4) draw (in view, and not only their backs seen)."""
+        spheres = np.broadcast_to(self.spheres, (len(cameras), *self.spheres.shape))
+        return in_view(spheres, cameras, tan_xy) & ~back_facing(self.axis, self.half, spheres, cameras)
+
+
+def _merged_parts(parts: list) -> tuple:
+    """One part (positions, normals, colours, faces) of several, their faces in order."""
+    start = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
+    return (*(np.concatenate([p[i] for p in parts]) for i in range(3)),
+            np.concatenate([np.asarray(p[3], np.int64) + s for p, s in zip(parts, start)]))
+
+
+def _concat(arrays: list):
+    return None if arrays[0] is None else np.concatenate(arrays)
 
 
 def _posed(part: tuple, world: np.ndarray) -> tuple:
@@ -183,19 +230,21 @@ def textured_material(pyrender, texture):
                                               metallicFactor=0.0, roughnessFactor=0.9, alphaMode="OPAQUE")
 
 
-def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None) -> SceneGraph:
+def scene_graph(scene, settings: RenderSettings, pipeline: str, pyrender, body: Body | None = None,
+                batches: bool = False) -> SceneGraph:
     """The graph of the (placed) `scene` at this size and pipeline, kept per process by the scene's
     digest (the sha256 of its files: equal digests draw the same graph); body: draw this one instead of
     the scene's own (`gazeiga.render.skinned.scene_body`), and a scene without a digest (a take's or a
-    character's bare scene): a graph of their own, not kept."""
+    character's bare scene): a graph of their own, not kept. batches: the renderer draws batches (its
+    `Offscreen.batches`; the same for every graph of a pipeline)."""
     if body is not None or not scene.digest:
-        return SceneGraph(scene, settings, pyrender, body)
+        return SceneGraph(scene, settings, pyrender, body, batches)
     key = (scene.digest, settings.width, settings.height, settings.inset, pipeline)
     g = _GRAPHS.get(key)
     if g is None:
         while len(_GRAPHS) >= _MAX_GRAPHS:
             _GRAPHS.pop(next(iter(_GRAPHS)))
-        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body)
+        g = _GRAPHS[key] = SceneGraph(scene, settings, pyrender, body, batches)
     return g
 
 
@@ -287,3 +336,26 @@ def in_view(spheres: np.ndarray, cameras: np.ndarray, tan_xy: tuple) -> np.ndarr
     for axis, tan in enumerate(tan_xy):
         ok &= np.abs(local[..., axis]) <= depth * tan + radii * np.hypot(1.0, tan)
     return ok
+
+
+def back_facing(axis: np.ndarray, half: np.ndarray, spheres: np.ndarray, cameras: np.ndarray) -> np.ndarray:
+    """(T, N) bool: does camera pose cameras[t] (T, 4, 4) see only the back of mesh n (the axis (N, 3) and half
+    angle (N,) rad of a cone holding its faces' normals, spheres (T, N, 4) its world spheres)? Every face of
+    such a mesh is culled by GL (our materials are one-sided), so skipping its draw changes no pixel: for
+    every point p of the sphere and normal n of the cone, n . (p - eye) >= |c - eye| cos(angle(axis, c - eye)
+    + half) - radius > 0."""
+    v = spheres[..., :3] - cameras[:, None, :3, 3]
+    d = np.linalg.norm(v, axis=-1)
+    angle = np.arccos(np.clip(np.einsum("tnj,nj->tn", v, axis) / np.maximum(d, 1e-12), -1.0, 1.0)) + half
+    return (angle < np.pi / 2) & (d * np.cos(angle) > spheres[..., 3])
+
+
+def nodes_back_facing(nodes: list, cones: dict, spheres: np.ndarray, cameras: np.ndarray) -> np.ndarray:
+    """(T, N) bool `back_facing` of nodes [(node, ...)] with spheres (T, N, 4), for those with a cone in cones
+    {node: (axis, half angle)}; False for the others."""
+    out = np.zeros(spheres.shape[:2], bool)
+    index = [i for i, (node, *_) in enumerate(nodes) if node in cones]
+    if index:
+        axis, half = (np.array([cones[nodes[i][0]][k] for i in index]) for k in (0, 1))
+        out[:, index] = back_facing(axis, half, spheres[:, index], cameras)
+    return out
