@@ -249,12 +249,7 @@ def _read_mesh_character(r: _Reader, duration: float, folder: Path | None) -> Me
         r.child("smoothing_s", {}).fail("smooths a [[character.path]]; add the path or remove it")
     r.only(*MESH_KEYS, "path", "smoothing_s", "limits_deg", "colors")
     limits, colors = _limits_and_colors(r)
-    name = r.text("mesh")
-    try:
-        reader = input_format(name, "character")
-    except GazeigaError as e:
-        r.child("mesh", {}).fail(str(e))
-    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    name, path, reader = _input_file(r, "mesh", "character", folder)
     placement, take, take_path = _mesh_placement(r, duration, folder)
     return MeshCharacter(reader.load(path), placement, limits, colors, mesh_file=name, mesh_path=str(path),
                          take=take, motion_file=r.table.get("motion", ""), motion_path=take_path, lines=_key_lines(r))
@@ -333,14 +328,20 @@ def _given_joints(r: _Reader) -> dict:
     return given.table
 
 
+def _input_file(r: _Reader, key: str, kind: str, folder: Path | None) -> tuple:
+    """(the file as the scene names it, where it is: relative to the scene file's folder, its reader) of a
+    file key (`kind`: a `gazeiga.formats.registry` input kind); a name the kind has no reader for fails."""
+    name = r.text(key)
+    try:
+        reader = input_format(name, kind)
+    except GazeigaError as e:
+        r.child(key, {}).fail(str(e))
+    return name, Path(name) if folder is None or Path(name).is_absolute() else folder / name, reader
+
+
 def _read_bvh(r: _Reader, folder: Path | None):
     """(Take, where it was read) of [character] motion = "file.bvh" (relative to the scene file)."""
-    name = r.text("motion")
-    try:
-        reader = input_format(name, "take")
-    except GazeigaError as e:
-        r.child("motion", {}).fail(str(e))
-    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    name, path, reader = _input_file(r, "motion", "take", folder)
     bvh = reader.load(path)
     try:
         return take_of(bvh), str(path)
@@ -425,12 +426,7 @@ def _read_node_target(r: _Reader, shot: ShotSet | None) -> NodeTarget:
 def _read_set(r: _Reader, folder: Path | None) -> ShotSet:
     """[set] file = "set.glb" (.gltf with its .bin and images; relative to the scene file)."""
     r.only("file")
-    name = r.text("file")
-    try:
-        reader = input_format(name, "set")
-    except GazeigaError as e:
-        r.child("file", {}).fail(str(e))
-    path = Path(name) if folder is None or Path(name).is_absolute() else folder / name
+    name, path, reader = _input_file(r, "file", "set", folder)
     set_file = reader.load(path)
     problem = set_file.units_problem()
     if problem:
