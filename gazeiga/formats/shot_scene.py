@@ -49,17 +49,17 @@ def _counts(kinds: tuple) -> str:
     return ", ".join(f"{kinds.count(k)} {k}" for k in ("mesh", "camera", "light", "empty") if k in kinds)
 
 
-def target_nodes(f: SetFile) -> list:
-    """Positions of the nodes a starter scene looks at: each node an animation moves (not a camera or a light)
-    and not riding on one already chosen (a car's wheels ride with the car); a still set: its mesh nodes but
-    the largest (its ground)."""
+def target_nodes(f: SetFile, skip=()) -> list:
+    """Positions of the nodes a starter scene looks at: each node an animation moves (not a camera or a light,
+    not one in `skip`: the character's) and not riding on one already chosen (a car's wheels ride with the
+    car); a still set: its mesh nodes but the largest (its ground)."""
     own, chosen = f.channel_times(), []
     for k in range(len(f.names)):
-        if k in own and f.kinds[k] in ("mesh", "empty") and not _under(f, k, chosen):
+        if k in own and k not in skip and f.kinds[k] in ("mesh", "empty") and not _under(f, k, chosen):
             chosen.append(k)
     if chosen:
         return chosen
-    meshes = [k for k, kind in enumerate(f.kinds) if kind == "mesh" and not _under(f, k, [])]
+    meshes = [k for k, kind in enumerate(f.kinds) if kind == "mesh" and k not in skip and not _under(f, k, [])]
     sizes = {k: float(np.prod(np.maximum(np.ptp(f.bounds(k, [0.0])[0], axis=0), 1e-3))) for k in meshes}
     return sorted(meshes, key=lambda k: sizes[k])[:-1][:4] if len(meshes) > 1 else meshes
 
@@ -88,19 +88,36 @@ def target_names(f: SetFile, nodes: list) -> list:
 
 def starter_scene(f: SetFile, set_file: str, name: str) -> str:
     """A scene TOML around set `f` (named `set_file` relative to the scene): its first camera (mode = "file";
-    an auto camera when it has none), the procedural man standing STAND_M in front of that camera facing it, every animated node a target."""
-    nodes = target_nodes(f)
+    an auto camera when it has none), its skinned character (`node`) if it holds one, else the procedural man
+    standing STAND_M in front of that camera facing it; every other animated node a target."""
+    hero = set_character(f)
+    nodes = target_nodes(f, () if hero is None else hero[1])
     duration = min(MAX_DURATION_S, f.duration_s or DEFAULT_DURATION_S)
     at, heading = _stand(f)
     out = [f"# A starter scene for {set_file} (written by gazeiga shot): put the character where he stands in the",
            "# shot, and keep the targets he may look at.", f'name = "{name}"', f"duration_s = {duration:g}", "",
            "[set]", f'file = "{_escaped(set_file)}"', "", "[camera]"]
     out += ['mode = "file"', f'node = "{_escaped(f.cameras[0].name)}"'] if f.cameras else ['mode = "auto"']
-    out += ["", "[character]", "height_m = 1.75", "[[character.path]]", "t = 0.0",
-            f"position = [{at[0]:.2f}, {at[1]:.2f}, {at[2]:.2f}]", f"heading_deg = {heading:.1f}"]
+    if hero is None:
+        out += ["", "[character]", "height_m = 1.75", "[[character.path]]", "t = 0.0",
+                f"position = [{at[0]:.2f}, {at[1]:.2f}, {at[2]:.2f}]", f"heading_deg = {heading:.1f}"]
+    else:                               # the set's own skinned character, where the set stands him
+        out += ["", "[character]", f'node = "{_escaped(f.names[hero[0]])}"']
     for k, target in zip(nodes, target_names(f, nodes)):
         out += ["", "[[target]]", f'name = "{target}"', f'node = "{_escaped(f.names[k])}"']
     return "\n".join(out) + "\n"
+
+
+def set_character(f: SetFile) -> tuple | None:
+    """(position of the set's first skinned mesh node, the positions of his nodes: that node's subtree and
+    his skin joints'), or None for a set without one."""
+    if not f.mesh.skinned:
+        return None
+    part = f.mesh.skinned[0]
+    holder = f.node_index.index(part.node)
+    joints = {int(j) for j in part.joint_index}
+    tops = [j for j in joints if f.parents[j] not in joints]
+    return holder, {k for top in [holder, *tops] for k in f.subtree(top)}
 
 
 def _stand(f: SetFile) -> tuple:

@@ -55,3 +55,16 @@ def test_a_broken_set_is_one_line_and_exit_1(tmp_path):
     result = invoke("shot", tmp_path / "bad.glb", ok=False)
     assert result.exit_code == 1 and result.output.count("\n") == 1
     assert result.output.startswith("Error: " + str(tmp_path / "bad.glb") + ": the GLB is 12 bytes")
+
+
+def test_the_starter_scene_of_a_set_with_a_skinned_character_makes_him_the_character(tmp_path):
+    """A set holding a skinned man (`make_set(hero=True)`): the starter names his node as the character (the
+    set stands him) and none of his animated bones as a target; it loads and places."""
+    sg.write_set(tmp_path / "set.glb", hero=True)
+    out = tmp_path / "hero.toml"
+    invoke("shot", tmp_path / "set.glb", "--scene-out", out)
+    text = out.read_text()
+    assert "[character]\nnode = " in text and "height_m" not in text
+    scene = place(load_scene(out))
+    assert type(scene.character).__name__ == "NodeCharacter"
+    assert scene.target_names == ("car",)
