@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from gazeiga.render.bodies import BodyMesh
+from gazeiga.render.meshes import merge_parts
 
 MAX_TRIANGLES = 1024          # with batches (a draw a texture) the set cost 48.7-50.6 CPU ms a frame in chunks of 1024, 2048:
                               # 54.5-55.7, 512: 66.5-71.3, 4096: 57.3-59.4 (benchmarks/README.md)
@@ -44,13 +45,10 @@ def chunks(meshes, max_triangles: int = MAX_TRIANGLES) -> list:
 
 def _merged(group: list, textured: bool) -> tuple:
     """positions, normals, RGBA colours, uv (or None) and faces of meshes merged into one."""
-    parts = [m.part for m in group]
-    rgba = [c if c.shape[1] == 4 else np.concatenate([c, np.ones((len(c), 1))], axis=1) for _, _, c, _ in parts]
-    start = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
-    faces = np.concatenate([np.asarray(p[3], np.int64) + s for p, s in zip(parts, start)])
-    uv = np.concatenate([m.uv for m in group]) if textured else None
-    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), np.concatenate(rgba),
-            uv, faces)
+    rgba = [(p, n, c if c.shape[1] == 4 else np.concatenate([c, np.ones((len(c), 1))], axis=1), f)
+            for p, n, c, f in (m.part for m in group)]
+    positions, normals, colours, faces = merge_parts(rgba)
+    return positions, normals, colours, np.concatenate([m.uv for m in group]) if textured else None, faces
 
 
 def normal_cone(part: tuple) -> tuple:

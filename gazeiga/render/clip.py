@@ -64,18 +64,20 @@ class ClipRenderer:
             left, top, w, h = rect = g.inset_rect
             views.append(View(inset, g.inset_focal, (left + w / 2, top + h / 2), rect, g.inset_camera,
                               in_view(spheres, inset, g.inset_tan) & ~main_lod))
+        bars = None if g.view_rect == g.main_rect else _bars(
+            (settings.height, settings.width), g.main_rect, g.view_rect, views[1].rect if len(views) > 1 else None)
         for k in range(len(motion.times)):
             for m, positions, normals in body.vertices(k):
                 self._offscreen.write_vertices(g.dynamic_primitives[m], positions, normals)
-            frame = self._frame(k, dynamic, views)
+            frame = self._frame(k, dynamic, views, bars)
             if lines is not None and lines[1][k]:
                 for view in views:
                     draw_gaze(frame, view, k, lines[0][k], settings.border_px())
             yield frame
 
-    def _frame(self, k: int, dynamic: list, views: list) -> np.ndarray:
+    def _frame(self, k: int, dynamic: list, views: list, bars: np.ndarray | None) -> np.ndarray:
         """Frame k: pose the dynamic nodes, then draw each view (the first fills the frame, a later one
-        is drawn over it into its rectangle) with the nodes it sees."""
+        is drawn over it into its rectangle) with the nodes it sees; black where `bars` (H, W) says."""
         g, gl = self._graph.graph, self._offscreen
         for node, poses in dynamic:
             g.set_pose(node, poses[k])
@@ -92,22 +94,23 @@ class ClipRenderer:
             for node, _ in dynamic:
                 node.mesh.is_visible = True
         frame = np.ascontiguousarray(gl.read_colour() if colour is None else colour)
-        if self._graph.view_rect != self._graph.main_rect:
-            _draw_bars(frame, self._graph.main_rect, self._graph.view_rect, views[1].rect if len(views) > 1 else None)
+        if bars is not None:
+            frame[bars] = 0
         if len(views) > 1:
             _draw_border(frame, self.settings, self._graph.inset_rect)
         return frame
 
 
-def _draw_bars(frame: np.ndarray, area: tuple, view: tuple, keep: tuple | None) -> None:
-    """Black bars over the main view's `area` outside its letterboxed `view` (the main pass never draws
-    there), but for the close-up's rectangle `keep` drawn over them."""
-    bars = np.zeros(frame.shape[:2], bool)
+def _bars(shape: tuple, area: tuple, view: tuple, keep: tuple | None) -> np.ndarray:
+    """(H, W) bool of a frame of `shape`: the bars over the main view's `area` outside its letterboxed `view`
+    (the main pass never draws there), but for the close-up's rectangle `keep` drawn over them; made once
+    a clip (the rectangles do not change)."""
+    bars = np.zeros(shape, bool)
     bars[area[1]:area[1] + area[3], area[0]:area[0] + area[2]] = True
     bars[view[1]:view[1] + view[3], view[0]:view[0] + view[2]] = False
     if keep is not None:
         bars[keep[1]:keep[1] + keep[3], keep[0]:keep[0] + keep[2]] = False
-    frame[bars] = 0
+    return bars
 
 
 def _draw_border(frame: np.ndarray, settings: RenderSettings, rect: tuple) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 from gazeiga.anim import geometry
 from gazeiga.anim.camera import auto_corner, closeup_forward, letterbox, screen_points
 from gazeiga.anim.motion import REFERENCE_HEIGHT_M, Motion, humanoid, pedestrian_motion
+from gazeiga.anim.scene import NodeCharacter
 from gazeiga.render.backend import Batch
 from gazeiga.render.bodies import Body, BodyMesh, local_sphere, rigid_spheres
 from gazeiga.render.chunks import chunks, normal_cone
@@ -21,6 +22,7 @@ from gazeiga.render.meshes import (
     head_sphere,
     humanoid_parts,
     marker_part,
+    merge_parts,
     static_part,
 )
 from gazeiga.render.settings import RenderSettings
@@ -131,8 +133,9 @@ class SceneGraph:
         inside the set (`NodeCharacter`) is drawn as the character, not here."""
         if shot is None:
             return [], []
-        his = set(getattr(character, "set_nodes", ()))               # set positions (a rigid part's joint)
-        his_files = set(character.mesh.node_index) if his else set()  # file indices (a skinned part's node)
+        inside = isinstance(character, NodeCharacter)
+        his = set(character.set_nodes) if inside else set()              # set positions (a rigid part's joint)
+        his_files = set(character.mesh.node_index) if inside else set()  # file indices (a skinned part's node)
         f = shot.file
         moving, still, world = set(f.animated()), [], f.worlds([0.0])
         out = []
@@ -159,7 +162,7 @@ class SceneGraph:
         for end in range(1, len(parts) + 1):        # chunks() keeps a texture's chunks together
             if end == len(parts) or parts[end].texture is not parts[start].texture:
                 group = parts[start:end]
-                node = self._add(_merged_parts([m.part for m in group]), _concat([m.uv for m in group]), group[0].texture)
+                node = self._add(merge_parts([m.part for m in group]), _concat([m.uv for m in group]), group[0].texture)
                 self.batches[node] = Batch(start, [len(m.part[3]) for m in group], self.chunks.spheres[start:end, :3])
                 start = end
         return [], out
@@ -197,13 +200,6 @@ class Chunks:
         """(T, N) bool: the chunks camera poses (T, 4, 4) draw (in view, and not only their backs seen)."""
         spheres = np.broadcast_to(self.spheres, (len(cameras), *self.spheres.shape))
         return in_view(spheres, cameras, tan_xy) & ~back_facing(self.axis, self.half, spheres, cameras)
-
-
-def _merged_parts(parts: list) -> tuple:
-    """One part (positions, normals, colours, faces) of several, their faces in order."""
-    start = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
-    return (*(np.concatenate([p[i] for p in parts]) for i in range(3)),
-            np.concatenate([np.asarray(p[3], np.int64) + s for p, s in zip(parts, start)]))
 
 
 def _concat(arrays: list):
