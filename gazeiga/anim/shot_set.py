@@ -104,15 +104,19 @@ class SetFile:
                 out[k] = (min(s[0] for s in spans), max(s[1] for s in spans))
         return out
 
-    def locals(self, times) -> np.ndarray:
-        """(T, N, 4, 4) each node's transform in its parent's frame at times (T,) s."""
+    def locals(self, times, nodes=None) -> np.ndarray:
+        """(T, N, 4, 4) each node's transform in its parent's frame at times (T,) s (nodes: only these
+        positions, in their order)."""
         t = np.atleast_1d(np.asarray(times, float))
-        trs = [np.broadcast_to(np.array([getattr(n, f) for n in self.nodes], float), (len(t), len(self.nodes), w)).copy()
+        nodes = range(len(self.nodes)) if nodes is None else list(nodes)
+        column = {k: i for i, k in enumerate(nodes)}
+        trs = [np.broadcast_to(np.array([getattr(self.nodes[k], f) for k in nodes], float), (len(t), len(nodes), w)).copy()
                for f, w in (("translation", 3), ("rotation", 4), ("scale", 3))]
         for clip in self.clips:            # a later animation keying the same node and path wins
             for node, path, kind, keys, values in clip.channels:
-                trs[_SLOT[path]][:, node] = sample_channel(keys, values, kind, t, path == "rotation")
-        out = np.zeros((len(t), len(self.nodes), 4, 4))
+                if node in column:
+                    trs[_SLOT[path]][:, column[node]] = sample_channel(keys, values, kind, t, path == "rotation")
+        out = np.zeros((len(t), len(nodes), 4, 4))
         out[..., :3, :3] = geometry.quaternion_matrix(trs[1]) * trs[2][..., None, :]
         out[..., :3, 3] = trs[0]
         out[..., 3, 3] = 1.0
@@ -127,8 +131,16 @@ class SetFile:
         return out
 
     def world(self, node: int, times) -> np.ndarray:
-        """(T, 4, 4) node position `node`'s world transform at times (T,) s, its scale included."""
-        return self.worlds(times)[:, node]
+        """(T, 4, 4) node position `node`'s world transform at times (T,) s, its scale included: its chain of
+        parents only (a target's pose is asked often; `worlds` poses every node of the set)."""
+        chain = [node]
+        while self.parents[chain[-1]] >= 0:
+            chain.append(self.parents[chain[-1]])
+        local = self.locals(times, chain[::-1])
+        out = local[:, 0]
+        for i in range(1, len(chain)):
+            out = out @ local[:, i]
+        return out
 
     def rigid(self, node: int, times) -> np.ndarray:
         """(T, 4, 4) node `node`'s world rotation and position without its scale (a camera's pose)."""

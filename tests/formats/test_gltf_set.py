@@ -168,3 +168,14 @@ def test_a_skinned_node_s_box_holds_its_skinned_mesh_whatever_the_file_s_node_or
     lo, hi = f.bounds(f.index("Hero"), [0.0])[0]
     assert hi[1] - lo[1] == pytest.approx(1.75, abs=0.1)
     np.testing.assert_allclose((lo + hi)[[0, 2]] / 2, [1.0, 0.0], atol=0.3)
+
+
+def test_one_node_s_world_is_its_column_of_every_node_s(tmp_path):
+    """`world` poses a node's chain of parents only; it must equal the whole set's `worlds` for every node,
+    the skinned man's bones three and more levels deep included."""
+    sg.write_set(tmp_path / "set.glb", hero=True)
+    f = load_set(tmp_path / "set.glb")
+    t = np.linspace(0.0, 5.0, 23)
+    every = f.worlds(t)
+    for k in range(len(f.names)):
+        np.testing.assert_allclose(f.world(k, t), every[:, k], atol=1e-12, err_msg=f.names[k])
