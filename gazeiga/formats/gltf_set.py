@@ -54,10 +54,13 @@ def _set(doc, raw: bytes, buffers, path: Path) -> SetFile:
         warnings.append("skinned meshes are drawn in the pose their skin has at t = 0 (one is the gazing character "
                         f"with [character] node = \"{holders[0]}\")")
     unplaced = tuple(doc.nodes[n].name or f"node{n}" for n in range(len(doc.nodes)) if n not in position)
+    cameras = [_camera(doc, n, position[n], names[position[n]], path) for n in order if doc.nodes[n].camera is not None]
+    flat = [names[position[n]] for n, c in zip((n for n in order if doc.nodes[n].camera is not None), cameras)
+            if c is None]
+    if flat:
+        warnings.append(f"orthographic camera(s) ignored: {', '.join(flat)} (gazeiga draws a perspective camera only)")
     return SetFile(path=str(path), digest=_digest(doc, raw, path), names=names, parents=tuple(parents),
-                   nodes=nodes, kinds=kinds, mesh=mesh, clips=clips,
-                   cameras=tuple(_camera(doc, n, position[n], names[position[n]], path)
-                                 for n in order if doc.nodes[n].camera is not None),
+                   nodes=nodes, kinds=kinds, mesh=mesh, clips=clips, cameras=tuple(c for c in cameras if c),
                    warnings=tuple(warnings), unplaced=unplaced, node_index=tuple(order))
 
 
@@ -68,15 +71,19 @@ def _kind(doc, n: int) -> str:
         "light" if lights is not None else "empty"
 
 
-def _camera(doc, n: int, at: int, name: str, path: Path) -> SetCamera:
+def _camera(doc, n: int, at: int, name: str, path: Path) -> SetCamera | None:
+    """The perspective camera on nodes[n] (set position `at`), None for an orthographic one (a set may hold
+    one beside the shot's: it is listed as ignored, and refused only when a scene looks through it)."""
     k = doc.nodes[n].camera
     if not isinstance(k, int) or not 0 <= k < len(doc.cameras or []):
         raise MotionError(f"{path}: nodes[{n}] ({name}) names camera {k}, which does not exist; export it again")
     cam = doc.cameras[k]
     where = f"{path}: cameras[{k}] ({cam.name or name}, on node {name})"
+    if cam.type == "orthographic" and cam.orthographic is not None:
+        return None
     if cam.type != "perspective" or cam.perspective is None:
-        raise MotionError(f"{where} is {cam.type or 'of no type'}, and gazeiga draws a perspective camera only; make "
-                          "it perspective in your editor (Blender: Camera > Lens > Type), or delete it, and export again")
+        raise MotionError(f"{where} is {cam.type or 'of no type'}, and a glTF camera is perspective or orthographic; "
+                          "export it again")
     p = cam.perspective
     yfov, znear = p.yfov, p.znear
     fine = (_positive(yfov) and yfov < np.pi and _positive(znear) and (p.aspectRatio is None or _positive(p.aspectRatio))

@@ -508,6 +508,10 @@ def _read_file_camera(r: _Reader, shot: ShotSet | None) -> Camera:
         if camera is None:
             fix = (f"give node = one of its cameras: {names}" if cameras else
                    f"the file has no camera: add one in your editor and export again, or {others}")
+            if f.kinds[index] == "camera":         # the reader leaves orthographic cameras out
+                r.child("node", {}).fail(f"{f.path}: camera {name!r} is orthographic, and gazeiga draws a perspective "
+                                         "camera only; make it perspective in your editor (Blender: Camera > Lens > "
+                                         f"Type) and export again, or {fix}")
             r.child("node", {}).fail(f"{f.path}: node {name!r} is {_a(f.kinds[index])} node, not a camera; {fix}")
     elif not cameras:
         r.child("mode", {}).fail(f"{f.path} has no camera; add one in your editor and export the set again, or "

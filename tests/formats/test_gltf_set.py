@@ -88,11 +88,21 @@ def test_a_set_in_centimetres_is_named_with_the_fix(tmp_path, set_file):
     assert "export it in metres" in message and "\n" not in message
 
 
-def test_an_orthographic_camera_is_refused(tmp_path):
+def test_an_orthographic_camera_is_listed_as_ignored_and_refused_only_when_a_scene_looks_through_it(tmp_path):
+    """A set may hold an orthographic camera beside its shot's (Khronos' Cameras sample does): the set loads
+    without it, saying so; a file camera on it is one line naming the node and the fix."""
+    from gazeiga.formats.scene_toml import load_scene
+
     sg.write_set(tmp_path / "o.glb", camera="orthographic")
-    with pytest.raises(MotionError, match=r"o\.glb: cameras\[0\] .* is orthographic, and gazeiga draws a perspective "
-                                          "camera only; make it perspective"):
-        load_set(tmp_path / "o.glb")
+    f = load_set(tmp_path / "o.glb")
+    assert f.cameras == () and f.kinds[f.index("Camera")] == "camera"
+    assert any(w.startswith("orthographic camera(s) ignored: Camera") for w in f.warnings)
+    scene = sg.write_set_scene(tmp_path, head=sg.SET_SCENE.replace('mode = "static"', 'mode = "file"\nnode = "Camera"')
+                               .replace("position = [0.0, 3.0, 10.0]\n", "").replace("look_at = [0.0, 1.0, -4.0]\n", "")
+                               .replace("yfov_deg = 50.0\n", ""), camera="orthographic")
+    with pytest.raises(SceneError, match=r"camera.node: .*set\.glb: camera 'Camera' is orthographic, and gazeiga draws "
+                                         r"a perspective camera only; make it perspective"):
+        load_scene(scene)
 
 
 def _gltf(tmp_path, edit) -> Path:
